@@ -1,0 +1,122 @@
+"""Lexical and syntactic rules of the VRML97 UTF-8 encoding (ISO/IEC 14772-1 clause 5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vrmltools
+from vrmltools.errors import VrmlSyntaxError
+
+H = "#VRML V2.0 utf8\n"
+
+
+def one(body: str) -> vrmltools.Node:
+    return vrmltools.parse(H + body).nodes[0]
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("1", 1.0),
+        ("-1", -1.0),
+        ("+1", 1.0),
+        (".5", 0.5),
+        ("5.", 5.0),
+        ("-.5e-3", -0.0005),
+        ("1E+06", 1e6),
+        ("4.78e-005", 4.78e-05),
+        ("0.7", 0.7),
+        ("-0", -0.0),
+        ("1e-310", 1e-310),
+    ],
+)
+def test_every_float_form(text, expected):
+    value = one(f"Sphere {{ radius {text} }}")["radius"]
+    assert value == expected and np.signbit(value) == np.signbit(expected)
+
+
+def test_hex_integers_only_for_ints():
+    assert one("Switch { whichChoice 0x1F }")["whichChoice"] == 31
+    with pytest.raises(vrmltools.VrmlError, match="hexadecimal"):
+        one("Sphere { radius 0x1F }")
+
+
+def test_commas_and_comments_are_whitespace_even_inside_lists():
+    node = one("Coordinate { point [ 0 0 0, 1 1 1, # a comment, 9 9 9\n 2 2 2, ] }")
+    assert node["point"].tolist() == [[0, 0, 0], [1, 1, 1], [2, 2, 2]]
+
+
+def test_a_comment_with_numbers_in_it_ends_a_number_run():
+    node = one("Transform { translation 0 0 0 #(send :locate 0 0 0) j7\n scale 1 2 3 }")
+    assert node["translation"] == (0.0, 0.0, 0.0) and node["scale"] == (1.0, 2.0, 3.0)
+
+
+@pytest.mark.parametrize("name", ["_", "a|b", "(x)", "a:b", "@at", "caf\u00e9", "x-1", "Z+"])
+def test_identifier_characters(name):
+    scene = vrmltools.parse(H + f"DEF {name} Group {{ }}")
+    assert name in scene.defs
+
+
+@pytest.mark.parametrize("bad", ["DEF 1a Group { }", "DEF -x Group { }", "DEF a.b Group { }"])
+def test_identifiers_cannot_start_with_digit_sign_or_hold_a_dot(bad):
+    with pytest.raises(VrmlSyntaxError):
+        vrmltools.parse(H + bad)
+
+
+def test_strings_escape_only_quote_and_backslash():
+    node = one('WorldInfo { title "a\\"b\\\\c\\nd" info [ "x", "multi\nline" ] }')
+    assert node["title"] == 'a"b\\c\\nd'
+    assert node["info"] == ["x", "multi\nline"]
+
+
+def test_single_mf_value_without_brackets():
+    node = one('WorldInfo { info "only" } ')
+    assert node["info"] == ["only"]
+    assert one("PositionInterpolator { key 0.5 }")["key"].tolist() == [0.5]
+
+
+def test_sfimage_hex_pixels():
+    image = one("PixelTexture { image 2 1 3 0xFF0000 0x00ff00 }")["image"]
+    assert (image.width, image.height, image.components) == (2, 1, 3)
+    assert image.pixels.tolist() == [0xFF0000, 0x00FF00]
+
+
+def test_layout_is_free():
+    node = one("Shape\n{\nappearance\nAppearance{material Material{}}geometry Box{size 1 2 3}}")
+    assert node["geometry"]["size"] == (1.0, 2.0, 3.0)
+
+
+def test_keywords_as_names_are_flagged():
+    # Lark's contextual lexer reads a keyword as a name where only a name can go; the
+    # resolver then reports the reserved word.
+    scene = vrmltools.parse(H + "DEF TRUE Group { }")
+    assert [d.code for d in scene.diagnostics] == ["V314"]
+    with pytest.raises(VrmlSyntaxError):
+        vrmltools.parse(H + "Group { children [ DEF ] }")
+
+
+def test_syntax_error_is_located_with_caret():
+    with pytest.raises(VrmlSyntaxError) as caught:
+        vrmltools.parse(H + "Group {\n  children [ Shape { ] \n}", "w.wrl")
+    text = str(caught.value)
+    assert text.startswith("w.wrl:3:22: error: unexpected ']'")
+    assert text.splitlines()[2].index("^") == 4 + 21
+
+
+def test_unexpected_end_of_file():
+    with pytest.raises(VrmlSyntaxError) as caught:
+        vrmltools.parse(H + "Group { children [")
+    assert caught.value.first.code == "V202"
+
+
+def test_unterminated_string():
+    with pytest.raises(VrmlSyntaxError) as caught:
+        vrmltools.parse(H + 'WorldInfo { title "abc }\n')
+    assert caught.value.first.code == "V203"
+
+
+def test_value_reader_for_defaults():
+    assert vrmltools.read_value("0 0 1 0", "SFRotation") == (0.0, 0.0, 1.0, 0.0)
+    assert vrmltools.read_value('["WALK", "ANY"]', "MFString") == ["WALK", "ANY"]
+    assert vrmltools.read_value("[]", "MFVec3f").shape == (0, 3)

@@ -1,0 +1,159 @@
+"""Typing, scoping and checking after the parse: DEF/USE, PROTO, IS, ROUTE, node classes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import vrmltools
+from vrmltools.codes import CODES
+from vrmltools.errors import VrmlError
+
+H = "#VRML V2.0 utf8\n"
+
+
+def codes_of(text: str) -> list[str]:
+    try:
+        scene = vrmltools.parse(H + text)
+    except VrmlError as error:
+        return [d.code for d in error.diagnostics]
+    return [d.code for d in scene.diagnostics]
+
+
+def test_use_is_the_same_node():
+    scene = vrmltools.parse(H + "DEF A Group { } Transform { children [ USE A USE A ] }")
+    kids = scene.nodes[1]["children"]
+    assert kids[0] is kids[1] is scene.defs["A"]
+
+
+def test_mf_numbers_are_arrays_of_shape_n_by_width():
+    node = vrmltools.parse(H + "Coordinate { point [ 1 2 3, 4 5 6 ] }").nodes[0]
+    assert node["point"].shape == (2, 3) and node["point"].dtype == np.float64
+    idx = vrmltools.parse(H + "IndexedFaceSet { coordIndex [ 0 1 2 -1 ] }").nodes[0]
+    assert idx["coordIndex"].dtype == np.int32 and idx["coordIndex"].tolist() == [0, 1, 2, -1]
+
+
+def test_defaults_come_from_the_node_table():
+    node = vrmltools.parse(H + "Transform { }").nodes[0]
+    assert node["scale"] == (1.0, 1.0, 1.0) and node["bboxSize"] == (-1.0, -1.0, -1.0)
+    assert vrmltools.parse(H + "NavigationInfo { }").nodes[0]["type"] == ["WALK", "ANY"]
+    assert vrmltools.parse(H + "ElevationGrid { }").nodes[0]["xSpacing"] == 1.0
+
+
+def test_proto_body_is_its_own_namespace():
+    text = "DEF A Group { } PROTO P [ ] { Group { children USE A } } P { }"
+    assert "V400" in codes_of(text)
+
+
+def test_proto_interface_gives_typed_instance_fields():
+    scene = vrmltools.parse(
+        H
+        + "PROTO P [ exposedField SFVec3f t 1 2 3 field MFFloat k [ ] ] { Transform { translation IS t } }"
+        " P { t 4 5 6 } P { }"
+    )
+    first, second = scene.nodes
+    assert first["t"] == (4.0, 5.0, 6.0) and second["t"] == (1.0, 2.0, 3.0)
+
+
+@pytest.mark.parametrize(
+    ("text", "code"),
+    [
+        ("Group { children USE X }", "V400"),
+        ("DEF A Group { children USE A }", "V401"),
+        ("ROUTE A.x TO B.y", "V402"),
+        ("Transform { translation IS t }", "V500"),
+        ("PROTO P [ ] { Transform { translation IS t } }", "V501"),
+        ("PROTO P [ field SFFloat t 0 ] { Transform { translation IS t } }", "V502"),
+        ("PROTO P [ exposedField SFVec3f t 0 0 0 ] { Transform { bboxCenter IS t } }", "V503"),
+        ("PROTO P [ ] { }", "V504"),
+        ("PROTO P [ field SFInt32 a 1 field SFInt32 a 2 ] { Group { } }", "V505"),
+        ("PROTO P [ eventIn SFBool set_a exposedField SFBool a TRUE ] { Group { } }", "V505"),
+        ("Box { size 1 1 }", "V303"),
+        ("Box { size 1 1 1 size 2 2 2 }", "V306"),
+        ("Transform { set_translation 1 2 3 }", "V304"),
+        ("Group { field SFInt32 a 1 }", "V307"),
+        ("Shape { geometry Material { } }", "V305"),
+        ("Material { }", "V305"),
+        ("Collision { collide true }", "V310"),
+        ("Box { size big }", "V316"),
+        ("Group { children [ NULL ] }", "V315"),
+        ("DEF A Group { } DEF A Group { }", "V406"),
+        (
+            "DEF T TimeSensor { } DEF P PositionInterpolator { } ROUTE T.isActive TO P.set_fraction",
+            "V405",
+        ),
+        (
+            "DEF T TimeSensor { } DEF P PositionInterpolator { } ROUTE T.set_fraction TO P.set_fraction",
+            "V403",
+        ),
+        (
+            "DEF T TimeSensor { } DEF P PositionInterpolator { } ROUTE T.fraction_changed TO P.value_changed",
+            "V404",
+        ),
+        (
+            "ROUTE T.fraction_changed TO P.set_fraction DEF T TimeSensor { } DEF P PositionInterpolator { }",
+            "V409",
+        ),
+        ("ScalarInterpolator { key [ 1 0 ] keyValue [ 0 1 ] }", "V602"),
+        ("PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0 ] }", "V605"),
+        (
+            "Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0 ] } coordIndex [ 0 1 -1 ] } }",
+            "V604",
+        ),
+        ("PROTO Box [ ] { Group { } }", "V511"),
+        ("Foo { bar 1 }", "V301"),
+        ("Box { sizes 1 1 1 }", "V302"),
+        ("Switch { whichChoice 4294967296 }", "V303"),
+        ("PixelTexture { image 2 2 1 0 }", "V303"),
+    ],
+)
+def test_each_rule_has_its_code(text, code):
+    assert code in codes_of(text), codes_of(text)
+
+
+def test_errors_and_warnings_follow_the_code_table():
+    with pytest.raises(VrmlError):
+        vrmltools.parse(H + "Box { size 1 1 }")
+    scene = vrmltools.parse(H + "Foo { bar 1 }")
+    assert all(CODES[d.code].severity == "warning" for d in scene.diagnostics)
+
+
+def test_route_aliases_of_exposed_fields():
+    scene = vrmltools.parse(
+        H + "DEF A Transform { } DEF B Transform { }"
+        " ROUTE A.translation_changed TO B.set_translation ROUTE A.translation TO B.translation"
+    )
+    assert not scene.diagnostics
+    assert scene.routes[0].source_node is scene.defs["A"]
+
+
+def test_script_may_hold_itself_and_its_interface_types_fields():
+    scene = vrmltools.parse(
+        H + "DEF S Script { field SFNode me USE S field SFFloat f 1.5 eventIn SFBool go }"
+    )
+    script = scene.defs["S"]
+    assert script.interface[0].value is script and script.interface[1].value == 1.5
+
+
+def test_unknown_nodes_and_fields_are_kept_as_written():
+    text = H + "CoThing { keyTypes [ HERMITE, LINEAR ] n 3 child Group { } }\nBox { sizes 1 2 3 }\n"
+    scene = vrmltools.parse(text)
+    again = vrmltools.dump(scene)
+    assert "keyTypes [ HERMITE LINEAR ]" in again and "sizes 1 2 3" in again
+    assert vrmltools.dump(vrmltools.parse(again)) == again
+
+
+def test_proto_default_namespaces():
+    ok = "PROTO P [ field MFNode v [ Group { children [ DEF G Group { } ] } Group { children [ USE G ] } ] ] { Group { } }"
+    assert codes_of(ok) == []
+    across = "PROTO P [ field SFNode a DEF G Group { } field SFNode b USE G ] { Group { } }"
+    assert codes_of(across) == ["V410"]
+
+
+def test_multiple_is_on_one_field_are_kept():
+    scene = vrmltools.parse(
+        H
+        + "PROTO P [ eventIn SFBool a eventOut SFBool b ] { TimeSensor { enabled IS a enabled IS b } }"
+    )
+    body = scene.statements[0].body[0]
+    assert body.is_maps == [("enabled", "a"), ("enabled", "b")]

@@ -1,0 +1,7 @@
+"""``python -m vrmltools``."""
+
+import sys
+
+from vrmltools.cli import main
+
+sys.exit(main())

@@ -1,0 +1,191 @@
+"""The command line: one small function per subcommand over the library API.
+
+Exit codes: 0 clean (warnings allowed), 1 errors in the input, 2 usage (bad options, an
+output that exists without --force).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from vrmltools import __version__
+from vrmltools.errors import Diagnostic, VrmlError
+from vrmltools.info import format_info, scene_info
+from vrmltools.io import write_text
+from vrmltools.syntax.reader import load, read
+from vrmltools.writers.vrml97 import dump
+
+VRML_SUFFIXES = (".wrl", ".wrz", ".wrl.gz", ".vrml", ".vrml.gz")
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """A command-line mistake: reported in one line, exit 2."""
+
+
+def _emit(diagnostics: Sequence[Diagnostic]) -> None:
+    for diagnostic in diagnostics:
+        print(diagnostic, file=sys.stderr)
+
+
+def _check_output(out: str, inputs: Sequence[str], force: bool) -> None:
+    if not os.path.exists(out):
+        return
+    if any(os.path.exists(i) and os.path.samefile(i, out) for i in inputs):
+        raise UsageError(f"{out} is the input; inputs are never overwritten")
+    if not force:
+        raise UsageError(f"{out} exists; use --force to overwrite it")
+
+
+# check ---------------------------------------------------------------------------------
+
+
+def vrml_files(paths: Sequence[str]) -> Iterator[str]:
+    for path in paths:
+        if os.path.isdir(path):
+            for found in sorted(Path(path).rglob("*")):
+                if found.is_file() and found.name.lower().endswith(VRML_SUFFIXES):
+                    yield str(found)
+        else:
+            yield path
+
+
+class Progress:
+    """A one-line progress bar on a terminal's stderr; silent otherwise."""
+
+    def __init__(self, total: int) -> None:
+        self.total, self.done = total, 0
+        self.active = total > 1 and sys.stderr.isatty()
+
+    def step(self, name: str) -> None:
+        self.done += 1
+        if self.active:
+            bar = "#" * (30 * self.done // self.total)
+            sys.stderr.write(f"\r[{bar:<30}] {self.done}/{self.total} {name[-40:]:<40}")
+            sys.stderr.flush()
+
+    def clear(self) -> None:
+        if self.active:
+            sys.stderr.write("\r" + " " * 80 + "\r")
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    files = list(vrml_files(args.paths))
+    if not files:
+        raise UsageError("no VRML files found")
+    progress = Progress(len(files))
+    results = []
+    for name in files:
+        _, diagnostics = read(name, resolve=args.resolve, allow_outside=args.allow_outside)
+        progress.step(name)
+        results.append((name, diagnostics))
+    progress.clear()
+    errors = sum(d.is_error for _, ds in results for d in ds)
+    warnings = sum(not d.is_error for _, ds in results for d in ds)
+    failed = errors + (warnings if args.strict else 0)
+    if args.json:
+        report = {
+            "files": [{"file": n, "diagnostics": [d.as_dict() for d in ds]} for n, ds in results],
+            "errors": errors,
+            "warnings": warnings,
+            "passed": failed == 0,
+        }
+        print(json.dumps(report, indent=2))
+    else:
+        for _, diagnostics in results:
+            for diagnostic in diagnostics:
+                print(diagnostic)
+        bad = sum(any(d.is_error for d in ds) for _, ds in results)
+        print(
+            f"{len(files)} files checked: {bad} with errors, {errors} errors, {warnings} warnings"
+        )
+    return EXIT_ERRORS if failed else EXIT_OK
+
+
+# fmt and info --------------------------------------------------------------------------
+
+
+def cmd_fmt(args: argparse.Namespace) -> int:
+    if args.output:
+        _check_output(args.output, [args.input], args.force)
+    scene = load(args.input)
+    _emit(scene.diagnostics)
+    text = dump(scene)
+    if args.output:
+        write_text(args.output, text)
+    else:
+        sys.stdout.write(text)
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    scene = load(args.input)
+    info = scene_info(scene)
+    if args.json:
+        print(json.dumps(info, indent=2))
+    else:
+        _emit(scene.diagnostics)
+        print(format_info(info))
+    return EXIT_OK
+
+
+# the parser ----------------------------------------------------------------------------
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vrmltools", description="VRML97 / X3D / H-Anim toolkit.")
+    parser.add_argument("--version", action="version", version=f"vrmltools {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    check = sub.add_parser("check", help="check VRML97 files (files or folders)")
+    check.add_argument("paths", nargs="+", metavar="PATH")
+    check.add_argument("--json", action="store_true", help="one JSON report on stdout")
+    check.add_argument("--strict", action="store_true", help="warnings fail the check too")
+    check.add_argument(
+        "--resolve",
+        action="store_true",
+        help="load local EXTERNPROTO and Inline files too (never the network)",
+    )
+    check.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="with --resolve, allow files outside the input's folder",
+    )
+    check.set_defaults(run=cmd_check)
+
+    fmt = sub.add_parser("fmt", help="rewrite a file as canonical VRML97")
+    fmt.add_argument("input", metavar="IN")
+    fmt.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+    fmt.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    fmt.set_defaults(run=cmd_fmt)
+
+    info = sub.add_parser("info", help="counts of nodes, DEFs, PROTOs, ROUTEs, animation")
+    info.add_argument("input", metavar="IN")
+    info.add_argument("--json", action="store_true")
+    info.set_defaults(run=cmd_info)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.run(args))
+    except UsageError as error:
+        print(f"vrmltools {args.command}: error: {error}", file=sys.stderr)
+        return EXIT_USAGE
+    except VrmlError as error:
+        print(error.report(), file=sys.stderr)
+        return EXIT_ERRORS
+    except KeyboardInterrupt:
+        return 130
+    except BrokenPipeError:
+        return EXIT_OK
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

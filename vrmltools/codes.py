@@ -1,0 +1,151 @@
+"""The table of diagnostic codes, kept as data (docs/diagnostics.md is generated from it).
+
+Codes are stable: a code keeps its meaning once released.  Ranges:
+V1xx input and encoding, V2xx syntax, V3xx node and field typing, V4xx DEF/USE and ROUTE,
+V5xx PROTO and EXTERNPROTO, V6xx value ranges and limits, B1xx BVH, S1xx stream files,
+H1xx H-Anim conformance, X1xx X3D.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+
+class Code(NamedTuple):
+    code: str
+    severity: str  # "error" or "warning"
+    title: str
+    example: str  # a short input that triggers it ("" where no text input shows it)
+
+
+_ROWS = [
+    # input and encoding
+    ("V100", "error", "input error", ""),
+    ("V101", "error", "file cannot be read", "vrmltools check missing.wrl"),
+    ("V102", "error", "corrupt gzip data", "a .wrl.gz cut short"),
+    ("V103", "error", "input too large", "a gzip member inflating past the size limit"),
+    (
+        "V104",
+        "warning",
+        "not UTF-8; read as Windows-1252",
+        '#VRML V2.0 utf8\\nWorldInfo { title "caf\\xe9" }',
+    ),
+    ("V105", "warning", "missing #VRML V2.0 utf8 header", "Shape { }"),
+    ("V106", "warning", "header not in the form '#VRML V2.0 utf8'", "#VRML V2.0 UTF8"),
+    ("V107", "error", "file has no content", ""),
+    ("V110", "error", "VRML 1.0 is not supported", "#VRML V1.0 ascii"),
+    ("V111", "error", "Open Inventor is not VRML97", "#Inventor V2.1 ascii"),
+    ("V112", "error", "X3D classic encoding is not VRML97", "#X3D V3.0 utf8"),
+    ("V113", "error", "unknown file dialect", "#VRML V3.0 utf8"),
+    ("V114", "warning", "X3D META statement in a VRML97 file", '#VRML V2.0 utf8\nMETA "title" "x"'),
+    # syntax
+    ("V200", "error", "syntax error", "Shape { geometry Box { }"),
+    ("V201", "error", "unexpected character", "Shape { @ }"),
+    ("V202", "error", "unexpected end of file", "Group { children ["),
+    ("V203", "error", "unterminated string", 'WorldInfo { title "abc }'),
+    # node and field typing
+    ("V300", "error", "semantic error", ""),
+    ("V301", "warning", "unknown node type (kept as written)", "Foo { }"),
+    ("V302", "warning", "unknown field (kept as written)", "Box { sizes 1 1 1 }"),
+    ("V303", "error", "wrong value for the field's type", "Box { size 1 1 }"),
+    ("V304", "error", "an event cannot be given a value", "Transform { set_translation 1 2 3 }"),
+    ("V305", "warning", "node not allowed here", "Shape { geometry Material { } }"),
+    (
+        "V306",
+        "warning",
+        "field given twice (the last value is kept)",
+        "Box { size 1 1 1 size 2 2 2 }",
+    ),
+    (
+        "V307",
+        "error",
+        "interface declaration outside a Script or PROTO",
+        "Group { field SFInt32 a 1 }",
+    ),
+    (
+        "V308",
+        "warning",
+        "exposedField in a Script (X3D, not VRML97)",
+        "Script { exposedField SFInt32 a 1 }",
+    ),
+    ("V309", "warning", "unknown field type (kept as written)", "Script { field SFFoo a 1 }"),
+    (
+        "V310",
+        "warning",
+        "boolean written in lower case or as a number",
+        "Sphere { } Collision { collide true }",
+    ),
+    (
+        "V311",
+        "warning",
+        'backslash before a character other than " or \\',
+        'WorldInfo { title "a\\\\nb" }',
+    ),
+    ("V312", "warning", "number out of the 32-bit range", "Switch { whichChoice 4294967296 }"),
+    ("V313", "warning", "float out of double range", "Transform { translation 1e999 0 0 }"),
+    ("V314", "warning", "reserved word used as a name", "DEF TRUE Group { }"),
+    ("V315", "warning", "NULL in an MFNode list (dropped)", "Group { children [ NULL ] }"),
+    ("V316", "error", "a bare word is not a value", "Box { size big }"),
+    # DEF / USE and ROUTE
+    ("V400", "error", "USE of a name that is not DEFined", "Group { children USE X }"),
+    ("V401", "error", "node contains itself", "DEF A Group { children USE A }"),
+    ("V402", "error", "ROUTE names a node that is not DEFined", "ROUTE A.x TO B.y"),
+    (
+        "V403",
+        "warning",
+        "ROUTE source is not an eventOut of the node",
+        "DEF T TimeSensor { } DEF P PositionInterpolator { } ROUTE T.set_fraction TO P.set_fraction",
+    ),
+    ("V404", "warning", "ROUTE destination is not an eventIn of the node", ""),
+    ("V405", "error", "ROUTE connects different types", ""),
+    ("V406", "warning", "DEF name redefined", "DEF A Group { } DEF A Group { }"),
+    ("V407", "warning", "ROUTE refers to a field of a node whose type is unknown", ""),
+    ("V408", "warning", "duplicate ROUTE", ""),
+    ("V409", "warning", "ROUTE names a node DEFined only after it", ""),
+    ("V410", "warning", "USE in a PROTO default of a node DEFined outside it", ""),
+    # PROTO and EXTERNPROTO
+    ("V500", "error", "IS outside a PROTO body", "Transform { translation IS t }"),
+    ("V501", "error", "IS names no interface item of the PROTO", ""),
+    ("V502", "error", "IS connects different types", ""),
+    ("V503", "warning", "IS connects incompatible access types", ""),
+    ("V504", "error", "PROTO body has no node", "PROTO P [ ] { }"),
+    ("V505", "error", "interface item declared twice", ""),
+    ("V506", "warning", "PROTO redefined", ""),
+    ("V507", "warning", "EXTERNPROTO not resolved", ""),
+    ("V508", "error", "EXTERNPROTO interface does not match its PROTO", ""),
+    ("V509", "warning", "Inline or EXTERNPROTO URL outside the base directory", ""),
+    ("V510", "warning", "an Inline or EXTERNPROTO file cannot be read", ""),
+    ("V511", "warning", "PROTO shadows a built-in node", "PROTO Box [ ] { Group { } }"),
+    ("V512", "warning", "Inline includes its own file", ""),
+    # value ranges and limits
+    ("V600", "warning", "value out of range", "Material { transparency 2 }"),
+    (
+        "V601",
+        "error",
+        "wrong number of values",
+        "PositionInterpolator { key [0 1] keyValue [0 0 0] }",
+    ),
+    (
+        "V602",
+        "warning",
+        "interpolator keys not non-decreasing",
+        "ScalarInterpolator { key [ 1 0 ] keyValue [ 0 1 ] }",
+    ),
+    ("V603", "error", "bad SFImage", "PixelTexture { image 2 2 1 0 }"),
+    ("V604", "warning", "geometry index out of range or not matching coordIndex", ""),
+    ("V605", "warning", "interpolator keyValue count does not match key", ""),
+    # BVH
+    ("B100", "error", "BVH error", ""),
+    ("B101", "error", "BVH syntax error", "HIERARCHY ROOT Hips { OFFSET 0 0 }"),
+    ("B102", "error", "BVH motion data does not match the hierarchy", ""),
+    ("B103", "warning", "BVH frame count differs from the Frames line", ""),
+    # stream files
+    ("S100", "error", "stream error", ""),
+    ("S101", "error", "not a vrmltools stream file", ""),
+    ("S102", "error", "unsupported stream version", ""),
+    ("S103", "error", "stream truncated", ""),
+    ("S104", "error", "packet checksum mismatch", ""),
+    ("S105", "error", "malformed packet", ""),
+]
+
+CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

@@ -1,0 +1,101 @@
+"""Bytes in and out: gzip sniffing, text decoding with a cp1252 fallback, atomic writes."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import zlib
+from pathlib import Path
+
+from vrmltools.errors import Diagnostic, InputError, Location
+
+GZIP_MAGIC = b"\x1f\x8b"
+UTF8_BOM = b"\xef\xbb\xbf"
+MAX_BYTES = 2 * 1024**3  # a decompressed input larger than this is refused (gzip bombs)
+
+
+def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> bytes:
+    """The file's bytes, gunzipped when they start with the gzip magic, whatever the name."""
+    name = os.fspath(path)
+    try:
+        data = Path(name).read_bytes()
+    except OSError as error:
+        raise InputError(f"cannot read file: {error.strerror}", Location(name)) from None
+    return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
+
+
+def gunzip(data: bytes, name: str | None, max_bytes: int = MAX_BYTES) -> bytes:
+    """Inflate every gzip member, bounded in size; a corrupt stream is a located error."""
+    out: list[bytes] = []
+    total = 0
+    while data[:2] == GZIP_MAGIC:
+        inflater = zlib.decompressobj(wbits=31)
+        try:
+            chunk = inflater.decompress(data, max_bytes - total + 1)
+        except zlib.error as error:
+            raise InputError(
+                f"corrupt gzip data ({error})", Location(name, offset=0), code="V102"
+            ) from None
+        total += len(chunk)
+        if total > max_bytes or inflater.unconsumed_tail:
+            raise InputError(
+                f"gzip data inflates past {max_bytes} bytes", Location(name), code="V103"
+            )
+        if not inflater.eof:
+            raise InputError(
+                "corrupt gzip data (the compressed stream ends early)",
+                Location(name, offset=len(data)),
+                code="V102",
+            )
+        out.append(chunk)
+        data = inflater.unused_data
+    return b"".join(out)
+
+
+def decode_text(data: bytes, name: str | None) -> tuple[str, list[Diagnostic]]:
+    """UTF-8 (a BOM is dropped); otherwise Windows-1252 with a located warning."""
+    if data.startswith(UTF8_BOM):
+        data = data[len(UTF8_BOM) :]
+    try:
+        return data.decode("utf-8"), []
+    except UnicodeDecodeError as error:
+        line = data.count(b"\n", 0, error.start) + 1
+        column = error.start - (data.rfind(b"\n", 0, error.start) + 1) + 1
+        try:
+            text = data.decode("cp1252")
+        except UnicodeDecodeError:  # the five bytes cp1252 leaves undefined
+            text = data.decode("latin-1")
+        source = text.splitlines()[line - 1] if line <= text.count("\n") + 1 else None
+        warning = Diagnostic(
+            "V104",
+            f"byte 0x{data[error.start]:02X} is not UTF-8; the file is read as Windows-1252",
+            Location(name, line, column),
+            source_line=source,
+        )
+        return text, [warning]
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> None:
+    write_bytes(path, text.encode("utf-8"))
+
+
+def write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write atomically: a temporary file beside the target, then a rename."""
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+        os.replace(tmp, target)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -1,0 +1,28 @@
+"""Loading the grammar file into an LALR parser with the raw-model transformer inside it."""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib.resources import files
+
+from lark import Lark
+
+from vrmltools.syntax.transform import Builder
+
+
+def grammar_text() -> str:
+    return files("vrmltools.grammars").joinpath("vrml97.lark").read_text("utf-8")
+
+
+@lru_cache(maxsize=1)
+def vrml97_parser() -> Lark:
+    """The compiled grammar.  Its transformer is stateless, so sharing it is safe."""
+    return Lark(
+        grammar_text(),
+        parser="lalr",
+        lexer="contextual",
+        start=["start", "value_start"],
+        transformer=Builder(),
+        propagate_positions=False,
+        maybe_placeholders=False,
+    )

@@ -1,0 +1,246 @@
+"""Reading VRML97: bytes -> text -> raw statements (Lark) -> typed :class:`Scene`.
+
+``parse`` and ``load`` raise :class:`VrmlError` when a file has errors; warnings stay on
+``scene.diagnostics``.  ``read`` is the lenient form used by ``vrmltools check``: it returns
+the scene (or ``None``) with every diagnostic, and never raises for bad input.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from typing import Any
+
+from lark import Token
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from vrmltools.errors import (
+    Diagnostic,
+    Location,
+    UnsupportedFormatError,
+    VrmlError,
+    VrmlSemanticError,
+    VrmlSyntaxError,
+)
+from vrmltools.externals import resolve_externals, self_inclusions
+from vrmltools.io import decode_text, read_bytes
+from vrmltools.model.scene import Scene
+from vrmltools.syntax.grammar import vrml97_parser
+from vrmltools.syntax.resolve import resolve_scene, resolve_value
+
+VRML97_HEADER = "#VRML V2.0 utf8"
+_HEADER = re.compile(r"#VRML[ \t]+V2\.0[ \t]+utf8(?P<tail>[^\n]*)")
+
+# First lines of other dialects, with the code that refuses them.
+_DIALECTS = [
+    (
+        re.compile(r"#VRML[ \t]+V1\.0"),
+        "V110",
+        "VRML 1.0 is not supported (this is a VRML 1.0 file)",
+        "convert it to VRML97 first, e.g. with view3dscene",
+    ),
+    (re.compile(r"#Inventor"), "V111", "Open Inventor files are not VRML97", None),
+    (re.compile(r"#X3D"), "V112", "X3D classic encoding (#X3D header) is not VRML97", None),
+    (re.compile(r"<\?xml|<X3D"), "V112", "this is an X3D XML file, not VRML97", None),
+]
+
+# Human names for the grammar's terminals, for syntax errors.
+_TERMINALS = {
+    "ID": "a name",
+    "NUMBERS": "a number",
+    "STRING": "a string",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
+    "LSQB": "'['",
+    "RSQB": "']'",
+    "DOT": "'.'",
+    "TRUE": "TRUE",
+    "FALSE": "FALSE",
+    "NULL": "NULL",
+    "DEF": "DEF",
+    "USE": "USE",
+    "IS": "IS",
+    "TO": "TO",
+    "ROUTE": "ROUTE",
+    "PROTO": "PROTO",
+    "EXTERNPROTO": "EXTERNPROTO",
+    "EVENTIN": "eventIn",
+    "EVENTOUT": "eventOut",
+    "FIELD": "field",
+    "EXPOSEDFIELD": "exposedField",
+    "HEADER": "the header",
+    "$END": "the end of the file",
+}
+
+
+def check_header(text: str, filename: str | None) -> tuple[str | None, list[Diagnostic]]:
+    """The header line (kept for the writer) and what is wrong with it; raises for dialects."""
+    first = text.split("\n", 1)[0].rstrip("\r")
+    where = Location(filename, 1, 1)
+    for pattern, code, message, hint in _DIALECTS:
+        if pattern.match(first):
+            raise UnsupportedFormatError(message, where, code=code, source_line=first, hint=hint)
+    if _HEADER.match(first):
+        if first.startswith(VRML97_HEADER):
+            return first, []
+        warn = Diagnostic("V106", f"header should be '{VRML97_HEADER}'", where, source_line=first)
+        return first, [warn]
+    if first.startswith("#VRML"):
+        if re.match(r"#VRML[ \t]+V2\.0\b", first):
+            warn = Diagnostic(
+                "V106",
+                f"header should be '{VRML97_HEADER}'; read as VRML97",
+                where,
+                source_line=first,
+            )
+            return first, [warn]
+        raise UnsupportedFormatError(
+            "unknown VRML version in the header", where, code="V113", source_line=first
+        )
+    warn = Diagnostic(
+        "V105", f"no '{VRML97_HEADER}' header; read as VRML97", where, source_line=first
+    )
+    return None, [warn]
+
+
+def leading_comments(text: str, has_header: bool) -> list[str]:
+    """Comment lines before the first statement (after the header), without the '#'."""
+    comments: list[str] = []
+    lines = text.split("\n", 200)[1 if has_header else 0 : 200]  # a bounded look
+    for line in lines:
+        stripped = line.strip().rstrip("\r")
+        if not stripped:
+            continue
+        if not stripped.startswith("#"):
+            break
+        comments.append(stripped[1:])
+    return comments
+
+
+def syntax_error(error: UnexpectedInput, text: str, filename: str | None) -> VrmlSyntaxError:
+    line, column = error.line or 0, error.column or 0
+    if isinstance(error, UnexpectedCharacters):
+        pos = error.pos_in_stream or 0
+        char = text[pos] if pos < len(text) else ""
+        if char == '"':
+            code, message = "V203", "string is not closed"
+        else:
+            code, message = "V201", f"unexpected character {char!r}"
+    elif isinstance(error, UnexpectedToken) and error.token.type != "$END":
+        token = error.token
+        expected = sorted({_TERMINALS.get(t, t) for t in error.expected})
+        code = "V200"
+        message = f"unexpected {_describe_token(token)}; expected {_one_of(expected)}"
+    else:
+        code, message = "V202", "unexpected end of file"
+        line = text.count("\n") + 1
+        column = len(text) - (text.rfind("\n") + 1) + 1
+    source = _line(text, line)
+    return VrmlSyntaxError(message, Location(filename, line, column), code=code, source_line=source)
+
+
+def _describe_token(token: Any) -> str:
+    kind = _TERMINALS.get(token.type, token.type)
+    value = str(token)
+    if len(value) > 40:
+        value = value[:37] + "..."
+    return f"{kind} {value!r}" if kind.startswith("a ") else repr(value)
+
+
+def _one_of(names: list[str]) -> str:
+    if len(names) == 1:
+        return names[0]
+    return "one of " + ", ".join(names)
+
+
+def _line(text: str, line: int) -> str | None:
+    if line <= 0:
+        return None
+    start = 0
+    for _ in range(line - 1):
+        start = text.find("\n", start) + 1
+        if start == 0:
+            return None
+    end = text.find("\n", start)
+    return text[start : end if end >= 0 else len(text)]
+
+
+def read_text(
+    text: str, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
+) -> Scene:
+    """Parse VRML97 text into a scene; raises :class:`VrmlError` when it has errors."""
+    found = list(diagnostics or [])
+    header, header_diags = check_header(text, filename)
+    found.extend(header_diags)
+    try:
+        raws: list[Any] = vrml97_parser().parse(text, start="start")  # type: ignore[assignment]
+    except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
+        raise syntax_error(error, text, filename) from None
+    if raws and isinstance(raws[0], Token):  # the HEADER; check_header has read it
+        raws = raws[1:]
+    statements, defs, meta, resolved = resolve_scene(raws, filename, text)
+    found.extend(resolved)
+    if any(d.is_error for d in found):
+        raise VrmlSemanticError(diagnostics=found)
+    scene = Scene(
+        statements,
+        header=header,
+        comments=leading_comments(text, header is not None),
+        filename=filename,
+        defs=defs,
+        diagnostics=found,
+        meta=meta,
+    )
+    scene.diagnostics.extend(self_inclusions(scene))
+    return scene
+
+
+def parse(text: str | bytes, filename: str | None = None) -> Scene:
+    """Parse VRML97 from text or bytes (bytes may be gzip-compressed)."""
+    if isinstance(text, bytes):
+        from vrmltools.io import GZIP_MAGIC, gunzip
+
+        data = gunzip(text, filename) if text[:2] == GZIP_MAGIC else text
+        decoded, diagnostics = decode_text(data, filename)
+        return read_text(decoded, filename, diagnostics)
+    if text.startswith("\ufeff"):
+        text = text[1:]
+    return read_text(text, filename)
+
+
+def load(
+    path: str | os.PathLike[str], *, resolve: bool = False, allow_outside: bool = False
+) -> Scene:
+    """Read a VRML97 file (plain or gzip, UTF-8 or cp1252); raises :class:`VrmlError`.
+
+    ``resolve`` loads local EXTERNPROTO and Inline files (never the network; only below the
+    file's folder unless ``allow_outside``)."""
+    name = os.fspath(path)
+    text, diagnostics = decode_text(read_bytes(name), name)
+    scene = read_text(text, name, diagnostics)
+    if resolve:
+        found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
+        scene.diagnostics.extend(found)
+        if any(d.is_error for d in found):
+            raise VrmlSemanticError(diagnostics=scene.diagnostics)
+    return scene
+
+
+def read(
+    path: str | os.PathLike[str], *, resolve: bool = False, allow_outside: bool = False
+) -> tuple[Scene | None, list[Diagnostic]]:
+    """Lenient read for checking: the scene when it has no errors, and every diagnostic."""
+    try:
+        scene = load(path, resolve=resolve, allow_outside=allow_outside)
+    except VrmlError as error:
+        return None, error.diagnostics
+    return scene, scene.diagnostics
+
+
+def read_value(text: str, type_name: str) -> Any:
+    """Read one field value of the given type from its VRML text (``"0 0 1 0"``)."""
+    try:
+        raw = vrml97_parser().parse(text, start="value_start")
+    except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
+        raise syntax_error(error, text, None) from None
+    return resolve_value(raw, type_name)

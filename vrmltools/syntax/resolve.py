@@ -1,0 +1,612 @@
+"""From raw statements to the typed scene: node types, field types, DEF/USE, IS, ROUTEs.
+
+One pass in document order, with VRML's scopes (ISO/IEC 14772-1 4.6.2, 4.8.3): the file is
+one DEF namespace and each PROTO definition is its own; PROTO names are visible in the
+declaring scope and the scopes nested in it.  Problems become located diagnostics; what can
+still be understood is kept, so one run reports every problem of a file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+from collections import ChainMap
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vrmltools.errors import Diagnostic, Location
+from vrmltools.model.scene import (
+    ExternProtoDeclaration,
+    FieldDecl,
+    Node,
+    ProtoDeclaration,
+    Route,
+    Statement,
+    Untyped,
+    Word,
+)
+from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
+from vrmltools.syntax.rules import check_rules
+from vrmltools.syntax.transform import Meta, Numbers, RawField, RawIs, RawList, RawNode, UseRef
+from vrmltools.syntax.transform import Word as RawWord
+from vrmltools.syntax.values import ValueTypeError, ints_of, read_typed
+
+RESERVED = frozenset(
+    [
+        "DEF",
+        "EXTERNPROTO",
+        "FALSE",
+        "IS",
+        "NULL",
+        "PROTO",
+        "ROUTE",
+        "TO",
+        "TRUE",
+        "USE",
+        "eventIn",
+        "eventOut",
+        "exposedField",
+        "field",
+    ]
+)
+
+# Which body items an interface item of each access type may be IS-connected to (4.8.3).
+IS_ALLOWED = {
+    "exposedField": {"exposedField"},
+    "field": {"field", "exposedField"},
+    "eventIn": {"eventIn", "exposedField"},
+    "eventOut": {"eventOut", "exposedField"},
+}
+
+_BAD = object()  # a value that could not be typed (already reported)
+
+
+@dataclass
+class Scope:
+    """A DEF namespace with the PROTO types visible in it."""
+
+    protos: ChainMap[str, NodeType]
+    proto: ProtoDeclaration | None = None  # the PROTO whose body this is (for IS)
+    defs: dict[str, Node] = field(default_factory=dict)
+    open_nodes: set[int] = field(default_factory=set)  # nodes being built: USE of one is a cycle
+    pending_routes: list[Route] = field(default_factory=list)
+    # > 0 while typing fields of a Script or PROTO instance: a USE of an enclosing node there
+    # is no cycle of the transformation hierarchy (a Script may hold itself in a field).
+    indirect: int = 0
+    outer: Scope | None = None  # for a PROTO default's namespace: the declaring scope
+    route_keys: set[tuple[str, str, str, str]] = field(default_factory=set)
+
+    def node_type(self, name: str) -> NodeType | None:
+        return self.protos.get(name) or BUILTIN_NODES.get(name)
+
+    def interface_item(self, name: str) -> FieldDecl | None:
+        if self.proto is None:
+            return None
+        return next((d for d in self.proto.interface if d.name == name), None)
+
+
+class Resolver:
+    """Types one file's raw statements; collects diagnostics instead of stopping."""
+
+    def __init__(self, filename: str | None, text: str) -> None:
+        self.filename = filename
+        self.text = text
+        self.diagnostics: list[Diagnostic] = []
+        self.meta: list[tuple[str, str]] = []
+        self._line_starts: list[int] | None = None
+
+    # diagnostics ---------------------------------------------------------------------------
+    def loc(self, location: Location | None) -> Location:
+        if location is None:
+            return Location(self.filename)
+        return Location(self.filename, location.line, location.column)
+
+    def source_line(self, line: int) -> str | None:
+        if line <= 0:
+            return None
+        if self._line_starts is None:
+            self._line_starts = [0] + [m.end() for m in re.finditer("\n", self.text)]
+        if line > len(self._line_starts):
+            return None
+        start = self._line_starts[line - 1]
+        end = self.text.find("\n", start)
+        return self.text[start : end if end >= 0 else len(self.text)]
+
+    def report(
+        self, code: str, message: str, location: Location | None, hint: str | None = None
+    ) -> None:
+        loc = self.loc(location)
+        self.diagnostics.append(
+            Diagnostic(code, message, loc, "", self.source_line(loc.line), hint)
+        )
+
+    # statements ----------------------------------------------------------------------------
+    def scope_statements(self, raws: list[Any], scope: Scope) -> list[Statement]:
+        """The statements of one namespace (the file or a PROTO body)."""
+        statements: list[Statement] = []
+        for raw in raws:
+            if isinstance(raw, Meta):
+                self.report("V114", f"META {raw.name!r} is X3D, not VRML97; kept", raw.location)
+                self.meta.append((raw.name, raw.content))
+                continue
+            statement = self.statement(raw, scope)
+            if statement is not None:
+                statements.append(statement)
+        self.finish_routes(scope)
+        return statements
+
+    def statement(self, raw: Any, scope: Scope) -> Statement | None:
+        if isinstance(raw, (RawNode, UseRef)):
+            return self.node(raw, scope)
+        if isinstance(raw, ProtoDeclaration):
+            return self.proto(raw, scope)
+        if isinstance(raw, ExternProtoDeclaration):
+            return self.externproto(raw, scope)
+        if isinstance(raw, Route):
+            return self.route(raw, scope)
+        raise TypeError(f"unexpected statement {raw!r}")  # pragma: no cover - grammar bug
+
+    # nodes ---------------------------------------------------------------------------------
+    def node(self, raw: RawNode | UseRef, scope: Scope) -> Node | None:
+        if isinstance(raw, UseRef):
+            return self.use(raw, scope)
+        node = Node(raw.type, name=raw.name, location=self.loc(raw.location))
+        if raw.name is not None:
+            self.define(node, raw, scope)
+        scope.open_nodes.add(id(node))
+        spec = scope.node_type(raw.type)
+        if spec is None:
+            self.unknown_node(node, raw, scope)
+        else:
+            if raw.type == "Script" and spec.builtin:
+                spec = self.script_type(raw, spec)
+            node.spec = spec
+            indirect = not spec.builtin and raw.type != "Script"  # a PROTO instance
+            scope.indirect += indirect
+            for element in raw.elements:
+                self.element(node, element, spec, scope)
+            scope.indirect -= indirect
+        scope.open_nodes.discard(id(node))
+        return node
+
+    def use(self, raw: UseRef, scope: Scope) -> Node | None:
+        node = scope.defs.get(raw.name)
+        outer = scope.outer
+        while node is None and outer is not None:
+            node = outer.defs.get(raw.name)
+            if node is not None:
+                self.report(
+                    "V410",
+                    f"USE {raw.name} in a PROTO default names a node DEFined outside it",
+                    raw.location,
+                    "each PROTO default value is its own DEF namespace; some browsers allow this",
+                )
+                return node
+            outer = outer.outer
+        if node is None:
+            self.report("V400", f"USE {raw.name}: no node is DEFined with that name", raw.location)
+            return None
+        if id(node) in scope.open_nodes and not scope.indirect:
+            self.report(
+                "V401", f"USE {raw.name} inside the node it names makes a cycle", raw.location
+            )
+            return None
+        return node
+
+    def define(self, node: Node, raw: RawNode, scope: Scope) -> None:
+        assert raw.name is not None
+        if raw.name in RESERVED:
+            self.report("V314", f"DEF name {raw.name!r} is a reserved word", raw.location)
+        if raw.name in scope.defs:
+            self.report("V406", f"DEF {raw.name} again: later USEs mean the new node", raw.location)
+        scope.defs[raw.name] = node
+
+    def unknown_node(self, node: Node, raw: RawNode, scope: Scope) -> None:
+        """Keep a node of unknown type as written: its values untyped, its nodes resolved."""
+        names = list(BUILTIN_NODES) + list(scope.protos)
+        close = difflib.get_close_matches(raw.type, names, n=1)
+        hint = f"did you mean {close[0]}?" if close else "declare it with PROTO or EXTERNPROTO"
+        self.report("V301", f"unknown node type {raw.type}; kept as written", raw.location, hint)
+        for element in raw.elements:
+            if isinstance(element, RawField):
+                node.fields[element.name] = self.untyped(element.value, scope)
+            elif isinstance(element, RawIs):
+                node.is_maps.append((element.name, element.interface_name))
+            elif isinstance(element, FieldDecl):
+                self.salvage(element.value, scope)
+            else:
+                statement = self.statement(element, scope)
+                if statement is not None:
+                    node.statements.append(statement)
+
+    def untyped(self, raw: Any, scope: Scope) -> Untyped:
+        if isinstance(raw, RawList):
+            return Untyped(
+                [i for i in (self.untyped_item(r, scope) for r in raw) if i is not _BAD], True
+            )
+        item = self.untyped_item(raw, scope)
+        return Untyped([] if item is _BAD else [item], False)
+
+    def untyped_item(self, raw: Any, scope: Scope) -> Any:
+        if isinstance(raw, Numbers):
+            return ints_of(raw) if raw.integral or raw.values is None else raw.values
+        if isinstance(raw, (RawNode, UseRef)):
+            node = self.node(raw, scope)
+            return _BAD if node is None else node
+        if isinstance(raw, RawWord):
+            return Word(raw.text)
+        return raw  # str, bool, None
+
+    def salvage(self, raw: Any, scope: Scope) -> None:
+        if isinstance(raw, (RawNode, UseRef)):
+            self.node(raw, scope)
+        elif isinstance(raw, RawList):
+            for item in raw:
+                self.salvage(item, scope)
+
+    def script_type(self, raw: RawNode, spec: NodeType) -> NodeType:
+        """A Script's interface: the built-in fields plus its own declarations."""
+        items = dict(spec.fields)
+        for element in raw.elements:
+            if not isinstance(element, FieldDecl):
+                continue
+            known = items.get(element.name)
+            if known is None:
+                items[element.name] = FieldSpec(element.access, element.type, element.name)
+            elif (known.access, known.type) != (
+                element.access,
+                element.type,
+            ) or known in spec.fields.values():
+                # (a repeated identical declaration is the idiom for several IS on one item)
+                self.report("V505", f"Script declares {element.name} twice", element.location)
+        return node_type_from_items("Script", items.values(), builtin=False)
+
+    def element(self, node: Node, element: Any, spec: NodeType, scope: Scope) -> None:
+        if isinstance(element, RawField):
+            self.field(node, element, spec, scope)
+        elif isinstance(element, RawIs):
+            self.is_field(node, element, spec, scope)
+        elif isinstance(element, FieldDecl):
+            self.script_decl(node, element, scope)
+        else:
+            statement = self.statement(element, scope)
+            if statement is not None:
+                node.statements.append(statement)
+
+    def field(self, node: Node, raw: RawField, spec: NodeType, scope: Scope) -> None:
+        item = spec.field(raw.name)
+        if item is None:
+            if self.bad_field(node, raw.name, spec, raw.location):
+                node.fields[raw.name] = self.untyped(raw.value, scope)
+            else:
+                self.salvage(raw.value, scope)
+            return
+        if raw.name in node.fields:
+            self.report(
+                "V306",
+                f"{node.type}.{raw.name} is given twice; the last value is kept",
+                raw.location,
+            )
+            node.fields.pop(raw.name, None)  # the later value goes last, as in the file
+        value = self.value(raw.value, item.type, scope, raw.location, f"{node.type}.{raw.name}")
+        if value is not _BAD:
+            node.fields[raw.name] = value
+
+    def bad_field(self, node: Node, name: str, spec: NodeType, location: Location) -> bool:
+        """Report a name that is not a field; True when it is unknown (kept as written)."""
+        if spec.event_in(name) or spec.event_out(name):
+            self.report(
+                "V304", f"{node.type}.{name} is an event; it cannot be given a value", location
+            )
+            return False
+        close = difflib.get_close_matches(name, list(spec.fields), n=1)
+        hint = f"did you mean {close[0]}?" if close else None
+        self.report("V302", f"{node.type} has no field {name}; kept as written", location, hint)
+        return True
+
+    def is_field(self, node: Node, raw: RawIs, spec: NodeType, scope: Scope) -> None:
+        body_access = self.body_access(spec, raw.name)
+        if body_access is None:
+            self.bad_field(node, raw.name, spec, raw.location)
+            return
+        item = spec.any_item(raw.name)
+        assert item is not None
+        if self.check_is(raw.interface_name, item.type, body_access, scope, raw.location):
+            node.is_maps.append((raw.name, raw.interface_name))
+
+    @staticmethod
+    def body_access(spec: NodeType, name: str) -> str | None:
+        item = spec.fields.get(name)
+        if item is not None:
+            return item.access
+        if spec.event_in(name) is not None:
+            return "eventIn"  # set_x of an exposedField
+        if spec.event_out(name) is not None:
+            return "eventOut"  # x_changed of an exposedField
+        return None
+
+    def check_is(
+        self, interface_name: str, body_type: str, body_access: str, scope: Scope, loc: Location
+    ) -> bool:
+        if scope.proto is None:
+            self.report("V500", f"IS {interface_name} outside a PROTO body", loc)
+            return False
+        item = scope.interface_item(interface_name)
+        if item is None:
+            self.report(
+                "V501", f"PROTO {scope.proto.name} has no interface item {interface_name}", loc
+            )
+            return False
+        if item.type != body_type:
+            self.report("V502", f"IS {interface_name} connects {body_type} to {item.type}", loc)
+            return False
+        if body_access not in IS_ALLOWED[item.access]:
+            self.report(
+                "V503",
+                f"IS {interface_name}: a PROTO {item.access} cannot connect to a {body_access}",
+                loc,
+            )
+            return False
+        return True
+
+    def script_decl(self, node: Node, decl: FieldDecl, scope: Scope) -> None:
+        decl.location = self.loc(decl.location)
+        if node.type != "Script" or node.spec is None or node.spec.builtin:
+            self.report(
+                "V307",
+                f"{decl.access} {decl.name}: interface declarations belong in a Script",
+                decl.location,
+            )
+            self.salvage(decl.value, scope)
+            return
+        if decl.access == "exposedField":
+            self.report(
+                "V308", f"exposedField {decl.name} in a Script is X3D, not VRML97", decl.location
+            )
+        if decl.type not in FIELD_TYPES:
+            self.report("V309", f"unknown field type {decl.type}; kept as written", decl.location)
+            if decl.value is not None:
+                decl.value = self.untyped(decl.value, scope)
+        elif decl.is_ref is not None:
+            self.check_is(decl.is_ref, decl.type, decl.access, scope, decl.location)
+        elif decl.access in ("field", "exposedField"):
+            scope.indirect += 1
+            value = self.value(decl.value, decl.type, scope, decl.location, f"Script.{decl.name}")
+            scope.indirect -= 1
+            decl.value = None if value is _BAD else value
+        node.interface.append(decl)
+
+    # values --------------------------------------------------------------------------------
+    def value(self, raw: Any, type_name: str, scope: Scope, loc: Location, what: str) -> Any:
+        ftype = FIELD_TYPES[type_name]
+        if ftype.kind == "node":
+            return self.node_value(raw, ftype, scope, loc, what)
+        if isinstance(raw, RawWord):
+            return self.word_value(raw, ftype, what)
+        try:
+            value = read_typed(raw, ftype)
+        except ValueTypeError as error:
+            where = Location(None, raw.line, raw.column) if isinstance(raw, Numbers) else loc
+            self.report("V303", f"{what} ({type_name}): {error}", where)
+            return _BAD
+        self.check_numbers(value, ftype, raw, loc, what)
+        return value
+
+    def word_value(self, raw: RawWord, ftype: FieldType, what: str) -> Any:
+        if ftype.name == "SFBool" and raw.text.lower() in ("true", "false"):
+            self.report("V310", f"{what}: write {raw.text.upper()}, not {raw.text}", raw.location)
+            return raw.text.lower() == "true"
+        self.report("V316", f"{what} ({ftype.name}): {raw.text!r} is not a value", raw.location)
+        return _BAD
+
+    def check_numbers(
+        self, value: Any, ftype: FieldType, raw: Any, loc: Location, what: str
+    ) -> None:
+        if ftype.kind == "float" and isinstance(raw, (Numbers, RawList)):
+            finite = (
+                np.isfinite(value).all() if ftype.multi or ftype.width > 1 else np.isfinite(value)
+            )
+            if not finite:
+                self.report("V313", f"{what}: a number is too large for a double", loc)
+        elif ftype.kind == "int" and ftype.multi and value.dtype == np.int64:
+            self.report("V312", f"{what}: a number is outside the 32-bit range", loc)
+
+    def node_value(self, raw: Any, ftype: FieldType, scope: Scope, loc: Location, what: str) -> Any:
+        if not ftype.multi:
+            if raw is None:
+                return None
+            if isinstance(raw, (RawNode, UseRef)):
+                node = self.node(raw, scope)
+                return _BAD if node is None else node
+            self.report("V303", f"{what} (SFNode): expected a node or NULL", loc)
+            self.salvage(raw, scope)
+            return _BAD
+        if isinstance(raw, (RawNode, UseRef)):
+            node = self.node(raw, scope)
+            return [] if node is None else [node]
+        if raw is None:
+            self.report("V315", f"{what}: NULL is not an MFNode value; read as [ ]", loc)
+            return []
+        if not isinstance(raw, RawList):
+            self.report("V303", f"{what} (MFNode): expected nodes", loc)
+            return _BAD
+        nodes: list[Node] = []
+        for item in raw:
+            if item is None:
+                self.report("V315", f"{what}: NULL in an MFNode list is dropped", loc)
+            elif isinstance(item, (RawNode, UseRef)):
+                node = self.node(item, scope)
+                if node is not None:
+                    nodes.append(node)
+            else:
+                self.report("V303", f"{what} (MFNode): expected nodes", loc)
+        return nodes
+
+    # PROTO and EXTERNPROTO -----------------------------------------------------------------
+    def interface(
+        self, decls: list[FieldDecl], scope: Scope, owner: str, *, values: bool
+    ) -> list[FieldDecl]:
+        seen: set[str] = set()
+        out: list[FieldDecl] = []
+        # Each default is its own DEF namespace; the other defaults and the declaring scope
+        # are looked at after it, with a warning (browsers differ here).
+        shared = Scope(scope.protos, scope.proto, outer=scope)
+        for decl in decls:
+            decl.location = self.loc(decl.location)
+            if decl.type not in FIELD_TYPES:
+                self.report("V309", f"{owner}: unknown field type {decl.type}", decl.location)
+                if decl.value is not None:
+                    decl.value = self.untyped(decl.value, scope)
+                out.append(decl)
+                continue
+            if decl.name in seen:
+                self.report("V505", f"{owner} declares {decl.name} twice", decl.location)
+                continue
+            seen.add(decl.name)
+            if decl.access == "exposedField":
+                implied = {f"set_{decl.name}", f"{decl.name}_changed"}
+                clash = next((d for d in decls if d.name in implied), None)
+                if clash is not None:
+                    self.report(
+                        "V505",
+                        f"{owner} declares {clash.name}, which exposedField {decl.name} implies",
+                        clash.location,
+                    )
+            if decl.is_ref is not None:
+                self.report("V500", f"{owner}: IS is not allowed in an interface", decl.location)
+                decl.is_ref = None
+            if values and decl.access in ("field", "exposedField"):
+                own = Scope(scope.protos, scope.proto, outer=shared)
+                value = self.value(
+                    decl.value, decl.type, own, decl.location, f"{owner}.{decl.name}"
+                )
+                decl.value = None if value is _BAD else value
+                shared.defs.update(own.defs)
+            out.append(decl)
+        return out
+
+    def proto(self, raw: ProtoDeclaration, scope: Scope) -> ProtoDeclaration:
+        raw.location = self.loc(raw.location)
+        body_scope = Scope(scope.protos.new_child(), raw)
+        raw.interface = self.interface(raw.interface, scope, f"PROTO {raw.name}", values=True)
+        raw.body = self.scope_statements(raw.body, body_scope)
+        raw.defs = body_scope.defs
+        if raw.root is None:
+            self.report("V504", f"PROTO {raw.name} has no node in its body", raw.location)
+        self.declare(raw.name, raw, scope)
+        return raw
+
+    def externproto(self, raw: ExternProtoDeclaration, scope: Scope) -> ExternProtoDeclaration:
+        raw.location = self.loc(raw.location)
+        raw.interface = self.interface(
+            raw.interface, scope, f"EXTERNPROTO {raw.name}", values=False
+        )
+        urls = self.value(raw.urls, "MFString", scope, raw.location, f"EXTERNPROTO {raw.name} url")
+        raw.urls = [] if urls is _BAD else urls
+        self.declare(raw.name, raw, scope)
+        return raw
+
+    def declare(
+        self, name: str, decl: ProtoDeclaration | ExternProtoDeclaration, scope: Scope
+    ) -> None:
+        if name in BUILTIN_NODES:
+            self.report("V511", f"PROTO {name} shadows the built-in node {name}", decl.location)
+        elif name in scope.protos.maps[0]:
+            self.report(
+                "V506", f"PROTO {name} is declared again; the later one is used", decl.location
+            )
+        items = [FieldSpec(d.access, d.type, d.name, None, d.value) for d in decl.interface]
+        scope.protos[name] = node_type_from_items(name, items, declaration=decl)
+
+    # ROUTEs --------------------------------------------------------------------------------
+    def route(self, route: Route, scope: Scope) -> Route:
+        route.location = self.loc(route.location)
+        source, target = scope.defs.get(route.source), scope.defs.get(route.target)
+        if source is None or target is None:
+            scope.pending_routes.append(route)
+        else:
+            self.connect(route, source, target, scope)
+        return route
+
+    def finish_routes(self, scope: Scope) -> None:
+        """ROUTEs that named a node not yet DEFined: the end of the scope decides."""
+        for route in scope.pending_routes:
+            missing = [n for n in (route.source, route.target) if n not in scope.defs]
+            if missing:
+                self.report(
+                    "V402", f"ROUTE names {missing[0]}, which is not DEFined", route.location
+                )
+                continue
+            self.report("V409", "ROUTE comes before the DEF of a node it names", route.location)
+            self.connect(route, scope.defs[route.source], scope.defs[route.target], scope)
+        scope.pending_routes = []
+
+    def connect(self, route: Route, source: Node, target: Node, scope: Scope) -> None:
+        route.source_node, route.target_node = source, target
+        key = (route.source, route.source_field, route.target, route.target_field)
+        if key in scope.route_keys:
+            self.report("V408", "this ROUTE is given twice", route.location)
+        scope.route_keys.add(key)
+        if source.spec is None or target.spec is None:
+            return  # the unknown node type is reported already
+        out = source.spec.event_out(route.source_field)
+        if out is None:
+            self.report(
+                "V403",
+                f"{route.source} ({source.type}) has no eventOut {route.source_field}",
+                route.location,
+                self.event_hint(source.spec, route.source_field, out=True),
+            )
+        inn = target.spec.event_in(route.target_field)
+        if inn is None:
+            self.report(
+                "V404",
+                f"{route.target} ({target.type}) has no eventIn {route.target_field}",
+                route.location,
+                self.event_hint(target.spec, route.target_field, out=False),
+            )
+        if out is not None and inn is not None and out.type != inn.type:
+            self.report(
+                "V405",
+                f"ROUTE connects {out.type} {route.source_field} "
+                f"to {inn.type} {route.target_field}",
+                route.location,
+            )
+
+    @staticmethod
+    def event_hint(spec: NodeType, name: str, *, out: bool) -> str | None:
+        names = [
+            n
+            for n, f in spec.fields.items()
+            if f.access in (("eventOut", "exposedField") if out else ("eventIn", "exposedField"))
+        ]
+        close = difflib.get_close_matches(name, names, n=1)
+        return f"did you mean {close[0]}?" if close else None
+
+
+def resolve_scene(
+    raws: list[Any], filename: str | None, text: str
+) -> tuple[list[Statement], dict[str, Node], list[tuple[str, str]], list[Diagnostic]]:
+    """Type one file's raw statements: statements, top-level DEFs, META and diagnostics."""
+    resolver = Resolver(filename, text)
+    scope = Scope(ChainMap())
+    statements = resolver.scope_statements(raws, scope)
+    check_rules(statements, resolver.report)
+    return statements, scope.defs, resolver.meta, resolver.diagnostics
+
+
+def resolve_value(raw: Any, type_name: str) -> Any:
+    """Type a single raw value with no DEF context (defaults, the API)."""
+    resolver = Resolver(None, "")
+    value = resolver.value(raw, type_name, Scope(ChainMap()), Location(None), type_name)
+    if resolver.diagnostics and any(d.is_error for d in resolver.diagnostics):
+        from vrmltools.errors import VrmlSemanticError
+
+        raise VrmlSemanticError(diagnostics=resolver.diagnostics)
+    return value
+
+
+__all__ = ["Resolver", "Scope", "resolve_scene", "resolve_value"]

@@ -1,0 +1,202 @@
+"""Rules over the typed scene that types alone do not catch: where each node may go, and
+whether geometry indices and interpolator keys agree with the data they index.
+
+All are warnings: browsers go on (they skip the node or the face), and so do we.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+from vrmltools.errors import Location
+from vrmltools.model.scene import (
+    Node,
+    ProtoDeclaration,
+    Statement,
+    walk_statements,
+)
+from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
+
+Report = Callable[[str, str, "Location | None"], None]
+
+INDEX_FIELDS = {  # index field -> (property node field, its array field, per-vertex flag)
+    "colorIndex": ("color", "color", "colorPerVertex"),
+    "normalIndex": ("normal", "vector", "normalPerVertex"),
+    "texCoordIndex": ("texCoord", "point", None),
+}
+
+
+def effective_type(node: Node, depth: int = 0) -> str | None:
+    """The built-in type a node acts as: its own, or its PROTO's first body node's."""
+    if node.spec is None or depth > 16:
+        return None
+    if node.spec.builtin or node.type == "Script":
+        return node.type
+    decl = node.spec.declaration
+    root = decl.root if isinstance(decl, ProtoDeclaration) else None
+    return None if root is None else effective_type(root, depth + 1)
+
+
+class RuleChecker:
+    def __init__(self, report: Report) -> None:
+        self.report = report
+        self.proto_slots: dict[int, dict[str, str]] = {}
+
+    def run(self, statements: list[Statement]) -> None:
+        for statement in statements:
+            if isinstance(statement, Node):
+                self.check_class(statement, "child", "the top level")
+        for item in walk_statements(statements, protos=True, unique=True):
+            if isinstance(item, Node):
+                self.check_fields(item)
+                self.check_geometry(item)
+                self.check_interpolator(item)
+
+    # where nodes go ------------------------------------------------------------------------
+    def check_class(self, node: Node, cls: str, where: str) -> None:
+        actual = effective_type(node)
+        if actual is not None and actual not in CLASSES[cls]:
+            self.report(
+                "V305",
+                f"{node.type} cannot be used in {where} (a {cls} node goes there)",
+                node.location,
+            )
+
+    def slot_class(self, node: Node, name: str) -> str | None:
+        if node.spec is None:
+            return None
+        if node.spec.builtin:
+            return FIELD_CLASS.get((node.type, name))
+        decl = node.spec.declaration
+        if isinstance(decl, ProtoDeclaration):
+            return self.proto_classes(decl).get(name)
+        return None
+
+    def proto_classes(self, decl: ProtoDeclaration) -> dict[str, str]:
+        """The class each SFNode/MFNode interface item must have, from the body's IS."""
+        if id(decl) not in self.proto_slots:
+            slots: dict[str, str] = {}
+            self.proto_slots[id(decl)] = slots
+            for item in walk_statements(decl.body, protos=False, unique=True):
+                if isinstance(item, Node):
+                    for field, interface_name in item.is_maps:
+                        cls = self.slot_class(item, field)
+                        if cls is not None:
+                            slots.setdefault(interface_name, cls)
+        return self.proto_slots[id(decl)]
+
+    def check_fields(self, node: Node) -> None:
+        for name, value in node.fields.items():
+            cls = self.slot_class(node, name)
+            if cls is None:
+                continue
+            for child in _nodes(value):
+                self.check_class(child, cls, f"{node.type}.{name}")
+
+    # geometry ------------------------------------------------------------------------------
+    def check_geometry(self, node: Node) -> None:
+        if node.type not in ("IndexedFaceSet", "IndexedLineSet", "PointSet") or not _builtin(node):
+            return
+        points = _array(node.get("coord"), "Coordinate", "point")
+        if node.type == "PointSet":
+            colors = _array(node.get("color"), "Color", "color")
+            if points is not None and colors is not None and len(colors) < len(points):
+                self.report(
+                    "V604",
+                    f"PointSet has {len(points)} points but {len(colors)} colors",
+                    node.location,
+                )
+            return
+        coord_index = node.get("coordIndex")
+        if points is not None and coord_index is not None:
+            self.check_range(node, "coordIndex", coord_index, len(points), "points")
+        for field, (prop, array, per_vertex_flag) in INDEX_FIELDS.items():
+            if field not in node.spec.fields:  # type: ignore[union-attr]
+                continue
+            data = _array(node.get(prop), None, array)
+            if data is None:
+                continue
+            index = node.get(field)
+            per_vertex = True if per_vertex_flag is None else node.get(per_vertex_flag)
+            if len(index) and per_vertex:
+                self.check_matches(node, field, index, coord_index)
+            used = index if len(index) else (coord_index if per_vertex else None)
+            if used is not None:
+                self.check_range(
+                    node, field if len(index) else "coordIndex", used, len(data), f"{prop} values"
+                )
+
+    def check_range(self, node: Node, field: str, index: np.ndarray, count: int, what: str) -> None:
+        if not len(index):
+            return
+        top, low = int(index.max()), int(index.min())
+        if top >= count:
+            self.report(
+                "V604",
+                f"{node.type}.{field} uses index {top}, but there are only {count} {what}",
+                node.location,
+            )
+        elif low < -1:
+            self.report(
+                "V604", f"{node.type}.{field} holds {low}; only -1 may be negative", node.location
+            )
+
+    def check_matches(self, node: Node, field: str, index: np.ndarray, coord_index: Any) -> None:
+        if coord_index is None or not len(coord_index):
+            return
+        n = len(coord_index)
+        if len(index) < n or not np.array_equal(index[:n] == -1, coord_index == -1):
+            self.report(
+                "V604",
+                f"{node.type}.{field} does not follow coordIndex "
+                "(one entry per vertex, -1 between faces)",
+                node.location,
+            )
+
+    # interpolators ---------------------------------------------------------------------------
+    def check_interpolator(self, node: Node) -> None:
+        if not node.type.endswith("Interpolator") or not _builtin(node):
+            return
+        key, values = node.get("key"), node.get("keyValue")
+        if not isinstance(key, np.ndarray) or not isinstance(values, np.ndarray):
+            return
+        if len(key) and np.any(np.diff(key) < 0):
+            self.report("V602", f"{node.type}.key is not non-decreasing", node.location)
+        if not len(key):
+            return
+        if len(values) % len(key) or (
+            node.type not in ("CoordinateInterpolator", "NormalInterpolator")
+            and len(values) != len(key)
+        ):
+            self.report(
+                "V605",
+                f"{node.type} has {len(key)} keys but {len(values)} keyValues",
+                node.location,
+            )
+
+
+def _builtin(node: Node) -> bool:
+    return node.spec is not None and node.spec.builtin
+
+
+def _array(holder: Any, type_name: str | None, field: str) -> np.ndarray | None:
+    if not isinstance(holder, Node) or not _builtin(holder):
+        return None
+    if type_name is not None and holder.type != type_name:
+        return None
+    value = holder.get(field)
+    return value if isinstance(value, np.ndarray) else None
+
+
+def _nodes(value: Any) -> Iterator[Node]:
+    if isinstance(value, Node):
+        yield value
+    elif isinstance(value, list):
+        yield from (v for v in value if isinstance(v, Node))
+
+
+def check_rules(statements: list[Statement], report: Report) -> None:
+    RuleChecker(report).run(statements)

@@ -1,0 +1,217 @@
+"""From tokens to raw model objects, inside the LALR parser (no parse tree is kept).
+
+The transformer is stateless: it builds :class:`RawNode` objects whose field values are still
+*raw* (untyped): :class:`Numbers`, ``str``, ``bool``, ``None`` (NULL), :class:`UseRef`,
+:class:`RawNode` or :class:`RawList`.  The resolver gives them their types afterwards, in
+document order, with VRML's scoping rules.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from lark import Token, Transformer, v_args
+
+from vrmltools.errors import Location
+from vrmltools.model.scene import ExternProtoDeclaration, FieldDecl, ProtoDeclaration, Route
+
+_COMMENT = re.compile(r"#[^\n]*")
+_ESCAPE = re.compile(r"\\(.)", re.DOTALL)
+
+
+@dataclass(eq=False)
+class Numbers:
+    """A run of numbers as read: doubles (or the text, for hex), and where it starts."""
+
+    values: np.ndarray | None  # float64; None when the run holds hex integers
+    text: str | None  # kept only for hex runs
+    integral: bool  # written without '.', 'e' or 'E'
+    line: int
+    column: int
+
+    def __len__(self) -> int:
+        if self.values is not None:
+            return int(self.values.size)
+        return len((self.text or "").split())
+
+
+@dataclass(eq=False)
+class UseRef:
+    name: str
+    location: Location
+
+
+class RawList(list[Any]):
+    """The items of a ``[ ... ]`` value, before typing."""
+
+
+@dataclass(eq=False)
+class Word:
+    """A bare identifier where a value goes (not VRML97; extension nodes and old files)."""
+
+    text: str
+    location: Location
+
+
+@dataclass(eq=False)
+class Meta:
+    """X3D's ``META "name" "content"`` statement, found in some VRML97 files."""
+
+    name: str
+    content: str
+    location: Location
+
+
+@dataclass(eq=False)
+class RawNode:
+    """A node as written: type, DEF name, body elements in order."""
+
+    type: str
+    location: Location
+    elements: list[Any]  # RawField, RawIs, FieldDecl, Route, PROTO declarations
+    name: str | None = None
+
+
+@dataclass(eq=False)
+class RawField:
+    name: str
+    value: Any
+    location: Location
+
+
+@dataclass(eq=False)
+class RawIs:
+    name: str
+    interface_name: str
+    location: Location
+
+
+def numbers_from_text(text: str, line: int = 0, column: int = 0) -> Numbers:
+    if "#" in text:
+        text = _COMMENT.sub(" ", text)
+    if "," in text:
+        text = text.replace(",", " ")
+    integral = not ("." in text or "e" in text or "E" in text)
+    if "x" in text or "X" in text:
+        return Numbers(None, text, integral, line, column)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # overflow to inf is reported by the resolver
+        values = np.fromstring(text, dtype=np.float64, sep=" ")
+    return Numbers(values, None, integral, line, column)
+
+
+def decode_string(token: str) -> str:
+    """The contents of a string token: only ``\\"`` and ``\\\\`` are escapes."""
+    body = token[1:-1]
+    if "\\" not in body:
+        return body
+    return _ESCAPE.sub(lambda m: m.group(1) if m.group(1) in '"\\' else m.group(0), body)
+
+
+class Builder(Transformer[Token, Any]):
+    """Lark callbacks.  Stateless, so one parser serves every parse; locations carry no file
+    name here (the resolver adds it)."""
+
+    def __init__(self) -> None:
+        super().__init__(visit_tokens=True)
+
+    @staticmethod
+    def _loc(token: Token) -> Location:
+        return Location(None, token.line or 0, token.column or 0)
+
+    # terminals -------------------------------------------------------------------------
+    def NUMBERS(self, token: Token) -> Numbers:
+        return numbers_from_text(str(token), token.line or 0, token.column or 0)
+
+    def STRING(self, token: Token) -> str:
+        return decode_string(str(token))
+
+    def TRUE(self, token: Token) -> bool:
+        return True
+
+    def FALSE(self, token: Token) -> bool:
+        return False
+
+    def NULL(self, token: Token) -> None:
+        return None
+
+    # values ------------------------------------------------------------------------------
+    def mfvalue(self, items: list[Any]) -> RawList:
+        return RawList(items)
+
+    @v_args(inline=True)
+    def value_start(self, value: Any) -> Any:
+        return value
+
+    @v_args(inline=True)
+    def word(self, token: Token) -> Word:
+        return Word(str(token), self._loc(token))
+
+    @v_args(inline=True)
+    def meta(self, name: str, content: str) -> Meta:
+        return Meta(name, content, Location(None))
+
+    # nodes -------------------------------------------------------------------------------
+    def node(self, children: list[Any]) -> RawNode:
+        type_token = children[0]
+        return RawNode(str(type_token), self._loc(type_token), children[1:])
+
+    @v_args(inline=True)
+    def def_node(self, name: Token, node: RawNode) -> RawNode:
+        node.name = str(name)
+        node.location = self._loc(name)
+        return node
+
+    @v_args(inline=True)
+    def use(self, name: Token) -> UseRef:
+        return UseRef(str(name), self._loc(name))
+
+    @v_args(inline=True)
+    def field(self, name: Token, value: Any) -> RawField:
+        return RawField(str(name), value, self._loc(name))
+
+    @v_args(inline=True)
+    def is_field(self, name: Token, interface_name: Token) -> RawIs:
+        return RawIs(str(name), str(interface_name), self._loc(name))
+
+    # declarations ------------------------------------------------------------------------
+    @v_args(inline=True)
+    def event_decl(
+        self, kind: Token, ftype: Token, name: Token, is_ref: Token | None = None
+    ) -> FieldDecl:
+        return FieldDecl(str(kind), str(ftype), str(name), None, _opt(is_ref), self._loc(kind))
+
+    def field_decl(self, children: list[Any]) -> FieldDecl:
+        kind, ftype, name, rest = children
+        if isinstance(rest, Token) and rest.type == "ID":  # `field T n IS x`
+            return FieldDecl(str(kind), str(ftype), str(name), None, str(rest), self._loc(kind))
+        return FieldDecl(str(kind), str(ftype), str(name), rest, None, self._loc(kind))
+
+    @v_args(inline=True)
+    def extern_decl(self, kind: Token, ftype: Token, name: Token) -> FieldDecl:
+        return FieldDecl(str(kind), str(ftype), str(name), None, None, self._loc(kind))
+
+    def proto(self, children: list[Any]) -> ProtoDeclaration:
+        name = children[0]
+        interface = [c for c in children[1:] if isinstance(c, FieldDecl)]
+        body = [c for c in children[1:] if not isinstance(c, FieldDecl)]
+        return ProtoDeclaration(str(name), interface, body, self._loc(name))
+
+    def externproto(self, children: list[Any]) -> ExternProtoDeclaration:
+        name, *decls, urls = children
+        return ExternProtoDeclaration(str(name), decls, urls, self._loc(name))  # urls typed later
+
+    @v_args(inline=True)
+    def route(self, src: Token, src_field: Token, dst: Token, dst_field: Token) -> Route:
+        return Route(str(src), str(src_field), str(dst), str(dst_field), self._loc(src))
+
+    def start(self, children: list[Any]) -> list[Any]:
+        return children
+
+
+def _opt(token: Token | None) -> str | None:
+    return None if token is None else str(token)
