@@ -21,28 +21,23 @@ class Code(NamedTuple):
 _ROWS = [
     # input and encoding
     ("V100", "error", "input error", ""),
-    ("V101", "error", "file cannot be read", "vrmltools check missing.wrl"),
-    ("V102", "error", "corrupt gzip data", "a .wrl.gz cut short"),
-    ("V103", "error", "input too large", "a gzip member inflating past the size limit"),
-    (
-        "V104",
-        "warning",
-        "not UTF-8; read as Windows-1252",
-        '#VRML V2.0 utf8\\nWorldInfo { title "caf\\xe9" }',
-    ),
+    ("V101", "error", "file cannot be read", "(a file that does not exist)"),
+    ("V102", "error", "corrupt gzip data", "(a .wrl.gz cut short)"),
+    ("V103", "error", "input too large", "(gzip data inflating past 2 GiB)"),
+    ("V104", "warning", "not UTF-8; read as Windows-1252", "(a byte 0xE9 for é in a string)"),
     ("V105", "warning", "missing #VRML V2.0 utf8 header", "Shape { }"),
     ("V106", "warning", "header not in the form '#VRML V2.0 utf8'", "#VRML V2.0 UTF8"),
-    ("V107", "error", "file has no content", ""),
     ("V110", "error", "VRML 1.0 is not supported", "#VRML V1.0 ascii"),
     ("V111", "error", "Open Inventor is not VRML97", "#Inventor V2.1 ascii"),
     ("V112", "error", "X3D classic encoding is not VRML97", "#X3D V3.0 utf8"),
     ("V113", "error", "unknown file dialect", "#VRML V3.0 utf8"),
     ("V114", "warning", "X3D META statement in a VRML97 file", '#VRML V2.0 utf8\nMETA "title" "x"'),
     # syntax
-    ("V200", "error", "syntax error", "Shape { geometry Box { }"),
-    ("V201", "error", "unexpected character", "Shape { @ }"),
+    ("V200", "error", "syntax error", "Shape { geometry Box { } ] }"),
+    ("V201", "error", "unexpected character", "Shape { ' }"),
     ("V202", "error", "unexpected end of file", "Group { children ["),
     ("V203", "error", "unterminated string", 'WorldInfo { title "abc }'),
+    ("V204", "error", "nodes nested too deeply", ""),
     # node and field typing
     ("V300", "error", "semantic error", ""),
     ("V301", "warning", "unknown node type (kept as written)", "Foo { }"),
@@ -76,12 +71,11 @@ _ROWS = [
         "Sphere { } Collision { collide true }",
     ),
     (
-        "V311",
+        "V312",
         "warning",
-        'backslash before a character other than " or \\',
-        'WorldInfo { title "a\\\\nb" }',
+        "number out of the 32-bit range",
+        "IndexedFaceSet { coordIndex [ 4294967296 ] }",
     ),
-    ("V312", "warning", "number out of the 32-bit range", "Switch { whichChoice 4294967296 }"),
     ("V313", "warning", "float out of double range", "Transform { translation 1e999 0 0 }"),
     ("V314", "warning", "reserved word used as a name", "DEF TRUE Group { }"),
     ("V315", "warning", "NULL in an MFNode list (dropped)", "Group { children [ NULL ] }"),
@@ -99,7 +93,6 @@ _ROWS = [
     ("V404", "warning", "ROUTE destination is not an eventIn of the node", ""),
     ("V405", "error", "ROUTE connects different types", ""),
     ("V406", "warning", "DEF name redefined", "DEF A Group { } DEF A Group { }"),
-    ("V407", "warning", "ROUTE refers to a field of a node whose type is unknown", ""),
     ("V408", "warning", "duplicate ROUTE", ""),
     ("V409", "warning", "ROUTE names a node DEFined only after it", ""),
     ("V410", "warning", "USE in a PROTO default of a node DEFined outside it", ""),
@@ -118,34 +111,41 @@ _ROWS = [
     ("V511", "warning", "PROTO shadows a built-in node", "PROTO Box [ ] { Group { } }"),
     ("V512", "warning", "Inline includes its own file", ""),
     # value ranges and limits
-    ("V600", "warning", "value out of range", "Material { transparency 2 }"),
-    (
-        "V601",
-        "error",
-        "wrong number of values",
-        "PositionInterpolator { key [0 1] keyValue [0 0 0] }",
-    ),
     (
         "V602",
         "warning",
         "interpolator keys not non-decreasing",
         "ScalarInterpolator { key [ 1 0 ] keyValue [ 0 1 ] }",
     ),
-    ("V603", "error", "bad SFImage", "PixelTexture { image 2 2 1 0 }"),
     ("V604", "warning", "geometry index out of range or not matching coordIndex", ""),
     ("V605", "warning", "interpolator keyValue count does not match key", ""),
     # BVH
     ("B100", "error", "BVH error", ""),
-    ("B101", "error", "BVH syntax error", "HIERARCHY ROOT Hips { OFFSET 0 0 }"),
+    ("B101", "error", "BVH syntax error", "(HIERARCHY ROOT Hips { OFFSET 0 0 })"),
     ("B102", "error", "BVH motion data does not match the hierarchy", ""),
     ("B103", "warning", "BVH frame count differs from the Frames line", ""),
     # stream files
     ("S100", "error", "stream error", ""),
-    ("S101", "error", "not a vrmltools stream file", ""),
-    ("S102", "error", "unsupported stream version", ""),
-    ("S103", "error", "stream truncated", ""),
-    ("S104", "error", "packet checksum mismatch", ""),
-    ("S105", "error", "malformed packet", ""),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}
+
+
+def markdown_table() -> str:
+    """docs/diagnostics.md, generated from this table."""
+    lines = [
+        "# Diagnostic codes",
+        "",
+        "Generated from `vrmltools/codes.py` (`markdown_table()`); do not edit.",
+        "Examples in parentheses describe an input; the others are VRML97 text that gives the",
+        "code (after a `#VRML V2.0 utf8` header).",
+        "",
+        "| code | severity | meaning | example |",
+        "| --- | --- | --- | --- |",
+    ]
+    for c in CODES.values():
+        example = c.example.replace("|", "\\|").replace("\n", " ")
+        lines.append(
+            f"| {c.code} | {c.severity} | {c.title} | {f'`{example}`' if example else ''} |"
+        )
+    return "\n".join(lines) + "\n"

@@ -93,7 +93,7 @@ def node_type_from_items(
 def _load_builtin() -> dict[str, NodeType]:
     text = files("vrmltools.spec").joinpath("vrml97_nodes.tsv").read_text("utf-8")
     rows: dict[str, list[FieldSpec]] = {}
-    for row in csv.DictReader(text.splitlines(), delimiter="\t"):
+    for row in csv.DictReader(text.splitlines(), delimiter="\t", quoting=csv.QUOTE_NONE):
         default = row["default"] if row["field_kind"] in ("field", "exposedField") else None
         rows.setdefault(row["node"], []).append(
             FieldSpec(row["field_kind"], row["field_type"], row["field_name"], default)

@@ -75,7 +75,7 @@ _TERMINALS = {
 
 def check_header(text: str, filename: str | None) -> tuple[str | None, list[Diagnostic]]:
     """The header line (kept for the writer) and what is wrong with it; raises for dialects."""
-    first = text.split("\n", 1)[0].rstrip("\r")
+    first = re.split(r"[\r\n]", text, maxsplit=1)[0]
     where = Location(filename, 1, 1)
     for pattern, code, message, hint in _DIALECTS:
         if pattern.match(first):
@@ -169,6 +169,8 @@ def read_text(
     text: str, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
 ) -> Scene:
     """Parse VRML97 text into a scene; raises :class:`VrmlError` when it has errors."""
+    if "\r" in text and "\n" not in text:  # old Mac line ends: lines end at CR
+        text = text.replace("\r", "\n")
     found = list(diagnostics or [])
     header, header_diags = check_header(text, filename)
     found.extend(header_diags)

@@ -63,6 +63,10 @@ IS_ALLOWED = {
 
 _BAD = object()  # a value that could not be typed (already reported)
 
+# Nodes nested deeper than this are refused: the typed tree is walked recursively, and real
+# worlds stay far below it (H-Anim humanoids reach about 30 levels).
+MAX_DEPTH = 100
+
 
 @dataclass
 class Scope:
@@ -96,6 +100,7 @@ class Resolver:
         self.text = text
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
+        self.depth = 0
         self._line_starts: list[int] | None = None
 
     # diagnostics ---------------------------------------------------------------------------
@@ -153,6 +158,16 @@ class Resolver:
     def node(self, raw: RawNode | UseRef, scope: Scope) -> Node | None:
         if isinstance(raw, UseRef):
             return self.use(raw, scope)
+        if self.depth >= MAX_DEPTH:
+            self.report("V204", f"nodes nested deeper than {MAX_DEPTH} levels", raw.location)
+            return None
+        self.depth += 1
+        try:
+            return self.new_node(raw, scope)
+        finally:
+            self.depth -= 1
+
+    def new_node(self, raw: RawNode, scope: Scope) -> Node:
         node = Node(raw.type, name=raw.name, location=self.loc(raw.location))
         if raw.name is not None:
             self.define(node, raw, scope)

@@ -19,7 +19,7 @@ from lark import Token, Transformer, v_args
 from vrmltools.errors import Location
 from vrmltools.model.scene import ExternProtoDeclaration, FieldDecl, ProtoDeclaration, Route
 
-_COMMENT = re.compile(r"#[^\n]*")
+_COMMENT = re.compile(r"#[^\n\r]*")
 _ESCAPE = re.compile(r"\\(.)", re.DOTALL)
 
 

@@ -1,0 +1,89 @@
+"""The command line: exit codes, --json, --force, atomic output, no tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from vrmltools.cli import main
+
+EXAMPLE = Path(__file__).resolve().parents[1] / "corpus" / "examples" / "bouncing_ball.wrl"
+BAD = "#VRML V2.0 utf8\nTransform { translation 0 0 }\n"
+
+
+def test_check_clean_file_exits_0(capsys):
+    assert main(["check", str(EXAMPLE)]) == 0
+    assert "0 errors" in capsys.readouterr().out
+
+
+def test_check_errors_exit_1_with_located_lines(tmp_path, capsys):
+    bad = tmp_path / "bad.wrl"
+    bad.write_text(BAD)
+    assert main(["check", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert f"{bad}:2:25: error: Transform.translation (SFVec3f): expected 3 numbers" in out
+
+
+def test_check_strict_fails_on_warnings(tmp_path):
+    warn = tmp_path / "warn.wrl"
+    warn.write_text("Group { }\n")  # no header: a warning
+    assert main(["check", str(warn)]) == 0
+    assert main(["check", "--strict", str(warn)]) == 1
+
+
+def test_check_json(tmp_path, capsys):
+    bad = tmp_path / "bad.wrl"
+    bad.write_text(BAD)
+    main(["check", "--json", str(bad)])
+    report = json.loads(capsys.readouterr().out)
+    assert report["passed"] is False and report["errors"] == 1
+    (diag,) = report["files"][0]["diagnostics"]
+    assert (diag["code"], diag["line"], diag["column"]) == ("V303", 2, 25)
+
+
+def test_usage_errors_exit_2(tmp_path, capsys):
+    assert main(["check", str(tmp_path)]) == 2  # no VRML files
+    assert "no VRML files" in capsys.readouterr().err
+
+
+def test_fmt_never_overwrites_without_force(tmp_path):
+    out = tmp_path / "out.wrl"
+    out.write_text("keep")
+    assert main(["fmt", str(EXAMPLE), "-o", str(out)]) == 2
+    assert out.read_text() == "keep"
+    assert main(["fmt", str(EXAMPLE), "-o", str(out), "--force"]) == 0
+    assert out.read_text().startswith("#VRML V2.0 utf8\n# bouncing_ball.wrl")
+
+
+def test_fmt_refuses_to_overwrite_its_input(tmp_path):
+    world = tmp_path / "w.wrl"
+    world.write_text(EXAMPLE.read_text())
+    assert main(["fmt", str(world), "-o", str(world), "--force"]) == 2
+    assert world.read_text() == EXAMPLE.read_text()
+
+
+def test_fmt_of_bad_file_writes_nothing(tmp_path, capsys):
+    bad, out = tmp_path / "bad.wrl", tmp_path / "out.wrl"
+    bad.write_text(BAD)
+    assert main(["fmt", str(bad), "-o", str(out)]) == 1
+    assert not out.exists()
+    assert capsys.readouterr().err.startswith(f"{bad}:2:25: error:")
+
+
+def test_info_json_counts(capsys):
+    assert main(["info", "--json", str(EXAMPLE)]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["interpolators"] == 4 and info["timesensors"] == 1 and info["routes"] == 6
+    assert info["protos"] == ["Tile"] and "Ball" in info["defs"]
+    assert info["node_types"]["Tile"] == 2
+
+
+def test_console_entry_point_and_module_run_without_traceback(tmp_path):
+    bad = tmp_path / "bad.wrl"
+    bad.write_text(BAD)
+    run = subprocess.run(
+        [sys.executable, "-m", "vrmltools", "check", str(bad)], capture_output=True, text=True
+    )
+    assert run.returncode == 1 and "Traceback" not in run.stderr + run.stdout

@@ -1,0 +1,77 @@
+"""Bytes in: gzip sniffed by content, BOM, cp1252 fallback; atomic writes."""
+
+from __future__ import annotations
+
+import gzip
+
+import pytest
+
+import vrmltools
+from vrmltools.errors import InputError
+from vrmltools.io import write_text
+
+WORLD = b'#VRML V2.0 utf8\nWorldInfo { title "caf\xc3\xa9" }\n'
+
+
+@pytest.mark.parametrize("name", ["w.wrl", "w.wrz", "w.wrl.gz", "w.txt"])
+def test_gzip_is_detected_by_its_bytes_whatever_the_name(tmp_path, name):
+    path = tmp_path / name
+    path.write_bytes(gzip.compress(WORLD))
+    assert vrmltools.load(path).nodes[0]["title"] == "café"
+
+
+def test_plain_text_named_gz_is_read_too(tmp_path):
+    path = tmp_path / "w.wrl.gz"
+    path.write_bytes(WORLD)
+    assert vrmltools.load(path).nodes[0]["title"] == "café"
+
+
+def test_corrupt_gzip_is_a_located_error(tmp_path):
+    path = tmp_path / "w.wrl.gz"
+    path.write_bytes(gzip.compress(WORLD)[:-12])
+    with pytest.raises(InputError) as caught:
+        vrmltools.load(path)
+    assert caught.value.first.code == "V102" and str(path) in str(caught.value)
+
+
+def test_bom_is_dropped(tmp_path):
+    path = tmp_path / "w.wrl"
+    path.write_bytes(b"\xef\xbb\xbf" + WORLD)
+    scene = vrmltools.load(path)
+    assert not scene.diagnostics and scene.nodes[0]["title"] == "café"
+
+
+def test_cp1252_fallback_warns_with_the_place(tmp_path):
+    path = tmp_path / "w.wrl"
+    path.write_bytes(b'#VRML V2.0 utf8\nWorldInfo { title "caf\xe9 \x93q\x94" }\n')
+    scene = vrmltools.load(path)
+    assert scene.nodes[0]["title"] == "café \u201cq\u201d"
+    (warning,) = scene.diagnostics
+    assert warning.code == "V104" and (warning.location.line, warning.location.column) == (2, 23)
+
+
+def test_missing_file_is_an_input_error(tmp_path):
+    with pytest.raises(InputError, match="cannot read file"):
+        vrmltools.load(tmp_path / "nope.wrl")
+
+
+def test_input_is_never_modified(tmp_path):
+    path = tmp_path / "w.wrl"
+    path.write_bytes(WORLD)
+    scene = vrmltools.load(path)
+    scene.nodes[0].fields["title"] = "changed"
+    assert path.read_bytes() == WORLD
+
+
+def test_old_mac_line_ends(tmp_path):
+    path = tmp_path / "w.wrl"
+    path.write_bytes(b"#VRML V2.0 utf8\r# note\rGroup { children [ Shape { } ] }\r")
+    scene = vrmltools.load(path)
+    assert scene.comments == [" note"] and scene.nodes[0].type == "Group"
+
+
+def test_atomic_write_leaves_no_temporary_file(tmp_path):
+    target = tmp_path / "out.wrl"
+    write_text(target, "a")
+    write_text(target, "b")
+    assert target.read_text() == "b" and [p.name for p in tmp_path.iterdir()] == ["out.wrl"]
