@@ -120,3 +120,11 @@ def test_value_reader_for_defaults():
     assert vrmltools.read_value("0 0 1 0", "SFRotation") == (0.0, 0.0, 1.0, 0.0)
     assert vrmltools.read_value('["WALK", "ANY"]', "MFString") == ["WALK", "ANY"]
     assert vrmltools.read_value("[]", "MFVec3f").shape == (0, 3)
+
+
+def test_columns_count_characters_not_bytes():
+    with pytest.raises(vrmltools.VrmlError) as caught:
+        vrmltools.parse(H + 'WorldInfo { title "caf\u00e9 \u2013 \u65e5\u672c" info 1 }')
+    diagnostic = caught.value.first
+    assert diagnostic.location.column == 36  # the "1", counted in characters
+    assert str(diagnostic).splitlines()[2].index("^") == 4 + 35

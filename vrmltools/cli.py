@@ -7,6 +7,7 @@ output that exists without --force).
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import sys
@@ -14,33 +15,17 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from vrmltools import __version__
-from vrmltools.errors import Diagnostic, VrmlError
+from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, UsageError, check_output, emit
+from vrmltools.errors import VrmlError
 from vrmltools.info import format_info, scene_info
 from vrmltools.io import write_text
 from vrmltools.syntax.reader import load, read
 from vrmltools.writers.vrml97 import dump
 
+# Feature packages that add subcommands: each has a command.py with add_commands(sub).
+FEATURES: tuple[str, ...] = ()
+
 VRML_SUFFIXES = (".wrl", ".wrz", ".wrl.gz", ".vrml", ".vrml.gz")
-EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
-
-
-class UsageError(Exception):
-    """A command-line mistake: reported in one line, exit 2."""
-
-
-def _emit(diagnostics: Sequence[Diagnostic]) -> None:
-    for diagnostic in diagnostics:
-        print(diagnostic, file=sys.stderr)
-
-
-def _check_output(out: str, inputs: Sequence[str], force: bool) -> None:
-    if not os.path.exists(out):
-        return
-    if any(os.path.exists(i) and os.path.samefile(i, out) for i in inputs):
-        raise UsageError(f"{out} is the input; inputs are never overwritten")
-    if not force:
-        raise UsageError(f"{out} exists; use --force to overwrite it")
-
 
 # check ---------------------------------------------------------------------------------
 
@@ -112,9 +97,9 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 def cmd_fmt(args: argparse.Namespace) -> int:
     if args.output:
-        _check_output(args.output, [args.input], args.force)
+        check_output(args.output, [args.input], args.force)
     scene = load(args.input)
-    _emit(scene.diagnostics)
+    emit(scene.diagnostics)
     text = dump(scene)
     if args.output:
         write_text(args.output, text)
@@ -129,7 +114,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
     else:
-        _emit(scene.diagnostics)
+        emit(scene.diagnostics)
         print(format_info(info))
     return EXIT_OK
 
@@ -168,6 +153,9 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("input", metavar="IN")
     info.add_argument("--json", action="store_true")
     info.set_defaults(run=cmd_info)
+
+    for feature in FEATURES:
+        importlib.import_module(f"vrmltools.{feature}.command").add_commands(sub)
     return parser
 
 

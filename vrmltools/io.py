@@ -52,27 +52,51 @@ def gunzip(data: bytes, name: str | None, max_bytes: int = MAX_BYTES) -> bytes:
     return b"".join(out)
 
 
-def decode_text(data: bytes, name: str | None) -> tuple[str, list[Diagnostic]]:
-    """UTF-8 (a BOM is dropped); otherwise Windows-1252 with a located warning."""
+def to_utf8(data: bytes, name: str | None) -> tuple[bytes, list[Diagnostic]]:
+    """The input as UTF-8 bytes (a BOM dropped); bytes that are not UTF-8 are read as
+    Windows-1252, with a located warning.  Checked in slices, so no decoded copy is kept."""
     if data.startswith(UTF8_BOM):
         data = data[len(UTF8_BOM) :]
+    bad = first_non_utf8(data)
+    if bad is None:
+        return data, []
+    line = data.count(b"\n", 0, bad) + 1
+    start = data.rfind(b"\n", 0, bad) + 1
+    end = data.find(b"\n", bad)
     try:
-        return data.decode("utf-8"), []
-    except UnicodeDecodeError as error:
-        line = data.count(b"\n", 0, error.start) + 1
-        column = error.start - (data.rfind(b"\n", 0, error.start) + 1) + 1
+        text = data.decode("cp1252")
+    except UnicodeDecodeError:  # the five bytes cp1252 leaves undefined
+        text = data.decode("latin-1")
+    source = data[start : end if end >= 0 else len(data)].decode("cp1252", "replace")
+    column = len(data[start:bad].decode("cp1252", "replace")) + 1
+    warning = Diagnostic(
+        "V104",
+        f"byte 0x{data[bad]:02X} is not UTF-8; the file is read as Windows-1252",
+        Location(name, line, column),
+        source_line=source,
+    )
+    return text.encode("utf-8"), [warning]
+
+
+def first_non_utf8(data: bytes, chunk: int = 1 << 20) -> int | None:
+    """Offset of the first byte that is not valid UTF-8, or None (checked slice by slice)."""
+    if data.isascii():
+        return None
+    offset = 0
+    while offset < len(data):
+        end = min(offset + chunk, len(data))
+        back = 0
+        while end < len(data) and back < 3 and 0x80 <= data[end] <= 0xBF:
+            end -= 1  # do not cut a character in two
+            back += 1
+        if end <= offset:
+            end = min(offset + chunk, len(data))
         try:
-            text = data.decode("cp1252")
-        except UnicodeDecodeError:  # the five bytes cp1252 leaves undefined
-            text = data.decode("latin-1")
-        source = text.splitlines()[line - 1] if line <= text.count("\n") + 1 else None
-        warning = Diagnostic(
-            "V104",
-            f"byte 0x{data[error.start]:02X} is not UTF-8; the file is read as Windows-1252",
-            Location(name, line, column),
-            source_line=source,
-        )
-        return text, [warning]
+            data[offset:end].decode("utf-8")
+        except UnicodeDecodeError as error:
+            return offset + error.start
+        offset = end
+    return None
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> None:

@@ -16,7 +16,12 @@ def grammar_text() -> str:
 
 @lru_cache(maxsize=1)
 def vrml97_parser() -> Lark:
-    """The compiled grammar.  Its transformer is stateless, so sharing it is safe."""
+    """The compiled grammar, reading UTF-8 bytes.  Its transformer is stateless, so sharing
+    it is safe.
+
+    ``cache=True`` is Lark's own cache of the LALR tables (a file in the temporary folder,
+    keyed by the grammar text, the options and Lark's version): it saves about 0.2 s a run.
+    """
     return Lark(
         grammar_text(),
         parser="lalr",
@@ -25,4 +30,6 @@ def vrml97_parser() -> Lark:
         transformer=Builder(),
         propagate_positions=False,
         maybe_placeholders=False,
+        use_bytes=True,  # UTF-8 bytes in: no decoded copy of the file (2-4x its size for
+        cache=True,  # text with a character beyond Latin-1)
     )

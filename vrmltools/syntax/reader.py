@@ -23,10 +23,11 @@ from vrmltools.errors import (
     VrmlSyntaxError,
 )
 from vrmltools.externals import resolve_externals, self_inclusions
-from vrmltools.io import decode_text, read_bytes
+from vrmltools.io import read_bytes, to_utf8
 from vrmltools.model.scene import Scene
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
+from vrmltools.syntax.transform import char_column
 
 VRML97_HEADER = "#VRML V2.0 utf8"
 _HEADER = re.compile(r"#VRML[ \t]+V2\.0[ \t]+utf8(?P<tail>[^\n]*)")
@@ -73,9 +74,9 @@ _TERMINALS = {
 }
 
 
-def check_header(text: str, filename: str | None) -> tuple[str | None, list[Diagnostic]]:
+def check_header(data: bytes, filename: str | None) -> tuple[str | None, list[Diagnostic]]:
     """The header line (kept for the writer) and what is wrong with it; raises for dialects."""
-    first = re.split(r"[\r\n]", text, maxsplit=1)[0]
+    first = re.split(rb"[\r\n]", data[:4096], maxsplit=1)[0].decode("utf-8", "replace")
     where = Location(filename, 1, 1)
     for pattern, code, message, hint in _DIALECTS:
         if pattern.match(first):
@@ -103,12 +104,12 @@ def check_header(text: str, filename: str | None) -> tuple[str | None, list[Diag
     return None, [warn]
 
 
-def leading_comments(text: str, has_header: bool) -> list[str]:
+def leading_comments(data: bytes, has_header: bool) -> list[str]:
     """Comment lines before the first statement (after the header), without the '#'."""
     comments: list[str] = []
-    lines = text.split("\n", 200)[1 if has_header else 0 : 200]  # a bounded look
-    for line in lines:
-        stripped = line.strip().rstrip("\r")
+    lines = data.split(b"\n", 200)[1 if has_header else 0 : 200]  # a bounded look
+    for raw in lines:
+        stripped = raw.decode("utf-8").strip()
         if not stripped:
             continue
         if not stripped.startswith("#"):
@@ -117,11 +118,11 @@ def leading_comments(text: str, has_header: bool) -> list[str]:
     return comments
 
 
-def syntax_error(error: UnexpectedInput, text: str, filename: str | None) -> VrmlSyntaxError:
+def syntax_error(error: UnexpectedInput, data: bytes, filename: str | None) -> VrmlSyntaxError:
     line, column = error.line or 0, error.column or 0
     if isinstance(error, UnexpectedCharacters):
         pos = error.pos_in_stream or 0
-        char = text[pos] if pos < len(text) else ""
+        char = data[pos : pos + 4].decode("utf-8", "ignore")[:1]
         if char == '"':
             code, message = "V203", "string is not closed"
         else:
@@ -133,15 +134,18 @@ def syntax_error(error: UnexpectedInput, text: str, filename: str | None) -> Vrm
         message = f"unexpected {_describe_token(token)}; expected {_one_of(expected)}"
     else:
         code, message = "V202", "unexpected end of file"
-        line = text.count("\n") + 1
-        column = len(text) - (text.rfind("\n") + 1) + 1
-    source = _line(text, line)
-    return VrmlSyntaxError(message, Location(filename, line, column), code=code, source_line=source)
+        line = data.count(b"\n") + 1
+        column = len(data) - (data.rfind(b"\n") + 1) + 1
+    source = _line(data, line)
+    if source is not None:
+        column = char_column(source, column)
+    text = None if source is None else source.decode("utf-8", "replace")
+    return VrmlSyntaxError(message, Location(filename, line, column), code=code, source_line=text)
 
 
 def _describe_token(token: Any) -> str:
     kind = _TERMINALS.get(token.type, token.type)
-    value = str(token)
+    value = token.value.decode("utf-8", "replace") if isinstance(token.value, bytes) else ""
     if len(value) > 40:
         value = value[:37] + "..."
     return f"{kind} {value!r}" if kind.startswith("a ") else repr(value)
@@ -153,41 +157,41 @@ def _one_of(names: list[str]) -> str:
     return "one of " + ", ".join(names)
 
 
-def _line(text: str, line: int) -> str | None:
+def _line(data: bytes, line: int) -> bytes | None:
     if line <= 0:
         return None
     start = 0
     for _ in range(line - 1):
-        start = text.find("\n", start) + 1
+        start = data.find(b"\n", start) + 1
         if start == 0:
             return None
-    end = text.find("\n", start)
-    return text[start : end if end >= 0 else len(text)]
+    end = data.find(b"\n", start)
+    return data[start : end if end >= 0 else len(data)]
 
 
-def read_text(
-    text: str, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
+def read_data(
+    data: bytes, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
 ) -> Scene:
-    """Parse VRML97 text into a scene; raises :class:`VrmlError` when it has errors."""
-    if "\r" in text and "\n" not in text:  # old Mac line ends: lines end at CR
-        text = text.replace("\r", "\n")
+    """Parse VRML97 from UTF-8 bytes into a scene; raises :class:`VrmlError` on errors."""
+    if b"\r" in data and b"\n" not in data:  # old Mac line ends: lines end at CR
+        data = data.replace(b"\r", b"\n")
     found = list(diagnostics or [])
-    header, header_diags = check_header(text, filename)
+    header, header_diags = check_header(data, filename)
     found.extend(header_diags)
     try:
-        raws: list[Any] = vrml97_parser().parse(text, start="start")  # type: ignore[assignment]
+        raws: list[Any] = vrml97_parser().parse(data, start="start")  # type: ignore[assignment]
     except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
-        raise syntax_error(error, text, filename) from None
+        raise syntax_error(error, data, filename) from None
     if raws and isinstance(raws[0], Token):  # the HEADER; check_header has read it
         raws = raws[1:]
-    statements, defs, meta, resolved = resolve_scene(raws, filename, text)
+    statements, defs, meta, resolved = resolve_scene(raws, filename, data)
     found.extend(resolved)
     if any(d.is_error for d in found):
         raise VrmlSemanticError(diagnostics=found)
     scene = Scene(
         statements,
         header=header,
-        comments=leading_comments(text, header is not None),
+        comments=leading_comments(data, header is not None),
         filename=filename,
         defs=defs,
         diagnostics=found,
@@ -198,16 +202,14 @@ def read_text(
 
 
 def parse(text: str | bytes, filename: str | None = None) -> Scene:
-    """Parse VRML97 from text or bytes (bytes may be gzip-compressed)."""
-    if isinstance(text, bytes):
-        from vrmltools.io import GZIP_MAGIC, gunzip
+    """Parse VRML97 from text or bytes (bytes may be gzip-compressed, or not UTF-8)."""
+    if isinstance(text, str):
+        return read_data(text.removeprefix("\ufeff").encode("utf-8"), filename)
+    from vrmltools.io import GZIP_MAGIC, gunzip
 
-        data = gunzip(text, filename) if text[:2] == GZIP_MAGIC else text
-        decoded, diagnostics = decode_text(data, filename)
-        return read_text(decoded, filename, diagnostics)
-    if text.startswith("\ufeff"):
-        text = text[1:]
-    return read_text(text, filename)
+    data = gunzip(text, filename) if text[:2] == GZIP_MAGIC else text
+    data, diagnostics = to_utf8(data, filename)
+    return read_data(data, filename, diagnostics)
 
 
 def load(
@@ -218,8 +220,8 @@ def load(
     ``resolve`` loads local EXTERNPROTO and Inline files (never the network; only below the
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
-    text, diagnostics = decode_text(read_bytes(name), name)
-    scene = read_text(text, name, diagnostics)
+    data, diagnostics = to_utf8(read_bytes(name), name)
+    scene = read_data(data, name, diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
         scene.diagnostics.extend(found)
@@ -241,8 +243,9 @@ def read(
 
 def read_value(text: str, type_name: str) -> Any:
     """Read one field value of the given type from its VRML text (``"0 0 1 0"``)."""
+    data = text.encode("utf-8")
     try:
-        raw = vrml97_parser().parse(text, start="value_start")
+        raw = vrml97_parser().parse(data, start="value_start")
     except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
-        raise syntax_error(error, text, None) from None
+        raise syntax_error(error, data, None) from None
     return resolve_value(raw, type_name)

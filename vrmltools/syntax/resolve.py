@@ -30,7 +30,17 @@ from vrmltools.model.scene import (
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
 from vrmltools.syntax.rules import check_rules
-from vrmltools.syntax.transform import Meta, Numbers, RawField, RawIs, RawList, RawNode, UseRef
+from vrmltools.syntax.transform import (
+    Meta,
+    Numbers,
+    RawField,
+    RawIs,
+    RawList,
+    RawNode,
+    RawPlace,
+    UseRef,
+    char_column,
+)
 from vrmltools.syntax.transform import Word as RawWord
 from vrmltools.syntax.values import ValueTypeError, ints_of, read_typed
 
@@ -95,9 +105,10 @@ class Scope:
 class Resolver:
     """Types one file's raw statements; collects diagnostics instead of stopping."""
 
-    def __init__(self, filename: str | None, text: str) -> None:
+    def __init__(self, filename: str | None, data: bytes) -> None:
         self.filename = filename
-        self.text = text
+        self.data = data  # UTF-8; the parser's columns count bytes
+        self.ascii = data.isascii()
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
         self.depth = 0
@@ -105,20 +116,32 @@ class Resolver:
 
     # diagnostics ---------------------------------------------------------------------------
     def loc(self, location: Location | None) -> Location:
+        """A place in this file, in characters (the parser's are in bytes)."""
         if location is None:
             return Location(self.filename)
-        return Location(self.filename, location.line, location.column)
+        if not isinstance(location, RawPlace):
+            return location  # made here already
+        column = location.column
+        if not self.ascii and column > 1:
+            line = self.line_bytes(location.line)
+            if line is not None:
+                column = char_column(line, column)
+        return Location(self.filename, location.line, column)
 
-    def source_line(self, line: int) -> str | None:
+    def line_bytes(self, line: int) -> bytes | None:
         if line <= 0:
             return None
         if self._line_starts is None:
-            self._line_starts = [0] + [m.end() for m in re.finditer("\n", self.text)]
+            self._line_starts = [0] + [m.end() for m in re.finditer(b"\n", self.data)]
         if line > len(self._line_starts):
             return None
         start = self._line_starts[line - 1]
-        end = self.text.find("\n", start)
-        return self.text[start : end if end >= 0 else len(self.text)]
+        end = self.data.find(b"\n", start)
+        return self.data[start : end if end >= 0 else len(self.data)]
+
+    def source_line(self, line: int) -> str | None:
+        found = self.line_bytes(line)
+        return None if found is None else found.decode("utf-8", "replace")
 
     def report(
         self, code: str, message: str, location: Location | None, hint: str | None = None
@@ -404,7 +427,7 @@ class Resolver:
         try:
             value = read_typed(raw, ftype)
         except ValueTypeError as error:
-            where = Location(None, raw.line, raw.column) if isinstance(raw, Numbers) else loc
+            where = error_place(raw) or loc
             self.report("V303", f"{what} ({type_name}): {error}", where)
             return _BAD
         self.check_numbers(value, ftype, raw, loc, what)
@@ -602,11 +625,24 @@ class Resolver:
         return f"did you mean {close[0]}?" if close else None
 
 
+def error_place(raw: Any) -> Location | None:
+    """Where in a raw value a typing error is: the bad run of numbers, or the value itself."""
+    runs = (
+        [raw]
+        if isinstance(raw, Numbers)
+        else [r for r in raw if isinstance(r, Numbers)]
+        if isinstance(raw, RawList)
+        else []
+    )
+    bad = next((r for r in runs if r.error is not None), runs[0] if runs else None)
+    return None if bad is None else RawPlace(None, bad.line, bad.column)
+
+
 def resolve_scene(
-    raws: list[Any], filename: str | None, text: str
+    raws: list[Any], filename: str | None, data: bytes
 ) -> tuple[list[Statement], dict[str, Node], list[tuple[str, str]], list[Diagnostic]]:
     """Type one file's raw statements: statements, top-level DEFs, META and diagnostics."""
-    resolver = Resolver(filename, text)
+    resolver = Resolver(filename, data)
     scope = Scope(ChainMap())
     statements = resolver.scope_statements(raws, scope)
     check_rules(statements, resolver.report)
@@ -615,7 +651,7 @@ def resolve_scene(
 
 def resolve_value(raw: Any, type_name: str) -> Any:
     """Type a single raw value with no DEF context (defaults, the API)."""
-    resolver = Resolver(None, "")
+    resolver = Resolver(None, b"")
     value = resolver.value(raw, type_name, Scope(ChainMap()), Location(None), type_name)
     if resolver.diagnostics and any(d.is_error for d in resolver.diagnostics):
         from vrmltools.errors import VrmlSemanticError

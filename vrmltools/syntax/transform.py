@@ -19,19 +19,34 @@ from lark import Token, Transformer, v_args
 from vrmltools.errors import Location
 from vrmltools.model.scene import ExternProtoDeclaration, FieldDecl, ProtoDeclaration, Route
 
-_COMMENT = re.compile(r"#[^\n\r]*")
+_COMMENT = re.compile(rb"#[^\n\r]*")
 _ESCAPE = re.compile(r"\\(.)", re.DOTALL)
+_WORD = re.compile(r"#[^\n\r]*|[^\s,]+")
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+
+@dataclass(frozen=True)
+class RawPlace(Location):
+    """A place as the parser counts it: byte columns, no file name yet (the resolver makes a
+    :class:`Location` of it)."""
+
+
+def char_column(line: bytes, byte_column: int) -> int:
+    """The parser counts bytes; people count characters."""
+    head = line[: byte_column - 1]
+    return byte_column if head.isascii() else len(head.decode("utf-8", "replace")) + 1
 
 
 @dataclass(eq=False)
 class Numbers:
     """A run of numbers as read: doubles (or the text, for hex), and where it starts."""
 
-    values: np.ndarray | None  # float64; None when the run holds hex integers
+    values: np.ndarray | None  # float64; None when the run holds hex integers or a bad number
     text: str | None  # kept only for hex runs
     integral: bool  # written without '.', 'e' or 'E'
     line: int
     column: int
+    error: str | None = None  # a malformed number ("1..2"), reported when the value is typed
 
     def __len__(self) -> int:
         if self.values is not None:
@@ -90,23 +105,40 @@ class RawIs:
     location: Location
 
 
-def numbers_from_text(text: str, line: int = 0, column: int = 0) -> Numbers:
-    if "#" in text:
-        text = _COMMENT.sub(" ", text)
-    if "," in text:
-        text = text.replace(",", " ")
-    integral = not ("." in text or "e" in text or "E" in text)
-    if "x" in text or "X" in text:
-        return Numbers(None, text, integral, line, column)
+def numbers_from_text(text: bytes, line: int = 0, column: int = 0) -> Numbers:
+    source = text
+    if b"#" in text:
+        text = _COMMENT.sub(b" ", text)
+    if b"," in text:
+        text = text.replace(b",", b" ")
+    integral = not (b"." in text or b"e" in text or b"E" in text)
+    if b"x" in text or b"X" in text:
+        return Numbers(None, text.decode("ascii"), integral, line, column)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # overflow to inf is reported by the resolver
-        values = np.fromstring(text, dtype=np.float64, sep=" ")
+        warnings.simplefilter("ignore", RuntimeWarning)  # overflow to inf: the resolver warns
+        warnings.simplefilter("error", DeprecationWarning)  # numpy's "could not be read"
+        try:
+            values = np.fromstring(text, dtype=np.float64, sep=" ")
+        except (ValueError, DeprecationWarning):
+            return bad_number(source.decode("utf-8", "replace"), line, column)
     return Numbers(values, None, integral, line, column)
 
 
-def decode_string(token: str) -> str:
+def bad_number(source: str, line: int, column: int) -> Numbers:
+    """The run holds a malformed number: find it, for a located error."""
+    for match in _WORD.finditer(source):
+        word = match.group()
+        if not word.startswith("#") and not _NUMBER.fullmatch(word):
+            before = source[: match.start()]
+            newlines = before.count("\n")
+            col = match.start() - before.rfind("\n") if newlines else column + match.start()
+            return Numbers(None, None, False, line + newlines, col, f"bad number {word!r}")
+    return Numbers(None, None, False, line, column, "bad number")
+
+
+def decode_string(token: bytes) -> str:
     """The contents of a string token: only ``\\"`` and ``\\\\`` are escapes."""
-    body = token[1:-1]
+    body = token[1:-1].decode("utf-8")
     if "\\" not in body:
         return body
     return _ESCAPE.sub(lambda m: m.group(1) if m.group(1) in '"\\' else m.group(0), body)
@@ -121,14 +153,14 @@ class Builder(Transformer[Token, Any]):
 
     @staticmethod
     def _loc(token: Token) -> Location:
-        return Location(None, token.line or 0, token.column or 0)
+        return RawPlace(None, token.line or 0, token.column or 0)
 
     # terminals -------------------------------------------------------------------------
     def NUMBERS(self, token: Token) -> Numbers:
-        return numbers_from_text(str(token), token.line or 0, token.column or 0)
+        return numbers_from_text(token.value, token.line or 0, token.column or 0)
 
     def STRING(self, token: Token) -> str:
-        return decode_string(str(token))
+        return decode_string(token.value)
 
     def TRUE(self, token: Token) -> bool:
         return True
@@ -149,69 +181,75 @@ class Builder(Transformer[Token, Any]):
 
     @v_args(inline=True)
     def word(self, token: Token) -> Word:
-        return Word(str(token), self._loc(token))
+        return Word(_s(token), self._loc(token))
 
     @v_args(inline=True)
     def meta(self, name: str, content: str) -> Meta:
-        return Meta(name, content, Location(None))
+        return Meta(name, content, RawPlace(None))
 
     # nodes -------------------------------------------------------------------------------
     def node(self, children: list[Any]) -> RawNode:
         type_token = children[0]
-        return RawNode(str(type_token), self._loc(type_token), children[1:])
+        return RawNode(_s(type_token), self._loc(type_token), children[1:])
 
     @v_args(inline=True)
     def def_node(self, name: Token, node: RawNode) -> RawNode:
-        node.name = str(name)
+        node.name = _s(name)
         node.location = self._loc(name)
         return node
 
     @v_args(inline=True)
     def use(self, name: Token) -> UseRef:
-        return UseRef(str(name), self._loc(name))
+        return UseRef(_s(name), self._loc(name))
 
     @v_args(inline=True)
     def field(self, name: Token, value: Any) -> RawField:
-        return RawField(str(name), value, self._loc(name))
+        return RawField(_s(name), value, self._loc(name))
 
     @v_args(inline=True)
     def is_field(self, name: Token, interface_name: Token) -> RawIs:
-        return RawIs(str(name), str(interface_name), self._loc(name))
+        return RawIs(_s(name), _s(interface_name), self._loc(name))
 
     # declarations ------------------------------------------------------------------------
     @v_args(inline=True)
     def event_decl(
         self, kind: Token, ftype: Token, name: Token, is_ref: Token | None = None
     ) -> FieldDecl:
-        return FieldDecl(str(kind), str(ftype), str(name), None, _opt(is_ref), self._loc(kind))
+        return FieldDecl(_s(kind), _s(ftype), _s(name), None, _opt(is_ref), self._loc(kind))
 
     def field_decl(self, children: list[Any]) -> FieldDecl:
         kind, ftype, name, rest = children
         if isinstance(rest, Token) and rest.type == "ID":  # `field T n IS x`
-            return FieldDecl(str(kind), str(ftype), str(name), None, str(rest), self._loc(kind))
-        return FieldDecl(str(kind), str(ftype), str(name), rest, None, self._loc(kind))
+            return FieldDecl(_s(kind), _s(ftype), _s(name), None, _s(rest), self._loc(kind))
+        return FieldDecl(_s(kind), _s(ftype), _s(name), rest, None, self._loc(kind))
 
     @v_args(inline=True)
     def extern_decl(self, kind: Token, ftype: Token, name: Token) -> FieldDecl:
-        return FieldDecl(str(kind), str(ftype), str(name), None, None, self._loc(kind))
+        return FieldDecl(_s(kind), _s(ftype), _s(name), None, None, self._loc(kind))
 
     def proto(self, children: list[Any]) -> ProtoDeclaration:
         name = children[0]
         interface = [c for c in children[1:] if isinstance(c, FieldDecl)]
         body = [c for c in children[1:] if not isinstance(c, FieldDecl)]
-        return ProtoDeclaration(str(name), interface, body, self._loc(name))
+        return ProtoDeclaration(_s(name), interface, body, self._loc(name))
 
     def externproto(self, children: list[Any]) -> ExternProtoDeclaration:
         name, *decls, urls = children
-        return ExternProtoDeclaration(str(name), decls, urls, self._loc(name))  # urls typed later
+        return ExternProtoDeclaration(_s(name), decls, urls, self._loc(name))  # urls typed later
 
     @v_args(inline=True)
     def route(self, src: Token, src_field: Token, dst: Token, dst_field: Token) -> Route:
-        return Route(str(src), str(src_field), str(dst), str(dst_field), self._loc(src))
+        return Route(_s(src), _s(src_field), _s(dst), _s(dst_field), self._loc(src))
 
     def start(self, children: list[Any]) -> list[Any]:
         return children
 
 
+def _s(token: Token) -> str:
+    """The text of a token (the parser reads UTF-8 bytes)."""
+    value: bytes = token.value
+    return value.decode("utf-8")
+
+
 def _opt(token: Token | None) -> str | None:
-    return None if token is None else str(token)
+    return None if token is None else _s(token)

@@ -46,6 +46,8 @@ def _expect(what: str, raw: Any) -> ValueTypeError:
 
 def ints_of(raw: Numbers) -> np.ndarray:
     """The integers of a run (decimal or hex); raises when a number is not an integer."""
+    if raw.error is not None:
+        raise ValueTypeError(raw.error)
     if raw.text is not None:  # hex present
         try:
             return np.array(
@@ -61,6 +63,8 @@ def ints_of(raw: Numbers) -> np.ndarray:
 
 
 def floats_of(raw: Numbers) -> np.ndarray:
+    if raw.error is not None:
+        raise ValueTypeError(raw.error)
     if raw.values is None:
         raise ValueTypeError("hexadecimal numbers are only allowed for integers")
     return raw.values
@@ -97,6 +101,8 @@ def read_bool(raw: Any, ftype: FieldType) -> bool:
 
 
 def _single_numbers(raw: Any, ftype: FieldType) -> Numbers:
+    if isinstance(raw, Numbers) and raw.error is not None:
+        raise ValueTypeError(raw.error)
     if not isinstance(raw, Numbers):
         raise _expect(f"{ftype.width} number{'s' if ftype.width > 1 else ''}", raw)
     if len(raw) != ftype.width:

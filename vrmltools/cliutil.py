@@ -1,0 +1,35 @@
+"""What every subcommand shares: exit codes, the usage error, output checks.
+
+Each feature package keeps its subcommands in its own ``command.py`` with an
+``add_commands(sub)`` function; ``vrmltools.cli`` only collects them.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Sequence
+
+from vrmltools.errors import Diagnostic
+
+EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
+
+
+class UsageError(Exception):
+    """A command-line mistake: reported in one line, exit 2."""
+
+
+def emit(diagnostics: Sequence[Diagnostic]) -> None:
+    """Print diagnostics to stderr, one compiler-style block each."""
+    for diagnostic in diagnostics:
+        print(diagnostic, file=sys.stderr)
+
+
+def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
+    """Refuse to overwrite an input ever, or an existing file without --force."""
+    if not os.path.exists(out):
+        return
+    if any(os.path.exists(i) and os.path.samefile(i, out) for i in inputs):
+        raise UsageError(f"{out} is the input; inputs are never overwritten")
+    if not force:
+        raise UsageError(f"{out} exists; use --force to overwrite it")
