@@ -9,8 +9,6 @@ the mirror of :mod:`vrmltools.syntax.values`.
 
 from __future__ import annotations
 
-import math
-import re
 from collections.abc import Callable
 from typing import Any
 
@@ -30,35 +28,15 @@ from vrmltools.model.scene import (
     canonical_header,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.writers.numbers import format_float, format_floats, format_run
 
 INDENT = "  "
-_POINT_ZERO = re.compile(r"\.0(?=[ ,]|$)")
 # Values per line in a wrapped MF list, by width; short lists stay on one line.
 PER_LINE = {1: 10, 2: 6, 3: 4, 4: 3}
 INLINE_MAX = {1: 8, 2: 4, 3: 4, 4: 2}
 
 
 # numbers ---------------------------------------------------------------------------------
-
-
-def format_float(value: float) -> str:
-    if math.isfinite(value):
-        text = repr(float(value))
-        return text[:-2] if text.endswith(".0") else text
-    if math.isnan(value):
-        raise ValueError("NaN cannot be written in VRML97")
-    return "1e999" if value > 0 else "-1e999"  # reads back as infinity
-
-
-def format_floats(values: list[float]) -> list[str]:
-    """Shortest round-trip text of each float (fast path for the common, finite case)."""
-    texts = [repr(v) for v in values]
-    joined = " ".join(texts)
-    if "n" in joined:  # inf or nan (there is no 'n' in finite reprs)
-        return [format_float(v) for v in values]
-    if ".0" in joined:
-        texts = _POINT_ZERO.sub("", joined).split(" ")
-    return texts
 
 
 def format_quoted(text: str) -> str:
@@ -110,11 +88,24 @@ def _wrap(items: list[str], width: int, indent: str) -> str:
     return "[\n" + (sep.rstrip() + "\n").join(lines) + "\n" + indent + "]"
 
 
+def _wrapped_run(value: np.ndarray, width: int, indent: str) -> str | None:
+    """The fast path of :func:`_wrap` for long numeric lists (None: use the slow one)."""
+    if len(value) <= INLINE_MAX[width]:
+        return None
+    return "[\n" + format_run(value, width, PER_LINE[width], indent + INDENT) + "\n" + indent + "]"
+
+
 def mf_int(value: np.ndarray, ftype: FieldType, indent: str) -> str:
+    fast = _wrapped_run(value, 1, indent)
+    if fast is not None:
+        return fast
     return _wrap([str(v) for v in value.tolist()], 1, indent)
 
 
 def mf_float(value: np.ndarray, ftype: FieldType, indent: str) -> str:
+    fast = _wrapped_run(value, ftype.width, indent)
+    if fast is not None:
+        return fast
     texts = format_floats(value.ravel().tolist())
     w = ftype.width
     items = texts if w == 1 else [" ".join(texts[i : i + w]) for i in range(0, len(texts), w)]

@@ -1,0 +1,53 @@
+"""The vectorised number writer gives exactly the text of the per-number path."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from vrmltools.writers.numbers import decimal_digits, format_float, format_run
+from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap
+
+# values as VRML files hold them: short decimals, plus every awkward double
+decimals = st.builds(lambda m, k: m / 10**k, st.integers(-(10**9), 10**9), st.integers(0, 9))
+awkward = st.floats(allow_nan=False, width=64) | st.sampled_from([-0.0, 1e-5, 1e15, 1e300])
+floats = decimals | awkward
+
+
+def slow_run(values: np.ndarray, width: int, indent: str) -> str:
+    texts = [format_float(v) for v in values.ravel().tolist()]
+    items = [" ".join(texts[i : i + width]) for i in range(0, len(texts), width)]
+    return _wrap(items, width, indent)
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.integers(1, 4).flatmap(
+        lambda w: st.tuples(st.just(w), st.lists(st.tuples(*[floats] * w), min_size=9, max_size=60))
+    )
+)
+def test_floats_read_as_repr_writes_them(case: tuple[int, list[tuple[float, ...]]]) -> None:
+    width, rows = case
+    values = np.array(rows, dtype=np.float64).reshape(len(rows), width)
+    fast = "[\n" + format_run(values, width, PER_LINE[width], INDENT) + "\n]"
+    assert fast == slow_run(values, width, "")
+
+
+@given(hnp.arrays(np.int64, st.integers(9, 80), elements=st.integers(-(2**31), 2**31 - 1)))
+def test_ints_read_as_str_writes_them(values: np.ndarray) -> None:
+    fast = "[\n" + format_run(values, 1, PER_LINE[1], INDENT) + "\n]"
+    assert fast == _wrap([str(v) for v in values.tolist()], 1, "")
+
+
+@given(floats)
+def test_every_written_number_reads_back_exactly(value: float) -> None:
+    text = format_run(np.array([value]), 1, 1, "")
+    assert float(text) == value
+    assert text == format_float(value)
+
+
+def test_values_repr_writes_with_an_exponent_are_special() -> None:
+    _, _, special = decimal_digits(np.array([1e-5, 0.0001, 0.5, 1e16, np.inf, 0.1 + 0.2]))
+    assert special.tolist() == [True, False, False, True, True, True]

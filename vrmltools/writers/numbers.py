@@ -1,0 +1,174 @@
+"""Runs of numbers as text, vectorised: the writer's hot path for big worlds.
+
+Large worlds are mostly numbers, and ``repr(float)`` plus joining costs ~0.7 µs a number in
+Python.  Here the digits of a whole array are computed with numpy and laid out in a byte
+matrix, one row per number (sign, integer digits, point, fraction digits, separator); a mask
+keeps the bytes each number needs.  The text is the same as ``repr`` gives (minus a trailing
+``.0``): the fewest decimals that read back to the same double, checked exactly (an integer
+below 2**53 divided by an exact power of ten is correctly rounded).  Values ``repr`` would
+write with an exponent, or that need more than 15 decimals, return ``None`` so the caller
+falls back to ``repr``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+MAX_DECIMALS = 15
+_POW10 = 10 ** np.arange(19, dtype=np.int64)
+_EXACT = float(2**53)
+_POINT_ZERO = re.compile(r"\.0(?=[ ,]|$)")
+_DIGITS = np.frombuffer(b"0123456789", np.uint8)
+_SPACE, _COMMA, _NEWLINE, _MINUS, _POINT = b" ,\n-."
+
+
+def format_float(value: float) -> str:
+    """One number as VRML text: ``repr`` without a trailing ``.0``; infinity as 1e999."""
+    if math.isfinite(value):
+        text = repr(float(value))
+        return text[:-2] if text.endswith(".0") else text
+    if math.isnan(value):
+        raise ValueError("NaN cannot be written in VRML97")
+    return "1e999" if value > 0 else "-1e999"  # reads back as infinity
+
+
+def format_floats(values: list[float]) -> list[str]:
+    """Shortest round-trip text of each float (for short lists; long ones use format_run)."""
+    texts = [repr(v) for v in values]
+    joined = " ".join(texts)
+    if "n" in joined:  # inf or nan (there is no 'n' in finite reprs)
+        return [format_float(v) for v in values]
+    if ".0" in joined:
+        texts = _POINT_ZERO.sub("", joined).split(" ")
+    return texts
+
+
+def decimal_digits(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per value the fewest decimals ``k`` that read back exactly, ``m = |v| * 10**k``, and
+    which values are special: ``repr`` writes them with an exponent (or they need more than
+    MAX_DECIMALS decimals, or are not finite)."""
+    a = np.abs(values)
+    special = ~((a == 0) | ((a >= 1e-4) & (a < 1e15)))  # true for inf and nan too
+    decimals = np.zeros(a.shape, np.int64)
+    mantissa = np.zeros(a.shape, np.int64)
+    todo = np.flatnonzero(~special)
+    for k in range(MAX_DECIMALS + 1):
+        if not todo.size:
+            break
+        scale = 10.0**k
+        rest = a[todo]
+        candidate = np.rint(rest * scale)
+        good = (candidate < _EXACT) & (candidate / scale == rest)
+        done = todo[good]
+        decimals[done] = k
+        mantissa[done] = candidate[good]
+        todo = todo[~good]
+    special[todo] = True
+    return decimals, mantissa, special
+
+
+def _digit_columns(number: np.ndarray, count: int) -> np.ndarray:
+    """The last ``count`` decimal digits of each number as ASCII, most significant first."""
+    columns = np.empty((number.size, count), np.uint8)
+    for j in range(count):
+        columns[:, j] = _DIGITS[(number // _POW10[count - 1 - j]) % 10]
+    return columns
+
+
+def number_bytes(
+    negative: np.ndarray, decimals: np.ndarray, mantissa: np.ndarray, special: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The byte matrix of each number's text and the mask of the bytes it uses; a special
+    number is one NUL byte, a placeholder for its ``repr``."""
+    integer = mantissa // _POW10[decimals]
+    fraction = mantissa - integer * _POW10[decimals]
+    int_width = np.searchsorted(_POW10, integer, side="right").clip(1)  # digits, at least 1
+    n_int, n_frac = int(int_width.max(initial=1)), int(decimals.max(initial=0))
+    width = 1 + n_int + (1 + n_frac if n_frac else 0)
+    matrix = np.empty((mantissa.size, width), np.uint8)
+    mask = np.empty((mantissa.size, width), bool)
+    matrix[:, 0], mask[:, 0] = np.where(special, 0, _MINUS), negative | special
+    matrix[:, 1 : 1 + n_int] = _digit_columns(integer, n_int)
+    plain = ~special[:, None]
+    mask[:, 1 : 1 + n_int] = (np.arange(n_int) >= (n_int - int_width)[:, None]) & plain
+    if n_frac:
+        point = 1 + n_int
+        matrix[:, point] = _POINT
+        mask[:, point] = (decimals > 0) & ~special
+        # left-align the fraction digits: pad on the right to n_frac digits
+        padded = fraction * _POW10[n_frac - decimals]
+        matrix[:, point + 1 :] = _digit_columns(padded, n_frac)
+        mask[:, point + 1 :] = (np.arange(n_frac) < decimals[:, None]) & plain
+    return matrix, mask
+
+
+def separator_codes(count: int, width: int, per_line: int) -> np.ndarray:
+    """After each number: 0 nothing (last), 1 inside a tuple, 2 between tuples, 3 line end."""
+    position = np.arange(count)
+    codes = np.where(position % width < width - 1, 1, 2)
+    line_end = (position + 1) % (width * per_line) == 0
+    codes[line_end] = 3
+    if count:
+        codes[-1] = 0
+    return codes
+
+
+_SEPARATORS = np.array(
+    [
+        [[0, 0], [0, 0]],
+        [[_SPACE, 0], [1, 0]],
+        [[_COMMA, _SPACE], [1, 1]],
+        [[_COMMA, _NEWLINE], [1, 1]],
+    ],
+    np.uint8,
+)
+_SEPARATORS_1 = _SEPARATORS.copy()  # one number per tuple: no commas
+_SEPARATORS_1[2] = [[_SPACE, 0], [1, 0]]
+_SEPARATORS_1[3] = [[_NEWLINE, 0], [1, 0]]
+
+
+CHUNK = 1 << 16  # numbers per byte matrix: bounds the matrix to a few MB
+
+
+def format_run(values: np.ndarray, width: int, per_line: int, indent: str) -> str:
+    """Wrapped lines of a run of numbers, ``per_line`` tuples of ``width`` a line, each line
+    starting with ``indent``: the text ``format_float`` gives each number."""
+    flat = values.ravel()
+    if flat.dtype.kind == "f":
+        decimals, mantissa, special = decimal_digits(flat)
+        negative = np.signbit(flat)
+    else:
+        mantissa = np.abs(flat.astype(np.int64))
+        decimals = np.zeros(flat.size, np.int64)
+        special = np.zeros(flat.size, bool)
+        negative = flat < 0
+    codes = separator_codes(flat.size, width, per_line)
+    step = CHUNK - CHUNK % (width * per_line)  # chunks end at line ends
+    chunks = [slice(i, i + step) for i in range(0, flat.size, step)]
+    columns = (negative, decimals, mantissa, special, codes)
+    body = b"".join(_compact(*(c[s] for c in columns), width=width) for s in chunks)
+    text = body.decode("ascii")
+    if special.any():
+        pieces = text.split("\0")
+        reprs = [format_float(v) for v in flat[special].tolist()] + [""]
+        text = "".join(p + r for p, r in zip(pieces, reprs, strict=True))
+    return indent + text.replace("\n", "\n" + indent)
+
+
+def _compact(
+    negative: np.ndarray,
+    decimals: np.ndarray,
+    mantissa: np.ndarray,
+    special: np.ndarray,
+    codes: np.ndarray,
+    *,
+    width: int,
+) -> bytes:
+    matrix, mask = number_bytes(negative, decimals, mantissa, special)
+    separators = (_SEPARATORS if width > 1 else _SEPARATORS_1)[codes]
+    matrix = np.concatenate([matrix, separators[:, 0, :]], axis=1)
+    mask = np.concatenate([mask, separators[:, 1, :].astype(bool)], axis=1)
+    return bytes(matrix[mask].tobytes())
