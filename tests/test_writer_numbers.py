@@ -7,8 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
+from vrmltools import Scene, parse
 from vrmltools.writers.numbers import decimal_digits, format_float, format_run
-from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap
+from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap, iter_dump
 
 # values as VRML files hold them: short decimals, plus every awkward double
 decimals = st.builds(lambda m, k: m / 10**k, st.integers(-(10**9), 10**9), st.integers(0, 9))
@@ -51,3 +52,32 @@ def test_every_written_number_reads_back_exactly(value: float) -> None:
 def test_values_repr_writes_with_an_exponent_are_special() -> None:
     _, _, special = decimal_digits(np.array([1e-5, 0.0001, 0.5, 1e16, np.inf, 0.1 + 0.2]))
     assert special.tolist() == [True, False, False, True, True, True]
+
+
+def _long_world(title: str) -> str:
+    points = " ".join(f"{i * 0.25} {-i} {i / 8}" for i in range(5000))
+    return (
+        "#VRML V2.0 utf8\n"
+        f'WorldInfo {{ title "{title}" }}\n'
+        f"Shape {{ geometry PointSet {{ coord Coordinate {{ point [ {points} ] }} }} }}\n"
+    )
+
+
+def test_long_lists_stream_out_in_pieces_and_read_back() -> None:
+    scene = parse(_long_world("big"))
+    pieces = list(iter_dump(scene))
+    assert len(pieces) > 1  # the 15 000 numbers were formatted as they went out
+    again = parse("".join(pieces))
+    assert np.array_equal(again.nodes[1]["geometry"]["coord"]["point"], _points(scene))
+
+
+def test_a_nul_in_a_string_does_not_confuse_the_stream() -> None:
+    scene = parse(_long_world("big"))
+    scene.nodes[0].fields["title"] = "a\0b"  # set through the API: a NUL inside a string
+    text = "".join(iter_dump(scene))
+    assert '"a\0b"' in text
+    assert np.array_equal(parse(text).nodes[1]["geometry"]["coord"]["point"], _points(scene))
+
+
+def _points(scene: Scene) -> np.ndarray:
+    return np.asarray(scene.nodes[1]["geometry"]["coord"]["point"])

@@ -20,7 +20,7 @@ from vrmltools.errors import VrmlError
 from vrmltools.info import format_info, scene_info
 from vrmltools.io import write_text
 from vrmltools.syntax.reader import load, read
-from vrmltools.writers.vrml97 import dump
+from vrmltools.writers.vrml97 import iter_dump
 
 # Feature packages that add subcommands: each has a command.py with add_commands(sub).
 FEATURES: tuple[str, ...] = ()
@@ -100,11 +100,10 @@ def cmd_fmt(args: argparse.Namespace) -> int:
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
     emit(scene.diagnostics)
-    text = dump(scene)
     if args.output:
-        write_text(args.output, text)
+        write_text(args.output, iter_dump(scene))
     else:
-        sys.stdout.write(text)
+        sys.stdout.writelines(iter_dump(scene))
     return EXIT_OK
 
 

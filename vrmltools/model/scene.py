@@ -225,9 +225,9 @@ class Scene:
 
     def write(self, path: str, **options: Any) -> None:
         from vrmltools.io import write_text
-        from vrmltools.writers.vrml97 import dump
+        from vrmltools.writers.vrml97 import iter_dump
 
-        write_text(path, dump(self, **options))
+        write_text(path, iter_dump(self, **options))
 
 
 def walk_statements(

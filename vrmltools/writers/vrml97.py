@@ -9,7 +9,7 @@ the mirror of :mod:`vrmltools.syntax.values`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -138,11 +138,19 @@ MF_WRITERS: dict[str, Callable[[Any, FieldType, str], str]] = {
 # the scene -------------------------------------------------------------------------------
 
 
-class Writer:
-    """Writes statements in order; remembers which DEF'd nodes a namespace has written."""
+DEFER_AT = 4096  # numbers: longer runs are formatted only when the text is streamed out
 
-    def __init__(self) -> None:
+
+class Writer:
+    """Writes statements in order; remembers which DEF'd nodes a namespace has written.
+
+    Long numeric lists are left as ``NUL index NUL`` markers in the text and formatted one by
+    one as :func:`iter_dump` streams it out, so the whole output never sits in memory.
+    """
+
+    def __init__(self, deferred: list[tuple[np.ndarray, int, str]] | None = None) -> None:
         self.written: set[int] = set()
+        self.deferred = deferred
 
     def value(self, value: Any, type_name: str, indent: str) -> str:
         if isinstance(value, Untyped):
@@ -151,6 +159,9 @@ class Writer:
         if ftype.kind == "node":
             return self.node_value(value, ftype, indent)
         if ftype.multi:
+            if self.deferred is not None and _long_numbers(value, ftype):
+                self.deferred.append((value, ftype.width, indent))
+                return f"\0{len(self.deferred) - 1}\0"
             return MF_WRITERS[ftype.kind](value, ftype, indent)
         return SF_WRITERS[ftype.kind](value, ftype)
 
@@ -251,7 +262,9 @@ class Writer:
         return f"ROUTE {route.source}.{route.source_field} TO {route.target}.{route.target_field}"
 
     def proto(self, proto: ProtoDeclaration, indent: str) -> str:
-        body_writer = Writer()  # a PROTO body is its own DEF namespace (defaults are not)
+        body_writer = Writer(
+            self.deferred
+        )  # a PROTO body is its own DEF namespace (defaults are not)
         inner = indent + INDENT
         decls = [inner + self.declaration(d, inner) for d in proto.interface]
         body = [inner + body_writer.statement(s, inner) for s in proto.body]
@@ -264,6 +277,12 @@ class Writer:
         interface = "[\n" + "\n".join(decls) + "\n" + indent + "]" if decls else "[ ]"
         urls = mf_string(proto.urls, FIELD_TYPES["MFString"], indent)
         return f"EXTERNPROTO {proto.name} {interface}\n{indent}{urls}"
+
+
+def _long_numbers(value: Any, ftype: FieldType) -> bool:
+    return (
+        ftype.kind in ("int", "float") and isinstance(value, np.ndarray) and value.size > DEFER_AT
+    )
 
 
 def _guess_type(value: Any) -> str:
@@ -296,11 +315,31 @@ def _guess_type(value: Any) -> str:
 
 def dump(scene: Scene) -> str:
     """The scene as canonical VRML97 text."""
+    return "".join(iter_dump(scene))
+
+
+def iter_dump(scene: Scene) -> Iterator[str]:
+    """The text of :func:`dump` in pieces: long numeric lists are formatted as they go out."""
+    deferred: list[tuple[np.ndarray, int, str]] = []
+    text = _text(scene, Writer(deferred))
+    if text.count("\0") != 2 * len(deferred):  # a string holds a NUL: no markers then
+        yield _text(scene, Writer())
+        return
+    pieces = text.split("\0")
+    for i, piece in enumerate(pieces):
+        if i % 2 == 0:
+            yield piece
+        else:
+            values, width, indent = deferred[int(piece)]
+            yield "[\n" + format_run(values, width, PER_LINE[width], indent + INDENT)
+            yield "\n" + indent + "]"
+
+
+def _text(scene: Scene, writer: Writer) -> str:
     parts = [canonical_header(scene.header)]
     parts.extend("#" + c for c in scene.comments)
     parts.extend(f"META {format_quoted(n)} {format_quoted(c)}" for n, c in scene.meta)
     parts.append("")
-    writer = Writer()
     previous: Statement | None = None
     for statement in scene.statements:
         if previous is not None and _blank_between(previous, statement):
