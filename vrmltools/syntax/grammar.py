@@ -30,6 +30,8 @@ def vrml97_parser() -> Lark:
         transformer=Builder(),
         propagate_positions=False,
         maybe_placeholders=False,
-        use_bytes=True,  # UTF-8 bytes in: no decoded copy of the file (2-4x its size for
-        cache=True,  # text with a character beyond Latin-1)
+        # UTF-8 bytes in: no decoded copy of the file (2-4x its size as a str once a
+        # character beyond Latin-1 appears)
+        use_bytes=True,
+        cache=True,
     )
