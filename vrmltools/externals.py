@@ -6,9 +6,10 @@ stay in the scene exactly as declared.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 from urllib.parse import unquote, urlparse
 
 from vrmltools.errors import Diagnostic, VrmlError
@@ -140,15 +141,31 @@ def resolve_externals(
                 )
             )
     if inlines:
-        for node, url in inline_urls(scene):
-            target = local_target(url, base)
-            if target is None or url in scene.inlines:
-                continue
-            loaded = open_scene(target[0], node.location)
+        _resolve_inlines(scene, base, open_scene, result)
+    return result
+
+
+def _resolve_inlines(
+    scene: Scene, base: Path, open_scene: Callable[[Path, Any], Scene | None], result: Resolution
+) -> None:
+    """Each Inline loads its first local URL that reads; one with none that does is reported."""
+    urls: dict[int, tuple[Node, list[str]]] = {}
+    for node, url in inline_urls(scene):
+        urls.setdefault(id(node), (node, []))[1].append(url)
+    for node, candidates in urls.values():
+        local = [(url, target[0]) for url in candidates if (target := local_target(url, base))]
+        for url, path in local:
+            loaded = scene.inlines.get(url) or open_scene(path, node.location)
             if loaded is not None:
                 scene.inlines[url] = loaded
                 result.resolved.append(url)
-    return result
+                break
+        else:
+            if local and not any(path.exists() for _, path in local):
+                names = ", ".join(repr(url) for url, _ in local)
+                result.diagnostics.append(
+                    Diagnostic("V510", f"Inline file {names} does not exist", node.location)
+                )
 
 
 def _externprotos(scene: Scene) -> Iterator[ExternProtoDeclaration]:
