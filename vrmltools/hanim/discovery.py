@@ -1,0 +1,156 @@
+"""Finding humanoids in a scene by interface, whatever their PROTOs are called.
+
+A node type plays an H-Anim role when its interface looks like that role's (H-Anim 1.1
+§1 and the later versions of facts sheet §6): a Humanoid has ``joints`` and a body
+(``humanoidBody``, or the 200x ``skeleton``); a Joint has ``children`` and joint limits
+or skinning fields; a Segment has ``children`` and mass properties; a Displacer has
+``coordIndex`` and ``displacements``; a Site is a named Transform-like interface made of
+Site items only.  Names are looked at, never types, so a PROTO whose field types are
+wrong is still found (and then reported).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from vrmltools.model.scene import Node, Route, Scene
+from vrmltools.spec import hanim
+from vrmltools.spec.nodes import NodeType
+
+BODY_FIELDS = ("humanoidBody", "skeleton")  # 1.1, then 200x and later
+LIST_FIELDS = ("joints", "segments", "sites", "viewpoints")
+_JOINT_MARKS = frozenset({"llimit", "ulimit", "limitOrientation", "stiffness", "skinCoordIndex"})
+_SEGMENT_MARKS = frozenset({"centerOfMass", "momentsOfInertia", "mass"})
+_SITE_ITEMS = frozenset(hanim.interfaces()["Site"])
+
+
+def role_of(spec: NodeType | None) -> str | None:
+    """The H-Anim role a node type's interface plays, or None."""
+    if spec is None or spec.builtin or spec.name == "Script":
+        return None
+    names = set(spec.fields)
+    if "joints" in names and names & set(BODY_FIELDS):
+        return "Humanoid"
+    if {"coordIndex", "displacements"} <= names:
+        return "Displacer"
+    if "children" in names and names & _JOINT_MARKS:
+        return "Joint"
+    if "children" in names and names & _SEGMENT_MARKS:
+        return "Segment"
+    if "name" in names and names <= _SITE_ITEMS and names & {"children", "translation"}:
+        return "Site"
+    return None
+
+
+@dataclass(eq=False)
+class Part:
+    """A Joint, Segment, Site or Displacer found in a humanoid's tree."""
+
+    node: Node
+    role: str
+    parent: Part | None  # the nearest enclosing part
+    via: str  # the field of the enclosing node that holds it ("children", "displacers"...)
+
+    @property
+    def name(self) -> str:
+        value = self.node.get("name", "")
+        return value if isinstance(value, str) else ""
+
+    @property
+    def label(self) -> str:
+        """How messages name it: its name, else its DEF name, else its type."""
+        return self.name or (f"DEF {self.node.name}" if self.node.name else self.node.type)
+
+    @property
+    def parent_joint(self) -> Part | None:
+        above = self.parent
+        while above is not None and above.role != "Joint":
+            above = above.parent
+        return above
+
+
+@dataclass(frozen=True)
+class Channel:
+    """One ROUTE that drives a joint: ``source.source_field -> joint.field``."""
+
+    joint: str
+    field: str  # the Joint field the event sets (rotation, translation...)
+    source: str  # DEF name of the sending node
+    source_type: str  # OrientationInterpolator, Script...
+    route: Route
+
+
+@dataclass(eq=False)
+class Humanoid:
+    """One humanoid: its node, the parts in its tree (document order) and the ROUTEs in."""
+
+    node: Node
+    parts: list[Part] = field(default_factory=list)
+    repeated: list[Part] = field(default_factory=list)  # a part met again in the tree (USE)
+    top: list[Node] = field(default_factory=list)  # the nodes of its body field
+    channels: list[Channel] = field(default_factory=list)
+
+    @property
+    def body_field(self) -> str | None:
+        spec = self.node.spec
+        return next((f for f in BODY_FIELDS if spec and f in spec.fields), None)
+
+    def of_role(self, role: str) -> list[Part]:
+        return [p for p in self.parts if p.role == role]
+
+    def listed(self, list_field: str) -> list[Node]:
+        value = self.node.get(list_field, [])
+        return [v for v in value if isinstance(v, Node)] if isinstance(value, list) else []
+
+
+def find_humanoids(scene: Scene) -> list[Humanoid]:
+    """Every humanoid instance of the scene graph, with its parts and animation ROUTEs."""
+    found = [_collect(node) for node in scene.walk(unique=True) if role_of(node.spec) == "Humanoid"]
+    for humanoid in found:
+        humanoid.channels = list(_channels(humanoid, scene.routes))
+    return found
+
+
+def _collect(node: Node) -> Humanoid:
+    humanoid = Humanoid(node)
+    body = humanoid.body_field
+    top = node.get(body, []) if body else []
+    humanoid.top = [n for n in top if isinstance(n, Node)] if isinstance(top, list) else []
+    seen: set[int] = set()
+    for child in humanoid.top:
+        _visit(child, None, body or "", humanoid, seen)
+    return humanoid
+
+
+def _visit(node: Node, parent: Part | None, via: str, humanoid: Humanoid, seen: set[int]) -> None:
+    role = role_of(node.spec)
+    part = Part(node, role, parent, via) if role and role != "Humanoid" else None
+    if id(node) in seen:
+        if part is not None:
+            humanoid.repeated.append(part)
+        return
+    seen.add(id(node))
+    if part is not None:
+        humanoid.parts.append(part)
+    for name, value in node.fields.items():
+        for child in _nodes(value):
+            _visit(child, part or parent, name if part else via, humanoid, seen)
+
+
+def _nodes(value: Any) -> Iterator[Node]:
+    if isinstance(value, Node):
+        yield value
+    elif isinstance(value, list):
+        yield from (v for v in value if isinstance(v, Node))
+
+
+def _channels(humanoid: Humanoid, routes: list[Route]) -> Iterator[Channel]:
+    joints = {id(p.node): p for p in humanoid.of_role("Joint")}
+    for route in routes:
+        part = joints.get(id(route.target_node))
+        if part is None or route.source_node is None:
+            continue
+        target = route.target_field.removeprefix("set_")
+        yield Channel(part.label, target, route.source, route.source_node.type, route)

@@ -1,0 +1,65 @@
+"""Standard names and their near misses (H-Anim 1.1 §3-4; 2.0 renames from facts sheet §6).
+
+A near miss is a name that is not standard but reads as a standard one: another case,
+a ``hanim_`` prefix (the DEF convention leaking into ``name``), a 2.0 name
+(``humanoid_root``, ``l_talocrural``), a segment's name used for its joint, or a typo
+(:mod:`difflib` similarity at least :data:`TYPO_CUTOFF`, compared in lower case).
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping
+from functools import cache
+
+from vrmltools.spec import hanim
+
+TYPO_CUTOFF = 0.85
+PREFIX = "hanim_"
+LATER_SITE_SUFFIXES = ("_pt", "_view")  # 200x feature-point and viewpoint Sites (§4)
+
+
+def standard_names(role: str) -> Mapping[str, str]:
+    """The standard names of a role: name -> itself (joints, segments) or its segment."""
+    if role == "Joint":
+        return {n: n for n in hanim.joints()}
+    if role == "Segment":
+        return {n: n for n in hanim.segments()}
+    return hanim.sites()
+
+
+@cache
+def _lower(role: str) -> dict[str, str]:
+    return {n.lower(): n for n in standard_names(role)}
+
+
+def near_miss(name: str, role: str) -> tuple[str, str] | None:
+    """``(standard name, why)`` when ``name`` is a near miss of a standard ``role`` name."""
+    names, lower = standard_names(role), _lower(role)
+    if name in names or not name:
+        return None
+    stripped = name[len(PREFIX) :] if name.lower().startswith(PREFIX) else ""
+    if stripped in names or stripped.lower() in lower:
+        return lower[stripped.lower()], f"drop the {PREFIX!r} prefix (it belongs in the DEF name)"
+    if name.lower() in lower:
+        return lower[name.lower()], "names are case-sensitive"
+    later = _later_name(name, role)
+    if later:
+        return later, "that is the H-Anim 2.0 name; 1.1 calls it otherwise"
+    if role == "Joint" and name in hanim.segments():
+        return hanim.segments()[name], f"{name!r} is the segment; its joint is named otherwise"
+    close = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=TYPO_CUTOFF)
+    if close:
+        return lower[close[0]], "a typo?"
+    return None
+
+
+def _later_name(name: str, role: str) -> str | None:
+    if role == "Joint":
+        return hanim.hanim2_aliases().get(name)
+    if role == "Site":
+        for suffix in LATER_SITE_SUFFIXES:
+            base = name.removesuffix(suffix)
+            if base != name and base in hanim.sites():
+                return base
+    return None

@@ -1,0 +1,416 @@
+"""The H-Anim 1.1 checks on one humanoid's tree (facts sheet §2-3), each yielding diagnostics.
+
+Every rule is a function ``rule(humanoid) -> Iterator[Diagnostic]``; :data:`RULES` lists
+them in the order their findings are reported.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections import Counter
+from collections.abc import Callable, Iterator
+
+from vrmltools.errors import Diagnostic, Location
+from vrmltools.hanim.discovery import Humanoid, Part
+from vrmltools.hanim.names import PREFIX, near_miss
+from vrmltools.mocap.skeletons import is_hanim_ancestor
+from vrmltools.model.scene import Node
+from vrmltools.spec import hanim
+
+Rule = Callable[[Humanoid], Iterator[Diagnostic]]
+SIDE_TOLERANCE_M = 1e-6  # left of right by less than this is "the same place"
+_NAME_CODES = {  # role -> (near miss, non-standard)
+    "Joint": ("H121", "H122"),
+    "Segment": ("H125", "H126"),
+    "Site": ("H127", "H128"),
+}
+_LIST_CODES = {
+    "joints": ("Joint", "H140"),
+    "segments": ("Segment", "H141"),
+    "sites": ("Site", "H142"),
+}
+_LEG = ("hip", "knee", "ankle")  # each below the one before in the default pose
+
+
+def where(node: Node) -> Location | None:
+    return node.location
+
+
+def humanoid_label(humanoid: Humanoid) -> str:
+    node = humanoid.node
+    name = node.get("name", "")
+    return f"humanoid {name!r}" if name else f"humanoid {node.name or node.type}"
+
+
+# version and info ---------------------------------------------------------------------------
+
+
+def check_version(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    version = humanoid.node.get("version", "")
+    if version != "1.1":
+        yield Diagnostic(
+            "H110",
+            f'{humanoid_label(humanoid)} has version {version!r}, not "1.1"',
+            where(humanoid.node),
+            hint='set version "1.1" once the humanoid follows H-Anim 1.1',
+        )
+
+
+def check_info(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    info = humanoid.node.get("info", [])
+    if not info:
+        yield Diagnostic(
+            "H111",
+            f"{humanoid_label(humanoid)} has an empty info field",
+            where(humanoid.node),
+            hint='add "key=value" strings: authorName=, authorEmail=, copyright=, '
+            "creationDate=, usageRestrictions=, humanoidVersion=",
+        )
+        return
+    loose = [s for s in info if "=" not in s]
+    if loose:
+        yield Diagnostic(
+            "H111",
+            f"{humanoid_label(humanoid)}: {len(loose)} info string(s) are not key=value, "
+            f"e.g. {loose[0][:40]!r}",
+            where(humanoid.node),
+            hint='write each as "key=value" (authorName=..., copyright=...)',
+        )
+
+
+# names ------------------------------------------------------------------------------------
+
+
+def check_names(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    for part in humanoid.parts:
+        if part.role not in _NAME_CODES:
+            continue
+        if not part.name:
+            yield Diagnostic(
+                "H123",
+                f"{part.role} {part.label} has no name",
+                where(part.node),
+                hint=f'give it the standard {part.role} name it stands for, e.g. name "..."',
+            )
+            continue
+        yield from _name(part)
+
+
+def _name(part: Part) -> Iterator[Diagnostic]:
+    close_code, other_code = _NAME_CODES[part.role]
+    if part.name in _standard(part.role):
+        return
+    miss = near_miss(part.name, part.role)
+    if miss is not None:
+        standard, why = miss
+        yield Diagnostic(
+            close_code,
+            f"{part.role} name {part.name!r} is not standard; did you mean {standard!r}?",
+            where(part.node),
+            hint=f'name "{standard}" ({why})',
+        )
+        return
+    yield Diagnostic(
+        other_code,
+        f"{part.role} name {part.name!r} is not an H-Anim 1.1 name (an extra {part.role})",
+        where(part.node),
+        hint=f"fine for an addition; applications that look {part.role}s up by name "
+        "will not know it",
+    )
+
+
+def _standard(role: str) -> dict[str, str] | set[str]:
+    if role == "Joint":
+        return set(hanim.joints())
+    if role == "Segment":
+        return set(hanim.segments())
+    return hanim.sites()
+
+
+def check_duplicates(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    seen: dict[tuple[str, str], Part] = {}
+    for part in humanoid.parts:
+        if not part.name or part.role == "Displacer":
+            continue
+        first = seen.setdefault((part.role, part.name), part)
+        if first is not part:
+            yield Diagnostic(
+                "H124",
+                f"{part.role} name {part.name!r} is used twice (first at {first.node.location})",
+                where(part.node),
+                hint="every Joint, Segment and Site name must be unique in its humanoid",
+            )
+    for part in humanoid.repeated:
+        yield Diagnostic(
+            "H136",
+            f"{part.role} {part.label} appears twice in the tree (USE)",
+            where(part.node),
+            hint="a part has one place in the body; USE it only in the humanoid's lists",
+        )
+
+
+# hierarchy --------------------------------------------------------------------------------
+
+
+def check_root(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    roots = [p for p in humanoid.of_role("Joint") if p.name == hanim.ROOT]
+    if not roots:
+        yield Diagnostic(
+            "H120",
+            f"{humanoid_label(humanoid)} has no HumanoidRoot joint",
+            where(humanoid.node),
+            hint=f'put one Joint {{ name "{hanim.ROOT}" }} in '
+            f"{humanoid.body_field or 'humanoidBody'} and the rest of the skeleton under it",
+        )
+        return
+    for part in humanoid.of_role("Joint"):
+        if part.parent is None and part.name != hanim.ROOT:
+            yield Diagnostic(
+                "H131",
+                f"Joint {part.label} is outside HumanoidRoot (at the top of the body)",
+                where(part.node),
+                hint="only HumanoidRoot sits directly in humanoidBody; move it under its "
+                "standard parent",
+            )
+
+
+def check_hierarchy(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    tree = hanim.parents()
+    for part in humanoid.of_role("Joint"):
+        if part.parent is not None and part.parent.role == "Segment":
+            yield Diagnostic(
+                "H132",
+                f"Joint {part.label} is inside Segment {part.parent.label}",
+                where(part.node),
+                hint="a Joint is a child of another Joint, never of a Segment; "
+                "make it a sibling of the Segment",
+            )
+        if part.name not in tree:
+            continue
+        above = _standard_joint_above(part)
+        if above is not None and not is_hanim_ancestor(above.name, part.name, tree):
+            yield Diagnostic(
+                "H130",
+                f"Joint {part.name!r} sits below {above.name!r}, which is not one of its "
+                f"ancestors in H-Anim 1.1 ({' < '.join(_chain(part.name))})",
+                where(part.node),
+                hint=f"move it under {tree[part.name] or 'humanoidBody'!r} "
+                "(or the nearest of its ancestors the figure has)",
+            )
+
+
+def _standard_joint_above(part: Part) -> Part | None:
+    above = part.parent_joint
+    while above is not None and above.name not in hanim.joints():
+        above = above.parent_joint
+    return above
+
+
+def _chain(name: str) -> list[str]:
+    out = [name]
+    while hanim.parents().get(out[-1]):
+        out.append(hanim.parents()[out[-1]])
+    return out
+
+
+def check_placement(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    owners = hanim.segments()
+    for part in humanoid.parts:
+        holder = part.parent_joint
+        if part.role == "Segment" and part.name in owners:
+            owner = owners[part.name]
+            if holder is None or holder.name != owner:
+                at = f"under {holder.label}" if holder else "outside every Joint"
+                yield Diagnostic(
+                    "H133",
+                    f"Segment {part.name!r} is {at}; it belongs to Joint {owner!r}",
+                    where(part.node),
+                    hint=f"move it into the children of Joint {owner!r}",
+                )
+        elif part.role == "Site" and (part.parent is None or part.parent.role != "Segment"):
+            yield Diagnostic(
+                "H134",
+                f"Site {part.label} is not inside a Segment",
+                where(part.node),
+                hint="H-Anim 1.1 Sites are children of the Segment they mark",
+            )
+        elif part.role == "Displacer" and not (
+            part.parent is not None and part.parent.role == "Segment" and part.via == "displacers"
+        ):
+            yield Diagnostic(
+                "H135",
+                f"Displacer {part.label} is not in a Segment's displacers field",
+                where(part.node),
+                hint="put it in the displacers list of the Segment whose coord it moves",
+            )
+
+
+# the humanoid's lists ---------------------------------------------------------------------
+
+
+def check_lists(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    for list_field, (role, code) in _LIST_CODES.items():
+        yield from _list_agreement(humanoid, list_field, role, code)
+    for node in humanoid.listed("viewpoints"):
+        if node.type != "Viewpoint":
+            yield Diagnostic(
+                "H143",
+                f"viewpoints lists a {node.type}, not a Viewpoint",
+                where(node),
+                hint="viewpoints holds the humanoid's Viewpoint nodes only",
+            )
+    if not humanoid.listed("viewpoints"):
+        yield _empty(humanoid, "viewpoints")
+
+
+def _list_agreement(
+    humanoid: Humanoid, list_field: str, role: str, code: str
+) -> Iterator[Diagnostic]:
+    listed = humanoid.listed(list_field)
+    in_tree = humanoid.of_role(role)
+    ids = {id(n) for n in listed}
+    tree_ids = {id(p.node) for p in in_tree}
+    missing = [p for p in in_tree if id(p.node) not in ids]
+    if not listed and in_tree:
+        yield Diagnostic(
+            code,
+            f"{humanoid_label(humanoid)}: {list_field} is empty but the tree has "
+            f"{len(in_tree)} {role}s",
+            where(humanoid.node),
+            hint=f"list every {role} in {list_field} [ USE ... ]; players find them there",
+        )
+    elif not listed and role != "Joint":
+        yield _empty(humanoid, list_field)
+    else:
+        for part in missing:
+            yield Diagnostic(
+                code,
+                f"{role} {part.label} is in the tree but not in {list_field}",
+                where(part.node),
+                hint=f"add USE {part.node.name or '<its DEF name>'} to {list_field}",
+            )
+    for node in listed:
+        if id(node) not in tree_ids:
+            yield Diagnostic(
+                "H143",
+                f"{list_field} lists {node.name or node.type}, which is not a {role} of this "
+                "humanoid's tree",
+                where(node),
+                hint=f"{list_field} should USE exactly the {role}s under humanoidBody",
+            )
+    for key, count in Counter(id(n) for n in listed).items():
+        if count > 1:
+            node = next(n for n in listed if id(n) == key)
+            yield Diagnostic(
+                "H145",
+                f"{list_field} lists {node.name or node.type} {count} times",
+                where(node),
+                hint="list each node once",
+            )
+
+
+def _empty(humanoid: Humanoid, list_field: str) -> Diagnostic:
+    return Diagnostic(
+        "H144",
+        f"{humanoid_label(humanoid)}: {list_field} is empty",
+        where(humanoid.node),
+        hint=f"optional, but applications look for the humanoid's {list_field} there",
+    )
+
+
+# DEF names --------------------------------------------------------------------------------
+
+
+def check_def_names(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    prefix = _def_prefix(humanoid)
+    for part in humanoid.parts:
+        if part.role == "Displacer" or not part.name or not part.node.name:
+            continue
+        if part.node.name != prefix + part.name:
+            yield Diagnostic(
+                "H150",
+                f"DEF {part.node.name} does not match its name {part.name!r} "
+                f"(convention: DEF {prefix}{part.name})",
+                where(part.node),
+                hint=f"rename it DEF {prefix}{part.name} (and its USEs)",
+            )
+
+
+def _def_prefix(humanoid: Humanoid) -> str:
+    for part in humanoid.of_role("Joint"):
+        if part.name == hanim.ROOT and part.node.name and part.node.name.endswith(hanim.ROOT):
+            return part.node.name[: -len(hanim.ROOT)]
+    return PREFIX
+
+
+# geometry ---------------------------------------------------------------------------------
+
+
+def check_geometry(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    centers: dict[str, tuple[Part, tuple[float, ...]]] = {}
+    for part in humanoid.of_role("Joint"):
+        center = part.node.get("center")
+        if not isinstance(center, tuple):
+            continue
+        if not all(math.isfinite(c) for c in center):
+            yield Diagnostic(
+                "H160",
+                f"Joint {part.label} has a centre that is not finite: {center}",
+                where(part.node),
+                hint="give the joint's rest position in metres in the humanoid's frame",
+            )
+        elif part.name in hanim.joints():
+            centers.setdefault(part.name, (part, center))
+    if len({c for _, c in centers.values()}) < 2:
+        return  # centres not given (robot models place joints by translation)
+    yield from _sides(centers)
+    yield from _legs(centers)
+
+
+def _sides(centers: dict[str, tuple[Part, tuple[float, ...]]]) -> Iterator[Diagnostic]:
+    root = centers.get(hanim.ROOT)
+    for name, (part, center) in centers.items():
+        if not name.startswith("l_"):
+            continue
+        other = centers.get("r_" + name[2:])
+        reference, what = (other[1][0], f"r_{name[2:]}") if other else (None, "")
+        if reference is None and root is not None:
+            reference, what = root[1][0], hanim.ROOT
+        if reference is not None and center[0] < reference - SIDE_TOLERANCE_M:
+            yield Diagnostic(
+                "H161",
+                f"left Joint {name!r} lies at x={center[0]:g}, right of {what} "
+                f"(x={reference:g}): left and right are swapped",
+                where(part.node),
+                hint="H-Anim figures face +Z with their left side toward +X; "
+                "mirror the x of the centres (or swap the l_/r_ names)",
+            )
+
+
+def _legs(centers: dict[str, tuple[Part, tuple[float, ...]]]) -> Iterator[Diagnostic]:
+    for side in "lr":
+        chain = [centers[n] for n in (f"{side}_{j}" for j in _LEG) if n in centers]
+        for (upper, c_up), (lower, c_low) in itertools.pairwise(chain):
+            if c_low[1] > c_up[1] + SIDE_TOLERANCE_M:
+                yield Diagnostic(
+                    "H162",
+                    f"Joint {lower.name!r} (y={c_low[1]:g}) is above {upper.name!r} "
+                    f"(y={c_up[1]:g}): the legs should hang below the hips",
+                    where(lower.node),
+                    hint="the default pose stands upright with +Y up",
+                )
+
+
+RULES: tuple[Rule, ...] = (
+    check_version,
+    check_info,
+    check_root,
+    check_names,
+    check_duplicates,
+    check_hierarchy,
+    check_placement,
+    check_lists,
+    check_def_names,
+    check_geometry,
+)
