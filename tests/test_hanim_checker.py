@@ -9,11 +9,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from hanim_figures import figure_text
 
 import vrmltools
 from corpus import CORPUS, entries
 from vrmltools.hanim import check_humanoids
+from vrmltools.hanim.figure import figure_text
 from vrmltools.model.scene import Node, Scene
 
 VERDICTS = Path(__file__).parent / "fixtures" / "hanim_verdicts.tsv"

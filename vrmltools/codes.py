@@ -206,7 +206,7 @@ _ROWS = [
         "DEF name does not follow prefix + name",
         '(DEF hanim_c7 Segment { name "l1" })',
     ),
-    ("H160", "error", "joint centre not finite", "(Joint { center 0 nan 0 })"),
+    ("H160", "error", "joint centre not finite", "(Joint { center 0 1e999 0 })"),
     ("H161", "error", "left and right swapped", "(l_hip at x = -0.1, r_hip at x = 0.1)"),
     ("H162", "warning", "legs not below the hips", "(l_knee above l_hip)"),
 ]

@@ -1,7 +1,11 @@
-"""Synthetic H-Anim 1.1 humanoids made by code: the five PROTOs from the interface table and a
-figure of any Level of Articulation with plausible rest centres (left at +X, legs below the
-hips), every part DEF'd ``hanim_<name>`` and listed.  A conformant base for mutation tests
-that needs no corpus."""
+"""H-Anim 1.1 humanoids made by code: the five PROTO declarations from the interface table
+(H-Anim 1.1 §1, bodies as in the 1.1 examples) and a figure of any Level of Articulation
+with plausible rest centres (left at +X, legs below the hips), one Segment per joint,
+every part DEF'd ``hanim_<name>`` and listed, one Site and one Viewpoint.
+
+The figure passes :func:`vrmltools.hanim.check_humanoids` without a finding; it is the base
+the examples in ``docs/hanim.md`` and the mutation tests edit.
+"""
 
 from __future__ import annotations
 
@@ -31,6 +35,7 @@ _BODIES = {
 
 
 def proto_text(role: str, name: str | None = None) -> str:
+    """The H-Anim 1.1 PROTO declaration of ``role`` (optionally under another name)."""
     items = "\n".join(
         f"  {i.access} {i.type} {i.name} {i.default}".rstrip()
         for i in hanim.interfaces()[role].values()
@@ -55,8 +60,8 @@ SITE_TEXT = ' children DEF hanim_crotch Site { name "crotch" translation 0 0.8 0
 
 def figure_text(loa: int = 1, *, name: str = "synthetic") -> str:
     """A conformant VRML97 humanoid with the joints of ``loa`` (0-3), one Segment each."""
-    present = hanim.loa_joints(loa)
     table = hanim.joints()
+    present = [j for j in table if j in hanim.loa_joints(loa)]  # table order: stable text
     children: dict[str, list[str]] = {n: [] for n in present}
     for joint in present:
         above = table[joint].parent
@@ -80,9 +85,8 @@ def figure_text(loa: int = 1, *, name: str = "synthetic") -> str:
         )
 
     site_on = "pelvis" if "sacroiliac" in present else "sacrum"
-    order = [j for j in table if j in present]
-    joints = " ".join(f"USE hanim_{j}" for j in order)
-    segments = " ".join(f"USE hanim_{table[j].segment}" for j in order)
+    joints = " ".join(f"USE hanim_{j}" for j in present)
+    segments = " ".join(f"USE hanim_{table[j].segment}" for j in present)
     return (
         "#VRML V2.0 utf8\n"
         + "".join(proto_text(role) for role in hanim.ROLES)

@@ -1,0 +1,51 @@
+"""Near misses of standard names get the standard name as a suggestion; additions do not."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vrmltools.hanim.names import near_miss
+from vrmltools.spec import hanim
+
+
+@pytest.mark.parametrize(
+    ("name", "role", "standard"),
+    [
+        ("humanoidroot", "Joint", "HumanoidRoot"),
+        ("L_Elbow", "Joint", "l_elbow"),
+        ("hanim_l_knee", "Joint", "l_knee"),
+        ("humanoid_root", "Joint", "HumanoidRoot"),
+        ("l_talocrural", "Joint", "l_ankle"),
+        ("l_radiocarpal", "Joint", "l_wrist"),
+        ("l_thigh", "Joint", "l_hip"),
+        ("l_sholder", "Joint", "l_shoulder"),
+        ("lThumb1", "Joint", "l_thumb1"),
+        ("L_Thigh", "Segment", "l_thigh"),
+        ("hanim_skull", "Segment", "skull"),
+        ("sellion_pt", "Site", "sellion"),
+        ("Skull_Tip", "Site", "skull_tip"),
+    ],
+)
+def test_near_miss_suggests_the_standard_name(name, role, standard):
+    miss = near_miss(name, role)
+    assert miss is not None and miss[0] == standard
+
+
+@pytest.mark.parametrize("name", ["tail", "WAIST", "LLEG_HIP_R", "antenna", "Camera", ""])
+def test_additions_are_not_near_misses(name):
+    assert near_miss(name, "Joint") is None
+
+
+@given(st.sampled_from(sorted(hanim.joints())))
+def test_standard_names_are_never_near_misses(name):
+    assert near_miss(name, "Joint") is None
+    assert near_miss(hanim.joints()[name].segment, "Segment") is None
+
+
+@given(st.sampled_from(sorted(hanim.joints())))
+def test_any_case_change_of_a_joint_name_points_back_to_it(name):
+    changed = name.swapcase()
+    if changed != name:
+        assert near_miss(changed, "Joint") == (name, "names are case-sensitive")
