@@ -98,6 +98,11 @@ Library: `vrmltools.hanim.check_humanoids(scene) -> HanimReport`.
   LOA 2 reaches 71, LOA 3 all 94. The five face joints that only some 1.1 sources list
   (eyelids, eyebrows, temporomandibular) are not needed for LOA 3. The spec files give no
   LOA 4; a figure without HumanoidRoot reaches none.
+- **Versions**: items that arrive with 200x / ISO 19774 (`skeleton`, `skin*`,
+  `Displacer.weight`...) are H107 warnings, a body in `skeleton` instead of `humanoidBody`
+  is H108. A 1.0 interface cannot be told from 1.1 by its items (the facts sheet has no 1.0
+  interface table): a `version "1.0"` field gives H110, a figure rooted at `sacroiliac` H120
+  with a 1.0 hint. Site names ending `_pt` / `_view` are 200x spellings (H127).
 - **Hierarchy**: a joint's nearest standard Joint ancestor in the file must be one of its
   ancestors in the standard tree (so omitted intermediate joints are fine; reversed or
   crossed branches are not). Joint centres are taken as rest positions in the humanoid's

@@ -156,12 +156,16 @@ def check_duplicates(humanoid: Humanoid) -> Iterator[Diagnostic]:
 def check_root(humanoid: Humanoid) -> Iterator[Diagnostic]:
     roots = [p for p in humanoid.of_role("Joint") if p.name == hanim.ROOT]
     if not roots:
+        top = [p.name for p in humanoid.of_role("Joint") if p.parent is None]
+        hint = f'put one Joint {{ name "{hanim.ROOT}" }} in '
+        hint += f"{humanoid.body_field or 'humanoidBody'} and the rest of the skeleton under it"
+        if "sacroiliac" in top:  # H-Anim 1.0 figures are rooted there (facts sheet §6)
+            hint += " (H-Anim 1.0 rooted figures at sacroiliac; 1.1 puts HumanoidRoot above it)"
         yield Diagnostic(
             "H120",
             f"{humanoid_label(humanoid)} has no HumanoidRoot joint",
             where(humanoid.node),
-            hint=f'put one Joint {{ name "{hanim.ROOT}" }} in '
-            f"{humanoid.body_field or 'humanoidBody'} and the rest of the skeleton under it",
+            hint=hint,
         )
         return
     for part in humanoid.of_role("Joint"):
