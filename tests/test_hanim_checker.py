@@ -14,7 +14,7 @@ import vrmltools
 from corpus import CORPUS, entries
 from vrmltools.hanim import check_humanoids
 from vrmltools.hanim.figure import figure_text
-from vrmltools.model.scene import Node, Scene
+from vrmltools.model.scene import ExternProtoDeclaration, Node, Scene
 
 VERDICTS = Path(__file__).parent / "fixtures" / "hanim_verdicts.tsv"
 NANCY = "hanim/freewrl/H-Anim/nancy_h-anim.wrl"
@@ -142,8 +142,10 @@ def test_externproto_humanoid_is_found():
     body_end = after.index("\n}\n") + 3
     extern = f'EXTERNPROTO Humanoid [{_extern_items(interface)}] "humanoid.wrl#Humanoid"\n'
     scene = vrmltools.parse(head + extern + after[body_end:])
-    (humanoid,) = check_humanoids(scene).humanoids
-    assert humanoid.loa == 0 and humanoid.conformant
+    report = check_humanoids(scene)
+    declaration = report.humanoids[0].humanoid.node.spec.declaration
+    assert isinstance(declaration, ExternProtoDeclaration) and declaration in scene.protos
+    assert report.humanoids[0].loa == 0 and report.codes == set()
 
 
 def _extern_items(interface: str) -> str:

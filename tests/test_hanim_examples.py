@@ -5,9 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import vrmltools
 from vrmltools.codes import CODES
+from vrmltools.errors import VrmlError
 from vrmltools.hanim import check_humanoids
 from vrmltools.hanim.examples import EXAMPLES, apply, markdown
 from vrmltools.hanim.figure import figure_text
@@ -36,3 +39,21 @@ def test_docs_page_is_generated_from_the_examples():
 def test_an_edit_that_matches_nothing_is_refused():
     with pytest.raises(ValueError, match="does not match"):
         apply("abc", [("xyz", "")])
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from(EDITED), min_size=1, max_size=6, unique=True))
+def test_any_mix_of_examples_is_checked_without_crashing(codes):
+    text = figure_text(1)
+    for code in codes:
+        try:
+            text = apply(text, EXAMPLES[code])
+        except ValueError:
+            continue  # an earlier edit took the text this one needs
+    try:
+        scene = vrmltools.parse(text)
+    except VrmlError:
+        return  # e.g. a USE whose DEF another edit renamed: the reader says so
+    report = check_humanoids(scene)
+    assert report.conformant is not any(d.is_error for d in report.diagnostics)
+    assert all(d.location is not None and d.hint for d in report.diagnostics)

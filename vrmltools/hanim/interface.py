@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from vrmltools.errors import Diagnostic, Location
-from vrmltools.model.scene import FieldDecl
+from vrmltools.model.scene import FieldDecl, ProtoDeclaration
 from vrmltools.spec import hanim
 from vrmltools.spec.nodes import NodeType
 from vrmltools.syntax.reader import read_value
@@ -45,6 +45,7 @@ def check_interface(role: str, spec: NodeType) -> Iterator[Diagnostic]:
     where = _location(spec)
     standard = hanim.interfaces()[role]
     declared = declared_items(spec)
+    has_defaults = isinstance(spec.declaration, ProtoDeclaration)  # EXTERNPROTOs have none
     kind = f"{role} PROTO {spec.name}"
     for name, item in standard.items():
         decl = declared.get(name)
@@ -68,7 +69,7 @@ def check_interface(role: str, spec: NodeType) -> Iterator[Diagnostic]:
                 at,
                 hint=f"declare it as {item.access} {item.type} {name}",
             )
-        given = item.default and decl.access in ("field", "exposedField")
+        given = has_defaults and item.default and decl.access in ("field", "exposedField")
         if given and not _same(decl.value, read_value(item.default, item.type)):
             yield Diagnostic(
                 "H103",

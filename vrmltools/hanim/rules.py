@@ -59,6 +59,7 @@ def check_version(humanoid: Humanoid) -> Iterator[Diagnostic]:
 
 def check_info(humanoid: Humanoid) -> Iterator[Diagnostic]:
     info = humanoid.node.get("info", [])
+    info = [info] if isinstance(info, str) else list(info or [])  # an SFString info (H101)
     if not info:
         yield Diagnostic(
             "H111",
