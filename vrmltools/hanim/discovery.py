@@ -93,6 +93,14 @@ class Humanoid:
     channels: list[Channel] = field(default_factory=list)
 
     @property
+    def label(self) -> str:
+        """How messages name it: ``humanoid 'nancy'``, else by DEF name or PROTO."""
+        name = self.node.get("name", "")
+        if name and isinstance(name, str):
+            return f"humanoid {name!r}"
+        return f"humanoid {self.node.name or self.node.type}"
+
+    @property
     def body_field(self) -> str | None:
         spec = self.node.spec
         return next((f for f in BODY_FIELDS if spec and f in spec.fields), None)

@@ -6,20 +6,18 @@ them in the order their findings are reported.
 
 from __future__ import annotations
 
-import itertools
-import math
 from collections import Counter
 from collections.abc import Callable, Iterator
 
 from vrmltools.errors import Diagnostic, Location
 from vrmltools.hanim.discovery import Humanoid, Part
+from vrmltools.hanim.geometry import check_geometry
 from vrmltools.hanim.names import PREFIX, near_miss
 from vrmltools.mocap.skeletons import is_hanim_ancestor
 from vrmltools.model.scene import Node
 from vrmltools.spec import hanim
 
 Rule = Callable[[Humanoid], Iterator[Diagnostic]]
-SIDE_TOLERANCE_M = 1e-6  # left of right by less than this is "the same place"
 _NAME_CODES = {  # role -> (near miss, non-standard)
     "Joint": ("H121", "H122"),
     "Segment": ("H125", "H126"),
@@ -30,7 +28,6 @@ _LIST_CODES = {
     "segments": ("Segment", "H141"),
     "sites": ("Site", "H142"),
 }
-_LEG = ("hip", "knee", "ankle")  # each below the one before in the default pose
 
 
 def where(node: Node) -> Location | None:
@@ -38,9 +35,7 @@ def where(node: Node) -> Location | None:
 
 
 def humanoid_label(humanoid: Humanoid) -> str:
-    node = humanoid.node
-    name = node.get("name", "")
-    return f"humanoid {name!r}" if name else f"humanoid {node.name or node.type}"
+    return humanoid.label
 
 
 # version and info ---------------------------------------------------------------------------
@@ -347,64 +342,6 @@ def _def_prefix(humanoid: Humanoid) -> str:
         if part.name == hanim.ROOT and part.node.name and part.node.name.endswith(hanim.ROOT):
             return part.node.name[: -len(hanim.ROOT)]
     return PREFIX
-
-
-# geometry ---------------------------------------------------------------------------------
-
-
-def check_geometry(humanoid: Humanoid) -> Iterator[Diagnostic]:
-    centers: dict[str, tuple[Part, tuple[float, ...]]] = {}
-    for part in humanoid.of_role("Joint"):
-        center = part.node.get("center")
-        if not isinstance(center, tuple):
-            continue
-        if not all(math.isfinite(c) for c in center):
-            yield Diagnostic(
-                "H160",
-                f"Joint {part.label} has a centre that is not finite: {center}",
-                where(part.node),
-                hint="give the joint's rest position in metres in the humanoid's frame",
-            )
-        elif part.name in hanim.joints():
-            centers.setdefault(part.name, (part, center))
-    if len({c for _, c in centers.values()}) < 2:
-        return  # centres not given (robot models place joints by translation)
-    yield from _sides(centers)
-    yield from _legs(centers)
-
-
-def _sides(centers: dict[str, tuple[Part, tuple[float, ...]]]) -> Iterator[Diagnostic]:
-    root = centers.get(hanim.ROOT)
-    for name, (part, center) in centers.items():
-        if not name.startswith("l_"):
-            continue
-        other = centers.get("r_" + name[2:])
-        reference, what = (other[1][0], f"r_{name[2:]}") if other else (None, "")
-        if reference is None and root is not None:
-            reference, what = root[1][0], hanim.ROOT
-        if reference is not None and center[0] < reference - SIDE_TOLERANCE_M:
-            yield Diagnostic(
-                "H161",
-                f"left Joint {name!r} lies at x={center[0]:g}, right of {what} "
-                f"(x={reference:g}): left and right are swapped",
-                where(part.node),
-                hint="H-Anim figures face +Z with their left side toward +X; "
-                "mirror the x of the centres (or swap the l_/r_ names)",
-            )
-
-
-def _legs(centers: dict[str, tuple[Part, tuple[float, ...]]]) -> Iterator[Diagnostic]:
-    for side in "lr":
-        chain = [centers[n] for n in (f"{side}_{j}" for j in _LEG) if n in centers]
-        for (upper, c_up), (lower, c_low) in itertools.pairwise(chain):
-            if c_low[1] > c_up[1] + SIDE_TOLERANCE_M:
-                yield Diagnostic(
-                    "H162",
-                    f"Joint {lower.name!r} (y={c_low[1]:g}) is above {upper.name!r} "
-                    f"(y={c_up[1]:g}): the legs should hang below the hips",
-                    where(lower.node),
-                    hint="the default pose stands upright with +Y up",
-                )
 
 
 RULES: tuple[Rule, ...] = (
