@@ -241,3 +241,23 @@ def test_near_miss_message_suggests_the_standard_name():
     rename_near_miss(scene)
     (miss,) = [d for d in check_humanoids(scene).diagnostics if d.code == "H121"]
     assert "did you mean 'l_elbow'" in miss.message and 'name "l_elbow"' in (miss.hint or "")
+
+
+def test_skipping_a_joint_the_figure_has_is_caught():
+    scene = vrmltools.parse(figure_text(1))
+    wrist = _joint(scene, "l_wrist")
+    _parent_of(scene, wrist).fields["children"].remove(wrist)
+    _joint(scene, "l_shoulder").fields["children"].append(wrist)
+    (skip,) = [d for d in check_humanoids(scene).diagnostics if d.code == "H130"]
+    assert "below 'l_shoulder', but 'l_elbow', nearer in H-Anim 1.1, is in the figure" in (
+        skip.message
+    )
+    assert skip.hint == "move it under 'l_elbow'"
+
+
+def test_skipping_joints_the_figure_omits_is_allowed():
+    # LOA 1 hangs the shoulders on vl5: the 20 vertebrae and clavicle joints between are omitted
+    report = check_humanoids(vrmltools.parse(figure_text(1)))
+    assert "H130" not in report.codes
+    shoulder = next(p for p in report.humanoids[0].humanoid.parts if p.name == "l_shoulder")
+    assert shoulder.parent_joint is not None and shoulder.parent_joint.name == "vl5"

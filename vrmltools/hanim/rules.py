@@ -176,7 +176,10 @@ def check_root(humanoid: Humanoid) -> Iterator[Diagnostic]:
 
 
 def check_hierarchy(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    """A joint's nearest standard Joint above it must be its nearest standard ancestor
+    that the figure has: omitted joints may be skipped, present ones may not."""
     tree = hanim.parents()
+    present = {p.name for p in humanoid.of_role("Joint")}
     for part in humanoid.of_role("Joint"):
         if part.parent is not None and part.parent.role == "Segment":
             yield Diagnostic(
@@ -189,15 +192,21 @@ def check_hierarchy(humanoid: Humanoid) -> Iterator[Diagnostic]:
         if part.name not in tree:
             continue
         above = _standard_joint_above(part)
-        if above is not None and not is_hanim_ancestor(above.name, part.name, tree):
-            yield Diagnostic(
-                "H130",
-                f"Joint {part.name!r} sits below {above.name!r}, which is not one of its "
-                f"ancestors in H-Anim 1.1 ({' < '.join(_chain(part.name))})",
-                where(part.node),
-                hint=f"move it under {tree[part.name] or 'humanoidBody'!r} "
-                "(or the nearest of its ancestors the figure has)",
+        expected = next((a for a in _chain(part.name)[1:] if a in present), None)
+        if above is None or above.name == expected:
+            continue
+        if is_hanim_ancestor(above.name, part.name, tree):
+            why = f"but {expected!r}, nearer in H-Anim 1.1, is in the figure"
+        else:
+            why = (
+                f"which is not one of its ancestors in H-Anim 1.1 ({' < '.join(_chain(part.name))})"
             )
+        yield Diagnostic(
+            "H130",
+            f"Joint {part.name!r} sits below {above.name!r}, {why}",
+            where(part.node),
+            hint=f"move it under {expected or 'humanoidBody'!r}",
+        )
 
 
 def _standard_joint_above(part: Part) -> Part | None:
