@@ -256,7 +256,7 @@ def test_skipping_a_joint_the_figure_has_is_caught():
 
 
 def test_skipping_joints_the_figure_omits_is_allowed():
-    # LOA 1 hangs the shoulders on vl5: the 20 vertebrae and clavicle joints between are omitted
+    # LOA 1 hangs the shoulders on vl5: the 18 vertebrae and clavicle joints between are omitted
     report = check_humanoids(vrmltools.parse(figure_text(1)))
     assert "H130" not in report.codes
     shoulder = next(p for p in report.humanoids[0].humanoid.parts if p.name == "l_shoulder")

@@ -103,10 +103,14 @@ Library: `vrmltools.hanim.check_humanoids(scene) -> HanimReport`.
   is H108. A 1.0 interface cannot be told from 1.1 by its items (the facts sheet has no 1.0
   interface table): a `version "1.0"` field gives H110, a figure rooted at `sacroiliac` H120
   with a 1.0 hint. Site names ending `_pt` / `_view` are 200x spellings (H127).
-- **Hierarchy**: a joint's nearest standard Joint ancestor in the file must be one of its
-  ancestors in the standard tree (so omitted intermediate joints are fine; reversed or
-  crossed branches are not). Joint centres are taken as rest positions in the humanoid's
-  frame (+Y up, facing +Z, left toward +X), as H-Anim 1.1 defines them.
+- **Hierarchy**: the nearest standard Joint above a joint in the file must be its nearest
+  standard ancestor that the figure has (so omitted intermediate joints may be skipped;
+  reversed or crossed branches, or skipping a joint the figure has, may not). Joint
+  centres are rest positions in the humanoid's frame (+Y up, facing +Z, left toward +X),
+  as H-Anim 1.1 defines them; figures whose centres are all equal are not judged.
+- **Not done**: Inline'd humanoids are not followed, Displacer names (`_feature`,
+  `_action`, `_config`) and Site-to-Segment pairing are not checked (the facts sheet marks
+  both unverified for 1.1).
 - **Exit codes**: 0 every humanoid conforms (warnings allowed), 1 an error (or, with
   `--strict`, a warning) or an unreadable file, 2 usage. `--json` prints one object.
 
