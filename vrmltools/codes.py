@@ -124,6 +124,11 @@ _ROWS = [
     ("B101", "error", "BVH syntax error", "(HIERARCHY ROOT Hips { OFFSET 0 0 })"),
     ("B102", "error", "BVH motion data does not match the hierarchy", ""),
     ("B103", "warning", "BVH frame count differs from the Frames line", ""),
+    # BVH to H-Anim conversion (vrmltools bvh)
+    ("B104", "warning", "implausible figure height: is the unit right?", ""),
+    ("B105", "error", "BVH skeleton not recognised (no mapping or unit for it)", ""),
+    ("B106", "error", "joint mapping does not fit the skeleton", ""),
+    ("B107", "error", "no motion frames to convert", ""),
     # stream files
     ("S100", "error", "stream error", ""),
 ]

@@ -53,6 +53,7 @@ from vrmltools.mocap.kinematics import (
 MERGE = "merge into parent"
 KEEP = "keep own name"
 ROOT = "HumanoidRoot"
+CUSTOM = "custom"  # the family of a skeleton mapped by a user's table and unit
 _DETECT_THRESHOLD = 0.9  # share of a file's joint names that must be in a family's table
 MERGE_TOLERANCE_M = 1e-7  # how far a merged joint's rotation may move what hangs below it
 
@@ -158,6 +159,11 @@ def hanim_parents() -> dict[str, str]:
     return {r["joint_name"]: r["parent_joint"].strip("-") for r in _rows("hanim_joints.tsv")}
 
 
+def segment_names() -> dict[str, str]:
+    """The H-Anim 1.1 segment of each joint (``l_knee`` -> ``l_calf``)."""
+    return {r["joint_name"]: r["segment_name"] for r in _rows("hanim_joints.tsv")}
+
+
 def is_hanim_ancestor(ancestor: str, joint: str, parents: Mapping[str, str]) -> bool:
     """True when ``ancestor`` is above ``joint`` in the H-Anim 1.1 tree."""
     node = parents.get(joint, "")
@@ -180,7 +186,8 @@ def detect_family(bvh: Bvh) -> str:
         raise BvhError(
             f"skeleton not recognised: at best {scores[best]:.0%} of its joint names are in "
             f"the {best!r} table",
-            hint="pass family= and mapping= to map_to_hanim",
+            code="B105",
+            hint="give a joint mapping and a unit (vrmltools bvh --map FILE --scale S)",
         )
     return best
 
@@ -195,17 +202,24 @@ def trim_lead_in(bvh: Bvh, family: str | None = None) -> Bvh:
 
 
 def map_to_hanim(
-    bvh: Bvh, family: str | None = None, mapping: Mapping[str, str] | None = None
+    bvh: Bvh,
+    family: str | None = None,
+    mapping: Mapping[str, str] | None = None,
+    unit: float | None = None,
 ) -> HanimSkeleton:
     """The clip's skeleton and motion as H-Anim joints (see the module notes).
 
     ``mapping`` (BVH name -> H-Anim name, ``""`` to merge) replaces the family's table; the
-    family still gives the unit.  FK of the result (:func:`hanim_forward_kinematics`) equals
-    FK of the BVH (``kinematics.forward_kinematics`` times the unit) for every joint kept.
+    family still gives the unit unless ``unit`` (metres per BVH unit) is given.  With both
+    ``mapping`` and ``unit`` no family is needed (``family`` is then ``"custom"``).  FK of
+    the result (:func:`hanim_forward_kinematics`) equals FK of the BVH
+    (``kinematics.forward_kinematics`` times the unit) for every joint kept.
     """
-    family = family or detect_family(bvh)
-    unit = load_families()[family].unit_m
-    table = dict(mapping) if mapping is not None else load_mapping(family)
+    if family is None and (mapping is None or unit is None):
+        family = detect_family(bvh)
+    if unit is None:
+        unit = load_families()[str(family)].unit_m
+    table = dict(mapping) if mapping is not None else load_mapping(str(family))
     _check_translations(bvh)
     local = _local_quaternions(bvh)
     wanted = [table.get(j.name, j.name) for j in bvh.joints]
@@ -223,7 +237,7 @@ def map_to_hanim(
     root = (bvh.joints[0].offset + bvh.translations(0)) * unit
     own = tuple(bvh.joints[i].name for i in kept if targets[i] == bvh.joints[i].name)
     return HanimSkeleton(
-        family,
+        family or CUSTOM,
         joints,
         rotations,
         root - joints[0].center,

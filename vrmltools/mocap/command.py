@@ -1,0 +1,71 @@
+"""``vrmltools bvh IN.bvh -o OUT.wrl``: motion capture to an H-Anim 1.1 humanoid."""
+
+from __future__ import annotations
+
+import argparse
+
+from vrmltools.cliutil import EXIT_OK, check_output, emit
+from vrmltools.io import write_text
+from vrmltools.mocap.bvh import read_bvh
+from vrmltools.mocap.convert import DEFAULT_FPS, Options, convert_bvh, read_mapping
+from vrmltools.mocap.humanoid import channel_count
+from vrmltools.writers.vrml97 import dump
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    bvh = sub.add_parser(
+        "bvh",
+        help="convert a BVH motion-capture clip to an H-Anim 1.1 humanoid (VRML97)",
+        description="Convert a BVH clip (CMU MotionBuilder, 3dsMax or Daz/Poser release, or "
+        "any rig with --map and --scale) to an animated H-Anim 1.1 humanoid in metres, +Y up, "
+        "facing +Z.",
+    )
+    bvh.add_argument("input", metavar="IN.bvh")
+    bvh.add_argument("-o", "--output", required=True, metavar="OUT.wrl")
+    bvh.add_argument(
+        "--fps",
+        type=_positive,
+        default=DEFAULT_FPS,
+        help="output frame rate (default 30; an exact decimation where it divides the source)",
+    )
+    bvh.add_argument(
+        "--scale", type=_positive, metavar="S", help="metres per BVH unit (default: the family's)"
+    )
+    bvh.add_argument(
+        "--map",
+        metavar="FILE",
+        help="joint table for other rigs: TAB-separated bvh_joint, hanim_joint[, note]",
+    )
+    bvh.add_argument(
+        "--keep-lead-in", action="store_true", help="keep the reference / blend-in frames"
+    )
+    bvh.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    bvh.set_defaults(run=cmd_bvh)
+
+
+def cmd_bvh(args: argparse.Namespace) -> int:
+    check_output(args.output, [args.input], args.force)
+    clip = read_bvh(args.input)
+    mapping = read_mapping(args.map) if args.map else None
+    options = Options(args.fps, args.scale, mapping, args.keep_lead_in)
+    result = convert_bvh(clip, options, filename=args.input)
+    emit([*clip.diagnostics, *result.diagnostics])
+    write_text(args.output, dump(result.scene))
+    skeleton = result.skeleton
+    print(
+        f"{args.output}: {skeleton.family}, {len(skeleton.joints)} joints, "
+        f"{channel_count(result.figure)} channels, {skeleton.n_frames} frames at "
+        f"{1 / skeleton.frame_time:g} fps, {result.lead_in} lead-in frames dropped, "
+        f"{result.height_m:.2f} m to the highest End Site"
+    )
+    return EXIT_OK
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
+    return value

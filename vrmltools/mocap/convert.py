@@ -1,0 +1,176 @@
+"""BVH clip -> H-Anim 1.1 humanoid world: the pipeline behind ``vrmltools bvh``.
+
+``read_bvh`` -> family (``skeletons.detect_family``) -> lead-in frames dropped
+(``trim_lead_in``) -> ``map_to_hanim`` (metres, +Y up, facing +Z) -> ``resample`` to the
+frame rate -> ``humanoid_scene``.  The figure is placed so that HumanoidRoot starts above the
+origin (the Humanoid's ``translation`` takes the first frame's horizontal root position off).
+
+Figure height.  The rest pose (every rotation 0, feet on the floor) is measured from the
+floor to the highest joint or End Site.  That is not the person's stature: the CMU head End
+Site closes a ~10 cm head bone above the skull base (about brow level, the crown is a few
+centimetres higher), the Daz figure's highest End Sites are the eyes, and the CMU rest pose
+splays the legs ~20 degrees.  The measured 1.37-1.53 m of the clips in ``../shared/mocap``
+are therefore right; a height outside ``PLAUSIBLE_HEIGHT_M`` means a wrong unit (inches,
+centimetres or millimetres read as metres differ by 2.54x or more) and is warning B104.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vrmltools.errors import BvhError, Diagnostic, Location
+from vrmltools.mocap.bvh import Bvh
+from vrmltools.mocap.humanoid import Figure, humanoid_scene
+from vrmltools.mocap.resample import resample
+from vrmltools.mocap.skeletons import (
+    KEEP,
+    HanimSkeleton,
+    detect_family,
+    load_families,
+    map_to_hanim,
+)
+from vrmltools.model.scene import Scene
+
+PLAUSIBLE_HEIGHT_M = (1.2, 2.3)
+DEFAULT_FPS = 30.0
+MAP_COLUMNS = ("bvh_joint", "hanim_joint")
+
+
+@dataclass(frozen=True)
+class Options:
+    """What ``vrmltools bvh`` may change: rate, unit, joint table, lead-in."""
+
+    fps: float = DEFAULT_FPS
+    scale: float | None = None  # metres per BVH unit; default: the family's
+    mapping: Mapping[str, str] | None = None  # BVH joint -> H-Anim joint ("" merges)
+    keep_lead_in: bool = False
+
+
+@dataclass
+class Conversion:
+    """The world made from a clip, with what was decided on the way."""
+
+    scene: Scene
+    skeleton: HanimSkeleton
+    figure: Figure
+    lead_in: int  # frames dropped at the start
+    height_m: float  # rest pose, floor to the highest joint or End Site
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+
+
+def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = None) -> Conversion:
+    """The H-Anim 1.1 world of a BVH clip (see the module notes); raises BvhError B105-B107."""
+    where = Location(filename)
+    family = _family(bvh, options, where)
+    lead_in = (
+        0 if options.keep_lead_in or family is None else load_families()[family].lead_in_frames
+    )
+    if bvh.n_frames - lead_in < 1:
+        raise BvhError(
+            f"no motion frames: the clip has {bvh.n_frames}, and the first {lead_in} are lead-in",
+            where,
+            code="B107",
+            hint="--keep-lead-in keeps them",
+        )
+    try:
+        mapped = map_to_hanim(bvh.slice_frames(lead_in), family, options.mapping, options.scale)
+    except ValueError as error:
+        raise BvhError(str(error), where, code="B106") from None
+    skeleton = resample(mapped, options.fps)
+    name = os.path.splitext(os.path.basename(filename or "clip"))[0]
+    figure = Figure(skeleton, name=name, placement=start_placement(skeleton), info=_info(name))
+    height = rest_height(skeleton)
+    diagnostics = [] if _plausible(height) else [_height_warning(height, where)]
+    comments = [f" {name}: BVH motion capture as an H-Anim 1.1 humanoid, made by vrmltools bvh"]
+    scene = humanoid_scene(figure, comments)
+    return Conversion(scene, skeleton, figure, lead_in, height, diagnostics)
+
+
+def _family(bvh: Bvh, options: Options, where: Location) -> str | None:
+    """The skeleton family, or None for a user's table with a unit of its own."""
+    try:
+        return detect_family(bvh)
+    except BvhError as error:
+        if options.mapping is not None and options.scale is not None:
+            return None
+        raise BvhError(error.first.message, where, code="B105", hint=error.first.hint) from None
+
+
+def start_placement(skeleton: HanimSkeleton) -> tuple[float, float, float]:
+    """The Humanoid translation that puts the first frame's root above the origin."""
+    start = skeleton.joints[0].center + skeleton.translation[0]
+    return (-float(start[0]), 0.0, -float(start[2]))
+
+
+def rest_height(skeleton: HanimSkeleton) -> float:
+    """Floor (y = 0 in the rest pose) to the highest joint centre or End Site, metres."""
+    points = [j.center[None, :] for j in skeleton.joints] + [j.end_sites for j in skeleton.joints]
+    return float(np.vstack(points)[:, 1].max())
+
+
+def _plausible(height: float) -> bool:
+    low, high = PLAUSIBLE_HEIGHT_M
+    return low <= height <= high
+
+
+def _height_warning(height: float, where: Location) -> Diagnostic:
+    low, high = PLAUSIBLE_HEIGHT_M
+    return Diagnostic(
+        "B104",
+        f"the figure is {height:.3g} m tall (rest pose, floor to the highest End Site); "
+        f"people measure {low} to {high} m",
+        where,
+        hint="the length unit is probably wrong: give metres per BVH unit with --scale",
+    )
+
+
+def _info(name: str) -> list[str]:
+    return [
+        f"source={name}.bvh (motion capture)",
+        "authorName=vrmltools bvh",
+        "usageRestrictions=those of the source motion capture data",
+    ]
+
+
+# --- user joint tables (--map) ------------------------------------------------------------
+
+
+def read_mapping(path: str) -> dict[str, str]:
+    """A joint table: TAB-separated ``bvh_joint hanim_joint [note]`` with that header line.
+
+    An empty ``hanim_joint`` merges the joint into its parent, unless the note starts with
+    ``keep own name`` (as in the package's ``hanim_map.tsv``).  ``#`` starts a comment line.
+    """
+    where = Location(path)
+    try:
+        with open(path, encoding="utf-8", newline="") as handle:
+            lines = [(n, line) for n, line in enumerate(handle, 1) if not line.startswith("#")]
+    except (OSError, UnicodeDecodeError) as error:
+        raise BvhError(f"cannot read the joint table {path}: {error}", where, code="B106") from None
+    rows = list(csv.reader((line for _, line in lines), delimiter="\t"))
+    if not rows or tuple(c.strip() for c in rows[0][:2]) != MAP_COLUMNS:
+        raise BvhError(
+            "a joint table starts with the header line 'bvh_joint<TAB>hanim_joint'",
+            replace(where, line=lines[0][0] if lines else 1),
+            code="B106",
+        )
+    table: dict[str, str] = {}
+    for (number, _), row in zip(lines[1:], rows[1:], strict=True):
+        _add_row(table, [c.strip() for c in row], replace(where, line=number))
+    return table
+
+
+def _add_row(table: dict[str, str], row: list[str], where: Location) -> None:
+    if not any(row):
+        return
+    if len(row) < 2 or not row[0]:
+        raise BvhError("a joint table row needs a BVH joint name and a TAB", where, code="B106")
+    if row[0] in table:
+        raise BvhError(f"BVH joint {row[0]!r} is listed twice", where, code="B106")
+    keep = not row[1] and len(row) > 2 and row[2].startswith(KEEP)
+    table[row[0]] = row[0] if keep else row[1]
