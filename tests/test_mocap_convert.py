@@ -66,9 +66,12 @@ def _values(node: Node, field: str, routed: dict[tuple[str, str], Node], n: int)
     )
 
 
-def written_fk(scene: Scene, n: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """World positions (n, 3) of every Joint centre and Site, by name, from the file."""
-    humanoid = next(node for node in scene if node.type == "Humanoid")
+def written_fk(
+    scene: Scene, n: int, humanoid: Node | None = None
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """World positions (n, 3) of every Joint centre and Site of a Humanoid (default: the
+    first), by name, from the file."""
+    humanoid = humanoid or next(node for node in scene if node.type == "Humanoid")
     routed = _routed(scene)
     joints: dict[str, np.ndarray] = {}
     sites: dict[str, np.ndarray] = {}

@@ -46,7 +46,7 @@ from vrmltools.model.scene import Node, Route, Scene, Statement
 
 DURATION_S = 60.0
 FPS = 30.0
-EYE = (0.0, 1.6, 0.0)  # the Viewpoint's starting position; it looks along -Z
+EYE = (0.0, 1.2, 0.0)  # the Viewpoint's starting position; it looks along -Z
 
 
 @dataclass(frozen=True)
@@ -62,10 +62,10 @@ class Character:
 
 
 CHARACTERS = (
-    Character("01_03", 29, 2.0, -25.0, 0.0, (0.85, 0.55, 0.45)),
-    Character("131_02", 23, 5.0, 20.0, 0.0, (0.45, 0.6, 0.85)),
-    Character("14_08", 21, 12.0, -12.0, 0.0, (0.5, 0.8, 0.5)),
-    Character("02_01", 11, 30.0, 6.0, 0.0, (0.8, 0.75, 0.4)),
+    Character("01_03", 29, 2.0, -10.0, 0.0, (0.85, 0.55, 0.45)),
+    Character("131_02", 23, 5.0, 12.0, 0.0, (0.45, 0.6, 0.85)),
+    Character("14_08", 21, 12.0, -8.0, 0.0, (0.5, 0.8, 0.5)),
+    Character("02_01", 11, 30.0, 4.0, 0.0, (0.8, 0.75, 0.4)),
 )
 
 # The order in which joints get channels (HumanoidRoot's rotation first; its position is
