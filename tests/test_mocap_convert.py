@@ -20,14 +20,16 @@ import vrmltools
 from vrmltools.cli import main
 from vrmltools.mocap import kinematics as kin
 from vrmltools.mocap.bvh import read_bvh
-from vrmltools.mocap.convert import Options, convert_bvh, read_mapping
+from vrmltools.mocap.convert import PLAUSIBLE_HEIGHT_M, Options, convert_bvh, read_mapping
 from vrmltools.mocap.resample import decimation_step, resample
 from vrmltools.mocap.skeletons import load_families, load_mapping, map_to_hanim
 from vrmltools.model.scene import Node, Scene
 
 MOCAP = Path(__file__).resolve().parents[1].parent / "shared" / "mocap"
 needs_clips = pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not present")
-CLIPS = ["01_03", "131_02", "14_08", "02_01", "02_03", "02_04", "03_01"]
+# Every clip in the folder (the seven of MANIFEST.tsv, and any added later).
+CLIPS = sorted(p.stem for p in MOCAP.glob("*.bvh")) or ["01_03"]
+MANIFEST_CLIPS = {"01_03", "131_02", "14_08", "02_01", "02_03", "02_04", "03_01"}
 FK_TOLERANCE_M = 2e-5  # 6-decimal rounding of centres and SFRotations: ~5 micrometres seen
 
 
@@ -35,10 +37,20 @@ FK_TOLERANCE_M = 2e-5  # 6-decimal rounding of centres and SFRotations: ~5 micro
 def converted(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("bvh")
     files = {}
-    for name in CLIPS:
+    for name in CLIPS if MOCAP.is_dir() else []:
         files[name] = out / f"{name}.wrl"
-        assert main(["bvh", str(MOCAP / f"{name}.bvh"), "-o", str(files[name])]) == 0
+        fps = exact_fps(read_bvh(MOCAP / f"{name}.bvh").frame_time)
+        source = str(MOCAP / f"{name}.bvh")
+        assert main(["bvh", source, "-o", str(files[name]), "--fps", repr(fps)]) == 0
     return files
+
+
+def exact_fps(frame_time: float) -> float:
+    """30 fps where the clip's rate is a multiple of 30 (the CMU clips: 120), else the
+    nearest rate that decimates exactly, so FK can be compared frame for frame."""
+    if decimation_step(frame_time, 30) is not None:
+        return 30.0
+    return 1 / frame_time / max(1, round(1 / frame_time / 30))
 
 
 # --- FK over the written file ---------------------------------------------------------------
@@ -107,10 +119,10 @@ def test_written_figure_moves_as_the_bvh(name: str, converted: dict[str, Path]) 
     scene = vrmltools.load(converted[name])
     assert not [d for d in scene.diagnostics if d.is_error]
     bvh = read_bvh(MOCAP / f"{name}.bvh")
-    result = convert_bvh(bvh)
+    result = convert_bvh(bvh, Options(fps=exact_fps(bvh.frame_time)))
     clip = bvh.slice_frames(result.lead_in)
-    step = decimation_step(bvh.frame_time, 30)
-    assert step == 4  # 120 -> 30 fps
+    step = decimation_step(bvh.frame_time, exact_fps(bvh.frame_time))
+    assert step is not None and (step == 4 or name not in MANIFEST_CLIPS)  # 120 -> 30 fps
     pose = kin.forward_kinematics(clip, slice(None, None, step))
     unit = load_families()[result.skeleton.family].unit_m
     shift = np.array(result.figure.placement)  # the BVH floor stays y = 0
@@ -142,7 +154,9 @@ def test_figure_stands_in_metres_facing_plus_z(name: str, converted: dict[str, P
     assert toe[2] > centers["l_ankle"][2]
     points = np.vstack([*centers.values(), *sites.values()])
     assert points[:, 1].min() == pytest.approx(0.0, abs=1e-6)
-    assert 1.3 < points[:, 1].max() < 1.6
+    assert PLAUSIBLE_HEIGHT_M[0] < points[:, 1].max() < PLAUSIBLE_HEIGHT_M[1]
+    if name in MANIFEST_CLIPS:
+        assert 1.35 < points[:, 1].max() < 1.55
     humanoid = next(n for n in scene if n.type == "Humanoid")
     root = next(n for n in scene if n.type == "PositionInterpolator")["keyValue"][0]
     start = np.asarray(humanoid["translation"]) + root + centers["HumanoidRoot"]
@@ -151,7 +165,7 @@ def test_figure_stands_in_metres_facing_plus_z(name: str, converted: dict[str, P
 
 @needs_clips
 @pytest.mark.skipif(TOVRMLX3D is None, reason="tovrmlx3d not installed")
-@pytest.mark.parametrize("name", ["01_03", "131_02", "02_01"])
+@pytest.mark.parametrize("name", CLIPS)
 def test_tovrmlx3d_reads_the_humanoid(name: str, converted: dict[str, Path]) -> None:
     summary = tovrmlx3d_summary(converted[name])
     scene = vrmltools.load(converted[name])
@@ -280,13 +294,14 @@ def test_bad_input_is_a_located_error(
     assert not out.exists()
 
 
-def test_no_frames_left_after_the_lead_in(tmp_path: Path) -> None:
+@needs_clips
+def test_no_frames_left_after_the_lead_in() -> None:
+    """A Daz clip cut to 3 frames is all lead-in (5 frames): B107, unless kept."""
+    short = read_bvh(MOCAP / "02_01.bvh").slice_frames(0, 3)
     with pytest.raises(vrmltools.VrmlError, match="no motion frames") as caught:
-        bvh = read_bvh(MOCAP / "02_01.bvh") if MOCAP.is_dir() else None
-        if bvh is None:
-            pytest.skip("../shared/mocap not present")
-        convert_bvh(bvh.slice_frames(0, 3))
+        convert_bvh(short)
     assert caught.value.first.code == "B107"
+    assert convert_bvh(short, Options(keep_lead_in=True)).skeleton.n_frames == 1
 
 
 @pytest.mark.parametrize("args", [["--fps", "0"], ["--fps", "x"], ["--scale", "-1"]])
