@@ -256,6 +256,19 @@ Frame Time: 0.1
 """
 
 
+# Two CMU joint names, but not a CMU release; and a position channel below the root.
+SMALL_RIG = (
+    FOREIGN.replace("Pelvis", "Hips")
+    .replace(
+        "  End Site\n  {\n    OFFSET 0 1 0\n  }\n",
+        "  JOINT LeftUpLeg\n  {\n    OFFSET 1 0 0\n    CHANNELS 1 Xposition\n"
+        "    End Site\n    {\n      OFFSET 0 -1 0\n    }\n  }\n",
+    )
+    .replace("0 0 0 0 0 0\n", "0 0 0 0 0 0 0\n")
+)
+SMALL_MAP = "bvh_joint\thanim_joint\nHips\tHumanoidRoot\nLeftUpLeg\tl_hip\n"
+
+
 @pytest.mark.parametrize(
     ("bvh", "table", "args", "code", "words"),
     [
@@ -271,6 +284,8 @@ Frame Time: 0.1
         (FOREIGN, "joint\thanim\n", ["--scale", "1"], "B106", "rig.tsv:1:"),
         (FOREIGN, "bvh_joint\thanim_joint\nPelvis\n", ["--scale", "1"], "B106", "rig.tsv:2:"),
         (FOREIGN, "bvh_joint\thanim_joint\nA\tB\nA\tB\n", ["--scale", "1"], "B106", "listed twice"),
+        (SMALL_RIG, None, [], "B105", "its 2 joint names match"),
+        (SMALL_RIG, SMALL_MAP, ["--scale", "1"], "B106", "position channels on the non-root"),
     ],
 )
 def test_bad_input_is_a_located_error(

@@ -178,18 +178,25 @@ def is_hanim_ancestor(ancestor: str, joint: str, parents: Mapping[str, str]) -> 
 
 
 def detect_family(bvh: Bvh) -> str:
-    """The family whose table names the most of the file's joints (at least 90% of them)."""
+    """The family whose table best matches the file's joints: at least 90% of the file's
+    names are in the table and 90% of the table's rows are in the file (so a small rig that
+    happens to use two CMU names is not taken for a CMU release)."""
     names = set(bvh.names)
-    scores = {f: len(names & set(load_mapping(f))) / len(names) for f in load_families()}
+    scores = {f: _match(names, set(load_mapping(f))) for f in load_families()}
     best = max(scores, key=scores.__getitem__)
     if scores[best] < _DETECT_THRESHOLD:
         raise BvhError(
-            f"skeleton not recognised: at best {scores[best]:.0%} of its joint names are in "
-            f"the {best!r} table",
+            f"skeleton not recognised: its {len(names)} joint names match the {best!r} "
+            f"table ({len(load_mapping(best))} names) at best to {scores[best]:.0%}",
             code="B105",
             hint="give a joint mapping and a unit (vrmltools bvh --map FILE --scale S)",
         )
     return best
+
+
+def _match(names: set[str], table: set[str]) -> float:
+    common = len(names & table)
+    return min(common / len(names), common / len(table))
 
 
 def trim_lead_in(bvh: Bvh, family: str | None = None) -> Bvh:
