@@ -191,3 +191,10 @@ def test_frame_keys_run_from_0_to_1_increasing(n: int) -> None:
     keys = frame_keys(n)
     assert keys.shape == (n,) and keys[0] == 0 and keys[-1] == (1 if n > 1 else 0)
     assert (np.diff(keys) > 0).all()
+
+
+def test_written_text_is_canonical() -> None:
+    """What the builder writes is what ``vrmltools fmt`` would write (a fixed point)."""
+    skeleton = map_to_hanim(parse_bvh(LEG), mapping=MAPPING, unit=0.01)
+    text = vrmltools.dump(humanoid_scene(Figure(skeleton)))
+    assert vrmltools.dump(vrmltools.parse(text)) == text
