@@ -128,3 +128,15 @@ def test_same_clips_same_bytes(tmp_path: Path) -> None:
         assert gen.main(["-o", str(out), "--mocap", str(MOCAP), "--duration", "1"]) == 0
     assert first.read_bytes() == second.read_bytes()
     assert gen.main(["-o", str(first), "--mocap", str(MOCAP)]) == 2  # exists, no --force
+
+
+def test_other_length_and_rate(tmp_path: Path) -> None:
+    out = tmp_path / "short.wrl"
+    assert (
+        generator().main(["-o", str(out), "--mocap", str(MOCAP), "--duration", "2", "--fps", "25"])
+        == 0
+    )
+    found = chains(vrmltools.load(out))
+    assert len(found) == 99
+    assert {len(i["key"]) for _, i, _ in found} == {51}
+    assert {c["cycleInterval"] for c, _, _ in found} == {2.0}

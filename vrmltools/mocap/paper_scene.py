@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from vrmltools.mocap.bvh import read_bvh
-from vrmltools.mocap.convert import convert_bvh, start_placement
+from vrmltools.mocap.convert import Options, convert_bvh, start_placement
 from vrmltools.mocap.humanoid import (
     Figure,
     HumanoidParts,
@@ -287,9 +287,7 @@ def character_figure(
 ) -> Figure:
     """The humanoid of one character, placed ``distance`` in front of the Viewpoint."""
     clip = mocap / f"{character.clip}.bvh"
-    skeleton = convert_bvh(read_bvh(clip), filename=str(clip)).skeleton
-    if abs(skeleton.frame_time - 1 / fps) > 1e-12:
-        raise ValueError(f"{clip} converts to {1 / skeleton.frame_time} fps, not {fps}")
+    skeleton = convert_bvh(read_bvh(clip), Options(fps=fps), filename=str(clip)).skeleton
     skeleton = ping_pong(skeleton, round(character.start_s * fps), n_frames)
     bearing = math.radians(character.bearing)
     goal = (
