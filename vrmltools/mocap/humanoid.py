@@ -104,7 +104,7 @@ def humanoid_parts(figure: Figure) -> HumanoidParts:
     appearance = Node(
         "Appearance",
         {"material": Node("Material", {"diffuseColor": figure.color})},
-        name=figure.anim_name("skin"),
+        name=figure.tag + "skin",
     )
     builder = _TreeBuilder(figure, rotations, animated, appearance)
     root = builder.joint(0)
@@ -212,7 +212,8 @@ class _TreeBuilder:
         length = float(np.linalg.norm(along))
         if length < BONE_MIN_M:
             return None
-        radius = min(0.04, max(0.008, 0.12 * length))
+        radius = round(min(0.04, max(0.008, 0.12 * length)), 3)
+        length = round(length, self.figure.decimals)
         return Node(
             "Transform",
             {
