@@ -38,6 +38,11 @@ def test_additions_are_not_near_misses(name):
     assert near_miss(name, "Joint") is None
 
 
+@pytest.mark.parametrize("name", ["l_middistal_tip", "r_forefoot_tip_2", "skull_marker"])
+def test_sites_named_after_their_segment_are_additions_not_typos(name):
+    assert near_miss(name, "Site") is None  # l_middistal_tip is close to l_middle_distal_tip
+
+
 @given(st.sampled_from(sorted(hanim.joints())))
 def test_standard_names_are_never_near_misses(name):
     assert near_miss(name, "Joint") is None

@@ -3,7 +3,8 @@
 A near miss is a name that is not standard but reads as a standard one: another case,
 a ``hanim_`` prefix (the DEF convention leaking into ``name``), a 2.0 name
 (``humanoid_root``, ``l_talocrural``), a segment's name used for its joint, or a typo
-(:mod:`difflib` similarity at least :data:`TYPO_CUTOFF`, compared in lower case).
+(:mod:`difflib` similarity at least :data:`TYPO_CUTOFF`, compared in lower case).  A standard
+joint or segment name with a suffix of its own (``l_middistal_tip``) is an addition, not a typo.
 """
 
 from __future__ import annotations
@@ -48,10 +49,22 @@ def near_miss(name: str, role: str) -> tuple[str, str] | None:
         return later, "that is the H-Anim 2.0 name; 1.1 calls it otherwise"
     if role == "Joint" and name in hanim.segments():
         return hanim.segments()[name], f"{name!r} is the segment; its joint is named otherwise"
+    if _built_on_standard(name):
+        return None  # "l_middistal_tip": an addition named after its segment, not a typo
     close = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=TYPO_CUTOFF)
     if close:
         return lower[close[0]], "a typo?"
     return None
+
+
+def _built_on_standard(name: str) -> bool:
+    """The name is a standard joint or segment name with a ``_suffix`` of its own."""
+    head = name
+    while "_" in head:
+        head = head.rsplit("_", 1)[0]
+        if head in hanim.segments() or head in hanim.joints():
+            return True
+    return False
 
 
 def _later_name(name: str, role: str) -> str | None:
