@@ -154,6 +154,10 @@ def read_mf_int(raw: Any, ftype: FieldType) -> np.ndarray:
     numbers = _flatten_numbers(raw, ftype)
     if numbers is None:
         return np.zeros(0, dtype=np.int32)
+    values = numbers.values
+    if values is not None and numbers.integral and numbers.error is None:
+        if not values.size or (values.min() >= INT32_MIN and values.max() <= INT32_MAX):
+            return values.astype(np.int32)  # exact, and no int64 copy on the way
     ints = ints_of(numbers)
     if ints.size and (ints.min() < INT32_MIN or ints.max() > INT32_MAX):
         return ints  # kept exactly as int64; the resolver warns
