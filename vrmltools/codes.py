@@ -126,6 +126,10 @@ _ROWS = [
     ("B103", "warning", "BVH frame count differs from the Frames line", ""),
     # stream files
     ("S100", "error", "stream error", ""),
+    # SHCM priorities files (--priorities), S150-S199
+    ("S150", "error", "priorities file: malformed rule", "(a line 'hanim_l_wrist' with no value)"),
+    ("S151", "error", "priorities file: value is not =N, +N or -N", "(a line 'hanim_* x5')"),
+    ("S152", "warning", "priorities file: rule matches no channel", "(a line 'no_such_joint =3')"),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

@@ -1,0 +1,65 @@
+"""Interpolation errors per kind: the span table agrees with direct reinterpolation, and
+slerp agrees with an independent quaternion-power slerp."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shcm_strategies import channel_frames
+
+from vrmltools.mocap.kinematics import quaternion_conjugate, quaternion_multiply
+from vrmltools.shcm.adapters import frame_errors, quaternions, span_error_sums, vector_distance
+from vrmltools.shcm.types import ChannelFrames
+
+
+@settings(max_examples=60, deadline=None)
+@given(channel_frames(max_frames=10), st.data())
+def test_span_sums_equal_summed_frame_errors(channel, data):
+    sums = span_error_sums(channel)
+    if channel.n < 3:
+        return
+    a = data.draw(st.integers(0, channel.n - 3))
+    b = data.draw(st.integers(a + 2, channel.n - 1))
+    kept = sorted({0, a, b, channel.n - 1})
+    assert np.isclose(sums[a, b], frame_errors(channel, kept)[a + 1 : b].sum(), atol=1e-9)
+
+
+def _slerp_by_power(qa, qb, u):
+    if np.dot(qa, qb) < 0:
+        qb = -qb
+    rel = quaternion_multiply(quaternion_conjugate(qa), qb)
+    half = np.arccos(np.clip(rel[0], -1, 1))
+    axis = rel[1:] / np.sin(half) if np.sin(half) > 1e-12 else np.array([1.0, 0, 0])
+    power = np.concatenate([[np.cos(u * half)], np.sin(u * half) * axis])
+    return quaternion_multiply(qa, power)
+
+
+def test_rotation_error_is_the_slerp_chord():
+    rng = np.random.default_rng(7)
+    axes = rng.normal(size=(3, 3))
+    values = np.column_stack([axes, [0.3, 2.5, -2.9]])  # includes a long way round
+    times = np.array([0.0, 0.25, 1.0])
+    channel = ChannelFrames(0, "rotation", times, values)
+    q = quaternions(values)
+    mid = _slerp_by_power(q[0], q[2], 0.25)
+    dot = abs(np.dot(mid, q[1]))
+    assert np.isclose(frame_errors(channel, [0, 2])[1], 2 * np.sqrt(1 - dot * dot))
+
+
+def test_a_quarter_turn_error_at_unit_distance():
+    # frame 1 is 90 degrees off the (identity) interpolation: a point at 1 m moves sqrt(2) m
+    values = np.array([[0, 0, 1, 0.0], [0, 0, 1, np.pi / 2], [0, 0, 1, 0.0]])
+    channel = ChannelFrames(0, "rotation", [0.0, 0.5, 1.0], values)
+    assert np.isclose(frame_errors(channel, [0, 2])[1], np.sqrt(2))
+
+
+def test_vector_distance_per_point():
+    diff = np.array([[3.0, 4.0, 0.0, 0.0, 0.0, 1.0]])  # two points: errors 5 and 1
+    assert vector_distance(diff)[0] == 5.0
+    assert vector_distance(np.array([[3.0, 4.0]]))[0] == 5.0
+    assert vector_distance(np.array([[-2.0]]))[0] == 2.0
+
+
+def test_zero_axis_is_identity():
+    assert np.allclose(quaternions(np.array([[0.0, 0, 0, 1.0]])), [[1, 0, 0, 0]])

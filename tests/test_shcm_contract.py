@@ -1,0 +1,59 @@
+"""The culling contract, for paper mode and our method, over random packets and budgets:
+edge frames kept, kept frames a subset of the input, budget met whenever the empty packet
+fits (BudgetError otherwise), channels dropped only when edge frames alone are over, and
+the same answer every time and for any input order."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shcm_strategies import packets
+
+from vrmltools.shcm import DROPPED, BudgetError, SimpleSizeModel, apply_cull, paper_cull, rd_cull
+from vrmltools.shcm.quantize import CodedSizeModel, Coding
+from vrmltools.shcm.types import edges
+
+MODELS = [
+    SimpleSizeModel(),
+    CodedSizeModel(Coding(), packet_header_bits=64, channel_header_bits=24),
+    CodedSizeModel(Coding(rotation_bits=8, vector_bits=None, frame_rate=None, constants=False)),
+]
+
+
+def cull(method, channels, model, budget, seed):
+    if method == "paper":
+        priorities = {c.id: float((c.id * 7 + seed) % 5) for c in channels}
+        return paper_cull(channels, priorities, model, budget)
+    weights = {c.id: float((c.id * 3 + seed) % 4) for c in channels}
+    return rd_cull(channels, model, budget, weights, dynamic=bool(seed % 2))
+
+
+@pytest.mark.parametrize("method", ["paper", "rd"])
+@settings(max_examples=120, deadline=None)
+@given(
+    channels=packets(),
+    share=st.one_of(st.floats(0.0, 1.1), st.floats(0.7, 1.0)),
+    model=st.sampled_from(MODELS),
+    seed=st.integers(0, 9),
+)
+def test_culling_contract(method, channels, share, model, seed):
+    empty, full = model([]), model(channels)
+    edges_only = model([c.subset(edges(c.n)) for c in channels])
+    budget = int(empty + share * (full - empty)) - (1 if share == 0.0 and seed == 0 else 0)
+    if budget < empty:
+        with pytest.raises(BudgetError):
+            cull(method, channels, model, budget, seed)
+        return
+    result = cull(method, channels, model, budget, seed)
+    assert set(result) == {c.id for c in channels}
+    for c in channels:
+        kept = result[c.id]
+        if kept == DROPPED:
+            assert edges_only > budget, "a channel dropped although edge frames alone fit"
+            continue
+        assert list(kept) == sorted(set(kept)) and set(kept) <= set(range(c.n))
+        assert set(edges(c.n)) <= set(kept)
+    assert model(apply_cull(channels, result)) <= budget
+    assert cull(method, channels, model, budget, seed) == result
+    assert cull(method, channels[::-1], model, budget, seed) == result

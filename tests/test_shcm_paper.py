@@ -1,0 +1,81 @@
+"""Paper mode (§3.2 staircase) against a hand-worked example, frame by frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, SimpleSizeModel, paper_cull
+from vrmltools.shcm.paper import evenly_spaced, last_round, staircase_counts
+
+# one bit per frame, nothing else: a packet's size is its frame count
+FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
+
+
+def packet() -> list[ChannelFrames]:
+    t = np.linspace(0.0, 1.0, 5)
+    v = np.arange(5.0)[:, None] ** 2
+    return [ChannelFrames(i, "scalar", t, v) for i in (30, 10, 20)]
+
+
+# FP: channel 10 lowest, then 20, then 30 (listed out of order on purpose)
+PRIORITIES = {30: 3.0, 10: 1.0, 20: 2.0}
+
+
+def counts(result):
+    return {i: (0 if k == DROPPED else len(k)) for i, k in sorted(result.items())}
+
+
+@pytest.mark.parametrize(
+    ("budget", "expected"),
+    [
+        (15, {10: 5, 20: 5, 30: 5}),  # fits as it is
+        (14, {10: 4, 20: 5, 30: 5}),  # round 1: lowest minus one
+        (13, {10: 3, 20: 4, 30: 5}),  # round 2: two from it, one from the next (12 <= 13)
+        (12, {10: 3, 20: 4, 30: 5}),
+        (10, {10: 2, 20: 3, 30: 4}),  # round 3: 9 frames
+        (7, {10: 2, 20: 2, 30: 3}),  # round 4: the lowest stays at its edge frames
+        (6, {10: 2, 20: 2, 30: 2}),  # round 5: every channel at its edges
+        (5, {10: 0, 20: 2, 30: 2}),  # then whole channels, lowest FP first
+        (2, {10: 0, 20: 0, 30: 2}),
+        (0, {10: 0, 20: 0, 30: 0}),
+    ],
+)
+def test_staircase_hand_worked(budget, expected):
+    assert counts(paper_cull(packet(), PRIORITIES, FRAMES, budget)) == expected
+
+
+def test_reduced_channels_keep_evenly_spaced_frames_and_edges():
+    result = paper_cull(packet(), PRIORITIES, FRAMES, 12)
+    assert result == {10: (0, 2, 4), 20: (0, 1, 3, 4), 30: (0, 1, 2, 3, 4)}
+
+
+def test_evenly_spaced_is_distinct_and_keeps_edges():
+    for n in range(1, 40):
+        for m in range(2, n + 1):
+            kept = evenly_spaced(n, m)
+            assert len(set(kept)) == m == len(kept) and kept[0] == 0 and kept[-1] == n - 1
+            assert list(kept) == sorted(kept)
+
+
+def test_staircase_counts_and_last_round():
+    assert staircase_counts([5, 5, 5], 2) == [3, 4, 5]
+    assert staircase_counts([2, 1, 9], 50) == [2, 1, 2]
+    assert last_round([5, 5, 5]) == 5  # the third channel reaches 2 frames in round 2 + 3
+    assert last_round([2, 2]) == 0
+
+
+def test_ties_break_by_channel_id():
+    result = paper_cull(packet(), {10: 1.0, 20: 1.0, 30: 1.0}, FRAMES, 14)
+    assert counts(result) == {10: 4, 20: 5, 30: 5}
+
+
+def test_budget_below_the_empty_packet_is_refused():
+    model = SimpleSizeModel(packet_header_bits=96)
+    with pytest.raises(BudgetError, match="below the 96 bits"):
+        paper_cull(packet(), PRIORITIES, model, 95)
+
+
+def test_every_channel_needs_a_priority():
+    with pytest.raises(ValueError, match="no priority"):
+        paper_cull(packet(), {10: 1.0}, FRAMES, 10)

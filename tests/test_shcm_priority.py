@@ -1,0 +1,145 @@
+"""Local, Global and Final Priority on one log scale, and the --priorities rule file."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vrmltools.errors import VrmlError
+from vrmltools.mocap.skeletons import hanim_parents
+from vrmltools.shcm.priority import (
+    BODY_EXTENT_M,
+    HANIM_MAX_DEPTH,
+    LEAF_EXTENT_M,
+    apply_priority_rules,
+    chain_lengths,
+    final_priority,
+    global_priority,
+    hanim_depths,
+    joint_depths,
+    local_priority,
+    packet_distance,
+    parse_priority_rules,
+    rd_weight,
+    read_priority_rules,
+)
+
+
+def lp_of(joint: str) -> float:
+    return local_priority(hanim_depths()[joint])
+
+
+def test_local_priority_falls_from_root_to_fingers():
+    chain = ["HumanoidRoot", "vl5", "vt1", "l_shoulder", "l_elbow", "l_wrist", "l_index3"]
+    lps = [lp_of(j) for j in chain]
+    assert lps == sorted(lps, reverse=True) and len(set(lps)) == len(lps)
+    assert lp_of("HumanoidRoot") == pytest.approx(math.log(BODY_EXTENT_M))
+    assert local_priority(HANIM_MAX_DEPTH) == pytest.approx(math.log(LEAF_EXTENT_M))
+    assert lp_of("l_hip") > lp_of("l_knee") > lp_of("l_ankle") > lp_of("l_metatarsal")
+
+
+def test_depths_agree_with_the_hanim_tree():
+    parents, depths = hanim_parents(), hanim_depths()
+    for joint, parent in parents.items():
+        assert depths[joint] == (0 if not parent else depths[parent] + 1)
+
+
+def test_non_standard_joints_sit_below_their_parent():
+    tree = {"HumanoidRoot": "", "LHipJoint": "HumanoidRoot", "l_hip": "LHipJoint", "tip": "l_wrist"}
+    depths = joint_depths(tree)
+    assert depths["LHipJoint"] == 1 and depths["l_hip"] == 2 and depths["tip"] == 23
+    assert joint_depths({"Kettle": "", "Lid": "Kettle"}) == {"Kettle": 0, "Lid": 1}
+    with pytest.raises(ValueError, match="cycle"):
+        joint_depths({"a": "b", "b": "a"})
+
+
+def test_global_priority_is_minus_ln_distance():
+    assert global_priority(1.0) == 0.0
+    assert global_priority(2.0) - global_priority(30.0) == pytest.approx(math.log(15))
+    assert global_priority(0.0) == global_priority(0.1)  # the near floor
+
+
+def test_final_priority_is_the_log_visual_angle():
+    # the root of a figure at 2 m against a wrist at 2 m and the root of one at 30 m
+    near_root = final_priority(lp_of("HumanoidRoot"), global_priority(2))
+    assert near_root == pytest.approx(math.log(BODY_EXTENT_M / 2))
+    assert near_root > final_priority(lp_of("l_wrist"), global_priority(2))
+    assert near_root > final_priority(lp_of("HumanoidRoot"), global_priority(30))
+
+
+def test_packet_distance_is_the_nearest_moment():
+    path = np.array([[0, 0, 10.0], [0, 0, 4.0], [0, 0, 6.0]])
+    assert packet_distance(np.zeros(3), path) == 4.0
+
+
+def test_chain_lengths_and_weights():
+    parents = {
+        "HumanoidRoot": "",
+        "l_shoulder": "HumanoidRoot",
+        "l_elbow": "l_shoulder",
+        "l_wrist": "l_elbow",
+    }
+    centers = {
+        "HumanoidRoot": [0, 1, 0],
+        "l_shoulder": [0.2, 1.4, 0],
+        "l_elbow": [0.5, 1.4, 0],
+        "l_wrist": [0.75, 1.4, 0],
+    }
+    lengths = chain_lengths(parents, centers)
+    assert lengths["l_elbow"] == pytest.approx(0.25) and lengths["l_shoulder"] == pytest.approx(
+        0.55
+    )
+    assert lengths["l_wrist"] == LEAF_EXTENT_M
+    assert rd_weight("rotation", 2.0, 0.55) == pytest.approx(0.275)
+    assert rd_weight("vector", 4.0) == pytest.approx(0.25)
+    assert rd_weight("rotation", 1.0, lp=math.log(0.3)) == pytest.approx(0.3)
+
+
+RULES = """\
+# corrections after the paper's Data Conversion Tool
+hanim_*        =5
+*wrist*        -2.5   # hands matter less here
+Kettle.*       +1
+"""
+
+
+def test_rules_set_then_offset_in_file_order():
+    rules = parse_priority_rules(RULES, "p.txt")
+    fp = {1: 0.0, 2: 0.5, 3: 2.0}
+    names = {1: ["hanim_l_wrist", "Mimi/hanim_l_wrist"], 2: ["Kettle.translation"], 3: ["Lamp"]}
+    out, warnings = apply_priority_rules(fp, names, rules)
+    assert out == {1: 2.5, 2: 1.5, 3: 2.0} and warnings == []
+    assert rules[1].location.line == 3 and rules[1].op == "+" and rules[1].value == -2.5
+
+
+def test_a_rule_matching_nothing_is_a_located_warning():
+    rules = parse_priority_rules("\n  nothing_here +1\n", "p.txt")
+    _, warnings = apply_priority_rules({1: 0.0}, {1: ["a"]}, rules)
+    assert [str(w).splitlines()[0] for w in warnings] == [
+        "p.txt:2:3: warning: rule 'nothing_here' matches no channel [S152]"
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "code", "where"),
+    [
+        ("hanim_l_wrist\n", "S150", "p.txt:1:1"),
+        ("ok =1\n  hanim_* x5\n", "S151", "p.txt:2:11"),
+        ("a =\n", "S151", "p.txt:1:3"),
+        ("a +1e3x\n", "S151", "p.txt:1:3"),
+    ],
+)
+def test_malformed_rules_are_located_errors(text, code, where):
+    with pytest.raises(VrmlError) as error:
+        parse_priority_rules(text, "p.txt")
+    assert error.value.first.code == code and str(error.value.location) == where
+
+
+def test_read_rules_from_a_file(tmp_path):
+    path = tmp_path / "prio.txt"
+    path.write_text("*pinky* -1\n", encoding="utf-8")
+    assert read_priority_rules(str(path))[0].pattern == "*pinky*"
+    with pytest.raises(VrmlError):
+        read_priority_rules(str(tmp_path / "missing.txt"))

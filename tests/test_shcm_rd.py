@@ -1,0 +1,82 @@
+"""Our method: greedy rate-distortion removal, weights, dynamic priority, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, rd_cull
+from vrmltools.shcm.adapters import frame_errors
+from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
+
+FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
+T = np.linspace(0.0, 1.0, 9)
+
+
+def scalar(cid, values):
+    return ChannelFrames(cid, "scalar", T, np.asarray(values, dtype=float)[:, None])
+
+
+def wiggle(cid, scale=1.0):
+    return scalar(cid, scale * np.sin(np.arange(9) * 1.3))
+
+
+def test_straight_motion_loses_its_frames_first():
+    line, wiggly = scalar(1, np.arange(9.0)), wiggle(2)
+    result = rd_cull([wiggly, line], FRAMES, 18 - 7)
+    assert result == {2: tuple(range(9)), 1: (0, 8)}  # 7 free removals, no error
+
+
+def test_weights_protect_a_channel():
+    a, b = wiggle(1), wiggle(2)
+    result = rd_cull([a, b], FRAMES, 14, weights={1: 10.0, 2: 1.0})
+    assert len(result[1]) == 9 and len(result[2]) == 5
+
+
+def test_first_removal_is_the_cheapest_frame():
+    rng = np.random.default_rng(3)
+    channels = [scalar(i, np.cumsum(rng.normal(size=9))) for i in range(4)]
+    ranks = removal_ranks(channels, FRAMES, {c.id: 1.0 for c in channels})
+    first = min((int(r[r >= 0].min()), cid) for cid, r in ranks.items())
+    cid = first[1]
+    frame = int(np.argmin(ranks[cid]))
+    costs = {
+        (c.id, i): frame_errors(c, [j for j in range(9) if j != i]).sum()
+        for c in channels
+        for i in range(1, 8)
+    }
+    assert costs[(cid, frame)] == pytest.approx(min(costs.values()))
+
+
+def test_channels_go_lowest_weight_first_and_dynamic_drops_the_still_one():
+    still, moving = scalar(1, np.zeros(9)), wiggle(2, 0.01)
+    weights = {1: 5.0, 2: 1.0}
+    assert rd_cull([still, moving], FRAMES, 2, weights)[2] == DROPPED
+    assert rd_cull([still, moving], FRAMES, 2, weights, dynamic=True)[1] == DROPPED
+
+
+def test_input_order_does_not_change_the_result():
+    rng = np.random.default_rng(5)
+    channels = [scalar(i, rng.normal(size=9)) for i in (7, 3, 5)]
+    forward = rd_cull(channels, FRAMES, 13)
+    assert rd_cull(channels[::-1], FRAMES, 13) == forward
+    assert sum(len(k) for k in forward.values()) <= 13
+
+
+def test_one_plan_serves_every_level():
+    rng = np.random.default_rng(9)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    plan = rd_plan(channels, FRAMES)
+    for budget in (27, 20, 12, 6, 3, 0):
+        assert plan.fit(budget) == rd_cull(channels, FRAMES, budget)
+
+
+def test_bits_per_frame_by_the_callers_model():
+    rotation = ChannelFrames(0, "rotation", T, np.tile([0, 1, 0, 0.5], (9, 1)))
+    assert bits_per_frame(rotation, SimpleSizeModel()) == 32 + 4 * 32
+    assert bits_per_frame(scalar(1, np.zeros(9)).subset([0, 8]), SimpleSizeModel()) == 0
+
+
+def test_weights_must_be_finite_and_non_negative():
+    with pytest.raises(ValueError, match="weight"):
+        rd_cull([wiggle(1)], FRAMES, 5, weights={1: -1.0})

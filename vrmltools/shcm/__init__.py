@@ -1,0 +1,35 @@
+"""SHCM: priority-driven culling of stream packets to a bit budget (Hijiri et al. 2000, §3).
+
+The pieces are plain functions over :class:`~vrmltools.shcm.types.ChannelFrames`:
+
+* :mod:`.priority` — Local, Global and Final Priority, hand corrections (``--priorities``);
+* :mod:`.paper` — the paper's §3.2 staircase (``--method paper``);
+* :mod:`.rd` — greedy rate-distortion frame removal (``--method rd``);
+* :mod:`.dynamic` — per-packet motion amount (the paper's future work), switchable;
+* :mod:`.quantize` — quantized frame coding with exact error bounds;
+* :mod:`.errors` — per-kind interpolation and distance adapters shared by the above.
+
+See ``docs/shcm.md`` for the formulas.
+"""
+
+from vrmltools.shcm.paper import paper_cull
+from vrmltools.shcm.rd import rd_cull
+from vrmltools.shcm.types import (
+    DROPPED,
+    BudgetError,
+    ChannelFrames,
+    CullResult,
+    SimpleSizeModel,
+    apply_cull,
+)
+
+__all__ = [
+    "DROPPED",
+    "BudgetError",
+    "ChannelFrames",
+    "CullResult",
+    "SimpleSizeModel",
+    "apply_cull",
+    "paper_cull",
+    "rd_cull",
+]

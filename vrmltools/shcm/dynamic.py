@@ -1,0 +1,42 @@
+"""Dynamic priority: how much each channel moves in each packet (the paper's future work).
+
+Switchable and separate: :func:`motion_amounts` measures, :func:`dynamic_priorities` folds
+the amount into Final Priorities for paper mode, :func:`dynamic_weights` into rate-
+distortion weights.  The motion amount of a channel in a packet is the largest distance
+(:mod:`vrmltools.shcm.adapters` units) of any of its frames from its first frame: what a
+player holding the first value would get wrong, hence what dropping the channel costs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+from vrmltools.shcm.adapters import quaternions, rotation_error, vector_distance
+from vrmltools.shcm.types import ChannelFrames
+
+MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below any motion
+
+
+def motion_amount(channel: ChannelFrames) -> float:
+    """The largest distance of a frame of ``channel`` from its first frame."""
+    if channel.kind == "rotation":
+        q = quaternions(channel.values)
+        return float(rotation_error(q @ q[0]).max())
+    return float(vector_distance(channel.values - channel.values[:1]).max())
+
+
+def motion_amounts(channels: Sequence[ChannelFrames]) -> dict[int, float]:
+    return {c.id: motion_amount(c) for c in channels}
+
+
+def dynamic_priorities(
+    priorities: Mapping[int, float], motions: Mapping[int, float]
+) -> dict[int, float]:
+    """``FP + ln(max(motion, MOTION_FLOOR))``: the same log scale as LP and GP."""
+    return {i: p + math.log(max(motions[i], MOTION_FLOOR)) for i, p in priorities.items()}
+
+
+def dynamic_weights(weights: Mapping[int, float], motions: Mapping[int, float]) -> dict[int, float]:
+    """``weight x motion``: the visible cost of dropping the channel in this packet."""
+    return {i: w * motions[i] for i, w in weights.items()}

@@ -1,0 +1,227 @@
+"""Local, Global and Final Priority (Hijiri et al. 2000, §3.1) and hand corrections.
+
+All three are natural logarithms of a visual size, so they add (docs/shcm.md):
+
+* Local Priority ``LP = ln(L(depth) / 1 m)``: ``L`` is the extent of the body a joint's
+  channel moves, from the whole figure at HumanoidRoot (``BODY_EXTENT_M``) down
+  geometrically to a finger tip at the deepest H-Anim 1.1 joint (``LEAF_EXTENT_M``):
+  ``LP = ln(BODY) - ln(BODY / LEAF) * depth / HANIM_MAX_DEPTH``.
+* Global Priority ``GP = -ln(max(d, NEAR_M) / 1 m)`` for viewpoint distance ``d``: an
+  object ``d`` metres away looks ``1 / d`` as large (the paper's perception falling with
+  ``ln`` of distance).
+* Final Priority ``FP = LP + GP = ln(L / d)``: the log of the visual angle the channel
+  moves.  One neper (a factor ``e``) is the same amount of visual size in both terms.
+
+Hand corrections (the paper's Data Conversion Tool step, ``--priorities FILE``): one rule a
+line, ``PATTERN VALUE``, applied top to bottom to every channel one of whose names matches
+the glob ``PATTERN`` (``fnmatch``, case-sensitive); ``=5`` sets FP to 5, ``+1`` / ``-2``
+add to it.  ``#`` starts a comment.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections.abc import Hashable, Mapping, Sequence
+from dataclasses import dataclass
+from fnmatch import fnmatchcase
+from importlib.resources import files
+from typing import TypeVar
+
+import numpy as np
+
+from vrmltools.errors import Diagnostic, Location, VrmlError
+from vrmltools.io import read_bytes
+
+BODY_EXTENT_M = 1.8  # a standing adult: what HumanoidRoot's channels move
+LEAF_EXTENT_M = 0.02  # a distal finger phalanx: what the deepest joints move
+NEAR_M = 0.1  # distances below this count as this (the near clip of most browsers)
+REFERENCE_M = 1.0  # the unit inside the logarithms: FP = 0 is one radian of visual angle
+
+K = TypeVar("K", bound=Hashable)
+
+
+# --- Local Priority ------------------------------------------------------------------------
+
+
+def hanim_depths() -> dict[str, int]:
+    """Depth of every H-Anim 1.1 joint below HumanoidRoot (0), from the spec table."""
+    text = files("vrmltools.spec").joinpath("hanim_1_1_joints.tsv").read_text(encoding="utf-8")
+    rows = csv.DictReader(text.splitlines(), delimiter="\t")
+    return {r["joint_name"]: int(r["depth_from_HumanoidRoot"]) for r in rows}
+
+
+HANIM_MAX_DEPTH = max(hanim_depths().values())  # 26: the fingers' last phalanges
+
+
+def joint_depths(parents: Mapping[str, str]) -> dict[str, int]:
+    """Depth of each joint of one hierarchy (joint -> parent, ``""`` at the top).
+
+    Standard H-Anim 1.1 names take their depth from the spec; any other joint is one below
+    its parent (so a joint under ``l_wrist`` sits at its depth + 1), and a hierarchy with no
+    standard name at all gets plain scene-graph depth.
+    """
+    standard = hanim_depths()
+    out: dict[str, int] = {}
+
+    def depth(name: str, seen: tuple[str, ...] = ()) -> int:
+        if name in out:
+            return out[name]
+        if name in seen:
+            raise ValueError(f"joint hierarchy has a cycle through {name!r}")
+        parent = parents.get(name, "")
+        found = standard.get(name)
+        if found is None:
+            found = 0 if not parent else depth(parent, (*seen, name)) + 1
+        out[name] = found
+        return found
+
+    for joint in parents:
+        depth(joint)
+    return out
+
+
+def local_priority(depth: int, max_depth: int = HANIM_MAX_DEPTH) -> float:
+    """LP of a channel at ``depth`` (module notes); depths past ``max_depth`` count as it."""
+    share = min(max(depth, 0), max_depth) / max_depth if max_depth > 0 else 0.0
+    return math.log(BODY_EXTENT_M / REFERENCE_M) - math.log(BODY_EXTENT_M / LEAF_EXTENT_M) * share
+
+
+# --- Global Priority -----------------------------------------------------------------------
+
+
+def global_priority(distance: float) -> float:
+    """GP of a channel whose object is ``distance`` scene units (metres) from the viewpoint."""
+    return -math.log(max(float(distance), NEAR_M) / REFERENCE_M)
+
+
+def packet_distance(viewpoint: np.ndarray, position: np.ndarray) -> float:
+    """The nearest an object comes to the viewpoint during a packet: positions (3,) or (n, 3)
+    per frame of the packet (the nearest moment is when its errors show most)."""
+    v = np.atleast_2d(np.asarray(viewpoint, dtype=np.float64))
+    p = np.atleast_2d(np.asarray(position, dtype=np.float64))
+    return float(np.linalg.norm(p - v, axis=1).min())
+
+
+def final_priority(lp: float, gp: float) -> float:
+    return lp + gp
+
+
+# --- weights for the rate-distortion method ------------------------------------------------
+
+
+def chain_lengths(
+    parents: Mapping[str, str], centers: Mapping[str, np.ndarray]
+) -> dict[str, float]:
+    """Per joint, the farthest rest-pose distance from its centre to a joint below it
+    (at least ``LEAF_EXTENT_M``): how far a unit rotation error at it can move a point."""
+    out = {name: LEAF_EXTENT_M for name in parents}
+    for name in parents:
+        node, seen = parents.get(name, ""), {name}
+        while node and node not in seen:
+            seen.add(node)
+            if node in centers and name in centers:
+                reach = float(np.linalg.norm(np.asarray(centers[name]) - np.asarray(centers[node])))
+                out[node] = max(out.get(node, LEAF_EXTENT_M), reach)
+            node = parents.get(node, "")
+    return out
+
+
+def rd_weight(
+    kind: str, distance: float, chain_length: float | None = None, lp: float = 0.0
+) -> float:
+    """The rate-distortion weight of a channel: its error times this is visual angle.
+
+    Rotations move a chain (``chain_length`` metres when known, else ``exp(LP)``, the
+    extent LP stands for); other channels' errors count one to one at the viewing scale.
+    Without a measured chain the weight is ``exp(FP)``.
+    """
+    scale = math.exp(global_priority(distance))
+    if kind == "rotation":
+        return scale * (chain_length if chain_length is not None else math.exp(lp))
+    return scale
+
+
+# --- hand corrections ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PriorityRule:
+    """``pattern`` glob; ``op`` ``"="`` sets FP, ``"+"`` adds ``value`` (negative to lower)."""
+
+    pattern: str
+    op: str
+    value: float
+    location: Location
+
+
+_VALUE = re.compile(r"([=+-])\s*((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\Z")
+
+
+def parse_priority_rules(text: str, filename: str | None = None) -> list[PriorityRule]:
+    """The rules of a priorities file; a malformed line is a located error (S150, S151)."""
+    rules = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        body = line.split("#", 1)[0].rstrip()
+        stripped = body.lstrip()
+        if not stripped:
+            continue
+        column = len(body) - len(stripped) + 1
+        pattern, _, rest = stripped.partition(" ") if " " in stripped else stripped.partition("\t")
+        where = Location(filename, number, column)
+        if not rest.strip():
+            raise VrmlError(
+                f"rule {pattern!r} has no value",
+                where,
+                code="S150",
+                source_line=line,
+                hint="write PATTERN =N, PATTERN +N or PATTERN -N",
+            )
+        value = rest.strip()
+        match = _VALUE.match(value)
+        if match is None:
+            at = Location(filename, number, line.index(value, column - 1 + len(pattern)) + 1)
+            raise VrmlError(
+                f"priority value {value!r} is not =N, +N or -N",
+                at,
+                code="S151",
+                source_line=line,
+            )
+        sign, amount = match.groups()
+        op, number_value = ("=", float(amount)) if sign == "=" else ("+", float(sign + amount))
+        rules.append(PriorityRule(pattern, op, number_value, where))
+    return rules
+
+
+def read_priority_rules(path: str) -> list[PriorityRule]:
+    """The rules of the priorities file at ``path`` (UTF-8)."""
+    data = read_bytes(path)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise VrmlError(
+            "priorities file is not UTF-8", Location(path, offset=error.start), code="S150"
+        ) from None
+    return parse_priority_rules(text, path)
+
+
+def apply_priority_rules(
+    priorities: Mapping[K, float],
+    names: Mapping[K, Sequence[str]],
+    rules: Sequence[PriorityRule],
+) -> tuple[dict[K, float], list[Diagnostic]]:
+    """FP after the rules, in file order, for channels known by ``names`` (each channel's
+    names, e.g. object, ``Humanoid/object``, ``object.field``).  A rule that matches no
+    channel is a warning (S152), so a typo does not pass silently."""
+    out = dict(priorities)
+    warnings = []
+    for rule in rules:
+        hit = [k for k in out if any(fnmatchcase(n, rule.pattern) for n in names.get(k, ()))]
+        if not hit:
+            warnings.append(
+                Diagnostic("S152", f"rule {rule.pattern!r} matches no channel", rule.location)
+            )
+        for k in hit:
+            out[k] = rule.value if rule.op == "=" else out[k] + rule.value
+    return out, warnings

@@ -1,0 +1,151 @@
+"""The neutral data interface between packets and the culling methods.
+
+A packet's content is a list of :class:`ChannelFrames`; frames ``0`` and ``n - 1`` are the
+packet's two edge frames and are never removed.  A culling method returns a
+:data:`CullResult`: for each channel id the sorted kept frame indices (always containing
+``0`` and ``n - 1``) or :data:`DROPPED`.  Sizes come from a caller-supplied
+:data:`SizeBits` callable (the stream format knows its own framing);
+:class:`SimpleSizeModel` is a plain stand-in for tests.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+Kind = Literal["rotation", "vector", "scalar"]
+KINDS: tuple[str, ...] = ("rotation", "vector", "scalar")
+_FIXED_WIDTH = {"rotation": 4, "scalar": 1}  # SFRotation x y z angle; SFFloat
+
+DROPPED: Literal["dropped"] = "dropped"
+Kept = tuple[int, ...] | Literal["dropped"]
+CullResult = dict[int, Kept]
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelFrames:
+    """One channel's frames inside one packet.
+
+    ``times`` (n,) seconds, non-decreasing; ``values`` (n, width): SFRotation axis-angle
+    ``(x, y, z, angle)`` for ``"rotation"``, any width for ``"vector"`` (position, scale,
+    colour, coordinates, normals), width 1 for ``"scalar"``.
+    """
+
+    id: int
+    kind: Kind
+    times: np.ndarray
+    values: np.ndarray
+
+    def __post_init__(self) -> None:
+        times = np.asarray(self.times, dtype=np.float64)
+        values = np.asarray(self.values, dtype=np.float64)
+        if values.ndim == 1:
+            values = values[:, None]
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "values", values)
+        _check(self)
+
+    @property
+    def n(self) -> int:
+        return int(self.times.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.values.shape[1])
+
+    def subset(self, kept: Sequence[int]) -> ChannelFrames:
+        """The channel with only the frames ``kept`` (sorted indices)."""
+        index = np.asarray(kept, dtype=np.intp)
+        return ChannelFrames(self.id, self.kind, self.times[index], self.values[index])
+
+
+def _check(channel: ChannelFrames) -> None:
+    where = f"channel {channel.id}"
+    if channel.kind not in KINDS:
+        raise ValueError(f"{where}: kind {channel.kind!r} is not one of {KINDS}")
+    if channel.times.ndim != 1 or channel.n < 1:
+        raise ValueError(f"{where}: times must be a non-empty 1-d array")
+    if channel.values.ndim != 2 or channel.values.shape[0] != channel.n:
+        raise ValueError(f"{where}: values must have shape (n, width) with n = {channel.n}")
+    width = _FIXED_WIDTH.get(channel.kind)
+    if width is not None and channel.width != width:
+        raise ValueError(f"{where}: a {channel.kind} channel has width {width}")
+    if np.any(np.diff(channel.times) < 0):
+        raise ValueError(f"{where}: times must be non-decreasing")
+    if not (np.all(np.isfinite(channel.times)) and np.all(np.isfinite(channel.values))):
+        raise ValueError(f"{where}: times and values must be finite")
+
+
+def check_packet(channels: Sequence[ChannelFrames]) -> None:
+    """Channel ids must be unique within a packet (they name the channels in a result)."""
+    ids = [c.id for c in channels]
+    if len(ids) != len(set(ids)):
+        raise ValueError(f"channel ids used twice in one packet: {sorted(ids)}")
+
+
+SizeBits = Callable[[Sequence[ChannelFrames]], int]
+
+
+class BudgetError(ValueError):
+    """Even a packet with every channel dropped is over the budget (the rate is too low
+    for the packet framing itself)."""
+
+    def __init__(self, budget_bits: int, empty_bits: int) -> None:
+        self.budget_bits = budget_bits
+        self.empty_bits = empty_bits
+        super().__init__(
+            f"a budget of {budget_bits} bits is below the {empty_bits} bits of an empty packet"
+        )
+
+
+def edges(n: int) -> tuple[int, ...]:
+    """The edge frames of a channel of ``n`` frames."""
+    return (0,) if n == 1 else (0, n - 1)
+
+
+def apply_cull(channels: Sequence[ChannelFrames], result: CullResult) -> list[ChannelFrames]:
+    """The packet after culling: kept frames only, dropped channels left out, input order."""
+    out = []
+    for channel in channels:
+        kept = result[channel.id]
+        if kept != DROPPED:
+            out.append(channel if len(kept) == channel.n else channel.subset(kept))
+    return out
+
+
+def full_result(channels: Sequence[ChannelFrames]) -> CullResult:
+    """Every frame of every channel kept."""
+    return {c.id: tuple(range(c.n)) for c in channels}
+
+
+@dataclass(frozen=True)
+class SimpleSizeModel:
+    """A stand-in framing for tests: fixed bits per packet and per channel, then per frame
+    ``time_bits`` plus ``value_bits`` per value (so a rotation frame costs ``32 + 4 * 32``)."""
+
+    packet_header_bits: int = 96
+    channel_header_bits: int = 48
+    time_bits: int = 32
+    value_bits: int = 32
+
+    def __call__(self, channels: Sequence[ChannelFrames]) -> int:
+        return self.packet_header_bits + sum(
+            self.channel_header_bits + c.n * (self.time_bits + c.width * self.value_bits)
+            for c in channels
+        )
+
+
+def size_of(channels: Sequence[ChannelFrames], result: CullResult, size_bits: SizeBits) -> int:
+    """The size of the culled packet by the caller's model."""
+    return int(size_bits(apply_cull(channels, result)))
+
+
+def ordered_ids(priorities: Mapping[int, float], channels: Sequence[ChannelFrames]) -> list[int]:
+    """Channel ids from the lowest priority up; ties broken by channel id."""
+    missing = [c.id for c in channels if c.id not in priorities]
+    if missing:
+        raise ValueError(f"no priority given for channels {missing}")
+    return sorted((c.id for c in channels), key=lambda i: (priorities[i], i))
