@@ -7,6 +7,7 @@ import pytest
 
 from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, rd_cull
 from vrmltools.shcm.adapters import frame_errors
+from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
 
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
@@ -80,3 +81,17 @@ def test_bits_per_frame_by_the_callers_model():
 def test_weights_must_be_finite_and_non_negative():
     with pytest.raises(ValueError, match="weight"):
         rd_cull([wiggle(1)], FRAMES, 5, weights={1: -1.0})
+
+
+def test_cull_levels_fits_each_rate_in_the_order_given():
+    rng = np.random.default_rng(11)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    budgets = [budget_bits(r, 1.0) for r in (20, 9, 14)]
+    for method in ("rd", "paper"):
+        levels = cull_levels(channels, budgets, FRAMES, method, priorities={0: 0, 1: 1, 2: 2})
+        sizes = [sum(len(k) for k in level.values() if k != DROPPED) for level in levels]
+        assert all(s <= b for s, b in zip(sizes, budgets, strict=True))
+        assert sizes[1] <= sizes[2] <= sizes[0]
+    with pytest.raises(ValueError, match="unknown method"):
+        cull_levels(channels, budgets, FRAMES, "fast")
+    assert budget_bits(10_000, 0.5) == 5000

@@ -7,11 +7,13 @@ The pieces are plain functions over :class:`~vrmltools.shcm.types.ChannelFrames`
 * :mod:`.rd` — greedy rate-distortion frame removal (``--method rd``);
 * :mod:`.dynamic` — per-packet motion amount (the paper's future work), switchable;
 * :mod:`.quantize` — quantized frame coding with exact error bounds;
-* :mod:`.errors` — per-kind interpolation and distance adapters shared by the above.
+* :mod:`.adapters` — per-kind interpolation and distance shared by the above;
+* :mod:`.levels` — :func:`cull_levels`, the one call a stream writer makes per packet.
 
 See ``docs/shcm.md`` for the formulas.
 """
 
+from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.paper import paper_cull
 from vrmltools.shcm.rd import rd_cull
 from vrmltools.shcm.types import (
@@ -30,6 +32,8 @@ __all__ = [
     "CullResult",
     "SimpleSizeModel",
     "apply_cull",
+    "budget_bits",
+    "cull_levels",
     "paper_cull",
     "rd_cull",
 ]
