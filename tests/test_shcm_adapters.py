@@ -9,7 +9,13 @@ from hypothesis import strategies as st
 from shcm_strategies import channel_frames
 
 from vrmltools.mocap.kinematics import quaternion_conjugate, quaternion_multiply
-from vrmltools.shcm.adapters import frame_errors, quaternions, span_error_sums, vector_distance
+from vrmltools.shcm.adapters import (
+    frame_errors,
+    quaternions,
+    reconstruct,
+    span_error_sums,
+    vector_distance,
+)
 from vrmltools.shcm.types import ChannelFrames
 
 
@@ -63,3 +69,21 @@ def test_vector_distance_per_point():
 
 def test_zero_axis_is_identity():
     assert np.allclose(quaternions(np.array([[0.0, 0, 0, 1.0]])), [[1, 0, 0, 0]])
+
+
+@settings(max_examples=40, deadline=None)
+@given(channel_frames(max_frames=10), st.data())
+def test_reconstruct_matches_the_error_measure_and_keeps_kept_frames(channel, data):
+    inner = data.draw(st.sets(st.integers(1, max(1, channel.n - 2)))) if channel.n > 2 else set()
+    kept = sorted({0, channel.n - 1} | inner)
+    shown = reconstruct(channel, kept)
+    if channel.kind == "rotation":
+        q = quaternions(channel.values)
+        dot = np.abs(np.einsum("ij,ij->i", shown, q))
+        assert np.allclose(
+            2 * np.sqrt(np.maximum(0, 1 - dot**2)), frame_errors(channel, kept), atol=1e-6
+        )
+        assert np.allclose(dot[kept], 1.0)
+    else:
+        assert np.allclose(vector_distance(shown - channel.values), frame_errors(channel, kept))
+        assert np.allclose(shown[kept], channel.values[kept])

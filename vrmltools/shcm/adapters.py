@@ -45,18 +45,31 @@ def vector_distance(diff: np.ndarray) -> np.ndarray:
     return np.linalg.norm(diff, axis=-1)
 
 
-def _slerp_dots(ab: np.ndarray, at: np.ndarray, bt: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``<slerp(q_a, q_b, u), q_t>`` from Gram entries only (shortest arc, normalised)."""
+def _arcs(ab: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per pair of quaternions with dot product ``ab``: the shortest-arc sign, ``cos Ω``,
+    ``Ω`` and ``1 / sin Ω`` (0 where the two are equal to ~1e-12, where slerp is lerp)."""
     sign = np.where(ab < 0, -1.0, 1.0)
     cos = np.minimum(np.abs(ab), 1.0)
     omega = np.arccos(cos)
     sin = np.sin(omega)
-    slerp = sin > _TINY_ANGLE
-    safe = np.where(slerp, sin, 1.0)
-    wa = np.where(slerp, np.sin((1 - u) * omega) / safe, 1 - u)
-    wb = np.where(slerp, np.sin(u * omega) / safe, u)
-    norm = np.sqrt(np.maximum(wa * wa + wb * wb + 2 * wa * wb * cos, _TINY_ANGLE))
-    return (wa * at + wb * sign * bt) / norm
+    inv_sin = np.where(sin > _TINY_ANGLE, 1.0 / np.where(sin > _TINY_ANGLE, sin, 1.0), 0.0)
+    return sign, cos, omega, inv_sin
+
+
+def _arc_dots(arcs: tuple[np.ndarray, ...], at: np.ndarray, bt: np.ndarray, u: np.ndarray):
+    """``<slerp(q_a, q_b, u), q_t>`` from the pair's arc and two Gram entries, using
+    ``sin((1-u)Ω) / sin Ω = cos uΩ - cos Ω sin uΩ / sin Ω`` (one sine, one cosine)."""
+    sign, cos, omega, inv_sin = arcs
+    su, cu = np.sin(u * omega), np.cos(u * omega)
+    lerp = inv_sin == 0
+    wa = np.where(lerp, 1 - u, cu - cos * su * inv_sin)
+    wb = np.where(lerp, u, su * inv_sin)
+    return wa * at + wb * sign * bt
+
+
+def _slerp_dots(ab: np.ndarray, at: np.ndarray, bt: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``<slerp(q_a, q_b, u), q_t>`` from Gram entries only (shortest arc)."""
+    return _arc_dots(_arcs(ab), at, bt, u)
 
 
 def rotation_error(dot: np.ndarray) -> np.ndarray:
@@ -74,31 +87,66 @@ def _triples(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _triple_errors(
-    channel: ChannelFrames, a: np.ndarray, b: np.ndarray, t: np.ndarray
+    kind: str, times: np.ndarray, values: np.ndarray, a: np.ndarray, b: np.ndarray, t: np.ndarray
 ) -> np.ndarray:
-    """The error at frame ``t`` when it is interpolated between frames ``a`` and ``b``."""
-    times = channel.times
-    span = times[b] - times[a]
-    u = np.where(span > 0, (times[t] - times[a]) / np.where(span > 0, span, 1.0), 0.0)
-    if channel.kind == "rotation":
-        q = quaternions(channel.values)
-        gram = q @ q.T
-        return rotation_error(_slerp_dots(gram[a, b], gram[a, t], gram[b, t], u))
-    v = channel.values
-    return vector_distance(v[a] * (1 - u)[:, None] + v[b] * u[:, None] - v[t])
+    """Errors (C, T) at frames ``t`` interpolated between ``a`` and ``b``, for C channels of
+    one kind and frame count: ``times`` (C, n), ``values`` (C, n, width)."""
+    ta = times[:, a]
+    span = times[:, b] - ta
+    u = np.where(span > 0, (times[:, t] - ta) / np.where(span > 0, span, 1.0), 0.0)
+    if kind == "rotation":
+        q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
+        gram = np.einsum("cik,cjk->cij", q, q)
+        arcs = tuple(x[:, a, b] for x in _arcs(gram))  # per pair, then gathered per triple
+        return rotation_error(_arc_dots(arcs, gram[:, a, t], gram[:, b, t], u))
+    interp = values[:, a] * (1 - u)[..., None] + values[:, b] * u[..., None]
+    return vector_distance(interp - values[:, t])
+
+
+def span_error_tables(channels: Sequence[ChannelFrames]) -> dict[int, np.ndarray]:
+    """:func:`span_error_sums` of many channels, computed together for channels of the
+    same kind, frame count and width (one numpy pass each instead of one per channel)."""
+    groups: dict[tuple[str, int, int], list[ChannelFrames]] = {}
+    for c in channels:
+        groups.setdefault((c.kind, c.n, c.width), []).append(c)
+    out: dict[int, np.ndarray] = {}
+    for (kind, n, width), group in groups.items():
+        a, b, t = _triples(n)
+        depth = 4 if kind == "rotation" else width
+        cells = max(1, len(a) * depth)
+        per = max(1, _CELLS // cells)  # channels per pass
+        step = max(1, len(a)) if cells <= _CELLS else max(1, _CELLS // depth)  # triples per pass
+        for start in range(0, len(group), per):
+            part = group[start : start + per]
+            times = np.stack([c.times for c in part])
+            values = np.stack([c.values for c in part])
+            sums = np.zeros((len(part), n * n))
+            for s0 in range(0, len(a), step):
+                cut = slice(s0, s0 + step)
+                errors = _triple_errors(kind, times, values, a[cut], b[cut], t[cut])
+                flat = np.arange(len(part))[:, None] * (n * n) + (a[cut] * n + b[cut])[None, :]
+                sums += np.bincount(
+                    flat.ravel(), weights=errors.ravel(), minlength=len(part) * n * n
+                ).reshape(len(part), n * n)
+            for c, table in zip(part, sums, strict=True):
+                out[c.id] = table.reshape(n, n)
+    return out
 
 
 def span_error_sums(channel: ChannelFrames) -> np.ndarray:
     """``S[a, b]``: summed error at frames ``a < t < b`` with only ``a`` and ``b`` kept."""
-    n = channel.n
-    a, b, t = _triples(n)
-    out = np.zeros(n * n)
-    step = max(1, _CELLS // (4 if channel.kind == "rotation" else channel.width))
-    for s in range(0, len(a), step):
-        cut = slice(s, s + step)
-        errors = _triple_errors(channel, a[cut], b[cut], t[cut])
-        out += np.bincount(a[cut] * n + b[cut], weights=errors, minlength=n * n)
-    return out.reshape(n, n)
+    return span_error_tables([channel])[channel.id]
+
+
+def _segments(channel: ChannelFrames, kept: np.ndarray) -> tuple[np.ndarray, ...]:
+    """For every original frame: the kept frames before and after it and its fraction."""
+    idx = np.arange(channel.n)
+    seg = np.clip(np.searchsorted(kept, idx, side="right") - 1, 0, max(0, len(kept) - 2))
+    a, b = kept[seg], kept[np.minimum(seg + 1, len(kept) - 1)]
+    t = channel.times
+    span = t[b] - t[a]
+    u = np.where(span > 0, (t - t[a]) / np.where(span > 0, span, 1.0), 0.0)
+    return a, b, np.where(idx == b, 1.0, u)  # a kept frame is exact, even after a step
 
 
 def frame_errors(channel: ChannelFrames, kept: Sequence[int]) -> np.ndarray:
@@ -106,14 +154,31 @@ def frame_errors(channel: ChannelFrames, kept: Sequence[int]) -> np.ndarray:
     sent and the player interpolates between kept frames."""
     kept_a = np.asarray(kept, dtype=np.intp)
     idx = np.arange(channel.n)
-    seg = np.clip(np.searchsorted(kept_a, idx, side="right") - 1, 0, max(0, len(kept_a) - 2))
-    a, b = kept_a[seg], kept_a[np.minimum(seg + 1, len(kept_a) - 1)]
-    t = channel.times
-    span = t[b] - t[a]
-    u = np.where(span > 0, (t - t[a]) / np.where(span > 0, span, 1.0), 0.0)
+    a, b, u = _segments(channel, kept_a)
     if channel.kind == "rotation":
         q = quaternions(channel.values)
         dot = lambda x, y: np.einsum("ij,ij->i", q[x], q[y])  # noqa: E731
         return rotation_error(_slerp_dots(dot(a, b), dot(a, idx), dot(b, idx), u))
     v = channel.values
     return vector_distance(v[a] * (1 - u)[:, None] + v[b] * u[:, None] - v)
+
+
+def reconstruct(channel: ChannelFrames, kept: Sequence[int]) -> np.ndarray:
+    """The values (n, width) a player shows at every original frame time when only ``kept``
+    is sent: linear between kept vectors and scalars, shortest-arc slerp between kept
+    rotations (returned as unit quaternions ``(w, x, y, z)``, (n, 4), for rotations)."""
+    kept_a = np.asarray(kept, dtype=np.intp)
+    a, b, u = _segments(channel, kept_a)
+    if channel.kind == "rotation":
+        q = quaternions(channel.values)
+        qa, qb = q[a], q[b]
+        ab = np.einsum("ij,ij->i", qa, qb)
+        sign, cos, omega, inv_sin = _arcs(ab)
+        su, cu = np.sin(u * omega), np.cos(u * omega)
+        lerp = inv_sin == 0
+        wa = np.where(lerp, 1 - u, cu - cos * su * inv_sin)[:, None]
+        wb = np.where(lerp, u, su * inv_sin)[:, None]
+        out = wa * qa + wb * sign[:, None] * qb
+        return out / np.linalg.norm(out, axis=1, keepdims=True)
+    v = channel.values
+    return v[a] * (1 - u)[:, None] + v[b] * u[:, None]

@@ -21,7 +21,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from vrmltools.shcm.adapters import span_error_sums
+from vrmltools.shcm.adapters import span_error_tables
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
@@ -48,9 +48,9 @@ def bits_per_frame(channel: ChannelFrames, size_bits: SizeBits) -> int:
 class _Channel:
     """Greedy state of one channel: linked kept frames and the span error table."""
 
-    def __init__(self, channel: ChannelFrames, weight: float, bits: int) -> None:
+    def __init__(self, channel: ChannelFrames, table: np.ndarray, weight: float, bits: int) -> None:
         self.id = channel.id
-        self.sums = span_error_sums(channel) if channel.n > 2 else np.zeros((channel.n,) * 2)
+        self.sums: list[list[float]] = table.tolist()  # Python floats: fast in the heap loop
         self.scale = weight / bits if bits > 0 else 0.0
         self.saves_nothing = bits <= 0
         self.prev = list(range(-1, channel.n - 1))
@@ -60,7 +60,7 @@ class _Channel:
 
     def key(self, i: int) -> tuple[int, float, int, int, int]:
         p, q, s = self.prev[i], self.next[i], self.sums
-        cost = float(s[p, q] - s[p, i] - s[i, q]) * self.scale
+        cost = (s[p][q] - s[p][i] - s[i][q]) * self.scale
         return (int(self.saves_nothing), cost, self.id, i, self.version[i])
 
     def remove(self, i: int, rank: int) -> list[int]:
@@ -76,7 +76,11 @@ def removal_ranks(
     channels: Sequence[ChannelFrames], size_bits: SizeBits, weights: Mapping[int, float]
 ) -> dict[int, np.ndarray]:
     """For each channel, the step at which each frame is removed (edges: never)."""
-    states = {c.id: _Channel(c, weights[c.id], bits_per_frame(c, size_bits)) for c in channels}
+    tables = span_error_tables(channels)
+    states = {
+        c.id: _Channel(c, tables[c.id], weights[c.id], bits_per_frame(c, size_bits))
+        for c in channels
+    }
     heap = [states[c.id].key(i) for c in channels for i in range(1, c.n - 1)]
     heapq.heapify(heap)
     rank = 0
@@ -112,8 +116,7 @@ def rd_plan(
 
     def state(k: int) -> CullResult:
         result: CullResult = {
-            c.id: tuple(int(i) for i in np.flatnonzero(ranks[c.id] >= k)) or edges(c.n)
-            for c in channels
+            c.id: tuple(np.flatnonzero(ranks[c.id] >= k).tolist()) or edges(c.n) for c in channels
         }
         for cid in drop_order[: max(0, k - removals)]:
             result[cid] = DROPPED

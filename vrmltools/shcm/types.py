@@ -59,7 +59,23 @@ class ChannelFrames:
     def subset(self, kept: Sequence[int]) -> ChannelFrames:
         """The channel with only the frames ``kept`` (sorted indices)."""
         index = np.asarray(kept, dtype=np.intp)
-        return ChannelFrames(self.id, self.kind, self.times[index], self.values[index])
+        if index.size == 0 or index[0] != 0 or index[-1] != self.n - 1:
+            raise ValueError(f"channel {self.id}: a subset keeps both edge frames")
+        if np.any(np.diff(index) <= 0):
+            raise ValueError(f"channel {self.id}: kept frames must be sorted and distinct")
+        return self._take(index)
+
+    def _take(self, index: np.ndarray) -> ChannelFrames:
+        # a subset of a checked channel needs no new checks (culling makes thousands)
+        out = object.__new__(ChannelFrames)
+        for name, value in (
+            ("id", self.id),
+            ("kind", self.kind),
+            ("times", self.times[index]),
+            ("values", self.values[index]),
+        ):
+            object.__setattr__(out, name, value)
+        return out
 
 
 def _check(channel: ChannelFrames) -> None:
@@ -112,7 +128,8 @@ def apply_cull(channels: Sequence[ChannelFrames], result: CullResult) -> list[Ch
     for channel in channels:
         kept = result[channel.id]
         if kept != DROPPED:
-            out.append(channel if len(kept) == channel.n else channel.subset(kept))
+            full = len(kept) == channel.n
+            out.append(channel if full else channel._take(np.asarray(kept, dtype=np.intp)))
     return out
 
 
