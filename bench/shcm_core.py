@@ -56,6 +56,12 @@ CLIPS = (
 DISTANCES_M = (2.0, 5.0, 12.0, 30.0)
 CHANNELS = (29, 23, 21, 11)
 FPS = 30
+VARIANTS: tuple[tuple[str, str, dict[str, bool]], ...] = (
+    ("paper", "paper", {}),
+    ("rd", "rd", {}),
+    ("rd+dyn", "rd", {"dynamic": True}),
+    ("rd+early", "rd", {"early_drops": True}),
+)
 MODELS: dict[str, SizeBits] = {
     # a stream framing with float32 times and values
     "float32": SimpleSizeModel(packet_header_bits=96, channel_header_bits=32, value_bits=32),
@@ -207,12 +213,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     for coding, model in MODELS.items():
         raw = max(model(ch) for ch in all_channels) / 1000
-        for method, dynamic in (("paper", False), ("rd", False), ("rd", True)):
+        for name, method, switches in VARIANTS:
             t0 = time.perf_counter()
             levels = [
-                cull_levels(
-                    ch, budgets, model, method, priorities=fp, weights=weights, dynamic=dynamic
-                )
+                cull_levels(ch, budgets, model, method, priorities=fp, weights=weights, **switches)
                 for ch in all_channels
             ]
             ms = (time.perf_counter() - t0) * 1000 / len(packets)
@@ -225,7 +229,6 @@ def main(argv: list[str] | None = None) -> int:
                 shown = decoded(characters, packets, results)
                 errors = [joint_errors_cm(c, *s) for c, s in zip(characters, shown, strict=True)]
                 cells = "  ".join(f"{e.mean():7.2f}/{e.max():6.2f}      " for e in errors)
-                name = method + ("+dyn" if dynamic else "")
                 print(
                     f"{coding:9} {name:10} {rate / 1000:5.0f}k  {raw:8.1f}  "
                     f"{worst:7d}/{budgets[k]:<7d}  {ms:7.1f}  {cells}"

@@ -1,7 +1,8 @@
 """The culling contract, for paper mode and our method, over random packets and budgets:
 edge frames kept, kept frames a subset of the input, budget met whenever the empty packet
-fits (BudgetError otherwise), channels dropped only when edge frames alone are over, and
-the same answer every time and for any input order."""
+fits (BudgetError otherwise), channels dropped only when edge frames alone are over
+(except with rd's early drops, which trade a channel against frames), and the same answer
+every time and for any input order."""
 
 from __future__ import annotations
 
@@ -22,14 +23,15 @@ MODELS = [
 
 
 def cull(method, channels, model, budget, seed):
+    early = method == "rd-early"
     if method == "paper":
         priorities = {c.id: float((c.id * 7 + seed) % 5) for c in channels}
         return paper_cull(channels, priorities, model, budget)
     weights = {c.id: float((c.id * 3 + seed) % 4) for c in channels}
-    return rd_cull(channels, model, budget, weights, dynamic=bool(seed % 2))
+    return rd_cull(channels, model, budget, weights, dynamic=bool(seed % 2), early_drops=early)
 
 
-@pytest.mark.parametrize("method", ["paper", "rd"])
+@pytest.mark.parametrize("method", ["paper", "rd", "rd-early"])
 @settings(max_examples=120, deadline=None)
 @given(
     channels=packets(),
@@ -50,7 +52,8 @@ def test_culling_contract(method, channels, share, model, seed):
     for c in channels:
         kept = result[c.id]
         if kept == DROPPED:
-            assert edges_only > budget, "a channel dropped although edge frames alone fit"
+            # early drops trade a whole channel against frames elsewhere, by design
+            assert method == "rd-early" or edges_only > budget, "dropped though edges fit"
             continue
         assert list(kept) == sorted(set(kept)) and set(kept) <= set(range(c.n))
         assert set(edges(c.n)) <= set(kept)

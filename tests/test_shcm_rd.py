@@ -37,7 +37,8 @@ def test_weights_protect_a_channel():
 def test_first_removal_is_the_cheapest_frame():
     rng = np.random.default_rng(3)
     channels = [scalar(i, np.cumsum(rng.normal(size=9))) for i in range(4)]
-    ranks = removal_ranks(channels, FRAMES, {c.id: 1.0 for c in channels})
+    states = removal_ranks(channels, FRAMES, {c.id: 1.0 for c in channels})
+    ranks = {cid: state.rank for cid, state in states.items()}
     first = min((int(r[r >= 0].min()), cid) for cid, r in ranks.items())
     cid = first[1]
     frame = int(np.argmin(ranks[cid]))
@@ -95,3 +96,16 @@ def test_cull_levels_fits_each_rate_in_the_order_given():
     with pytest.raises(ValueError, match="unknown method"):
         cull_levels(channels, budgets, FRAMES, "fast")
     assert budget_bits(10_000, 0.5) == 5000
+
+
+def test_early_drops_give_a_still_channel_up_before_a_moving_one_loses_frames():
+    still = scalar(1, np.full(9, 0.5) + np.arange(9) * 1e-4)  # barely moves
+    moving = wiggle(2)
+    # 9 + 2 frames: without early drops the moving channel must lose 7 frames first
+    late = rd_cull([still, moving], FRAMES, 11)
+    assert len(late[2]) == 9 and late[1] == (0, 8)
+    early = rd_cull([still, moving], FRAMES, 9, early_drops=True)
+    assert early == {1: DROPPED, 2: tuple(range(9))}
+    assert len(rd_cull([still, moving], FRAMES, 9)[2]) == 7  # frames go first
+    assert len(rd_cull([still, moving], FRAMES, 10)[2]) == 8
+    assert rd_cull([still, moving], FRAMES, 10, early_drops=True)[2] == tuple(range(9))

@@ -182,3 +182,12 @@ def reconstruct(channel: ChannelFrames, kept: Sequence[int]) -> np.ndarray:
         return out / np.linalg.norm(out, axis=1, keepdims=True)
     v = channel.values
     return v[a] * (1 - u)[:, None] + v[b] * u[:, None]
+
+
+def hold_errors(channel: ChannelFrames) -> np.ndarray:
+    """The error at every frame if the channel is not sent and the player holds its value
+    at the packet start (the previous packet's last edge frame, the same value)."""
+    if channel.kind == "rotation":
+        q = quaternions(channel.values)
+        return rotation_error(q @ q[0])
+    return vector_distance(channel.values - channel.values[:1])

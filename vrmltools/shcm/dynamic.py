@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from vrmltools.shcm.adapters import quaternions, rotation_error, vector_distance
+from vrmltools.shcm.adapters import hold_errors
 from vrmltools.shcm.types import ChannelFrames
 
 MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below any motion
@@ -20,10 +20,7 @@ MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below 
 
 def motion_amount(channel: ChannelFrames) -> float:
     """The largest distance of a frame of ``channel`` from its first frame."""
-    if channel.kind == "rotation":
-        q = quaternions(channel.values)
-        return float(rotation_error(q @ q[0]).max())
-    return float(vector_distance(channel.values - channel.values[:1]).max())
+    return float(hold_errors(channel).max())
 
 
 def motion_amounts(channels: Sequence[ChannelFrames]) -> dict[int, float]:

@@ -33,16 +33,18 @@ def cull_levels(
     priorities: Mapping[int, float] | None = None,
     weights: Mapping[int, float] | None = None,
     dynamic: bool = False,
+    early_drops: bool = False,
 ) -> list[CullResult]:
     """One :data:`CullResult` per budget (same order).  ``method`` ``"paper"`` needs
-    ``priorities`` (channel id -> FP); ``"rd"`` takes ``weights`` (default 1 each)."""
+    ``priorities`` (channel id -> FP); ``"rd"`` takes ``weights`` (default 1 each) and the
+    switches ``dynamic`` and ``early_drops`` (:mod:`vrmltools.shcm.rd`)."""
     plan: Plan
     if method == "paper":
         if priorities is None:
             raise ValueError("paper mode needs the channels' Final Priorities")
         plan = paper_plan(channels, priorities, size_bits)
     elif method == "rd":
-        plan = rd_plan(channels, size_bits, weights, dynamic)
+        plan = rd_plan(channels, size_bits, weights, dynamic, early_drops)
     else:
         raise ValueError(f"unknown method {method!r}; use one of {METHODS}")
     return [plan.fit(b) for b in budgets]

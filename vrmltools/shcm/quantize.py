@@ -257,8 +257,11 @@ class CodedSizeModel:
     t0: float | None = None
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
-        return self.packet_header_bits + sum(
-            self.channel_header_bits
-            + coded_bits(c, self.coding, c.times[0] if self.t0 is None else self.t0)
-            for c in channels
-        )
+        return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
+
+    def empty_bits(self) -> int:
+        return self.packet_header_bits
+
+    def channel_bits(self, channel: ChannelFrames) -> int:
+        t0 = channel.times[0] if self.t0 is None else self.t0
+        return self.channel_header_bits + coded_bits(channel, self.coding, t0)

@@ -12,22 +12,56 @@ always fits, even under a model that is not monotone.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from vrmltools.shcm.types import BudgetError, ChannelFrames, CullResult, SizeBits, size_of
+from vrmltools.shcm.types import (
+    DROPPED,
+    AdditiveSize,
+    BudgetError,
+    ChannelFrames,
+    CullResult,
+    Kept,
+    SizeBits,
+    apply_cull,
+    size_of,
+)
 
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """One packet's removal schedule: ``state(k)`` for ``k`` in ``0 .. last``."""
+    """One packet's removal schedule: ``state(k)`` for ``k`` in ``0 .. last``.
+
+    Sizes are remembered per state (the searches of several levels share probes) and,
+    when the size model is additive (:class:`~vrmltools.shcm.types.AdditiveSize`), per
+    channel and kept set, so each distinct subset of a channel is measured once.
+    """
 
     channels: Sequence[ChannelFrames]
     last: int
     state: Callable[[int], CullResult]
     size_bits: SizeBits
+    _sizes: dict[int, int] = field(default_factory=dict)
+    _channel_sizes: dict[tuple[int, Kept], int] = field(default_factory=dict)
 
     def size(self, k: int) -> int:
-        return size_of(self.channels, self.state(k), self.size_bits)
+        if k not in self._sizes:
+            self._sizes[k] = self._measure(self.state(k))
+        return self._sizes[k]
+
+    def _measure(self, result: CullResult) -> int:
+        model = self.size_bits
+        if not isinstance(model, AdditiveSize):
+            return size_of(self.channels, result, model)
+        total = model.empty_bits()
+        for channel in self.channels:
+            kept = result[channel.id]
+            if kept == DROPPED:
+                continue
+            key = (channel.id, kept)
+            if key not in self._channel_sizes:
+                self._channel_sizes[key] = model.channel_bits(apply_cull([channel], result)[0])
+            total += self._channel_sizes[key]
+        return total
 
     def fit(self, budget_bits: int) -> CullResult:
         """The earliest state whose packet fits ``budget_bits``; :class:`BudgetError` when

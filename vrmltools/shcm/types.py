@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -105,6 +105,20 @@ def check_packet(channels: Sequence[ChannelFrames]) -> None:
 SizeBits = Callable[[Sequence[ChannelFrames]], int]
 
 
+@runtime_checkable
+class AdditiveSize(Protocol):
+    """A size model whose packet size is ``empty_bits() + sum(channel_bits(c))``.
+
+    Optional: a model that also offers these two methods lets culling measure each
+    channel subset once instead of the whole packet per probe (much faster)."""
+
+    def __call__(self, channels: Sequence[ChannelFrames]) -> int: ...
+
+    def empty_bits(self) -> int: ...
+
+    def channel_bits(self, channel: ChannelFrames) -> int: ...
+
+
 class BudgetError(ValueError):
     """Even a packet with every channel dropped is over the budget (the rate is too low
     for the packet framing itself)."""
@@ -149,9 +163,14 @@ class SimpleSizeModel:
     value_bits: int = 32
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
-        return self.packet_header_bits + sum(
-            self.channel_header_bits + c.n * (self.time_bits + c.width * self.value_bits)
-            for c in channels
+        return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
+
+    def empty_bits(self) -> int:
+        return self.packet_header_bits
+
+    def channel_bits(self, channel: ChannelFrames) -> int:
+        return self.channel_header_bits + channel.n * (
+            self.time_bits + channel.width * self.value_bits
         )
 
 
