@@ -113,8 +113,8 @@ def test_each_switch_saves_bits():
         coded_bits(rotation, Coding(frame_rate=None, constants=False), 0.0)
         == 16 + 31 * 64 + 31 * 38
     )
-    assert coded_bits(rotation, Coding(constants=False), 0.0) == 17 + 31 * 16 + 31 * 38
-    assert coded_bits(still, Coding(), 0.0) == 18 + 2 * 16 + 3 * 64  # sent once
+    assert coded_bits(rotation, Coding(constants=False), 0.0) == 17 + 4 + 31 * 5 + 31 * 38
+    assert coded_bits(still, Coding(), 0.0) == 18 + 4 + 2 * 5 + 3 * 64  # sent once
 
 
 def test_times_off_the_frame_grid_stay_exact():

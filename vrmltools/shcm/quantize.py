@@ -8,15 +8,17 @@ Each piece is a switch of :class:`Coding`, so a benchmark can show what each one
 * ``vector_bits = N``: each component in the channel's own per-packet ``[min, max]`` range
   (sent as float64) with ``N`` bits; error at most ``(max - min) / (2 (2^N - 1))`` per
   component (:func:`uniform_bound`) (``None``: float64, lossless).
-* ``frame_rate = f``: times as 16-bit frame numbers ``k`` with ``t = t0 + k / f`` from the
-  packet start ``t0``, used for a channel only when all its times are within
+* ``frame_rate = f``: times as frame numbers ``k`` with ``t = t0 + k / f`` from the
+  packet start ``t0``, as wide as the largest needs (a 4-bit width field: 5 bits each in a
+  1 s packet at 30 frames/s), used for a channel only when all its times are within
   ``GRID_TOLERANCE_S`` of that grid (one flag bit says which); otherwise float64 times.
 * ``constants``: a channel whose values are all equal sends its first and last time and
   one value (float64, exact), and decodes as those two frames (the same animation).
 
 Channel payload, bit fields most significant bit first (:mod:`.bits`):
 ``n:16``, ``constant:1`` (only with ``constants``), ``on_grid:1`` (only with
-``frame_rate``), times (``16`` or ``64`` bits each; 2 of them for a constant channel),
+``frame_rate``), times (``width:4`` then ``width + 1`` bits each on the grid, else ``64``
+bits each; 2 of them for a constant channel),
 then values: constant ``width x 64``; rotation ``n x (2 + 3N)``; vector ``width x 2 x 64``
 for the range then ``n x width x N``; float64 ``n x width x 64``.
 """
@@ -36,7 +38,8 @@ from vrmltools.shcm.types import ChannelFrames, Kind
 
 GRID_TOLERANCE_S = 1e-9
 COUNT_BITS = 16
-FRAME_BITS = 16
+FRAME_BITS = 16  # frame numbers up to 2^16 - 1 from the packet start
+WIDTH_BITS = 4  # the width (1..16) of this channel's frame numbers, minus one
 FLOAT_BITS = 64
 _HALF_SQRT2 = math.sqrt(0.5)
 Bound = np.ndarray | float  # per-component range ends, or one for all
@@ -156,8 +159,8 @@ def coded_bits(channel: ChannelFrames, coding: Coding, t0: float) -> int:
     bits = COUNT_BITS + int(coding.constants) + int(coding.frame_rate is not None)
     constant = coding.constants and is_constant(channel)
     times = channel.times[[0, -1]] if constant and n > 1 else channel.times
-    grid = coding.frame_rate is not None and frame_numbers(times, t0, coding.frame_rate) is not None
-    bits += len(times) * (FRAME_BITS if grid else FLOAT_BITS)
+    frames = None if coding.frame_rate is None else frame_numbers(times, t0, coding.frame_rate)
+    bits += len(times) * FLOAT_BITS if frames is None else WIDTH_BITS + len(times) * _width(frames)
     if constant:
         return bits + width * FLOAT_BITS
     return bits + _value_bits(channel.kind, n, width, coding)
@@ -203,19 +206,26 @@ def decode_channel(
     return ChannelFrames(channel_id, kind, times, values)
 
 
+def _width(frames: np.ndarray) -> int:
+    """Bits for the largest frame number (at least 1): 5 for a 1 s packet at 30 frames/s."""
+    return max(1, int(frames.max(initial=0)).bit_length())
+
+
 def _write_times(out: BitWriter, times: np.ndarray, coding: Coding, t0: float) -> None:
     frames = None if coding.frame_rate is None else frame_numbers(times, t0, coding.frame_rate)
     if coding.frame_rate is not None:
         out.write(int(frames is not None), 1)
     if frames is not None:
-        out.write(frames, FRAME_BITS)
+        out.write(_width(frames) - 1, WIDTH_BITS)
+        out.write(frames, _width(frames))
     else:
         out.write_float64(times)
 
 
 def _read_times(src: BitReader, n: int, coding: Coding, t0: float) -> np.ndarray:
     if coding.frame_rate is not None and src.read_int(1):
-        return t0 + src.read(n, FRAME_BITS).astype(np.float64) / coding.frame_rate
+        width = src.read_int(WIDTH_BITS) + 1
+        return t0 + src.read(n, width).astype(np.float64) / coding.frame_rate
     return src.read_float64(n)
 
 
