@@ -19,6 +19,7 @@ entries, so greedy culling never re-interpolates.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -77,30 +78,54 @@ def rotation_error(dot: np.ndarray) -> np.ndarray:
     return 2.0 * np.sqrt(np.maximum(0.0, 1.0 - dot * dot))
 
 
-def _triples(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Every ``(a, b, t)`` with ``a < t < b < n``, as three index arrays."""
-    i = np.arange(n)
-    a, b, t = np.nonzero(
-        (i[:, None, None] < i[None, None, :]) & (i[None, None, :] < i[None, :, None])
-    )
-    return a, b, t
+@dataclass(frozen=True, eq=False)
+class _Triples:
+    """Every ``(a, b, t)`` with ``a < t < b < n`` in (a, b, t) order, so each pair's
+    triples are contiguous (summed with one ``reduceat``), cut into chunks of whole rows
+    ``a`` of at most ``_CELLS`` triples."""
+
+    a: np.ndarray
+    b: np.ndarray
+    t: np.ndarray
+    chunks: tuple[tuple[int, int], ...]
+
+    @staticmethod
+    def of(n: int) -> _Triples:
+        i = np.arange(n)
+        a, b, t = np.nonzero(
+            (i[:, None, None] < i[None, None, :]) & (i[None, None, :] < i[None, :, None])
+        )
+        row_ends = np.searchsorted(a, np.arange(1, n + 1))
+        chunks, start = [], 0
+        for end in row_ends:
+            if end - start >= _CELLS // 8 or (end == len(a) and end > start):
+                chunks.append((start, int(end)))
+                start = int(end)
+        return _Triples(a, b, t, tuple(chunks))
 
 
-def _triple_errors(
-    kind: str, times: np.ndarray, values: np.ndarray, a: np.ndarray, b: np.ndarray, t: np.ndarray
+def _pair_sums(errors: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """Errors (C, T) of contiguous (a, b) runs summed into tables (C, n * n)."""
+    starts = np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
+    out = np.zeros((errors.shape[0], n * n))
+    out[:, a[starts] * n + b[starts]] = np.add.reduceat(errors, starts, axis=1)
+    return out
+
+
+def _rotation_errors(
+    gram: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray, t: np.ndarray, n: int
 ) -> np.ndarray:
-    """Errors (C, T) at frames ``t`` interpolated between ``a`` and ``b``, for C channels of
-    one kind and frame count: ``times`` (C, n), ``values`` (C, n, width)."""
-    ta = times[:, a]
-    span = times[:, b] - ta
-    u = np.where(span > 0, (times[:, t] - ta) / np.where(span > 0, span, 1.0), 0.0)
-    if kind == "rotation":
-        q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
-        gram = np.einsum("cik,cjk->cij", q, q)
-        arcs = tuple(x[:, a, b] for x in _arcs(gram))  # per pair, then gathered per triple
-        return rotation_error(_arc_dots(arcs, gram[:, a, t], gram[:, b, t], u))
-    interp = values[:, a] * (1 - u)[..., None] + values[:, b] * u[..., None]
-    return vector_distance(interp - values[:, t])
+    """``2 sin(θ/2)`` at frames ``t`` slerped between ``a`` and ``b``, from the Gram
+    matrices (C, n, n): ``<slerp, q_t> = cos(uΩ) G_at + sin(uΩ) (s G_bt - cos Ω G_at) /
+    sin Ω``, the pair terms computed per pair and gathered per triple."""
+    sign, cos, omega, inv_sin = _arcs(gram)
+    flat = gram.reshape(len(gram), n * n)
+    ab, at, bt = a * n + b, a * n + t, b * n + t
+    pair = lambda x: x.reshape(len(gram), n * n)[:, ab]  # noqa: E731
+    g_at, g_bt = flat[:, at], flat[:, bt]
+    x = u * pair(omega)
+    dot = np.cos(x) * g_at + np.sin(x) * (pair(sign * inv_sin) * g_bt - pair(cos * inv_sin) * g_at)
+    return rotation_error(dot)
 
 
 def span_error_tables(channels: Sequence[ChannelFrames]) -> dict[int, np.ndarray]:
@@ -111,26 +136,41 @@ def span_error_tables(channels: Sequence[ChannelFrames]) -> dict[int, np.ndarray
         groups.setdefault((c.kind, c.n, c.width), []).append(c)
     out: dict[int, np.ndarray] = {}
     for (kind, n, width), group in groups.items():
-        a, b, t = _triples(n)
+        triples = _Triples.of(n)
         depth = 4 if kind == "rotation" else width
-        cells = max(1, len(a) * depth)
-        per = max(1, _CELLS // cells)  # channels per pass
-        step = max(1, len(a)) if cells <= _CELLS else max(1, _CELLS // depth)  # triples per pass
+        per = max(1, _CELLS // max(1, min(len(triples.a), _CELLS // 8) * depth))
         for start in range(0, len(group), per):
             part = group[start : start + per]
-            times = np.stack([c.times for c in part])
-            values = np.stack([c.values for c in part])
-            sums = np.zeros((len(part), n * n))
-            for s0 in range(0, len(a), step):
-                cut = slice(s0, s0 + step)
-                errors = _triple_errors(kind, times, values, a[cut], b[cut], t[cut])
-                flat = np.arange(len(part))[:, None] * (n * n) + (a[cut] * n + b[cut])[None, :]
-                sums += np.bincount(
-                    flat.ravel(), weights=errors.ravel(), minlength=len(part) * n * n
-                ).reshape(len(part), n * n)
-            for c, table in zip(part, sums, strict=True):
+            for c, table in zip(part, _group_tables(kind, part, triples, n), strict=True):
                 out[c.id] = table.reshape(n, n)
     return out
+
+
+def _group_tables(
+    kind: str, part: Sequence[ChannelFrames], triples: _Triples, n: int
+) -> np.ndarray:
+    """Span tables (C, n * n) of channels of one kind, frame count and width."""
+    times = np.stack([c.times for c in part])
+    if np.all(times == times[:1]):
+        times = times[:1]  # the usual case: one time line for the whole packet
+    values = np.stack([c.values for c in part])
+    gram = None
+    if kind == "rotation":
+        q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
+        gram = np.einsum("cik,cjk->cij", q, q)
+    sums = np.zeros((len(part), n * n))
+    for lo, hi in triples.chunks:
+        a, b, t = triples.a[lo:hi], triples.b[lo:hi], triples.t[lo:hi]
+        ta = times[:, a]
+        span = times[:, b] - ta
+        u = np.where(span > 0, (times[:, t] - ta) / np.where(span > 0, span, 1.0), 0.0)
+        if gram is not None:
+            errors = _rotation_errors(gram, u, a, b, t, n)
+        else:
+            interp = values[:, a] * (1 - u)[..., None] + values[:, b] * u[..., None]
+            errors = vector_distance(interp - values[:, t])
+        sums += _pair_sums(np.broadcast_to(errors, (len(part), len(a))), a, b, n)
+    return sums
 
 
 def span_error_sums(channel: ChannelFrames) -> np.ndarray:
