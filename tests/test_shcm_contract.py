@@ -15,8 +15,15 @@ from vrmltools.shcm import DROPPED, BudgetError, SimpleSizeModel, apply_cull, pa
 from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.types import edges
 
+
+def plain_callable(channels):
+    """A size model that is only a callable (no per-channel methods)."""
+    return 80 + sum(40 + c.n * (16 + 24 * c.width) for c in channels)
+
+
 MODELS = [
     SimpleSizeModel(),
+    plain_callable,
     CodedSizeModel(Coding(), packet_header_bits=64, channel_header_bits=24),
     CodedSizeModel(Coding(rotation_bits=8, vector_bits=None, frame_rate=None, constants=False)),
 ]
@@ -60,3 +67,18 @@ def test_culling_contract(method, channels, share, model, seed):
     assert model(apply_cull(channels, result)) <= budget
     assert cull(method, channels, model, budget, seed) == result
     assert cull(method, channels[::-1], model, budget, seed) == result
+
+
+@settings(max_examples=40, deadline=None)
+@given(channels=packets(), share=st.floats(0.3, 1.0))
+def test_additive_models_are_measured_the_same_way_as_callables(channels, share):
+    model = SimpleSizeModel()
+    as_callable = lambda cs: model(cs)  # noqa: E731
+    budget = int(model([]) + share * (model(channels) - model([])))
+    for early in (False, True):
+        fast = rd_cull(channels, model, budget, early_drops=early)
+        assert rd_cull(channels, as_callable, budget, early_drops=early) == fast
+    priorities = {c.id: float(c.id % 3) for c in channels}
+    assert paper_cull(channels, priorities, model, budget) == paper_cull(
+        channels, priorities, as_callable, budget
+    )

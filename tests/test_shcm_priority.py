@@ -13,15 +13,18 @@ from vrmltools.shcm.priority import (
     BODY_EXTENT_M,
     HANIM_MAX_DEPTH,
     LEAF_EXTENT_M,
+    ChannelPlace,
     apply_priority_rules,
     chain_lengths,
     final_priority,
+    format_priority_table,
     global_priority,
     hanim_depths,
     joint_depths,
     local_priority,
     packet_distance,
     parse_priority_rules,
+    priority_table,
     rd_weight,
     read_priority_rules,
 )
@@ -143,3 +146,27 @@ def test_read_rules_from_a_file(tmp_path):
     assert read_priority_rules(str(path))[0].pattern == "*pinky*"
     with pytest.raises(VrmlError):
         read_priority_rules(str(tmp_path / "missing.txt"))
+
+
+def test_priority_table_orders_by_final_priority_and_marks_corrections():
+    places = [
+        ChannelPlace(1, ("Far/hanim_HumanoidRoot",), 0, 30.0),
+        ChannelPlace(2, ("Near/hanim_HumanoidRoot",), 0, 2.0),
+        ChannelPlace(3, ("Near/hanim_l_wrist",), 22, 2.0),
+    ]
+    rules = parse_priority_rules("Far/* +4\n", "p.txt")
+    rows, warnings = priority_table(places, rules)
+    assert [r.id for r in rows] == [1, 2, 3] and warnings == []
+    assert rows[0].fp == pytest.approx(math.log(1.8 / 30) + 4) and rows[0].corrected
+    assert not rows[1].corrected and rows[1].as_dict()["gp"] == pytest.approx(-math.log(2))
+    text = format_priority_table(rows)
+    assert text.splitlines()[0].split() == [
+        "channel",
+        "name",
+        "depth",
+        "distance",
+        "LP",
+        "GP",
+        "FP",
+    ]
+    assert text.splitlines()[1].endswith("*") and "Near/hanim_l_wrist" in text

@@ -21,6 +21,7 @@ add to it.  ``#`` starts a comment.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import re
 from collections.abc import Hashable, Mapping, Sequence
@@ -225,3 +226,68 @@ def apply_priority_rules(
         for k in hit:
             out[k] = rule.value if rule.op == "=" else out[k] + rule.value
     return out, warnings
+
+
+# --- the LP / GP / FP table (what `vrmltools priorities` prints) ----------------------------
+
+
+@dataclass(frozen=True)
+class ChannelPlace:
+    """Where a channel sits: its names (the first is shown; all are matched by rules), its
+    depth in its hierarchy (:func:`joint_depths`) and its object's viewpoint distance."""
+
+    id: int
+    names: tuple[str, ...]
+    depth: int
+    distance: float
+    max_depth: int = HANIM_MAX_DEPTH
+
+
+@dataclass(frozen=True)
+class PriorityRow:
+    """One line of the table: ``fp`` after hand corrections, ``lp + gp`` before them."""
+
+    id: int
+    name: str
+    depth: int
+    distance: float
+    lp: float
+    gp: float
+    fp: float
+
+    @property
+    def corrected(self) -> bool:
+        return not math.isclose(self.fp, self.lp + self.gp, rel_tol=0, abs_tol=1e-12)
+
+    def as_dict(self) -> dict[str, object]:
+        return {**dataclasses.asdict(self), "corrected": self.corrected}
+
+
+def priority_table(
+    places: Sequence[ChannelPlace], rules: Sequence[PriorityRule] = ()
+) -> tuple[list[PriorityRow], list[Diagnostic]]:
+    """LP, GP and FP of every channel, hand corrections applied, highest FP first (ties by
+    id); the warnings are rules that matched nothing (S152)."""
+    lp = {p.id: local_priority(p.depth, p.max_depth) for p in places}
+    gp = {p.id: global_priority(p.distance) for p in places}
+    fp, warnings = apply_priority_rules(
+        {p.id: lp[p.id] + gp[p.id] for p in places}, {p.id: p.names for p in places}, rules
+    )
+    rows = [
+        PriorityRow(p.id, p.names[0], p.depth, p.distance, lp[p.id], gp[p.id], fp[p.id])
+        for p in places
+    ]
+    return sorted(rows, key=lambda r: (-r.fp, r.id)), warnings
+
+
+def format_priority_table(rows: Sequence[PriorityRow]) -> str:
+    """The table as aligned text, one channel a line (``*`` marks a hand correction)."""
+    width = max([len(r.name) for r in rows] + [7])
+    lines = [f"{'channel':>7}  {'name':<{width}}  depth  distance      LP      GP      FP"]
+    for r in rows:
+        mark = "*" if r.corrected else " "
+        lines.append(
+            f"{r.id:>7}  {r.name:<{width}}  {r.depth:>5}  {r.distance:>8.2f}  "
+            f"{r.lp:>6.2f}  {r.gp:>6.2f}  {r.fp:>6.2f}{mark}"
+        )
+    return "\n".join(lines) + "\n"
