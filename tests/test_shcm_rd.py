@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shcm_reference import reference_ranks
+from shcm_strategies import packets
 
 from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, rd_cull
 from vrmltools.shcm.adapters import frame_errors
 from vrmltools.shcm.levels import budget_bits, cull_levels
+from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
 
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
@@ -109,3 +114,19 @@ def test_early_drops_give_a_still_channel_up_before_a_moving_one_loses_frames():
     assert len(rd_cull([still, moving], FRAMES, 9)[2]) == 7  # frames go first
     assert len(rd_cull([still, moving], FRAMES, 10)[2]) == 8
     assert rd_cull([still, moving], FRAMES, 10, early_drops=True)[2] == tuple(range(9))
+
+
+@settings(max_examples=60, deadline=None)
+@given(channels=packets(max_channels=5, max_frames=10), seed=st.integers(0, 5), early=st.booleans())
+def test_merged_greedy_matches_one_heap_over_every_candidate(channels, seed, early):
+    model = (
+        CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+        if seed % 2
+        else FRAMES
+    )
+    weights = {c.id: float((c.id + seed) % 3) for c in channels}
+    fast = removal_ranks(channels, model, weights, early)
+    slow = reference_ranks(channels, model, weights, early)
+    for c in channels:
+        assert np.array_equal(fast[c.id].rank, slow[c.id].rank)
+        assert fast[c.id].dropped == slow[c.id].dropped

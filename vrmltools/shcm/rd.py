@@ -25,6 +25,7 @@ from __future__ import annotations
 import heapq
 from bisect import bisect_left
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -33,6 +34,7 @@ from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
     DROPPED,
+    AdditiveSize,
     ChannelFrames,
     CullResult,
     SizeBits,
@@ -42,7 +44,7 @@ from vrmltools.shcm.types import (
 )
 
 _NEVER = np.iinfo(np.int64).max
-Key = tuple[int, float, int, int, int]  # (saves nothing, cost, channel id, frame, version)
+Key = tuple[int, float, int, int, int]  # (saves nothing, cost, channel id, frame, step)
 
 
 def bits_per_frame(channel: ChannelFrames, size_bits: SizeBits) -> int:
@@ -50,51 +52,95 @@ def bits_per_frame(channel: ChannelFrames, size_bits: SizeBits) -> int:
     if channel.n <= 2:
         return 0
     without = channel.subset([0, *range(2, channel.n)])
+    if isinstance(size_bits, AdditiveSize):
+        return int(size_bits.channel_bits(channel)) - int(size_bits.channel_bits(without))
     return int(size_bits([channel])) - int(size_bits([without]))
 
 
 def channel_edge_bits(channel: ChannelFrames, size_bits: SizeBits) -> int:
     """The bits ``channel`` takes with its edge frames only (what dropping it saves then)."""
-    return int(size_bits([channel.subset(edges(channel.n))])) - int(size_bits([]))
+    edge_only = channel.subset(edges(channel.n))
+    if isinstance(size_bits, AdditiveSize):
+        return int(size_bits.channel_bits(edge_only))
+    return int(size_bits([edge_only])) - int(size_bits([]))
 
 
-class _Channel:
-    """Greedy state of one channel: linked kept frames, the span error table, and (for
-    early drops) its current error and size."""
+@dataclass(eq=False)
+class _Greedy:
+    """One channel's greedy on its own: its interior frames in removal order with their
+    keys' costs, the error after each removal, and the outcome of the merge (``rank`` of
+    each frame, ``dropped`` step; ``_NEVER`` when it does not happen)."""
 
-    def __init__(self, channel: ChannelFrames, table: np.ndarray, weight: float, bits: int) -> None:
-        self.id, self.n = channel.id, channel.n
-        self.sums: list[list[float]] = table.tolist()  # Python floats: fast in the heap loop
-        self.weight, self.bits = weight, bits
-        self.scale = weight / bits if bits > 0 else 0.0
-        self.prev = list(range(-1, channel.n - 1))
-        self.next = list(range(1, channel.n + 1))
-        self.version = [0] * (channel.n + 1)  # the last slot versions the drop candidate
-        self.rank = np.full(channel.n, _NEVER, dtype=np.int64)
-        self.dropped = _NEVER
-        self.error = 0.0  # summed error of the kept frames' interpolation
-        self.kept = channel.n
-        self.hold_error = 0.0
-        self.edge_bits = 0
+    id: int
+    n: int
+    frames: list[int]
+    costs: list[float]
+    errors: list[float]  # summed interpolation error after 0, 1, ... removals
+    bits: int  # one interior frame's bits under the caller's size model
+    rank: np.ndarray
+    dropped: int = _NEVER
 
-    def key(self, i: int) -> Key:
-        p, q, s = self.prev[i], self.next[i], self.sums
-        cost = (s[p][q] - s[p][i] - s[i][q]) * self.scale
-        return (int(self.bits <= 0), cost, self.id, i, self.version[i])
 
-    def drop_key(self) -> Key:
-        size = self.edge_bits + max(0, self.kept - 2) * self.bits
-        cost = self.weight * (self.hold_error - self.error) / size if size > 0 else 0.0
-        return (int(size <= 0), cost, self.id, self.n, self.version[self.n])
+def _lockstep(sums: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each channel's own greedy, all channels of one frame count at once: at every step
+    each channel removes its cheapest frame (lowest index on ties) and its neighbours'
+    costs are recomputed.  ``sums`` (C, n, n) span tables; returns the frames (C, n-2),
+    their key costs and error increments in removal order."""
+    count, n, _ = sums.shape
+    rows = np.arange(count)
+    prev = np.tile(np.arange(-1, n - 1), (count, 1))
+    succ = np.tile(np.arange(1, n + 1), (count, 1))
+    alive = np.zeros((count, n), dtype=bool)
+    alive[:, 1:-1] = True
+    i = np.arange(1, n - 1)
+    inc = np.zeros((count, n))
+    inc[:, 1:-1] = sums[:, i - 1, i + 1] - sums[:, i - 1, i] - sums[:, i, i + 1]
+    frames = np.zeros((count, n - 2), dtype=np.intp)
+    costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
+    for k in range(n - 2):
+        cost = np.where(alive, inc * scale[:, None], np.inf)
+        j = np.argmin(cost, axis=1)
+        frames[:, k], costs[:, k], incs[:, k] = j, cost[rows, j], inc[rows, j]
+        alive[rows, j] = False
+        p, q = prev[rows, j], succ[rows, j]
+        succ[rows, p], prev[rows, q] = q, p
+        for x in (p, q):
+            inside = (x > 0) & (x < n - 1)
+            x = np.clip(x, 1, n - 2)
+            a, b = np.clip(prev[rows, x], 0, n - 1), np.clip(succ[rows, x], 0, n - 1)
+            fresh = sums[rows, a, b] - sums[rows, a, x] - sums[rows, x, b]
+            inc[rows, x] = np.where(inside, fresh, inc[rows, x])
+    return frames, costs, incs
 
-    def remove(self, i: int, rank: int) -> list[int]:
-        """Unlink frame ``i``; returns its interior neighbours, whose costs changed."""
-        p, q, s = self.prev[i], self.next[i], self.sums
-        self.error += s[p][q] - s[p][i] - s[i][q]
-        self.kept -= 1
-        self.rank[i] = rank
-        self.next[p], self.prev[q] = q, p
-        return [j for j in (p, q) if 0 < j < self.n - 1]
+
+def _greedies(
+    channels: Sequence[ChannelFrames], size_bits: SizeBits, weights: Mapping[int, float]
+) -> dict[int, _Greedy]:
+    tables = span_error_tables(channels)
+    bits = {c.id: bits_per_frame(c, size_bits) for c in channels}
+    out = {}
+    by_n: dict[int, list[ChannelFrames]] = {}
+    for c in channels:
+        by_n.setdefault(c.n, []).append(c)
+    for n, group in by_n.items():
+        scale = np.array([weights[c.id] / bits[c.id] if bits[c.id] > 0 else 0.0 for c in group])
+        if n > 2:
+            sums = np.stack([tables[c.id] for c in group])
+            frames, costs, incs = _lockstep(sums, scale)
+        else:
+            frames = costs = incs = np.zeros((len(group), 0))
+        for row, c in enumerate(group):
+            errors = np.concatenate([[0.0], np.cumsum(incs[row])]).tolist()
+            out[c.id] = _Greedy(
+                c.id,
+                n,
+                frames[row].astype(int).tolist(),
+                costs[row].tolist(),
+                errors,
+                bits[c.id],
+                np.full(n, _NEVER, dtype=np.int64),
+            )
+    return out
 
 
 def removal_ranks(
@@ -102,48 +148,67 @@ def removal_ranks(
     size_bits: SizeBits,
     weights: Mapping[int, float],
     early_drops: bool = False,
-) -> dict[int, _Channel]:
-    """Run the greedy: every channel's frame removal steps (``rank``) and, with
-    ``early_drops``, the step at which it is dropped (``dropped``; else ``_NEVER``)."""
-    tables = span_error_tables(channels)
-    states = {
-        c.id: _Channel(c, tables[c.id], weights[c.id], bits_per_frame(c, size_bits))
-        for c in channels
-    }
-    heap = [states[c.id].key(i) for c in channels for i in range(1, c.n - 1)]
+) -> dict[int, _Greedy]:
+    """The greedy over the whole packet: every channel's frame removal steps (``rank``)
+    and, with ``early_drops``, the step at which it is dropped (``dropped``).
+
+    The cheapest candidate of the packet always goes next; as a channel's candidates change
+    only through its own removals, that is each channel's own greedy order
+    (:func:`_lockstep`) merged by the key of each channel's next candidate."""
+    greedies = _greedies(channels, size_bits, weights)
+    drop_cost = {}
     if early_drops:
-        for c in channels:
-            state = states[c.id]
-            state.hold_error = float(hold_errors(c).sum())
-            state.edge_bits = channel_edge_bits(c, size_bits)
-            heap.append(state.drop_key())
-    heapq.heapify(heap)
+        drop_cost = {
+            c.id: _drop_costs(c, greedies[c.id], weights[c.id], size_bits) for c in channels
+        }
+    heap: list[Key] = []
+
+    def push(g: _Greedy, k: int) -> None:
+        candidates = []
+        if k < len(g.frames):
+            candidates.append((int(g.bits <= 0), g.costs[k], g.id, g.frames[k], k))
+        if early_drops:
+            flag, cost = drop_cost[g.id][k]
+            candidates.append((flag, cost, g.id, g.n, k))
+        if candidates:
+            heapq.heappush(heap, min(candidates))
+
+    for c in channels:
+        push(greedies[c.id], 0)
     rank = 0
     while heap:
-        *_, cid, i, version = heapq.heappop(heap)
-        state = states[cid]
-        if version != state.version[i] or state.dropped != _NEVER:
-            continue
-        if i == state.n:
-            state.dropped = rank
+        *_, cid, i, k = heapq.heappop(heap)
+        g = greedies[cid]
+        if i == g.n:
+            g.dropped = rank
         else:
-            if state.rank[i] != _NEVER:
-                continue
-            for j in state.remove(i, rank):
-                state.version[j] += 1
-                heapq.heappush(heap, state.key(j))
-            if early_drops:
-                state.version[state.n] += 1
-                heapq.heappush(heap, state.drop_key())
+            g.rank[i] = rank
+            push(g, k + 1)
         rank += 1
-    return states
+    return greedies
+
+
+def _drop_costs(
+    channel: ChannelFrames, g: _Greedy, weight: float, size_bits: SizeBits
+) -> list[tuple[int, float]]:
+    """The drop candidate's (saves nothing, cost) after 0, 1, ... removals: the weight
+    times the error of holding the first value minus the current error, per bit the
+    channel takes then."""
+    hold = float(hold_errors(channel).sum())
+    edge = channel_edge_bits(channel, size_bits)
+    per_frame = g.bits
+    out = []
+    for k, error in enumerate(g.errors):
+        size = edge + max(0, channel.n - k - 2) * per_frame
+        out.append((int(size <= 0), weight * (hold - error) / size if size > 0 else 0.0))
+    return out
 
 
 class _KeptSets:
     """A channel's kept frames after the first ``k`` steps, built once per distinct count
     of its removals (the budget search asks for the same ones again and again)."""
 
-    def __init__(self, states: Mapping[int, _Channel]) -> None:
+    def __init__(self, states: Mapping[int, _Greedy]) -> None:
         self._steps: dict[int, list[int]] = {}
         self._order: dict[int, list[int]] = {}
         for cid, state in states.items():
