@@ -5,12 +5,14 @@ Every interior frame has a cost: the increase in the channel's summed interpolat
 neighbours) if it is removed, times the channel's weight, per bit the removal saves.  The
 weight carries Global Priority and the chain below a joint (``vrmltools.shcm.priority.
 rd_weight``): a rotation error at the shoulder moves the hand, and a far character's
-errors look smaller.  The cheapest frame goes first; its two neighbours' costs are
-recomputed (a heap with versioned entries); ties break by channel id, then frame index.
+errors look smaller.  The cheapest frame of the packet goes first and its two neighbours'
+costs are recomputed; ties break by channel id, then frame index.  (A channel's costs change
+only through its own removals, so each channel's own greedy is run for all channels at
+once in numpy and the orders are merged by a heap over each channel's next candidate.)
 When every channel is down to its edge frames, whole channels go, lowest weight first
 (lowest ``weight x motion amount`` with ``dynamic=True``, see :mod:`.dynamic`).
 
-``early_drops=True`` makes dropping a channel one more candidate in the same heap instead
+``early_drops=True`` makes dropping a channel one more candidate in the same order instead
 of the last resort: its cost is the weight times the error of holding the packet's first
 value (:func:`~vrmltools.shcm.adapters.hold_errors`) minus the channel's current error,
 per bit the channel currently takes.  A far, slow channel then goes before a near one
