@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, SimpleSizeModel, paper_cull
+from vrmltools.shcm.levels import cull_levels
 from vrmltools.shcm.paper import evenly_spaced, last_round, staircase_counts
 
 # one bit per frame, nothing else: a packet's size is its frame count
@@ -79,3 +80,13 @@ def test_budget_below_the_empty_packet_is_refused():
 def test_every_channel_needs_a_priority():
     with pytest.raises(ValueError, match="no priority"):
         paper_cull(packet(), {10: 1.0}, FRAMES, 10)
+
+
+def test_dynamic_priority_puts_the_still_channel_first_in_the_staircase():
+    t = np.linspace(0.0, 1.0, 5)
+    still = ChannelFrames(1, "scalar", t, np.zeros((5, 1)))
+    moving = ChannelFrames(2, "scalar", t, np.array([[0.0], [1.0], [0.0], [1.0], [0.0]]))
+    fp = {1: 5.0, 2: 0.0}  # by FP alone the moving channel is reduced first
+    assert counts(cull_levels([still, moving], [9], FRAMES, "paper", fp)[0]) == {1: 5, 2: 4}
+    dynamic = cull_levels([still, moving], [9], FRAMES, "paper", fp, dynamic=True)[0]
+    assert counts(dynamic) == {1: 4, 2: 5}

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+from vrmltools.shcm.dynamic import dynamic_priorities, motion_amounts
 from vrmltools.shcm.paper import paper_plan
 from vrmltools.shcm.rd import rd_plan
 from vrmltools.shcm.schedule import Plan
@@ -36,12 +37,16 @@ def cull_levels(
     early_drops: bool = False,
 ) -> list[CullResult]:
     """One :data:`CullResult` per budget (same order).  ``method`` ``"paper"`` needs
-    ``priorities`` (channel id -> FP); ``"rd"`` takes ``weights`` (default 1 each) and the
-    switches ``dynamic`` and ``early_drops`` (:mod:`vrmltools.shcm.rd`)."""
+    ``priorities`` (channel id -> FP; ``dynamic`` adds ``ln`` of each channel's motion in
+    the packet, :func:`~vrmltools.shcm.dynamic.dynamic_priorities`); ``"rd"`` takes
+    ``weights`` (default 1 each) and the switches ``dynamic`` and ``early_drops``
+    (:mod:`vrmltools.shcm.rd`)."""
     plan: Plan
     if method == "paper":
         if priorities is None:
             raise ValueError("paper mode needs the channels' Final Priorities")
+        if dynamic:
+            priorities = dynamic_priorities(priorities, motion_amounts(channels))
         plan = paper_plan(channels, priorities, size_bits)
     elif method == "rd":
         plan = rd_plan(channels, size_bits, weights, dynamic, early_drops)
