@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from vrmltools.shcm.adapters import hold_errors, span_error_tables
+from vrmltools.shcm.adapters import hold_errors, span_error_sums
 from vrmltools.shcm.rd import bits_per_frame, channel_edge_bits
 from vrmltools.shcm.types import ChannelFrames, SizeBits
 
@@ -64,7 +64,7 @@ def reference_ranks(
 ) -> dict[int, _Channel]:
     """Run the greedy: every channel's frame removal steps (``rank``) and, with
     ``early_drops``, the step at which it is dropped (``dropped``; else ``_NEVER``)."""
-    tables = span_error_tables(channels)
+    tables = {c.id: span_error_sums(c) for c in channels}
     states = {
         c.id: _Channel(c, tables[c.id], weights[c.id], bits_per_frame(c, size_bits))
         for c in channels

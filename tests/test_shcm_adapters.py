@@ -28,7 +28,8 @@ def test_span_sums_equal_summed_frame_errors(channel, data):
     a = data.draw(st.integers(0, channel.n - 3))
     b = data.draw(st.integers(a + 2, channel.n - 1))
     kept = sorted({0, a, b, channel.n - 1})
-    assert np.isclose(sums[a, b], frame_errors(channel, kept)[a + 1 : b].sum(), atol=1e-9)
+    # 2 sin(θ/2) from a dot product has a floor of about 2 sqrt(2 eps) = 3e-8 per frame
+    assert np.isclose(sums[a, b], frame_errors(channel, kept)[a + 1 : b].sum(), atol=1e-7 * b)
 
 
 def _slerp_by_power(qa, qb, u):

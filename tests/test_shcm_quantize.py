@@ -45,7 +45,8 @@ def rotation_angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def test_uniform_error_within_half_a_step(values, bits):
     lo, hi = values.min(axis=0), values.max(axis=0)
     decoded = uniform_values(uniform_codes(values, lo, hi, bits), lo, hi, bits)
-    slack = 4 * np.finfo(float).eps * np.maximum(np.abs(lo), np.abs(hi))
+    # the bound is exact in real arithmetic; floats add a few ulps (and subnormals an ulp of 0)
+    slack = 4 * np.finfo(float).eps * np.maximum(np.abs(lo), np.abs(hi)) + 1e-300
     assert np.all(np.abs(decoded - values) <= uniform_bound(lo, hi, bits) + slack)
 
 

@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from shcm_reference import reference_ranks
 from shcm_strategies import packets
 
-from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, rd_cull
-from vrmltools.shcm.adapters import frame_errors
+from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, apply_cull, rd_cull
+from vrmltools.shcm.adapters import frame_errors, span_error_bands, span_error_sums
 from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
@@ -130,3 +130,36 @@ def test_merged_greedy_matches_one_heap_over_every_candidate(channels, seed, ear
     for c in channels:
         assert np.array_equal(fast[c.id].rank, slow[c.id].rank)
         assert fast[c.id].dropped == slow[c.id].dropped
+
+
+def test_long_packets_use_a_band_of_gaps_and_still_reach_the_edge_frames():
+    rng = np.random.default_rng(21)
+    t = np.arange(150) / 120
+    axis = np.tile([0.0, 1.0, 0.0], (150, 1))
+    rotation = ChannelFrames(
+        1, "rotation", t, np.column_stack([axis, np.cumsum(rng.normal(0, 0.05, 150))])
+    )
+    position = ChannelFrames(2, "vector", t, np.cumsum(rng.normal(0, 0.01, (150, 3)), axis=0))
+    channels = [rotation, position]
+    full = FRAMES(channels)
+    for budget in (full, full - 40, 60, 14):  # 14 bits: both channels at their edge frames
+        result = rd_cull(channels, FRAMES, budget, window=8)
+        assert FRAMES(apply_cull(channels, result)) <= budget
+        for c in channels:
+            assert result[c.id][0] == 0 and result[c.id][-1] == c.n - 1
+    assert rd_cull(channels, FRAMES, 14, window=8) == {1: (0, 149), 2: (0, 149)}
+    # within the band the gaps are the same as with the whole table
+    band = span_error_bands([rotation], 8)[1]
+    dense = span_error_sums(rotation)
+    assert np.allclose(
+        [band[a, d] for a in range(140) for d in range(9)],
+        [dense[a, a + d] for a in range(140) for d in range(9)],
+    )
+    assert np.isinf(band[149, 1])
+
+
+def test_a_window_as_long_as_the_packet_changes_nothing():
+    rng = np.random.default_rng(4)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    for budget in (20, 12, 7):
+        assert rd_cull(channels, FRAMES, budget, window=8) == rd_cull(channels, FRAMES, budget)

@@ -78,11 +78,14 @@ def rotation_error(dot: np.ndarray) -> np.ndarray:
     return 2.0 * np.sqrt(np.maximum(0.0, 1.0 - dot * dot))
 
 
+WINDOW = 64  # longest gap (in frames) the span tables cover; longer gaps are a fallback
+
+
 @dataclass(frozen=True, eq=False)
 class _Triples:
-    """Every ``(a, b, t)`` with ``a < t < b < n`` in (a, b, t) order, so each pair's
-    triples are contiguous (summed with one ``reduceat``), cut into chunks of whole rows
-    ``a`` of at most ``_CELLS`` triples."""
+    """Every ``(a, b, t)`` with ``a < t < b < n`` and ``b - a <= window``, in (a, b, t)
+    order, so each pair's triples are contiguous (summed with one ``reduceat``), cut into
+    chunks of whole rows ``a`` of about ``_CELLS / 8`` triples."""
 
     a: np.ndarray
     b: np.ndarray
@@ -90,92 +93,127 @@ class _Triples:
     chunks: tuple[tuple[int, int], ...]
 
     @staticmethod
-    def of(n: int) -> _Triples:
-        i = np.arange(n)
-        a, b, t = np.nonzero(
-            (i[:, None, None] < i[None, None, :]) & (i[None, None, :] < i[None, :, None])
-        )
-        row_ends = np.searchsorted(a, np.arange(1, n + 1))
+    def of(n: int, window: int) -> _Triples:
+        rows = []
+        for a in range(n):
+            b = np.arange(a + 2, min(n, a + window + 1))
+            lengths = b - a - 1
+            rows.append((np.full(lengths.sum(), a), np.repeat(b, lengths), _ramps(a, lengths)))
+        a_, b_, t_ = (np.concatenate([r[k] for r in rows]).astype(np.intp) for k in range(3))
+        row_ends = np.searchsorted(a_, np.arange(1, n + 1))
         chunks, start = [], 0
         for end in row_ends:
-            if end - start >= _CELLS // 8 or (end == len(a) and end > start):
+            if end - start >= _CELLS // 8 or (end == len(a_) and end > start):
                 chunks.append((start, int(end)))
                 start = int(end)
-        return _Triples(a, b, t, tuple(chunks))
+        return _Triples(a_, b_, t_, tuple(chunks))
 
 
-def _pair_sums(errors: np.ndarray, a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
-    """Errors (C, T) of contiguous (a, b) runs summed into tables (C, n * n)."""
+def _ramps(a: int, lengths: np.ndarray) -> np.ndarray:
+    """``a+1 .. a+L`` for each length ``L``, concatenated."""
+    if not len(lengths):
+        return np.zeros(0, dtype=np.intp)
+    starts = np.repeat(np.cumsum(lengths) - lengths, lengths)
+    return a + 1 + np.arange(lengths.sum()) - starts
+
+
+def _pair_sums(errors: np.ndarray, a: np.ndarray, b: np.ndarray, n: int, w: int) -> np.ndarray:
+    """Errors (C, T) of contiguous (a, b) runs summed into bands (C, n * (w + 1))."""
+    out = np.zeros((errors.shape[0], n * (w + 1)))
+    if not len(a):
+        return out
     starts = np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
-    out = np.zeros((errors.shape[0], n * n))
-    out[:, a[starts] * n + b[starts]] = np.add.reduceat(errors, starts, axis=1)
+    out[:, a[starts] * (w + 1) + (b - a)[starts]] = np.add.reduceat(errors, starts, axis=1)
+    return out
+
+
+def _gram_band(q: np.ndarray, w: int) -> np.ndarray:
+    """``G[c, a, d] = <q_a, q_(a+d)>`` for ``d = 0 .. w`` (0 past the end), (C, n, w + 1)."""
+    count, n, _ = q.shape
+    out = np.zeros((count, n, w + 1))
+    for d in range(w + 1):
+        out[:, : n - d, d] = np.einsum("cik,cik->ci", q[:, : n - d], q[:, d:])
     return out
 
 
 def _rotation_errors(
-    gram: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray, t: np.ndarray, n: int
+    gram: np.ndarray, u: np.ndarray, a: np.ndarray, b: np.ndarray, t: np.ndarray
 ) -> np.ndarray:
-    """``2 sin(θ/2)`` at frames ``t`` slerped between ``a`` and ``b``, from the Gram
-    matrices (C, n, n): ``<slerp, q_t> = cos(uΩ) G_at + sin(uΩ) (s G_bt - cos Ω G_at) /
-    sin Ω``, the pair terms computed per pair and gathered per triple."""
+    """``2 sin(θ/2)`` at frames ``t`` slerped between ``a`` and ``b``, from the Gram band
+    (C, n, w + 1): ``<slerp, q_t> = cos(uΩ) G_at + sin(uΩ) (s G_bt - cos Ω G_at) / sin Ω``,
+    the pair terms computed per pair and gathered per triple."""
+    count, n, w1 = gram.shape
     sign, cos, omega, inv_sin = _arcs(gram)
-    flat = gram.reshape(len(gram), n * n)
-    ab, at, bt = a * n + b, a * n + t, b * n + t
-    pair = lambda x: x.reshape(len(gram), n * n)[:, ab]  # noqa: E731
-    g_at, g_bt = flat[:, at], flat[:, bt]
+    flat = gram.reshape(count, n * w1)
+    ab, at, tb = a * w1 + (b - a), a * w1 + (t - a), t * w1 + (b - t)
+    pair = lambda x: x.reshape(count, n * w1)[:, ab]  # noqa: E731
+    g_at, g_bt = flat[:, at], flat[:, tb]
     x = u * pair(omega)
     dot = np.cos(x) * g_at + np.sin(x) * (pair(sign * inv_sin) * g_bt - pair(cos * inv_sin) * g_at)
     return rotation_error(dot)
 
 
-def span_error_tables(channels: Sequence[ChannelFrames]) -> dict[int, np.ndarray]:
-    """:func:`span_error_sums` of many channels, computed together for channels of the
-    same kind, frame count and width (one numpy pass each instead of one per channel)."""
+def span_error_bands(
+    channels: Sequence[ChannelFrames], window: int = WINDOW
+) -> dict[int, np.ndarray]:
+    """Span tables as bands: ``B[a, d] = S[a, a + d]`` for gaps ``d <= window`` (``inf``
+    past the last frame), (n, window + 1) per channel; channels of the same kind, frame
+    count and width are computed together (one numpy pass each)."""
+    if window < 2:
+        raise ValueError("the span window must be at least 2 frames")
     groups: dict[tuple[str, int, int], list[ChannelFrames]] = {}
     for c in channels:
         groups.setdefault((c.kind, c.n, c.width), []).append(c)
     out: dict[int, np.ndarray] = {}
     for (kind, n, width), group in groups.items():
-        triples = _Triples.of(n)
+        w = min(window, max(n - 1, 2))
+        triples = _Triples.of(n, w)
         depth = 4 if kind == "rotation" else width
         per = max(1, _CELLS // max(1, min(len(triples.a), _CELLS // 8) * depth))
+        past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
         for start in range(0, len(group), per):
             part = group[start : start + per]
-            for c, table in zip(part, _group_tables(kind, part, triples, n), strict=True):
-                out[c.id] = table.reshape(n, n)
+            for c, band in zip(part, _group_bands(kind, part, triples, n, w), strict=True):
+                out[c.id] = np.where(past_end, np.inf, band.reshape(n, w + 1))
     return out
 
 
-def _group_tables(
-    kind: str, part: Sequence[ChannelFrames], triples: _Triples, n: int
+def _group_bands(
+    kind: str, part: Sequence[ChannelFrames], triples: _Triples, n: int, w: int
 ) -> np.ndarray:
-    """Span tables (C, n * n) of channels of one kind, frame count and width."""
+    """Span bands (C, n * (w + 1)) of channels of one kind, frame count and width."""
     times = np.stack([c.times for c in part])
     if np.all(times == times[:1]):
         times = times[:1]  # the usual case: one time line for the whole packet
     values = np.stack([c.values for c in part])
     gram = None
     if kind == "rotation":
-        q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
-        gram = np.einsum("cik,cjk->cij", q, q)
-    sums = np.zeros((len(part), n * n))
+        gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
+    sums = np.zeros((len(part), n * (w + 1)))
     for lo, hi in triples.chunks:
         a, b, t = triples.a[lo:hi], triples.b[lo:hi], triples.t[lo:hi]
         ta = times[:, a]
         span = times[:, b] - ta
         u = np.where(span > 0, (times[:, t] - ta) / np.where(span > 0, span, 1.0), 0.0)
         if gram is not None:
-            errors = _rotation_errors(gram, u, a, b, t, n)
+            errors = _rotation_errors(gram, u, a, b, t)
         else:
             interp = values[:, a] * (1 - u)[..., None] + values[:, b] * u[..., None]
             errors = vector_distance(interp - values[:, t])
-        sums += _pair_sums(np.broadcast_to(errors, (len(part), len(a))), a, b, n)
+        sums += _pair_sums(np.broadcast_to(errors, (len(part), len(a))), a, b, n, w)
     return sums
 
 
 def span_error_sums(channel: ChannelFrames) -> np.ndarray:
-    """``S[a, b]``: summed error at frames ``a < t < b`` with only ``a`` and ``b`` kept."""
-    return span_error_tables([channel])[channel.id]
+    """``S[a, b]``: summed error at frames ``a < t < b`` with only ``a`` and ``b`` kept
+    (dense, every gap: for tests and small channels)."""
+    n = channel.n
+    band = span_error_bands([channel], max(2, n - 1))[channel.id]
+    out = np.zeros((n, n))
+    for d in range(min(n, band.shape[1])):
+        idx = np.arange(n - d)
+        out[idx, idx + d] = band[idx, d]
+    return out
 
 
 def _segments(channel: ChannelFrames, kept: np.ndarray) -> tuple[np.ndarray, ...]:

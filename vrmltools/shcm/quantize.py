@@ -82,7 +82,8 @@ def uniform_values(codes: np.ndarray, lo: Bound, hi: Bound, bits: int) -> np.nda
 
 
 def uniform_bound(lo: Bound, hi: Bound, bits: int) -> np.ndarray:
-    """The largest error of :func:`uniform_codes` then :func:`uniform_values`: half a step."""
+    """The largest error of :func:`uniform_codes` then :func:`uniform_values`: half a step
+    (exact in real arithmetic; float rounding adds a few ulps of the range's ends)."""
     return (np.asarray(hi) - np.asarray(lo)) / (2 * ((1 << bits) - 1))
 
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.shcm.adapters import hold_errors, span_error_tables
+from vrmltools.shcm.adapters import WINDOW, hold_errors, span_error_bands
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
@@ -78,47 +78,68 @@ class _Greedy:
     frames: list[int]
     costs: list[float]
     errors: list[float]  # summed interpolation error after 0, 1, ... removals
+    last: list[int]  # 1 for removals ordered after every other (no bits saved, long gap)
     bits: int  # one interior frame's bits under the caller's size model
     rank: np.ndarray
     dropped: int = _NEVER
 
 
-def _lockstep(sums: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
-    costs are recomputed.  ``sums`` (C, n, n) span tables; returns the frames (C, n-2),
-    their key costs and error increments in removal order."""
-    count, n, _ = sums.shape
+    costs are recomputed.  ``bands`` (C, n, w + 1) span bands; returns, in removal order,
+    the frames (C, n-2), their key costs, error increments, and flags for removals whose
+    new gap is longer than the band (taken last, in index order, counted as no error)."""
+    count, n, w1 = bands.shape
     rows = np.arange(count)
+
+    def span(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        gap = b - a
+        inside = (gap >= 0) & (gap < w1) & (a >= 0) & (b < n)
+        value = bands[rows, np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1)]
+        return np.where(inside, value, np.inf)
+
+    def increment(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        whole, left, right = span(p, q), span(p, x), span(x, q)
+        known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
+        return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
+
     prev = np.tile(np.arange(-1, n - 1), (count, 1))
     succ = np.tile(np.arange(1, n + 1), (count, 1))
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
-    i = np.arange(1, n - 1)
-    inc = np.zeros((count, n))
-    inc[:, 1:-1] = sums[:, i - 1, i + 1] - sums[:, i - 1, i] - sums[:, i, i + 1]
+    inc = np.full((count, n), np.inf)
+    inc[:, 1:-1] = bands[:, :-2, 2] - bands[:, :-2, 1] - bands[:, 1:-1, 1]  # gaps of 2 and 1
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
+    flags = np.zeros((count, n - 2), dtype=bool)
     for k in range(n - 2):
-        cost = np.where(alive, inc * scale[:, None], np.inf)
-        j = np.argmin(cost, axis=1)
-        frames[:, k], costs[:, k], incs[:, k] = j, cost[rows, j], inc[rows, j]
+        usable = alive & np.isfinite(inc)
+        cost = np.where(usable, np.where(usable, inc, 0.0) * scale[:, None], np.inf)
+        best = np.argmin(cost, axis=1)
+        known = np.isfinite(cost[rows, best])
+        j = np.where(known, best, np.argmax(alive, axis=1))
+        frames[:, k], flags[:, k] = j, ~known
+        costs[:, k] = np.where(known, cost[rows, j], 0.0)
+        incs[:, k] = np.where(known, inc[rows, j], 0.0)
         alive[rows, j] = False
         p, q = prev[rows, j], succ[rows, j]
         succ[rows, p], prev[rows, q] = q, p
         for x in (p, q):
             inside = (x > 0) & (x < n - 1)
             x = np.clip(x, 1, n - 2)
-            a, b = np.clip(prev[rows, x], 0, n - 1), np.clip(succ[rows, x], 0, n - 1)
-            fresh = sums[rows, a, b] - sums[rows, a, x] - sums[rows, x, b]
+            fresh = increment(prev[rows, x], x, succ[rows, x])
             inc[rows, x] = np.where(inside, fresh, inc[rows, x])
-    return frames, costs, incs
+    return frames, costs, incs, flags
 
 
 def _greedies(
-    channels: Sequence[ChannelFrames], size_bits: SizeBits, weights: Mapping[int, float]
+    channels: Sequence[ChannelFrames],
+    size_bits: SizeBits,
+    weights: Mapping[int, float],
+    window: int,
 ) -> dict[int, _Greedy]:
-    tables = span_error_tables(channels)
+    bands = span_error_bands(channels, window)
     bits = {c.id: bits_per_frame(c, size_bits) for c in channels}
     out = {}
     by_n: dict[int, list[ChannelFrames]] = {}
@@ -127,10 +148,9 @@ def _greedies(
     for n, group in by_n.items():
         scale = np.array([weights[c.id] / bits[c.id] if bits[c.id] > 0 else 0.0 for c in group])
         if n > 2:
-            sums = np.stack([tables[c.id] for c in group])
-            frames, costs, incs = _lockstep(sums, scale)
+            frames, costs, incs, flags = _lockstep(np.stack([bands[c.id] for c in group]), scale)
         else:
-            frames = costs = incs = np.zeros((len(group), 0))
+            frames = costs = incs = flags = np.zeros((len(group), 0))
         for row, c in enumerate(group):
             errors = np.concatenate([[0.0], np.cumsum(incs[row])]).tolist()
             out[c.id] = _Greedy(
@@ -139,6 +159,7 @@ def _greedies(
                 frames[row].astype(int).tolist(),
                 costs[row].tolist(),
                 errors,
+                [int(f or bits[c.id] <= 0) for f in flags[row]],
                 bits[c.id],
                 np.full(n, _NEVER, dtype=np.int64),
             )
@@ -150,6 +171,7 @@ def removal_ranks(
     size_bits: SizeBits,
     weights: Mapping[int, float],
     early_drops: bool = False,
+    window: int = WINDOW,
 ) -> dict[int, _Greedy]:
     """The greedy over the whole packet: every channel's frame removal steps (``rank``)
     and, with ``early_drops``, the step at which it is dropped (``dropped``).
@@ -157,7 +179,7 @@ def removal_ranks(
     The cheapest candidate of the packet always goes next; as a channel's candidates change
     only through its own removals, that is each channel's own greedy order
     (:func:`_lockstep`) merged by the key of each channel's next candidate."""
-    greedies = _greedies(channels, size_bits, weights)
+    greedies = _greedies(channels, size_bits, weights, window)
     drop_cost = {}
     if early_drops:
         drop_cost = {
@@ -168,7 +190,7 @@ def removal_ranks(
     def push(g: _Greedy, k: int) -> None:
         candidates = []
         if k < len(g.frames):
-            candidates.append((int(g.bits <= 0), g.costs[k], g.id, g.frames[k], k))
+            candidates.append((g.last[k], g.costs[k], g.id, g.frames[k], k))
         if early_drops:
             flag, cost = drop_cost[g.id][k]
             candidates.append((flag, cost, g.id, g.n, k))
@@ -236,6 +258,7 @@ def rd_plan(
     weights: Mapping[int, float] | None = None,
     dynamic: bool = False,
     early_drops: bool = False,
+    window: int = WINDOW,
 ) -> Plan:
     """The greedy removal order of one packet as a :class:`Plan` (one plan serves every
     level).  ``weights`` maps channel id to a weight >= 0 (default 1 for every channel)."""
@@ -244,7 +267,7 @@ def rd_plan(
     bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
-    states = removal_ranks(channels, size_bits, w, early_drops)
+    states = removal_ranks(channels, size_bits, w, early_drops, window)
     steps = sum(max(0, c.n - 2) for c in channels)
     if early_drops:
         steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())
@@ -269,9 +292,10 @@ def rd_cull(
     weights: Mapping[int, float] | None = None,
     dynamic: bool = False,
     early_drops: bool = False,
+    window: int = WINDOW,
 ) -> CullResult:
     """Cull one packet to ``budget_bits`` by greedy rate-distortion (module notes).
 
     Raises :class:`BudgetError` when even the empty packet is over the budget.
     """
-    return rd_plan(channels, size_bits, weights, dynamic, early_drops).fit(budget_bits)
+    return rd_plan(channels, size_bits, weights, dynamic, early_drops, window).fit(budget_bits)
