@@ -109,13 +109,12 @@ def test_each_switch_saves_bits():
         0, "rotation", t, np.column_stack([rng.normal(size=(31, 3)), rng.uniform(-3, 3, 31)])
     )
     still = ChannelFrames(1, "vector", t, np.tile([1.0, 2.0, 3.0], (31, 1)))
-    assert coded_bits(rotation, PLAIN, 0.0) == 16 + 31 * 64 + 31 * 4 * 64
+    assert coded_bits(rotation, PLAIN, 0.0) == 4 + 5 + 31 * 64 + 31 * 4 * 64
     assert (
-        coded_bits(rotation, Coding(frame_rate=None, constants=False), 0.0)
-        == 16 + 31 * 64 + 31 * 38
+        coded_bits(rotation, Coding(frame_rate=None, constants=False), 0.0) == 9 + 31 * 64 + 31 * 38
     )
-    assert coded_bits(rotation, Coding(constants=False), 0.0) == 17 + 4 + 31 * 5 + 31 * 38
-    assert coded_bits(still, Coding(), 0.0) == 18 + 4 + 2 * 5 + 3 * 64  # sent once
+    assert coded_bits(rotation, Coding(constants=False), 0.0) == 9 + 1 + 4 + 31 * 5 + 31 * 38
+    assert coded_bits(still, Coding(), 0.0) == 4 + 2 + 2 + 4 + 2 * 5 + 3 * 64  # sent once
 
 
 def test_times_off_the_frame_grid_stay_exact():

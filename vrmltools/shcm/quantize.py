@@ -15,12 +15,13 @@ Each piece is a switch of :class:`Coding`, so a benchmark can show what each one
 * ``constants``: a channel whose values are all equal sends its first and last time and
   one value (float64, exact), and decodes as those two frames (the same animation).
 
-Channel payload, bit fields most significant bit first (:mod:`.bits`):
-``n:16``, ``constant:1`` (only with ``constants``), ``on_grid:1`` (only with
-``frame_rate``), times (``width:4`` then ``width + 1`` bits each on the grid, else ``64``
-bits each; 2 of them for a constant channel),
-then values: constant ``width x 64``; rotation ``n x (2 + 3N)``; vector ``width x 2 x 64``
-for the range then ``n x width x N``; float64 ``n x width x 64``.
+Channel payload, bit fields most significant bit first (:mod:`.bits`): the frame count
+``n`` (``width - 1`` in 4 bits, then ``n`` in ``width`` bits: 9 bits for 31 frames),
+``constant:1`` (only with ``constants``), ``on_grid:1`` (only with ``frame_rate``), the
+times (on the grid ``width - 1`` in 4 bits then each frame number in ``width`` bits, else
+64 bits each; 2 of them for a constant channel), then the values: constant ``width x 64``;
+rotation ``n x (2 + 3N)``; vector ``width x 2 x 64`` for the range then ``n x width x N``;
+float64 ``n x width x 64``.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.types import ChannelFrames, Kind
 
 GRID_TOLERANCE_S = 1e-9
-COUNT_BITS = 16
+COUNT_BITS = 16  # frame counts up to 2^16 - 1, sent as width:4 then the count
 FRAME_BITS = 16  # frame numbers up to 2^16 - 1 from the packet start
 WIDTH_BITS = 4  # the width (1..16) of this channel's frame numbers, minus one
 FLOAT_BITS = 64
@@ -157,9 +158,10 @@ def coded_bits(channel: ChannelFrames, coding: Coding, t0: float) -> int:
     """The exact bit count of :func:`encode_channel` (before byte padding), computed
     without encoding: what a size model for quantized packets needs."""
     n, width = channel.n, channel.width
-    bits = COUNT_BITS + int(coding.constants) + int(coding.frame_rate is not None)
     constant = coding.constants and is_constant(channel)
     times = channel.times[[0, -1]] if constant and n > 1 else channel.times
+    bits = WIDTH_BITS + len(times).bit_length()
+    bits += int(coding.constants) + int(coding.frame_rate is not None)
     frames = None if coding.frame_rate is None else frame_numbers(times, t0, coding.frame_rate)
     bits += len(times) * FLOAT_BITS if frames is None else WIDTH_BITS + len(times) * _width(frames)
     if constant:
@@ -181,7 +183,10 @@ def encode_channel(channel: ChannelFrames, coding: Coding, t0: float) -> bytes:
     out = BitWriter()
     constant = coding.constants and is_constant(channel)
     keep = [0, channel.n - 1] if constant and channel.n > 1 else list(range(channel.n))
-    out.write(len(keep), COUNT_BITS)
+    if len(keep) >= 1 << COUNT_BITS:
+        raise ValueError(f"channel {channel.id}: more than {(1 << COUNT_BITS) - 1} frames")
+    out.write(len(keep).bit_length() - 1, WIDTH_BITS)
+    out.write(len(keep), len(keep).bit_length())
     if coding.constants:
         out.write(int(constant), 1)
     _write_times(out, channel.times[keep], coding, t0)
@@ -197,7 +202,7 @@ def decode_channel(
 ) -> ChannelFrames:
     """The frames :func:`encode_channel` wrote (a constant channel as two frames)."""
     src = BitReader(data)
-    n = src.read_int(COUNT_BITS)
+    n = src.read_int(src.read_int(WIDTH_BITS) + 1)
     constant = bool(src.read_int(1)) if coding.constants else False
     times = _read_times(src, n, coding, t0)
     if constant:
