@@ -3,13 +3,17 @@ slerp agrees with an independent quaternion-power slerp."""
 
 from __future__ import annotations
 
+from itertools import pairwise
+
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shcm_strategies import channel_frames
 
 from vrmltools.mocap.kinematics import quaternion_conjugate, quaternion_multiply
 from vrmltools.shcm.adapters import (
+    _Triples,
     frame_errors,
     quaternions,
     reconstruct,
@@ -88,3 +92,20 @@ def test_reconstruct_matches_the_error_measure_and_keeps_kept_frames(channel, da
     else:
         assert np.allclose(vector_distance(shown - channel.values), frame_errors(channel, kept))
         assert np.allclose(shown[kept], channel.values[kept])
+
+
+@pytest.mark.parametrize("depth", [1, 4, 900, 10**7])
+def test_passes_over_wide_values_split_only_between_pairs(depth):
+    triples = _Triples.of(31, 64)
+    chunks = triples.chunks(depth)
+    assert chunks[0][0] == 0 and chunks[-1][1] == len(triples.a)
+    assert all(hi == lo2 for (_, hi), (lo2, _) in pairwise(chunks))
+    for _, hi in chunks[:-1]:  # a cut never falls inside one pair's run of triples
+        assert (triples.a[hi - 1], triples.b[hi - 1]) != (triples.a[hi], triples.b[hi])
+
+
+def test_a_coordinate_of_many_points_is_tabulated_in_bounded_passes():
+    rng = np.random.default_rng(8)
+    wide = ChannelFrames(0, "vector", np.arange(12) / 30, rng.normal(size=(12, 3 * 400)))
+    kept = [0, 5, 11]
+    assert np.isclose(span_error_sums(wide)[0, 5], frame_errors(wide, kept)[1:5].sum())

@@ -84,13 +84,11 @@ WINDOW = 64  # longest gap (in frames) the span tables cover; longer gaps are a 
 @dataclass(frozen=True, eq=False)
 class _Triples:
     """Every ``(a, b, t)`` with ``a < t < b < n`` and ``b - a <= window``, in (a, b, t)
-    order, so each pair's triples are contiguous (summed with one ``reduceat``), cut into
-    chunks of whole rows ``a`` of about ``_CELLS / 8`` triples."""
+    order, so each pair's triples are contiguous (summed with one ``reduceat``)."""
 
     a: np.ndarray
     b: np.ndarray
     t: np.ndarray
-    chunks: tuple[tuple[int, int], ...]
 
     @staticmethod
     def of(n: int, window: int) -> _Triples:
@@ -100,13 +98,25 @@ class _Triples:
             lengths = b - a - 1
             rows.append((np.full(lengths.sum(), a), np.repeat(b, lengths), _ramps(a, lengths)))
         a_, b_, t_ = (np.concatenate([r[k] for r in rows]).astype(np.intp) for k in range(3))
-        row_ends = np.searchsorted(a_, np.arange(1, n + 1))
-        chunks, start = [], 0
-        for end in row_ends:
-            if end - start >= _CELLS // 8 or (end == len(a_) and end > start):
-                chunks.append((start, int(end)))
-                start = int(end)
-        return _Triples(a_, b_, t_, tuple(chunks))
+        return _Triples(a_, b_, t_)
+
+    def chunks(self, depth: int) -> list[tuple[int, int]]:
+        """Slices of whole pairs, each about ``_CELLS / depth`` triples (at least a pair),
+        so a pass over wide values (a Coordinate of thousands of points) stays bounded."""
+        if not len(self.a):
+            return []
+        a, b = self.a, self.b
+        starts = np.flatnonzero(np.r_[True, (a[1:] != a[:-1]) | (b[1:] != b[:-1])])
+        size = max(1, _CELLS // max(1, depth))
+        ends = np.r_[starts[1:], len(a)]  # where each pair's triples end
+        out, lo = [], 0
+        while lo < len(a):
+            within = int(np.searchsorted(ends, lo + size, side="right")) - 1
+            first = int(np.searchsorted(ends, lo, side="right"))  # at least one pair
+            hi = int(ends[max(within, first)])
+            out.append((lo, hi))
+            lo = hi
+        return out
 
 
 def _ramps(a: int, lengths: np.ndarray) -> np.ndarray:
@@ -169,17 +179,18 @@ def span_error_bands(
         w = min(window, max(n - 1, 2))
         triples = _Triples.of(n, w)
         depth = 4 if kind == "rotation" else width
-        per = max(1, _CELLS // max(1, min(len(triples.a), _CELLS // 8) * depth))
+        per = max(1, _CELLS // max(1, len(triples.a) * depth))  # channels per pass
         past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
         for start in range(0, len(group), per):
             part = group[start : start + per]
-            for c, band in zip(part, _group_bands(kind, part, triples, n, w), strict=True):
+            bands = _group_bands(kind, part, triples, n, w, depth)
+            for c, band in zip(part, bands, strict=True):
                 out[c.id] = np.where(past_end, np.inf, band.reshape(n, w + 1))
     return out
 
 
 def _group_bands(
-    kind: str, part: Sequence[ChannelFrames], triples: _Triples, n: int, w: int
+    kind: str, part: Sequence[ChannelFrames], triples: _Triples, n: int, w: int, depth: int
 ) -> np.ndarray:
     """Span bands (C, n * (w + 1)) of channels of one kind, frame count and width."""
     times = np.stack([c.times for c in part])
@@ -190,7 +201,7 @@ def _group_bands(
     if kind == "rotation":
         gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
     sums = np.zeros((len(part), n * (w + 1)))
-    for lo, hi in triples.chunks:
+    for lo, hi in triples.chunks(depth * len(part)):
         a, b, t = triples.a[lo:hi], triples.b[lo:hi], triples.t[lo:hi]
         ta = times[:, a]
         span = times[:, b] - ta
