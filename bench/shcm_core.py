@@ -43,7 +43,7 @@ from vrmltools.shcm.priority import (
     local_priority,
     rd_weight,
 )
-from vrmltools.shcm.quantize import CodedSizeModel, Coding
+from vrmltools.shcm.quantize import PLAIN, CodedSizeModel, Coding
 from vrmltools.shcm.types import SizeBits
 
 MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
@@ -182,6 +182,23 @@ def joint_errors_cm(character: Character, rotations, translation) -> np.ndarray:
     return 100 * np.linalg.norm(positions - reference, axis=-1).ravel()
 
 
+SWITCHES = (
+    ("float64 everywhere", PLAIN),
+    ("+ smallest-three rotations (12 bits)", Coding(12, None, None, False)),
+    ("+ vectors in a per-packet range (16 bits)", Coding(12, 16, None, False)),
+    ("+ frame numbers for times", Coding(12, 16, FPS, False)),
+    ("+ constant channels sent once", Coding(12, 16, FPS, True)),
+)
+
+
+def print_coding_switches(all_channels: list[list[ChannelFrames]]) -> None:
+    """What each quantizer buys on the full-frame scene (largest packet, kbit)."""
+    print("full-frame rate by coding switch (largest 1 s packet, 96 + 16 bits framing):")
+    for name, coding in SWITCHES:
+        model = CodedSizeModel(coding, packet_header_bits=96, channel_header_bits=16)
+        print(f"  {name:44} {max(model(ch) for ch in all_channels) / 1000:8.1f} kbps")
+
+
 def parse_rate(text: str) -> float:
     return float(text[:-1]) * 1000 if text.lower().endswith("k") else float(text)
 
@@ -207,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{len(fp)} channels, {len(packets)} packets of 1 s, {FPS} fps; distances {DISTANCES_M} m"
     )
+    print_coding_switches(all_channels)
     print(
         "coding    method       rate  raw_kbps  max_packet/budget  cull_ms  "
         + "  ".join(f"mean/max cm @{d:g}m" for d in DISTANCES_M)
