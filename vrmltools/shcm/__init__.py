@@ -6,7 +6,8 @@ The pieces are plain functions over :class:`~vrmltools.shcm.types.ChannelFrames`
 * :mod:`.paper` — the paper's §3.2 staircase (``--method paper``);
 * :mod:`.rd` — greedy rate-distortion frame removal (``--method rd``);
 * :mod:`.dynamic` — per-packet motion amount (the paper's future work), switchable;
-* :mod:`.quantize` — quantized frame coding with exact error bounds;
+* :mod:`.quantize` — quantized frame coding with exact error bounds (bit fields in
+  :mod:`.bits`);
 * :mod:`.adapters` — per-kind interpolation and distance shared by the above;
 * :mod:`.levels` — :func:`cull_levels`, the one call a stream writer makes per packet.
 
@@ -15,9 +16,11 @@ See ``docs/shcm.md`` for the formulas.
 
 from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.paper import paper_cull
+from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.rd import rd_cull
 from vrmltools.shcm.types import (
     DROPPED,
+    AdditiveSize,
     BudgetError,
     ChannelFrames,
     CullResult,
@@ -27,8 +30,11 @@ from vrmltools.shcm.types import (
 
 __all__ = [
     "DROPPED",
+    "AdditiveSize",
     "BudgetError",
     "ChannelFrames",
+    "CodedSizeModel",
+    "Coding",
     "CullResult",
     "SimpleSizeModel",
     "apply_cull",
