@@ -131,6 +131,10 @@ _ROWS = [
     ("B107", "error", "no motion frames to convert", ""),
     # stream files
     ("S100", "error", "stream error", ""),
+    # SHCM priorities files (--priorities), S150-S199
+    ("S150", "error", "priorities file: malformed rule", "(a line 'hanim_l_wrist' with no value)"),
+    ("S151", "error", "priorities file: value is not =N, +N or -N", "(a line 'hanim_* x5')"),
+    ("S152", "warning", "priorities file: rule matches no channel", "(a line 'no_such_joint =3')"),
     # H-Anim 1.1 conformance (vrmltools.hanim; examples in docs/hanim.md)
     ("H100", "warning", "no humanoid found", "(a file without a Humanoid PROTO instance)"),
     (

@@ -1,0 +1,165 @@
+"""Our method: greedy rate-distortion removal, weights, dynamic priority, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shcm_reference import reference_ranks
+from shcm_strategies import packets
+
+from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, apply_cull, rd_cull
+from vrmltools.shcm.adapters import frame_errors, span_error_bands, span_error_sums
+from vrmltools.shcm.levels import budget_bits, cull_levels
+from vrmltools.shcm.quantize import CodedSizeModel, Coding
+from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
+
+FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
+T = np.linspace(0.0, 1.0, 9)
+
+
+def scalar(cid, values):
+    return ChannelFrames(cid, "scalar", T, np.asarray(values, dtype=float)[:, None])
+
+
+def wiggle(cid, scale=1.0):
+    return scalar(cid, scale * np.sin(np.arange(9) * 1.3))
+
+
+def test_straight_motion_loses_its_frames_first():
+    line, wiggly = scalar(1, np.arange(9.0)), wiggle(2)
+    result = rd_cull([wiggly, line], FRAMES, 18 - 7)
+    assert result == {2: tuple(range(9)), 1: (0, 8)}  # 7 free removals, no error
+
+
+def test_weights_protect_a_channel():
+    a, b = wiggle(1), wiggle(2)
+    result = rd_cull([a, b], FRAMES, 14, weights={1: 10.0, 2: 1.0})
+    assert len(result[1]) == 9 and len(result[2]) == 5
+
+
+def test_first_removal_is_the_cheapest_frame():
+    rng = np.random.default_rng(3)
+    channels = [scalar(i, np.cumsum(rng.normal(size=9))) for i in range(4)]
+    states = removal_ranks(channels, FRAMES, {c.id: 1.0 for c in channels})
+    ranks = {cid: state.rank for cid, state in states.items()}
+    first = min((int(r[r >= 0].min()), cid) for cid, r in ranks.items())
+    cid = first[1]
+    frame = int(np.argmin(ranks[cid]))
+    costs = {
+        (c.id, i): frame_errors(c, [j for j in range(9) if j != i]).sum()
+        for c in channels
+        for i in range(1, 8)
+    }
+    assert costs[(cid, frame)] == pytest.approx(min(costs.values()))
+
+
+def test_channels_go_lowest_weight_first_and_dynamic_drops_the_still_one():
+    still, moving = scalar(1, np.zeros(9)), wiggle(2, 0.01)
+    weights = {1: 5.0, 2: 1.0}
+    assert rd_cull([still, moving], FRAMES, 2, weights)[2] == DROPPED
+    assert rd_cull([still, moving], FRAMES, 2, weights, dynamic=True)[1] == DROPPED
+
+
+def test_input_order_does_not_change_the_result():
+    rng = np.random.default_rng(5)
+    channels = [scalar(i, rng.normal(size=9)) for i in (7, 3, 5)]
+    forward = rd_cull(channels, FRAMES, 13)
+    assert rd_cull(channels[::-1], FRAMES, 13) == forward
+    assert sum(len(k) for k in forward.values()) <= 13
+
+
+def test_one_plan_serves_every_level():
+    rng = np.random.default_rng(9)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    plan = rd_plan(channels, FRAMES)
+    for budget in (27, 20, 12, 6, 3, 0):
+        assert plan.fit(budget) == rd_cull(channels, FRAMES, budget)
+
+
+def test_bits_per_frame_by_the_callers_model():
+    rotation = ChannelFrames(0, "rotation", T, np.tile([0, 1, 0, 0.5], (9, 1)))
+    assert bits_per_frame(rotation, SimpleSizeModel()) == 32 + 4 * 32
+    assert bits_per_frame(scalar(1, np.zeros(9)).subset([0, 8]), SimpleSizeModel()) == 0
+
+
+def test_weights_must_be_finite_and_non_negative():
+    with pytest.raises(ValueError, match="weight"):
+        rd_cull([wiggle(1)], FRAMES, 5, weights={1: -1.0})
+
+
+def test_cull_levels_fits_each_rate_in_the_order_given():
+    rng = np.random.default_rng(11)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    budgets = [budget_bits(r, 1.0) for r in (20, 9, 14)]
+    for method in ("rd", "paper"):
+        levels = cull_levels(channels, budgets, FRAMES, method, priorities={0: 0, 1: 1, 2: 2})
+        sizes = [sum(len(k) for k in level.values() if k != DROPPED) for level in levels]
+        assert all(s <= b for s, b in zip(sizes, budgets, strict=True))
+        assert sizes[1] <= sizes[2] <= sizes[0]
+    with pytest.raises(ValueError, match="unknown method"):
+        cull_levels(channels, budgets, FRAMES, "fast")
+    assert budget_bits(10_000, 0.5) == 5000
+
+
+def test_early_drops_give_a_still_channel_up_before_a_moving_one_loses_frames():
+    still = scalar(1, np.full(9, 0.5) + np.arange(9) * 1e-4)  # barely moves
+    moving = wiggle(2)
+    # 9 + 2 frames: without early drops the moving channel must lose 7 frames first
+    late = rd_cull([still, moving], FRAMES, 11)
+    assert len(late[2]) == 9 and late[1] == (0, 8)
+    early = rd_cull([still, moving], FRAMES, 9, early_drops=True)
+    assert early == {1: DROPPED, 2: tuple(range(9))}
+    assert len(rd_cull([still, moving], FRAMES, 9)[2]) == 7  # frames go first
+    assert len(rd_cull([still, moving], FRAMES, 10)[2]) == 8
+    assert rd_cull([still, moving], FRAMES, 10, early_drops=True)[2] == tuple(range(9))
+
+
+@settings(max_examples=60, deadline=None)
+@given(channels=packets(max_channels=5, max_frames=10), seed=st.integers(0, 5), early=st.booleans())
+def test_merged_greedy_matches_one_heap_over_every_candidate(channels, seed, early):
+    model = (
+        CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+        if seed % 2
+        else FRAMES
+    )
+    weights = {c.id: float((c.id + seed) % 3) for c in channels}
+    fast = removal_ranks(channels, model, weights, early)
+    slow = reference_ranks(channels, model, weights, early)
+    for c in channels:
+        assert np.array_equal(fast[c.id].rank, slow[c.id].rank)
+        assert fast[c.id].dropped == slow[c.id].dropped
+
+
+def test_long_packets_use_a_band_of_gaps_and_still_reach_the_edge_frames():
+    rng = np.random.default_rng(21)
+    t = np.arange(150) / 120
+    axis = np.tile([0.0, 1.0, 0.0], (150, 1))
+    rotation = ChannelFrames(
+        1, "rotation", t, np.column_stack([axis, np.cumsum(rng.normal(0, 0.05, 150))])
+    )
+    position = ChannelFrames(2, "vector", t, np.cumsum(rng.normal(0, 0.01, (150, 3)), axis=0))
+    channels = [rotation, position]
+    full = FRAMES(channels)
+    for budget in (full, full - 40, 60, 14):  # 14 bits: both channels at their edge frames
+        result = rd_cull(channels, FRAMES, budget, window=8)
+        assert FRAMES(apply_cull(channels, result)) <= budget
+        for c in channels:
+            assert result[c.id][0] == 0 and result[c.id][-1] == c.n - 1
+    assert rd_cull(channels, FRAMES, 14, window=8) == {1: (0, 149), 2: (0, 149)}
+    # within the band the gaps are the same as with the whole table
+    band = span_error_bands([rotation], 8)[1]
+    dense = span_error_sums(rotation)
+    assert np.allclose(
+        [band[a, d] for a in range(140) for d in range(9)],
+        [dense[a, a + d] for a in range(140) for d in range(9)],
+    )
+    assert np.isinf(band[149, 1])
+
+
+def test_a_window_as_long_as_the_packet_changes_nothing():
+    rng = np.random.default_rng(4)
+    channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
+    for budget in (20, 12, 7):
+        assert rd_cull(channels, FRAMES, budget, window=8) == rd_cull(channels, FRAMES, budget)
