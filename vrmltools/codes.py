@@ -126,6 +126,20 @@ _ROWS = [
     ("B103", "warning", "BVH frame count differs from the Frames line", ""),
     # stream files
     ("S100", "error", "stream error", ""),
+    # stream: animation channels and the .vas file (issue 3)
+    ("S101", "warning", "interpolator stays in the structure (not streamable as is)", ""),
+    ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
+    ("S103", "warning", "channel does not match the structure (not decoded)", ""),
+    ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
+    ("S111", "error", "unsupported .vas version", ""),
+    ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),
+    ("S113", "error", "corrupt .vas header or index (CRC mismatch)", ""),
+    (
+        "S114",
+        "error",
+        "corrupt .vas packet (CRC mismatch or bad layout)",
+        "(one bit flipped in a packet)",
+    ),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

@@ -199,9 +199,14 @@ class StreamError(VrmlError):
     default_code = "S100"
 
     def __init__(
-        self, message: str, location: Location | None = None, *, packet: int | None = None
+        self,
+        message: str,
+        location: Location | None = None,
+        *,
+        packet: int | None = None,
+        code: str | None = None,
     ) -> None:
         self.packet = packet
         if packet is not None:
             message = f"packet {packet}: {message}"
-        super().__init__(message, location)
+        super().__init__(message, location, code=code)

@@ -1,0 +1,155 @@
+"""split and decode over the animated corpus: lossless, and every packet decodes alone."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+from streamcases import ANIMATED, SMALL
+
+import vrmltools
+from corpus import ids
+from vrmltools.anim.channels import extract
+from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+from vrmltools.cli import main
+from vrmltools.stream.pack import pack, unpack
+from vrmltools.stream.packets import channels_from_packets, packet_channel_values
+from vrmltools.stream.split import split_scene, stem
+
+needs_corpus = pytest.mark.skipif(not ANIMATED, reason="../shared/corpus is absent")
+
+
+def route_set(scene) -> Counter:
+    routes = [
+        s
+        for s in vrmltools.model.scene.walk_statements(scene.statements, protos=True)
+        if isinstance(s, vrmltools.Route)
+    ]
+    return Counter((r.source, r.source_field, r.target, r.target_field) for r in routes)
+
+
+def split_decode(tmp_path, source: str, *extra: str):
+    out = tmp_path / "out"
+    assert main(["split", source, "-o", str(out), *extra]) == 0
+    name = stem(source)
+    decoded = tmp_path / "decoded.wrl"
+    code = main(["decode", str(out / f"{name}.wrl"), str(out / f"{name}.vas"), "-o", str(decoded)])
+    return out / f"{name}.wrl", out / f"{name}.vas", decoded, code
+
+
+def assert_rebuilt_equal(original, decoded):
+    found = extract(original)
+    for node in found.streamed:
+        scope_defs = (
+            decoded.defs
+            if node.name in decoded.defs
+            else {n.name: n for n in decoded.walk(protos=True) if n.name}
+        )
+        again = scope_defs[node.name]
+        assert again.type == node.type
+        assert np.asarray(again["key"]).tobytes() == np.asarray(node["key"]).tobytes()
+        assert np.asarray(again["keyValue"]).tobytes() == np.asarray(node["keyValue"]).tobytes()
+    assert route_set(decoded) == route_set(original)
+
+
+@needs_corpus
+@pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
+def test_split_then_decode_rebuilds_every_interpolator_bit_for_bit(entry, tmp_path):
+    structure, _, decoded, code = split_decode(tmp_path, str(entry.path))
+    assert code == 0
+    original = vrmltools.load(entry.path)
+    streamed = {n.name for n in extract(original).streamed}
+    left = {n.name for n in vrmltools.load(structure).walk(protos=True) if n.name}
+    assert not streamed & left
+    assert_rebuilt_equal(original, vrmltools.load(decoded))
+
+
+@needs_corpus
+@pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
+def test_any_single_packet_gives_the_values_of_the_whole_stream(entry):
+    result = split_scene(vrmltools.load(entry.path), packet=0.5)
+    assert_packets_agree(unpack(pack(result.stream)))
+
+
+def assert_packets_agree(stream):
+    whole = {c.number: c for c in channels_from_packets(stream)}
+    for packet in stream.data_packets():
+        for row in stream.channels:
+            t = np.linspace(packet.time, packet.time + packet.duration, 7)
+            alone = packet_channel_values(packet, row, t)
+            assert alone is not None
+            # at the packet's end the value is the one reached from before (a loop's last key)
+            expected = np.concatenate(
+                [
+                    sample_channel(whole[row.number], t[:-1]),
+                    sample_channel(whole[row.number], t[-1:], "left"),
+                ]
+            )
+            if row.is_rotation:
+                dots = np.abs(
+                    np.einsum(
+                        "ni,ni->n",
+                        rotations_to_quaternions(alone),
+                        rotations_to_quaternions(expected),
+                    )
+                )
+                assert np.all(dots > 1 - 1e-9)
+            else:
+                assert np.allclose(alone, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_small_world_all_kinds_lossless_with_short_packets(tmp_path):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    _, vas, decoded, code = split_decode(tmp_path, str(source), "--packet", "0.3")
+    assert code == 0
+    assert_rebuilt_equal(vrmltools.parse(SMALL), vrmltools.load(decoded))
+    assert_packets_agree(unpack(vas.read_bytes()))
+
+
+def test_fps_resamples_to_full_frames(tmp_path):
+    result = split_scene(vrmltools.parse(SMALL), fps=30)
+    back = channels_from_packets(unpack(pack(result.stream)))
+    move = next(c for c in back if c.interpolator == "Move")
+    assert move.keys.size == 2.5 * 30 + 1 and move.keys[-1] == 1.0
+    original = next(c for c in extract(vrmltools.parse(SMALL)).channels if c.interpolator == "Move")
+    assert np.allclose(
+        sample_channel(move, np.linspace(0, 2.5, 50)),
+        sample_channel(original, np.linspace(0, 2.5, 50)),
+        atol=0.2,
+    )
+    assert np.allclose(move.values, sample_channel(original, move.keys * 2.5), atol=1e-12)
+
+
+def test_duration_unrolls_loops(tmp_path):
+    result = split_scene(vrmltools.parse(SMALL), duration=5.0)
+    assert result.stream.duration == 5.0 and len(result.stream.packets) == 5
+    dim = next(c for c in result.stream.channels if c.interpolator == "Dim")
+    cycles = {
+        int(c)
+        for p in result.stream.data_packets()
+        for f in p.frames
+        if f.channel == dim.number
+        for c in f.cycles
+    }
+    assert cycles == set(range(7))  # 0.75 s cycles over 5 s
+    back = channels_from_packets(unpack(pack(result.stream)))
+    assert [c.keys.tolist() for c in back if c.interpolator == "Dim"] == [[0.0, 1.0]]
+
+
+def test_split_never_overwrites_without_force(tmp_path, capsys):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    out = tmp_path / "out"
+    assert main(["split", str(source), "-o", str(out)]) == 0
+    before = (out / "small.vas").read_bytes()
+    assert main(["split", str(source), "-o", str(out), "--packet", "0.5"]) == 2
+    assert "exists; use --force" in capsys.readouterr().err
+    assert (out / "small.vas").read_bytes() == before
+    assert main(["split", str(source), "-o", str(out), "--packet", "0.5", "--force"]) == 0
+    assert (out / "small.vas").read_bytes() != before
+
+
+def test_stem_drops_every_vrml_suffix():
+    assert [stem(n) for n in ("a/b.wrl", "c.wrl.gz", "d.wrz", "e.WRL", "f.gz")] == list("bcdef")

@@ -1,0 +1,1 @@
+"""Animation channels: extraction from ROUTEs, sampling, rebuild and diff."""

@@ -1,0 +1,315 @@
+"""Animation channels from the ROUTE graph (the paper's section 2.2 channel table).
+
+A channel is one Interpolator driving one target field: ``TimeSensor.fraction_changed ->
+I.set_fraction`` and ``I.value_changed -> target.set_field`` (ISO/IEC 14772-1, 4.10 and
+6.50).  One Interpolator feeding N targets gives N channels that share its keys.  Each
+scope is followed on its own: the file, and every PROTO body (its own DEF namespace).
+Interpolators that cannot be streamed exactly (no TimeSensor, a Script or sensor driving
+them, IS-connected keys, keys out of order...) stay in the structure and are reported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from vrmltools.errors import Diagnostic
+from vrmltools.model.scene import (
+    Node,
+    ProtoDeclaration,
+    Route,
+    Scene,
+    Statement,
+    walk_nodes,
+    walk_statements,
+)
+
+# Interpolator node type -> (keyValue width per point, points per key vary?)
+KINDS: dict[str, int] = {
+    "PositionInterpolator": 3,
+    "OrientationInterpolator": 4,
+    "ScalarInterpolator": 1,
+    "ColorInterpolator": 3,
+    "CoordinateInterpolator": 3,
+    "NormalInterpolator": 3,
+}
+MULTI_POINT = frozenset({"CoordinateInterpolator", "NormalInterpolator"})
+ROTATION_KINDS = frozenset({"OrientationInterpolator"})
+
+# The channel type of the paper's table, from the interpolator kind and the target field.
+_TYPE_BY_FIELD = {
+    "translation": "position",
+    "position": "position",
+    "scale": "scale",
+    "rotation": "rotation",
+    "scaleOrientation": "rotation",
+    "orientation": "rotation",
+    "center": "center",
+}
+_TYPE_BY_KIND = {
+    "ScalarInterpolator": "scalar",
+    "ColorInterpolator": "color",
+    "CoordinateInterpolator": "coordinates",
+    "NormalInterpolator": "normals",
+}
+HUMANOID = "Humanoid"
+
+
+@dataclass(frozen=True)
+class Timing:
+    """The driving TimeSensor's timing (ISO/IEC 14772-1, 6.50)."""
+
+    cycle_interval: float = 1.0
+    loop: bool = False
+    start_time: float = 0.0
+    stop_time: float = 0.0
+    enabled: bool = True
+
+
+@dataclass(frozen=True)
+class RouteNames:
+    """The four event names of a channel's two ROUTEs, as written (aliases kept)."""
+
+    clock_out: str = "fraction_changed"
+    clock_in: str = "set_fraction"
+    value_out: str = "value_changed"
+    value_in: str = "set_value"
+
+
+@dataclass(eq=False)
+class Channel:
+    """One animated field: what the channel table says plus the keys of one cycle.
+
+    ``keys`` (K,) are the interpolator's key fractions, ``values`` (K, width) its keyValue
+    (``width`` = points x components for Coordinate/NormalInterpolator); ``cycles`` (K,)
+    says which loop cycle each key belongs to (all 0 for an extracted channel).
+    """
+
+    number: int
+    type: str
+    kind: str
+    object: str
+    parent: str
+    field: str
+    interpolator: str
+    time_sensor: str
+    timing: Timing
+    keys: np.ndarray
+    values: np.ndarray
+    scope: str = ""  # "" for the file, else the PROTO name whose body holds it
+    routes: RouteNames = dataclasses.field(default_factory=RouteNames)
+
+    @property
+    def width(self) -> int:
+        return int(self.values.shape[1])
+
+    @property
+    def points(self) -> int:
+        """Points per key (1 except for Coordinate/NormalInterpolator)."""
+        return self.width // KINDS[self.kind]
+
+    @property
+    def is_rotation(self) -> bool:
+        return self.kind in ROTATION_KINDS
+
+    @property
+    def key_value(self) -> np.ndarray:
+        """``values`` in the interpolator's own keyValue shape."""
+        if self.kind == "ScalarInterpolator":
+            return self.values[:, 0].copy()
+        return self.values.reshape(-1, KINDS[self.kind]).copy()
+
+    @property
+    def ident(self) -> tuple[str, str, str, str]:
+        """What matches a channel across worlds: scope, interpolator, object, field."""
+        return (self.scope, self.interpolator, self.object, self.field)
+
+
+@dataclass
+class Extraction:
+    """The channels of a scene, the nodes and ROUTEs a split removes, and what stays."""
+
+    channels: list[Channel]
+    streamed: list[Node]
+    routes: list[Route]
+    diagnostics: list[Diagnostic]
+
+
+def channel_type(kind: str, target_field: str, target: Node) -> str:
+    if kind in _TYPE_BY_KIND:
+        return _TYPE_BY_KIND[kind]
+    if target.type == "Viewpoint":
+        return "viewpoint"
+    return _TYPE_BY_FIELD.get(target_field, "rotation" if kind in ROTATION_KINDS else "vector")
+
+
+def field_name(event_in: str, target: Node) -> str:
+    """The field an eventIn sets: ``set_translation`` -> ``translation`` for exposedFields."""
+    spec = target.spec.event_in(event_in) if target.spec is not None else None
+    if spec is not None:
+        return spec.name
+    return event_in[4:] if event_in.startswith("set_") else event_in
+
+
+def scopes(scene: Scene) -> Iterator[tuple[str, list[Statement], dict[str, Node]]]:
+    """(scope name, statements, DEF names): the file, then each PROTO body."""
+    yield "", scene.statements, scene.defs
+    for statement in walk_statements(scene.statements, protos=True):
+        if isinstance(statement, ProtoDeclaration):
+            yield statement.name, statement.body, statement.defs
+
+
+def parent_names(statements: list[Statement]) -> dict[int, str]:
+    """Node id -> nearest named ancestor's DEF name (the Humanoid's for H-Anim joints)."""
+    out: dict[int, str] = {}
+
+    def visit(node: Node, parent: str, humanoid: str | None) -> None:
+        if id(node) in out:
+            return
+        out[id(node)] = humanoid if humanoid is not None else parent
+        inner = node.name or parent
+        if node.type == HUMANOID:
+            humanoid = node.name or ""
+        for child in node.child_nodes():
+            visit(child, inner, humanoid)
+        for statement in node.statements:
+            if isinstance(statement, Node):
+                visit(statement, inner, humanoid)
+
+    for statement in statements:
+        if isinstance(statement, Node):
+            visit(statement, "", None)
+    return out
+
+
+def references(statements: list[Statement]) -> dict[int, int]:
+    """Node id -> how many places hold it (its DEF plus each USE)."""
+    out: dict[int, int] = {}
+    holders: list[Node] = list(walk_nodes(statements, protos=False, unique=True))
+    held = [s for s in statements if isinstance(s, Node)]
+    for node in holders:
+        held.extend(node.child_nodes())
+        held.extend(s for s in node.statements if isinstance(s, Node))
+    for node in held:
+        out[id(node)] = out.get(id(node), 0) + 1
+    return out
+
+
+def extract(scene: Scene) -> Extraction:
+    """Every streamable channel of the scene, numbered from 0 in document order."""
+    result = Extraction([], [], [], [])
+    for scope, statements, _defs in scopes(scene):
+        _extract_scope(scope, statements, result)
+    for number, channel in enumerate(result.channels):
+        channel.number = number
+    return result
+
+
+def _extract_scope(scope: str, statements: list[Statement], result: Extraction) -> None:
+    routes = [s for s in walk_statements(statements, protos=False) if isinstance(s, Route)]
+    occurrences = references(statements)
+    parents = parent_names(statements)
+    incoming: dict[int, list[Route]] = {}
+    outgoing: dict[int, list[Route]] = {}
+    for route in routes:
+        if route.target_node is not None:
+            incoming.setdefault(id(route.target_node), []).append(route)
+        if route.source_node is not None:
+            outgoing.setdefault(id(route.source_node), []).append(route)
+    for node in walk_nodes(statements, protos=False, unique=True):
+        if node.type not in KINDS:
+            continue
+        ins, outs = incoming.get(id(node), []), outgoing.get(id(node), [])
+        reason = _refusal(node, ins, outs, occurrences.get(id(node), 0))
+        if reason is not None:
+            if outs or ins:
+                result.diagnostics.append(
+                    Diagnostic(
+                        "S101",
+                        f"{node.type} {node.name or ''} stays in the structure: {reason}",
+                        node.location,
+                    )
+                )
+            continue
+        clock = ins[0]
+        assert clock.source_node is not None
+        for route in outs:
+            assert route.target_node is not None
+            result.channels.append(_channel(scope, node, clock, route, parents))
+        result.streamed.append(node)
+        result.routes.extend([clock, *outs])
+
+
+def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) -> str | None:
+    """Why this interpolator cannot be streamed exactly, or None."""
+    if not outs:
+        return "its value_changed goes nowhere"
+    if not ins or any(r.source_node is None or r.source_node.type != "TimeSensor" for r in ins):
+        return "it is not driven by a TimeSensor alone"
+    if len(ins) > 1:
+        return "more than one ROUTE drives it"
+    if node.is_maps or ins[0].source_node is None or ins[0].source_node.is_maps:
+        return "its fields or its TimeSensor's are IS-connected to a PROTO interface"
+    if occurrences > 1:
+        return "it is USEd elsewhere"
+    if node.name is None:
+        return "it has no DEF name"
+    if any(r.target_node is None or r.source_field not in ("value_changed",) for r in outs):
+        return "it has ROUTEs from other events than value_changed"
+    keys = np.asarray(node["key"], dtype=np.float64)
+    values = np.asarray(node["keyValue"], dtype=np.float64)
+    if keys.size == 0:
+        return "it has no keys"
+    if np.any(np.diff(keys) < 0) or not np.all(np.isfinite(keys)):
+        return "its keys are not non-decreasing"
+    if keys[0] < 0 or keys[-1] > 1:
+        return "its keys leave [0, 1]"
+    rows = values.shape[0] if values.ndim else 0
+    if rows == 0 or rows % keys.size or (node.type not in MULTI_POINT and rows != keys.size):
+        return "its keyValue count does not match its keys"
+    if not np.all(np.isfinite(values)):
+        return "its keyValue is not finite"
+    timing = timing_of(ins[0].source_node)
+    if not timing.cycle_interval > 0:
+        return "its TimeSensor's cycleInterval is not positive"
+    return None
+
+
+def timing_of(sensor: Node) -> Timing:
+    return Timing(
+        float(sensor["cycleInterval"]),
+        bool(sensor["loop"]),
+        float(sensor["startTime"]),
+        float(sensor["stopTime"]),
+        bool(sensor["enabled"]),
+    )
+
+
+def _channel(
+    scope: str, node: Node, clock: Route, route: Route, parents: dict[int, str]
+) -> Channel:
+    assert route.target_node is not None and clock.source_node is not None
+    target = route.target_node
+    keys = np.array(node["key"], dtype=np.float64)
+    values = np.array(node["keyValue"], dtype=np.float64).reshape(keys.size, -1)
+    target_field = field_name(route.target_field, target)
+    return Channel(
+        number=0,
+        type=channel_type(node.type, target_field, target),
+        kind=node.type,
+        object=route.target,
+        parent=parents.get(id(target), ""),
+        field=target_field,
+        interpolator=node.name or "",
+        time_sensor=clock.source,
+        timing=timing_of(clock.source_node),
+        keys=keys,
+        values=values,
+        scope=scope,
+        routes=RouteNames(
+            clock.source_field, clock.target_field, route.source_field, route.target_field
+        ),
+    )

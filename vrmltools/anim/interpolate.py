@@ -1,0 +1,106 @@
+"""Sampling channels at any time: linear for vectors, scalars and colours, shortest-arc slerp
+for SFRotation (ISO/IEC 14772-1, 6.32 OrientationInterpolator), TimeSensor cycles unrolled.
+
+``side`` picks the limit at a key time written twice (a jump): ``"right"`` the value after
+it, ``"left"`` the value before it (what an edge frame at a packet's end must hold).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Literal
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel
+from vrmltools.mocap.kinematics import quaternion_to_axis_angle
+
+Side = Literal["left", "right"]
+_SMALL_ANGLE = 1e-9
+
+
+def rotations_to_quaternions(rotations: np.ndarray) -> np.ndarray:
+    """Quaternions (..., 4) of SFRotations; a zero axis is the identity (as browsers read it)."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    axis = rotations[..., :3]
+    norm = np.linalg.norm(axis, axis=-1, keepdims=True)
+    unit = np.where(norm > 0, axis / np.where(norm > 0, norm, 1.0), 0.0)
+    half = np.where(norm > 0, rotations[..., 3:] / 2, 0.0)
+    return np.concatenate([np.cos(half), np.sin(half) * unit], axis=-1)
+
+
+def slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Shortest-arc spherical interpolation of unit quaternions (n, 4) by fractions (n,)."""
+    dot = np.einsum("ni,ni->n", q0, q1)
+    q1 = np.where(dot[:, None] < 0, -q1, q1)
+    dot = np.clip(np.abs(dot), -1.0, 1.0)
+    angle = np.arccos(dot)
+    sin = np.sin(angle)
+    small = angle < _SMALL_ANGLE
+    safe = np.where(small, 1.0, sin)
+    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
+    w1 = np.where(small, s, np.sin(s * angle) / safe)
+    out = w0[:, None] * q0 + w1[:, None] * q1
+    return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def segments(times: np.ndarray, t: np.ndarray, side: Side) -> tuple[np.ndarray, np.ndarray]:
+    """For each sample time: the key interval index ``i`` and the fraction ``s`` in it."""
+    last = max(times.size - 2, 0)
+    i = np.clip(np.searchsorted(times, t, side=side) - 1, 0, last)
+    if times.size < 2:
+        return i, np.zeros(t.shape)
+    span = times[i + 1] - times[i]
+    s = np.where(span > 0, (t - times[i]) / np.where(span > 0, span, 1.0), 1.0)
+    return i, np.clip(s, 0.0, 1.0)
+
+
+def sample_keys(
+    times: np.ndarray, values: np.ndarray, rotation: bool, t: np.ndarray, side: Side = "right"
+) -> np.ndarray:
+    """Values (n, width) at times ``t`` (n,) of keys ``times`` (K,) with ``values`` (K, width);
+    held constant before the first key and after the last."""
+    t = np.asarray(t, dtype=np.float64)
+    if times.size == 1:
+        return np.repeat(values, t.size, axis=0)
+    i, s = segments(times, t, side)
+    if not rotation:
+        return values[i] * (1.0 - s[:, None]) + values[i + 1] * s[:, None]
+    q = rotations_to_quaternions(values)
+    out = quaternion_to_axis_angle(slerp(q[i], q[i + 1], s))
+    exact = s == 0  # at a key, give the key's own SFRotation back unchanged
+    out[exact] = values[i[exact]]
+    ends = s == 1
+    out[ends] = values[i[ends] + 1]
+    return out
+
+
+def cycle_position(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:
+    """(cycle, fraction) pairs (n, 2) of stream times ``t``: loops unrolled, a single cycle
+    held at its end.  With ``side="left"`` a time at a cycle's end is fraction 1 of it."""
+    interval = channel.timing.cycle_interval
+    t = np.asarray(t, dtype=np.float64)
+    if not channel.timing.loop:
+        return np.stack([np.zeros(t.shape), np.clip(t / interval, 0.0, 1.0)], axis=-1)
+    cycle = np.floor(t / interval)
+    fraction = t / interval - cycle
+    if side == "left":
+        wrap = (fraction == 0) & (cycle > 0)
+        cycle = np.where(wrap, cycle - 1, cycle)
+        fraction = np.where(wrap, 1.0, fraction)
+    return np.stack([cycle, fraction], axis=-1)
+
+
+def sample_channel(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:
+    """The channel's values (n, width) at stream times ``t`` (seconds from its cycle start)."""
+    fraction = cycle_position(channel, t, side)[:, 1]
+    return sample_keys(channel.keys, channel.values, channel.is_rotation, fraction, side)
+
+
+def resample(channel: Channel, fps: float) -> Channel:
+    """The channel as full frames: ``fps`` frames a second over one cycle, plus its end."""
+    interval = channel.timing.cycle_interval
+    count = max(int(np.ceil(interval * fps - 1e-9)), 1)
+    keys = np.append(np.arange(count) / (interval * fps), 1.0)
+    values = sample_keys(channel.keys, channel.values, channel.is_rotation, keys)
+    return replace(channel, keys=keys, values=values)

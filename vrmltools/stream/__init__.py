@@ -1,0 +1,1 @@
+"""The .vas stream file: format, pack/unpack, split and decode."""

@@ -1,0 +1,157 @@
+"""Decode: rebuild one Interpolator per channel and merge it into the structure (section 2.5).
+
+Each channel is authenticated first: its object (the target's DEF name) must be in the
+structure, take the channel's eventIn, and have the same parent object.  Channels that fail
+are reported and left out; the others are merged, driven by the TimeSensor of the structure
+with the channel's name, or by a new one with the channel's timing when there is none.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from vrmltools.anim.channels import Channel, parent_names, scopes
+from vrmltools.errors import Diagnostic, StreamError
+from vrmltools.model.scene import Node, Route, Scene, Statement
+from vrmltools.spec.nodes import BUILTIN_NODES
+from vrmltools.stream.pack import unpack_lenient
+from vrmltools.stream.packets import channels_from_packets
+
+
+@dataclass
+class _Scope:
+    statements: list[Statement]
+    defs: dict[str, Node]
+    parents: dict[int, str]
+    added: list[Statement] = field(default_factory=list)
+
+
+def authenticate(channel: Channel, scope: _Scope) -> str | None:
+    """Why the channel does not match the structure, or None."""
+    target = scope.defs.get(channel.object)
+    if target is None:
+        return f"object {channel.object!r} is not in the structure"
+    if target.spec is not None and target.spec.event_in(channel.routes.value_in) is None:
+        return f"{channel.object} ({target.type}) has no eventIn {channel.routes.value_in}"
+    parent = scope.parents.get(id(target), "")
+    if parent != channel.parent:
+        return f"{channel.object}'s parent is {parent!r}, the stream says {channel.parent!r}"
+    return None
+
+
+def merge(scene: Scene, channels: list[Channel]) -> list[Diagnostic]:
+    """Add the channels' Interpolators, TimeSensors and ROUTEs to ``scene`` (in place)."""
+    found = {name: _Scope(st, defs, parent_names(st)) for name, st, defs in scopes(scene)}
+    diagnostics: list[Diagnostic] = []
+    built: dict[tuple[str, str], Node] = {}
+    for channel in channels:
+        scope = found.get(channel.scope)
+        reason = (
+            f"PROTO {channel.scope} is not in the structure"
+            if scope is None
+            else authenticate(channel, scope)
+        )
+        if scope is None or reason is not None:
+            diagnostics.append(
+                Diagnostic("S103", f"channel {channel.number} ({channel.interpolator}): {reason}")
+            )
+            continue
+        key = (channel.scope, channel.interpolator)
+        if key not in built:
+            built[key] = _interpolator(channel, scope)
+        _route(scope, built[key], channel)
+    for scope in found.values():
+        nodes = [s for s in scope.added if isinstance(s, Node)]
+        routes = [s for s in scope.added if isinstance(s, Route)]
+        scope.statements.extend([*nodes, *routes])
+    return diagnostics
+
+
+def _unique(name: str, defs: dict[str, Node]) -> str:
+    candidate, n = name, 1
+    while candidate in defs:
+        candidate, n = f"{name}_{n}", n + 1
+    return candidate
+
+
+def _interpolator(channel: Channel, scope: _Scope) -> Node:
+    node = Node(
+        channel.kind,
+        {"key": channel.keys.copy(), "keyValue": channel.key_value},
+        _unique(channel.interpolator, scope.defs),
+        spec=BUILTIN_NODES[channel.kind],
+    )
+    assert node.name is not None
+    scope.defs[node.name] = node
+    scope.added.append(node)
+    clock = _time_sensor(channel, scope)
+    assert clock.name is not None
+    scope.added.append(
+        Route(
+            clock.name,
+            channel.routes.clock_out,
+            node.name,
+            channel.routes.clock_in,
+            source_node=clock,
+            target_node=node,
+        )
+    )
+    return node
+
+
+def _time_sensor(channel: Channel, scope: _Scope) -> Node:
+    found = scope.defs.get(channel.time_sensor)
+    if found is not None and found.type == "TimeSensor":
+        return found
+    t = channel.timing
+    node = Node(
+        "TimeSensor",
+        {
+            "cycleInterval": t.cycle_interval,
+            "loop": t.loop,
+            "startTime": t.start_time,
+            "stopTime": t.stop_time,
+            "enabled": t.enabled,
+        },
+        _unique(channel.time_sensor or "Clock", scope.defs),
+        spec=BUILTIN_NODES["TimeSensor"],
+    )
+    assert node.name is not None
+    scope.defs[node.name] = node
+    scope.added.append(node)
+    return node
+
+
+def _route(scope: _Scope, node: Node, channel: Channel) -> None:
+    assert node.name is not None
+    scope.added.append(
+        Route(
+            node.name,
+            channel.routes.value_out,
+            channel.object,
+            channel.routes.value_in,
+            source_node=node,
+            target_node=scope.defs[channel.object],
+        )
+    )
+
+
+@dataclass
+class Decoded:
+    scene: Scene
+    diagnostics: list[Diagnostic]
+    errors: list[StreamError]
+
+
+def decode_scene(structure: Scene, data: bytes, name: str | None = None, level: int = 0) -> Decoded:
+    """Merge the stream in ``data`` into ``structure``; intact packets decode even when
+    others are corrupt (the faults are returned)."""
+    unpacked = unpack_lenient(data, name)
+    levels = {lv.level for lv in unpacked.stream.levels}
+    if level not in levels:
+        raise StreamError(
+            f"the stream has no level {level} (levels: {sorted(levels)})", code="S100"
+        )
+    channels = channels_from_packets(unpacked.stream, level)
+    diagnostics = merge(structure, channels)
+    return Decoded(structure, diagnostics, unpacked.errors)

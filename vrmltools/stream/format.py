@@ -1,0 +1,175 @@
+"""The ``.vas`` byte layouts, declared once (the twin of ``docs/stream-format.md``).
+
+Every layout is a list of ``(field, struct code, meaning)`` rows, little-endian, no padding;
+:func:`struct_of` turns a layout into a :class:`struct.Struct` and the docs tables list the
+same rows (``tests/test_stream_format.py`` checks that they agree).  Arrays of frames are
+read with ``np.frombuffer`` through the dtypes at the end.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from typing import Any
+
+import numpy as np
+
+MAGIC = b"\x89VAS\r\n\x1a\n"  # PNG-style: catches text-mode and 7-bit transfer damage
+VERSION = 1
+ENDIAN = "<"
+
+Layout = list[tuple[str, str, str]]
+
+LAYOUTS: dict[str, Layout] = {
+    "preamble": [
+        ("magic", "8s", "89 56 41 53 0D 0A 1A 0A (\\x89VAS\\r\\n\\x1a\\n)"),
+        ("version", "H", "format version, 1"),
+        ("flags", "H", "reserved, 0"),
+        ("header_size", "I", "bytes of the whole Header Part, its CRC included"),
+    ],
+    "stream_info": [
+        ("data_offset", "Q", "byte offset of the Data Part"),
+        ("data_length", "Q", "bytes of the Data Part"),
+        ("index_offset", "Q", "byte offset of the packet index"),
+        ("index_length", "Q", "bytes of the packet index, its CRC included"),
+        ("packet_count", "I", "packets in the Data Part (every level, description packets too)"),
+        ("average_packet_size", "I", "mean packet size in bytes, header included"),
+        ("largest_packet_size", "I", "largest packet size in bytes"),
+        ("duration", "d", "stream duration in seconds"),
+        ("packet_duration", "d", "seconds per data packet"),
+        ("level_count", "H", "bit-rate levels L; L level records follow"),
+    ],
+    "level": [
+        ("level", "B", "level number (0 = lossless)"),
+        ("kind", "B", "LEVEL_KINDS code"),
+        ("parameter", "d", "bit rate or error bound of the level's compression (0: lossless)"),
+    ],
+    "channel_table": [
+        ("channel_count", "I", "channels TC; TC channel records follow"),
+    ],
+    "channel": [
+        ("number", "H", "channel number"),
+        ("type", "B", "CHANNEL_TYPES code"),
+        ("kind", "B", "INTERPOLATOR_KINDS code"),
+        ("value_width", "I", "doubles per frame value"),
+        ("loop", "B", "TimeSensor.loop (0 or 1)"),
+        ("enabled", "B", "TimeSensor.enabled (0 or 1)"),
+        ("cycle_interval", "d", "TimeSensor.cycleInterval, seconds"),
+        ("start_time", "d", "TimeSensor.startTime"),
+        ("stop_time", "d", "TimeSensor.stopTime"),
+        ("name_count", "B", "strings that follow, in NAME_FIELDS order"),
+    ],
+    "string": [
+        ("length", "H", "bytes of UTF-8 text that follow"),
+    ],
+    "header_crc": [
+        ("crc32", "I", "CRC-32 of every Header Part byte before it"),
+    ],
+    "packet": [
+        ("kind", "B", "PACKET_KINDS code"),
+        ("level", "B", "bit-rate level (255 for description packets: every level)"),
+        ("count", "H", "M: channel blocks (data) or changes (description)"),
+        ("body_length", "I", "bytes of the body after this header"),
+        ("time", "d", "time stamp: packet start, seconds"),
+        ("duration", "d", "seconds the packet covers"),
+        ("crc32", "I", "CRC-32 of the header bytes before it and of the body"),
+    ],
+    "block": [
+        ("channel", "H", "channel number"),
+        ("edges", "B", "bit 0: first frame is an edge frame, bit 1: last frame is"),
+        ("frame_count", "I", "n; then n uint32 cycles, n float64 keys, n x width float64"),
+    ],
+    "change": [
+        ("op", "B", "CHANGE_OPS code; a channel record follows"),
+    ],
+    "index": [
+        ("entry_count", "I", "index entries, one per packet, in file order"),
+    ],
+    "index_entry": [
+        ("offset", "Q", "byte offset of the packet"),
+        ("size", "I", "bytes of the packet, header included"),
+        ("time", "d", "the packet's time stamp"),
+        ("level", "B", "the packet's level"),
+        ("kind", "B", "the packet's kind"),
+    ],
+    "index_crc": [
+        ("crc32", "I", "CRC-32 of every index byte before it"),
+    ],
+}
+
+# Enumerations as data: a code is the position in its tuple.
+CHANNEL_TYPES: tuple[str, ...] = (
+    "position",
+    "rotation",
+    "scale",
+    "scalar",
+    "color",
+    "coordinates",
+    "normals",
+    "viewpoint",
+    "center",
+    "vector",
+)
+INTERPOLATOR_KINDS: tuple[str, ...] = (
+    "PositionInterpolator",
+    "OrientationInterpolator",
+    "ScalarInterpolator",
+    "ColorInterpolator",
+    "CoordinateInterpolator",
+    "NormalInterpolator",
+)
+LEVEL_KINDS: tuple[str, ...] = ("lossless", "shcm")
+PACKET_KINDS: tuple[str, ...] = ("data", "description")
+CHANGE_OPS: tuple[str, ...] = ("add", "remove", "redefine")
+NAME_FIELDS: tuple[str, ...] = (
+    "object",
+    "parent",
+    "field",
+    "interpolator",
+    "time_sensor",
+    "scope",
+    "clock_out",
+    "clock_in",
+    "value_out",
+    "value_in",
+)
+ALL_LEVELS = 255
+
+ENUMS: dict[str, tuple[str, ...]] = {
+    "CHANNEL_TYPES": CHANNEL_TYPES,
+    "INTERPOLATOR_KINDS": INTERPOLATOR_KINDS,
+    "LEVEL_KINDS": LEVEL_KINDS,
+    "PACKET_KINDS": PACKET_KINDS,
+    "CHANGE_OPS": CHANGE_OPS,
+    "NAME_FIELDS": NAME_FIELDS,
+}
+
+CYCLE_DTYPE = np.dtype("<u4")
+KEY_DTYPE = np.dtype("<f8")
+VALUE_DTYPE = np.dtype("<f8")
+
+
+def struct_of(name: str) -> struct.Struct:
+    return struct.Struct(ENDIAN + "".join(code for _, code, _ in LAYOUTS[name]))
+
+
+STRUCTS: dict[str, struct.Struct] = {name: struct_of(name) for name in LAYOUTS}
+
+
+def fields_of(name: str) -> list[str]:
+    return [f for f, _, _ in LAYOUTS[name]]
+
+
+def pack_record(name: str, values: dict[str, Any]) -> bytes:
+    return STRUCTS[name].pack(*(values[f] for f in fields_of(name)))
+
+
+def unpack_record(name: str, data: bytes | memoryview, offset: int) -> dict[str, Any]:
+    return dict(zip(fields_of(name), STRUCTS[name].unpack_from(data, offset), strict=True))
+
+
+def crc32(*parts: bytes | memoryview) -> int:
+    crc = 0
+    for part in parts:
+        crc = zlib.crc32(part, crc)
+    return crc & 0xFFFFFFFF

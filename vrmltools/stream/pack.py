@@ -1,0 +1,447 @@
+"""``pack`` and ``unpack``: a :class:`Stream` to ``.vas`` bytes and back, mirrored.
+
+Layouts come from :mod:`vrmltools.stream.format`.  ``unpack`` is strict (the first fault
+raises a :class:`StreamError` naming the byte offset and packet); :func:`unpack_lenient`
+returns every intact packet and the faults it met, using the packet index when it is intact
+and a sequential scan otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel, RouteNames, Timing
+from vrmltools.errors import Location, StreamError
+from vrmltools.stream import format as fmt
+from vrmltools.stream.packets import (
+    Change,
+    DataPacket,
+    DescriptionPacket,
+    Frames,
+    Level,
+    Packet,
+    Stream,
+    apply_changes,
+)
+
+PACKET_HEAD = fmt.STRUCTS["packet"].size
+PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
+
+
+# --- pack ------------------------------------------------------------------------------
+
+
+def pack_string(text: str) -> bytes:
+    data = text.encode("utf-8")
+    return fmt.pack_record("string", {"length": len(data)}) + data
+
+
+def pack_channel(channel: Channel) -> bytes:
+    names = channel_names(channel)
+    record = fmt.pack_record(
+        "channel",
+        {
+            "number": channel.number,
+            "type": fmt.CHANNEL_TYPES.index(channel.type),
+            "kind": fmt.INTERPOLATOR_KINDS.index(channel.kind),
+            "value_width": channel.width,
+            "loop": int(channel.timing.loop),
+            "enabled": int(channel.timing.enabled),
+            "cycle_interval": channel.timing.cycle_interval,
+            "start_time": channel.timing.start_time,
+            "stop_time": channel.timing.stop_time,
+            "name_count": len(names),
+        },
+    )
+    return record + b"".join(pack_string(names[f]) for f in fmt.NAME_FIELDS)
+
+
+def channel_names(channel: Channel) -> dict[str, str]:
+    r = channel.routes
+    return {
+        "object": channel.object,
+        "parent": channel.parent,
+        "field": channel.field,
+        "interpolator": channel.interpolator,
+        "time_sensor": channel.time_sensor,
+        "scope": channel.scope,
+        "clock_out": r.clock_out,
+        "clock_in": r.clock_in,
+        "value_out": r.value_out,
+        "value_in": r.value_in,
+    }
+
+
+def pack_frames(frames: Frames) -> bytes:
+    head = fmt.pack_record(
+        "block", {"channel": frames.channel, "edges": frames.edges, "frame_count": len(frames.keys)}
+    )
+    return b"".join(
+        [
+            head,
+            np.ascontiguousarray(frames.cycles, fmt.CYCLE_DTYPE).tobytes(),
+            np.ascontiguousarray(frames.keys, fmt.KEY_DTYPE).tobytes(),
+            np.ascontiguousarray(frames.values, fmt.VALUE_DTYPE).tobytes(),
+        ]
+    )
+
+
+def pack_change(change: Change) -> bytes:
+    return fmt.pack_record("change", {"op": fmt.CHANGE_OPS.index(change.op)}) + pack_channel(
+        change.channel
+    )
+
+
+def pack_packet(packet: Packet) -> bytes:
+    if isinstance(packet, DataPacket):
+        kind, level, parts = 0, packet.level, [pack_frames(f) for f in packet.frames]
+        duration = packet.duration
+    else:
+        kind, level, parts = 1, fmt.ALL_LEVELS, [pack_change(c) for c in packet.changes]
+        duration = 0.0
+    body = b"".join(parts)
+    head = fmt.pack_record(
+        "packet",
+        {
+            "kind": kind,
+            "level": level,
+            "count": len(parts),
+            "body_length": len(body),
+            "time": packet.time,
+            "duration": duration,
+            "crc32": 0,
+        },
+    )[:PACKET_CRC_AT]
+    return head + fmt.STRUCTS["header_crc"].pack(fmt.crc32(head, body)) + body
+
+
+def pack_header(stream: Stream, info: dict[str, int | float]) -> bytes:
+    parts = [
+        fmt.pack_record(
+            "stream_info",
+            {
+                **info,
+                "duration": stream.duration,
+                "packet_duration": stream.packet_duration,
+                "level_count": len(stream.levels),
+            },
+        ),
+        *(
+            fmt.pack_record(
+                "level",
+                {
+                    "level": lv.level,
+                    "kind": fmt.LEVEL_KINDS.index(lv.kind),
+                    "parameter": lv.parameter,
+                },
+            )
+            for lv in stream.levels
+        ),
+        fmt.pack_record("channel_table", {"channel_count": len(stream.channels)}),
+        *(pack_channel(c) for c in stream.channels),
+    ]
+    body = b"".join(parts)
+    size = fmt.STRUCTS["preamble"].size + len(body) + fmt.STRUCTS["header_crc"].size
+    preamble = fmt.pack_record(
+        "preamble", {"magic": fmt.MAGIC, "version": fmt.VERSION, "flags": 0, "header_size": size}
+    )
+    return preamble + body + fmt.STRUCTS["header_crc"].pack(fmt.crc32(preamble, body))
+
+
+def pack_index(entries: list[dict[str, int | float]]) -> bytes:
+    body = fmt.pack_record("index", {"entry_count": len(entries)}) + b"".join(
+        fmt.pack_record("index_entry", e) for e in entries
+    )
+    return body + fmt.STRUCTS["index_crc"].pack(fmt.crc32(body))
+
+
+def pack(stream: Stream) -> bytes:
+    """The stream as ``.vas`` bytes: Header Part, Data Part, packet index."""
+    packets = [pack_packet(p) for p in stream.packets]
+    sizes = [len(p) for p in packets]
+    info: dict[str, int | float] = {
+        "data_offset": 0,
+        "data_length": sum(sizes),
+        "index_offset": 0,
+        "index_length": 0,
+        "packet_count": len(packets),
+        "average_packet_size": round(sum(sizes) / len(sizes)) if sizes else 0,
+        "largest_packet_size": max(sizes, default=0),
+    }
+    header_size = len(pack_header(stream, info))
+    offsets = list(np.cumsum([header_size, *sizes])[:-1]) if sizes else []
+    entries: list[dict[str, int | float]] = [
+        {
+            "offset": int(offset),
+            "size": size,
+            "time": packet.time,
+            "level": packet.level if isinstance(packet, DataPacket) else fmt.ALL_LEVELS,
+            "kind": 0 if isinstance(packet, DataPacket) else 1,
+        }
+        for offset, size, packet in zip(offsets, sizes, stream.packets, strict=True)
+    ]
+    index = pack_index(entries)
+    info.update(
+        data_offset=header_size,
+        index_offset=header_size + info["data_length"],
+        index_length=len(index),
+    )
+    return b"".join([pack_header(stream, info), *packets, index])
+
+
+# --- unpack ----------------------------------------------------------------------------
+
+
+@dataclass
+class Reader:
+    """Bounds-checked reads from the file's bytes; faults name the byte offset and packet."""
+
+    data: bytes
+    name: str | None = None
+    packet: int | None = None
+
+    def fail(self, message: str, offset: int, code: str = "S114") -> StreamError:
+        return StreamError(
+            message, Location(self.name, offset=offset), packet=self.packet, code=code
+        )
+
+    def need(self, offset: int, size: int, what: str) -> None:
+        if offset < 0 or offset + size > len(self.data):
+            raise self.fail(
+                f"truncated: {what} needs {size} bytes at offset {offset}, "
+                f"the file has {len(self.data)}",
+                min(max(offset, 0), len(self.data)),
+                "S112",
+            )
+
+    def record(self, layout: str, offset: int) -> tuple[dict[str, Any], int]:
+        size = fmt.STRUCTS[layout].size
+        self.need(offset, size, layout.replace("_", " "))
+        return fmt.unpack_record(layout, self.data, offset), offset + size
+
+    def string(self, offset: int) -> tuple[str, int]:
+        head, offset = self.record("string", offset)
+        length = int(head["length"])
+        self.need(offset, length, "string")
+        try:
+            return self.data[offset : offset + length].decode("utf-8"), offset + length
+        except UnicodeDecodeError:
+            raise self.fail("a name is not UTF-8", offset) from None
+
+    def array(self, dtype: np.dtype, count: int, offset: int) -> tuple[np.ndarray, int]:
+        size = dtype.itemsize * count
+        self.need(offset, size, "frame data")
+        return np.frombuffer(self.data, dtype, count, offset).astype(
+            dtype.newbyteorder("=")
+        ), offset + size
+
+
+def _code(table: tuple[str, ...], value: int, what: str, reader: Reader, at: int) -> str:
+    index = int(value)
+    if not 0 <= index < len(table):
+        raise reader.fail(f"unknown {what} code {index}", at)
+    return table[index]
+
+
+def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
+    at = offset
+    rec, offset = reader.record("channel", offset)
+    if rec["name_count"] != len(fmt.NAME_FIELDS):
+        raise reader.fail(f"a channel record has {rec['name_count']} names", at)
+    names = {}
+    for name in fmt.NAME_FIELDS:
+        names[name], offset = reader.string(offset)
+    width = int(rec["value_width"])
+    channel = Channel(
+        number=int(rec["number"]),
+        type=_code(fmt.CHANNEL_TYPES, rec["type"], "channel type", reader, at),
+        kind=_code(fmt.INTERPOLATOR_KINDS, rec["kind"], "interpolator kind", reader, at),
+        object=names["object"],
+        parent=names["parent"],
+        field=names["field"],
+        interpolator=names["interpolator"],
+        time_sensor=names["time_sensor"],
+        timing=Timing(
+            float(rec["cycle_interval"]),
+            bool(rec["loop"]),
+            float(rec["start_time"]),
+            float(rec["stop_time"]),
+            bool(rec["enabled"]),
+        ),
+        keys=np.zeros(0),
+        values=np.zeros((0, width)),
+        scope=names["scope"],
+        routes=RouteNames(
+            names["clock_out"], names["clock_in"], names["value_out"], names["value_in"]
+        ),
+    )
+    return channel, offset
+
+
+@dataclass
+class Header:
+    """What the Header Part says: stream information, levels and the channel table."""
+
+    info: dict[str, Any]
+    levels: list[Level]
+    channels: list[Channel]
+    version: int
+    header_size: int
+
+
+def unpack_header(reader: Reader) -> Header:
+    reader.need(0, len(fmt.MAGIC), "the magic number")
+    if reader.data[: len(fmt.MAGIC)] != fmt.MAGIC:
+        raise reader.fail("not a .vas stream file (no VAS magic number)", 0, "S110")
+    pre, offset = reader.record("preamble", 0)
+    if pre["version"] != fmt.VERSION:
+        raise reader.fail(f"unsupported .vas version {pre['version']}", 8, "S111")
+    size = int(pre["header_size"])
+    reader.need(0, size, "the header")
+    crc_at = size - fmt.STRUCTS["header_crc"].size
+    (stored,) = fmt.STRUCTS["header_crc"].unpack_from(reader.data, crc_at)
+    if stored != fmt.crc32(reader.data[:crc_at]):
+        raise reader.fail("the header is corrupt (CRC mismatch)", crc_at, "S113")
+    info, offset = reader.record("stream_info", offset)
+    levels = []
+    for _ in range(int(info["level_count"])):
+        at = offset
+        rec, offset = reader.record("level", offset)
+        kind = _code(fmt.LEVEL_KINDS, rec["kind"], "level kind", reader, at)
+        levels.append(Level(int(rec["level"]), kind, float(rec["parameter"])))
+    table, offset = reader.record("channel_table", offset)
+    channels = []
+    for _ in range(int(table["channel_count"])):
+        channel, offset = unpack_channel(reader, offset)
+        channels.append(channel)
+    if offset != crc_at:
+        raise reader.fail("the header's size does not match its contents", offset, "S113")
+    return Header(info, levels, channels, int(pre["version"]), size)
+
+
+def unpack_packet(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Packet, int]:
+    """The packet at ``offset`` and the offset after it; ``widths`` maps channel -> width."""
+    start = offset
+    head, offset = reader.record("packet", offset)
+    length = int(head["body_length"])
+    reader.need(offset, length, "the packet body")
+    body_end = offset + length
+    if head["crc32"] != fmt.crc32(
+        reader.data[start : start + PACKET_CRC_AT], reader.data[offset:body_end]
+    ):
+        raise reader.fail(f"corrupt packet at offset {start} (CRC mismatch)", start)
+    kind = _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start)
+    count = int(head["count"])
+    time = float(head["time"])
+    packet: Packet
+    if kind == "data":
+        frames = []
+        for _ in range(count):
+            block, offset = unpack_frames(reader, offset, widths)
+            frames.append(block)
+        packet = DataPacket(time, float(head["duration"]), frames, int(head["level"]))
+    else:
+        changes = []
+        for _ in range(count):
+            at = offset
+            rec, offset = reader.record("change", offset)
+            op = _code(fmt.CHANGE_OPS, rec["op"], "change", reader, at)
+            channel, offset = unpack_channel(reader, offset)
+            changes.append(Change(op, channel))
+        packet = DescriptionPacket(time, changes)
+    if offset != body_end:
+        raise reader.fail("the packet body's length does not match its contents", offset)
+    return packet, body_end
+
+
+def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Frames, int]:
+    at = offset
+    block, offset = reader.record("block", offset)
+    channel = int(block["channel"])
+    if channel not in widths:
+        raise reader.fail(f"frames of channel {channel}, which the channel table lacks", at)
+    n = int(block["frame_count"])
+    cycles, offset = reader.array(fmt.CYCLE_DTYPE, n, offset)
+    keys, offset = reader.array(fmt.KEY_DTYPE, n, offset)
+    values, offset = reader.array(fmt.VALUE_DTYPE, n * widths[channel], offset)
+    return Frames(
+        channel, cycles, keys, values.reshape(n, widths[channel]), int(block["edges"])
+    ), offset
+
+
+@dataclass
+class Unpacked:
+    """A lenient read: the stream of intact packets, and every fault found on the way."""
+
+    stream: Stream
+    errors: list[StreamError] = field(default_factory=list)
+    header: Header | None = None
+
+
+def unpack(data: bytes, name: str | None = None) -> Stream:
+    """The stream in ``.vas`` bytes; raises :class:`StreamError` at the first fault."""
+    result = unpack_lenient(data, name)
+    if result.errors:
+        raise result.errors[0]
+    return result.stream
+
+
+def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
+    """Every intact packet; a bad header still raises (nothing can be read without it)."""
+    reader = Reader(data, name)
+    header = unpack_header(reader)
+    errors: list[StreamError] = []
+    offsets = _index_offsets(reader, header, errors)
+    rows = {c.number: c for c in header.channels}
+    packets: list[Packet] = []
+    number, offset = 0, int(header.info["data_offset"])
+    data_end = offset + int(header.info["data_length"])
+    while (offset < data_end) if offsets is None else (number < len(offsets)):
+        if offsets is not None:
+            offset = offsets[number]
+        reader.packet = number
+        try:
+            packet, offset = unpack_packet(reader, offset, {n: c.width for n, c in rows.items()})
+        except StreamError as error:
+            errors.append(error)
+            if offsets is None:
+                break  # no index to find the next packet by
+            number += 1
+            continue
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+        packets.append(packet)
+        number += 1
+    reader.packet = None
+    stream = Stream(
+        header.channels,
+        packets,
+        float(header.info["duration"]),
+        float(header.info["packet_duration"]),
+        header.levels,
+    )
+    return Unpacked(stream, errors, header)
+
+
+def _index_offsets(reader: Reader, header: Header, errors: list[StreamError]) -> list[int] | None:
+    """Packet offsets from the index, or None (and a fault) when it is missing or corrupt."""
+    at = int(header.info["index_offset"])
+    length = int(header.info["index_length"])
+    try:
+        reader.need(at, length, "the packet index")
+        crc_at = at + length - fmt.STRUCTS["index_crc"].size
+        (stored,) = fmt.STRUCTS["index_crc"].unpack_from(reader.data, crc_at)
+        if stored != fmt.crc32(reader.data[at:crc_at]):
+            raise reader.fail("the packet index is corrupt (CRC mismatch)", crc_at, "S113")
+        head, offset = reader.record("index", at)
+        offsets = []
+        for _ in range(int(head["entry_count"])):
+            entry, offset = reader.record("index_entry", offset)
+            offsets.append(int(entry["offset"]))
+        return offsets
+    except StreamError as error:
+        errors.append(error)
+        return None

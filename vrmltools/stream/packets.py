@@ -1,0 +1,248 @@
+"""Packets: a stream's data cut into time slices that each decode on their own (section 2.4).
+
+Pipeline: ``[Channel] --packetize--> [DataPacket] --pack--> bytes`` and back through
+``unpack`` and :func:`channels_from_packets`.  A packet holds, per channel, the keys inside
+its span plus edge frames at both ends sampled from the original keys, so a player can seek
+to any packet.  Compression (culling, several bit-rate levels) works on ``[DataPacket]``
+between packetize and pack; every packet carries its ``level``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel
+from vrmltools.anim.interpolate import cycle_position, sample_channel, sample_keys
+
+LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
+LOSSLESS = "lossless"
+
+
+@dataclass(eq=False)
+class Frames:
+    """One channel's frames in one packet: ``cycles`` (n,) uint32, ``keys`` (n,) fractions of
+    the cycle, ``values`` (n, width); stream time = (cycle + key) x cycleInterval."""
+
+    channel: int
+    cycles: np.ndarray
+    keys: np.ndarray
+    values: np.ndarray
+    edges: int = 0  # LEAD | TRAIL
+
+    def times(self, interval: float) -> np.ndarray:
+        return self.cycles * interval + self.keys * interval
+
+    def keyframes(self) -> slice:
+        """The frames that are original keys (not edge frames)."""
+        start = 1 if self.edges & LEAD else 0
+        stop = len(self.keys) - (1 if self.edges & TRAIL else 0)
+        return slice(start, max(start, stop))
+
+
+@dataclass(eq=False)
+class DataPacket:
+    """Frames of up to every channel over ``[time, time + duration]`` at one level."""
+
+    time: float
+    duration: float
+    frames: list[Frames]
+    level: int = 0
+
+
+@dataclass(eq=False)
+class Change:
+    """One channel-table change: ``add``, ``remove`` or ``redefine`` (a table row)."""
+
+    op: str
+    channel: Channel
+
+
+@dataclass(eq=False)
+class DescriptionPacket:
+    """A channel-table change in mid-stream, effective from ``time`` on."""
+
+    time: float
+    changes: list[Change]
+
+
+Packet = DataPacket | DescriptionPacket
+
+
+@dataclass(frozen=True)
+class Level:
+    """A bit-rate level: ``kind`` lossless (level 0), or a compression with its parameter."""
+
+    level: int = 0
+    kind: str = LOSSLESS
+    parameter: float = 0.0  # bit rate or error bound of the compression; 0 for lossless
+
+
+@dataclass(eq=False)
+class Stream:
+    """A whole stream: the channel table (rows without keys), packets, timing and levels."""
+
+    channels: list[Channel]
+    packets: list[Packet]
+    duration: float
+    packet_duration: float
+    levels: list[Level] = field(default_factory=lambda: [Level()])
+
+    def data_packets(self, level: int = 0) -> list[DataPacket]:
+        return [p for p in self.packets if isinstance(p, DataPacket) and p.level == level]
+
+
+def table_row(channel: Channel) -> Channel:
+    """The channel as a row of the channel table: everything but its keys."""
+    return replace(channel, keys=np.zeros(0), values=np.zeros((0, channel.width), dtype=np.float64))
+
+
+def stream_duration(channels: list[Channel]) -> float:
+    """The longest cycle (the default stream duration)."""
+    return max((c.timing.cycle_interval for c in channels), default=0.0)
+
+
+def packet_count(duration: float, packet: float) -> int:
+    return max(1, math.ceil(duration / packet - 1e-9))
+
+
+def unrolled(channel: Channel, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cycles, keys, row index into values) of every key up to ``duration``, loops unrolled."""
+    interval = channel.timing.cycle_interval
+    count = max(1, math.ceil(duration / interval)) if channel.timing.loop else 1
+    k = channel.keys.size
+    cycles = np.repeat(np.arange(count, dtype=np.uint32), k)
+    keys = np.tile(channel.keys, count)
+    rows = np.tile(np.arange(k), count)
+    times = cycles * interval + keys * interval
+    keep = times <= duration
+    return cycles[keep], keys[keep], rows[keep]
+
+
+def packetize(
+    channels: list[Channel], duration: float, packet: float = 1.0, level: int = 0
+) -> list[DataPacket]:
+    """Cut channels into packets of ``packet`` seconds over ``[0, duration]``."""
+    count = packet_count(duration, packet)
+    bounds = [min(i * packet, duration) for i in range(count)] + [duration]
+    packets = [DataPacket(bounds[i], bounds[i + 1] - bounds[i], [], level) for i in range(count)]
+    for channel in channels:
+        cycles, keys, rows = unrolled(channel, duration)
+        interval = channel.timing.cycle_interval
+        times = cycles * interval + keys * interval
+        slot = np.minimum((times // packet).astype(np.int64), count - 1)
+        starts = np.searchsorted(slot, np.arange(count + 1), side="left")
+        for i, target in enumerate(packets):
+            inner = slice(starts[i], starts[i + 1])
+            target.frames.append(
+                _frames(
+                    channel,
+                    cycles[inner],
+                    keys[inner],
+                    rows[inner],
+                    times[inner],
+                    bounds[i],
+                    bounds[i + 1],
+                    last=i == count - 1,
+                )
+            )
+    return packets
+
+
+def _frames(
+    channel: Channel,
+    cycles: np.ndarray,
+    keys: np.ndarray,
+    rows: np.ndarray,
+    times: np.ndarray,
+    start: float,
+    end: float,
+    *,
+    last: bool,
+) -> Frames:
+    values = channel.values[rows]
+    edges = 0
+    if not (times.size and times[0] == start):
+        cycles, keys, values = _with_edge(channel, start, "right", cycles, keys, values, 0)
+        edges |= LEAD
+    if not (last and times.size and times[-1] == end):
+        cycles, keys, values = _with_edge(channel, end, "left", cycles, keys, values, None)
+        edges |= TRAIL
+    return Frames(channel.number, cycles.astype(np.uint32), keys, values, edges)
+
+
+def _with_edge(
+    channel: Channel,
+    at: float,
+    side: str,
+    cycles: np.ndarray,
+    keys: np.ndarray,
+    values: np.ndarray,
+    where: int | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    t = np.array([at])
+    position = cycle_position(channel, t, "left" if side == "left" else "right")
+    value = sample_channel(channel, t, "left" if side == "left" else "right")
+    index = len(keys) if where is None else where
+    return (
+        np.insert(cycles, index, position[0, 0]),
+        np.insert(keys, index, position[0, 1]),
+        np.insert(values, index, value[0], axis=0),
+    )
+
+
+def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
+    """One cycle of keys per channel, rebuilt from the key frames of every packet."""
+    rows = {c.number: c for c in stream.channels}
+    found: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
+    tails: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for packet in stream.packets:
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+            for change in packet.changes:
+                found.setdefault(change.channel.number, [])
+            continue
+        if packet.level != level:
+            continue
+        for frames in packet.frames:
+            first = frames.keyframes()
+            cycle0 = frames.cycles[first] == 0
+            found.setdefault(frames.channel, []).append(
+                (frames.keys[first][cycle0], frames.values[first][cycle0])
+            )
+            if frames.edges & TRAIL and frames.cycles[-1] == 0:
+                tails[frames.channel] = (frames.keys[-1:], frames.values[-1:])
+    out = []
+    for number, row in rows.items():
+        parts = found.get(number, [])
+        keys = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
+        values = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, row.width))
+        if row.timing.cycle_interval > stream.duration and number in tails:
+            keys = np.concatenate([keys, tails[number][0]])  # the stream ends mid-cycle
+            values = np.concatenate([values, tails[number][1]])
+        out.append(replace(row, keys=keys, values=values))
+    return out
+
+
+def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:
+    for change in packet.changes:
+        if change.op == "remove":
+            rows.pop(change.channel.number, None)
+        else:
+            rows[change.channel.number] = change.channel
+
+
+def packet_channel_values(
+    packet: DataPacket, row: Channel, t: np.ndarray, side: str = "right"
+) -> np.ndarray | None:
+    """A channel's values at stream times ``t`` from this one packet alone (what a player
+    does after a seek); None when the packet has no frames of the channel."""
+    for frames in packet.frames:
+        if frames.channel == row.number:
+            times = frames.times(row.timing.cycle_interval)
+            return sample_keys(
+                times, frames.values, row.is_rotation, t, "left" if side == "left" else "right"
+            )
+    return None

@@ -1,0 +1,120 @@
+"""Split a world into its Structural Data (``.wrl``) and its stream (``.vas``), section 2.3.
+
+``split_scene`` is the plain pipeline ``Scene --extract--> [Channel] --packetize-->
+[Packet]``; it strips the streamed Interpolators and their ROUTEs from the scene (DEF names
+of the targets are kept, so decode can authenticate the channels).  Only :func:`split_file`
+touches files.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from vrmltools.anim.channels import Channel, extract
+from vrmltools.anim.interpolate import resample
+from vrmltools.errors import Diagnostic
+from vrmltools.io import write_bytes, write_text
+from vrmltools.model.scene import Node, ProtoDeclaration, Scene, Statement, walk_statements
+from vrmltools.stream.pack import pack
+from vrmltools.stream.packets import Stream, packetize, stream_duration, table_row
+from vrmltools.syntax.reader import load
+from vrmltools.writers.vrml97 import dump
+
+SUFFIXES = (".gz", ".wrz", ".wrl", ".vrml")
+
+
+@dataclass
+class SplitResult:
+    structure: Scene
+    stream: Stream
+    diagnostics: list[Diagnostic]
+
+
+def stem(path: str) -> str:
+    """The input's name without ``.wrl``, ``.wrz`` or ``.gz`` (``a.wrl.gz`` -> ``a``)."""
+    name = os.path.basename(path)
+    for suffix in SUFFIXES:
+        if name.lower().endswith(suffix) and len(name) > len(suffix):
+            name = name[: -len(suffix)]
+    return name
+
+
+def split_scene(
+    scene: Scene,
+    *,
+    packet: float = 1.0,
+    fps: float | None = None,
+    duration: float | None = None,
+) -> SplitResult:
+    """Channels of ``scene`` as a lossless single-level stream; ``scene`` becomes the
+    structure (streamed Interpolators and their ROUTEs removed)."""
+    found = extract(scene)
+    channels: list[Channel] = found.channels
+    if fps is not None:
+        channels = [resample(c, fps) for c in channels]
+    length = stream_duration(channels) if duration is None else duration
+    diagnostics = list(found.diagnostics)
+    for channel in channels:
+        if channel.timing.cycle_interval > length:
+            diagnostics.append(
+                Diagnostic(
+                    "S102",
+                    f"channel {channel.number} ({channel.interpolator}) has a "
+                    f"{channel.timing.cycle_interval} s cycle, cut at the stream's {length} s",
+                )
+            )
+    packets = packetize(channels, length, packet)
+    stream = Stream([table_row(c) for c in channels], list(packets), length, packet)
+    strip(scene, {id(n) for n in found.streamed}, {id(r) for r in found.routes})
+    return SplitResult(scene, stream, diagnostics)
+
+
+def strip(scene: Scene, nodes: set[int], routes: set[int]) -> None:
+    """Remove the given nodes and ROUTEs (by id) wherever the scene holds them."""
+    gone = nodes | routes
+    lists: list[list[Statement]] = [scene.statements]
+    lists.extend(
+        s.body
+        for s in walk_statements(scene.statements, protos=True)
+        if isinstance(s, ProtoDeclaration)
+    )
+    for statements in lists:
+        statements[:] = [s for s in statements if id(s) not in gone]
+    for statement in walk_statements(scene.statements, protos=True, unique=True):
+        if isinstance(statement, Node):
+            _strip_node(statement, gone)
+    _drop_names(scene.defs, nodes)
+    for s in walk_statements(scene.statements, protos=True):
+        if isinstance(s, ProtoDeclaration):
+            _drop_names(s.defs, nodes)
+
+
+def _strip_node(node: Node, gone: set[int]) -> None:
+    node.statements[:] = [s for s in node.statements if id(s) not in gone]
+    for name, value in node.fields.items():
+        if isinstance(value, list) and any(id(v) in gone for v in value):
+            node.fields[name] = [v for v in value if id(v) not in gone]
+
+
+def _drop_names(defs: dict[str, Node], nodes: set[int]) -> None:
+    for name in [n for n, node in defs.items() if id(node) in nodes]:
+        del defs[name]
+
+
+def split_file(
+    path: str,
+    outdir: str,
+    *,
+    packet: float = 1.0,
+    fps: float | None = None,
+    duration: float | None = None,
+) -> tuple[str, str, list[Diagnostic]]:
+    """Read ``path``, write ``OUTDIR/<stem>.wrl`` and ``OUTDIR/<stem>.vas`` (atomically)."""
+    scene = load(path)
+    result = split_scene(scene, packet=packet, fps=fps, duration=duration)
+    base = os.path.join(outdir, stem(path))
+    data = pack(result.stream)
+    write_text(base + ".wrl", dump(result.structure))
+    write_bytes(base + ".vas", data)
+    return base + ".wrl", base + ".vas", scene.diagnostics + result.diagnostics
