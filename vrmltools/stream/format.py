@@ -173,3 +173,8 @@ def crc32(*parts: bytes | memoryview) -> int:
     for part in parts:
         crc = zlib.crc32(part, crc)
     return crc & 0xFFFFFFFF
+
+
+def struct_of_code(code: str) -> int:
+    """Bytes of one field's struct code."""
+    return struct.calcsize(ENDIAN + code)

@@ -379,6 +379,7 @@ class Unpacked:
     stream: Stream
     errors: list[StreamError] = field(default_factory=list)
     header: Header | None = None
+    places: list[tuple[int, int, int]] = field(default_factory=list)  # (packet, offset, size)
 
 
 def unpack(data: bytes, name: str | None = None) -> Stream:
@@ -397,12 +398,14 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
     offsets = _index_offsets(reader, header, errors)
     rows = {c.number: c for c in header.channels}
     packets: list[Packet] = []
+    places: list[tuple[int, int, int]] = []
     number, offset = 0, int(header.info["data_offset"])
     data_end = offset + int(header.info["data_length"])
     while (offset < data_end) if offsets is None else (number < len(offsets)):
         if offsets is not None:
             offset = offsets[number]
         reader.packet = number
+        start = offset
         try:
             packet, offset = unpack_packet(reader, offset, {n: c.width for n, c in rows.items()})
         except StreamError as error:
@@ -414,6 +417,7 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
         if isinstance(packet, DescriptionPacket):
             apply_changes(rows, packet)
         packets.append(packet)
+        places.append((number, start, offset - start))
         number += 1
     reader.packet = None
     stream = Stream(
@@ -423,7 +427,7 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
         float(header.info["packet_duration"]),
         header.levels,
     )
-    return Unpacked(stream, errors, header)
+    return Unpacked(stream, errors, header, places)
 
 
 def _index_offsets(reader: Reader, header: Header, errors: list[StreamError]) -> list[int] | None:

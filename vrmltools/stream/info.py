@@ -1,0 +1,205 @@
+"""What a ``.vas`` file holds, for people and machines: ``stream-info`` and an annotated
+hex dump (the golden fixtures' first form)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from vrmltools.anim.channels import Channel
+from vrmltools.errors import StreamError
+from vrmltools.stream import format as fmt
+from vrmltools.stream.pack import unpack_lenient
+from vrmltools.stream.packets import DataPacket
+
+
+def channel_info(channel: Channel) -> dict[str, Any]:
+    t = channel.timing
+    return {
+        "number": channel.number,
+        "type": channel.type,
+        "kind": channel.kind,
+        "object": channel.object,
+        "parent": channel.parent,
+        "field": channel.field,
+        "interpolator": channel.interpolator,
+        "time_sensor": channel.time_sensor,
+        "scope": channel.scope,
+        "width": channel.width,
+        "cycle_interval": t.cycle_interval,
+        "loop": t.loop,
+        "start_time": t.start_time,
+        "stop_time": t.stop_time,
+        "enabled": t.enabled,
+    }
+
+
+def stream_info(data: bytes, name: str | None = None) -> dict[str, Any]:
+    """Header, channel table, and per packet and level: time, size, channels, frames.
+    A corrupt header raises; corrupt packets are listed under ``errors``."""
+    unpacked = unpack_lenient(data, name)
+    header = unpacked.header
+    assert header is not None
+    packets = []
+    for (number, offset, size), packet in zip(
+        unpacked.places, unpacked.stream.packets, strict=True
+    ):
+        row: dict[str, Any] = {
+            "packet": number,
+            "offset": offset,
+            "size": size,
+            "time": packet.time,
+        }
+        if isinstance(packet, DataPacket):
+            row.update(
+                kind="data",
+                level=packet.level,
+                duration=packet.duration,
+                channels=len(packet.frames),
+                frames=sum(len(f.keys) for f in packet.frames),
+            )
+        else:
+            row.update(
+                kind="description",
+                changes=[{"op": c.op, "channel": c.channel.number} for c in packet.changes],
+            )
+        packets.append(row)
+    return {
+        "file": name,
+        "version": header.version,
+        "header_size": header.header_size,
+        "stream": {k: header.info[k] for k in fmt.fields_of("stream_info")},
+        "levels": [
+            {"level": lv.level, "kind": lv.kind, "parameter": lv.parameter}
+            for lv in unpacked.stream.levels
+        ],
+        "channels": [channel_info(c) for c in unpacked.stream.channels],
+        "packets": packets,
+        "errors": [d.as_dict() for e in unpacked.errors for d in e.diagnostics],
+    }
+
+
+def format_stream_info(info: dict[str, Any]) -> str:
+    s = info["stream"]
+    lines = [
+        f"file: {info['file']}",
+        f"version {info['version']}, header {info['header_size']} bytes, "
+        f"data {s['data_length']} bytes at {s['data_offset']}, "
+        f"index {s['index_length']} bytes at {s['index_offset']}",
+        f"duration {s['duration']:g} s in {s['packet_count']} packets of "
+        f"{s['packet_duration']:g} s (average {s['average_packet_size']} bytes, "
+        f"largest {s['largest_packet_size']})",
+        "levels: "
+        + ", ".join(
+            f"{lv['level']} {lv['kind']}" + (f" {lv['parameter']:g}" if lv["parameter"] else "")
+            for lv in info["levels"]
+        ),
+        f"channels ({len(info['channels'])}):",
+    ]
+    for c in info["channels"]:
+        scope = f" in PROTO {c['scope']}" if c["scope"] else ""
+        lines.append(
+            f"  {c['number']:>3} {c['type']:<11} {c['object']}.{c['field']} "
+            f"(parent {c['parent'] or '-'}) from {c['kind']} {c['interpolator']}{scope}, "
+            f"width {c['width']}, {c['time_sensor']} {c['cycle_interval']:g} s"
+            f"{' loop' if c['loop'] else ''}{'' if c['enabled'] else ' disabled'}"
+        )
+    lines.append(f"packets ({len(info['packets'])}):")
+    for p in info["packets"]:
+        if p["kind"] == "data":
+            what = (
+                f"level {p['level']} {p['time']:g}+{p['duration']:g} s, "
+                f"{p['channels']} channels, {p['frames']} frames"
+            )
+        else:
+            what = f"description at {p['time']:g} s: " + ", ".join(
+                f"{c['op']} {c['channel']}" for c in p["changes"]
+            )
+        lines.append(f"  {p['packet']:>4} @{p['offset']} {p['size']} bytes: {what}")
+    for error in info["errors"]:
+        lines.append(
+            f"error: {error['file']}:@{error['offset']}: {error['message']} [{error['code']}]"
+        )
+    return "\n".join(lines) + "\n"
+
+
+# --- annotated hex ---------------------------------------------------------------------
+
+
+class _Annotator:
+    """Walks the bytes with the same layouts as ``unpack``, one line per field."""
+
+    def __init__(self, data: bytes) -> None:
+        self.data, self.offset = data, 0
+        self.lines: list[str] = []
+
+    def take(self, size: int, label: str) -> bytes:
+        chunk = self.data[self.offset : self.offset + size]
+        if len(chunk) < size:
+            raise StreamError(f"truncated at {label}", code="S112")
+        for start in range(0, max(size, 1), 16):  # 16 bytes a line
+            piece = chunk[start : start + 16].hex(" ")
+            tail = f"  # {label}" if start == 0 else ""
+            self.lines.append(f"{self.offset + start:06x}  {piece:<47}{tail}".rstrip())
+        self.offset += size
+        return chunk
+
+    def record(self, layout: str, prefix: str = "") -> dict[str, Any]:
+        values = fmt.unpack_record(layout, self.data, self.offset)
+        for name, code, _ in fmt.LAYOUTS[layout]:
+            size = fmt.struct_of_code(code)
+            self.take(size, f"{prefix}{layout}.{name} = {values[name]!r}")
+        return values
+
+    def channel(self, prefix: str) -> int:
+        rec = self.record("channel", prefix)
+        for name in fmt.NAME_FIELDS:
+            (length,) = fmt.STRUCTS["string"].unpack_from(self.data, self.offset)
+            self.take(2, f"{prefix}{name} length = {length}")
+            text = self.data[self.offset : self.offset + length].decode("utf-8", "replace")
+            self.take(length, f"{prefix}{name} = {text!r}")
+        return int(rec["value_width"])
+
+
+def annotate(data: bytes) -> str:
+    """The file as annotated hex: offset, bytes, and the field each run of bytes is."""
+    a = _Annotator(data)
+    a.lines.append("# Header Part")
+    a.record("preamble")
+    info = a.record("stream_info")
+    for i in range(info["level_count"]):
+        a.record("level", f"level[{i}] ")
+    table = a.record("channel_table")
+    widths = {}
+    for i in range(table["channel_count"]):
+        number = fmt.unpack_record("channel", data, a.offset)["number"]
+        widths[number] = a.channel(f"channel[{i}] ")
+    a.record("header_crc")
+    a.lines.append("# Data Part")
+    for p in range(info["packet_count"]):
+        head = a.record("packet", f"packet[{p}] ")
+        for b in range(head["count"]):
+            if head["kind"] == 1:
+                a.record("change", f"packet[{p}] change[{b}] ")
+                a.channel(f"packet[{p}] change[{b}] ")
+                continue
+            block = a.record("block", f"packet[{p}] block[{b}] ")
+            n, width = block["frame_count"], widths[block["channel"]]
+            a.take(4 * n, f"packet[{p}] block[{b}] cycles (uint32 x {n})")
+            a.take(8 * n, f"packet[{p}] block[{b}] keys (float64 x {n})")
+            a.take(8 * n * width, f"packet[{p}] block[{b}] values (float64 x {n * width})")
+    a.lines.append("# Index")
+    index = a.record("index")
+    for e in range(index["entry_count"]):
+        a.record("index_entry", f"entry[{e}] ")
+    a.record("index_crc")
+    return "\n".join(a.lines) + "\n"
+
+
+def parse_hex(text: str) -> bytes:
+    """The bytes of an annotated hex dump (comments and offsets ignored)."""
+    out = bytearray()
+    for line in text.splitlines():
+        body = line.split("#", 1)[0].split()
+        if body:
+            out.extend(bytes.fromhex("".join(body[1:])))
+    return bytes(out)
