@@ -1,0 +1,149 @@
+"""Bad .vas input: truncated, bit-flipped or foreign files give located errors (byte offset
+and packet), intact packets still decode; a structure that does not match is reported."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from streamcases import SMALL
+
+import vrmltools
+from vrmltools.cli import main
+from vrmltools.errors import StreamError
+from vrmltools.stream.pack import pack, unpack, unpack_lenient
+from vrmltools.stream.split import split_scene
+
+STREAM = split_scene(vrmltools.parse(SMALL), packet=0.5).stream
+DATA = pack(STREAM)
+GOOD = unpack_lenient(DATA)
+PLACES = GOOD.places  # (packet, offset, size)
+
+
+def flip(data: bytes, bit: int) -> bytes:
+    out = bytearray(data)
+    out[bit // 8] ^= 1 << (bit % 8)
+    return bytes(out)
+
+
+def packet_bytes(result, number):
+    return pack_one(result.stream.packets[[p for p, _, _ in result.places].index(number)])
+
+
+def pack_one(packet):
+    from vrmltools.stream.pack import pack_packet
+
+    return pack_packet(packet)
+
+
+def test_a_foreign_file_is_refused_at_offset_0():
+    with pytest.raises(StreamError) as info:
+        unpack(SMALL.encode(), "world.vas")
+    assert info.value.first.code == "S110"
+    assert str(info.value).startswith("world.vas:@0: error: not a .vas stream file")
+
+
+def test_an_unknown_version_is_refused():
+    data = DATA[:8] + (7).to_bytes(2, "little") + DATA[10:]
+    with pytest.raises(StreamError, match="unsupported .vas version 7") as info:
+        unpack(data)
+    assert info.value.first.code == "S111"
+
+
+def test_a_flipped_header_bit_is_a_crc_error():
+    with pytest.raises(StreamError) as info:
+        unpack(flip(DATA, 8 * 40 + 3))
+    assert info.value.first.code == "S113" and "header is corrupt" in str(info.value)
+
+
+def test_a_flipped_packet_bit_names_the_packet_and_the_rest_decode():
+    number, offset, size = PLACES[2]
+    result = unpack_lenient(flip(DATA, 8 * (offset + size // 2)), "s.vas")
+    (error,) = result.errors
+    assert error.packet == 2 and error.location.offset == offset
+    assert error.first.code == "S114"
+    assert f"s.vas:@{offset}: error: packet 2: corrupt packet at offset {offset}" in str(error)
+    assert [p for p, _, _ in result.places] == [p for p, _, _ in PLACES if p != 2]
+    for p, _, _ in result.places:
+        assert packet_bytes(result, p) == packet_bytes(GOOD, p)
+
+
+def test_a_truncated_file_decodes_the_packets_before_the_cut():
+    number, offset, size = PLACES[3]
+    cut = DATA[: offset + 10]
+    result = unpack_lenient(cut, "s.vas")
+    codes = [e.first.code for e in result.errors]
+    assert codes == ["S112", "S112"]  # the index is gone, then packet 3 is cut short
+    assert result.errors[1].packet == 3 and result.errors[1].location.offset == offset
+    assert "truncated" in str(result.errors[1])
+    assert [p for p, _, _ in result.places] == [0, 1, 2]
+    for p in (0, 1, 2):
+        assert packet_bytes(result, p) == packet_bytes(GOOD, p)
+
+
+def test_a_header_cut_short_is_a_located_error():
+    with pytest.raises(StreamError) as info:
+        unpack(DATA[:30], "s.vas")
+    assert info.value.first.code == "S112"
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(min_value=0, max_value=len(DATA) * 8 - 1))
+def test_any_bit_flip_is_found_and_intact_packets_still_equal(bit):
+    try:
+        result = unpack_lenient(flip(DATA, bit))
+    except StreamError as error:
+        assert error.first.code in ("S110", "S111", "S112", "S113", "S114")
+        assert bit // 8 < PLACES[0][1]  # only a bad header stops everything
+        return
+    assert result.errors, "a flipped bit must not go unnoticed"
+    for p, _, _ in result.places:
+        assert packet_bytes(result, p) == packet_bytes(GOOD, p)
+
+
+def test_decode_cli_reports_a_corrupt_packet_and_writes_the_rest(tmp_path, capsys):
+    structure = tmp_path / "s.wrl"
+    vas = tmp_path / "s.vas"
+    out = tmp_path / "out.wrl"
+    scene = vrmltools.parse(SMALL)
+    split_scene(scene, packet=0.5)
+    structure.write_text(vrmltools.dump(scene))
+    number, offset, size = PLACES[1]
+    vas.write_bytes(flip(DATA, 8 * (offset + size - 1)))
+    assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"{vas}:@{offset}: error: packet 1: corrupt packet" in err and "[S114]" in err
+    decoded = vrmltools.load(out)
+    assert {"Move", "Turn", "Dim", "Tint", "Morph"} <= set(decoded.defs)
+
+
+def test_decode_cli_refuses_a_foreign_stream_without_output(tmp_path, capsys):
+    structure = tmp_path / "s.wrl"
+    structure.write_text(SMALL)
+    out = tmp_path / "out.wrl"
+    assert main(["decode", str(structure), str(structure), "-o", str(out)]) == 1
+    assert (
+        "@0: error: not a .vas stream file (no VAS magic number) [S110]" in capsys.readouterr().err
+    )
+    assert not out.exists()
+
+
+def test_a_structure_that_does_not_match_is_reported_and_the_rest_decodes(tmp_path, capsys):
+    renamed = SMALL.replace("DEF Light ", "DEF Lamp ").replace("DEF Root ", "DEF Root2 ")
+    other = vrmltools.parse(renamed.replace("TO Light.", "TO Lamp."))
+    split_scene(other)
+    structure = tmp_path / "other.wrl"
+    structure.write_text(vrmltools.dump(other))
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(pack(split_scene(vrmltools.parse(SMALL)).stream))
+    out = tmp_path / "out.wrl"
+    assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "object 'Light' is not in the structure [S103]" in err
+    assert "Arm's parent is 'Root2', the stream says 'Root'" in err
+    decoded = vrmltools.load(out)
+    assert {"Tint", "Morph"} <= set(decoded.defs)
+    assert not {"Dim", "Move", "Turn"} & set(decoded.defs)
+    kept = [r for r in decoded.routes if r.source == "Morph"]
+    assert len(kept) == 1 and np.asarray(decoded.defs["Morph"]["key"]).tolist() == [0.0, 1.0]
