@@ -46,7 +46,7 @@ def test_a_foreign_file_is_refused_at_offset_0():
 
 def test_an_unknown_version_is_refused():
     data = DATA[:8] + (7).to_bytes(2, "little") + DATA[10:]
-    with pytest.raises(StreamError, match="unsupported .vas version 7") as info:
+    with pytest.raises(StreamError, match=r"unsupported \.vas version 7") as info:
         unpack(data)
     assert info.value.first.code == "S111"
 
@@ -58,7 +58,7 @@ def test_a_flipped_header_bit_is_a_crc_error():
 
 
 def test_a_flipped_packet_bit_names_the_packet_and_the_rest_decode():
-    number, offset, size = PLACES[2]
+    _, offset, size = PLACES[2]
     result = unpack_lenient(flip(DATA, 8 * (offset + size // 2)), "s.vas")
     (error,) = result.errors
     assert error.packet == 2 and error.location.offset == offset
@@ -70,7 +70,7 @@ def test_a_flipped_packet_bit_names_the_packet_and_the_rest_decode():
 
 
 def test_a_truncated_file_decodes_the_packets_before_the_cut():
-    number, offset, size = PLACES[3]
+    _, offset, _ = PLACES[3]
     cut = DATA[: offset + 10]
     result = unpack_lenient(cut, "s.vas")
     codes = [e.first.code for e in result.errors]
@@ -109,7 +109,7 @@ def test_decode_cli_reports_a_corrupt_packet_and_writes_the_rest(tmp_path, capsy
     scene = vrmltools.parse(SMALL)
     split_scene(scene, packet=0.5)
     structure.write_text(vrmltools.dump(scene))
-    number, offset, size = PLACES[1]
+    _, offset, size = PLACES[1]
     vas.write_bytes(flip(DATA, 8 * (offset + size - 1)))
     assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
     err = capsys.readouterr().err
