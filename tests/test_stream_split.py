@@ -6,11 +6,13 @@ from collections import Counter
 
 import numpy as np
 import pytest
+from oracle import TOVRMLX3D, tovrmlx3d_summary
 from streamcases import ANIMATED, SMALL
 
 import vrmltools
 from corpus import ids
-from vrmltools.anim.channels import extract
+from vrmltools.anim.channels import KINDS, extract
+from vrmltools.anim.diff import diff_scenes
 from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
 from vrmltools.cli import main
 from vrmltools.stream.pack import pack, unpack
@@ -63,6 +65,32 @@ def test_split_then_decode_rebuilds_every_interpolator_bit_for_bit(entry, tmp_pa
     left = {n.name for n in vrmltools.load(structure).walk(protos=True) if n.name}
     assert not streamed & left
     assert_rebuilt_equal(original, vrmltools.load(decoded))
+    report = diff_scenes(original, vrmltools.load(decoded))
+    assert report.passed and not report.missing
+    assert report.summary["max_rotation_error_deg"] == 0.0
+    assert report.summary["max_value_error"] == 0.0
+    assert report.summary["max_joint_error"] == 0.0
+
+
+STREAMED = [e for e in ANIMATED if extract(vrmltools.load(e.path)).channels]
+
+
+@pytest.mark.skipif(TOVRMLX3D is None, reason="tovrmlx3d (Debian view3dscene) not installed")
+@pytest.mark.parametrize("entry", STREAMED, ids=ids(STREAMED))
+def test_tovrmlx3d_reads_the_stripped_file_without_and_the_decoded_with_the_interpolators(
+    entry, tmp_path
+):
+    structure, _, decoded, _ = split_decode(tmp_path, str(entry.path))
+    streamed = Counter(n.type for n in extract(vrmltools.load(entry.path)).streamed)
+    stripped = tovrmlx3d_summary(structure, fix_lod_level=True)
+    rebuilt = tovrmlx3d_summary(decoded, fix_lod_level=True)
+    for kind in KINDS:
+        assert (
+            rebuilt.node_counts.get(kind, 0) - stripped.node_counts.get(kind, 0) == streamed[kind]
+        )
+    assert stripped.def_names <= rebuilt.def_names
+    names = {n.name for n in extract(vrmltools.load(entry.path)).streamed}
+    assert names <= rebuilt.def_names and not names & stripped.def_names
 
 
 @needs_corpus
@@ -73,19 +101,18 @@ def test_any_single_packet_gives_the_values_of_the_whole_stream(entry):
 
 
 def assert_packets_agree(stream):
+    """Each packet alone gives, over its span, what the whole stream gives."""
     whole = {c.number: c for c in channels_from_packets(stream)}
-    for packet in stream.data_packets():
-        for row in stream.channels:
-            t = np.linspace(packet.time, packet.time + packet.duration, 7)
+    packets = stream.data_packets()
+    spans = [np.linspace(p.time, p.time + p.duration, 7) for p in packets]
+    for row in stream.channels:
+        # at a packet's end the value is the one reached from before (a loop's last key)
+        inner = sample_channel(whole[row.number], np.concatenate([t[:-1] for t in spans]))
+        ends = sample_channel(whole[row.number], np.array([t[-1] for t in spans]), "left")
+        for k, (packet, t) in enumerate(zip(packets, spans, strict=True)):
             alone = packet_channel_values(packet, row, t)
             assert alone is not None
-            # at the packet's end the value is the one reached from before (a loop's last key)
-            expected = np.concatenate(
-                [
-                    sample_channel(whole[row.number], t[:-1]),
-                    sample_channel(whole[row.number], t[-1:], "left"),
-                ]
-            )
+            expected = np.concatenate([inner[6 * k : 6 * k + 6], ends[k : k + 1]])
             if row.is_rotation:
                 dots = np.abs(
                     np.einsum(

@@ -126,71 +126,59 @@ def packetize(
 ) -> list[DataPacket]:
     """Cut channels into packets of ``packet`` seconds over ``[0, duration]``."""
     count = packet_count(duration, packet)
-    bounds = [min(i * packet, duration) for i in range(count)] + [duration]
-    packets = [DataPacket(bounds[i], bounds[i + 1] - bounds[i], [], level) for i in range(count)]
+    bounds = np.array([min(i * packet, duration) for i in range(count)] + [duration])
+    packets = [
+        DataPacket(float(bounds[i]), float(bounds[i + 1] - bounds[i]), [], level)
+        for i in range(count)
+    ]
     for channel in channels:
-        cycles, keys, rows = unrolled(channel, duration)
-        interval = channel.timing.cycle_interval
-        times = cycles * interval + keys * interval
-        slot = np.minimum((times // packet).astype(np.int64), count - 1)
-        starts = np.searchsorted(slot, np.arange(count + 1), side="left")
-        for i, target in enumerate(packets):
-            inner = slice(starts[i], starts[i + 1])
-            target.frames.append(
-                _frames(
-                    channel,
-                    cycles[inner],
-                    keys[inner],
-                    rows[inner],
-                    times[inner],
-                    bounds[i],
-                    bounds[i + 1],
-                    last=i == count - 1,
-                )
-            )
+        for target, frames in zip(packets, channel_frames(channel, bounds), strict=True):
+            target.frames.append(frames)
     return packets
 
 
-def _frames(
-    channel: Channel,
-    cycles: np.ndarray,
-    keys: np.ndarray,
-    rows: np.ndarray,
-    times: np.ndarray,
-    start: float,
-    end: float,
-    *,
-    last: bool,
-) -> Frames:
-    values = channel.values[rows]
-    edges = 0
-    if not (times.size and times[0] == start):
-        cycles, keys, values = _with_edge(channel, start, "right", cycles, keys, values, 0)
-        edges |= LEAD
-    if not (last and times.size and times[-1] == end):
-        cycles, keys, values = _with_edge(channel, end, "left", cycles, keys, values, None)
-        edges |= TRAIL
-    return Frames(channel.number, cycles.astype(np.uint32), keys, values, edges)
-
-
-def _with_edge(
-    channel: Channel,
-    at: float,
-    side: str,
-    cycles: np.ndarray,
-    keys: np.ndarray,
-    values: np.ndarray,
-    where: int | None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    t = np.array([at])
-    position = cycle_position(channel, t, "left" if side == "left" else "right")
-    value = sample_channel(channel, t, "left" if side == "left" else "right")
-    index = len(keys) if where is None else where
-    return (
-        np.insert(cycles, index, position[0, 0]),
-        np.insert(keys, index, position[0, 1]),
-        np.insert(values, index, value[0], axis=0),
+def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
+    """One channel's frames in each packet between ``bounds`` (count + 1 times)."""
+    count = bounds.size - 1
+    duration = float(bounds[-1])
+    cycles, keys, rows = unrolled(channel, duration)
+    interval = channel.timing.cycle_interval
+    times = cycles * interval + keys * interval
+    slot = np.minimum(np.searchsorted(bounds, times, side="right") - 1, count - 1)
+    starts = np.searchsorted(slot, np.arange(count + 1), side="left")
+    # edge frames at every boundary, sampled at once: the value after it and the one before
+    lead_at, trail_at = (
+        cycle_position(channel, bounds[:-1]),
+        cycle_position(channel, bounds[1:], "left"),
     )
+    lead = sample_channel(channel, bounds[:-1])
+    trail = sample_channel(channel, bounds[1:], "left")
+    out = []
+    for i in range(count):
+        inner = slice(starts[i], starts[i + 1])
+        t = times[inner]
+        parts_c, parts_k, parts_v = [cycles[inner]], [keys[inner]], [channel.values[rows[inner]]]
+        edges = 0
+        if not (t.size and t[0] == bounds[i]):
+            parts_c.insert(0, lead_at[i : i + 1, 0])
+            parts_k.insert(0, lead_at[i : i + 1, 1])
+            parts_v.insert(0, lead[i : i + 1])
+            edges |= LEAD
+        if not (i == count - 1 and t.size and t[-1] == bounds[i + 1]):
+            parts_c.append(trail_at[i : i + 1, 0])
+            parts_k.append(trail_at[i : i + 1, 1])
+            parts_v.append(trail[i : i + 1])
+            edges |= TRAIL
+        out.append(
+            Frames(
+                channel.number,
+                np.concatenate(parts_c).astype(np.uint32),
+                np.concatenate(parts_k),
+                np.concatenate(parts_v),
+                edges,
+            )
+        )
+    return out
 
 
 def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:

@@ -1,0 +1,115 @@
+"""diff: per-channel and world-space joint errors between two worlds, for people and CI."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+
+import numpy as np
+import pytest
+from streamcases import SMALL
+
+import vrmltools
+from vrmltools.anim.diff import diff_scenes, rotation_error_degrees
+from vrmltools.cli import main
+
+# Arm turns about y at the origin, its child Hand sits 2 units out along x.
+ARM = """#VRML V2.0 utf8
+DEF Body Transform { children [
+  DEF Arm Transform { children DEF Hand Transform { translation 2 0 0 } }
+] }
+DEF Clock TimeSensor { cycleInterval 4 loop TRUE }
+DEF Swing OrientationInterpolator { key [ 0 0.5 1 ] keyValue [ 0 1 0 0, 0 1 0 ANGLE, 0 1 0 0 ] }
+DEF Lift PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 0 1 0 ] }
+ROUTE Clock.fraction_changed TO Swing.set_fraction
+ROUTE Swing.value_changed TO Arm.set_rotation
+ROUTE Clock.fraction_changed TO Lift.set_fraction
+ROUTE Lift.value_changed TO Body.set_translation
+"""
+
+
+def arm(angle: float) -> vrmltools.Scene:
+    return vrmltools.parse(ARM.replace("ANGLE", repr(angle)))
+
+
+def test_identical_worlds_have_zero_error():
+    report = diff_scenes(arm(1.0), arm(1.0))
+    assert report.passed
+    assert [c.max_error for c in report.channels] == [0.0, 0.0]
+    assert report.summary["max_joint_error"] == 0.0
+
+
+def test_a_rotation_off_by_one_degree_shows_in_the_channel_and_down_the_chain():
+    report = diff_scenes(arm(1.0), arm(1.0 + math.radians(1.0)))
+    swing = next(c for c in report.channels if c.channel.interpolator == "Swing")
+    assert swing.unit == "degrees"
+    assert swing.max_error == pytest.approx(1.0, abs=1e-9)  # at the middle key
+    assert not report.passed
+    (joints,) = report.joints
+    assert joints.hierarchy == "Body" and joints.joints == 3
+    # the hand, 2 units from the axis, moves along a chord of 1 degree
+    assert joints.as_dict()["max"] == pytest.approx(2 * 2 * math.sin(math.radians(0.5)), rel=1e-6)
+
+
+def test_rotation_error_is_the_angle_between_rotations():
+    a = np.array([[0, 0, 1, 0.0], [1, 0, 0, math.pi]])
+    b = np.array([[0, 0, 1, 0.1], [-1, 0, 0, math.pi]])  # the same half turn, axis flipped
+    assert rotation_error_degrees(a, b) == pytest.approx([math.degrees(0.1), 0.0], abs=1e-9)
+
+
+def test_cli_json_has_the_documented_shape(tmp_path, capsys):
+    a, b = tmp_path / "a.wrl", tmp_path / "b.wrl"
+    a.write_text(ARM.replace("ANGLE", "1"))
+    b.write_text(
+        ARM.replace("ANGLE", "1.5").replace(
+            "ROUTE Clock.fraction_changed TO Lift.set_fraction\n", ""
+        )
+    )
+    assert main(["diff", "--json", str(a), str(b)]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert set(report) == {"channels", "joints", "missing", "summary"}
+    assert set(report["channels"][0]) == {
+        "object",
+        "field",
+        "interpolator",
+        "type",
+        "max_error",
+        "mean_error",
+        "unit",
+    }
+    assert report["channels"][0]["object"] == "Arm"
+    assert report["missing"] == [
+        {"object": "Body", "field": "translation", "interpolator": "Lift", "only_in": "A"}
+    ]
+    assert set(report["joints"][0]) >= {"max", "mean", "p99"}
+    assert set(report["summary"]) == {
+        "max_rotation_error_deg",
+        "max_value_error",
+        "max_joint_error",
+        "passed",
+    }
+    assert report["summary"]["passed"] is False
+    assert report["summary"]["max_rotation_error_deg"] == pytest.approx(math.degrees(0.5))
+
+
+def test_cli_tolerances_decide_the_exit_code(tmp_path, capsys):
+    a, b = tmp_path / "a.wrl", tmp_path / "b.wrl"
+    a.write_text(ARM.replace("ANGLE", "1"))
+    b.write_text(ARM.replace("ANGLE", "1.001"))
+    assert main(["diff", str(a), str(b)]) == 1
+    assert "OVER Arm.rotation (Swing, rotation)" in capsys.readouterr().out
+    assert main(["diff", str(a), str(b), "--angle-tolerance", "0.1", "--tolerance", "0.01"]) == 0
+    assert capsys.readouterr().out.rstrip().endswith("passed")
+
+
+def test_plot_needs_matplotlib(tmp_path, capsys):
+    a = tmp_path / "a.wrl"
+    a.write_text(SMALL)
+    png = tmp_path / "e.png"
+    code = main(["diff", str(a), str(a), "--plot", str(png)])
+    if importlib.util.find_spec("matplotlib") is None:
+        assert code == 2 and not png.exists()
+        assert "--plot needs matplotlib" in capsys.readouterr().err
+    else:
+        assert code == 0 and png.read_bytes().startswith(b"\x89PNG")

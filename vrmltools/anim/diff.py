@@ -1,0 +1,376 @@
+"""Compare the animation of two worlds: per channel, and in world space down each
+Transform/Joint hierarchy by forward kinematics (ISO/IEC 14772-1, 6.52 Transform).
+
+Channels are matched by scope, object, field and interpolator (then by scope, object and
+field alone when that is unambiguous), sampled on a fine grid over one cycle plus every key
+time, and their error reported: rotations in degrees, everything else in scene units.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel, extract
+from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+from vrmltools.mocap.kinematics import quaternion_to_matrix
+from vrmltools.model.scene import Node, Scene
+
+GRID = 1000  # samples per cycle, besides every key time
+JOINT_GRID = 240
+CHILD_FIELDS = ("children", "humanoidBody", "skeleton", "level", "choice")
+TRANSFORM_FIELDS = ("translation", "rotation", "scale", "scaleOrientation", "center")
+HUMANOID = "Humanoid"
+
+
+@dataclass
+class ChannelError:
+    channel: Channel
+    times: np.ndarray
+    errors: np.ndarray
+    unit: str
+    tolerance: float
+
+    @property
+    def max_error(self) -> float:
+        return float(self.errors.max(initial=0.0))
+
+    @property
+    def mean_error(self) -> float:
+        return float(self.errors.mean()) if self.errors.size else 0.0
+
+    @property
+    def passed(self) -> bool:
+        return self.max_error <= self.tolerance
+
+    def as_dict(self) -> dict[str, Any]:
+        c = self.channel
+        return {
+            "object": c.object,
+            "field": c.field,
+            "interpolator": c.interpolator,
+            "type": c.type,
+            "max_error": self.max_error,
+            "mean_error": self.mean_error,
+            "unit": self.unit,
+        }
+
+
+@dataclass
+class JointError:
+    hierarchy: str
+    joints: int
+    errors: np.ndarray  # (samples, joints), scene units
+
+    def as_dict(self) -> dict[str, Any]:
+        e = self.errors
+        return {
+            "hierarchy": self.hierarchy,
+            "joints": self.joints,
+            "max": float(e.max(initial=0.0)),
+            "mean": float(e.mean()) if e.size else 0.0,
+            "p99": float(np.percentile(e, 99)) if e.size else 0.0,
+        }
+
+
+@dataclass
+class DiffReport:
+    channels: list[ChannelError]
+    joints: list[JointError]
+    missing: list[dict[str, str]] = field(default_factory=list)
+    tolerance: float = 1e-4
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        rotations = [c.max_error for c in self.channels if c.unit == "degrees"]
+        values = [c.max_error for c in self.channels if c.unit != "degrees"]
+        joints = [j.as_dict()["max"] for j in self.joints]
+        max_joint = max(joints, default=0.0)
+        return {
+            "max_rotation_error_deg": max(rotations, default=0.0),
+            "max_value_error": max(values, default=0.0),
+            "max_joint_error": max_joint,
+            "passed": all(c.passed for c in self.channels)
+            and not self.missing
+            and max_joint <= self.tolerance,
+        }
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.summary["passed"])
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "channels": [c.as_dict() for c in self.channels],
+            "joints": [j.as_dict() for j in self.joints],
+            "missing": self.missing,
+            "summary": self.summary,
+        }
+
+
+def rotation_error_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle (degrees) of the rotation taking SFRotations ``a`` to ``b`` (n, 4)."""
+    qa, qb = rotations_to_quaternions(a), rotations_to_quaternions(b)
+    dot = np.abs(np.einsum("ni,ni->n", qa, qb))
+    cross = np.linalg.norm(
+        qa[:, :1] * qb[:, 1:] - qb[:, :1] * qa[:, 1:] + np.cross(qa[:, 1:], qb[:, 1:]), axis=1
+    )
+    return np.degrees(2 * np.arctan2(cross, dot))
+
+
+def value_error(a: np.ndarray, b: np.ndarray, components: int) -> np.ndarray:
+    """Largest distance between corresponding points (n,), scene units."""
+    diff = (a - b).reshape(a.shape[0], -1, components)
+    return np.linalg.norm(diff, axis=2).max(axis=1)
+
+
+def sample_grid(a: Channel, b: Channel) -> np.ndarray:
+    length = max(a.timing.cycle_interval, b.timing.cycle_interval)
+    keys = [c.keys * c.timing.cycle_interval for c in (a, b)]
+    return np.unique(np.concatenate([np.linspace(0.0, length, GRID + 1), *keys]))
+
+
+def compare_channels(
+    a: Channel, b: Channel, tolerance: float, angle_tolerance: float
+) -> ChannelError:
+    t = sample_grid(a, b)
+    va, vb = sample_channel(a, t), sample_channel(b, t)
+    if a.is_rotation:
+        return ChannelError(a, t, rotation_error_degrees(va, vb), "degrees", angle_tolerance)
+    components = 1 if a.kind == "ScalarInterpolator" else 3
+    if va.shape != vb.shape:
+        return ChannelError(a, t, np.full(t.shape, np.inf), "scene units", tolerance)
+    return ChannelError(a, t, value_error(va, vb, components), "scene units", tolerance)
+
+
+def match(
+    a: list[Channel], b: list[Channel]
+) -> tuple[list[tuple[Channel, Channel]], list[Channel], list[Channel]]:
+    """Pairs, and the channels found only in ``a`` and only in ``b``."""
+    by_ident = {c.ident: c for c in b}
+    pairs = [(c, by_ident.pop(c.ident)) for c in a if c.ident in by_ident]
+    paired = {id(x) for x, _ in pairs}
+    rest_a = [c for c in a if id(c) not in paired]
+    rest_b = list(by_ident.values())
+
+    def loose(c: Channel) -> tuple[str, str, str]:
+        return (c.scope, c.object, c.field)
+
+    count_a: dict[tuple[str, str, str], int] = {}
+    for c in rest_a:
+        count_a[loose(c)] = count_a.get(loose(c), 0) + 1
+    count_b: dict[tuple[str, str, str], int] = {}
+    for c in rest_b:
+        count_b[loose(c)] = count_b.get(loose(c), 0) + 1
+    unique_b = {loose(c): c for c in rest_b if count_b[loose(c)] == 1}
+    for c in list(rest_a):
+        key = loose(c)
+        if count_a[key] == 1 and key in unique_b:
+            pairs.append((c, unique_b[key]))
+            rest_a.remove(c)
+            rest_b.remove(unique_b[key])
+    return pairs, rest_a, rest_b
+
+
+def diff_scenes(
+    a: Scene, b: Scene, *, tolerance: float = 1e-4, angle_tolerance: float = 0.01
+) -> DiffReport:
+    ca, cb = extract(a).channels, extract(b).channels
+    pairs, only_a, only_b = match(ca, cb)
+    report = DiffReport(
+        [compare_channels(x, y, tolerance, angle_tolerance) for x, y in pairs],
+        joint_errors(a, ca, b, cb),
+        tolerance=tolerance,
+    )
+    for side, channels in (("A", only_a), ("B", only_b)):
+        report.missing.extend(
+            {"object": c.object, "field": c.field, "interpolator": c.interpolator, "only_in": side}
+            for c in channels
+        )
+    return report
+
+
+# --- forward kinematics ----------------------------------------------------------------
+
+
+def _is_transform(node: Node) -> bool:
+    return node.spec is not None and all(f in node.spec.fields for f in ("translation", "rotation"))
+
+
+def _matrices(rotations: np.ndarray) -> np.ndarray:
+    n = rotations.shape[0]
+    out = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    out[:, :3, :3] = quaternion_to_matrix(rotations_to_quaternions(rotations))
+    return out
+
+
+def _translations(vectors: np.ndarray) -> np.ndarray:
+    out = np.broadcast_to(np.eye(4), (vectors.shape[0], 4, 4)).copy()
+    out[:, :3, 3] = vectors
+    return out
+
+
+def _scales(vectors: np.ndarray) -> np.ndarray:
+    out = np.broadcast_to(np.eye(4), (vectors.shape[0], 4, 4)).copy()
+    out[:, 0, 0], out[:, 1, 1], out[:, 2, 2] = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    return out
+
+
+def local_matrices(node: Node, values: dict[str, np.ndarray], n: int) -> np.ndarray:
+    """``T C R SR S -SR -C`` (n, 4, 4) of a Transform-like node, animated where given."""
+
+    def get(name: str, default: tuple[float, ...]) -> np.ndarray:
+        if name in values:
+            return values[name]
+        value = (
+            node.get(name, default)
+            if node.spec is not None and name in node.spec.fields
+            else default
+        )
+        return np.broadcast_to(np.asarray(value, dtype=np.float64), (n, len(default)))
+
+    t = get("translation", (0.0, 0.0, 0.0))
+    c = get("center", (0.0, 0.0, 0.0))
+    r = get("rotation", (0.0, 0.0, 1.0, 0.0))
+    s = get("scale", (1.0, 1.0, 1.0))
+    so = get("scaleOrientation", (0.0, 0.0, 1.0, 0.0))
+    sr = _matrices(so)
+    return (
+        _translations(t)
+        @ _translations(c)
+        @ _matrices(r)
+        @ sr
+        @ _scales(s)
+        @ np.transpose(sr, (0, 2, 1))
+        @ _translations(-c)
+    )
+
+
+def world_positions(
+    root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
+) -> dict[str, np.ndarray]:
+    """DEF name -> world position (n, 3) of each named Transform-like node under ``root``
+    (a Joint's centre, where its rotation turns about)."""
+    out: dict[str, np.ndarray] = {}
+
+    def visit(node: Node, parent: np.ndarray, seen: frozenset[int]) -> None:
+        if id(node) in seen:
+            return
+        seen = seen | {id(node)}
+        world = parent
+        if _is_transform(node):
+            values = {
+                f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated
+            }
+            world = parent @ local_matrices(node, values, n)
+            if node.name and node.name not in out:
+                center = values.get("center")
+                if center is None:
+                    center = np.broadcast_to(
+                        np.asarray(node.get("center", (0, 0, 0)), float), (n, 3)
+                    )
+                out[node.name] = np.einsum("nij,nj->ni", world[:, :3, :3], center) + world[:, :3, 3]
+        for name in CHILD_FIELDS:
+            value = node.fields.get(name)
+            for child in value if isinstance(value, list) else [value]:
+                if isinstance(child, Node):
+                    visit(child, world, seen)
+
+    visit(root, np.broadcast_to(np.eye(4), (n, 4, 4)).copy(), frozenset())
+    return out
+
+
+def _animated(
+    scene: Scene, channels: list[Channel], t: np.ndarray
+) -> dict[tuple[int, str], np.ndarray]:
+    out: dict[tuple[int, str], np.ndarray] = {}
+    for channel in channels:
+        target = scene.defs.get(channel.object)
+        if channel.scope or target is None or channel.field not in TRANSFORM_FIELDS:
+            continue
+        out.setdefault((id(target), channel.field), sample_channel(channel, t))  # first wins
+    return out
+
+
+def _hierarchy_name(root: Node, index: int) -> str:
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        if node.type == HUMANOID and node.name:
+            return node.name
+        stack.extend(node.child_nodes())
+    return root.name or f"#{index}"
+
+
+def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> list[JointError]:
+    """World position error of every named Transform/Joint, per top-level hierarchy that
+    holds an animated one."""
+    length = max((c.timing.cycle_interval for c in [*ca, *cb]), default=0.0)
+    if length <= 0:
+        return []
+    t = np.linspace(0.0, length, JOINT_GRID + 1)
+    anim_a, anim_b = _animated(a, ca, t), _animated(b, cb, t)
+    roots_b = {r.name: r for r in b.nodes if r.name}
+    out = []
+    for index, root in enumerate(a.nodes):
+        other = (
+            roots_b.get(root.name)
+            if root.name
+            else (b.nodes[index] if index < len(b.nodes) else None)
+        )
+        if other is None:
+            continue
+        pa = world_positions(root, anim_a, t.size)
+        pb = world_positions(other, anim_b, t.size)
+        names = [name for name in pa if name in pb]
+        moving = {k[0] for k in anim_a} | {k[0] for k in anim_b}
+        if not names or not (_holds_any(root, moving) or _holds_any(other, moving)):
+            continue
+        errors = np.stack([np.linalg.norm(pa[k] - pb[k], axis=1) for k in names], axis=1)
+        out.append(JointError(_hierarchy_name(root, index), len(names), errors))
+    return out
+
+
+def _holds_any(root: Node, ids: set[int]) -> bool:
+    stack, seen = [root], set()
+    while stack:
+        node = stack.pop()
+        if id(node) in seen:
+            continue
+        seen.add(id(node))
+        if id(node) in ids:
+            return True
+        stack.extend(node.child_nodes())
+    return False
+
+
+def format_diff(report: DiffReport) -> str:
+    lines = []
+    for c in report.channels:
+        mark = "ok  " if c.passed else "OVER"
+        ch = c.channel
+        lines.append(
+            f"{mark} {ch.object}.{ch.field} ({ch.interpolator}, {ch.type}): "
+            f"max {c.max_error:.3g} mean {c.mean_error:.3g} {c.unit}"
+        )
+    for j in report.joints:
+        d = j.as_dict()
+        lines.append(
+            f"joints {d['hierarchy']} ({d['joints']}): max {d['max']:.3g} mean {d['mean']:.3g} "
+            f"p99 {d['p99']:.3g} scene units"
+        )
+    for m in report.missing:
+        lines.append(
+            f"missing in {'B' if m['only_in'] == 'A' else 'A'}: "
+            f"{m['object']}.{m['field']} ({m['interpolator']})"
+        )
+    s = report.summary
+    lines.append(
+        f"{len(report.channels)} channels: "
+        f"max rotation error {s['max_rotation_error_deg']:.3g} deg, "
+        f"max value error {s['max_value_error']:.3g}, max joint error {s['max_joint_error']:.3g}: "
+        + ("passed" if s["passed"] else "FAILED")
+    )
+    return "\n".join(lines) + "\n"
