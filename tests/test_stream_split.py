@@ -16,7 +16,7 @@ from vrmltools.anim.diff import diff_scenes
 from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
 from vrmltools.cli import main
 from vrmltools.stream.pack import pack, unpack
-from vrmltools.stream.packets import channels_from_packets, packet_channel_values
+from vrmltools.stream.packets import channels_from_packets, sample_packet
 from vrmltools.stream.split import split_scene, stem
 
 needs_corpus = pytest.mark.skipif(not ANIMATED, reason="../shared/corpus is absent")
@@ -105,13 +105,14 @@ def assert_packets_agree(stream):
     whole = {c.number: c for c in channels_from_packets(stream)}
     packets = stream.data_packets()
     spans = [np.linspace(p.time, p.time + p.duration, 7) for p in packets]
+    rows = {c.number: c for c in stream.channels}
+    alone_values = [sample_packet(p, rows, t) for p, t in zip(packets, spans, strict=True)]
     for row in stream.channels:
         # at a packet's end the value is the one reached from before (a loop's last key)
         inner = sample_channel(whole[row.number], np.concatenate([t[:-1] for t in spans]))
         ends = sample_channel(whole[row.number], np.array([t[-1] for t in spans]), "left")
-        for k, (packet, t) in enumerate(zip(packets, spans, strict=True)):
-            alone = packet_channel_values(packet, row, t)
-            assert alone is not None
+        for k, values in enumerate(alone_values):
+            alone = values[row.number]
             expected = np.concatenate([inner[6 * k : 6 * k + 6], ends[k : k + 1]])
             if row.is_rotation:
                 dots = np.abs(

@@ -60,18 +60,33 @@ def sample_keys(
 ) -> np.ndarray:
     """Values (n, width) at times ``t`` (n,) of keys ``times`` (K,) with ``values`` (K, width);
     held constant before the first key and after the last."""
+    return sample_keys_many(times, values[:, None, :], rotation, t, side)[:, 0, :]
+
+
+def sample_keys_many(
+    times: np.ndarray, values: np.ndarray, rotation: bool, t: np.ndarray, side: Side = "right"
+) -> np.ndarray:
+    """:func:`sample_keys` for C channels sharing their key times at once: ``values``
+    (K, C, width) give (n, C, width)."""
     t = np.asarray(t, dtype=np.float64)
     if times.size == 1:
         return np.repeat(values, t.size, axis=0)
     i, s = segments(times, t, side)
-    if not rotation:
-        return values[i] * (1.0 - s[:, None]) + values[i + 1] * s[:, None]
-    q = rotations_to_quaternions(values)
-    out = quaternion_to_axis_angle(slerp(q[i], q[i + 1], s))
-    exact = s == 0  # at a key, give the key's own SFRotation back unchanged
-    out[exact] = values[i[exact]]
+    a, b = values[i], values[i + 1]
+    if rotation:
+        n, count = a.shape[:2]
+        q = slerp(
+            rotations_to_quaternions(a).reshape(-1, 4),
+            rotations_to_quaternions(b).reshape(-1, 4),
+            np.repeat(s, count),
+        )
+        out = quaternion_to_axis_angle(q).reshape(n, count, 4)
+    else:
+        out = a * (1.0 - s[:, None, None]) + b * s[:, None, None]
+    exact = s == 0  # at a key, give the key's own value back, bit for bit
+    out[exact] = a[exact]
     ends = s == 1
-    out[ends] = values[i[ends] + 1]
+    out[ends] = b[ends]
     return out
 
 

@@ -15,7 +15,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.anim.interpolate import cycle_position, sample_channel, sample_keys
+from vrmltools.anim.interpolate import (
+    Side,
+    cycle_position,
+    sample_channel,
+    sample_keys_many,
+)
 
 LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
 LOSSLESS = "lossless"
@@ -222,15 +227,22 @@ def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:
             rows[change.channel.number] = change.channel
 
 
-def packet_channel_values(
-    packet: DataPacket, row: Channel, t: np.ndarray, side: str = "right"
-) -> np.ndarray | None:
-    """A channel's values at stream times ``t`` from this one packet alone (what a player
-    does after a seek); None when the packet has no frames of the channel."""
+def sample_packet(
+    packet: DataPacket, rows: dict[int, Channel], t: np.ndarray, side: Side = "right"
+) -> dict[int, np.ndarray]:
+    """Every channel's values (n, width) at stream times ``t`` from this packet alone: what a
+    player does each frame after a seek.  Channels with the same frame times and kind are
+    sampled together."""
+    groups: dict[tuple[bytes, bool, int], list[tuple[Frames, np.ndarray]]] = {}
     for frames in packet.frames:
-        if frames.channel == row.number:
-            times = frames.times(row.timing.cycle_interval)
-            return sample_keys(
-                times, frames.values, row.is_rotation, t, "left" if side == "left" else "right"
-            )
-    return None
+        row = rows[frames.channel]
+        times = frames.times(row.timing.cycle_interval)
+        key = (times.tobytes(), row.is_rotation, row.width)
+        groups.setdefault(key, []).append((frames, times))
+    out: dict[int, np.ndarray] = {}
+    for (_, rotation, _), members in groups.items():
+        stacked = np.stack([f.values for f, _ in members], axis=1)
+        values = sample_keys_many(members[0][1], stacked, rotation, t, side)
+        for k, (frames, _) in enumerate(members):
+            out[frames.channel] = values[:, k, :]
+    return out
