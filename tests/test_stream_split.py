@@ -181,3 +181,11 @@ def test_split_never_overwrites_without_force(tmp_path, capsys):
 
 def test_stem_drops_every_vrml_suffix():
     assert [stem(n) for n in ("a/b.wrl", "c.wrl.gz", "d.wrz", "e.WRL", "f.gz")] == list("bcdef")
+
+
+def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    assert main(["split", str(source), "-o", str(tmp_path), "--force"]) == 2
+    assert "is the input; inputs are never overwritten" in capsys.readouterr().err
+    assert source.read_text() == SMALL and not (tmp_path / "small.vas").exists()

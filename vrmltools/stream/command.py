@@ -42,13 +42,16 @@ def cmd_split(args: argparse.Namespace) -> int:
 
 
 def cmd_decode(args: argparse.Namespace) -> int:
-    from vrmltools.stream.decode import decode_scene
+    from vrmltools.stream.decode import LevelError, decode_scene
 
     check_output(args.output, [args.structure, args.stream], args.force)
     scene = load(args.structure)
-    decoded = decode_scene(scene, read_bytes(args.stream), args.stream, args.level)
-    for error in decoded.errors:
-        print(error.report(), file=sys.stderr)
+    try:
+        decoded = decode_scene(scene, read_bytes(args.stream), args.stream, args.level)
+    except LevelError as mistake:
+        raise UsageError(str(mistake)) from None
+    for fault in decoded.errors:
+        print(fault.report(), file=sys.stderr)
     emit(decoded.diagnostics)
     write_text(args.output, dump(decoded.scene))
     return EXIT_ERRORS if decoded.errors or decoded.diagnostics else EXIT_OK

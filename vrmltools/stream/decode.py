@@ -57,6 +57,15 @@ def merge(scene: Scene, channels: list[Channel]) -> list[Diagnostic]:
             )
             continue
         key = (channel.scope, channel.interpolator)
+        if key not in built and channel.interpolator in scope.defs:
+            diagnostics.append(
+                Diagnostic(
+                    "S103",
+                    f"channel {channel.number} ({channel.interpolator}): the structure "
+                    f"already has a node {channel.interpolator} (not a stripped structure?)",
+                )
+            )
+            continue
         if key not in built:
             built[key] = _interpolator(channel, scope)
         _route(scope, built[key], channel)
@@ -136,6 +145,10 @@ def _route(scope: _Scope, node: Node, channel: Channel) -> None:
     )
 
 
+class LevelError(ValueError):
+    """The requested bit-rate level is not in the stream (a usage mistake)."""
+
+
 @dataclass
 class Decoded:
     scene: Scene
@@ -149,9 +162,7 @@ def decode_scene(structure: Scene, data: bytes, name: str | None = None, level: 
     unpacked = unpack_lenient(data, name)
     levels = {lv.level for lv in unpacked.stream.levels}
     if level not in levels:
-        raise StreamError(
-            f"the stream has no level {level} (levels: {sorted(levels)})", code="S100"
-        )
+        raise LevelError(f"the stream has no level {level} (it has {sorted(levels)})")
     channels = channels_from_packets(unpacked.stream, level)
     diagnostics = merge(structure, channels)
     return Decoded(structure, diagnostics, unpacked.errors)

@@ -34,8 +34,13 @@ PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
 # --- pack ------------------------------------------------------------------------------
 
 
+MAX_U16 = 0xFFFF
+
+
 def pack_string(text: str) -> bytes:
     data = text.encode("utf-8")
+    if len(data) > MAX_U16:
+        raise StreamError(f"a name of {len(data)} bytes does not fit a .vas string")
     return fmt.pack_record("string", {"length": len(data)}) + data
 
 
@@ -160,6 +165,8 @@ def pack_index(entries: list[dict[str, int | float]]) -> bytes:
 
 def pack(stream: Stream) -> bytes:
     """The stream as ``.vas`` bytes: Header Part, Data Part, packet index."""
+    if len(stream.channels) > MAX_U16 or any(c.number > MAX_U16 for c in stream.channels):
+        raise StreamError(f"{len(stream.channels)} channels: a .vas holds at most {MAX_U16}")
     packets = [pack_packet(p) for p in stream.packets]
     sizes = [len(p) for p in packets]
     info: dict[str, int | float] = {

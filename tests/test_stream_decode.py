@@ -1,0 +1,118 @@
+"""decode: channels authenticated against the structure, Interpolators rebuilt in their scope,
+TimeSensors found or made with the channel's timing."""
+
+from __future__ import annotations
+
+import numpy as np
+from streamcases import HEADER, SMALL
+
+import vrmltools
+from vrmltools.anim.channels import extract
+from vrmltools.cli import main
+from vrmltools.stream.decode import decode_scene
+from vrmltools.stream.pack import pack
+from vrmltools.stream.split import split_scene
+
+PROTO_WORLD = (
+    HEADER
+    + """
+PROTO Spinner [ ] {
+  DEF Body Transform { children [
+    DEF Clock TimeSensor { loop TRUE cycleInterval 3 }
+    DEF Turn OrientationInterpolator { key [ 0 0.5 1 ] keyValue [ 0 1 0 0, 0 1 0 3.14, 0 1 0 6.28 ] }
+  ] }
+  ROUTE Clock.fraction_changed TO Turn.set_fraction
+  ROUTE Turn.value_changed TO Body.set_rotation
+}
+DEF S Spinner { }
+"""
+)
+
+
+def split_and_decode(text: str, **options):
+    scene = vrmltools.parse(text)
+    data = pack(split_scene(scene, **options).stream)
+    structure = vrmltools.parse(vrmltools.dump(scene))
+    return structure, decode_scene(structure, data)
+
+
+def test_channels_in_a_proto_body_go_back_into_it():
+    _, decoded = split_and_decode(PROTO_WORLD)
+    assert decoded.diagnostics == [] and decoded.errors == []
+    again = vrmltools.parse(vrmltools.dump(decoded.scene))
+    proto = again.protos[0]
+    assert "Turn" in proto.defs and "Turn" not in again.defs
+    (channel,) = extract(again).channels
+    assert channel.scope == "Spinner" and channel.keys.tolist() == [0, 0.5, 1]
+
+
+def test_a_missing_time_sensor_is_made_with_the_channel_timing():
+    scene = vrmltools.parse(SMALL)
+    data = pack(split_scene(scene).stream)
+    text = vrmltools.dump(scene).replace("DEF Short TimeSensor", "DEF Other TimeSensor")
+    decoded = decode_scene(vrmltools.parse(text), data)
+    again = vrmltools.parse(vrmltools.dump(decoded.scene))
+    short = again.defs["Short"]
+    assert short.type == "TimeSensor" and short["cycleInterval"] == 0.75 and short["loop"]
+    channels = {c.interpolator: c for c in extract(again).channels}
+    assert channels["Dim"].time_sensor == "Short" and channels["Move"].time_sensor == "Clock"
+
+
+def test_decoding_into_the_unstripped_world_is_reported_not_doubled(tmp_path, capsys):
+    world = tmp_path / "w.wrl"
+    world.write_text(SMALL)
+    assert main(["split", str(world), "-o", str(tmp_path / "out")]) == 0
+    out = tmp_path / "d.wrl"
+    assert main(["decode", str(world), str(tmp_path / "out" / "w.vas"), "-o", str(out)]) == 1
+    assert "the structure already has a node Move" in capsys.readouterr().err
+    assert len(vrmltools.load(out).routes) == len(vrmltools.parse(SMALL).routes)
+
+
+def test_an_unknown_level_is_a_usage_error(tmp_path, capsys):
+    world = tmp_path / "w.wrl"
+    world.write_text(SMALL)
+    assert main(["split", str(world), "-o", str(tmp_path / "o")]) == 0
+    code = main(
+        [
+            "decode",
+            str(world),
+            str(tmp_path / "o" / "w.vas"),
+            "-o",
+            str(tmp_path / "d.wrl"),
+            "--level",
+            "2",
+        ]
+    )
+    assert code == 2 and "the stream has no level 2 (it has [0])" in capsys.readouterr().err
+
+
+def test_a_stream_shorter_than_a_cycle_is_reported_and_ends_on_its_last_value():
+    scene = vrmltools.parse(SMALL)
+    result = split_scene(scene, duration=1.0)
+    cut = {d.message.split(" (")[1].split(")")[0] for d in result.diagnostics if d.code == "S102"}
+    assert cut == {"Move", "Turn", "Morph"}  # the 2.5 s cycles, not the 0.75 s loops
+    structure = vrmltools.parse(vrmltools.dump(scene))
+    decoded = decode_scene(structure, pack(result.stream))
+    move = decoded.scene.defs["Move"]
+    assert np.allclose(move["key"], [0, 0.4])  # keys up to 1 s, i.e. fraction 0.4
+    assert np.allclose(move["keyValue"][-1], [1, 2, 3])
+
+
+def test_a_world_without_animation_splits_into_an_empty_stream(tmp_path):
+    world = tmp_path / "still.wrl"
+    world.write_text(HEADER + "Shape { geometry Box { } }\n")
+    assert main(["split", str(world), "-o", str(tmp_path / "o")]) == 0
+    out = tmp_path / "d.wrl"
+    assert (
+        main(
+            [
+                "decode",
+                str(tmp_path / "o" / "still.wrl"),
+                str(tmp_path / "o" / "still.vas"),
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert vrmltools.dump(vrmltools.load(out)) == vrmltools.dump(vrmltools.load(world))
