@@ -4,6 +4,7 @@ TimeSensors found or made with the channel's timing."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from streamcases import HEADER, SMALL
 
 import vrmltools
@@ -116,3 +117,24 @@ def test_a_world_without_animation_splits_into_an_empty_stream(tmp_path):
         == 0
     )
     assert vrmltools.dump(vrmltools.load(out)) == vrmltools.dump(vrmltools.load(world))
+
+
+def test_a_player_seeks_to_any_time_and_gives_what_the_whole_stream_gives():
+    from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+    from vrmltools.stream.player import Player
+
+    channels = {c.number: c for c in extract(vrmltools.parse(SMALL)).channels}
+    player = Player(pack(split_scene(vrmltools.parse(SMALL), packet=0.4).stream))
+    for t in (2.2, 0.0, 1.3, 0.41, 2.5, 0.8):  # out of order: seek, rewind
+        values = player.sample(t)
+        assert set(values) == set(channels)
+        for number, value in values.items():
+            side = "left" if t == 2.5 else "right"  # the stream's end: the value reached
+            expected = sample_channel(channels[number], np.array([t]), side)[0]
+            if channels[number].is_rotation:
+                q = rotations_to_quaternions(np.stack([value, expected]))
+                assert abs(q[0] @ q[1]) > 1 - 1e-12
+            else:
+                assert np.allclose(value, expected, atol=1e-12)
+    assert player.packet_at(1.3).time == pytest.approx(1.2)
+    assert player.packet_at(99).time == pytest.approx(2.4)

@@ -439,20 +439,25 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
 
 def _index_offsets(reader: Reader, header: Header, errors: list[StreamError]) -> list[int] | None:
     """Packet offsets from the index, or None (and a fault) when it is missing or corrupt."""
-    at = int(header.info["index_offset"])
-    length = int(header.info["index_length"])
     try:
-        reader.need(at, length, "the packet index")
-        crc_at = at + length - fmt.STRUCTS["index_crc"].size
-        (stored,) = fmt.STRUCTS["index_crc"].unpack_from(reader.data, crc_at)
-        if stored != fmt.crc32(reader.data[at:crc_at]):
-            raise reader.fail("the packet index is corrupt (CRC mismatch)", crc_at, "S113")
-        head, offset = reader.record("index", at)
-        offsets = []
-        for _ in range(int(head["entry_count"])):
-            entry, offset = reader.record("index_entry", offset)
-            offsets.append(int(entry["offset"]))
-        return offsets
+        return [int(entry["offset"]) for entry in unpack_index(reader, header)]
     except StreamError as error:
         errors.append(error)
         return None
+
+
+def unpack_index(reader: Reader, header: Header) -> list[dict[str, Any]]:
+    """The index entries (offset, size, time, level, kind of every packet); faults raise."""
+    at = int(header.info["index_offset"])
+    length = int(header.info["index_length"])
+    reader.need(at, length, "the packet index")
+    crc_at = at + length - fmt.STRUCTS["index_crc"].size
+    (stored,) = fmt.STRUCTS["index_crc"].unpack_from(reader.data, crc_at)
+    if stored != fmt.crc32(reader.data[at:crc_at]):
+        raise reader.fail("the packet index is corrupt (CRC mismatch)", crc_at, "S113")
+    head, offset = reader.record("index", at)
+    entries = []
+    for _ in range(int(head["entry_count"])):
+        entry, offset = reader.record("index_entry", offset)
+        entries.append(entry)
+    return entries
