@@ -90,13 +90,10 @@ def sample_keys_many(
     return out
 
 
-def cycle_position(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:
-    """(cycle, fraction) pairs (n, 2) of stream times ``t``: loops unrolled, a single cycle
-    held at its end.  With ``side="left"`` a time at a cycle's end is fraction 1 of it."""
-    interval = channel.timing.cycle_interval
+def unrolled_position(interval: float, t: np.ndarray, side: Side = "right") -> np.ndarray:
+    """(cycle, fraction) pairs (n, 2) of stream times ``t`` with cycles of ``interval``
+    seconds one after another; with ``side="left"`` a cycle's end is fraction 1 of it."""
     t = np.asarray(t, dtype=np.float64)
-    if not channel.timing.loop:
-        return np.stack([np.zeros(t.shape), np.clip(t / interval, 0.0, 1.0)], axis=-1)
     cycle = np.floor(t / interval)
     fraction = t / interval - cycle
     if side == "left":
@@ -104,6 +101,16 @@ def cycle_position(channel: Channel, t: np.ndarray, side: Side = "right") -> np.
         cycle = np.where(wrap, cycle - 1, cycle)
         fraction = np.where(wrap, 1.0, fraction)
     return np.stack([cycle, fraction], axis=-1)
+
+
+def cycle_position(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:
+    """Where the channel's TimeSensor is at stream times ``t``: (cycle, fraction) pairs
+    (n, 2), loops unrolled, a single cycle held at its end."""
+    interval = channel.timing.cycle_interval
+    t = np.asarray(t, dtype=np.float64)
+    if not channel.timing.loop:
+        return np.stack([np.zeros(t.shape), np.clip(t / interval, 0.0, 1.0)], axis=-1)
+    return unrolled_position(interval, t, side)
 
 
 def sample_channel(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:

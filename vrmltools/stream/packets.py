@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel
+from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import (
     Side,
     cycle_position,
@@ -28,8 +28,10 @@ LOSSLESS = "lossless"
 
 @dataclass(eq=False)
 class Frames:
-    """One channel's frames in one packet: ``cycles`` (n,) uint32, ``keys`` (n,) fractions of
-    the cycle, ``values`` (n, width); stream time = (cycle + key) x cycleInterval."""
+    """One channel's frames in one packet: the TimeSensor's state, ``cycles`` (n,) uint32
+    and ``keys`` (n,) fractions of the cycle, with ``values`` (n, width).  A key frame's
+    stream time is (cycle + key) x cycleInterval; edge frames hold the state at the
+    packet's boundary."""
 
     channel: int
     cycles: np.ndarray
@@ -151,11 +153,10 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
     times = cycles * interval + keys * interval
     slot = np.minimum(np.searchsorted(bounds, times, side="right") - 1, count - 1)
     starts = np.searchsorted(slot, np.arange(count + 1), side="left")
-    # edge frames at every boundary, sampled at once: the value after it and the one before
-    lead_at, trail_at = (
-        cycle_position(channel, bounds[:-1]),
-        cycle_position(channel, bounds[1:], "left"),
-    )
+    # edge frames at every boundary, sampled at once: the value after it and the one before,
+    # each with the TimeSensor's state there (cycle, fraction)
+    lead_at = cycle_position(channel, bounds[:-1])
+    trail_at = cycle_position(channel, bounds[1:], "left")
     lead = sample_channel(channel, bounds[:-1])
     trail = sample_channel(channel, bounds[1:], "left")
     out = []
@@ -231,18 +232,50 @@ def sample_packet(
     packet: DataPacket, rows: dict[int, Channel], t: np.ndarray, side: Side = "right"
 ) -> dict[int, np.ndarray]:
     """Every channel's values (n, width) at stream times ``t`` from this packet alone: what a
-    player does each frame after a seek.  Channels with the same frame times and kind are
-    sampled together."""
-    groups: dict[tuple[bytes, bool, int], list[tuple[Frames, np.ndarray]]] = {}
+    player does each frame after a seek.  Each time is turned into its TimeSensor state
+    (cycle, fraction) and sampled among the frames of that cycle, so a loop jumps from its
+    last key to its first as the browser does.  Channels with the same frames, timing and
+    kind are sampled together."""
+    groups: dict[tuple[bytes, bytes, Timing, bool, int], list[Frames]] = {}
     for frames in packet.frames:
         row = rows[frames.channel]
-        times = frames.times(row.timing.cycle_interval)
-        key = (times.tobytes(), row.is_rotation, row.width)
-        groups.setdefault(key, []).append((frames, times))
+        key = (
+            frames.cycles.tobytes(),
+            frames.keys.tobytes(),
+            row.timing,
+            row.is_rotation,
+            row.width,
+        )
+        groups.setdefault(key, []).append(frames)
     out: dict[int, np.ndarray] = {}
-    for (_, rotation, _), members in groups.items():
-        stacked = np.stack([f.values for f, _ in members], axis=1)
-        values = sample_keys_many(members[0][1], stacked, rotation, t, side)
-        for k, (frames, _) in enumerate(members):
+    for members in groups.values():
+        row = rows[members[0].channel]
+        stacked = np.stack([f.values for f in members], axis=1)
+        state = cycle_position(row, t, side)
+        values = sample_cycles(
+            members[0].cycles, members[0].keys, stacked, row.is_rotation, state, side
+        )
+        for k, frames in enumerate(members):
             out[frames.channel] = values[:, k, :]
+    return out
+
+
+def sample_cycles(
+    cycles: np.ndarray,
+    keys: np.ndarray,
+    values: np.ndarray,
+    rotation: bool,
+    state: np.ndarray,
+    side: Side = "right",
+) -> np.ndarray:
+    """Values (n, C, width) at TimeSensor states (n, 2) from frames (cycle, key) with
+    ``values`` (F, C, width); a cycle the frames do not reach holds the nearest end."""
+    out = np.empty((state.shape[0], *values.shape[1:]))
+    for cycle in np.unique(state[:, 0]):
+        at = state[:, 0] == cycle
+        mine = cycles == cycle
+        if mine.any():
+            out[at] = sample_keys_many(keys[mine], values[mine], rotation, state[at, 1], side)
+        else:
+            out[at] = values[0] if cycle < cycles[0] else values[-1]
     return out

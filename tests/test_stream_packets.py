@@ -1,0 +1,87 @@
+"""packetize and its inverse, as properties: keys come back bit for bit, every packet holds
+its edge frames, and a packet alone samples like the whole channel."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from streamcases import SMALL
+
+import vrmltools
+from vrmltools.anim.channels import Channel, Timing, extract
+from vrmltools.anim.interpolate import cycle_position, sample_channel
+from vrmltools.stream.packets import (
+    LEAD,
+    TRAIL,
+    Change,
+    DescriptionPacket,
+    Stream,
+    channels_from_packets,
+    packetize,
+    sample_packet,
+    table_row,
+)
+
+TEMPLATE = next(c for c in extract(vrmltools.parse(SMALL)).channels if c.interpolator == "Move")
+
+fractions = st.lists(st.floats(min_value=0, max_value=1), min_size=1, max_size=8).map(sorted)
+
+
+@st.composite
+def channels(draw) -> Channel:
+    keys = np.array(draw(fractions))
+    values = np.array(
+        draw(
+            st.lists(st.tuples(*[st.floats(-100, 100)] * 3), min_size=keys.size, max_size=keys.size)
+        )
+    )
+    timing = Timing(draw(st.floats(min_value=0.1, max_value=4)), draw(st.booleans()))
+    return replace(TEMPLATE, keys=keys, values=values, timing=timing)
+
+
+@settings(max_examples=80, deadline=None)
+@given(channels(), st.floats(min_value=0.1, max_value=3), st.floats(min_value=0, max_value=3))
+def test_keys_come_back_bit_for_bit(channel, packet, extra):
+    duration = channel.timing.cycle_interval + extra
+    stream = Stream(
+        [table_row(channel)], list(packetize([channel], duration, packet)), duration, packet
+    )
+    (back,) = channels_from_packets(stream)
+    assert back.keys.tobytes() == channel.keys.tobytes()
+    assert back.values.tobytes() == channel.values.tobytes()
+
+
+@settings(max_examples=80, deadline=None)
+@given(channels(), st.floats(min_value=0.1, max_value=3), st.floats(min_value=0.1, max_value=6))
+def test_each_packet_spans_its_time_with_edge_frames(channel, packet, duration):
+    packets = packetize([channel], duration, packet)
+    assert packets[0].time == 0 and abs(packets[-1].time + packets[-1].duration - duration) < 1e-9
+    rows = {channel.number: channel}
+    for p in packets:
+        (frames,) = p.frames
+        if frames.edges & LEAD:  # the TimeSensor's state at the packet's start
+            assert np.allclose(
+                [frames.cycles[0], frames.keys[0]], cycle_position(channel, np.array([p.time]))[0]
+            )
+        assert frames.edges & TRAIL or p is packets[-1]
+        times = frames.times(channel.timing.cycle_interval)
+        if channel.timing.loop:
+            assert np.all(times >= p.time - 1e-9) and np.all(times <= p.time + p.duration + 1e-9)
+        t = np.linspace(p.time, p.time + p.duration, 6)[:-1]
+        alone = sample_packet(p, rows, t)[channel.number]
+        assert np.allclose(alone, sample_channel(channel, t), atol=1e-7)
+
+
+def test_a_channel_added_mid_stream_is_rebuilt_from_its_packets():
+    first = TEMPLATE
+    late = replace(TEMPLATE, number=1, object="Other")
+    head = packetize([first], 2.0, 1.0)
+    tail = packetize([first, late], 2.0, 1.0)
+    packets = [head[0], DescriptionPacket(1.0, [Change("add", table_row(late))]), tail[1]]
+    stream = Stream([table_row(first)], packets, 2.0, 1.0)
+    back = {c.number: c for c in channels_from_packets(stream)}
+    assert set(back) == {0, 1} and back[1].object == "Other"
+    assert np.all(back[1].keys >= 0.4)  # only the keys from 1 s on were sent
