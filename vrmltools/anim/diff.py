@@ -21,7 +21,7 @@ from vrmltools.model.scene import Node, Scene
 GRID = 1000  # samples per cycle, besides every key time
 JOINT_GRID = 240
 CHILD_FIELDS = ("children", "humanoidBody", "skeleton", "level", "choice")
-TRANSFORM_FIELDS = ("translation", "rotation", "scale", "scaleOrientation", "center")
+TRANSFORM_FIELDS = {"translation": 3, "rotation": 4, "scale": 3, "scaleOrientation": 4, "center": 3}
 HUMANOID = "Humanoid"
 
 
@@ -288,8 +288,9 @@ def _animated(
     out: dict[tuple[int, str], np.ndarray] = {}
     for channel in channels:
         target = scene.defs.get(channel.object)
-        if channel.scope or target is None or channel.field not in TRANSFORM_FIELDS:
-            continue
+        width = TRANSFORM_FIELDS.get(channel.field)
+        if channel.scope or target is None or width != channel.width:
+            continue  # FK follows the file's own Transform fields, SFVec3f or SFRotation
         out.setdefault((id(target), channel.field), sample_channel(channel, t))  # first wins
     return out
 
