@@ -189,3 +189,31 @@ def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):
     assert main(["split", str(source), "-o", str(tmp_path), "--force"]) == 2
     assert "is the input; inputs are never overwritten" in capsys.readouterr().err
     assert source.read_text() == SMALL and not (tmp_path / "small.vas").exists()
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--packet", "1e-9"], "packets (at most 1000000); choose longer packets"),
+        (["--duration", "1e8", "--packet", "1000"], "frames over 1e+08 s (at most 20000000)"),
+        (["--fps", "1e12"], "more than 20000000 frames a cycle"),
+    ],
+)
+def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, message):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    assert main(["split", str(source), "-o", str(tmp_path / "o"), *options]) == 1
+    err = capsys.readouterr().err
+    assert message in err and "[S104]" in err
+    assert not list((tmp_path / "o").iterdir())
+
+
+def test_split_cli_fps_and_duration(tmp_path):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    _, vas, decoded, code = split_decode(tmp_path, str(source), "--fps", "20", "--duration", "5")
+    assert code == 0
+    stream = unpack(vas.read_bytes())
+    assert stream.duration == 5.0 and len(stream.packets) == 5
+    move = vrmltools.load(decoded).defs["Move"]
+    assert len(move["key"]) == 2.5 * 20 + 1

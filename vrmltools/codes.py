@@ -130,6 +130,12 @@ _ROWS = [
     ("S101", "warning", "interpolator stays in the structure (not streamable as is)", ""),
     ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
     ("S103", "warning", "channel does not match the structure (not decoded)", ""),
+    (
+        "S104",
+        "error",
+        "stream too large (packets or frames past the limits)",
+        "(split --packet 1e-9)",
+    ),
     ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
     ("S111", "error", "unsupported .vas version", ""),
     ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),

@@ -21,6 +21,7 @@ from vrmltools.anim.interpolate import (
     sample_channel,
     sample_keys_many,
 )
+from vrmltools.errors import StreamError
 
 LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
 LOSSLESS = "lossless"
@@ -111,8 +112,19 @@ def stream_duration(channels: list[Channel]) -> float:
     return max((c.timing.cycle_interval for c in channels), default=0.0)
 
 
+MAX_PACKETS = 1_000_000
+MAX_FRAMES = 20_000_000  # frames of one channel over the whole stream
+
+
 def packet_count(duration: float, packet: float) -> int:
-    return max(1, math.ceil(duration / packet - 1e-9))
+    count = max(1, math.ceil(duration / packet - 1e-9))
+    if count > MAX_PACKETS:
+        raise StreamError(
+            f"{duration:g} s in packets of {packet:g} s makes {count} packets "
+            f"(at most {MAX_PACKETS}); choose longer packets",
+            code="S104",
+        )
+    return count
 
 
 def unrolled(channel: Channel, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -120,6 +132,12 @@ def unrolled(channel: Channel, duration: float) -> tuple[np.ndarray, np.ndarray,
     interval = channel.timing.cycle_interval
     count = max(1, math.ceil(duration / interval)) if channel.timing.loop else 1
     k = channel.keys.size
+    if count * k > MAX_FRAMES:
+        raise StreamError(
+            f"channel {channel.number} ({channel.interpolator}) would have {count * k} frames "
+            f"over {duration:g} s (at most {MAX_FRAMES}); choose a shorter --duration",
+            code="S104",
+        )
     cycles = np.repeat(np.arange(count, dtype=np.uint32), k)
     keys = np.tile(channel.keys, count)
     rows = np.tile(np.arange(k), count)

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
-from vrmltools.errors import Diagnostic
+from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.io import write_bytes, write_text
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, Statement, walk_statements
 from vrmltools.stream.pack import pack
-from vrmltools.stream.packets import Stream, packetize, stream_duration, table_row
+from vrmltools.stream.packets import MAX_FRAMES, Stream, packetize, stream_duration, table_row
 from vrmltools.syntax.reader import load
 from vrmltools.writers.vrml97 import dump
 
@@ -52,6 +52,13 @@ def split_scene(
     found = extract(scene)
     channels: list[Channel] = found.channels
     if fps is not None:
+        for channel in channels:
+            if channel.timing.cycle_interval * fps > MAX_FRAMES:
+                raise StreamError(
+                    f"--fps {fps:g} gives channel {channel.number} more than {MAX_FRAMES} "
+                    "frames a cycle",
+                    code="S104",
+                )
         channels = [resample(c, fps) for c in channels]
     length = stream_duration(channels) if duration is None else duration
     diagnostics = list(found.diagnostics)
