@@ -147,3 +147,35 @@ def test_a_structure_that_does_not_match_is_reported_and_the_rest_decodes(tmp_pa
     assert not {"Dim", "Move", "Turn"} & set(decoded.defs)
     kept = [r for r in decoded.routes if r.source == "Morph"]
     assert len(kept) == 1 and np.asarray(decoded.defs["Morph"]["key"]).tolist() == [0.0, 1.0]
+
+
+def with_header_crc(data: bytes) -> bytes:
+    """The bytes with the header CRC made right again (to reach the parser behind it)."""
+    from vrmltools.stream import format as fmt
+
+    size = int.from_bytes(data[12:16], "little")
+    crc_at = size - 4
+    return data[:crc_at] + fmt.crc32(data[:crc_at]).to_bytes(4, "little") + data[crc_at + 4 :]
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(min_value=16, max_value=PLACES[0][1] - 5), st.integers(0, 255))
+def test_a_header_with_a_valid_crc_but_wrong_contents_is_still_a_located_error(at, byte):
+    data = with_header_crc(DATA[:at] + bytes([byte]) + DATA[at + 1 :])
+    try:
+        result = unpack_lenient(data)
+    except StreamError as error:
+        assert error.location is not None and error.location.offset is not None
+        return
+    for error in result.errors:
+        assert error.location is not None and error.location.offset is not None
+
+
+def test_stream_info_lists_the_corrupt_packet_and_exits_1(tmp_path, capsys):
+    _, offset, size = PLACES[1]
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(flip(DATA, 8 * (offset + size // 2)))
+    assert main(["stream-info", str(vas)]) == 1
+    out = capsys.readouterr().out
+    assert f"error: {vas}:@{offset}: packet 1: corrupt packet at offset {offset}" in out
+    assert f"packets ({len(PLACES) - 1}):" in out
