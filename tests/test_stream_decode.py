@@ -138,3 +138,14 @@ def test_a_player_seeks_to_any_time_and_gives_what_the_whole_stream_gives():
                 assert np.allclose(value, expected, atol=1e-12)
     assert player.packet_at(1.3).time == pytest.approx(1.2)
     assert player.packet_at(99).time == pytest.approx(2.4)
+
+
+def test_decode_into_a_missing_folder_is_a_usage_error(tmp_path, capsys):
+    world = tmp_path / "w.wrl"
+    world.write_text(SMALL)
+    assert main(["split", str(world), "-o", str(tmp_path / "o")]) == 0
+    out = tmp_path / "nowhere" / "d.wrl"
+    code = main(
+        ["decode", str(tmp_path / "o" / "w.wrl"), str(tmp_path / "o" / "w.vas"), "-o", str(out)]
+    )
+    assert code == 2 and "does not exist" in capsys.readouterr().err

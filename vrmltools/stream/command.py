@@ -23,13 +23,23 @@ def positive(text: str) -> float:
     return value
 
 
+def folder_of(path: str) -> None:
+    """Refuse an output whose folder does not exist (no traceback from the atomic write)."""
+    folder = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(folder):
+        raise UsageError(f"{path}: the folder {folder} does not exist")
+
+
 def cmd_split(args: argparse.Namespace) -> int:
     from vrmltools.stream.split import split_file, stem
 
     if not os.path.isdir(args.output):
         if os.path.exists(args.output):
             raise UsageError(f"{args.output} is not a folder")
-        os.makedirs(args.output)
+        try:
+            os.makedirs(args.output)
+        except OSError as failure:
+            raise UsageError(f"cannot make {args.output}: {failure.strerror}") from None
     base = os.path.join(args.output, stem(args.input))
     for out in (base + ".wrl", base + ".vas"):
         check_output(out, [args.input], args.force)
@@ -45,6 +55,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
     from vrmltools.stream.decode import LevelError, decode_scene
 
     check_output(args.output, [args.structure, args.stream], args.force)
+    folder_of(args.output)
     scene = load(args.structure)
     try:
         decoded = decode_scene(scene, read_bytes(args.stream), args.stream, args.level)
@@ -73,6 +84,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         check_output(args.plot, [args.a, args.b], args.force)
+        folder_of(args.plot)
         try:
             import matplotlib  # noqa: F401
         except ImportError:
