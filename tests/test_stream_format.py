@@ -122,3 +122,10 @@ def test_stream_info_command_text_and_json(tmp_path, capsys):
     report = json.loads(capsys.readouterr().out)
     assert [p["frames"] for p in report["packets"]] == [3, 2]
     assert report["channels"][0]["object"] == "L" and report["errors"] == []
+
+
+def test_stream_info_hex_prints_the_annotated_fixture(tmp_path, capsys):
+    vas = tmp_path / "tiny.vas"
+    vas.write_bytes(BYTES)
+    assert main(["stream-info", "--hex", str(vas)]) == 0
+    assert capsys.readouterr().out == HEX.split("\n", 1)[1]

@@ -69,9 +69,13 @@ def cmd_decode(args: argparse.Namespace) -> int:
 
 
 def cmd_stream_info(args: argparse.Namespace) -> int:
-    from vrmltools.stream.info import format_stream_info, stream_info
+    from vrmltools.stream.info import annotate, format_stream_info, stream_info
 
-    info = stream_info(read_bytes(args.stream), args.stream)
+    data = read_bytes(args.stream)
+    if args.hex:
+        print(annotate(data, args.stream), end="")
+        return EXIT_OK
+    info = stream_info(data, args.stream)
     if args.json:
         print(json.dumps(info, indent=2))
     else:
@@ -145,6 +149,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     info = sub.add_parser("stream-info", help="header, channel table and packets of a .vas")
     info.add_argument("stream", metavar="STREAM.vas")
     info.add_argument("--json", action="store_true")
+    info.add_argument("--hex", action="store_true", help="annotated hex dump, field by field")
     info.set_defaults(run=cmd_stream_info)
 
     diff = sub.add_parser("diff", help="compare the animation of two worlds")

@@ -160,8 +160,12 @@ class _Annotator:
         return int(rec["value_width"])
 
 
-def annotate(data: bytes) -> str:
-    """The file as annotated hex: offset, bytes, and the field each run of bytes is."""
+def annotate(data: bytes, name: str | None = None) -> str:
+    """The file as annotated hex: offset, bytes, and the field each run of bytes is.  The
+    file is checked first (a corrupt header or packet raises a located StreamError)."""
+    from vrmltools.stream.pack import unpack
+
+    unpack(data, name)
     a = _Annotator(data)
     a.lines.append("# Header Part")
     a.record("preamble")
