@@ -95,3 +95,11 @@ def test_resample_gives_full_frames_ending_on_the_cycle_end():
     assert frames.keys.size == 26 and frames.keys[0] == 0 and frames.keys[-1] == 1
     assert np.allclose(np.diff(frames.keys) * 2.5, 0.1)
     assert np.allclose(frames.values[10], [1, 2, 3])  # frame 10 (t = 1 s) is the key at 0.4
+
+
+def test_before_a_jump_on_the_first_key_the_first_value_holds():
+    times = np.array([1.0, 1.0])
+    values = np.array([[0.0], [1.0]])
+    t = np.array([0.5, 1.0, 1.5])
+    assert sample_keys(times, values, False, t).tolist() == [[0.0], [1.0], [1.0]]
+    assert sample_keys(times, values, False, t, "left").tolist() == [[0.0], [0.0], [1.0]]

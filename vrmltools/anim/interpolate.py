@@ -51,7 +51,10 @@ def segments(times: np.ndarray, t: np.ndarray, side: Side) -> tuple[np.ndarray, 
     if times.size < 2:
         return i, np.zeros(t.shape)
     span = times[i + 1] - times[i]
-    s = np.where(span > 0, (t - times[i]) / np.where(span > 0, span, 1.0), 1.0)
+    # a key written twice is a jump: past it (or, from the right, at it) take the later value
+    past = (t > times[i]) | ((t == times[i]) & (side == "right"))
+    with np.errstate(over="ignore"):  # a span of a few ulps: s is clipped to 1 anyway
+        s = np.where(span > 0, (t - times[i]) / np.where(span > 0, span, 1.0), past * 1.0)
     return i, np.clip(s, 0.0, 1.0)
 
 
@@ -114,9 +117,19 @@ def cycle_position(channel: Channel, t: np.ndarray, side: Side = "right") -> np.
 
 
 def sample_channel(channel: Channel, t: np.ndarray, side: Side = "right") -> np.ndarray:
-    """The channel's values (n, width) at stream times ``t`` (seconds from its cycle start)."""
+    """The channel's values (n, width) at stream times ``t`` (seconds from its cycle start).
+    After a single cycle has ended the TimeSensor stands still at fraction 1, so there the
+    value from the left is the value from the right."""
+    t = np.asarray(t, dtype=np.float64)
     fraction = cycle_position(channel, t, side)[:, 1]
-    return sample_keys(channel.keys, channel.values, channel.is_rotation, fraction, side)
+    out = sample_keys(channel.keys, channel.values, channel.is_rotation, fraction, side)
+    if side == "left" and not channel.timing.loop:
+        ended = t > channel.timing.cycle_interval
+        if ended.any():
+            out[ended] = sample_keys(
+                channel.keys, channel.values, channel.is_rotation, fraction[ended], "right"
+            )
+    return out
 
 
 def resample(channel: Channel, fps: float) -> Channel:
