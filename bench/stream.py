@@ -86,14 +86,14 @@ def packet_decode_times(data: bytes) -> list[float]:
     widths = {n: c.width for n, c in rows.items()}
     offsets = [offset for _, offset, _ in unpack_lenient(data).places]
     out = []
-    for offset in offsets:
+    for offset in [offsets[0], *offsets]:  # the first, once more, warms numpy's caches up
         start = time.perf_counter()
         packet, _ = unpack_packet(reader, offset, widths)
         assert isinstance(packet, DataPacket)
         values = sample_packet(packet, rows, np.array([packet.time + packet.duration / 2]))
         assert len(values) == len(rows)
         out.append(time.perf_counter() - start)
-    return out
+    return out[1:]
 
 
 def main(argv: list[str] | None = None) -> int:
