@@ -131,6 +131,26 @@ _ROWS = [
     ("B107", "error", "no motion frames to convert", ""),
     # stream files
     ("S100", "error", "stream error", ""),
+    # stream: animation channels and the .vas file (issue 3)
+    ("S101", "warning", "interpolator stays in the structure (not streamable as is)", ""),
+    ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
+    ("S103", "warning", "channel does not match the structure (not decoded)", ""),
+    (
+        "S104",
+        "error",
+        "stream too large (packets or frames past the limits)",
+        "(split --packet 1e-9)",
+    ),
+    ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
+    ("S111", "error", "unsupported .vas version", ""),
+    ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),
+    ("S113", "error", "corrupt .vas header or index (CRC mismatch)", ""),
+    (
+        "S114",
+        "error",
+        "corrupt .vas packet (CRC mismatch or bad layout)",
+        "(one bit flipped in a packet)",
+    ),
     # SHCM priorities files (--priorities), S150-S199
     ("S150", "error", "priorities file: malformed rule", "(a line 'hanim_l_wrist' with no value)"),
     ("S151", "error", "priorities file: value is not =N, +N or -N", "(a line 'hanim_* x5')"),

@@ -1,0 +1,219 @@
+"""split and decode over the animated corpus: lossless, and every packet decodes alone."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+import pytest
+from oracle import TOVRMLX3D, tovrmlx3d_summary
+from streamcases import ANIMATED, SMALL
+
+import vrmltools
+from corpus import ids
+from vrmltools.anim.channels import KINDS, extract
+from vrmltools.anim.diff import diff_scenes
+from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+from vrmltools.cli import main
+from vrmltools.stream.pack import pack, unpack
+from vrmltools.stream.packets import channels_from_packets, sample_packet
+from vrmltools.stream.split import split_scene, stem
+
+needs_corpus = pytest.mark.skipif(not ANIMATED, reason="../shared/corpus is absent")
+
+
+def route_set(scene) -> Counter:
+    routes = [
+        s
+        for s in vrmltools.model.scene.walk_statements(scene.statements, protos=True)
+        if isinstance(s, vrmltools.Route)
+    ]
+    return Counter((r.source, r.source_field, r.target, r.target_field) for r in routes)
+
+
+def split_decode(tmp_path, source: str, *extra: str):
+    out = tmp_path / "out"
+    assert main(["split", source, "-o", str(out), *extra]) == 0
+    name = stem(source)
+    decoded = tmp_path / "decoded.wrl"
+    code = main(["decode", str(out / f"{name}.wrl"), str(out / f"{name}.vas"), "-o", str(decoded)])
+    return out / f"{name}.wrl", out / f"{name}.vas", decoded, code
+
+
+def assert_rebuilt_equal(original, decoded):
+    found = extract(original)
+    for node in found.streamed:
+        scope_defs = (
+            decoded.defs
+            if node.name in decoded.defs
+            else {n.name: n for n in decoded.walk(protos=True) if n.name}
+        )
+        again = scope_defs[node.name]
+        assert again.type == node.type
+        assert np.asarray(again["key"]).tobytes() == np.asarray(node["key"]).tobytes()
+        assert np.asarray(again["keyValue"]).tobytes() == np.asarray(node["keyValue"]).tobytes()
+    assert route_set(decoded) == route_set(original)
+
+
+@needs_corpus
+@pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
+def test_split_then_decode_rebuilds_every_interpolator_bit_for_bit(entry, tmp_path):
+    structure, _, decoded, code = split_decode(tmp_path, str(entry.path))
+    assert code == 0
+    original = vrmltools.load(entry.path)
+    streamed = {n.name for n in extract(original).streamed}
+    left = {n.name for n in vrmltools.load(structure).walk(protos=True) if n.name}
+    assert not streamed & left
+    assert_rebuilt_equal(original, vrmltools.load(decoded))
+    report = diff_scenes(original, vrmltools.load(decoded))
+    assert report.passed and not report.missing
+    assert report.summary["max_rotation_error_deg"] == 0.0
+    assert report.summary["max_value_error"] == 0.0
+    assert report.summary["max_joint_error"] == 0.0
+
+
+STREAMED = [e for e in ANIMATED if extract(vrmltools.load(e.path)).channels]
+
+
+@pytest.mark.skipif(TOVRMLX3D is None, reason="tovrmlx3d (Debian view3dscene) not installed")
+@pytest.mark.parametrize("entry", STREAMED, ids=ids(STREAMED))
+def test_tovrmlx3d_reads_the_stripped_file_without_and_the_decoded_with_the_interpolators(
+    entry, tmp_path
+):
+    structure, _, decoded, _ = split_decode(tmp_path, str(entry.path))
+    streamed = Counter(n.type for n in extract(vrmltools.load(entry.path)).streamed)
+    stripped = tovrmlx3d_summary(structure, fix_lod_level=True)
+    rebuilt = tovrmlx3d_summary(decoded, fix_lod_level=True)
+    for kind in KINDS:
+        assert (
+            rebuilt.node_counts.get(kind, 0) - stripped.node_counts.get(kind, 0) == streamed[kind]
+        )
+    assert stripped.def_names <= rebuilt.def_names
+    names = {n.name for n in extract(vrmltools.load(entry.path)).streamed}
+    assert names <= rebuilt.def_names and not names & stripped.def_names
+
+
+@needs_corpus
+@pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
+def test_any_single_packet_gives_the_values_of_the_whole_stream(entry):
+    result = split_scene(vrmltools.load(entry.path), packet=0.5)
+    assert_packets_agree(unpack(pack(result.stream)))
+
+
+def assert_packets_agree(stream):
+    """Each packet alone gives, over its span, what the whole stream gives."""
+    whole = {c.number: c for c in channels_from_packets(stream)}
+    packets = stream.data_packets()
+    spans = [np.linspace(p.time, p.time + p.duration, 7) for p in packets]
+    rows = {c.number: c for c in stream.channels}
+    alone_values = [sample_packet(p, rows, t) for p, t in zip(packets, spans, strict=True)]
+    for row in stream.channels:
+        # at a packet's end the value is the one reached from before (a loop's last key)
+        inner = sample_channel(whole[row.number], np.concatenate([t[:-1] for t in spans]))
+        ends = sample_channel(whole[row.number], np.array([t[-1] for t in spans]), "left")
+        for k, values in enumerate(alone_values):
+            alone = values[row.number]
+            expected = np.concatenate([inner[6 * k : 6 * k + 6], ends[k : k + 1]])
+            if row.is_rotation:
+                dots = np.abs(
+                    np.einsum(
+                        "ni,ni->n",
+                        rotations_to_quaternions(alone),
+                        rotations_to_quaternions(expected),
+                    )
+                )
+                assert np.all(dots > 1 - 1e-9)
+            else:
+                assert np.allclose(alone, expected, rtol=1e-9, atol=1e-9)
+
+
+def test_small_world_all_kinds_lossless_with_short_packets(tmp_path):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    _, vas, decoded, code = split_decode(tmp_path, str(source), "--packet", "0.3")
+    assert code == 0
+    assert_rebuilt_equal(vrmltools.parse(SMALL), vrmltools.load(decoded))
+    assert_packets_agree(unpack(vas.read_bytes()))
+
+
+def test_fps_resamples_to_full_frames(tmp_path):
+    result = split_scene(vrmltools.parse(SMALL), fps=30)
+    back = channels_from_packets(unpack(pack(result.stream)))
+    move = next(c for c in back if c.interpolator == "Move")
+    assert move.keys.size == 2.5 * 30 + 1 and move.keys[-1] == 1.0
+    original = next(c for c in extract(vrmltools.parse(SMALL)).channels if c.interpolator == "Move")
+    assert np.allclose(
+        sample_channel(move, np.linspace(0, 2.5, 50)),
+        sample_channel(original, np.linspace(0, 2.5, 50)),
+        atol=0.2,
+    )
+    assert np.allclose(move.values, sample_channel(original, move.keys * 2.5), atol=1e-12)
+
+
+def test_duration_unrolls_loops(tmp_path):
+    result = split_scene(vrmltools.parse(SMALL), duration=5.0)
+    assert result.stream.duration == 5.0 and len(result.stream.packets) == 5
+    dim = next(c for c in result.stream.channels if c.interpolator == "Dim")
+    cycles = {
+        int(c)
+        for p in result.stream.data_packets()
+        for f in p.frames
+        if f.channel == dim.number
+        for c in f.cycles
+    }
+    assert cycles == set(range(7))  # 0.75 s cycles over 5 s
+    back = channels_from_packets(unpack(pack(result.stream)))
+    assert [c.keys.tolist() for c in back if c.interpolator == "Dim"] == [[0.0, 1.0]]
+
+
+def test_split_never_overwrites_without_force(tmp_path, capsys):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    out = tmp_path / "out"
+    assert main(["split", str(source), "-o", str(out)]) == 0
+    before = (out / "small.vas").read_bytes()
+    assert main(["split", str(source), "-o", str(out), "--packet", "0.5"]) == 2
+    assert "exists; use --force" in capsys.readouterr().err
+    assert (out / "small.vas").read_bytes() == before
+    assert main(["split", str(source), "-o", str(out), "--packet", "0.5", "--force"]) == 0
+    assert (out / "small.vas").read_bytes() != before
+
+
+def test_stem_drops_every_vrml_suffix():
+    assert [stem(n) for n in ("a/b.wrl", "c.wrl.gz", "d.wrz", "e.WRL", "f.gz")] == list("bcdef")
+
+
+def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    assert main(["split", str(source), "-o", str(tmp_path), "--force"]) == 2
+    assert "is the input; inputs are never overwritten" in capsys.readouterr().err
+    assert source.read_text() == SMALL and not (tmp_path / "small.vas").exists()
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--packet", "1e-9"], "packets (at most 1000000); choose longer packets"),
+        (["--duration", "1e8", "--packet", "1000"], "frames over 1e+08 s (at most 20000000)"),
+        (["--fps", "1e12"], "more than 20000000 frames a cycle"),
+    ],
+)
+def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, message):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    assert main(["split", str(source), "-o", str(tmp_path / "o"), *options]) == 1
+    err = capsys.readouterr().err
+    assert message in err and "[S104]" in err
+    assert not list((tmp_path / "o").iterdir())
+
+
+def test_split_cli_fps_and_duration(tmp_path):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    _, vas, decoded, code = split_decode(tmp_path, str(source), "--fps", "20", "--duration", "5")
+    assert code == 0
+    stream = unpack(vas.read_bytes())
+    assert stream.duration == 5.0 and len(stream.packets) == 5
+    move = vrmltools.load(decoded).defs["Move"]
+    assert len(move["key"]) == 2.5 * 20 + 1

@@ -1,0 +1,299 @@
+"""Packets: a stream's data cut into time slices that each decode on their own (section 2.4).
+
+Pipeline: ``[Channel] --packetize--> [DataPacket] --pack--> bytes`` and back through
+``unpack`` and :func:`channels_from_packets`.  A packet holds, per channel, the keys inside
+its span plus edge frames at both ends sampled from the original keys, so a player can seek
+to any packet.  Compression (culling, several bit-rate levels) works on ``[DataPacket]``
+between packetize and pack; every packet carries its ``level``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.interpolate import (
+    Side,
+    cycle_position,
+    sample_channel,
+    sample_keys_many,
+)
+from vrmltools.errors import StreamError
+
+LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
+LOSSLESS = "lossless"
+
+
+@dataclass(eq=False)
+class Frames:
+    """One channel's frames in one packet: the TimeSensor's state, ``cycles`` (n,) uint32
+    and ``keys`` (n,) fractions of the cycle, with ``values`` (n, width).  A key frame's
+    stream time is (cycle + key) x cycleInterval; edge frames hold the state at the
+    packet's boundary."""
+
+    channel: int
+    cycles: np.ndarray
+    keys: np.ndarray
+    values: np.ndarray
+    edges: int = 0  # LEAD | TRAIL
+
+    def times(self, interval: float) -> np.ndarray:
+        return self.cycles * interval + self.keys * interval
+
+    def keyframes(self) -> slice:
+        """The frames that are original keys (not edge frames)."""
+        start = 1 if self.edges & LEAD else 0
+        stop = len(self.keys) - (1 if self.edges & TRAIL else 0)
+        return slice(start, max(start, stop))
+
+
+@dataclass(eq=False)
+class DataPacket:
+    """Frames of up to every channel over ``[time, time + duration]`` at one level."""
+
+    time: float
+    duration: float
+    frames: list[Frames]
+    level: int = 0
+
+
+@dataclass(eq=False)
+class Change:
+    """One channel-table change: ``add``, ``remove`` or ``redefine`` (a table row)."""
+
+    op: str
+    channel: Channel
+
+
+@dataclass(eq=False)
+class DescriptionPacket:
+    """A channel-table change in mid-stream, effective from ``time`` on."""
+
+    time: float
+    changes: list[Change]
+
+
+Packet = DataPacket | DescriptionPacket
+
+
+@dataclass(frozen=True)
+class Level:
+    """A bit-rate level: ``kind`` lossless (level 0), or a compression with its parameter."""
+
+    level: int = 0
+    kind: str = LOSSLESS
+    parameter: float = 0.0  # bit rate or error bound of the compression; 0 for lossless
+
+
+@dataclass(eq=False)
+class Stream:
+    """A whole stream: the channel table (rows without keys), packets, timing and levels."""
+
+    channels: list[Channel]
+    packets: list[Packet]
+    duration: float
+    packet_duration: float
+    levels: list[Level] = field(default_factory=lambda: [Level()])
+
+    def data_packets(self, level: int = 0) -> list[DataPacket]:
+        return [p for p in self.packets if isinstance(p, DataPacket) and p.level == level]
+
+
+def table_row(channel: Channel) -> Channel:
+    """The channel as a row of the channel table: everything but its keys."""
+    return replace(channel, keys=np.zeros(0), values=np.zeros((0, channel.width), dtype=np.float64))
+
+
+def stream_duration(channels: list[Channel]) -> float:
+    """The longest cycle (the default stream duration)."""
+    return max((c.timing.cycle_interval for c in channels), default=0.0)
+
+
+MAX_PACKETS = 1_000_000
+MAX_FRAMES = 20_000_000  # frames of one channel over the whole stream
+
+
+def packet_count(duration: float, packet: float) -> int:
+    count = max(1, math.ceil(duration / packet - 1e-9))
+    if count > MAX_PACKETS:
+        raise StreamError(
+            f"{duration:g} s in packets of {packet:g} s makes {count} packets "
+            f"(at most {MAX_PACKETS}); choose longer packets",
+            code="S104",
+        )
+    return count
+
+
+def unrolled(channel: Channel, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(cycles, keys, row index into values) of every key up to ``duration``, loops unrolled."""
+    interval = channel.timing.cycle_interval
+    count = max(1, math.ceil(duration / interval)) if channel.timing.loop else 1
+    k = channel.keys.size
+    if count * k > MAX_FRAMES:
+        raise StreamError(
+            f"channel {channel.number} ({channel.interpolator}) would have {count * k} frames "
+            f"over {duration:g} s (at most {MAX_FRAMES}); choose a shorter --duration",
+            code="S104",
+        )
+    cycles = np.repeat(np.arange(count, dtype=np.uint32), k)
+    keys = np.tile(channel.keys, count)
+    rows = np.tile(np.arange(k), count)
+    times = cycles * interval + keys * interval
+    keep = times <= duration
+    return cycles[keep], keys[keep], rows[keep]
+
+
+def packetize(
+    channels: list[Channel], duration: float, packet: float = 1.0, level: int = 0
+) -> list[DataPacket]:
+    """Cut channels into packets of ``packet`` seconds over ``[0, duration]``."""
+    count = packet_count(duration, packet)
+    bounds = np.array([min(i * packet, duration) for i in range(count)] + [duration])
+    packets = [
+        DataPacket(float(bounds[i]), float(bounds[i + 1] - bounds[i]), [], level)
+        for i in range(count)
+    ]
+    for channel in channels:
+        for target, frames in zip(packets, channel_frames(channel, bounds), strict=True):
+            target.frames.append(frames)
+    return packets
+
+
+def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
+    """One channel's frames in each packet between ``bounds`` (count + 1 times)."""
+    count = bounds.size - 1
+    duration = float(bounds[-1])
+    cycles, keys, rows = unrolled(channel, duration)
+    interval = channel.timing.cycle_interval
+    times = cycles * interval + keys * interval
+    slot = np.minimum(np.searchsorted(bounds, times, side="right") - 1, count - 1)
+    starts = np.searchsorted(slot, np.arange(count + 1), side="left")
+    # edge frames at every boundary, sampled at once: the value after it and the one before,
+    # each with the TimeSensor's state there (cycle, fraction)
+    lead_at = cycle_position(channel, bounds[:-1])
+    trail_at = cycle_position(channel, bounds[1:], "left")
+    lead = sample_channel(channel, bounds[:-1])
+    trail = sample_channel(channel, bounds[1:], "left")
+    out = []
+    for i in range(count):
+        inner = slice(starts[i], starts[i + 1])
+        t = times[inner]
+        parts_c, parts_k, parts_v = [cycles[inner]], [keys[inner]], [channel.values[rows[inner]]]
+        edges = 0
+        if not (t.size and t[0] == bounds[i]):
+            parts_c.insert(0, lead_at[i : i + 1, 0])
+            parts_k.insert(0, lead_at[i : i + 1, 1])
+            parts_v.insert(0, lead[i : i + 1])
+            edges |= LEAD
+        if not (i == count - 1 and t.size and t[-1] == bounds[i + 1]):
+            parts_c.append(trail_at[i : i + 1, 0])
+            parts_k.append(trail_at[i : i + 1, 1])
+            parts_v.append(trail[i : i + 1])
+            edges |= TRAIL
+        out.append(
+            Frames(
+                channel.number,
+                np.concatenate(parts_c).astype(np.uint32),
+                np.concatenate(parts_k),
+                np.concatenate(parts_v),
+                edges,
+            )
+        )
+    return out
+
+
+def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
+    """One cycle of keys per channel, rebuilt from the key frames of every packet."""
+    rows = {c.number: c for c in stream.channels}
+    found: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
+    tails: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for packet in stream.packets:
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+            for change in packet.changes:
+                found.setdefault(change.channel.number, [])
+            continue
+        if packet.level != level:
+            continue
+        for frames in packet.frames:
+            first = frames.keyframes()
+            cycle0 = frames.cycles[first] == 0
+            found.setdefault(frames.channel, []).append(
+                (frames.keys[first][cycle0], frames.values[first][cycle0])
+            )
+            if frames.edges & TRAIL and frames.cycles[-1] == 0:
+                tails[frames.channel] = (frames.keys[-1:], frames.values[-1:])
+    out = []
+    for number, row in rows.items():
+        parts = found.get(number, [])
+        keys = np.concatenate([p[0] for p in parts]) if parts else np.zeros(0)
+        values = np.concatenate([p[1] for p in parts]) if parts else np.zeros((0, row.width))
+        if row.timing.cycle_interval > stream.duration and number in tails:
+            keys = np.concatenate([keys, tails[number][0]])  # the stream ends mid-cycle
+            values = np.concatenate([values, tails[number][1]])
+        out.append(replace(row, keys=keys, values=values))
+    return out
+
+
+def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:
+    for change in packet.changes:
+        if change.op == "remove":
+            rows.pop(change.channel.number, None)
+        else:
+            rows[change.channel.number] = change.channel
+
+
+def sample_packet(
+    packet: DataPacket, rows: dict[int, Channel], t: np.ndarray, side: Side = "right"
+) -> dict[int, np.ndarray]:
+    """Every channel's values (n, width) at stream times ``t`` from this packet alone: what a
+    player does each frame after a seek.  Each time is turned into its TimeSensor state
+    (cycle, fraction) and sampled among the frames of that cycle, so a loop jumps from its
+    last key to its first as the browser does.  Channels with the same frames, timing and
+    kind are sampled together."""
+    groups: dict[tuple[bytes, bytes, Timing, bool, int], list[Frames]] = {}
+    for frames in packet.frames:
+        row = rows[frames.channel]
+        key = (
+            frames.cycles.tobytes(),
+            frames.keys.tobytes(),
+            row.timing,
+            row.is_rotation,
+            row.width,
+        )
+        groups.setdefault(key, []).append(frames)
+    out: dict[int, np.ndarray] = {}
+    for members in groups.values():
+        row = rows[members[0].channel]
+        stacked = np.stack([f.values for f in members], axis=1)
+        state = cycle_position(row, t, side)
+        values = sample_cycles(
+            members[0].cycles, members[0].keys, stacked, row.is_rotation, state, side
+        )
+        for k, frames in enumerate(members):
+            out[frames.channel] = values[:, k, :]
+    return out
+
+
+def sample_cycles(
+    cycles: np.ndarray,
+    keys: np.ndarray,
+    values: np.ndarray,
+    rotation: bool,
+    state: np.ndarray,
+    side: Side = "right",
+) -> np.ndarray:
+    """Values (n, C, width) at TimeSensor states (n, 2) from frames (cycle, key) with
+    ``values`` (F, C, width); a cycle the frames do not reach holds the nearest end."""
+    out = np.empty((state.shape[0], *values.shape[1:]))
+    for cycle in np.unique(state[:, 0]):
+        at = state[:, 0] == cycle
+        mine = cycles == cycle
+        if mine.any():
+            out[at] = sample_keys_many(keys[mine], values[mine], rotation, state[at, 1], side)
+        else:
+            out[at] = values[0] if cycle < cycles[0] else values[-1]
+    return out
