@@ -9,7 +9,6 @@ still be understood is kept, so one run reports every problem of a file.
 from __future__ import annotations
 
 import difflib
-import re
 from collections import ChainMap
 from dataclasses import dataclass, field
 from typing import Any
@@ -102,6 +101,15 @@ class Scope:
         return next((d for d in self.proto.interface if d.name == name), None)
 
 
+def line_starts(data: bytes, chunk: int = 1 << 20) -> np.ndarray:
+    """Byte offsets of every line's start: 8 bytes a line (a list of ints takes ~36)."""
+    ends = [
+        np.flatnonzero(np.frombuffer(data, np.uint8, min(chunk, len(data) - at), at) == 10) + at
+        for at in range(0, len(data), chunk)
+    ]
+    return np.concatenate([np.zeros(1, np.int64), *(e + 1 for e in ends)])
+
+
 class Resolver:
     """Types one file's raw statements; collects diagnostics instead of stopping."""
 
@@ -112,7 +120,7 @@ class Resolver:
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
         self.depth = 0
-        self._line_starts: list[int] | None = None
+        self._line_starts: np.ndarray | None = None
 
     # diagnostics ---------------------------------------------------------------------------
     def loc(self, location: Location | None) -> Location:
@@ -123,8 +131,10 @@ class Resolver:
             return location  # made here already
         column = location.column
         if not self.ascii and column > 1:
-            line = self.line_bytes(location.line)
-            if line is not None:
+            if location.offset is not None:  # the line's head, found back from the offset
+                start = self.data.rfind(b"\n", 0, location.offset) + 1
+                column = char_column(self.data[start : location.offset], column)
+            elif (line := self.line_bytes(location.line)) is not None:
                 column = char_column(line, column)
         return Location(self.filename, location.line, column)
 
@@ -132,10 +142,10 @@ class Resolver:
         if line <= 0:
             return None
         if self._line_starts is None:
-            self._line_starts = [0] + [m.end() for m in re.finditer(b"\n", self.data)]
+            self._line_starts = line_starts(self.data)
         if line > len(self._line_starts):
             return None
-        start = self._line_starts[line - 1]
+        start = int(self._line_starts[line - 1])
         end = self.data.find(b"\n", start)
         return self.data[start : end if end >= 0 else len(self.data)]
 

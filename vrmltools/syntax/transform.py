@@ -27,8 +27,8 @@ _NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 
 @dataclass(frozen=True)
 class RawPlace(Location):
-    """A place as the parser counts it: byte columns, no file name yet (the resolver makes a
-    :class:`Location` of it)."""
+    """A place as the parser counts it: byte columns and the byte offset, no file name yet
+    (the resolver makes a :class:`Location` of it)."""
 
 
 def char_column(line: bytes, byte_column: int) -> int:
@@ -153,7 +153,7 @@ class Builder(Transformer[Token, Any]):
 
     @staticmethod
     def _loc(token: Token) -> Location:
-        return RawPlace(None, token.line or 0, token.column or 0)
+        return RawPlace(None, token.line or 0, token.column or 0, token.start_pos)
 
     # terminals -------------------------------------------------------------------------
     def NUMBERS(self, token: Token) -> Numbers:
