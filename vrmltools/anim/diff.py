@@ -63,6 +63,7 @@ class JointError:
     hierarchy: str
     joints: int
     errors: np.ndarray  # (samples, joints), scene units
+    times: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (samples,) seconds
 
     def as_dict(self) -> dict[str, Any]:
         e = self.errors
@@ -330,7 +331,7 @@ def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> li
         if not names or not (_holds_any(root, moving) or _holds_any(other, moving)):
             continue
         errors = np.stack([np.linalg.norm(pa[k] - pb[k], axis=1) for k in names], axis=1)
-        out.append(JointError(_hierarchy_name(root, index), len(names), errors))
+        out.append(JointError(_hierarchy_name(root, index), len(names), errors, t))
     return out
 
 

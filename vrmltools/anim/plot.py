@@ -1,11 +1,20 @@
-"""Error over time per channel as a PNG (needs matplotlib: the ``plot`` extra)."""
+"""Error over time as a PNG (needs matplotlib: the ``plot`` extra).
+
+Three panels, what a person looks at first: the worst joint's world-space error per
+hierarchy, then per-channel rotation and value errors.  The channels with the largest errors
+are named (object.field and the interpolator, since several interpolators may drive one
+field); the rest are drawn in grey.
+"""
 
 from __future__ import annotations
 
 import os
 import tempfile
+from typing import Any
 
-from vrmltools.anim.diff import DiffReport
+from vrmltools.anim.diff import ChannelError, DiffReport
+
+NAMED = 8  # channels named in a panel's legend; the others are grey
 
 
 def plot_errors(report: DiffReport, path: str) -> None:
@@ -14,16 +23,35 @@ def plot_errors(report: DiffReport, path: str) -> None:
     matplotlib.use("Agg")
     from matplotlib import pyplot
 
-    figure, (rotations, values) = pyplot.subplots(2, 1, figsize=(10, 7), sharex=True)
-    for c in report.channels:
-        axes = rotations if c.unit == "degrees" else values
-        axes.plot(c.times, c.errors, label=f"{c.channel.object}.{c.channel.field}")
-    rotations.set_ylabel("rotation error (degrees)")
-    values.set_ylabel("value error (scene units)")
+    figure, (joints, rotations, values) = pyplot.subplots(3, 1, figsize=(10, 9), sharex=True)
+    for j in report.joints:
+        if j.times.size and j.errors.size:
+            joints.plot(j.times, j.errors.max(axis=1), label=f"{j.hierarchy} ({j.joints} joints)")
+    _channels(rotations, [c for c in report.channels if c.unit == "degrees"])
+    _channels(values, [c for c in report.channels if c.unit != "degrees"])
+    joints.set_ylabel("worst joint error\n(scene units)")
+    rotations.set_ylabel("rotation error\n(degrees)")
+    values.set_ylabel("value error\n(scene units)")
     values.set_xlabel("time (s)")
-    for axes in (rotations, values):
-        if axes.lines and len(axes.lines) <= 12:
-            axes.legend(fontsize="small")
+    summary = report.summary
+    figure.suptitle("passed" if summary["passed"] else "over tolerance")
+    for axes in (joints, rotations, values):
+        if axes.get_legend_handles_labels()[0]:
+            axes.legend(fontsize="small", loc="upper right")
+    _save(figure, path, pyplot)
+
+
+def _channels(axes: Any, channels: list[ChannelError]) -> None:
+    ranked = sorted(channels, key=lambda c: c.max_error, reverse=True)
+    for rank, c in enumerate(ranked):
+        if rank < NAMED and c.max_error > 0:
+            label = f"{c.channel.object}.{c.channel.field} ({c.channel.interpolator})"
+            axes.plot(c.times, c.errors, label=label)
+        else:
+            axes.plot(c.times, c.errors, color="0.75", linewidth=0.8)
+
+
+def _save(figure: Any, path: str, pyplot: Any) -> None:
     fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(os.path.abspath(path)))
     os.close(fd)
     try:
