@@ -23,7 +23,7 @@ from vrmltools.syntax.reader import load, read
 from vrmltools.writers.vrml97 import dump
 
 # Feature packages that add subcommands: each has a command.py with add_commands(sub).
-FEATURES: tuple[str, ...] = ()
+FEATURES: tuple[str, ...] = ("x3d",)
 
 VRML_SUFFIXES = (".wrl", ".wrz", ".wrl.gz", ".vrml", ".vrml.gz")
 

@@ -1,0 +1,175 @@
+"""VRML97 -> X3D XML: encodings, containerField, DEF/USE, PROTOs, Scripts, ROUTEs, profiles,
+value ranges; and every corpus world written as X3D validates against the X3D 3.3 schema."""
+
+from __future__ import annotations
+
+import pytest
+from lxml import etree
+from x3d_schema import load_schema, shorten, validation_errors
+
+import vrmltools
+from corpus import ids, vrml97_files
+from vrmltools.x3d.writer import choose_profile, dump_x3d, to_x3d
+
+FILES = vrml97_files()
+
+
+def x3d(text: str) -> tuple[etree._Element, list[str]]:
+    root, diagnostics = to_x3d(vrmltools.parse("#VRML V2.0 utf8\n" + text))
+    return root, [f"{d.location}: {d.code}" for d in diagnostics]
+
+
+def scene_of(text: str) -> etree._Element:
+    root, _ = x3d(text)
+    found = root.find("Scene")
+    assert found is not None
+    return found
+
+
+@pytest.fixture(scope="session")
+def schema() -> etree.XMLSchema:
+    loaded = load_schema()
+    if loaded is None:
+        pytest.skip("../shared/x3d-schema is absent")
+    return loaded
+
+
+def test_document_has_declaration_doctype_version_and_profile():
+    data, _ = dump_x3d(vrmltools.parse("#VRML V2.0 utf8\nShape { geometry Box { } }"))
+    assert data.startswith(b'<?xml version="1.0" encoding="UTF-8"?>\n<!DOCTYPE X3D PUBLIC')
+    root = etree.fromstring(data)
+    assert (root.get("version"), root.get("profile")) == ("3.3", "Interchange")
+
+
+def test_field_types_use_the_x3d_encoding():
+    scene = scene_of(
+        'Transform { translation 1 0.5 -2 children [ Shape { geometry Text { string [ "a" "b\\"c" ] } } ] }'
+        "\nCollision { collide FALSE }"
+        "\nShape { geometry IndexedFaceSet { coordIndex [ 0 1 2 -1 ] coord Coordinate { point [ 0 0 0, 1 0 0 ] } } }"
+    )
+    transform, collision, shape = scene
+    assert transform.get("translation") == "1 0.5 -2"
+    assert transform.find("Shape/Text").get("string") == '"a" "b\\"c"'
+    assert collision.get("enabled") == "false"  # VRML97 collide is X3D enabled
+    faces = shape.find("IndexedFaceSet")
+    assert faces.get("coordIndex") == "0 1 2 -1"
+    assert faces.find("Coordinate").get("point") == "0 0 0, 1 0 0"
+
+
+def test_container_field_only_where_it_differs_from_the_default():
+    scene = scene_of(
+        "LOD { level [ Shape { } ] } Switch { choice [ Group { } ] }Collision { proxy Shape { } }"
+    )
+    assert scene[0][0].get("containerField") is None  # LOD.level is X3D LOD.children
+    assert scene[1][0].get("containerField") is None
+    assert scene[2][0].get("containerField") == "proxy"
+
+
+def test_def_is_written_once_and_use_after():
+    scene = scene_of("DEF A Group { } Group { children [ USE A USE A ] } DEF A Group { }")
+    assert scene[0].get("DEF") == "A"
+    assert [e.get("USE") for e in scene[1]] == ["A", "A"]
+    assert scene[2].get("DEF") == "A.2"  # X3D IDs are unique; the reader strips the suffix
+
+
+def test_names_that_are_not_ncnames_are_escaped():
+    scene = scene_of("DEF a:b|c Group { }")
+    assert scene[0].get("DEF") == "a_x003A_b_x007C_c"
+
+
+def test_protos_interfaces_is_and_instances():
+    scene = scene_of(
+        "PROTO P [ field SFVec3f t 1 2 3 field SFNode n NULL ] { Transform { translation IS t } }"
+        "\nDEF I P { t 0 0 1 n Shape { } }"
+        '\nEXTERNPROTO E [ exposedField SFFloat f ] [ "e.wrl#E" "urn:x" ]'
+    )
+    declare, instance, extern = scene
+    field = declare.find("ProtoInterface/field")
+    assert field.attrib == {
+        "accessType": "initializeOnly",
+        "type": "SFVec3f",
+        "name": "t",
+        "value": "1 2 3",
+    }
+    connect = declare.find("ProtoBody/Transform/IS/connect")
+    assert connect.attrib == {"nodeField": "translation", "protoField": "t"}
+    assert (instance.tag, instance.get("name"), instance.get("DEF")) == ("ProtoInstance", "P", "I")
+    values = instance.findall("fieldValue")
+    assert values[0].attrib == {"name": "t", "value": "0 0 1"}
+    assert values[1][0].tag == "Shape"
+    assert extern.get("url") == '"e.wrl#E" "urn:x"'
+    assert extern.find("field").get("accessType") == "inputOutput"
+
+
+def test_script_fields_and_code_in_cdata():
+    root, _ = to_x3d(
+        vrmltools.parse(
+            '#VRML V2.0 utf8\nDEF S Script { url "javascript: function f(v) { a = 1 < 2; }" '
+            "eventIn SFFloat f field SFBool b TRUE }"
+        )
+    )
+    data = etree.tostring(root)
+    assert b"<![CDATA[javascript: function f(v) { a = 1 < 2; }]]>" in data
+    script = root.find("Scene/Script")
+    assert [f.get("name") for f in script.findall("field")] == ["f", "b"]
+    assert script.findall("field")[1].get("value") == "true"
+
+
+def test_routes_use_x3d_ids_and_names():
+    scene = scene_of("DEF a:b Switch { } DEF S Switch { } ROUTE a:b.choice_changed TO S.set_choice")
+    route = scene.find("ROUTE")
+    assert route.attrib == {
+        "fromNode": "a_x003A_b",
+        "fromField": "children_changed",
+        "toNode": "S",
+        "toField": "set_children",
+    }
+
+
+def test_out_of_range_values_are_clamped_with_a_located_warning():
+    scene_root, found = x3d("\nPointLight { intensity 2.5 color 1.5 0 0 }")
+    light = scene_root.find("Scene/PointLight")
+    assert (light.get("intensity"), light.get("color")) == ("1", "1 0 0")
+    assert found == ["<string>:3:1: X101", "<string>:3:1: X101"]
+
+
+def test_nodes_x3d_lacks_are_dropped_with_a_warning():
+    scene_root, found = x3d("Group { children [ Zork { } ] }")
+    assert len(scene_root.find("Scene/Group")) == 0
+    assert found == ["<string>:2:20: X103"]
+
+
+def test_head_keeps_comments_and_world_info():
+    root, _ = to_x3d(vrmltools.parse('#VRML V2.0 utf8\n# made by hand\nWorldInfo { title "T" }'))
+    metas = [(m.get("name"), m.get("content")) for m in root.iter("meta")]
+    assert metas == [("comment", " made by hand"), ("title", "T")]
+
+
+@pytest.mark.parametrize(
+    ("needed", "profile", "extra"),
+    [
+        ({"Grouping": 1, "Shape": 1}, "Interchange", []),
+        ({"PointingDeviceSensor": 1}, "Interactive", []),
+        ({"Scripting": 1, "Core": 2}, "Immersive", []),
+        ({"H-Anim": 1, "Grouping": 1}, "Interchange", [("H-Anim", 1)]),
+    ],
+)
+def test_smallest_profile_plus_components(needed, profile, extra):
+    assert choose_profile(needed) == (profile, extra)
+
+
+def test_shorten_keeps_a_valid_prefix_of_long_numeric_lists():
+    tuples = ", ".join(["0.1 0.2 0.3"] * 10_000)
+    cut = shorten(tuples, 1000)
+    assert len(cut) <= 1000 and all(len(t.split()) == 3 for t in cut.split(", "))
+    flat = " ".join(["1"] * 10_000)
+    assert len(shorten(flat, 1000).split()) % 12 == 0
+    assert shorten("short") == "short"
+
+
+@pytest.mark.parametrize("entry", FILES, ids=ids(FILES))
+def test_corpus_world_as_x3d_validates_against_the_schema(entry, schema):
+    scene = vrmltools.load(entry.path)
+    data, _ = dump_x3d(scene)
+    root = etree.fromstring(data, etree.XMLParser(huge_tree=True))
+    assert validation_errors(schema, root) == []

@@ -1,0 +1,37 @@
+"""``vrmltools x3d IN [-o OUT] [--encoding xml|classic] [--force]``: VRML97 to X3D."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from vrmltools.cliutil import EXIT_OK, UsageError, check_output, emit
+from vrmltools.io import write_bytes
+from vrmltools.syntax.reader import load
+from vrmltools.x3d.writer import dump_x3d
+
+
+def cmd_x3d(args: argparse.Namespace) -> int:
+    if args.encoding != "xml":
+        raise UsageError(f"--encoding {args.encoding} is not supported yet")
+    if args.output:
+        check_output(args.output, [args.input], args.force)
+    scene = load(args.input)
+    data, diagnostics = dump_x3d(scene)
+    emit([*scene.diagnostics, *diagnostics])
+    if args.output:
+        write_bytes(args.output, data)
+    else:
+        sys.stdout.buffer.write(data)
+    return EXIT_OK
+
+
+def add_commands(sub: argparse._SubParsersAction) -> None:
+    x3d = sub.add_parser("x3d", help="convert a VRML97 world to X3D XML")
+    x3d.add_argument("input", metavar="IN")
+    x3d.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+    x3d.add_argument(
+        "--encoding", choices=("xml", "classic"), default="xml", help="X3D encoding (xml)"
+    )
+    x3d.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
+    x3d.set_defaults(run=cmd_x3d)

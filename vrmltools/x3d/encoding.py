@@ -1,0 +1,172 @@
+"""X3D XML attribute encodings of field values (ISO/IEC 19776-1 clause 5), as a mirrored pair.
+
+``ENCODERS`` turns a typed value (see :mod:`vrmltools.model.scene`) into attribute text and
+``DECODERS`` reads it back, both keyed by the field kind of :mod:`vrmltools.spec.fieldtypes`.
+Numbers are written in the shortest form that reads back to the same double, tuples of an MF
+value separated by ``", "``; SFBool is ``true``/``false``; MFString is a list of quoted strings
+with ``\\"`` and ``\\\\`` escaped.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from vrmltools.model.scene import Image
+from vrmltools.spec.fieldtypes import FieldType
+from vrmltools.writers.vrml97 import format_floats
+
+_QUOTED = re.compile(r'"((?:\\.|[^"\\])*)"')
+_UNESCAPE = re.compile(r"\\(.)", re.DOTALL)
+
+
+class DecodeError(ValueError):
+    """An attribute's text does not fit the field's type; the message says why."""
+
+
+# encoding ------------------------------------------------------------------------------
+
+
+def quote(text: str) -> str:
+    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def _floats_text(values: np.ndarray | list[float], width: int) -> str:
+    texts = format_floats(np.asarray(values, dtype=np.float64).ravel().tolist())
+    if width <= 1:
+        return " ".join(texts)
+    return ", ".join(" ".join(texts[i : i + width]) for i in range(0, len(texts), width))
+
+
+def encode_bool(value: Any, ftype: FieldType) -> str:
+    return "true" if value else "false"
+
+
+def encode_int(value: Any, ftype: FieldType) -> str:
+    if ftype.multi:
+        return " ".join(str(v) for v in np.asarray(value).tolist())
+    return str(int(value))
+
+
+def encode_float(value: Any, ftype: FieldType) -> str:
+    if not ftype.multi and ftype.width == 1:
+        return _floats_text([float(value)], 1)
+    return _floats_text(value, ftype.width if ftype.multi else 1)
+
+
+def encode_string(value: Any, ftype: FieldType) -> str:
+    if ftype.multi:
+        return " ".join(quote(s) for s in value)
+    return str(value)
+
+
+def encode_image(value: Image, ftype: FieldType) -> str:
+    head = f"{value.width} {value.height} {value.components}"
+    digits = 2 * max(value.components, 1)
+    return " ".join([head, *(f"0x{p:0{digits}X}" for p in value.pixels.tolist())])
+
+
+ENCODERS: dict[str, Callable[[Any, FieldType], str]] = {
+    "bool": encode_bool,
+    "int": encode_int,
+    "float": encode_float,
+    "string": encode_string,
+    "image": encode_image,
+}
+
+
+def encode(value: Any, ftype: FieldType) -> str:
+    return ENCODERS[ftype.kind](value, ftype)
+
+
+# decoding ------------------------------------------------------------------------------
+
+
+def _numbers(text: str, dtype: type) -> np.ndarray:
+    try:
+        return np.array(text.replace(",", " ").split(), dtype=np.float64).astype(dtype)
+    except ValueError:
+        raise DecodeError("expected numbers") from None
+
+
+def decode_bool(text: str, ftype: FieldType) -> Any:
+    word = text.strip()
+    if word in ("true", "TRUE"):
+        return True
+    if word in ("false", "FALSE"):
+        return False
+    raise DecodeError(f"expected true or false, found {word[:20]!r}")
+
+
+def _int(token: str) -> int:
+    if "x" in token or "X" in token:
+        return int(token, 16)
+    try:
+        return int(token)
+    except ValueError:
+        number = float(token)  # the schema admits an exponent: 1e3
+        if not number.is_integer():
+            raise
+        return int(number)
+
+
+def decode_int(text: str, ftype: FieldType) -> Any:
+    try:
+        values = np.array([_int(t) for t in text.replace(",", " ").split()], dtype=np.int64)
+    except (ValueError, OverflowError):
+        raise DecodeError("expected integers") from None
+    if ftype.multi:
+        small = values.size == 0 or (values.min() >= -(2**31) and values.max() < 2**31)
+        return values.astype(np.int32) if small else values
+    if values.size != 1:
+        raise DecodeError(f"expected one integer, found {values.size} numbers")
+    return int(values[0])
+
+
+def decode_float(text: str, ftype: FieldType) -> Any:
+    values = _numbers(text, np.float64)
+    if ftype.multi:
+        if values.size % ftype.width:
+            raise DecodeError(f"expected a multiple of {ftype.width} numbers")
+        return values if ftype.width == 1 else values.reshape(-1, ftype.width)
+    if values.size != ftype.width:
+        raise DecodeError(f"expected {ftype.width} numbers, found {values.size}")
+    return float(values[0]) if ftype.width == 1 else tuple(values.tolist())
+
+
+def decode_string(text: str, ftype: FieldType) -> Any:
+    if not ftype.multi:
+        return text
+    if not text.strip():
+        return []
+    items = [_UNESCAPE.sub(r"\1", m.group(1)) for m in _QUOTED.finditer(text)]
+    if not items:  # a single unquoted string, as some writers leave it
+        return [text]
+    return items
+
+
+def decode_image(text: str, ftype: FieldType) -> Any:
+    numbers = decode_int(text, FieldType("MFInt32", "int", 1, True))
+    if numbers.size < 3:
+        raise DecodeError("expected width, height and components")
+    width, height, components = (int(v) for v in numbers[:3])
+    pixels = numbers[3:].astype(np.uint32)
+    if pixels.size != width * height:
+        raise DecodeError(f"expected {width * height} pixels, found {pixels.size}")
+    return Image(width, height, components, pixels)
+
+
+DECODERS: dict[str, Callable[[str, FieldType], Any]] = {
+    "bool": decode_bool,
+    "int": decode_int,
+    "float": decode_float,
+    "string": decode_string,
+    "image": decode_image,
+}
+
+
+def decode(text: str, ftype: FieldType) -> Any:
+    return DECODERS[ftype.kind](text, ftype)

@@ -1,0 +1,71 @@
+"""VRML97 DEF names as X3D IDs and back.
+
+An X3D DEF is an XML ``ID``: an NCName, unique in the whole document.  VRML97 names may hold
+characters an NCName may not (``: ( ) | ! $ ...``), and the same name may be DEFined again or
+in each PROTO body.  ``encode_name`` escapes every character outside ``[A-Za-z0-9_-]`` (and a
+first character that cannot start a name) as ``_xHHHH_``, like .NET's ``XmlConvert``; a name's
+second and later use in a document gets ``.2``, ``.3`` ... (VRML97 names never hold a ``.``).
+``decode_id`` undoes both, so the reader gets the VRML97 names back.  (A VRML97 name never
+holds a ``.``.)
+"""
+
+from __future__ import annotations
+
+import re
+
+_ESCAPE = re.compile(r"_x([0-9A-F]{8}|[0-9A-F]{4})_")
+_SUFFIX = re.compile(r"\.[1-9][0-9]*\Z")
+_PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
+
+
+def _escape(char: str) -> str:
+    code = ord(char)
+    return f"_x{code:04X}_" if code <= 0xFFFF else f"_x{code:08X}_"
+
+
+def encode_name(name: str) -> str:
+    """The NCName for a VRML97 name (the name itself when it already is a plain one)."""
+    if _PLAIN.match(name) and "_x" not in name:
+        return name
+    out = []
+    for index, char in enumerate(name):
+        plain = char.isascii() and (char.isalnum() or char in "_-")
+        if index == 0 and not (char.isascii() and (char.isalpha() or char == "_")):
+            plain = False
+        if char == "_" and _ESCAPE.match(name, index):
+            plain = False  # a literal "_x0041_" must not read back as "A"
+        out.append(char if plain else _escape(char))
+    return "".join(out)
+
+
+def decode_id(value: str, defined: set[str] | frozenset[str] = frozenset()) -> str:
+    """The VRML97 name an X3D ID stands for.  ``defined`` holds the IDs met so far: a ``.N``
+    suffix is ours only on a name already DEFined (Blender's ``Box.001`` is left alone); a
+    remaining ``.`` (not allowed in VRML97 names) becomes ``_``."""
+    base = _SUFFIX.sub("", value)
+    if base != value and base in defined:
+        value = base
+    if "_x" in value:
+        value = _ESCAPE.sub(lambda m: chr(int(m.group(1), 16)), value)
+    return value.replace(".", "_")
+
+
+class IdTable:
+    """Assigns each DEF'd node its document-unique ID, on first need (DEF, USE or ROUTE)."""
+
+    def __init__(self) -> None:
+        self.by_node: dict[int, str] = {}
+        self.taken: set[str] = set()
+
+    def id_of(self, key: int, name: str) -> str:
+        found = self.by_node.get(key)
+        if found is not None:
+            return found
+        base = encode_name(name)
+        candidate, count = base, 1
+        while candidate in self.taken:
+            count += 1
+            candidate = f"{base}.{count}"
+        self.taken.add(candidate)
+        self.by_node[key] = candidate
+        return candidate

@@ -1,0 +1,152 @@
+"""What the X3D writer and reader share, as data (ISO/IEC 19775-1 and 19776-1, X3D 3.3).
+
+* ``X3D_NODES`` / ``X3D_FIELDS``: every concrete X3D 3.3 node with its component, level and
+  default ``containerField``, and its fields with type, default and range; generated from the
+  official schema by :mod:`vrmltools.x3d.gen_tables` (``x3d_nodes.tsv``, ``x3d_fields.tsv``).
+* ``FIELD_RENAMES``: VRML97 field names that X3D changed; event names follow.
+* ``ACCESS``: VRML97 interface access words and the X3D ``accessType`` names.
+* ``PROFILES``: the profiles that nest (Interchange < Interactive < Immersive) with the component
+  levels each provides (19775-1 annexes B, C, E); anything beyond is a ``component`` statement.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from functools import cache
+from importlib.resources import files
+
+X3D_VERSION = "3.3"
+DOCTYPE = (
+    '<!DOCTYPE X3D PUBLIC "ISO//Web3D//DTD X3D 3.3//EN" '
+    '"https://www.web3d.org/specifications/x3d-3.3.dtd">'
+)
+XSD_LOCATION = "https://www.web3d.org/specifications/x3d-3.3.xsd"
+XSI = "http://www.w3.org/2001/XMLSchema-instance"
+CLASSIC_HEADER = "#X3D V3.3 utf8"
+
+
+@dataclass(frozen=True)
+class X3dNode:
+    name: str
+    component: str
+    level: int
+    container: str  # the default containerField
+
+
+@dataclass(frozen=True)
+class X3dField:
+    name: str
+    type: str
+    default: str
+    low: float | None  # minInclusive, if any
+    high: float | None  # maxInclusive, if any
+
+
+def _rows(name: str) -> list[dict[str, str]]:
+    text = files("vrmltools.x3d").joinpath(name).read_text("utf-8")
+    return list(csv.DictReader(text.splitlines(), delimiter="\t", quoting=csv.QUOTE_NONE))
+
+
+def _number(text: str) -> float | None:
+    return float(text) if text else None
+
+
+@cache
+def x3d_nodes() -> dict[str, X3dNode]:
+    return {
+        r["node"]: X3dNode(r["node"], r["component"], int(r["level"] or 1), r["containerField"])
+        for r in _rows("x3d_nodes.tsv")
+    }
+
+
+@cache
+def x3d_fields() -> dict[str, dict[str, X3dField]]:
+    table: dict[str, dict[str, X3dField]] = {}
+    for r in _rows("x3d_fields.tsv"):
+        table.setdefault(r["node"], {})[r["field"]] = X3dField(
+            r["field"], r["type"], r["default"], _number(r["min"]), _number(r["max"])
+        )
+    return table
+
+
+# VRML97 (node, field) -> the X3D field name; events follow (set_level -> set_children ...).
+FIELD_RENAMES: dict[tuple[str, str], str] = {
+    ("LOD", "level"): "children",
+    ("Switch", "choice"): "children",
+    ("Collision", "collide"): "enabled",
+}
+FIELD_RENAMES_BACK: dict[tuple[str, str], str] = {
+    (node, x3d): vrml for (node, vrml), x3d in FIELD_RENAMES.items()
+}
+
+
+def _event_names(renames: dict[tuple[str, str], str]) -> dict[tuple[str, str], str]:
+    events = {}
+    for (node, old), new in renames.items():
+        events[(node, old)] = new
+        events[(node, f"set_{old}")] = f"set_{new}"
+        events[(node, f"{old}_changed")] = f"{new}_changed"
+    return events
+
+
+EVENT_RENAMES = _event_names(FIELD_RENAMES)
+EVENT_RENAMES_BACK = _event_names(FIELD_RENAMES_BACK)
+
+ACCESS: dict[str, str] = {
+    "field": "initializeOnly",
+    "exposedField": "inputOutput",
+    "eventIn": "inputOnly",
+    "eventOut": "outputOnly",
+}
+ACCESS_BACK: dict[str, str] = {x3d: vrml for vrml, x3d in ACCESS.items()}
+
+# Component levels each nesting profile provides (19775-1 V3.3 annexes B, C and E).
+_INTERCHANGE = {
+    "Core": 1,
+    "EnvironmentalEffects": 1,
+    "Geometry3D": 2,
+    "Grouping": 1,
+    "Interpolation": 2,
+    "Lighting": 1,
+    "Navigation": 1,
+    "Networking": 1,
+    "Rendering": 3,
+    "Shape": 1,
+    "Texturing": 2,
+    "Time": 1,
+}
+_INTERACTIVE = {
+    **_INTERCHANGE,
+    "EnvironmentalSensor": 1,
+    "EventUtilities": 1,
+    "Geometry3D": 3,
+    "Grouping": 2,
+    "KeyDeviceSensor": 1,
+    "Lighting": 2,
+    "Networking": 2,
+    "PointingDeviceSensor": 1,
+}
+_IMMERSIVE = {
+    **_INTERACTIVE,
+    "Core": 2,
+    "EnvironmentalEffects": 2,
+    "EnvironmentalSensor": 2,
+    "Geometry2D": 1,
+    "Geometry3D": 4,
+    "KeyDeviceSensor": 2,
+    "Navigation": 2,
+    "Networking": 3,
+    "Scripting": 1,
+    "Shape": 2,
+    "Sound": 1,
+    "Text": 1,
+    "Texturing": 3,
+}
+PROFILES: tuple[tuple[str, dict[str, int]], ...] = (
+    ("Interchange", _INTERCHANGE),
+    ("Interactive", _INTERACTIVE),
+    ("Immersive", _IMMERSIVE),
+)
+# What statements need: PROTO and EXTERNPROTO declarations are Core level 2.
+PROTO_COMPONENT = ("Core", 2)

@@ -1,0 +1,412 @@
+"""Writing a scene as X3D 3.3 XML (ISO/IEC 19776-1) through lxml.
+
+Every node is written with the fields the file gave (as attributes in X3D's encoding, node
+values as child elements with ``containerField`` where it differs from the child's default),
+DEF once and USE after, PROTOs as ``ProtoDeclare``/``ProtoInterface``/``ProtoBody`` with
+``IS``/``connect``, instances as ``ProtoInstance``/``fieldValue``, ROUTEs, Scripts with their
+``field`` declarations and inline code in CDATA.  The profile is the smallest of Interchange,
+Interactive and Immersive that covers the content; components beyond it are ``component``
+statements.  Values outside X3D 3.3's ranges are clamped with a located X101 warning
+(``docs/x3d.md`` gives the policy).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from lxml import etree
+
+from vrmltools.errors import Diagnostic, Location
+from vrmltools.model.scene import (
+    ExternProtoDeclaration,
+    FieldDecl,
+    Node,
+    ProtoDeclaration,
+    Route,
+    Scene,
+    Statement,
+    Untyped,
+    Word,
+    canonical_header,
+)
+from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.spec.nodes import BUILTIN_NODES
+from vrmltools.x3d.encoding import encode, quote
+from vrmltools.x3d.ids import IdTable, encode_name
+from vrmltools.x3d.tables import (
+    ACCESS,
+    DOCTYPE,
+    EVENT_RENAMES,
+    FIELD_RENAMES,
+    PROFILES,
+    PROTO_COMPONENT,
+    X3D_VERSION,
+    XSD_LOCATION,
+    XSI,
+    X3dField,
+    x3d_fields,
+    x3d_nodes,
+)
+
+XML_DECLARATION = b'<?xml version="1.0" encoding="UTF-8"?>\n'
+FLOAT_MAX = 3.4028234663852886e38  # X3D floats are single precision
+SCRIPT_SCHEMES = ("javascript:", "ecmascript:", "vrmlscript:")
+TOP = ""  # the place of a statement (Scene, ProtoBody): no containerField, no metadata
+METADATA_PLACES = (None, "metadata", "value")  # None: a field's value (field, fieldValue)
+HEADER_META = "vrml97-header"  # a header with trailing text keeps it here
+COMMENT_META = "comment"
+WORLDINFO_SCHEME = "WorldInfo"  # metas derived from WorldInfo (the reader drops them)
+
+
+class X3dWriter:
+    """One document: the ID table, the components used and the warnings found."""
+
+    def __init__(self, filename: str | None) -> None:
+        self.filename = filename
+        self.ids = IdTable()
+        self.written: set[int] = set()
+        self.components: dict[str, int] = {}
+        self.diagnostics: list[Diagnostic] = []
+
+    # bookkeeping -------------------------------------------------------------------------
+
+    def warn(self, code: str, message: str, location: Location | None) -> None:
+        self.diagnostics.append(Diagnostic(code, message, location or Location(self.filename)))
+
+    def need(self, component: str, level: int) -> None:
+        if self.components.get(component, 0) < level:
+            self.components[component] = level
+
+    # statements --------------------------------------------------------------------------
+
+    def statements(self, parent: etree._Element, statements: Iterable[Statement]) -> None:
+        for statement in statements:
+            if isinstance(statement, Node):
+                element = self.node(statement, TOP)
+                if element is not None:
+                    parent.append(element)
+            elif isinstance(statement, Route):
+                self.route(parent, statement)
+            elif isinstance(statement, ProtoDeclaration):
+                parent.append(self.proto(statement))
+            else:
+                parent.append(self.externproto(statement))
+
+    def route(self, parent: etree._Element, route: Route) -> None:
+        source, target = route.source_node, route.target_node
+        if source is None or target is None or source.name is None or target.name is None:
+            self.warn(
+                "X105", f"{route!r} names a node that is not DEFined; dropped", route.location
+            )
+            return
+        etree.SubElement(
+            parent,
+            "ROUTE",
+            fromNode=self.ids.id_of(id(source), source.name),
+            fromField=encode_name(
+                EVENT_RENAMES.get((source.type, route.source_field), route.source_field)
+            ),
+            toNode=self.ids.id_of(id(target), target.name),
+            toField=encode_name(
+                EVENT_RENAMES.get((target.type, route.target_field), route.target_field)
+            ),
+        )
+
+    def proto(self, proto: ProtoDeclaration) -> etree._Element:
+        self.need(*PROTO_COMPONENT)
+        element = etree.Element("ProtoDeclare", name=encode_name(proto.name))
+        interface = etree.SubElement(element, "ProtoInterface")
+        for decl in proto.interface:
+            interface.append(self.declaration(decl, values=True))
+        self.statements(etree.SubElement(element, "ProtoBody"), proto.body)
+        return element
+
+    def externproto(self, proto: ExternProtoDeclaration) -> etree._Element:
+        self.need(*PROTO_COMPONENT)
+        element = etree.Element("ExternProtoDeclare", name=encode_name(proto.name))
+        element.set("url", " ".join(quote(u) for u in proto.urls))
+        for decl in proto.interface:
+            element.append(self.declaration(decl, values=False))
+        return element
+
+    def declaration(self, decl: FieldDecl, *, values: bool) -> etree._Element:
+        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script."""
+        element = etree.Element(
+            "field", accessType=ACCESS[decl.access], type=decl.type, name=encode_name(decl.name)
+        )
+        if values and decl.is_ref is None and decl.access in ("field", "exposedField"):
+            self.value_into(element, "value", decl.value, decl.type, None, decl.location)
+        return element
+
+    # nodes -------------------------------------------------------------------------------
+
+    def node(self, node: Node, container: str | None) -> etree._Element | None:
+        """The element of a node placed in the parent's field ``container`` (None: no field)."""
+        proto = node.spec is not None and node.spec.declaration is not None
+        if not proto and node.type not in x3d_nodes():
+            self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
+            return None
+        if node.type.startswith("Metadata") and container not in METADATA_PLACES:
+            where = f"in {container}" if container else "at the top level"
+            self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
+            return None
+        tag = "ProtoInstance" if proto else node.type
+        element = etree.Element(tag)
+        if proto:
+            element.set("name", encode_name(node.type))
+        default = "children" if proto else x3d_nodes()[node.type].container
+        if node.name is not None:
+            key = id(node)
+            element.set("USE" if key in self.written else "DEF", self.ids.id_of(key, node.name))
+            if container and container != default:
+                element.set("containerField", container)
+            if key in self.written:
+                return element
+            self.written.add(key)
+        elif container and container != default:
+            element.set("containerField", container)
+        if not proto:
+            info = x3d_nodes()[node.type]
+            self.need(info.component, info.level)
+        if node.type == "Script" and not proto:  # the schema wants field, then IS
+            for decl in node.interface:
+                element.append(self.declaration(decl, values=True))
+        if proto:  # the schema wants fieldValue, then IS
+            self.instance_fields(element, node)
+            self.is_connects(element, node)
+        else:
+            self.is_connects(element, node)
+            self.fields(element, node)
+        self.statements(element, node.statements)
+        return element
+
+    def is_connects(self, element: etree._Element, node: Node) -> None:
+        pairs = [(self.x3d_name(node, f), p) for f, p in node.is_maps]
+        pairs.extend((d.name, d.is_ref) for d in node.interface if d.is_ref is not None)
+        if not pairs:
+            return
+        pairs = [(encode_name(f), encode_name(p)) for f, p in pairs]
+        is_element = etree.SubElement(element, "IS")  # after field / fieldValue children
+        for node_field, proto_field in pairs:
+            etree.SubElement(is_element, "connect", nodeField=node_field, protoField=proto_field)
+
+    @staticmethod
+    def x3d_name(node: Node, name: str) -> str:
+        return EVENT_RENAMES.get((node.type, name), name)
+
+    def fields(self, element: etree._Element, node: Node) -> None:
+        table = x3d_fields().get(node.type, {})
+        spec = BUILTIN_NODES.get(node.type) if node.type != "Script" else node.spec
+        for name, value in node.fields.items():
+            x3d_name = FIELD_RENAMES.get((node.type, name), name)
+            xfield = table.get(x3d_name)
+            item = spec.fields.get(name) if spec is not None else None
+            if xfield is None or (item is None and not isinstance(value, Untyped)):
+                self.warn(
+                    "X104", f"{node.type}.{name} is not an X3D 3.3 field; dropped", node.location
+                )
+                continue
+            type_name = item.type if item is not None else xfield.type
+            if node.type == "Script" and name == "url" and self.script_code(element, value):
+                continue
+            if not isinstance(value, Untyped):
+                value = self.clamped(node, name, value, FIELD_TYPES[type_name], xfield)
+            self.value_into(element, x3d_name, value, type_name, x3d_name, node.location)
+
+    def instance_fields(self, element: etree._Element, node: Node) -> None:
+        assert node.spec is not None
+        for name, value in node.fields.items():
+            item = node.spec.fields.get(name)
+            type_name = item.type if item is not None else "Untyped"
+            if type_name == "Untyped" and not isinstance(value, Untyped):
+                continue
+            field_value = etree.SubElement(element, "fieldValue", name=encode_name(name))
+            self.value_into(field_value, "value", value, type_name, None, node.location)
+
+    def script_code(self, element: etree._Element, urls: Any) -> bool:
+        """Inline script code goes in CDATA (when it is the only url and CDATA can hold it)."""
+        if not isinstance(urls, list) or len(urls) != 1:
+            return False
+        code = urls[0]
+        if not code.lstrip().startswith(SCRIPT_SCHEMES) or "]]>" in code:
+            return False
+        try:
+            element.text = etree.CDATA(code)
+        except ValueError:  # characters XML cannot hold
+            return False
+        return True
+
+    # values ------------------------------------------------------------------------------
+
+    def value_into(
+        self,
+        element: etree._Element,
+        attribute: str,
+        value: Any,
+        type_name: str,
+        container: str | None,
+        location: Location | None,
+    ) -> None:
+        """Set ``attribute`` to the value's text, or append its nodes (with ``container``)."""
+        if isinstance(value, Untyped):
+            self.untyped_into(element, attribute, value, type_name, container, location)
+            return
+        ftype = FIELD_TYPES[type_name]
+        if ftype.kind == "node":
+            nodes = value if ftype.multi else ([] if value is None else [value])
+            for child in nodes:
+                written = self.node(child, container)
+                if written is not None:
+                    element.append(written)
+            return
+        text = encode(value, ftype)
+        try:
+            element.set(attribute, text)
+        except ValueError:  # control characters XML 1.0 cannot hold
+            self.warn("X106", f"{attribute}: characters XML cannot hold were dropped", location)
+            element.set(attribute, "".join(c for c in text if c.isprintable() or c in "\t\n"))
+
+    def untyped_into(
+        self,
+        element: etree._Element,
+        attribute: str,
+        value: Untyped,
+        type_name: str,
+        container: str | None,
+        location: Location | None,
+    ) -> None:
+        """A value kept as written (field unknown to VRML97 but known to X3D)."""
+        ftype = FIELD_TYPES.get(type_name)
+        parts: list[str] = []
+        for item in value.items:
+            if isinstance(item, Node):
+                written = self.node(item, container)
+                if written is not None:
+                    element.append(written)
+            elif isinstance(item, np.ndarray):
+                parts.extend(
+                    item.astype(str).tolist()
+                    if item.dtype.kind == "i"
+                    else encode(item, FIELD_TYPES["MFFloat"]).split()
+                )
+            elif isinstance(item, bool):
+                parts.append("true" if item else "false")
+            elif isinstance(item, Word):
+                parts.append(str(item))
+            elif isinstance(item, str):
+                parts.append(quote(item) if ftype is None or ftype.multi else item)
+        if parts:
+            element.set(attribute, " ".join(parts))
+
+    def clamped(self, node: Node, name: str, value: Any, ftype: FieldType, xfield: X3dField) -> Any:
+        """The value within the schema's range (colors within [0, 1], floats finite)."""
+        if ftype.kind not in ("float", "int"):
+            return value
+        low, high = xfield.low, xfield.high
+        if ftype.name in ("SFColor", "MFColor"):
+            low, high = 0.0, 1.0
+        if ftype.kind == "float":
+            low = -FLOAT_MAX if low is None else low
+            high = FLOAT_MAX if high is None else high
+        if low is None and high is None:
+            return value
+        array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
+        if not array.size:
+            return value
+        lo = -math.inf if low is None else low
+        hi = math.inf if high is None else high
+        if array.min() >= lo and array.max() <= hi:
+            return value
+        clipped = np.clip(array, lo, hi)
+        bad = int(np.count_nonzero(clipped != array))
+        self.warn(
+            "X101",
+            f"{node.type}.{name}: {bad} value{'s' if bad != 1 else ''} outside X3D "
+            f"{X3D_VERSION}'s range [{_num(lo)}, {_num(hi)}] clamped",
+            node.location,
+        )
+        if ftype.multi:
+            return clipped.astype(array.dtype)
+        if ftype.kind == "int":
+            return int(clipped)
+        return float(clipped) if ftype.width == 1 else tuple(clipped.tolist())
+
+    # the document ------------------------------------------------------------------------
+
+    def head(self, scene: Scene) -> etree._Element:
+        head = etree.Element("head")
+        profile, extra = choose_profile(self.components)
+        for component, level in extra:
+            etree.SubElement(head, "component", name=component, level=str(level))
+        header = canonical_header(scene.header)
+        if header != canonical_header(None):
+            etree.SubElement(head, "meta", name=HEADER_META, content=header)
+        for comment in scene.comments:
+            etree.SubElement(head, "meta", name=COMMENT_META, content=_xml_safe(comment))
+        for name, content in scene.meta:
+            etree.SubElement(head, "meta", name=_xml_safe(name), content=_xml_safe(content))
+        for name, content in world_info_meta(scene):
+            etree.SubElement(head, "meta", name=name, content=content, scheme=WORLDINFO_SCHEME)
+        head.set("_profile", profile)
+        return head
+
+    def document(self, scene: Scene) -> etree._Element:
+        root = etree.Element("X3D", nsmap={"xsd": XSI})
+        body = etree.Element("Scene")
+        self.statements(body, scene.statements)
+        head = self.head(scene)
+        root.set("profile", head.attrib.pop("_profile"))
+        root.set("version", X3D_VERSION)
+        root.set(f"{{{XSI}}}noNamespaceSchemaLocation", XSD_LOCATION)
+        if len(head):
+            root.append(head)
+        root.append(body)
+        return root
+
+
+def _num(value: float) -> str:
+    return f"{value:g}"
+
+
+def _xml_safe(text: str) -> str:
+    return "".join(c for c in text if c.isprintable() or c in "\t\n")
+
+
+def world_info_meta(scene: Scene) -> list[tuple[str, str]]:
+    """``title`` and ``info`` of the first top-level WorldInfo, as head metas."""
+    info = next((n for n in scene.nodes if n.type == "WorldInfo"), None)
+    if info is None:
+        return []
+    found = []
+    if isinstance(info.fields.get("title"), str):
+        found.append(("title", _xml_safe(info.fields["title"])))
+    if isinstance(info.fields.get("info"), list):
+        found.extend(("info", _xml_safe(line)) for line in info.fields["info"])
+    return found
+
+
+def choose_profile(needed: dict[str, int]) -> tuple[str, list[tuple[str, int]]]:
+    """The smallest nesting profile covering what it can, plus components beyond it."""
+    _, widest = PROFILES[-1]
+    within = {c: lv for c, lv in needed.items() if widest.get(c, 0) >= lv}
+    for name, levels in PROFILES:
+        if all(levels.get(c, 0) >= lv for c, lv in within.items()):
+            extra = sorted((c, lv) for c, lv in needed.items() if c not in within)
+            return name, extra
+    raise AssertionError("the widest profile covers `within` by construction")
+
+
+def to_x3d(scene: Scene) -> tuple[etree._Element, list[Diagnostic]]:
+    """The scene as an X3D element tree, and the warnings found writing it."""
+    writer = X3dWriter(scene.filename)
+    return writer.document(scene), writer.diagnostics
+
+
+def dump_x3d(scene: Scene) -> tuple[bytes, list[Diagnostic]]:
+    """The scene as X3D XML bytes (declaration, DOCTYPE, indented), and the warnings."""
+    root, diagnostics = to_x3d(scene)
+    body = etree.tostring(root, encoding="UTF-8", pretty_print=True)
+    return XML_DECLARATION + DOCTYPE.encode("ascii") + b"\n" + body, diagnostics
