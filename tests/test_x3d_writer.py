@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 from lxml import etree
-from x3d_schema import load_schema, shorten, validation_errors
+from x3d_schema import dangling_references, load_schema, shorten, validation_errors
 
 import vrmltools
 from corpus import ids, vrml97_files
@@ -173,3 +173,4 @@ def test_corpus_world_as_x3d_validates_against_the_schema(entry, schema):
     data, _ = dump_x3d(scene)
     root = etree.fromstring(data, etree.XMLParser(huge_tree=True))
     assert validation_errors(schema, root) == []
+    assert dangling_references(root) == []

@@ -54,3 +54,14 @@ def validation_errors(schema: etree.XMLSchema, root: etree._Element) -> list[str
             return []
         errors = [f"{e.line}: {e.message}" for e in schema.error_log]
     return errors
+
+
+def dangling_references(root: etree._Element) -> list[str]:
+    """USE, fromNode and toNode values naming no DEF (libxml2 does not check IDREFs)."""
+    defined = {e.get("DEF") for e in root.iter() if e.get("DEF") is not None}
+    return [
+        f"{element.sourceline}: {attr}={element.get(attr)}"
+        for element in root.iter()
+        for attr in ("USE", "fromNode", "toNode")
+        if element.get(attr) is not None and element.get(attr) not in defined
+    ]

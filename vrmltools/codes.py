@@ -130,7 +130,7 @@ _ROWS = [
     ("X101", "warning", "value outside X3D 3.3's range (clamped)", "PointLight { intensity 2 }"),
     ("X103", "warning", "node type with no X3D 3.3 equivalent (dropped)", "Foo { }"),
     ("X104", "warning", "field with no X3D 3.3 equivalent (dropped)", "Box { sizes 1 1 1 }"),
-    ("X105", "warning", "ROUTE to a node without a DEF (dropped)", ""),
+    ("X105", "warning", "ROUTE to a node that is not written (dropped)", ""),
     ("X106", "warning", "characters XML cannot hold (dropped)", ""),
     ("X107", "warning", "node X3D does not allow in its place (dropped)", "MetadataString { }"),
 ]

@@ -61,6 +61,9 @@ class Schema:
     def chain(self, element: etree._Element) -> list[etree._Element]:
         """The element's complexType content and every base type it extends, nearest first."""
         found = []
+        own = element.find(f"{XS}complexType")
+        if own is not None and own.find(f"{XS}complexContent") is None:
+            found.append(own)  # a type of its own (MetadataSet), no base
         ext = element.find(f"{XS}complexType/{XS}complexContent/{XS}extension")
         while ext is not None:
             found.append(ext)

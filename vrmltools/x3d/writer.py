@@ -13,7 +13,6 @@ statements.  Values outside X3D 3.3's ranges are clamped with a located X101 war
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -55,7 +54,7 @@ XML_DECLARATION = b'<?xml version="1.0" encoding="UTF-8"?>\n'
 FLOAT_MAX = 3.4028234663852886e38  # X3D floats are single precision
 SCRIPT_SCHEMES = ("javascript:", "ecmascript:", "vrmlscript:")
 TOP = ""  # the place of a statement (Scene, ProtoBody): no containerField, no metadata
-METADATA_PLACES = (None, "metadata", "value")  # None: a field's value (field, fieldValue)
+METADATA_PLACES = (None, "metadata")  # None: a field's value (field, fieldValue)
 HEADER_META = "vrml97-header"  # a header with trailing text keeps it here
 COMMENT_META = "comment"
 WORLDINFO_SCHEME = "WorldInfo"  # metas derived from WorldInfo (the reader drops them)
@@ -70,6 +69,10 @@ class X3dWriter:
         self.written: set[int] = set()
         self.components: dict[str, int] = {}
         self.diagnostics: list[Diagnostic] = []
+        self.routes: list[tuple[etree._Element, Route]] = []
+        # nodes left out, with their place: (owning node or statement list, field, node)
+        self.dropped: list[tuple[Any, str | None, Node]] = []
+        self.owner: Any = None  # the node (or statement list) whose values are being written
 
     # bookkeeping -------------------------------------------------------------------------
 
@@ -82,7 +85,8 @@ class X3dWriter:
 
     # statements --------------------------------------------------------------------------
 
-    def statements(self, parent: etree._Element, statements: Iterable[Statement]) -> None:
+    def statements(self, parent: etree._Element, statements: list[Statement]) -> None:
+        outer, self.owner = self.owner, statements
         for statement in statements:
             if isinstance(statement, Node):
                 element = self.node(statement, TOP)
@@ -94,6 +98,7 @@ class X3dWriter:
                 parent.append(self.proto(statement))
             else:
                 parent.append(self.externproto(statement))
+        self.owner = outer
 
     def route(self, parent: etree._Element, route: Route) -> None:
         source, target = route.source_node, route.target_node
@@ -102,7 +107,7 @@ class X3dWriter:
                 "X105", f"{route!r} names a node that is not DEFined; dropped", route.location
             )
             return
-        etree.SubElement(
+        element = etree.SubElement(
             parent,
             "ROUTE",
             fromNode=self.ids.id_of(id(source), source.name),
@@ -114,6 +119,20 @@ class X3dWriter:
                 EVENT_RENAMES.get((target.type, route.target_field), route.target_field)
             ),
         )
+        self.routes.append((element, route))
+
+    def drop_dangling_routes(self) -> None:
+        """ROUTEs to nodes that were not written (dropped, or in a dropped subtree)."""
+        for element, route in self.routes:
+            ends = (route.source_node, route.target_node)
+            if all(node is not None and id(node) in self.written for node in ends):
+                continue
+            self.warn(
+                "X105", f"{route!r} names a node that was not written; dropped", route.location
+            )
+            parent = element.getparent()
+            if parent is not None:
+                parent.remove(element)
 
     def proto(self, proto: ProtoDeclaration) -> etree._Element:
         self.need(*PROTO_COMPONENT)
@@ -148,29 +167,48 @@ class X3dWriter:
         proto = node.spec is not None and node.spec.declaration is not None
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
+            self.dropped.append((self.owner, container, node))
             return None
-        if node.type.startswith("Metadata") and container not in METADATA_PLACES:
+        if self.misplaced(node, container):
             where = f"in {container}" if container else "at the top level"
             self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
+            self.dropped.append((self.owner, container, node))
             return None
         tag = "ProtoInstance" if proto else node.type
         element = etree.Element(tag)
         if proto:
             element.set("name", encode_name(node.type))
-        default = "children" if proto else x3d_nodes()[node.type].container
+        # An instance always says its field: a reader that cannot load an EXTERNPROTO
+        # cannot know the default (tovrmlx3d drops such instances otherwise).
+        default = None if proto else x3d_nodes()[node.type].container
         if node.name is not None:
             key = id(node)
             element.set("USE" if key in self.written else "DEF", self.ids.id_of(key, node.name))
-            if container and container != default:
-                element.set("containerField", container)
+        if proto and container is not None:
+            element.set("containerField", container or "children")
+        elif container and container != default:
+            element.set("containerField", container)
+        if node.name is not None:
             if key in self.written:
                 return element
             self.written.add(key)
-        elif container and container != default:
-            element.set("containerField", container)
         if not proto:
             info = x3d_nodes()[node.type]
             self.need(info.component, info.level)
+        outer, self.owner = self.owner, node
+        self.node_content(element, node, proto)
+        self.owner = outer
+        return element
+
+    def misplaced(self, node: Node, container: str | None) -> bool:
+        """Metadata nodes only in metadata fields and field values; only they in a
+        Metadata node's ``value``."""
+        in_metadata = isinstance(self.owner, Node) and self.owner.type.startswith("Metadata")
+        if node.type.startswith("Metadata"):
+            return container not in METADATA_PLACES and not in_metadata
+        return in_metadata and container == "value"
+
+    def node_content(self, element: etree._Element, node: Node, proto: bool) -> None:
         if node.type == "Script" and not proto:  # the schema wants field, then IS
             for decl in node.interface:
                 element.append(self.declaration(decl, values=True))
@@ -181,7 +219,6 @@ class X3dWriter:
             self.is_connects(element, node)
             self.fields(element, node)
         self.statements(element, node.statements)
-        return element
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
         pairs = [(self.x3d_name(node, f), p) for f, p in node.is_maps]
@@ -357,6 +394,7 @@ class X3dWriter:
         root = etree.Element("X3D", nsmap={"xsd": XSI})
         body = etree.Element("Scene")
         self.statements(body, scene.statements)
+        self.drop_dangling_routes()
         head = self.head(scene)
         root.set("profile", head.attrib.pop("_profile"))
         root.set("version", X3D_VERSION)
@@ -408,5 +446,9 @@ def to_x3d(scene: Scene) -> tuple[etree._Element, list[Diagnostic]]:
 def dump_x3d(scene: Scene) -> tuple[bytes, list[Diagnostic]]:
     """The scene as X3D XML bytes (declaration, DOCTYPE, indented), and the warnings."""
     root, diagnostics = to_x3d(scene)
+    return serialize(root), diagnostics
+
+
+def serialize(root: etree._Element) -> bytes:
     body = etree.tostring(root, encoding="UTF-8", pretty_print=True)
-    return XML_DECLARATION + DOCTYPE.encode("ascii") + b"\n" + body, diagnostics
+    return XML_DECLARATION + DOCTYPE.encode("ascii") + b"\n" + body
