@@ -8,8 +8,9 @@ import vrmltools
 from corpus import entries, ids
 from vrmltools.errors import UnsupportedFormatError
 
-OTHER = [e for e in entries() if e.dialect in ("vrml1", "x3d-classic", "x3d-xml")]
-CODE = {"vrml1": "V110", "x3d-classic": "V112", "x3d-xml": "V112"}
+# X3D XML is read since the X3D reader (tests/test_x3d_reader.py); the classic encoding is not.
+OTHER = [e for e in entries() if e.dialect in ("vrml1", "x3d-classic")]
+CODE = {"vrml1": "V110", "x3d-classic": "V112"}
 
 
 @pytest.mark.skipif(not OTHER, reason="../shared/corpus is absent")

@@ -133,6 +133,16 @@ _ROWS = [
     ("X105", "warning", "ROUTE to a node that is not written (dropped)", ""),
     ("X106", "warning", "characters XML cannot hold (dropped)", ""),
     ("X107", "warning", "node X3D does not allow in its place (dropped)", "MetadataString { }"),
+    # X3D (vrmltools.x3d): reading X3D XML
+    ("X110", "error", "not well-formed XML", "(<X3D><Scene></X3D>)"),
+    ("X111", "error", "not an X3D document", "(<html/>)"),
+    ("X112", "error", "X3D elements nested too deeply", ""),
+    ("X113", "warning", "X3D statement with no VRML97 equivalent (ignored)", "(<IMPORT/>)"),
+    ("X114", "warning", "element that is no X3D 3.3 node (kept as written)", "(<Foo/>)"),
+    ("X115", "warning", "X3D node that VRML97 lacks (kept as written)", "(<MetadataString/>)"),
+    ("X116", "error", "USE, ROUTE or ProtoInstance naming nothing declared", "(<Group USE='A'/>)"),
+    ("X117", "warning", "child node in no field of its parent", ""),
+    ("X118", "error", "attribute value does not fit the field's type", "(<Box size='1 1'/>)"),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

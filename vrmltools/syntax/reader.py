@@ -28,6 +28,7 @@ from vrmltools.model.scene import Scene
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
 from vrmltools.syntax.transform import char_column
+from vrmltools.x3d.reader import looks_like_x3d_xml, read_x3d
 
 VRML97_HEADER = "#VRML V2.0 utf8"
 _HEADER = re.compile(r"#VRML[ \t]+V2\.0[ \t]+utf8(?P<tail>[^\n]*)")
@@ -215,13 +216,18 @@ def parse(text: str | bytes, filename: str | None = None) -> Scene:
 def load(
     path: str | os.PathLike[str], *, resolve: bool = False, allow_outside: bool = False
 ) -> Scene:
-    """Read a VRML97 file (plain or gzip, UTF-8 or cp1252); raises :class:`VrmlError`.
+    """Read a VRML97 file (plain or gzip, UTF-8 or cp1252) or an X3D XML file; raises
+    :class:`VrmlError`.
 
     ``resolve`` loads local EXTERNPROTO and Inline files (never the network; only below the
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
-    data, diagnostics = to_utf8(read_bytes(name), name)
-    scene = read_data(data, name, diagnostics)
+    raw = read_bytes(name)
+    if looks_like_x3d_xml(raw):  # X3D XML reads into the same scene model
+        scene = read_x3d(raw, name)
+    else:
+        data, diagnostics = to_utf8(raw, name)
+        scene = read_data(data, name, diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
         scene.diagnostics.extend(found)

@@ -13,6 +13,7 @@ statements.  Values outside X3D 3.3's ranges are clamped with a located X101 war
 from __future__ import annotations
 
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -73,6 +74,8 @@ class X3dWriter:
         # nodes left out, with their place: (owning node or statement list, field, node)
         self.dropped: list[tuple[Any, str | None, Node]] = []
         self.owner: Any = None  # the node (or statement list) whose values are being written
+        self.clamps: list[tuple[Node, str, Any]] = []  # (node, field, value written)
+        self.dropped_fields: list[tuple[Node, str]] = []
 
     # bookkeeping -------------------------------------------------------------------------
 
@@ -85,9 +88,14 @@ class X3dWriter:
 
     # statements --------------------------------------------------------------------------
 
-    def statements(self, parent: etree._Element, statements: list[Statement]) -> None:
+    def statements(
+        self, parent: etree._Element, statements: list[Statement], routes: bool | None = None
+    ) -> None:
+        """Write the statements (``routes``: only ROUTEs, or none of them; None: all)."""
         outer, self.owner = self.owner, statements
         for statement in statements:
+            if routes is not None and isinstance(statement, Route) != routes:
+                continue
             if isinstance(statement, Node):
                 element = self.node(statement, TOP)
                 if element is not None:
@@ -212,13 +220,16 @@ class X3dWriter:
         if node.type == "Script" and not proto:  # the schema wants field, then IS
             for decl in node.interface:
                 element.append(self.declaration(decl, values=True))
+        # PROTOs declared in the body come first (the fields may use them), ROUTEs last
         if proto:  # the schema wants fieldValue, then IS
+            self.statements(element, node.statements, routes=False)
             self.instance_fields(element, node)
             self.is_connects(element, node)
         else:
             self.is_connects(element, node)
+            self.statements(element, node.statements, routes=False)
             self.fields(element, node)
-        self.statements(element, node.statements)
+        self.statements(element, node.statements, routes=True)
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
         pairs = [(self.x3d_name(node, f), p) for f, p in node.is_maps]
@@ -245,6 +256,7 @@ class X3dWriter:
                 self.warn(
                     "X104", f"{node.type}.{name} is not an X3D 3.3 field; dropped", node.location
                 )
+                self.dropped_fields.append((node, name))
                 continue
             type_name = item.type if item is not None else xfield.type
             if node.type == "Script" and name == "url" and self.script_code(element, value):
@@ -264,16 +276,16 @@ class X3dWriter:
             self.value_into(field_value, "value", value, type_name, None, node.location)
 
     def script_code(self, element: etree._Element, urls: Any) -> bool:
-        """Inline script code goes in CDATA (when it is the only url and CDATA can hold it)."""
+        """Inline script code goes in CDATA (when it is the only url and CDATA can hold it:
+        XML turns a CR into LF there, so code with CRs stays in the url attribute)."""
         if not isinstance(urls, list) or len(urls) != 1:
             return False
         code = urls[0]
-        if not code.lstrip().startswith(SCRIPT_SCHEMES) or "]]>" in code:
+        if not code.lstrip().startswith(SCRIPT_SCHEMES) or "]]>" in code or "\r" in code:
             return False
-        try:
-            element.text = etree.CDATA(code)
-        except ValueError:  # characters XML cannot hold
+        if _NOT_XML.search(code) or _C1.search(code):
             return False
+        element.text = etree.CDATA(code)
         return True
 
     # values ------------------------------------------------------------------------------
@@ -304,7 +316,7 @@ class X3dWriter:
             element.set(attribute, text)
         except ValueError:  # control characters XML 1.0 cannot hold
             self.warn("X106", f"{attribute}: characters XML cannot hold were dropped", location)
-            element.set(attribute, "".join(c for c in text if c.isprintable() or c in "\t\n"))
+            element.set(attribute, _xml_safe(text))
 
     def untyped_into(
         self,
@@ -366,10 +378,13 @@ class X3dWriter:
             node.location,
         )
         if ftype.multi:
-            return clipped.astype(array.dtype)
-        if ftype.kind == "int":
-            return int(clipped)
-        return float(clipped) if ftype.width == 1 else tuple(clipped.tolist())
+            written: Any = clipped.astype(array.dtype)
+        elif ftype.kind == "int":
+            written = int(clipped)
+        else:
+            written = float(clipped) if ftype.width == 1 else tuple(clipped.tolist())
+        self.clamps.append((node, name, written))
+        return written
 
     # the document ------------------------------------------------------------------------
 
@@ -409,8 +424,13 @@ def _num(value: float) -> str:
     return f"{value:g}"
 
 
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+_C1 = re.compile("[\x7f-\x9f]")  # libxml2 writes these as references, even inside CDATA
+
+
 def _xml_safe(text: str) -> str:
-    return "".join(c for c in text if c.isprintable() or c in "\t\n")
+    """The text without the characters XML 1.0 cannot hold (C0 controls, surrogates)."""
+    return _NOT_XML.sub("", text)
 
 
 def world_info_meta(scene: Scene) -> list[tuple[str, str]]:

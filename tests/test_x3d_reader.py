@@ -1,0 +1,117 @@
+"""Reading X3D XML: safe on hostile input, the same scene model as VRML97, and
+VRML97 -> X3D -> VRML97 through our own reader is a semantic round trip over the corpus."""
+
+from __future__ import annotations
+
+import gzip
+
+import pytest
+from x3d_helpers import as_written, comparable
+
+import vrmltools
+import vrmltools.cli
+from corpus import entries, ids, vrml97_files
+from vrmltools.errors import VrmlError
+from vrmltools.model.plain import to_plain
+from vrmltools.x3d.reader import read_x3d
+from vrmltools.x3d.writer import X3dWriter, serialize
+
+FILES = vrml97_files()
+X3D_FILES = [e for e in entries() if e.category == "x3d" and e.dialect == "x3d-xml"]
+
+
+def codes(data: bytes) -> list[str]:
+    try:
+        return [d.code for d in read_x3d(data).diagnostics]
+    except VrmlError as error:
+        return [d.code for d in error.diagnostics]
+
+
+def round_trip(scene):
+    writer = X3dWriter(scene.filename)
+    data = serialize(writer.document(scene))
+    return writer, read_x3d(data, scene.filename)
+
+
+def test_a_small_world_reads_into_the_scene_model():
+    scene = read_x3d(
+        b'<?xml version="1.0" encoding="UTF-8"?><X3D profile="Interchange" version="3.3">'
+        b'<Scene><Transform DEF="T" translation="1 2 3"><Shape><Box size="1 1 1"/></Shape>'
+        b'</Transform><LOD><Group USE="T" containerField="children"/></LOD>'
+        b'<TimeSensor DEF="C" loop="true"/>'
+        b'<ROUTE fromNode="C" fromField="fraction_changed" toNode="T" toField="set_scale"/>'
+        b"</Scene></X3D>"
+    )
+    transform, lod, clock, route = scene.statements
+    assert transform.name == "T" and transform["translation"] == (1.0, 2.0, 3.0)
+    assert transform["children"][0]["geometry"]["size"] == (1.0, 1.0, 1.0)
+    assert lod.fields["level"] == [transform]  # X3D LOD.children is VRML97 LOD.level
+    assert clock["loop"] is True
+    assert (route.source_node, route.target_node) == (clock, transform)
+
+
+def test_entities_are_not_expanded_and_no_dtd_is_loaded(tmp_path):
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP SECRET", encoding="utf-8")
+    hostile = (
+        f'<?xml version="1.0"?><!DOCTYPE X3D [<!ENTITY x SYSTEM "file://{secret}">'
+        '<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">]>'
+        '<X3D><Scene><WorldInfo title="&x;&b;"/></Scene></X3D>'
+    ).encode()
+    try:
+        scene = read_x3d(hostile)
+    except VrmlError:
+        return  # refused: fine as well
+    title = scene.statements[0].fields.get("title", "")
+    assert "TOP SECRET" not in title and "aaaaaaaaaa" not in title
+
+
+def test_nesting_is_bounded():
+    deep = b"<X3D><Scene>" + b"<Group>" * 300 + b"</Group>" * 300 + b"</Scene></X3D>"
+    assert codes(deep) and set(codes(deep)) <= {"X110", "X112"}
+
+
+@pytest.mark.parametrize(
+    ("data", "code"),
+    [
+        (b"<X3D><Scene></X3D>", "X110"),
+        (b"<html/>", "X111"),
+        (b"<X3D><Scene><Group USE='A'/></Scene></X3D>", "X116"),
+        (b"<X3D><Scene><Box size='1 1'/></Scene></X3D>", "X118"),
+        (b"<X3D><Scene><Foo/></Scene></X3D>", "X114"),
+        (b"<X3D><Scene><MetadataString/></Scene></X3D>", "X115"),
+    ],
+)
+def test_bad_x3d_gives_its_code(data, code):
+    assert code in codes(data)
+
+
+def test_load_sniffs_x3d_xml_plain_and_gzip(tmp_path):
+    xml = b'<?xml version="1.0"?><X3D><Scene><Group DEF="G"/></Scene></X3D>'
+    (tmp_path / "a.x3d").write_bytes(xml)
+    (tmp_path / "b.x3dz").write_bytes(gzip.compress(xml))
+    for name in ("a.x3d", "b.x3dz"):
+        assert list(vrmltools.load(tmp_path / name).defs) == ["G"]
+
+
+def test_fmt_writes_vrml97_from_x3d(tmp_path):
+    source = tmp_path / "w.x3d"
+    source.write_bytes(
+        b"<X3D><Scene><Switch whichChoice='0'><Shape><Box/></Shape></Switch></Scene></X3D>"
+    )
+    assert vrmltools.cli.main(["fmt", str(source), "-o", str(tmp_path / "w.wrl")]) == 0
+    text = (tmp_path / "w.wrl").read_text(encoding="utf-8")
+    assert "choice [" in text and "Box" in text
+
+
+@pytest.mark.parametrize("entry", FILES, ids=ids(FILES))
+def test_vrml97_to_x3d_and_back_is_a_semantic_round_trip(entry):
+    scene = vrmltools.load(entry.path)
+    writer, again = round_trip(scene)
+    assert to_plain(comparable(again)) == to_plain(comparable(as_written(scene, writer)))
+
+
+@pytest.mark.parametrize("entry", X3D_FILES, ids=ids(X3D_FILES))
+def test_corpus_x3d_files_read(entry):
+    scene = vrmltools.load(entry.path)
+    assert scene.nodes

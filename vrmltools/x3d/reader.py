@@ -1,0 +1,454 @@
+"""Reading X3D XML (ISO/IEC 19776-1) into the VRML97 scene model: the mirror of ``writer``.
+
+The XML is parsed by a parser that expands no entities, loads no DTD, fetches nothing and keeps
+libxml2's limits (``huge_tree=False``); element nesting is bounded too.  Nodes VRML97 has are
+typed through its node table (X3D names mapped back: ``LOD.children`` is ``level`` ...); X3D
+nodes and fields VRML97 lacks are kept as written (untyped, with a warning), as the VRML97
+reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand for.
+"""
+
+from __future__ import annotations
+
+from collections import ChainMap
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from lxml import etree
+
+from vrmltools.errors import Diagnostic, Location, VrmlError, VrmlSemanticError
+from vrmltools.model.scene import (
+    VRML97_HEADER,
+    ExternProtoDeclaration,
+    FieldDecl,
+    Node,
+    ProtoDeclaration,
+    Route,
+    Scene,
+    Statement,
+    Untyped,
+)
+from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
+from vrmltools.x3d.encoding import DecodeError, decode
+from vrmltools.x3d.ids import decode_id
+from vrmltools.x3d.tables import (
+    ACCESS_BACK,
+    EVENT_RENAMES_BACK,
+    FIELD_RENAMES_BACK,
+    x3d_fields,
+    x3d_nodes,
+)
+from vrmltools.x3d.writer import COMMENT_META, HEADER_META, WORLDINFO_SCHEME
+
+MAX_DEPTH = 200  # element nesting (libxml2 stops at 256 without huge_tree)
+NOT_FIELDS = frozenset({"DEF", "USE", "containerField", "class"})
+STATEMENTS = frozenset({"ROUTE", "ProtoDeclare", "ExternProtoDeclare", "IMPORT", "EXPORT"})
+
+
+class X3dReadError(VrmlError):
+    """The input is not well-formed X3D XML (or is too deep or too large)."""
+
+    default_code = "X110"
+
+
+def xml_parser() -> etree.XMLParser:
+    """A parser safe on hostile input: no entities expanded, no DTD, no network, limits kept."""
+    return etree.XMLParser(
+        resolve_entities=False,
+        no_network=True,
+        load_dtd=False,
+        dtd_validation=False,
+        huge_tree=False,
+        remove_comments=True,
+        remove_pis=True,
+    )
+
+
+def looks_like_x3d_xml(data: bytes) -> bool:
+    """An XML document (``<?xml``) or an ``<X3D`` element at the start, after a BOM/space."""
+    head = data[:256].removeprefix(b"\xef\xbb\xbf").lstrip()
+    return head.startswith((b"<?xml", b"<X3D", b"<!DOCTYPE X3D"))
+
+
+@dataclass
+class Scope:
+    """A DEF namespace (VRML97 names) with the PROTO types visible in it."""
+
+    protos: ChainMap[str, NodeType]
+    proto: ProtoDeclaration | None = None
+    defs: dict[str, Node] = field(default_factory=dict)
+
+    def node_type(self, name: str) -> NodeType | None:
+        return self.protos.get(name)
+
+
+class X3dReader:
+    """One document: the node of each ID, the IDs met so far, the diagnostics found."""
+
+    def __init__(self, filename: str | None) -> None:
+        self.filename = filename
+        self.by_id: dict[str, Node] = {}
+        self.defined: set[str] = set()
+        self.diagnostics: list[Diagnostic] = []
+        self.routes: list[tuple[Route, etree._Element]] = []
+
+    def loc(self, element: etree._Element) -> Location:
+        return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
+
+    def report(self, code: str, message: str, element: etree._Element) -> None:
+        self.diagnostics.append(Diagnostic(code, message, self.loc(element)))
+
+    def name(self, value: str) -> str:
+        return decode_id(value, self.defined)
+
+    # the document ------------------------------------------------------------------------
+
+    def scene(self, root: etree._Element) -> Scene:
+        if root.tag != "X3D":
+            raise X3dReadError(
+                f"the root element is <{root.tag}>, not <X3D>", self.loc(root), code="X111"
+            )
+        body = root.find("Scene")
+        if body is None:
+            raise X3dReadError("<X3D> has no <Scene>", self.loc(root), code="X111")
+        scene = Scene(filename=self.filename)
+        head = root.find("head")
+        if head is not None:
+            self.head(head, scene)
+        scope = Scope(ChainMap())
+        scene.statements = self.statements(body, scope, 1)
+        self.finish_routes()
+        scene.defs = scope.defs
+        scene.diagnostics = self.diagnostics
+        return scene
+
+    def head(self, head: etree._Element, scene: Scene) -> None:
+        for meta in head.iter("meta"):
+            name, content = meta.get("name", ""), meta.get("content", "")
+            if meta.get("scheme") == WORLDINFO_SCHEME:
+                continue  # the WorldInfo node carries it
+            if name == HEADER_META and content.startswith(VRML97_HEADER):
+                scene.header = content
+            elif name == COMMENT_META:
+                scene.comments.append(content)
+            else:
+                scene.meta.append((name, content))
+
+    # statements --------------------------------------------------------------------------
+
+    def statements(self, parent: etree._Element, scope: Scope, depth: int) -> list[Statement]:
+        found: list[Statement] = []
+        for element in parent:
+            if not isinstance(element.tag, str):
+                continue
+            statement = self.statement(element, scope, depth)
+            if statement is not None:
+                found.append(statement)
+        return found
+
+    def statement(self, element: etree._Element, scope: Scope, depth: int) -> Statement | None:
+        tag = element.tag
+        if tag == "ROUTE":
+            return self.route(element, scope)
+        if tag == "ProtoDeclare":
+            return self.proto(element, scope, depth)
+        if tag == "ExternProtoDeclare":
+            return self.externproto(element, scope)
+        if tag in ("IMPORT", "EXPORT"):
+            self.report("X113", f"<{tag}> has no VRML97 equivalent; ignored", element)
+            return None
+        return self.node(element, scope, depth)
+
+    def route(self, element: etree._Element, scope: Scope) -> Route:
+        """A ROUTE; its nodes are looked up when the document is read (IDREFs may point
+        forward)."""
+        route = Route(
+            self.name(element.get("fromNode", "")),
+            self.name(element.get("fromField", "")),
+            self.name(element.get("toNode", "")),
+            self.name(element.get("toField", "")),
+            self.loc(element),
+        )
+        self.routes.append((route, element))
+        return route
+
+    def finish_routes(self) -> None:
+        for route, element in self.routes:
+            source = self.by_id.get(element.get("fromNode", ""))
+            target = self.by_id.get(element.get("toNode", ""))
+            for node, attr in ((source, "fromNode"), (target, "toNode")):
+                if node is None:
+                    self.report("X116", f"ROUTE {attr} {element.get(attr)} names no DEF", element)
+            if source is not None and target is not None:
+                route.source, route.target = (
+                    source.name or route.source,
+                    target.name or route.target,
+                )
+                route.source_node, route.target_node = source, target
+                route.source_field = EVENT_RENAMES_BACK.get(
+                    (source.type, route.source_field), route.source_field
+                )
+                route.target_field = EVENT_RENAMES_BACK.get(
+                    (target.type, route.target_field), route.target_field
+                )
+
+    def proto(self, element: etree._Element, scope: Scope, depth: int) -> ProtoDeclaration:
+        name = self.name(element.get("name", ""))
+        interface_element = element.find("ProtoInterface")
+        interface = [
+            self.declaration(f, scope, depth, values=True)
+            for f in ([] if interface_element is None else interface_element.iter("field"))
+        ]
+        proto = ProtoDeclaration(name, interface, [], self.loc(element))
+        self.declare(proto, scope)
+        body_scope = Scope(scope.protos.new_child(), proto)
+        body = element.find("ProtoBody")
+        if body is not None:
+            proto.body = self.statements(body, body_scope, depth + 1)
+        proto.defs = body_scope.defs
+        return proto
+
+    def externproto(self, element: etree._Element, scope: Scope) -> ExternProtoDeclaration:
+        interface = [self.declaration(f, scope, 0, values=False) for f in element.iterfind("field")]
+        urls = self.decoded(element.get("url", ""), FIELD_TYPES["MFString"], element, "url")
+        proto = ExternProtoDeclaration(
+            self.name(element.get("name", "")), interface, urls or [], self.loc(element)
+        )
+        self.declare(proto, scope)
+        return proto
+
+    @staticmethod
+    def declare(proto: ProtoDeclaration | ExternProtoDeclaration, scope: Scope) -> None:
+        items = [FieldSpec(d.access, d.type, d.name, None, d.value) for d in proto.interface]
+        scope.protos[proto.name] = node_type_from_items(proto.name, items, declaration=proto)
+
+    def declaration(
+        self, element: etree._Element, scope: Scope, depth: int, *, values: bool
+    ) -> FieldDecl:
+        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script."""
+        access = ACCESS_BACK.get(element.get("accessType", ""), element.get("accessType", ""))
+        type_name = element.get("type", "")
+        decl = FieldDecl(access, type_name, self.name(element.get("name", "")))
+        decl.location = self.loc(element)
+        if values and access in ("field", "exposedField"):
+            decl.value = self.field_value(element, type_name, scope, depth)
+        return decl
+
+    def field_value(self, element: etree._Element, type_name: str, scope: Scope, depth: int) -> Any:
+        """The value of a ``field`` or ``fieldValue``: its ``value`` or its child nodes."""
+        ftype = FIELD_TYPES.get(type_name)
+        if ftype is None:
+            return untyped_text(element.get("value", ""), None)
+        if ftype.kind == "node":
+            nodes = [
+                n
+                for n in (self.node(c, scope, depth + 1) for c in _elements(element))
+                if n is not None
+            ]
+            return nodes if ftype.multi else (nodes[0] if nodes else None)
+        if element.get("value") is None:
+            return None
+        return self.decoded(element.get("value", ""), ftype, element, element.get("name", ""))
+
+    # nodes -------------------------------------------------------------------------------
+
+    def node(self, element: etree._Element, scope: Scope, depth: int) -> Node | None:
+        if depth > MAX_DEPTH:
+            raise X3dReadError(
+                f"elements nested deeper than {MAX_DEPTH} levels", self.loc(element), code="X112"
+            )
+        use = element.get("USE")
+        if use is not None:
+            found = self.by_id.get(use)
+            if found is None:
+                self.report("X116", f"USE {use} names no DEF before it", element)
+            return found
+        instance = element.tag == "ProtoInstance"
+        type_name = self.name(element.get("name", "")) if instance else str(element.tag)
+        node = Node(type_name, location=self.loc(element))
+        if element.get("DEF") is not None:
+            self.define(node, element.get("DEF", ""), scope)
+        if instance:
+            self.instance(node, element, scope, depth)
+        else:
+            self.typed_node(node, element, scope, depth)
+        return node
+
+    def define(self, node: Node, x3d_id: str, scope: Scope) -> None:
+        node.name = self.name(x3d_id)
+        self.defined.add(x3d_id)
+        self.by_id[x3d_id] = node
+        scope.defs[node.name] = node
+
+    def instance(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
+        spec = scope.node_type(node.type)
+        if spec is None:
+            self.report("X116", f"ProtoInstance of {node.type}, which is not declared", element)
+        node.spec = spec
+        for child in _elements(element):
+            if child.tag == "fieldValue":
+                name = self.name(child.get("name", ""))
+                item = spec.fields.get(name) if spec is not None else None
+                type_name = item.type if item is not None else ""
+                node.fields[name] = self.field_value(child, type_name, scope, depth)
+            elif child.tag == "IS":
+                self.connects(node, child)
+            elif child.tag in STATEMENTS:
+                statement = self.statement(child, scope, depth + 1)
+                if statement is not None:
+                    node.statements.append(statement)
+
+    def typed_node(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
+        """A built-in node: attributes and child elements to fields through the tables."""
+        spec = BUILTIN_NODES.get(node.type)
+        if spec is None and node.type not in x3d_nodes():
+            self.report("X114", f"<{node.type}> is not an X3D 3.3 node; kept as written", element)
+        elif spec is None:
+            self.report("X115", f"{node.type} is not a VRML97 node; kept as written", element)
+        if node.type == "Script":
+            node.interface = [
+                self.declaration(f, scope, depth, values=True) for f in element.iterfind("field")
+            ]
+            items = {**BUILTIN_NODES["Script"].fields}
+            items.update({d.name: FieldSpec(d.access, d.type, d.name) for d in node.interface})
+            spec = node_type_from_items("Script", items.values(), builtin=False)
+        node.spec = spec
+        x3d_table = x3d_fields().get(node.type, {})
+        for attribute, text in element.attrib.items():
+            if attribute in NOT_FIELDS:
+                continue
+            name = FIELD_RENAMES_BACK.get((node.type, attribute), attribute)
+            item = spec.field(name) if spec is not None else None
+            if item is not None:
+                node.fields[name] = self.decoded(text, FIELD_TYPES[item.type], element, name)
+            else:
+                xfield = x3d_table.get(attribute)
+                ftype = None if xfield is None else FIELD_TYPES.get(xfield.type)
+                node.fields[name] = untyped_text(text, ftype)
+        self.child_elements(node, element, spec, scope, depth)
+        if node.type == "Script" and "url" not in node.fields:
+            code = _own_text(element)
+            if code.strip():
+                node.fields["url"] = [code]
+
+    def child_elements(
+        self,
+        node: Node,
+        element: etree._Element,
+        spec: NodeType | None,
+        scope: Scope,
+        depth: int,
+    ) -> None:
+        x3d_table = x3d_fields().get(node.type, {})
+        for child in _elements(element):
+            tag = child.tag
+            if tag == "IS":
+                self.connects(node, child)
+                continue
+            if tag == "field":
+                continue  # Script declarations, read above
+            if tag in STATEMENTS:
+                statement = self.statement(child, scope, depth + 1)
+                if statement is not None:
+                    node.statements.append(statement)
+                continue
+            child_node = self.node(child, scope, depth + 1)
+            if child_node is None:
+                continue
+            container = child.get("containerField") or _default_container(child)
+            name = FIELD_RENAMES_BACK.get((node.type, container), container)
+            item = spec.field(name) if spec is not None else None
+            if item is not None and item.type in ("SFNode", "MFNode"):
+                if item.type == "SFNode":
+                    node.fields[name] = child_node
+                else:
+                    node.fields.setdefault(name, []).append(child_node)
+                continue
+            if spec is not None and container not in x3d_table:
+                self.report("X117", f"{node.type} has no field {container}", child)
+            kept = node.fields.setdefault(name, Untyped([], _is_multi(x3d_table, container)))
+            if isinstance(kept, Untyped):
+                kept.items.append(child_node)
+
+    def connects(self, node: Node, element: etree._Element) -> None:
+        for connect in element.iterfind("connect"):
+            node_field = self.name(connect.get("nodeField", ""))
+            proto_field = self.name(connect.get("protoField", ""))
+            # a Script item declared once per IS it takes: the first one still free
+            decl = next(
+                (d for d in node.interface if d.name == node_field and d.is_ref is None), None
+            )
+            if decl is not None:
+                decl.is_ref = proto_field
+            else:
+                node_field = EVENT_RENAMES_BACK.get((node.type, node_field), node_field)
+                node.is_maps.append((node_field, proto_field))
+
+    # values ------------------------------------------------------------------------------
+
+    def decoded(self, text: str, ftype: FieldType, element: etree._Element, what: str) -> Any:
+        try:
+            return decode(text, ftype)
+        except DecodeError as error:
+            self.diagnostics.append(
+                Diagnostic("X118", f"{what}: {error} for {ftype.name}", self.loc(element), "error")
+            )
+            return None
+
+
+def _elements(element: etree._Element) -> list[etree._Element]:
+    return [c for c in element if isinstance(c.tag, str)]
+
+
+def _own_text(element: etree._Element) -> str:
+    """The element's own character data (a Script's CDATA), without its children's."""
+    parts = [element.text or ""]
+    parts.extend(child.tail or "" for child in element)
+    return "".join(parts)
+
+
+def _default_container(element: etree._Element) -> str:
+    if element.tag == "ProtoInstance":
+        return "children"
+    info = x3d_nodes().get(str(element.tag))
+    return info.container if info is not None else "children"
+
+
+def _is_multi(table: dict[str, Any], name: str) -> bool:
+    xfield = table.get(name)
+    return xfield is None or xfield.type == "MFNode"
+
+
+def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
+    """An attribute of a field VRML97 lacks, kept as written (typed by X3D's table if known)."""
+    if ftype is None or (ftype.kind == "string" and not ftype.multi):
+        return Untyped([text], False)
+    try:
+        value = decode(text, ftype)
+    except DecodeError:
+        return Untyped([text], False)
+    if ftype.kind == "string":
+        return Untyped(list(value), True)
+    if ftype.kind == "bool":
+        return Untyped([value], False)
+    if ftype.kind in ("int", "float"):
+        array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
+        return Untyped([array.ravel()], ftype.multi)
+    return Untyped([text], False)
+
+
+def read_x3d(data: bytes, filename: str | None = None) -> Scene:
+    """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors."""
+    try:
+        root = etree.fromstring(data, xml_parser())
+    except etree.XMLSyntaxError as error:
+        line, column = error.position if error.position else (0, 0)
+        raise X3dReadError(
+            f"not well-formed XML: {error.msg}", Location(filename, line, column)
+        ) from None
+    reader = X3dReader(filename)
+    scene = reader.scene(root)
+    if any(d.is_error for d in scene.diagnostics):
+        raise VrmlSemanticError(diagnostics=scene.diagnostics)
+    return scene
