@@ -21,6 +21,7 @@ from vrmltools.writers.vrml97 import format_floats
 
 _QUOTED = re.compile(r'"((?:\\.|[^"\\])*)"')
 _UNESCAPE = re.compile(r"\\(.)", re.DOTALL)
+_POINT_ZERO = re.compile(r"\.0(?=,|$)")
 
 
 class DecodeError(ValueError):
@@ -35,10 +36,17 @@ def quote(text: str) -> str:
 
 
 def _floats_text(values: np.ndarray | list[float], width: int) -> str:
-    texts = format_floats(np.asarray(values, dtype=np.float64).ravel().tolist())
+    """Shortest round-trip text of each number; one ``repr`` of the whole list (C speed)."""
+    flat = np.asarray(values, dtype=np.float64).ravel().tolist()
+    text = repr(flat)[1:-1]
+    if "n" in text:  # inf or nan: the careful path
+        text = ", ".join(format_floats(flat))
+    elif ".0" in text:
+        text = _POINT_ZERO.sub("", text)
     if width <= 1:
-        return " ".join(texts)
-    return ", ".join(" ".join(texts[i : i + width]) for i in range(0, len(texts), width))
+        return text.replace(",", "")
+    texts = text.split(", ")
+    return ", ".join(map(" ".join, zip(*[iter(texts)] * width, strict=True)))
 
 
 def encode_bool(value: Any, ftype: FieldType) -> str:
@@ -47,7 +55,7 @@ def encode_bool(value: Any, ftype: FieldType) -> str:
 
 def encode_int(value: Any, ftype: FieldType) -> str:
     if ftype.multi:
-        return " ".join(str(v) for v in np.asarray(value).tolist())
+        return repr(np.asarray(value).ravel().tolist())[1:-1].replace(",", "")
     return str(int(value))
 
 
