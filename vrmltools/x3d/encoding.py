@@ -38,6 +38,8 @@ def quote(text: str) -> str:
 def _floats_text(values: np.ndarray | list[float], width: int) -> str:
     """Shortest round-trip text of each number; one ``repr`` of the whole list (C speed)."""
     flat = np.asarray(values, dtype=np.float64).ravel().tolist()
+    if not flat:
+        return ""
     text = repr(flat)[1:-1]
     if "n" in text:  # inf or nan: the careful path
         text = ", ".join(format_floats(flat))
