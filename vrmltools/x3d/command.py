@@ -5,19 +5,28 @@ from __future__ import annotations
 import argparse
 import sys
 
-from vrmltools.cliutil import EXIT_OK, UsageError, check_output, emit
+from vrmltools.cliutil import EXIT_OK, check_output, emit
+from vrmltools.errors import Diagnostic
 from vrmltools.io import write_bytes
+from vrmltools.model.scene import Scene
 from vrmltools.syntax.reader import load
+from vrmltools.x3d.classic import dump_x3dv
 from vrmltools.x3d.writer import dump_x3d
 
 
+def _classic(scene: Scene) -> tuple[bytes, list[Diagnostic]]:
+    text, diagnostics = dump_x3dv(scene)
+    return text.encode("utf-8"), diagnostics
+
+
+ENCODERS = {"xml": dump_x3d, "classic": _classic}
+
+
 def cmd_x3d(args: argparse.Namespace) -> int:
-    if args.encoding != "xml":
-        raise UsageError(f"--encoding {args.encoding} is not supported yet")
     if args.output:
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
-    data, diagnostics = dump_x3d(scene)
+    data, diagnostics = ENCODERS[args.encoding](scene)
     emit([*scene.diagnostics, *diagnostics])
     if args.output:
         write_bytes(args.output, data)
@@ -31,7 +40,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     x3d.add_argument("input", metavar="IN")
     x3d.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
     x3d.add_argument(
-        "--encoding", choices=("xml", "classic"), default="xml", help="X3D encoding (xml)"
+        "--encoding",
+        choices=tuple(ENCODERS),
+        default="xml",
+        help="xml (.x3d, default) or classic (.x3dv)",
     )
     x3d.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     x3d.set_defaults(run=cmd_x3d)

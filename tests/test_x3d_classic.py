@@ -1,0 +1,40 @@
+"""The X3D classic encoding (.x3dv): header, PROFILE, X3D access names and field names, IS on
+Script declarations; and the x3d command writes it on request."""
+
+from __future__ import annotations
+
+import vrmltools
+import vrmltools.cli
+from vrmltools.x3d.classic import dump_x3dv
+
+WORLD = """#VRML V2.0 utf8
+PROTO P [ field SFFloat f 1 eventIn SFBool go ] {
+  DEF S Script { url "javascript: function go(v) { }" field SFFloat g IS f eventIn SFBool go IS go }
+}
+DEF a:b LOD { level [ Shape { geometry Box { } } ] }
+DEF C Collision { collide FALSE }
+DEF T TouchSensor { }
+ROUTE T.isOver TO C.set_collide
+"""
+
+
+def test_classic_text_uses_x3d_keywords_and_names():
+    text, found = dump_x3dv(vrmltools.parse(WORLD))
+    lines = [line.strip() for line in text.splitlines()]
+    assert lines[:2] == ["#X3D V3.3 utf8", "PROFILE Immersive"]
+    assert "PROTO P [" in lines and "initializeOnly SFFloat f 1" in lines
+    assert "inputOnly SFBool go" in lines
+    assert "initializeOnly SFFloat g IS f" in lines  # IS on the declaration
+    assert "DEF a:b LOD {" in lines and "children [" in lines  # names are VRML97's again
+    assert "enabled FALSE" in lines
+    assert "ROUTE T.isOver TO C.set_enabled" in lines
+    assert found == []
+
+
+def test_command_writes_classic_on_request(tmp_path):
+    source = tmp_path / "w.wrl"
+    source.write_text(WORLD, encoding="utf-8")
+    out = tmp_path / "w.x3dv"
+    assert vrmltools.cli.main(["x3d", str(source), "-o", str(out), "--encoding", "classic"]) == 0
+    assert out.read_text(encoding="utf-8").startswith("#X3D V3.3 utf8\n")
+    assert vrmltools.cli.main(["x3d", str(source), "-o", str(out)]) == 2  # exists: no --force
