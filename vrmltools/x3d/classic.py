@@ -208,7 +208,7 @@ def _elements(element: etree._Element) -> list[etree._Element]:
     return [c for c in element if isinstance(c.tag, str)]
 
 
-def dump_x3dv(scene: Scene) -> tuple[str, list[Diagnostic]]:
+def dump_x3dv(scene: Scene, *, hanim: str = "proto") -> tuple[str, list[Diagnostic]]:
     """The scene in the X3D classic encoding, and the warnings found writing it."""
-    root, diagnostics = to_x3d(scene)
+    root, diagnostics = to_x3d(scene, hanim=hanim)
     return ClassicWriter().document(root), diagnostics

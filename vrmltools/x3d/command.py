@@ -1,4 +1,4 @@
-"""``vrmltools x3d IN [-o OUT] [--encoding xml|classic] [--force]``: VRML97 to X3D."""
+"""``vrmltools x3d IN [-o OUT] [--encoding xml|classic] [--hanim proto|x3d] [--force]``."""
 
 from __future__ import annotations
 
@@ -14,19 +14,23 @@ from vrmltools.x3d.classic import dump_x3dv
 from vrmltools.x3d.writer import dump_x3d
 
 
-def _classic(scene: Scene) -> tuple[bytes, list[Diagnostic]]:
-    text, diagnostics = dump_x3dv(scene)
+def _classic(scene: Scene, hanim: str) -> tuple[bytes, list[Diagnostic]]:
+    text, diagnostics = dump_x3dv(scene, hanim=hanim)
     return text.encode("utf-8"), diagnostics
 
 
-ENCODERS = {"xml": dump_x3d, "classic": _classic}
+def _xml(scene: Scene, hanim: str) -> tuple[bytes, list[Diagnostic]]:
+    return dump_x3d(scene, hanim=hanim)
+
+
+ENCODERS = {"xml": _xml, "classic": _classic}
 
 
 def cmd_x3d(args: argparse.Namespace) -> int:
     if args.output:
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
-    data, diagnostics = ENCODERS[args.encoding](scene)
+    data, diagnostics = ENCODERS[args.encoding](scene, args.hanim)
     emit([*scene.diagnostics, *diagnostics])
     if args.output:
         write_bytes(args.output, data)
@@ -44,6 +48,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         choices=tuple(ENCODERS),
         default="xml",
         help="xml (.x3d, default) or classic (.x3dv)",
+    )
+    x3d.add_argument(
+        "--hanim",
+        choices=("proto", "x3d"),
+        default="proto",
+        help="H-Anim 1.1 humanoids: keep their PROTOs (default) or write X3D HAnim nodes",
     )
     x3d.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     x3d.set_defaults(run=cmd_x3d)

@@ -150,3 +150,17 @@ PROFILES: tuple[tuple[str, dict[str, int]], ...] = (
 )
 # What statements need: PROTO and EXTERNPROTO declarations are Core level 2.
 PROTO_COMPONENT = ("Core", 2)
+
+# --hanim x3d: H-Anim 1.1 PROTO nodes as the X3D H-Anim component's nodes (19775-1 clause 26).
+HANIM_NODES: dict[str, str] = {
+    "Humanoid": "HAnimHumanoid",
+    "Joint": "HAnimJoint",
+    "Segment": "HAnimSegment",
+    "Site": "HAnimSite",
+    "Displacer": "HAnimDisplacer",
+}
+HANIM_FIELD_RENAMES: dict[tuple[str, str], str] = {("Humanoid", "humanoidBody"): "skeleton"}
+# X3D 3.3 admits HAnimHumanoid version "1.0" (ISO 19774:2006, which is H-Anim 1.1 as approved)
+# and "2.0" (19774:2019); H-Anim 1.1 ("1.1", or anything else) is written as "1.0".
+HANIM_VERSIONS: dict[str, str] = {"1.0": "1.0", "2.0": "2.0"}
+HANIM_DEFAULT_VERSION = "1.0"

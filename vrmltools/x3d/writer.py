@@ -41,6 +41,10 @@ from vrmltools.x3d.tables import (
     DOCTYPE,
     EVENT_RENAMES,
     FIELD_RENAMES,
+    HANIM_DEFAULT_VERSION,
+    HANIM_FIELD_RENAMES,
+    HANIM_NODES,
+    HANIM_VERSIONS,
     PROFILES,
     PROTO_COMPONENT,
     X3D_VERSION,
@@ -64,8 +68,9 @@ WORLDINFO_SCHEME = "WorldInfo"  # metas derived from WorldInfo (the reader drops
 class X3dWriter:
     """One document: the ID table, the components used and the warnings found."""
 
-    def __init__(self, filename: str | None) -> None:
+    def __init__(self, filename: str | None, *, hanim: str = "proto") -> None:
         self.filename = filename
+        self.hanim = hanim == "x3d"  # H-Anim 1.1 PROTO instances as X3D HAnim nodes
         self.ids = IdTable()
         self.written: set[int] = set()
         self.components: dict[str, int] = {}
@@ -173,6 +178,8 @@ class X3dWriter:
     def node(self, node: Node, container: str | None) -> etree._Element | None:
         """The element of a node placed in the parent's field ``container`` (None: no field)."""
         proto = node.spec is not None and node.spec.declaration is not None
+        if proto and self.hanim and node.type in HANIM_NODES:
+            return self.hanim_node(node, container)
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
@@ -208,10 +215,55 @@ class X3dWriter:
         self.owner = outer
         return element
 
+    def hanim_node(self, node: Node, container: str | None) -> etree._Element:
+        """An H-Anim 1.1 PROTO instance as the X3D H-Anim node of the same name."""
+        x3d_type = HANIM_NODES[node.type]
+        element = etree.Element(x3d_type)
+        info = x3d_nodes()[x3d_type]
+        if node.name is not None:
+            key = id(node)
+            element.set("USE" if key in self.written else "DEF", self.ids.id_of(key, node.name))
+        if container and container != info.container:
+            element.set("containerField", container)
+        if node.name is not None:
+            if key in self.written:
+                return element
+            self.written.add(key)
+        self.need(info.component, info.level)
+        outer, self.owner = self.owner, node
+        self.is_connects(element, node)
+        self.statements(element, node.statements, routes=False)
+        self.hanim_fields(element, node, x3d_type)
+        self.statements(element, node.statements, routes=True)
+        self.owner = outer
+        return element
+
+    def hanim_fields(self, element: etree._Element, node: Node, x3d_type: str) -> None:
+        assert node.spec is not None
+        table = x3d_fields()[x3d_type]
+        for name, value in node.fields.items():
+            x3d_name = HANIM_FIELD_RENAMES.get((node.type, name), name)
+            item = node.spec.fields.get(name)
+            if x3d_name not in table or item is None:
+                self.warn("X104", f"{x3d_type} has no field {name}; dropped", node.location)
+                self.dropped_fields.append((node, name))
+                continue
+            if x3d_name == "version" and isinstance(value, str):
+                value = HANIM_VERSIONS.get(value, HANIM_DEFAULT_VERSION)
+            self.value_into(element, x3d_name, value, item.type, x3d_name, node.location)
+
     def misplaced(self, node: Node, container: str | None) -> bool:
         """Metadata nodes only in metadata fields and field values; only they in a
-        Metadata node's ``value``."""
-        in_metadata = isinstance(self.owner, Node) and self.owner.type.startswith("Metadata")
+        Metadata node's ``value``; only Sites in an X3D humanoid's ``viewpoints``."""
+        owner = self.owner if isinstance(self.owner, Node) else None
+        if (
+            self.hanim
+            and owner is not None
+            and owner.type == "Humanoid"
+            and container == "viewpoints"
+        ):
+            return node.type != "Site"  # X3D takes HAnimSite viewpoints only
+        in_metadata = owner is not None and owner.type.startswith("Metadata")
         if node.type.startswith("Metadata"):
             return container not in METADATA_PLACES and not in_metadata
         return in_metadata and container == "value"
@@ -457,15 +509,16 @@ def choose_profile(needed: dict[str, int]) -> tuple[str, list[tuple[str, int]]]:
     raise AssertionError("the widest profile covers `within` by construction")
 
 
-def to_x3d(scene: Scene) -> tuple[etree._Element, list[Diagnostic]]:
-    """The scene as an X3D element tree, and the warnings found writing it."""
-    writer = X3dWriter(scene.filename)
+def to_x3d(scene: Scene, *, hanim: str = "proto") -> tuple[etree._Element, list[Diagnostic]]:
+    """The scene as an X3D element tree, and the warnings found writing it.  ``hanim="x3d"``
+    writes H-Anim 1.1 PROTO humanoids as X3D HAnim nodes."""
+    writer = X3dWriter(scene.filename, hanim=hanim)
     return writer.document(scene), writer.diagnostics
 
 
-def dump_x3d(scene: Scene) -> tuple[bytes, list[Diagnostic]]:
+def dump_x3d(scene: Scene, *, hanim: str = "proto") -> tuple[bytes, list[Diagnostic]]:
     """The scene as X3D XML bytes (declaration, DOCTYPE, indented), and the warnings."""
-    root, diagnostics = to_x3d(scene)
+    root, diagnostics = to_x3d(scene, hanim=hanim)
     return serialize(root), diagnostics
 
 

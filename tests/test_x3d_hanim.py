@@ -1,0 +1,83 @@
+"""--hanim x3d: H-Anim 1.1 PROTO humanoids as X3D HAnimHumanoid/Joint/Segment/Site, with the
+version X3D 3.3 admits; the corpus humanoids validate, and tovrmlx3d counts the same nodes."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import pytest
+from lxml import etree
+from oracle import TOVRMLX3D
+from test_differential import compare, oracle, ours, unknown_to_tovrmlx3d
+from x3d_helpers import as_written
+from x3d_schema import dangling_references, load_schema, validation_errors
+
+import vrmltools
+from corpus import entries, ids
+from vrmltools.x3d.tables import HANIM_NODES
+from vrmltools.x3d.writer import X3dWriter, serialize, to_x3d
+
+HANIM = [e for e in entries() if e.category == "hanim" and e.dialect == "vrml97"]
+PROTOS = """#VRML V2.0 utf8
+PROTO Humanoid [ exposedField SFString version "1.1" exposedField MFNode humanoidBody [ ]
+  exposedField MFNode joints [ ] exposedField MFNode viewpoints [ ] ] { Group { children IS humanoidBody } }
+PROTO Joint [ exposedField SFString name "" exposedField MFNode children [ ]
+  exposedField SFRotation rotation 0 0 1 0 ] { Transform { children IS children rotation IS rotation } }
+PROTO Segment [ exposedField SFString name "" exposedField MFNode children [ ] ] { Group { children IS children } }
+"""
+WORLD = (
+    PROTOS
+    + """DEF H Humanoid { version "1.1"
+  humanoidBody [ DEF R Joint { name "HumanoidRoot" children [ Segment { name "sacrum" } ] } ]
+  joints [ USE R ] viewpoints [ Viewpoint { } ] }
+DEF O OrientationInterpolator { }
+ROUTE O.value_changed TO R.set_rotation
+"""
+)
+
+
+@pytest.fixture(scope="module")
+def schema() -> etree.XMLSchema:
+    loaded = load_schema()
+    if loaded is None:
+        pytest.skip("../shared/x3d-schema is absent")
+    return loaded
+
+
+def test_humanoid_becomes_x3d_hanim_nodes():
+    root, found = to_x3d(vrmltools.parse(WORLD), hanim="x3d")
+    humanoid = root.find("Scene/HAnimHumanoid")
+    assert humanoid.get("version") == "1.0"  # H-Anim 1.1 is ISO 19774:2006, X3D's "1.0"
+    joint = humanoid.find("HAnimJoint")
+    assert (joint.get("DEF"), joint.get("containerField")) == ("R", "skeleton")
+    assert joint.find("HAnimSegment").get("name") == "sacrum"
+    use = humanoid.findall("HAnimJoint")[1]
+    assert (use.get("USE"), use.get("containerField")) == ("R", "joints")
+    assert humanoid.find("Viewpoint") is None and [d.code for d in found] == ["X107"]
+    assert root.find("head/component").attrib == {"name": "H-Anim", "level": "1"}
+    assert root.find("Scene/ROUTE").get("toField") == "set_rotation"
+
+
+def test_by_default_humanoids_stay_proto_instances():
+    root, _ = to_x3d(vrmltools.parse(WORLD))
+    assert root.find("Scene/ProtoInstance").get("name") == "Humanoid"
+
+
+@pytest.mark.parametrize("entry", HANIM, ids=ids(HANIM))
+def test_corpus_humanoids_as_x3d_hanim_validate(entry, schema):
+    root, _ = to_x3d(vrmltools.load(entry.path), hanim="x3d")
+    assert validation_errors(schema, root) == []
+    assert dangling_references(root) == []
+
+
+@pytest.mark.skipif(TOVRMLX3D is None, reason="tovrmlx3d (Debian view3dscene) not installed")
+@pytest.mark.parametrize("entry", HANIM, ids=ids(HANIM))
+def test_tovrmlx3d_counts_the_hanim_nodes(entry, tmp_path):
+    scene = vrmltools.load(entry.path)
+    writer = X3dWriter(scene.filename, hanim="x3d")
+    out = tmp_path / "humanoid.x3d"
+    out.write_bytes(serialize(writer.document(scene)))
+    theirs = oracle(out)
+    mine = ours(as_written(scene, writer), unknown_to_tovrmlx3d(theirs))
+    mine.node_counts = Counter({HANIM_NODES.get(k, k): v for k, v in mine.node_counts.items()})
+    compare(theirs, mine)
