@@ -6,6 +6,8 @@ from __future__ import annotations
 import gzip
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from x3d_helpers import as_written, comparable
 
 import vrmltools
@@ -112,6 +114,28 @@ def test_vrml97_to_x3d_and_back_is_a_semantic_round_trip(entry):
 
 
 @pytest.mark.parametrize("entry", X3D_FILES, ids=ids(X3D_FILES))
-def test_corpus_x3d_files_read(entry):
+def test_corpus_x3d_files_read_and_write_as_vrml97(entry):
     scene = vrmltools.load(entry.path)
     assert scene.nodes
+    again = vrmltools.parse(vrmltools.dump(scene))  # fmt's output reads back without errors
+    assert [n.type for n in again.walk()] == [n.type for n in scene.walk()]
+
+
+SAMPLE = (
+    b'<?xml version="1.0"?><X3D profile="Interchange" version="3.3"><head><meta name="a" '
+    b'content="b"/></head><Scene><Transform DEF="T" translation="1 2 3"><Shape><Box/></Shape>'
+    b'</Transform><ROUTE fromNode="T" fromField="translation" toNode="T" toField="set_scale"/>'
+    b"</Scene></X3D>"
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, len(SAMPLE) - 1), st.integers(1, 8), st.binary(max_size=8))
+def test_damaged_x3d_gives_located_errors_not_tracebacks(at, cut, junk):
+    damaged = SAMPLE[:at] + junk + SAMPLE[at + cut :]
+    try:
+        read_x3d(damaged, "damaged.x3d")
+    except VrmlError as error:
+        assert all(
+            d.location is not None and d.location.file == "damaged.x3d" for d in error.diagnostics
+        )

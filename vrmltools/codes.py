@@ -141,7 +141,7 @@ _ROWS = [
     ("X114", "warning", "element that is no X3D 3.3 node (kept as written)", "(<Foo/>)"),
     ("X115", "warning", "X3D node that VRML97 lacks (kept as written)", "(<MetadataString/>)"),
     ("X116", "error", "USE, ROUTE or ProtoInstance naming nothing declared", "(<Group USE='A'/>)"),
-    ("X117", "warning", "child node in no field of its parent", ""),
+    ("X117", "warning", "child node or fieldValue in no field of its parent", ""),
     ("X118", "error", "attribute value does not fit the field's type", "(<Box size='1 1'/>)"),
 ]
 

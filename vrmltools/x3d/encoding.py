@@ -179,4 +179,7 @@ DECODERS: dict[str, Callable[[str, FieldType], Any]] = {
 
 
 def decode(text: str, ftype: FieldType) -> Any:
-    return DECODERS[ftype.kind](text, ftype)
+    decoder = DECODERS.get(ftype.kind)
+    if decoder is None:  # SFNode / MFNode: child elements, never attribute text
+        raise DecodeError("a node field takes child elements, not attribute text")
+    return decoder(text, ftype)

@@ -228,6 +228,8 @@ class X3dReader:
     ) -> FieldDecl:
         """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script."""
         access = ACCESS_BACK.get(element.get("accessType", ""), element.get("accessType", ""))
+        if access not in ACCESS_BACK.values():
+            self.report("X118", f"accessType {access!r} is none of X3D's four", element)
         type_name = element.get("type", "")
         decl = FieldDecl(access, type_name, self.name(element.get("name", "")))
         decl.location = self.loc(element)
@@ -290,6 +292,8 @@ class X3dReader:
             if child.tag == "fieldValue":
                 name = self.name(child.get("name", ""))
                 item = spec.fields.get(name) if spec is not None else None
+                if item is None and spec is not None:
+                    self.report("X117", f"{node.type} declares no field {name}", child)
                 type_name = item.type if item is not None else ""
                 node.fields[name] = self.field_value(child, type_name, scope, depth)
             elif child.tag == "IS":
