@@ -28,7 +28,7 @@ from vrmltools.model.scene import Scene
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
 from vrmltools.syntax.transform import char_column
-from vrmltools.x3d.reader import looks_like_x3d_xml, read_x3d
+from vrmltools.x3d.sniff import looks_like_x3d_xml
 
 VRML97_HEADER = "#VRML V2.0 utf8"
 _HEADER = re.compile(r"#VRML[ \t]+V2\.0[ \t]+utf8(?P<tail>[^\n]*)")
@@ -224,6 +224,8 @@ def load(
     name = os.fspath(path)
     raw = read_bytes(name)
     if looks_like_x3d_xml(raw):  # X3D XML reads into the same scene model
+        from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
+
         scene = read_x3d(raw, name)
     else:
         data, diagnostics = to_utf8(raw, name)

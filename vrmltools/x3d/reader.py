@@ -65,12 +65,6 @@ def xml_parser() -> etree.XMLParser:
     )
 
 
-def looks_like_x3d_xml(data: bytes) -> bool:
-    """An XML document (``<?xml``) or an ``<X3D`` element at the start, after a BOM/space."""
-    head = data[:256].removeprefix(b"\xef\xbb\xbf").lstrip()
-    return head.startswith((b"<?xml", b"<X3D", b"<!DOCTYPE X3D"))
-
-
 @dataclass
 class Scope:
     """A DEF namespace (VRML97 names) with the PROTO types visible in it."""
