@@ -68,9 +68,15 @@ def test_entities_are_not_expanded_and_no_dtd_is_loaded(tmp_path):
     assert "TOP SECRET" not in title and "aaaaaaaaaa" not in title
 
 
-def test_nesting_is_bounded():
-    deep = b"<X3D><Scene>" + b"<Group>" * 300 + b"</Group>" * 300 + b"</Scene></X3D>"
-    assert codes(deep) and set(codes(deep)) <= {"X110", "X112"}
+def test_values_beyond_the_limits_are_refused_clearly():
+    huge = b'<X3D><Scene><Shape><IndexedFaceSet coordIndex="' + b"0 1 2 -1 " * 1_300_000
+    assert codes(huge + b'"/></Shape></Scene></X3D>') == ["X112"]
+
+
+@pytest.mark.parametrize("depth", [230, 300])  # past our bound; past libxml2's
+def test_nesting_is_bounded(depth):
+    deep = b"<X3D><Scene>" + b"<Group>" * depth + b"</Group>" * depth + b"</Scene></X3D>"
+    assert codes(deep) == ["X112"]
 
 
 @pytest.mark.parametrize(

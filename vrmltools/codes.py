@@ -136,7 +136,7 @@ _ROWS = [
     # X3D (vrmltools.x3d): reading X3D XML
     ("X110", "error", "not well-formed XML", "(<X3D><Scene></X3D>)"),
     ("X111", "error", "not an X3D document", "(<html/>)"),
-    ("X112", "error", "X3D elements nested too deeply", ""),
+    ("X112", "error", "X3D input beyond the parser's limits (nesting, value size)", ""),
     ("X113", "warning", "X3D statement with no VRML97 equivalent (ignored)", "(<IMPORT/>)"),
     ("X114", "warning", "element that is no X3D 3.3 node (kept as written)", "(<Foo/>)"),
     ("X115", "warning", "X3D node that VRML97 lacks (kept as written)", "(<MetadataString/>)"),

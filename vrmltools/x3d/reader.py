@@ -442,9 +442,15 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
         root = etree.fromstring(data, xml_parser())
     except etree.XMLSyntaxError as error:
         line, column = error.position if error.position else (0, 0)
-        raise X3dReadError(
-            f"not well-formed XML: {error.msg}", Location(filename, line, column)
-        ) from None
+        where = Location(filename, line, column)
+        message = (error.msg or "").splitlines()[0] if error.msg else "unreadable"
+        if "limit" in message.lower() or "huge" in message.lower():
+            raise X3dReadError(
+                "beyond the safe XML parser's limits (10 MB per value, 256 levels of nesting)",
+                where,
+                code="X112",
+            ) from None
+        raise X3dReadError(f"not well-formed XML: {message}", where) from None
     reader = X3dReader(filename)
     scene = reader.scene(root)
     if any(d.is_error for d in scene.diagnostics):
