@@ -16,7 +16,7 @@ from corpus import entries, ids, vrml97_files
 from vrmltools.errors import VrmlError
 from vrmltools.model.plain import to_plain
 from vrmltools.x3d.reader import read_x3d
-from vrmltools.x3d.writer import X3dWriter, serialize
+from vrmltools.x3d.writer import X3dWriter, dump_x3d, serialize
 
 FILES = vrml97_files()
 X3D_FILES = [e for e in entries() if e.category == "x3d" and e.dialect == "x3d-xml"]
@@ -117,6 +117,15 @@ def test_vrml97_to_x3d_and_back_is_a_semantic_round_trip(entry):
     scene = vrmltools.load(entry.path)
     writer, again = round_trip(scene)
     assert to_plain(comparable(again)) == to_plain(comparable(as_written(scene, writer)))
+
+
+@pytest.mark.parametrize("entry", FILES + X3D_FILES, ids=ids(FILES + X3D_FILES))
+def test_x3d_output_is_a_fixed_point(entry):
+    """write(read(write(scene))) == write(scene): the X3D the writer gives reads back to a
+    scene it writes byte for byte the same (X3D corpus files after one pass too)."""
+    first, _ = dump_x3d(vrmltools.load(entry.path))
+    second, _ = dump_x3d(read_x3d(first, str(entry.path)))
+    assert second == first
 
 
 @pytest.mark.parametrize("entry", X3D_FILES, ids=ids(X3D_FILES))

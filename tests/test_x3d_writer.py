@@ -8,10 +8,11 @@ from lxml import etree
 from x3d_schema import dangling_references, load_schema, shorten, validation_errors
 
 import vrmltools
-from corpus import ids, vrml97_files
+from corpus import entries, ids, vrml97_files
 from vrmltools.x3d.writer import choose_profile, dump_x3d, to_x3d
 
 FILES = vrml97_files()
+X3D_FILES = [e for e in entries() if e.dialect == "x3d-xml"]
 
 
 def x3d(text: str) -> tuple[etree._Element, list[str]]:
@@ -167,7 +168,7 @@ def test_shorten_keeps_a_valid_prefix_of_long_numeric_lists():
     assert shorten("short") == "short"
 
 
-@pytest.mark.parametrize("entry", FILES, ids=ids(FILES))
+@pytest.mark.parametrize("entry", FILES + X3D_FILES, ids=ids(FILES + X3D_FILES))
 def test_corpus_world_as_x3d_validates_against_the_schema(entry, schema):
     scene = vrmltools.load(entry.path)
     data, _ = dump_x3d(scene)

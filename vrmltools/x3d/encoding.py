@@ -52,6 +52,8 @@ def _floats_text(values: np.ndarray | list[float], width: int) -> str:
 
 
 def encode_bool(value: Any, ftype: FieldType) -> str:
+    if ftype.multi:  # MFBool (X3D)
+        return " ".join("true" if v else "false" for v in value)
     return "true" if value else "false"
 
 
@@ -103,6 +105,9 @@ def _numbers(text: str, dtype: type) -> np.ndarray:
 
 
 def decode_bool(text: str, ftype: FieldType) -> Any:
+    if ftype.multi:  # MFBool (X3D)
+        single = FieldType("SFBool", "bool", 0, False)
+        return [decode_bool(w, single) for w in text.replace(",", " ").split()]
     word = text.strip()
     if word in ("true", "TRUE"):
         return True

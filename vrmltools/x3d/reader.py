@@ -36,6 +36,7 @@ from vrmltools.x3d.tables import (
     ACCESS_BACK,
     EVENT_RENAMES_BACK,
     FIELD_RENAMES_BACK,
+    X3D_FIELD_TYPES,
     x3d_fields,
     x3d_nodes,
 )
@@ -234,8 +235,8 @@ class X3dReader:
     def field_value(self, element: etree._Element, type_name: str, scope: Scope, depth: int) -> Any:
         """The value of a ``field`` or ``fieldValue``: its ``value`` or its child nodes."""
         ftype = FIELD_TYPES.get(type_name)
-        if ftype is None:
-            return untyped_text(element.get("value", ""), None)
+        if ftype is None:  # an X3D-only type (SFDouble ...): kept untyped, read by its kind
+            return untyped_text(element.get("value", ""), X3D_FIELD_TYPES.get(type_name))
         if ftype.kind == "node":
             nodes = [
                 n
@@ -322,7 +323,7 @@ class X3dReader:
                 node.fields[name] = self.decoded(text, FIELD_TYPES[item.type], element, name)
             else:
                 xfield = x3d_table.get(attribute)
-                ftype = None if xfield is None else FIELD_TYPES.get(xfield.type)
+                ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
                 node.fields[name] = untyped_text(text, ftype)
         self.child_elements(node, element, spec, scope, depth)
         if node.type == "Script" and "url" not in node.fields:
@@ -420,6 +421,8 @@ def _is_multi(table: dict[str, Any], name: str) -> bool:
 
 def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
     """An attribute of a field VRML97 lacks, kept as written (typed by X3D's table if known)."""
+    if not text.strip() and (ftype is None or ftype.kind != "string" or ftype.multi):
+        return Untyped([], ftype is not None and ftype.multi)
     if ftype is None or (ftype.kind == "string" and not ftype.multi):
         return Untyped([text], False)
     try:

@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from functools import cache
 from importlib.resources import files
 
+from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+
 X3D_VERSION = "3.3"
 DOCTYPE = (
     '<!DOCTYPE X3D PUBLIC "ISO//Web3D//DTD X3D 3.3//EN" '
@@ -164,3 +166,27 @@ HANIM_FIELD_RENAMES: dict[tuple[str, str], str] = {("Humanoid", "humanoidBody"):
 # and "2.0" (19774:2019); H-Anim 1.1 ("1.1", or anything else) is written as "1.0".
 HANIM_VERSIONS: dict[str, str] = {"1.0": "1.0", "2.0": "2.0"}
 HANIM_DEFAULT_VERSION = "1.0"
+
+# The field types X3D added to VRML97's (19775-1 clause 5), read and written like VRML97's of
+# the same kind; the scene model keeps their values untyped.
+_X3D_ONLY = [
+    ("SFDouble", "float", 1),
+    ("SFColorRGBA", "float", 4),
+    ("SFVec2d", "float", 2),
+    ("SFVec3d", "float", 3),
+    ("SFVec4d", "float", 4),
+    ("SFVec4f", "float", 4),
+    ("SFMatrix3d", "float", 9),
+    ("SFMatrix3f", "float", 9),
+    ("SFMatrix4d", "float", 16),
+    ("SFMatrix4f", "float", 16),
+]
+X3D_FIELD_TYPES: dict[str, FieldType] = {
+    **FIELD_TYPES,
+    **{name: FieldType(name, kind, width, False) for name, kind, width in _X3D_ONLY},
+    **{
+        "MF" + name[2:]: FieldType("MF" + name[2:], kind, width, True)
+        for name, kind, width in _X3D_ONLY
+    },
+    "MFBool": FieldType("MFBool", "bool", 0, True),
+}

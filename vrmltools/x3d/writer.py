@@ -47,6 +47,7 @@ from vrmltools.x3d.tables import (
     HANIM_VERSIONS,
     PROFILES,
     PROTO_COMPONENT,
+    X3D_FIELD_TYPES,
     X3D_VERSION,
     XSD_LOCATION,
     XSI,
@@ -380,7 +381,7 @@ class X3dWriter:
         location: Location | None,
     ) -> None:
         """A value kept as written (field unknown to VRML97 but known to X3D)."""
-        ftype = FIELD_TYPES.get(type_name)
+        ftype = X3D_FIELD_TYPES.get(type_name)
         parts: list[str] = []
         for item in value.items:
             if isinstance(item, Node):
@@ -397,8 +398,9 @@ class X3dWriter:
                 parts.append("true" if item else "false")
             elif isinstance(item, Word):
                 parts.append(str(item))
-            elif isinstance(item, str):
-                parts.append(quote(item) if ftype is None or ftype.multi else item)
+            elif isinstance(item, str):  # quoted in an MFString (or a list of unknown type)
+                quoted = ftype is None or (ftype.multi and ftype.kind == "string")
+                parts.append(quote(item) if quoted else item)
         if parts:
             element.set(attribute, " ".join(parts))
 
