@@ -8,6 +8,7 @@ import gzip
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from lxml import etree
 from x3d_helpers import as_written, comparable
 
 import vrmltools
@@ -154,3 +155,83 @@ def test_damaged_x3d_gives_located_errors_not_tracebacks(at, cut, junk):
         assert all(
             d.location is not None and d.location.file == "damaged.x3d" for d in error.diagnostics
         )
+
+
+TAGS = [
+    "Group",
+    "Transform",
+    "Shape",
+    "Box",
+    "Script",
+    "ProtoDeclare",
+    "ProtoInterface",
+    "ProtoBody",
+    "ProtoInstance",
+    "fieldValue",
+    "field",
+    "IS",
+    "connect",
+    "ROUTE",
+    "LOD",
+    "MetadataSet",
+    "ExternProtoDeclare",
+    "Zork",
+]
+ATTRS = [
+    "DEF",
+    "USE",
+    "containerField",
+    "children",
+    "translation",
+    "name",
+    "value",
+    "type",
+    "accessType",
+    "fromNode",
+    "toNode",
+    "fromField",
+    "toField",
+    "nodeField",
+    "protoField",
+    "url",
+    "size",
+    "level",
+]
+VALUES = [
+    "A",
+    "B",
+    "children",
+    "1 2 3",
+    "SFNode",
+    "MFNode",
+    "SFFloat",
+    "inputOutput",
+    "initializeOnly",
+    '"x"',
+    "",
+    "true",
+    "geometry",
+    "P",
+]
+
+
+@st.composite
+def elements(draw, depth=0):
+    tag = draw(st.sampled_from(TAGS))
+    attrs = draw(st.dictionaries(st.sampled_from(ATTRS), st.sampled_from(VALUES), max_size=4))
+    children = [] if depth > 3 else draw(st.lists(elements(depth=depth + 1), max_size=3))
+    text = "".join(f' {k}="{v.replace(chr(34), "&quot;")}"' for k, v in attrs.items())
+    return f"<{tag}{text}>{''.join(children)}</{tag}>"
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(elements(), max_size=4))
+def test_any_x3d_structure_reads_or_gives_located_errors(body):
+    data = ("<X3D><Scene>" + "".join(body) + "</Scene></X3D>").encode()
+    try:
+        scene = read_x3d(data, "fuzz.x3d")
+    except VrmlError as error:
+        assert all(d.location is not None for d in error.diagnostics)
+        return
+    vrmltools.dump(scene)  # what was read can be written as VRML97, and as X3D again
+    etree.fromstring(dump_x3d(scene)[0])

@@ -361,8 +361,11 @@ class X3dReader:
             if item is not None and item.type in ("SFNode", "MFNode"):
                 if item.type == "SFNode":
                     node.fields[name] = child_node
-                else:
-                    node.fields.setdefault(name, []).append(child_node)
+                    continue
+                nodes = node.fields.get(name)
+                if not isinstance(nodes, list):  # (an attribute of that name was refused)
+                    nodes = node.fields[name] = []
+                nodes.append(child_node)
                 continue
             if spec is not None and container not in x3d_table:
                 self.report("X117", f"{node.type} has no field {container}", child)
