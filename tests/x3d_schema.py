@@ -4,6 +4,7 @@ internal error on pattern checks of very long attribute values."""
 from __future__ import annotations
 
 import re
+from functools import cache
 
 from lxml import etree
 
@@ -14,6 +15,7 @@ LONG = 20_000  # attribute values longer than this are cut for the second try
 _NUMERIC = re.compile(r"[-+0-9.eE, \n\t]+\Z")
 
 
+@cache  # compiled once per test run (1-2 s), whichever test module asks first
 def load_schema() -> etree.XMLSchema | None:
     if not SCHEMA_PATH.exists():
         return None
