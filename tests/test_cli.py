@@ -87,3 +87,14 @@ def test_console_entry_point_and_module_run_without_traceback(tmp_path):
         [sys.executable, "-m", "vrmltools", "check", str(bad)], capture_output=True, text=True
     )
     assert run.returncode == 1 and "Traceback" not in run.stderr + run.stdout
+
+
+def test_check_of_a_folder_reads_vrml_and_x3d_files(tmp_path, capsys):
+    (tmp_path / "a.wrl").write_text("#VRML V2.0 utf8\nShape { }\n")
+    (tmp_path / "b.x3d").write_text(
+        '<?xml version="1.0"?>\n<X3D profile="Interchange" version="3.3"><Scene>'
+        "<Shape/></Scene></X3D>\n"
+    )
+    (tmp_path / "notes.txt").write_text("not a world")
+    assert main(["check", str(tmp_path)]) == 0
+    assert "2 files checked" in capsys.readouterr().out

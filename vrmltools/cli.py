@@ -25,7 +25,8 @@ from vrmltools.writers.vrml97 import iter_dump
 # Feature packages that add subcommands: each has a command.py with add_commands(sub).
 FEATURES: tuple[str, ...] = ("hanim", "mocap", "stream", "x3d")
 
-VRML_SUFFIXES = (".wrl", ".wrz", ".wrl.gz", ".vrml", ".vrml.gz")
+# What a folder given to check holds that the reader takes (it sniffs the content itself).
+WORLD_SUFFIXES = (".wrl", ".wrz", ".wrl.gz", ".vrml", ".vrml.gz", ".x3d", ".x3dz", ".x3d.gz")
 
 # check ---------------------------------------------------------------------------------
 
@@ -34,7 +35,7 @@ def vrml_files(paths: Sequence[str]) -> Iterator[str]:
     for path in paths:
         if os.path.isdir(path):
             for found in sorted(Path(path).rglob("*")):
-                if found.is_file() and found.name.lower().endswith(VRML_SUFFIXES):
+                if found.is_file() and found.name.lower().endswith(WORLD_SUFFIXES):
                     yield str(found)
         else:
             yield path
