@@ -127,7 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"vrmltools {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    check = sub.add_parser("check", help="check VRML97 files (files or folders)")
+    check = sub.add_parser("check", help="check VRML97 or X3D XML worlds (files or folders)")
     check.add_argument("paths", nargs="+", metavar="PATH")
     check.add_argument("--json", action="store_true", help="one JSON report on stdout")
     check.add_argument("--strict", action="store_true", help="warnings fail the check too")
