@@ -98,3 +98,15 @@ def test_check_of_a_folder_reads_vrml_and_x3d_files(tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("not a world")
     assert main(["check", str(tmp_path)]) == 0
     assert "2 files checked" in capsys.readouterr().out
+
+
+def test_building_the_parser_loads_no_feature_implementation():
+    # every command builds the whole parser; start-up time counts on small files
+    code = (
+        "import sys; from vrmltools.cli import build_parser; build_parser(); "
+        "heavy = ['lxml', 'vrmltools.hanim.checker', 'vrmltools.mocap.convert', "
+        "'vrmltools.x3d.writer', 'vrmltools.stream.pack', 'vrmltools.shcm.rd']; "
+        "print([m for m in heavy if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -9,13 +9,16 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError
 from vrmltools.errors import Diagnostic
-from vrmltools.hanim.checker import SUPPORTED_VERSIONS, HanimReport, HumanoidReport, check_humanoids
-from vrmltools.spec import hanim
-from vrmltools.syntax.reader import read
+
+if TYPE_CHECKING:
+    from vrmltools.hanim.checker import HanimReport, HumanoidReport
+
+# The checker is imported when the command runs: every vrmltools command builds this parser,
+# and start-up time counts on small files.
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -44,6 +47,9 @@ class FileResult:
 
 
 def check_file(name: str, version: str = "1.1") -> FileResult:
+    from vrmltools.hanim.checker import check_humanoids
+    from vrmltools.syntax.reader import read
+
     scene, diagnostics = read(name)
     if scene is None:
         return FileResult(name, None, diagnostics)  # the reader's errors say why
@@ -52,6 +58,8 @@ def check_file(name: str, version: str = "1.1") -> FileResult:
 
 
 def cmd_hanim(args: argparse.Namespace) -> int:
+    from vrmltools.hanim.checker import SUPPORTED_VERSIONS
+
     if args.hanim_version not in SUPPORTED_VERSIONS:
         raise UsageError(
             f"H-Anim {args.hanim_version} is not supported; use --version "
@@ -106,6 +114,8 @@ def format_result(result: FileResult) -> str:
 
 def summary_lines(report: HumanoidReport) -> list[str]:
     """The per-humanoid summary: name, version, joints and LOA, parts, animation."""
+    from vrmltools.spec import hanim
+
     node = report.humanoid.node
     joints = report.labels("Joint")
     present = {p.name for p in report.humanoid.of_role("Joint")}

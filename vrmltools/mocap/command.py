@@ -5,11 +5,10 @@ from __future__ import annotations
 import argparse
 
 from vrmltools.cliutil import EXIT_OK, check_output, emit
-from vrmltools.io import write_text
-from vrmltools.mocap.bvh import read_bvh
-from vrmltools.mocap.convert import DEFAULT_FPS, Options, convert_bvh, read_mapping
-from vrmltools.mocap.humanoid import channel_count
-from vrmltools.writers.vrml97 import dump
+from vrmltools.mocap import DEFAULT_FPS
+
+# The converter is imported when the command runs: every vrmltools command builds this
+# parser, and start-up time counts on small files.
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -44,6 +43,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_bvh(args: argparse.Namespace) -> int:
+    from vrmltools.io import write_text
+    from vrmltools.mocap.bvh import read_bvh
+    from vrmltools.mocap.convert import Options, convert_bvh, read_mapping
+    from vrmltools.mocap.humanoid import channel_count
+    from vrmltools.writers.vrml97 import dump
+
     check_output(args.output, [args.input], args.force)
     clip = read_bvh(args.input)
     mapping = read_mapping(args.map) if args.map else None

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vrmltools.errors import BvhError, Diagnostic, Location
+from vrmltools.mocap import DEFAULT_FPS
 from vrmltools.mocap.bvh import Bvh
 from vrmltools.mocap.humanoid import Figure, humanoid_scene
 from vrmltools.mocap.resample import resample
@@ -37,7 +38,6 @@ from vrmltools.mocap.skeletons import (
 from vrmltools.model.scene import Scene
 
 PLAUSIBLE_HEIGHT_M = (1.2, 2.3)
-DEFAULT_FPS = 30.0
 MAP_COLUMNS = ("bvh_joint", "hanim_joint")
 
 

@@ -4,22 +4,28 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import TYPE_CHECKING
 
 from vrmltools.cliutil import EXIT_OK, check_output, emit
-from vrmltools.errors import Diagnostic
-from vrmltools.io import write_bytes
-from vrmltools.model.scene import Scene
-from vrmltools.syntax.reader import load
-from vrmltools.x3d.classic import dump_x3dv
-from vrmltools.x3d.writer import dump_x3d
+
+if TYPE_CHECKING:
+    from vrmltools.errors import Diagnostic
+    from vrmltools.model.scene import Scene
+
+# The writers (and lxml) are imported when the command runs: every vrmltools command builds
+# this parser, and start-up time counts on small files.
 
 
 def _classic(scene: Scene, hanim: str) -> tuple[bytes, list[Diagnostic]]:
+    from vrmltools.x3d.classic import dump_x3dv
+
     text, diagnostics = dump_x3dv(scene, hanim=hanim)
     return text.encode("utf-8"), diagnostics
 
 
 def _xml(scene: Scene, hanim: str) -> tuple[bytes, list[Diagnostic]]:
+    from vrmltools.x3d.writer import dump_x3d
+
     return dump_x3d(scene, hanim=hanim)
 
 
@@ -27,6 +33,9 @@ ENCODERS = {"xml": _xml, "classic": _classic}
 
 
 def cmd_x3d(args: argparse.Namespace) -> int:
+    from vrmltools.io import write_bytes
+    from vrmltools.syntax.reader import load
+
     if args.output:
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
