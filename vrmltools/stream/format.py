@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 MAGIC = b"\x89VAS\r\n\x1a\n"  # PNG-style: catches text-mode and 7-bit transfer damage
-VERSION = 1
+VERSION = 2  # 2: level records say how their data packets are coded
 ENDIAN = "<"
 
 Layout = list[tuple[str, str, str]]
@@ -23,7 +23,7 @@ Layout = list[tuple[str, str, str]]
 LAYOUTS: dict[str, Layout] = {
     "preamble": [
         ("magic", "8s", "89 56 41 53 0D 0A 1A 0A (\\x89VAS\\r\\n\\x1a\\n)"),
-        ("version", "H", "format version, 1"),
+        ("version", "H", "format version, 2"),
         ("flags", "H", "reserved, 0"),
         ("header_size", "I", "bytes of the whole Header Part, its CRC included"),
     ],
@@ -43,6 +43,10 @@ LAYOUTS: dict[str, Layout] = {
         ("level", "B", "level number (0 = lossless)"),
         ("kind", "B", "LEVEL_KINDS code"),
         ("parameter", "d", "bit rate or error bound of the level's compression (0: lossless)"),
+        ("coding", "B", "LEVEL_CODINGS code: how the level's data packets are written"),
+        ("rotation_bits", "B", "bits per smallest-three component (quantized, else 0)"),
+        ("vector_bits", "B", "bits per vector component in its packet range (quantized, else 0)"),
+        ("frame_rate", "d", "the key grid, frames a second (quantized, else 0)"),
     ],
     "channel_table": [
         ("channel_count", "I", "channels TC; TC channel records follow"),
@@ -119,6 +123,7 @@ INTERPOLATOR_KINDS: tuple[str, ...] = (
     "NormalInterpolator",
 )
 LEVEL_KINDS: tuple[str, ...] = ("lossless", "shcm")
+LEVEL_CODINGS: tuple[str, ...] = ("float64", "quantized")
 PACKET_KINDS: tuple[str, ...] = ("data", "description")
 CHANGE_OPS: tuple[str, ...] = ("add", "remove", "redefine")
 NAME_FIELDS: tuple[str, ...] = (
@@ -139,6 +144,7 @@ ENUMS: dict[str, tuple[str, ...]] = {
     "CHANNEL_TYPES": CHANNEL_TYPES,
     "INTERPOLATOR_KINDS": INTERPOLATOR_KINDS,
     "LEVEL_KINDS": LEVEL_KINDS,
+    "LEVEL_CODINGS": LEVEL_CODINGS,
     "PACKET_KINDS": PACKET_KINDS,
     "CHANGE_OPS": CHANGE_OPS,
     "NAME_FIELDS": NAME_FIELDS,

@@ -69,13 +69,31 @@ def stream_info(data: bytes, name: str | None = None) -> dict[str, Any]:
         "header_size": header.header_size,
         "stream": {k: header.info[k] for k in fmt.fields_of("stream_info")},
         "levels": [
-            {"level": lv.level, "kind": lv.kind, "parameter": lv.parameter}
+            {
+                "level": lv.level,
+                "kind": lv.kind,
+                "parameter": lv.parameter,
+                "coding": lv.coding,
+                "rotation_bits": lv.rotation_bits,
+                "vector_bits": lv.vector_bits,
+                "frame_rate": lv.frame_rate,
+                "largest_packet_bits": 8
+                * max((r["size"] for r in packets if r.get("level") == lv.level), default=0),
+            }
             for lv in unpacked.stream.levels
         ],
         "channels": [channel_info(c) for c in unpacked.stream.channels],
         "packets": packets,
         "errors": [d.as_dict() for e in unpacked.errors for d in e.diagnostics],
     }
+
+
+def _rate(level: dict[str, Any]) -> str:
+    """A compressed level: its bit rate, coding and largest packet in bits."""
+    return (
+        f" {level['parameter']:g} bit/s {level['coding']}"
+        f" (largest packet {level['largest_packet_bits']} bits)"
+    )
 
 
 def format_stream_info(info: dict[str, Any]) -> str:
@@ -90,7 +108,7 @@ def format_stream_info(info: dict[str, Any]) -> str:
         f"largest {s['largest_packet_size']})",
         "levels: "
         + ", ".join(
-            f"{lv['level']} {lv['kind']}" + (f" {lv['parameter']:g}" if lv["parameter"] else "")
+            f"{lv['level']} {lv['kind']}" + (_rate(lv) if lv["parameter"] else "")
             for lv in info["levels"]
         ),
         f"channels ({len(info['channels'])}):",
@@ -170,8 +188,11 @@ def annotate(data: bytes, name: str | None = None) -> str:
     a.lines.append("# Header Part")
     a.record("preamble")
     info = a.record("stream_info")
+    quantized = set()
     for i in range(info["level_count"]):
-        a.record("level", f"level[{i}] ")
+        rec = a.record("level", f"level[{i}] ")
+        if fmt.LEVEL_CODINGS[rec["coding"]] == "quantized":
+            quantized.add(rec["level"])
     table = a.record("channel_table")
     widths = {}
     for i in range(table["channel_count"]):
@@ -181,6 +202,10 @@ def annotate(data: bytes, name: str | None = None) -> str:
     a.lines.append("# Data Part")
     for p in range(info["packet_count"]):
         head = a.record("packet", f"packet[{p}] ")
+        if head["kind"] == 0 and head["level"] in quantized:
+            size = head["body_length"]
+            a.take(size, f"packet[{p}] quantized body ({head['count']} blocks, {size} bytes)")
+            continue
         for b in range(head["count"]):
             if head["kind"] == 1:
                 a.record("change", f"packet[{p}] change[{b}] ")

@@ -17,6 +17,7 @@ from vrmltools.anim.channels import Channel, RouteNames, Timing
 from vrmltools.errors import Location, StreamError
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import (
+    QUANTIZED,
     Change,
     DataPacket,
     DescriptionPacket,
@@ -26,6 +27,7 @@ from vrmltools.stream.packets import (
     Stream,
     apply_changes,
 )
+from vrmltools.stream.qcode import decode_body, encode_body, padded_bytes, valid_quantized
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
@@ -100,22 +102,41 @@ def pack_change(change: Change) -> bytes:
     )
 
 
-def pack_packet(packet: Packet) -> bytes:
+def pack_packet(
+    packet: Packet, rows: dict[int, Channel] | None = None, level: Level | None = None
+) -> bytes:
+    """One packet's bytes; a data packet of a ``quantized`` ``level`` needs the channel
+    table in force (``rows``)."""
+    if isinstance(packet, DataPacket) and level is not None and level.coding == QUANTIZED:
+        if rows is None:
+            raise ValueError("a quantized packet needs the channel table")
+        kind, parts = 0, [encode_body(packet.frames, rows, level, packet.time)]
+        count, duration = len(packet.frames), packet.duration
+        return _framed(kind, packet.level, count, parts, packet.time, duration)
     if isinstance(packet, DataPacket):
-        kind, level, parts = 0, packet.level, [pack_frames(f) for f in packet.frames]
+        kind, level_number, parts = 0, packet.level, [pack_frames(f) for f in packet.frames]
         duration = packet.duration
     else:
-        kind, level, parts = 1, fmt.ALL_LEVELS, [pack_change(c) for c in packet.changes]
+        kind, level_number, parts = 1, fmt.ALL_LEVELS, [pack_change(c) for c in packet.changes]
         duration = 0.0
+    return _framed(kind, level_number, len(parts), parts, packet.time, duration)
+
+
+def _framed(
+    kind: int, level: int, count: int, parts: list[bytes], time: float, duration: float
+) -> bytes:
+    """The packet header (its CRC over header and body) and the body."""
+    if count > MAX_U16:
+        raise StreamError(f"{count} blocks do not fit one packet (at most {MAX_U16})")
     body = b"".join(parts)
     head = fmt.pack_record(
         "packet",
         {
             "kind": kind,
             "level": level,
-            "count": len(parts),
+            "count": count,
             "body_length": len(body),
-            "time": packet.time,
+            "time": time,
             "duration": duration,
             "crc32": 0,
         },
@@ -141,6 +162,10 @@ def pack_header(stream: Stream, info: dict[str, int | float]) -> bytes:
                     "level": lv.level,
                     "kind": fmt.LEVEL_KINDS.index(lv.kind),
                     "parameter": lv.parameter,
+                    "coding": fmt.LEVEL_CODINGS.index(lv.coding),
+                    "rotation_bits": lv.rotation_bits,
+                    "vector_bits": lv.vector_bits,
+                    "frame_rate": lv.frame_rate,
                 },
             )
             for lv in stream.levels
@@ -163,11 +188,25 @@ def pack_index(entries: list[dict[str, int | float]]) -> bytes:
     return body + fmt.STRUCTS["index_crc"].pack(fmt.crc32(body))
 
 
+def pack_packets(stream: Stream) -> list[bytes]:
+    """Every packet's bytes, following the channel table through description packets."""
+    rows = {c.number: c for c in stream.channels}
+    levels = {lv.level: lv for lv in stream.levels}
+    out = []
+    for packet in stream.packets:
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+            out.append(pack_packet(packet))
+        else:
+            out.append(pack_packet(packet, rows, levels.get(packet.level)))
+    return out
+
+
 def pack(stream: Stream) -> bytes:
     """The stream as ``.vas`` bytes: Header Part, Data Part, packet index."""
     if len(stream.channels) > MAX_U16 or any(c.number > MAX_U16 for c in stream.channels):
         raise StreamError(f"{len(stream.channels)} channels: a .vas holds at most {MAX_U16}")
-    packets = [pack_packet(p) for p in stream.packets]
+    packets = pack_packets(stream)
     sizes = [len(p) for p in packets]
     info: dict[str, int | float] = {
         "data_offset": 0,
@@ -318,7 +357,19 @@ def unpack_header(reader: Reader) -> Header:
         at = offset
         rec, offset = reader.record("level", offset)
         kind = _code(fmt.LEVEL_KINDS, rec["kind"], "level kind", reader, at)
-        levels.append(Level(int(rec["level"]), kind, float(rec["parameter"])))
+        coding = _code(fmt.LEVEL_CODINGS, rec["coding"], "level coding", reader, at)
+        level = Level(
+            int(rec["level"]),
+            kind,
+            float(rec["parameter"]),
+            coding,
+            int(rec["rotation_bits"]),
+            int(rec["vector_bits"]),
+            float(rec["frame_rate"]),
+        )
+        if coding == QUANTIZED and not valid_quantized(level):
+            raise reader.fail(f"level {level.level} has an impossible quantized coding", at)
+        levels.append(level)
     table, offset = reader.record("channel_table", offset)
     channels = []
     for _ in range(int(table["channel_count"])):
@@ -329,8 +380,15 @@ def unpack_header(reader: Reader) -> Header:
     return Header(info, levels, channels, int(pre["version"]), size)
 
 
-def unpack_packet(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Packet, int]:
-    """The packet at ``offset`` and the offset after it; ``widths`` maps channel -> width."""
+def unpack_packet(
+    reader: Reader,
+    offset: int,
+    widths: dict[int, int],
+    rows: dict[int, Channel] | None = None,
+    levels: dict[int, Level] | None = None,
+) -> tuple[Packet, int]:
+    """The packet at ``offset`` and the offset after it; ``widths`` maps channel -> width.
+    Packets of quantized levels need ``levels`` and the channel table in force (``rows``)."""
     start = offset
     head, offset = reader.record("packet", offset)
     length = int(head["body_length"])
@@ -344,6 +402,15 @@ def unpack_packet(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[
     count = int(head["count"])
     time = float(head["time"])
     packet: Packet
+    level = (levels or {}).get(int(head["level"]))
+    if kind == "data" and level is not None and level.coding == QUANTIZED:
+        if rows is None:
+            raise ValueError("a quantized packet needs the channel table")
+        frames = _quantized_frames(reader, start, offset, body_end, rows, level, time)
+        if len(frames) != count:
+            raise reader.fail("the packet's block count does not match its body", start)
+        packet = DataPacket(time, float(head["duration"]), frames, level.level)
+        return packet, body_end
     if kind == "data":
         frames = []
         for _ in range(count):
@@ -362,6 +429,24 @@ def unpack_packet(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[
     if offset != body_end:
         raise reader.fail("the packet body's length does not match its contents", offset)
     return packet, body_end
+
+
+def _quantized_frames(
+    reader: Reader,
+    start: int,
+    offset: int,
+    end: int,
+    rows: dict[int, Channel],
+    level: Level,
+    time: float,
+) -> list[Frames]:
+    try:
+        frames, bits = decode_body(reader.data[offset:end], rows, level, time)
+    except (ValueError, IndexError) as failure:
+        raise reader.fail(f"a quantized packet body does not decode: {failure}", start) from None
+    if padded_bytes(bits) != end - offset:
+        raise reader.fail("the packet body's length does not match its contents", start)
+    return frames
 
 
 def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Frames, int]:
@@ -404,6 +489,7 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
     errors: list[StreamError] = []
     offsets = _index_offsets(reader, header, errors)
     rows = {c.number: c for c in header.channels}
+    levels = {lv.level: lv for lv in header.levels}
     packets: list[Packet] = []
     places: list[tuple[int, int, int]] = []
     number, offset = 0, int(header.info["data_offset"])
@@ -414,7 +500,9 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
         reader.packet = number
         start = offset
         try:
-            packet, offset = unpack_packet(reader, offset, {n: c.width for n, c in rows.items()})
+            packet, offset = unpack_packet(
+                reader, offset, {n: c.width for n, c in rows.items()}, rows, levels
+            )
         except StreamError as error:
             errors.append(error)
             if offsets is None:

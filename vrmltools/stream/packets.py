@@ -25,6 +25,7 @@ from vrmltools.errors import StreamError
 
 LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
 LOSSLESS = "lossless"
+FLOAT64, QUANTIZED = "float64", "quantized"
 
 
 @dataclass(eq=False)
@@ -86,6 +87,14 @@ class Level:
     level: int = 0
     kind: str = LOSSLESS
     parameter: float = 0.0  # bit rate or error bound of the compression; 0 for lossless
+    coding: str = FLOAT64  # how its data packets are written: float64 blocks or quantized
+    rotation_bits: int = 0  # quantized: bits per smallest-three component
+    vector_bits: int = 0  # quantized: bits per vector component in its packet range
+    frame_rate: float = 0.0  # quantized: the key grid, frames a second
+
+    @property
+    def lossy(self) -> bool:
+        return self.kind != LOSSLESS
 
 
 @dataclass(eq=False)

@@ -1,0 +1,334 @@
+"""Quantized data packets: the body of a packet at a level coded ``quantized``, one bit stream.
+
+The layout (``docs/stream-format.md``, "Quantized data packets") in bit fields, most
+significant bit first (:mod:`vrmltools.shcm.bits`), padded with zero bits to a whole byte
+at the end of the body:
+
+* a presence bit per channel of the table in force, ascending channel number;
+* per present channel, ascending: ``count_width:5`` then ``n``; ``constant:1``;
+  ``implied:1``; the TimeSensor states of its frames; its values.
+
+How a block is written is decided from all of the channel's frames in the packet (a
+:class:`BlockPlan`), so any subset of those frames costs ``fixed + n x per_frame`` bits:
+that is what lets culling measure a packet exactly without encoding it
+(:func:`block_bits`), and a test checks the two agree byte for byte.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel
+from vrmltools.anim.interpolate import cycle_position
+from vrmltools.errors import StreamError
+from vrmltools.mocap.kinematics import quaternion_to_axis_angle
+from vrmltools.shcm.adapters import quaternions
+from vrmltools.shcm.bits import BitReader, BitWriter
+from vrmltools.shcm.quantize import (
+    smallest_three_codes,
+    smallest_three_values,
+    uniform_codes,
+    uniform_values,
+)
+from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
+
+WIDTH_FIELD = 5  # every width field: 0..31 bits
+MAX_WIDTH = (1 << WIDTH_FIELD) - 1
+GRID_TOLERANCE_S = 1e-9  # a key is on the grid when its time is this close to a grid point
+FLOAT32_BITS, FLOAT64_BITS = 32, 64
+INDEX_BITS = 2  # smallest three: which component was largest
+
+
+def _bitlen(value: int) -> int:
+    return int(value).bit_length()
+
+
+@dataclass(frozen=True)
+class BlockPlan:
+    """How one channel's frames in one packet are coded (module notes)."""
+
+    count_width: int
+    constant: bool
+    implied: bool  # every frame in the cycle of the packet start, keys from its fraction
+    cycle_base: int
+    cycle_width: int
+    on_grid: bool
+    key_base: int
+    key_width: int
+    lo: np.ndarray | None  # per-component range (float32 values), non-constant vectors
+    hi: np.ndarray | None
+    fixed_bits: int
+    frame_bits: int
+
+    def written(self, n: int) -> int:
+        """Frames actually written for ``n`` kept: a constant channel sends its two ends."""
+        return min(n, 2) if self.constant else n
+
+    def bits(self, n: int) -> int:
+        return self.fixed_bits + self.written(n) * self.frame_bits
+
+
+def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, bool]:
+    scale = level.frame_rate * interval
+    k = np.rint(keys * scale)
+    ok = bool(
+        np.all(np.abs(k / scale - keys) * interval <= GRID_TOLERANCE_S)
+        and k.min(initial=0) >= 0
+        and k.max(initial=0) < 1 << MAX_WIDTH
+    )
+    return k.astype(np.int64), ok
+
+
+def packet_start(row: Channel, time: float, level: Level) -> tuple[int, int | None]:
+    """The TimeSensor's cycle at the packet start and its fraction on the key grid (or
+    ``None`` off the grid): what an ``implied`` block's frames count from."""
+    cycle, fraction = cycle_position(row, np.array([time]))[0]
+    k, ok = _grid(np.array([fraction]), row.timing.cycle_interval, level)
+    return int(cycle), (int(k[0]) if ok else None)
+
+
+def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> BlockPlan:
+    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
+    n, width = len(frames.keys), row.width
+    count_width = max(1, _bitlen(n))
+    if count_width > MAX_WIDTH:
+        raise StreamError(f"channel {row.number}: {n} frames in one packet is too many")
+    values = frames.values
+    constant = bool(np.all(values == values[:1]))
+    k, on_grid = _grid(frames.keys, row.timing.cycle_interval, level)
+    start_cycle, start_key = packet_start(row, time, level)
+    implied = (
+        on_grid
+        and start_key is not None
+        and bool(np.all(frames.cycles == start_cycle))
+        and int(k.min()) >= start_key
+    )
+    fixed = WIDTH_FIELD + count_width + 2
+    cycle_base = cycle_width = key_base = key_width = 0
+    per_frame = 0
+    if implied:
+        assert start_key is not None
+        key_base, key_width = start_key, _bitlen(int(k.max()) - start_key)
+        fixed += WIDTH_FIELD
+        per_frame += key_width
+    else:
+        cycle_base = int(frames.cycles[0])  # the lowest, and always kept
+        cycle_width = _bitlen(int(frames.cycles.max()) - cycle_base)
+        fixed += 2 * WIDTH_FIELD + _bitlen(cycle_base) + 1
+        per_frame += cycle_width
+        if on_grid:  # absolute frame numbers: a subset never needs wider fields
+            key_width = _bitlen(int(k.max()))
+            fixed += WIDTH_FIELD
+            per_frame += key_width
+        else:
+            per_frame += FLOAT64_BITS
+    lo = hi = None
+    if constant:
+        fixed += (INDEX_BITS + 3 * level.rotation_bits) if row.is_rotation else width * 32
+    elif row.is_rotation:
+        per_frame += INDEX_BITS + 3 * level.rotation_bits
+    else:
+        lo, hi = _float32_range(values, row.number)
+        fixed += 2 * width * FLOAT32_BITS
+        per_frame += width * level.vector_bits
+    return BlockPlan(
+        count_width,
+        constant,
+        implied,
+        cycle_base,
+        cycle_width,
+        on_grid,
+        key_base,
+        key_width,
+        lo,
+        hi,
+        fixed,
+        per_frame,
+    )
+
+
+def _float32_range(values: np.ndarray, number: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-component ``[lo, hi]`` as float32 values that still hold every value."""
+    lo, hi = values.min(axis=0), values.max(axis=0)
+    lo32, hi32 = lo.astype(np.float32), hi.astype(np.float32)
+    lo32 = np.where(lo32 > lo, np.nextafter(lo32, np.float32(-np.inf)), lo32)
+    hi32 = np.where(hi32 < hi, np.nextafter(hi32, np.float32(np.inf)), hi32)
+    if not (np.all(np.isfinite(lo32)) and np.all(np.isfinite(hi32))):
+        raise StreamError(f"channel {number}: values beyond the float32 range of a quantized level")
+    return lo32, hi32
+
+
+# --- write -------------------------------------------------------------------------------
+
+
+def _write(out: BitWriter, value: int | np.ndarray, width: int) -> None:
+    if width > 0 and np.size(value) > 0:
+        out.write(np.asarray(value, dtype=np.uint64), width)
+
+
+def _write_sized(out: BitWriter, value: int) -> None:
+    """A width field then the value in that many bits."""
+    out.write(_bitlen(value), WIDTH_FIELD)
+    _write(out, value, _bitlen(value))
+
+
+def write_block(
+    out: BitWriter, plan: BlockPlan, frames: Frames, row: Channel, level: Level
+) -> None:
+    """The kept ``frames`` (a subset of those ``plan`` was made from) as bits."""
+    n = plan.written(len(frames.keys))
+    take = np.array([0, len(frames.keys) - 1])[:n] if plan.constant else slice(None)
+    cycles, keys, values = frames.cycles[take], frames.keys[take], frames.values[take]
+    out.write(plan.count_width, WIDTH_FIELD)
+    out.write(n, plan.count_width)
+    out.write(int(plan.constant), 1)
+    out.write(int(plan.implied), 1)
+    k, _ = _grid(keys, row.timing.cycle_interval, level)
+    if not plan.implied:
+        _write_sized(out, plan.cycle_base)
+        out.write(plan.cycle_width, WIDTH_FIELD)
+        _write(out, cycles.astype(np.int64) - plan.cycle_base, plan.cycle_width)
+        out.write(int(plan.on_grid), 1)
+    if plan.implied or plan.on_grid:
+        out.write(plan.key_width, WIDTH_FIELD)
+        _write(out, k - plan.key_base, plan.key_width)
+    else:
+        out.write_float64(keys)
+    _write_values(out, plan, values, row, level)
+
+
+def _write_values(
+    out: BitWriter, plan: BlockPlan, values: np.ndarray, row: Channel, level: Level
+) -> None:
+    if plan.constant:
+        values = values[:1]
+    if row.is_rotation:
+        index, codes = smallest_three_codes(quaternions(values), level.rotation_bits)
+        out.write(index, INDEX_BITS)
+        out.write(codes, level.rotation_bits)
+    elif plan.constant:
+        out.write(values[0].astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+    else:
+        assert plan.lo is not None and plan.hi is not None
+        out.write(plan.lo.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+        out.write(plan.hi.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+        lo, hi = plan.lo.astype(np.float64), plan.hi.astype(np.float64)
+        out.write(uniform_codes(values, lo, hi, level.vector_bits), level.vector_bits)
+
+
+# --- read --------------------------------------------------------------------------------
+
+
+def _read(src: BitReader, count: int, width: int) -> np.ndarray:
+    if width == 0 or count == 0:
+        return np.zeros(count, dtype=np.int64)
+    return src.read(count, width).astype(np.int64)
+
+
+def _read_sized(src: BitReader) -> int:
+    width = src.read_int(WIDTH_FIELD)
+    return int(_read(src, 1, width)[0])
+
+
+def read_block(src: BitReader, row: Channel, level: Level, time: float) -> Frames:
+    """The frames :func:`write_block` wrote for ``row`` in the packet at ``time``; its first
+    and last frames count as edge frames."""
+    n = int(_read(src, 1, src.read_int(WIDTH_FIELD))[0])
+    constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
+    interval = row.timing.cycle_interval
+    scale = level.frame_rate * interval
+    if implied:
+        start_cycle, start_key = packet_start(row, time, level)
+        if start_key is None:
+            raise ValueError("an implied block in a packet that starts off the key grid")
+        cycles = np.full(n, start_cycle, dtype=np.int64)
+        keys = (start_key + _read(src, n, src.read_int(WIDTH_FIELD))) / scale
+    else:
+        base = _read_sized(src)
+        cycles = base + _read(src, n, src.read_int(WIDTH_FIELD))
+        if src.read_int(1):
+            keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
+        else:
+            keys = src.read_float64(n)
+    values = _read_values(src, n, constant, row, level)
+    if np.any(cycles < 0) or np.any(cycles > 0xFFFFFFFF):
+        raise ValueError("a cycle number out of range")
+    edges = (LEAD | TRAIL) if n > 1 else LEAD
+    return Frames(row.number, cycles.astype(np.uint32), np.asarray(keys, float), values, edges)
+
+
+def _read_values(src: BitReader, n: int, constant: bool, row: Channel, level: Level) -> np.ndarray:
+    width = row.width
+    count = 1 if constant else n
+    if row.is_rotation:
+        index = src.read(count, INDEX_BITS)
+        codes = src.read(count * 3, level.rotation_bits).reshape(count, 3)
+        values = quaternion_to_axis_angle(smallest_three_values(index, codes, level.rotation_bits))
+    elif constant:
+        values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)[None, :]
+    else:
+        lo = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
+        hi = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
+        codes = src.read(n * width, level.vector_bits).reshape(n, width)
+        values = uniform_values(codes, lo, hi, level.vector_bits)
+    values = np.asarray(values, dtype=np.float64).reshape(count, width)
+    return np.repeat(values, n, axis=0) if constant else values
+
+
+# --- whole bodies ------------------------------------------------------------------------
+
+
+def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, time: float) -> bytes:
+    """A quantized packet body: the presence bits over ``rows`` (ascending number), then
+    the blocks of the channels in ``frames``, each planned from the frames it writes."""
+    kept = {f.channel: f for f in frames}
+    unknown = sorted(set(kept) - set(rows))
+    if unknown or len(kept) != len(frames):
+        raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
+    out = BitWriter()
+    numbers = sorted(rows)
+    if numbers:
+        out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
+    for number in numbers:
+        if number in kept:
+            block = kept[number]
+            plan = plan_block(block, rows[number], level, time)
+            write_block(out, plan, block, rows[number], level)
+    return out.to_bytes()
+
+
+def decode_body(
+    data: bytes, rows: dict[int, Channel], level: Level, time: float
+) -> tuple[list[Frames], int]:
+    """The frames of a quantized body and the number of bits it used."""
+    src = BitReader(data)
+    numbers = sorted(rows)
+    present = src.read(len(numbers), 1) if numbers else np.zeros(0)
+    frames = [
+        read_block(src, rows[number], level, time)
+        for number, bit in zip(numbers, present, strict=True)
+        if bit
+    ]
+    return frames, src.position
+
+
+def body_bits_bound(rows: int) -> int:
+    """Bits of an empty quantized body, padding counted at its most (7 bits)."""
+    return rows + 7
+
+
+def padded_bytes(bits: int) -> int:
+    return math.ceil(bits / 8)
+
+
+def valid_quantized(level: Level) -> bool:
+    """Whether a quantized level's parameters can be decoded."""
+    return (
+        4 <= level.rotation_bits <= 32
+        and 1 <= level.vector_bits <= 32
+        and math.isfinite(level.frame_rate)
+        and level.frame_rate > 0
+    )
