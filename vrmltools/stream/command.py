@@ -7,8 +7,13 @@ import json
 import os
 import sys
 
+import numpy as np
+
 from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, check_output, emit
 from vrmltools.io import read_bytes, write_text
+from vrmltools.shcm.priority import read_priority_rules
+from vrmltools.shcm.scene import ViewpointError
+from vrmltools.stream.cull import CODINGS, METHODS, RateError, RateOptions
 from vrmltools.syntax.reader import load
 from vrmltools.writers.vrml97 import dump
 
@@ -30,6 +35,40 @@ def folder_of(path: str) -> None:
         raise UsageError(f"{path}: the folder {folder} does not exist")
 
 
+def rate(text: str) -> float:
+    """A bit rate: ``18000``, ``18k`` or ``1.5M`` bits a second."""
+    scale = {"k": 1e3, "m": 1e6}.get(text[-1:].lower(), 1.0)
+    number = text[:-1] if scale != 1.0 else text
+    try:
+        value = float(number) * scale
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a bit rate (e.g. 18k)") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive bit rate")
+    return value
+
+
+def rate_list(text: str) -> tuple[float, ...]:
+    """``--rate 18k,14k,10k``: the levels, in the order given."""
+    return tuple(rate(part.strip()) for part in text.split(","))
+
+
+def rate_options(args: argparse.Namespace) -> RateOptions | None:
+    if args.rate is None:
+        for name in ("method", "priorities", "viewpoint", "coding"):
+            if getattr(args, name) is not None:
+                raise UsageError(f"--{name} needs --rate (the lossless stream is not culled)")
+        return None
+    if len(args.rate) > 255:
+        raise UsageError(f"{len(args.rate)} rates: a .vas holds at most 255 levels")
+    return RateOptions(
+        args.rate,
+        method=args.method or "rd",
+        coding=args.coding or "quantized",
+        frame_rate=args.fps or 30.0,
+    )
+
+
 def cmd_split(args: argparse.Namespace) -> int:
     from vrmltools.stream.split import split_file, stem
 
@@ -43,9 +82,21 @@ def cmd_split(args: argparse.Namespace) -> int:
     base = os.path.join(args.output, stem(args.input))
     for out in (base + ".wrl", base + ".vas"):
         check_output(out, [args.input], args.force)
-    structure, stream, diagnostics = split_file(
-        args.input, args.output, packet=args.packet, fps=args.fps, duration=args.duration
-    )
+    rates = rate_options(args)
+    rules = read_priority_rules(args.priorities) if args.priorities else ()
+    try:
+        structure, stream, diagnostics = split_file(
+            args.input,
+            args.output,
+            packet=args.packet,
+            fps=args.fps,
+            duration=args.duration,
+            rates=rates,
+            rules=rules,
+            viewpoint=args.viewpoint,
+        )
+    except (RateError, ViewpointError) as mistake:
+        raise UsageError(str(mistake)) from None
     emit(diagnostics)
     print(f"{structure}\n{stream}")
     return EXIT_OK
@@ -58,7 +109,9 @@ def cmd_decode(args: argparse.Namespace) -> int:
     folder_of(args.output)
     scene = load(args.structure)
     try:
-        decoded = decode_scene(scene, read_bytes(args.stream), args.stream, args.level)
+        decoded = decode_scene(
+            scene, read_bytes(args.stream), args.stream, args.level, args.bandwidth
+        )
     except LevelError as mistake:
         raise UsageError(str(mistake)) from None
     for fault in decoded.errors:
@@ -66,6 +119,29 @@ def cmd_decode(args: argparse.Namespace) -> int:
     emit(decoded.diagnostics)
     write_text(args.output, dump(decoded.scene))
     return EXIT_ERRORS if decoded.errors or decoded.diagnostics else EXIT_OK
+
+
+def cmd_priorities(args: argparse.Namespace) -> int:
+    from vrmltools.anim.channels import extract
+    from vrmltools.shcm.priority import format_priority_table, priority_table
+    from vrmltools.shcm.scene import ViewpointError, scene_priorities
+
+    scene = load(args.input)
+    rules = read_priority_rules(args.priorities) if args.priorities else ()
+    channels = extract(scene).channels
+    try:
+        ranks = scene_priorities(scene, channels, np.array([0.0, args.packet]), (), args.viewpoint)
+    except ViewpointError as mistake:
+        raise UsageError(str(mistake)) from None
+    rows, warnings = priority_table(ranks.places, rules)
+    emit(scene.diagnostics + warnings)
+    if args.json:
+        print(json.dumps([r.as_dict() for r in rows], indent=2))
+    elif rows:
+        print(format_priority_table(rows), end="")
+    else:
+        print(f"{args.input}: no animated channels")
+    return EXIT_OK
 
 
 def cmd_stream_info(args: argparse.Namespace) -> int:
@@ -129,19 +205,67 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         metavar="S",
         help="stream length in seconds (default: the longest cycle)",
     )
+    split.add_argument(
+        "--rate",
+        type=rate_list,
+        metavar="R,R...",
+        help="SHCM levels: bit rates such as 18k,14k,10k; level K is the K-th (0-based), "
+        "every packet fits rate x its duration (default: one lossless level)",
+    )
+    split.add_argument(
+        "--method", choices=METHODS, help="culling: rd (default, ours) or paper (section 3.2)"
+    )
+    split.add_argument(
+        "--coding",
+        choices=CODINGS,
+        help="frames of the rate levels: quantized (default) or float64",
+    )
+    split.add_argument(
+        "--priorities", metavar="FILE", help="hand corrections of Final Priorities (PATTERN =N)"
+    )
+    split.add_argument(
+        "--viewpoint", metavar="DEF", help="the Viewpoint priorities are seen from (default: first)"
+    )
     split.add_argument("--force", action="store_true", help="overwrite existing outputs")
     split.set_defaults(run=cmd_split)
+
+    ranks = sub.add_parser(
+        "priorities", help="Local, Global and Final Priority of every channel (SHCM)"
+    )
+    ranks.add_argument("input", metavar="IN")
+    ranks.add_argument("--json", action="store_true")
+    ranks.add_argument(
+        "--priorities", metavar="FILE", help="hand corrections of Final Priorities (PATTERN =N)"
+    )
+    ranks.add_argument(
+        "--viewpoint", metavar="DEF", help="the Viewpoint priorities are seen from (default: first)"
+    )
+    ranks.add_argument(
+        "--packet",
+        type=positive,
+        default=1.0,
+        metavar="S",
+        help="distances: the nearest in the first S seconds (default 1)",
+    )
+    ranks.set_defaults(run=cmd_priorities)
 
     decode = sub.add_parser("decode", help="merge a .vas stream back into its structure")
     decode.add_argument("structure", metavar="STRUCT.wrl")
     decode.add_argument("stream", metavar="STREAM.vas")
     decode.add_argument("-o", "--output", metavar="OUT.wrl", required=True)
-    decode.add_argument(
+    pick = decode.add_mutually_exclusive_group()
+    pick.add_argument(
         "--level",
         type=int,
-        default=0,
+        default=None,
         metavar="K",
-        help="bit-rate level to decode (default 0, lossless)",
+        help="level to decode: with split --rate the K-th rate (0-based), else 0, lossless",
+    )
+    pick.add_argument(
+        "--bandwidth",
+        type=rate,
+        metavar="B",
+        help="decode the level of the highest rate not above B bits a second (e.g. 15k)",
     )
     decode.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     decode.set_defaults(run=cmd_decode)

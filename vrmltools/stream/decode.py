@@ -15,7 +15,7 @@ from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.model.scene import Node, Route, Scene, Statement
 from vrmltools.spec.nodes import BUILTIN_NODES
 from vrmltools.stream.pack import unpack_lenient
-from vrmltools.stream.packets import channels_from_packets
+from vrmltools.stream.packets import Level, channels_from_packets
 
 
 @dataclass
@@ -156,11 +156,33 @@ class Decoded:
     errors: list[StreamError]
 
 
-def decode_scene(structure: Scene, data: bytes, name: str | None = None, level: int = 0) -> Decoded:
-    """Merge the stream in ``data`` into ``structure``; intact packets decode even when
-    others are corrupt (the faults are returned)."""
+def level_for_bandwidth(levels: list[Level], bandwidth: float) -> int:
+    """The level of the highest rate not above ``bandwidth`` bits a second."""
+    rated = [lv for lv in levels if lv.lossy and lv.parameter > 0]
+    fitting = [lv for lv in rated if lv.parameter <= bandwidth]
+    if not rated:
+        raise LevelError("the stream has no rate levels (split it with --rate)")
+    if not fitting:
+        lowest = min(lv.parameter for lv in rated)
+        raise LevelError(f"no level fits {bandwidth:g} bit/s (the lowest rate is {lowest:g})")
+    return max(fitting, key=lambda lv: (lv.parameter, -lv.level)).level
+
+
+def decode_scene(
+    structure: Scene,
+    data: bytes,
+    name: str | None = None,
+    level: int | None = None,
+    bandwidth: float | None = None,
+) -> Decoded:
+    """Merge the stream in ``data`` into ``structure`` at ``level`` (default 0) or at the
+    level ``bandwidth`` picks; intact packets decode even when others are corrupt (the
+    faults are returned)."""
     unpacked = unpack_lenient(data, name)
     levels = {lv.level for lv in unpacked.stream.levels}
+    if bandwidth is not None:
+        level = level_for_bandwidth(unpacked.stream.levels, bandwidth)
+    level = 0 if level is None else level
     if level not in levels:
         raise LevelError(f"the stream has no level {level} (it has {sorted(levels)})")
     channels = channels_from_packets(unpacked.stream, level)

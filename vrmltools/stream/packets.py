@@ -215,7 +215,11 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
 
 
 def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
-    """One cycle of keys per channel, rebuilt from the key frames of every packet."""
+    """One cycle of keys per channel, rebuilt from the key frames of every packet (at a
+    compressed level: from every frame, see :func:`lossy_channels`)."""
+    found_level = next((lv for lv in stream.levels if lv.level == level), None)
+    if found_level is not None and found_level.lossy:
+        return lossy_channels(stream, level)
     rows = {c.number: c for c in stream.channels}
     found: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
     tails: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -245,6 +249,56 @@ def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
             values = np.concatenate([values, tails[number][1]])
         out.append(replace(row, keys=keys, values=values))
     return out
+
+
+def lossy_channels(stream: Stream, level: int) -> list[Channel]:
+    """A compressed level rebuilt as a player shows it: every frame of cycle 0 (edge
+    frames included, a repeated one once), and a channel missing from a packet held at
+    the last value it showed (before its first packet: the first value it shows)."""
+    rows = {c.number: c for c in stream.channels}
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
+    last: dict[int, np.ndarray] = {}
+    waiting: dict[int, list[DataPacket]] = {}
+    for packet in stream.packets:
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+            continue
+        if packet.level != level:
+            continue
+        present = {f.channel: f for f in packet.frames}
+        for number, row in rows.items():
+            frames = present.get(number)
+            if frames is None:
+                if number in last:
+                    parts.setdefault(number, []).append(_held(row, packet, last[number]))
+                else:
+                    waiting.setdefault(number, []).append(packet)
+                continue
+            for early in waiting.pop(number, []):
+                parts.setdefault(number, []).append(_held(row, early, frames.values[0]))
+            cycle0 = frames.cycles == 0
+            parts.setdefault(number, []).append((frames.keys[cycle0], frames.values[cycle0]))
+            last[number] = frames.values[-1]
+    out = []
+    for number, row in rows.items():
+        found = parts.get(number, [])
+        keys = np.concatenate([p[0] for p in found]) if found else np.zeros(0)
+        values = np.concatenate([p[1] for p in found]) if found else np.zeros((0, row.width))
+        order = np.argsort(keys, kind="stable")  # held frames may come in before their time
+        keys, values = keys[order], values[order]
+        repeat = np.zeros(keys.size, dtype=bool)
+        repeat[1:] = (keys[1:] == keys[:-1]) & np.all(values[1:] == values[:-1], axis=1)
+        out.append(replace(row, keys=keys[~repeat], values=values[~repeat]))
+    return out
+
+
+def _held(row: Channel, packet: DataPacket, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames of cycle 0 holding ``value`` over a packet the channel is missing from."""
+    start = cycle_position(row, np.array([packet.time]))
+    end = cycle_position(row, np.array([packet.time + packet.duration]), "left")
+    state = np.concatenate([start, end])
+    state = state[state[:, 0] == 0]
+    return state[:, 1], np.repeat(value[None, :], len(state), axis=0)
 
 
 def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:

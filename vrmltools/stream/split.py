@@ -9,13 +9,19 @@ touches files.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
 from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.io import write_bytes, write_text
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, Statement, walk_statements
+from vrmltools.shcm.priority import PriorityRule
+from vrmltools.shcm.scene import scene_priorities
+from vrmltools.stream.cull import RateOptions, cull_stream
 from vrmltools.stream.pack import pack
 from vrmltools.stream.packets import MAX_FRAMES, Stream, packetize, stream_duration, table_row
 from vrmltools.syntax.reader import load
@@ -46,9 +52,14 @@ def split_scene(
     packet: float = 1.0,
     fps: float | None = None,
     duration: float | None = None,
+    rates: RateOptions | None = None,
+    rules: Sequence[PriorityRule] = (),
+    viewpoint: str | None = None,
 ) -> SplitResult:
-    """Channels of ``scene`` as a lossless single-level stream; ``scene`` becomes the
-    structure (streamed Interpolators and their ROUTEs removed)."""
+    """Channels of ``scene`` as a stream; ``scene`` becomes the structure (streamed
+    Interpolators and their ROUTEs removed).  Without ``rates`` the stream has one level,
+    0, lossless; with them, level ``k`` is ``rates.rates[k]`` culled by SHCM (priorities
+    from ``rules`` and the ``viewpoint``) and there is no lossless level."""
     found = extract(scene)
     channels: list[Channel] = found.channels
     if fps is not None:
@@ -73,6 +84,14 @@ def split_scene(
             )
     packets = packetize(channels, length, packet)
     stream = Stream([table_row(c) for c in channels], list(packets), length, packet)
+    if rates is not None:
+        bounds = np.array([p.time for p in packets] + [length])
+        ranks = scene_priorities(scene, channels, bounds, rules, viewpoint)
+        diagnostics.extend(ranks.warnings)
+        importance = ranks.priorities if rates.method == "paper" else ranks.weights
+        rows = {c.number: c for c in stream.channels}
+        stream.packets = list(cull_stream(packets, rows, rates, importance))
+        stream.levels = rates.levels()
     strip(scene, {id(n) for n in found.streamed}, {id(r) for r in found.routes})
     return SplitResult(scene, stream, diagnostics)
 
@@ -116,10 +135,21 @@ def split_file(
     packet: float = 1.0,
     fps: float | None = None,
     duration: float | None = None,
+    rates: RateOptions | None = None,
+    rules: Sequence[PriorityRule] = (),
+    viewpoint: str | None = None,
 ) -> tuple[str, str, list[Diagnostic]]:
     """Read ``path``, write ``OUTDIR/<stem>.wrl`` and ``OUTDIR/<stem>.vas`` (atomically)."""
     scene = load(path)
-    result = split_scene(scene, packet=packet, fps=fps, duration=duration)
+    result = split_scene(
+        scene,
+        packet=packet,
+        fps=fps,
+        duration=duration,
+        rates=rates,
+        rules=rules,
+        viewpoint=viewpoint,
+    )
     base = os.path.join(outdir, stem(path))
     data = pack(result.stream)
     write_text(base + ".wrl", dump(result.structure))

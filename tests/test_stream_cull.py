@@ -1,0 +1,172 @@
+"""split --rate: every packet of every level fits its budget in real bytes, culling keeps
+edge frames and a subset of the lossless frames, is deterministic, and levels decode alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from vrmltools.stream.cull import RateError, RateOptions
+from vrmltools.stream.pack import pack, unpack_lenient
+from vrmltools.stream.packets import DataPacket, channels_from_packets
+from vrmltools.stream.split import split_scene
+from vrmltools.syntax.reader import parse
+
+HEADER = "#VRML V2.0 utf8\n"
+KINDS = {
+    "PositionInterpolator": ("Transform", "translation", 3),
+    "OrientationInterpolator": ("Transform", "rotation", 4),
+    "ScalarInterpolator": ("DirectionalLight", "intensity", 1),
+    "ColorInterpolator": ("DirectionalLight", "color", 3),
+}
+
+
+@st.composite
+def worlds(draw: st.DrawFn) -> str:
+    """A world of 1 to 6 channels, each on its own target and TimeSensor."""
+    parts = [HEADER]
+    for i in range(draw(st.integers(1, 6))):
+        kind = draw(st.sampled_from(sorted(KINDS)))
+        node, field, width = KINDS[kind]
+        n = draw(st.integers(2, 40))
+        keys = np.sort(draw(st.lists(st.floats(0, 1), min_size=n, max_size=n)))
+        keys[0], keys[-1] = 0.0, 1.0
+        values = np.array(
+            draw(st.lists(st.floats(-3, 3), min_size=n * width, max_size=n * width))
+        ).reshape(n, width)
+        if kind == "ColorInterpolator" or kind == "ScalarInterpolator":
+            values = np.abs(values) / 3
+        if kind == "OrientationInterpolator":
+            values[:, :3] += [0.0, 0.0, 0.5]  # no zero axis
+        interval = draw(st.sampled_from([0.5, 1.0, 2.5, 4.0]))
+        loop = draw(st.booleans())
+        key_text = " ".join(repr(float(k)) for k in keys)
+        value_text = ", ".join(" ".join(repr(float(v)) for v in row) for row in values)
+        parts.append(
+            f"DEF T{i} {node} {{ }}\n"
+            f"DEF C{i} TimeSensor {{ cycleInterval {interval} loop {'TRUE' if loop else 'FALSE'} }}\n"
+            f"DEF I{i} {kind} {{ key [ {key_text} ] keyValue [ {value_text} ] }}\n"
+            f"ROUTE C{i}.fraction_changed TO I{i}.set_fraction\n"
+            f"ROUTE I{i}.value_changed TO T{i}.set_{field}\n"
+        )
+    return "".join(parts)
+
+
+def level_sizes(data: bytes) -> dict[tuple[int, float], int]:
+    """(level, time) -> the data packet's size in bytes, header and CRC included."""
+    read = unpack_lenient(data)
+    assert read.errors == []
+    return {
+        (p.level, p.time): size
+        for (_, _, size), p in zip(read.places, read.stream.packets, strict=True)
+        if isinstance(p, DataPacket)
+    }
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    worlds(),
+    st.lists(st.integers(1200, 40000), min_size=1, max_size=3),
+    st.sampled_from([0.5, 1.0, 2.0]),
+    st.sampled_from(["rd", "paper"]),
+    st.sampled_from(["quantized", "float64"]),
+)
+def test_every_packet_of_every_level_fits_its_budget_in_real_bytes(
+    text, rates, packet, method, coding
+):
+    options = RateOptions(tuple(float(r) for r in rates), method=method, coding=coding)
+    try:
+        result = split_scene(parse(text), packet=packet, rates=options)
+    except RateError:
+        return  # a rate below an empty packet's framing is refused, never exceeded
+    data = pack(result.stream)
+    sizes = level_sizes(data)
+    assert {k for k, _ in sizes} == set(range(len(rates)))
+    for (level, _time), size in sizes.items():
+        duration = next(
+            p.duration
+            for p in result.stream.data_packets(level)
+            if p.time == _time  # the last packet may be shorter
+        )
+        assert size * 8 <= rates[level] * duration + 1e-6
+
+
+@settings(max_examples=25, deadline=None)
+@given(worlds(), st.integers(2000, 20000), st.sampled_from(["rd", "paper"]))
+def test_levels_keep_edge_frames_and_a_subset_of_the_lossless_frames(text, rate, method):
+    lossless = split_scene(parse(text)).stream
+    culled = split_scene(parse(text), rates=RateOptions((float(rate),), method=method)).stream
+    for full, cut in zip(lossless.data_packets(0), culled.data_packets(0), strict=True):
+        assert (full.time, full.duration) == (cut.time, cut.duration)
+        frames = {f.channel: f for f in full.frames}
+        for f in cut.frames:
+            whole = frames[f.channel]
+            pairs = set(zip(whole.cycles.tolist(), whole.keys.tolist(), strict=True))
+            assert set(zip(f.cycles.tolist(), f.keys.tolist(), strict=True)) <= pairs
+            assert (f.keys[0], f.keys[-1]) == (whole.keys[0], whole.keys[-1])
+            assert (f.cycles[0], f.cycles[-1]) == (whole.cycles[0], whole.cycles[-1])
+
+
+def test_culling_is_deterministic():
+    options = RateOptions((6000.0, 3000.0))
+    first = pack(split_scene(parse(SMALL_WORLD), rates=options).stream)
+    assert all(
+        pack(split_scene(parse(SMALL_WORLD), rates=options).stream) == first for _ in range(2)
+    )
+
+
+SMALL_WORLD = (
+    HEADER
+    + """
+DEF A Transform { }
+DEF L DirectionalLight { }
+DEF C TimeSensor { cycleInterval 4 loop TRUE }
+DEF P PositionInterpolator { key [ 0 0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9 1 ]
+  keyValue [ 0 0 0, 1 0 0, 2 1 0, 3 1 0, 2 2 1, 1 2 1, 0 1 0, 1 1 1, 2 0 1, 1 0 0, 0 0 0 ] }
+DEF R OrientationInterpolator { key [ 0 0.25 0.5 0.75 1 ]
+  keyValue [ 0 1 0 0, 0 1 0 1, 0 1 0 2, 1 0 0 1, 0 1 0 0 ] }
+DEF S ScalarInterpolator { key [ 0 0.5 1 ] keyValue [ 0 1 0 ] }
+ROUTE C.fraction_changed TO P.set_fraction
+ROUTE P.value_changed TO A.set_translation
+ROUTE C.fraction_changed TO R.set_fraction
+ROUTE R.value_changed TO A.set_rotation
+ROUTE C.fraction_changed TO S.set_fraction
+ROUTE S.value_changed TO L.set_intensity
+"""
+)
+
+
+def test_each_level_decodes_alone_and_loses_more_as_the_rate_falls():
+    options = RateOptions((40000.0, 900.0, 800.0), early_drops=False)
+    result = split_scene(parse(SMALL_WORLD), rates=options)
+    full = {c.number: c for c in channels_from_packets(split_scene(parse(SMALL_WORLD)).stream)}
+    data = pack(result.stream)
+    grid = np.linspace(0, 1, 201)
+    errors = []
+    for level in range(3):
+        alone = unpack_lenient(data).stream
+        alone.packets = [p for p in alone.packets if p.level == level]  # the others removed
+        back = {c.number: c for c in channels_from_packets(alone, level)}
+        (move,) = [n for n, c in full.items() if c.kind == "PositionInterpolator"]
+        a, b = full[move], back[move]
+        assert b.keys.size >= 2
+        errors.append(
+            max(
+                float(
+                    np.abs(
+                        np.interp(grid, a.keys, a.values[:, j])
+                        - np.interp(grid, b.keys, b.values[:, j])
+                    ).max()
+                )
+                for j in range(3)
+            )
+        )
+    assert errors[0] < 1e-3  # quantized only
+    assert errors[0] <= errors[1] < errors[2]
+
+
+def test_a_rate_below_an_empty_packet_is_refused_naming_it():
+    with pytest.raises(RateError, match=r"--rate 100: a 1 s packet may take 100 bits"):
+        split_scene(parse(SMALL_WORLD), rates=RateOptions((18000.0, 100.0)))

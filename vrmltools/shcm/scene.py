@@ -1,0 +1,222 @@
+"""Priorities and weights of a real scene's channels, per packet (the glue between a
+:class:`~vrmltools.model.scene.Scene` and the per-packet culling methods).
+
+Where each channel sits (``docs/shcm.md``, "Priorities of a scene"):
+
+* a channel on an H-Anim Joint belongs to its Humanoid: depth from the joint's ``name``
+  (:func:`~vrmltools.shcm.priority.joint_depths`), chain length from the rest-pose joint
+  centres, distance from the viewpoint to the Humanoid's root joint;
+* any other channel is at depth 0 of its own hierarchy, at the distance of its object
+  (a Transform-like node), else of its nearest named ancestor, else 1 m;
+* the viewpoint is ``--viewpoint DEF`` or the first Viewpoint of the file (the bound one
+  at start), its ``position`` as streamed when a channel drives it; without any
+  Viewpoint, the VRML default eye at (0, 0, 10).
+
+Distances are sampled at each packet's start, middle and end, and a packet uses the
+nearest (:func:`~vrmltools.shcm.priority.packet_distance`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel
+from vrmltools.anim.diff import TRANSFORM_FIELDS, world_positions
+from vrmltools.anim.interpolate import sample_channel
+from vrmltools.errors import Diagnostic
+from vrmltools.hanim.discovery import find_humanoids
+from vrmltools.model.scene import Node, Scene
+from vrmltools.shcm.priority import (
+    ChannelPlace,
+    PriorityRule,
+    apply_priority_rules,
+    chain_lengths,
+    global_priority,
+    joint_depths,
+    local_priority,
+    packet_distance,
+    rd_weight,
+)
+
+DEFAULT_EYE = (0.0, 0.0, 10.0)  # ISO/IEC 14772-1, 6.53 Viewpoint: the default position
+UNPLACED_M = 1.0  # distance of a channel whose object has no position
+
+
+class ViewpointError(ValueError):
+    """``--viewpoint DEF`` names no Viewpoint (a usage mistake)."""
+
+
+@dataclass(frozen=True)
+class _Seat:
+    """One channel's fixed facts: names, depth, chain and where its position comes from."""
+
+    names: tuple[str, ...]
+    depth: int
+    chain: float | None
+    anchor: str | None  # DEF name whose world position is the channel's
+
+
+@dataclass
+class ScenePriorities:
+    """Per channel and per packet: the distance, Final Priority (hand corrections applied)
+    and rate-distortion weight."""
+
+    numbers: list[int]
+    places: list[ChannelPlace]  # at the stream's start (what `vrmltools priorities` shows)
+    distances: np.ndarray  # (packets, channels), metres
+    kinds: list[str]
+    seats: list[_Seat]
+    rules: Sequence[PriorityRule]
+    warnings: list[Diagnostic]
+
+    def _fp(self, packet: int) -> tuple[dict[int, float], dict[int, float]]:
+        raw = {
+            n: local_priority(s.depth) + global_priority(self.distances[packet, i])
+            for i, (n, s) in enumerate(zip(self.numbers, self.seats, strict=True))
+        }
+        names = {n: s.names for n, s in zip(self.numbers, self.seats, strict=True)}
+        fixed, _ = apply_priority_rules(raw, names, self.rules)
+        return raw, fixed
+
+    def priorities(self, packet: int) -> dict[int, float]:
+        """FP of every channel in packet ``packet`` (paper mode)."""
+        return self._fp(packet)[1]
+
+    def weights(self, packet: int) -> dict[int, float]:
+        """rd weight of every channel in packet ``packet``; a hand correction of ``+x`` to FP
+        multiplies the weight by ``e^x`` (FP is the log of the same visual angle)."""
+        raw, fixed = self._fp(packet)
+        out = {}
+        for i, (n, s) in enumerate(zip(self.numbers, self.seats, strict=True)):
+            w = rd_weight(
+                self.kinds[i], self.distances[packet, i], s.chain, local_priority(s.depth)
+            )
+            out[n] = w * math.exp(fixed[n] - raw[n])
+        return out
+
+
+def scene_priorities(
+    scene: Scene,
+    channels: Sequence[Channel],
+    bounds: np.ndarray,
+    rules: Sequence[PriorityRule] = (),
+    viewpoint: str | None = None,
+) -> ScenePriorities:
+    """Priorities of ``channels`` (extracted from ``scene``, before it is stripped) in the
+    packets between ``bounds`` (packet count + 1 times)."""
+    t = _sample_times(bounds)
+    animated = _animated(scene, channels, t)
+    positions: dict[str, np.ndarray] = {}
+    for root in scene.nodes:
+        for name, at in world_positions(root, animated, t.size).items():
+            positions.setdefault(name, at)
+    eye = _eye(scene, channels, t, viewpoint)
+    seats = _seats(scene, channels, positions)
+    distances = np.empty((bounds.size - 1, len(channels)))
+    for i, seat in enumerate(seats):
+        where = positions.get(seat.anchor) if seat.anchor else None
+        for p in range(bounds.size - 1):
+            window = slice(2 * p, 2 * p + 3)
+            distances[p, i] = (
+                UNPLACED_M if where is None else packet_distance(eye[window], where[window])
+            )
+    numbers = [c.number for c in channels]
+    places = [
+        ChannelPlace(n, s.names, s.depth, float(distances[0, i]) if len(bounds) > 1 else 1.0)
+        for i, (n, s) in enumerate(zip(numbers, seats, strict=True))
+    ]
+    _, warnings = apply_priority_rules(
+        {n: 0.0 for n in numbers}, {n: s.names for n, s in zip(numbers, seats, strict=True)}, rules
+    )
+    kinds = ["rotation" if c.is_rotation else "vector" for c in channels]
+    return ScenePriorities(numbers, places, distances, kinds, seats, rules, warnings)
+
+
+def _sample_times(bounds: np.ndarray) -> np.ndarray:
+    """Each packet's start and middle, and the last end: packet p is samples 2p .. 2p + 2."""
+    mids = (bounds[:-1] + bounds[1:]) / 2
+    out = np.empty(2 * (bounds.size - 1) + 1)
+    out[0::2], out[1::2] = bounds, mids
+    return out
+
+
+def _animated(
+    scene: Scene, channels: Sequence[Channel], t: np.ndarray
+) -> dict[tuple[int, str], np.ndarray]:
+    out: dict[tuple[int, str], np.ndarray] = {}
+    for channel in channels:
+        target = scene.defs.get(channel.object)
+        if channel.scope or target is None or TRANSFORM_FIELDS.get(channel.field) != channel.width:
+            continue
+        out.setdefault((id(target), channel.field), sample_channel(channel, t))
+    return out
+
+
+def find_viewpoint(scene: Scene, viewpoint: str | None) -> Node | None:
+    """``--viewpoint DEF`` (a usage mistake when it is not a Viewpoint), else the first."""
+    if viewpoint is not None:
+        node = scene.defs.get(viewpoint)
+        if node is None or node.type != "Viewpoint":
+            raise ViewpointError(
+                f"--viewpoint {viewpoint}: the scene has no Viewpoint of that name"
+            )
+        return node
+    return next((n for n in scene.walk(unique=True) if n.type == "Viewpoint"), None)
+
+
+def _eye(
+    scene: Scene, channels: Sequence[Channel], t: np.ndarray, viewpoint: str | None
+) -> np.ndarray:
+    node = find_viewpoint(scene, viewpoint)
+    if node is None:
+        return np.broadcast_to(np.array(DEFAULT_EYE), (t.size, 3))
+    for channel in channels:
+        if (
+            not channel.scope
+            and scene.defs.get(channel.object) is node
+            and channel.field == "position"
+        ):
+            return sample_channel(channel, t)
+    return np.broadcast_to(np.asarray(node.get("position", (0, 0, 10)), float), (t.size, 3))
+
+
+def _seats(
+    scene: Scene, channels: Sequence[Channel], positions: dict[str, np.ndarray]
+) -> list[_Seat]:
+    joints: dict[int, tuple[str, int, float, str | None]] = {}  # node id -> facts
+    for humanoid in find_humanoids(scene):
+        parts = [p for p in humanoid.parts if p.role == "Joint"]
+        label = {id(p.node): p.name or p.node.name or "" for p in parts}
+        parents = {
+            label[id(p.node)]: (label[id(p.parent_joint.node)] if p.parent_joint else "")
+            for p in parts
+        }
+        rest = {p.node.name: positions[p.node.name][0] for p in parts if p.node.name in positions}
+        centers = {label[id(p.node)]: rest[p.node.name] for p in parts if p.node.name in rest}
+        depths, chains = joint_depths(parents), chain_lengths(parents, centers)
+        root = next((p.node.name for p in parts if p.parent_joint is None), None)
+        for p in parts:
+            name = label[id(p.node)]
+            joints[id(p.node)] = (name, depths.get(name, 0), chains.get(name, 0.02), root)
+    out = []
+    for channel in channels:
+        target = scene.defs.get(channel.object) if not channel.scope else None
+        names = [
+            channel.object,
+            f"{channel.parent}/{channel.object}" if channel.parent else channel.object,
+            f"{channel.object}.{channel.field}",
+            channel.interpolator,
+        ]
+        facts = joints.get(id(target)) if target is not None else None
+        if facts is not None:
+            joint, depth, chain, root = facts
+            names.append(joint)
+            out.append(_Seat(tuple(names), depth, chain if channel.is_rotation else None, root))
+            continue
+        anchor = next((n for n in (channel.object, channel.parent) if n in positions), None)
+        out.append(_Seat(tuple(names), 0, None, anchor))
+    return out
