@@ -1,0 +1,102 @@
+"""Quantized packet bodies: the size culling counts is what is written, a kept subset never
+costs more, and the frames decode back within the quantizers' bounds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.interpolate import rotations_to_quaternions
+from vrmltools.shcm.bits import BitWriter
+from vrmltools.shcm.quantize import smallest_three_bound
+from vrmltools.stream.packets import QUANTIZED, Frames, Level
+from vrmltools.stream.qcode import (
+    body_bits_bound,
+    decode_body,
+    encode_body,
+    plan_block,
+    write_block,
+)
+
+LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
+KIND = {1: ("ScalarInterpolator", "scalar"), 3: ("PositionInterpolator", "position")}
+
+
+def row(number: int, width: int, interval: float, loop: bool) -> Channel:
+    kind, type_ = KIND.get(width, ("OrientationInterpolator", "rotation"))
+    return Channel(
+        number, type_, kind, f"T{number}", "", "f", "I", "C",
+        Timing(interval, loop), np.zeros(0), np.zeros((0, width)),
+    )  # fmt: skip
+
+
+@st.composite
+def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
+    """One channel's frames in a 1 s packet at 30 frames/s (on the grid or not)."""
+    width = draw(st.sampled_from([1, 3, 4]))
+    interval = draw(st.sampled_from([1.0, 2.0, 10.0]))
+    start = float(draw(st.integers(0, 5)))
+    n = draw(st.integers(1, 31))
+    on_grid = draw(st.booleans())
+    frames = np.sort(draw(st.lists(st.integers(0, 30), min_size=n, max_size=n, unique=True)))
+    times = start + frames / 30.0
+    if not on_grid:
+        times = times + draw(st.floats(1e-4, 1e-2))
+    channel = row(7, width, interval, True)
+    cycles = np.floor(times / interval + 1e-12)
+    keys = np.clip(times / interval - cycles, 0, 1)
+    values = np.array(
+        draw(st.lists(st.floats(-5, 5), min_size=n * width, max_size=n * width))
+    ).reshape(n, width)
+    if width == 4:
+        values[:, :3] += [0.0, 0.0, 1.0]
+        values[:, :3] /= np.linalg.norm(values[:, :3], axis=1, keepdims=True)
+    if draw(st.booleans()):
+        values[:] = values[0]  # a constant channel
+    return channel, Frames(7, cycles.astype(np.uint32), keys, values, 3), start
+
+
+@settings(max_examples=150, deadline=None)
+@given(blocks(), st.data())
+def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, data):
+    channel, frames, start = case
+    plan = plan_block(frames, channel, LEVEL, start)
+    n = len(frames.keys)
+    inner = data.draw(st.lists(st.integers(1, max(1, n - 2)), unique=True)) if n > 2 else []
+    kept = sorted({0, n - 1, *[i for i in inner if 0 < i < n - 1]})
+    sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3)
+    full = BitWriter()
+    write_block(full, plan, frames, channel, LEVEL)
+    assert full.bits == plan.bits(n)  # exact for the frames it was planned from
+    mine = BitWriter()
+    write_block(mine, plan_block(sub, channel, LEVEL, start), sub, channel, LEVEL)
+    assert mine.bits <= plan.bits(len(kept))
+    body = encode_body([sub], {7: channel}, LEVEL, start)
+    assert len(body) * 8 <= body_bits_bound(1) + plan.bits(len(kept))
+
+
+@settings(max_examples=150, deadline=None)
+@given(blocks())
+def test_frames_decode_within_the_quantizer_bounds(case):
+    channel, frames, start = case
+    body = encode_body([frames], {7: channel}, LEVEL, start)
+    (back,), bits = decode_body(body, {7: channel}, LEVEL, start)
+    assert math.ceil(bits / 8) == len(body)
+    constant = bool(np.all(frames.values == frames.values[:1]))
+    take = [0, len(frames.keys) - 1][: min(2, len(frames.keys))] if constant else slice(None)
+    want_t = (frames.cycles[take] + frames.keys[take]) * channel.timing.cycle_interval
+    got_t = (back.cycles + back.keys) * channel.timing.cycle_interval
+    assert np.allclose(got_t, want_t, atol=1e-9, rtol=0)
+    want = frames.values[take]
+    if channel.is_rotation:
+        qa, qb = rotations_to_quaternions(want), rotations_to_quaternions(back.values)
+        angle = 2 * np.arccos(np.clip(np.abs(np.sum(qa * qb, axis=1)), 0, 1))
+        assert np.all(angle <= smallest_three_bound(12) + 1e-9)
+    else:
+        span = np.ptp(frames.values, axis=0)
+        bound = span / (2 * (2**16 - 1)) + np.abs(want).max(initial=0) * 2e-7 + 1e-12
+        assert np.all(np.abs(back.values - want) <= bound)

@@ -1,0 +1,124 @@
+"""The SHCM commands end to end: split --rate, decode --level/--bandwidth, priorities, and a
+player switching level at packet boundaries."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from test_stream_cull import SMALL_WORLD
+
+from vrmltools.cli import main
+from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.pack import pack, unpack
+from vrmltools.stream.player import Player
+from vrmltools.stream.split import split_scene
+from vrmltools.syntax.reader import parse
+
+
+@pytest.fixture
+def world(tmp_path):
+    path = tmp_path / "small.wrl"
+    path.write_text(SMALL_WORLD)
+    return path
+
+
+def test_split_rate_writes_one_level_per_rate_in_the_order_given(world, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "2k,40k,900"]) == 0
+    stream = unpack((out / "small.vas").read_bytes())
+    assert [(lv.level, lv.kind, lv.parameter, lv.coding) for lv in stream.levels] == [
+        (0, "shcm", 2000.0, "quantized"),
+        (1, "shcm", 40000.0, "quantized"),
+        (2, "shcm", 900.0, "quantized"),
+    ]
+    capsys.readouterr()
+    assert main(["stream-info", "--json", str(out / "small.vas")]) == 0
+    info = json.loads(capsys.readouterr().out)
+    for level in info["levels"]:
+        assert level["largest_packet_bits"] <= level["parameter"]
+
+
+def test_decode_level_and_bandwidth_pick_the_same_level(world, tmp_path):
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "40k,800,650"]) == 0
+    struct, vas = str(out / "small.wrl"), str(out / "small.vas")
+
+    def decode(name: str, *how: str) -> str:
+        assert main(["decode", struct, vas, "-o", str(tmp_path / name), *how]) == 0
+        return (tmp_path / name).read_text()
+
+    assert decode("k1.wrl", "--level", "1") == decode("b.wrl", "--bandwidth", "39k")
+    assert decode("k0.wrl", "--level", "0") == decode("b2.wrl", "--bandwidth", "1M")
+    assert decode("k0.wrl", "--level", "0", "--force") != decode(
+        "k1.wrl", "--level", "1", "--force"
+    )
+
+
+def test_decode_bandwidth_below_every_rate_is_a_usage_error(world, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "2k"]) == 0
+    target = tmp_path / "x.wrl"
+    code = main(
+        [
+            "decode",
+            str(out / "small.wrl"),
+            str(out / "small.vas"),
+            "-o",
+            str(target),
+            "--bandwidth",
+            "1k",
+        ]
+    )
+    assert code == 2 and not target.exists()
+    assert "no level fits 1000 bit/s (the lowest rate is 2000)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--rate", "18k,100"], "--rate 100: a 1 s packet may take 100 bits"),
+        (["--rate", "fast"], "is not a bit rate"),
+        (["--method", "paper"], "--method needs --rate"),
+        (["--rate", "9k", "--viewpoint", "Nope"], "no Viewpoint of that name"),
+    ],
+)
+def test_split_refuses_bad_rate_options(world, tmp_path, capsys, extra, message):
+    out = tmp_path / "out"
+    try:
+        code = main(["split", str(world), "-o", str(out), *extra])
+    except SystemExit as exit_:  # argparse's own refusals
+        code = int(str(exit_.code))
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (out / "small.vas").exists()
+
+
+def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path, capsys):
+    rules = tmp_path / "fix.txt"
+    rules.write_text("L.intensity =5\nNothing* +1\n")
+    assert main(["priorities", str(world), "--json", "--priorities", str(rules)]) == 0
+    captured = capsys.readouterr()
+    rows = json.loads(captured.out)
+    assert rows[0]["name"] == "L" and rows[0]["fp"] == 5 and rows[0]["corrected"]
+    assert {r["name"] for r in rows} == {"A", "L"} and len(rows) == 3
+    assert all(np.isclose(r["fp"], r["lp"] + r["gp"]) for r in rows[1:])
+    assert "[S152]" in captured.err  # the rule that matched nothing
+    assert main(["priorities", str(world)]) == 0
+    assert capsys.readouterr().out.splitlines()[0].split()[-3:] == ["LP", "GP", "FP"]
+
+
+def test_a_player_switches_level_at_any_packet_boundary():
+    result = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0, 800.0)))
+    data = pack(result.stream)
+    high, low, either = Player(data, level=0), Player(data, level=1), Player(data)
+    times = np.linspace(0.05, 3.95, 40)
+    for t in times:
+        level = int(t) % 2  # level 0 in even packets, level 1 in odd ones
+        want = (high if level == 0 else low).sample(t)
+        got = either.sample(t, level=level)
+        assert want.keys() == got.keys()
+        assert all(np.array_equal(want[n], got[n]) for n in want)
+    # the position channel is dropped at 800 bit/s: it holds its value, every channel is there
+    assert set(low.sample(1.5)) == set(high.sample(1.5))
