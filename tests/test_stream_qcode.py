@@ -90,7 +90,7 @@ def test_frames_decode_within_the_quantizer_bounds(case):
     take = [0, len(frames.keys) - 1][: min(2, len(frames.keys))] if constant else slice(None)
     want_t = (frames.cycles[take] + frames.keys[take]) * channel.timing.cycle_interval
     got_t = (back.cycles + back.keys) * channel.timing.cycle_interval
-    assert np.allclose(got_t, want_t, atol=1e-9, rtol=0)
+    assert np.allclose(got_t, want_t, atol=1e-3 / 30 + 1e-9, rtol=0)  # on the key grid
     want = frames.values[take]
     if channel.is_rotation:
         qa, qb = rotations_to_quaternions(want), rotations_to_quaternions(back.values)

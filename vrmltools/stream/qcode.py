@@ -37,7 +37,8 @@ from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
 
 WIDTH_FIELD = 5  # every width field: 0..31 bits
 MAX_WIDTH = (1 << WIDTH_FIELD) - 1
-GRID_TOLERANCE_S = 1e-9  # a key is on the grid when its time is this close to a grid point
+GRID_TOLERANCE = 1e-3  # a key is on the grid within a thousandth of a frame (keys written
+# as decimal text, 0.0333333 for 1/30, miss the grid by far more than float rounding)
 FLOAT32_BITS, FLOAT64_BITS = 32, 64
 INDEX_BITS = 2  # smallest three: which component was largest
 
@@ -75,7 +76,7 @@ def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, 
     scale = level.frame_rate * interval
     k = np.rint(keys * scale)
     ok = bool(
-        np.all(np.abs(k / scale - keys) * interval <= GRID_TOLERANCE_S)
+        np.all(np.abs(k / scale - keys) * level.frame_rate * interval <= GRID_TOLERANCE)
         and k.min(initial=0) >= 0
         and k.max(initial=0) < 1 << MAX_WIDTH
     )

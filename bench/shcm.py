@@ -1,0 +1,303 @@
+"""SHCM benchmark: the paper-sized scene through ``split --rate`` and back, per method and level.
+
+The scene is :func:`vrmltools.mocap.paper_scene.paper_scene` (4 humanoids from CMU motion
+capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory from
+``../shared/mocap``.  For each method it splits the scene at every rate at once (one
+``.vas``), decodes every level and compares it with the original at every frame:
+
+* the raw full-frame rate (largest lossless float64 packet, and the same packet quantized
+  with nothing culled), and each level's largest packet against its budget (real bytes,
+  header and CRC included);
+* world-space joint error per character by forward kinematics (max, mean, p99, cm) and an
+  ACL-style virtual-vertex error (three points ``VIRTUAL_VERTEX_M`` from each joint on its
+  local axes, the largest of the three distances; max and mean, cm);
+* encode (split: extract, packetize, priorities, culling, pack) and decode (unpack and
+  rebuild one level's Interpolators) speed as multiples of real time.
+
+It draws the rate-distortion curves (nearest character's mean and max joint error against
+kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the ``plot``
+extra).
+
+    PYTHONPATH=. python bench/shcm.py [--seconds 60] [--rates 6k,8k,10k,14k,18k,25k,32k,40k]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel, extract
+from vrmltools.anim.diff import (
+    CHILD_FIELDS,
+    TRANSFORM_FIELDS,
+    _is_transform,
+    local_matrices,
+)
+from vrmltools.anim.interpolate import sample_channel
+from vrmltools.mocap.paper_scene import paper_scene
+from vrmltools.model.scene import Node, Scene
+from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.pack import pack, pack_packets, unpack
+from vrmltools.stream.packets import DataPacket, channels_from_packets
+from vrmltools.stream.split import split_scene
+from vrmltools.syntax.reader import parse
+from vrmltools.writers.vrml97 import dump
+
+ROOT = Path(__file__).resolve().parents[1]
+MOCAP = ROOT.parent / "shared" / "mocap"
+OUT = ROOT / "bench" / "out"
+VIRTUAL_VERTEX_M = 0.1  # ACL measures a shell of virtual vertices around each joint
+TARGET_RATE = 10000.0
+METHODS: dict[str, dict[str, object]] = {
+    "paper": {"method": "paper"},
+    "rd": {"method": "rd", "early_drops": True},
+    "rd-no-early-drops": {"method": "rd", "early_drops": False},
+}
+
+
+@dataclass
+class Row:
+    method: str
+    rate: float
+    largest_bits: int
+    budget_bits: int
+    errors: dict[str, dict[str, float]]  # character -> max/mean/p99/vv_max/vv_mean, cm
+
+
+def parse_rate(text: str) -> float:
+    scale = {"k": 1e3, "m": 1e6}.get(text[-1:].lower(), 1.0)
+    return float(text[:-1] if scale != 1.0 else text) * scale
+
+
+def world_matrices(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> dict:
+    """DEF name -> world matrix (n, 4, 4) of each named Joint-like node, about its centre."""
+    out: dict[str, np.ndarray] = {}
+
+    def visit(node: Node, parent: np.ndarray, seen: frozenset[int]) -> None:
+        if id(node) in seen:
+            return
+        seen = seen | {id(node)}
+        world = parent
+        if _is_transform(node):
+            values = {
+                f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated
+            }
+            world = parent @ local_matrices(node, values, n)
+            if node.name and node.name not in out:
+                centre = np.asarray(node.get("center", (0, 0, 0)), float)
+                at = world.copy()
+                at[:, :3, 3] = np.einsum("nij,j->ni", world[:, :3, :3], centre) + world[:, :3, 3]
+                out[node.name] = at
+        for name in CHILD_FIELDS:
+            value = node.fields.get(name)
+            for child in value if isinstance(value, list) else [value]:
+                if isinstance(child, Node):
+                    visit(child, world, seen)
+
+    visit(root, np.broadcast_to(np.eye(4), (n, 4, 4)).copy(), frozenset())
+    return out
+
+
+def animated_fields(scene: Scene, channels: list[Channel], t: np.ndarray) -> dict:
+    out: dict[tuple[int, str], np.ndarray] = {}
+    for channel in channels:
+        target = scene.defs.get(channel.object)
+        if target is None or TRANSFORM_FIELDS.get(channel.field) != channel.width:
+            continue
+        if channel.keys.size:
+            out.setdefault((id(target), channel.field), sample_channel(channel, t))
+    return out
+
+
+def characters(scene: Scene) -> list[Node]:
+    return [
+        n for n in scene.nodes if n.type == "Humanoid" or (n.name and n.name.endswith("humanoid"))
+    ]
+
+
+def character_poses(scene: Scene, channels: list[Channel], t: np.ndarray) -> dict[str, dict]:
+    animated = animated_fields(scene, channels, t)
+    return {str(root.name): world_matrices(root, animated, t.size) for root in characters(scene)}
+
+
+AXES = np.eye(3) * VIRTUAL_VERTEX_M
+
+
+def pose_errors(reference: dict, decoded: dict) -> dict[str, dict[str, float]]:
+    out = {}
+    for name, joints in reference.items():
+        mine = decoded[name]
+        common = [j for j in joints if j in mine]
+        a = np.stack([joints[j] for j in common], axis=1)  # (n, J, 4, 4)
+        b = np.stack([mine[j] for j in common], axis=1)
+        joint = 100 * np.linalg.norm(a[..., :3, 3] - b[..., :3, 3], axis=-1)
+        va = np.einsum("njik,vk->njvi", a[..., :3, :3], AXES) + a[..., None, :3, 3]
+        vb = np.einsum("njik,vk->njvi", b[..., :3, :3], AXES) + b[..., None, :3, 3]
+        virtual = 100 * np.linalg.norm(va - vb, axis=-1).max(axis=-1)
+        out[name] = {
+            "max": float(joint.max()),
+            "mean": float(joint.mean()),
+            "p99": float(np.percentile(joint, 99)),
+            "vv_max": float(virtual.max()),
+            "vv_mean": float(virtual.mean()),
+        }
+    return out
+
+
+def raw_rates(text: str, seconds: float) -> tuple[float, float]:
+    """kbps of the largest full-frame packet: lossless float64, and quantized uncut."""
+    lossless = split_scene(parse(text)).stream
+    worst = max(len(p) for p in pack_packets(lossless)) * 8 / 1000
+    uncut = split_scene(parse(text), rates=RateOptions((1e9,))).stream
+    quantized = max(len(p) for p in pack_packets(uncut)) * 8 / 1000
+    return worst, quantized
+
+
+def run_method(
+    name: str, text: str, rates: tuple[float, ...], t: np.ndarray, reference: dict
+) -> tuple[list[Row], float, float]:
+    options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
+    start = time.perf_counter()
+    result = split_scene(parse(text), rates=options)
+    data = pack(result.stream)
+    encode_s = time.perf_counter() - start
+    sizes = pack_packets(result.stream)
+    structure = result.structure
+    rows, decode_s = [], 0.0
+    for k, rate in enumerate(rates):
+        start = time.perf_counter()
+        channels = channels_from_packets(unpack(data), k)
+        decode_s += time.perf_counter() - start
+        bits = [
+            len(b) * 8
+            for b, p in zip(sizes, result.stream.packets, strict=True)
+            if isinstance(p, DataPacket) and p.level == k
+        ]
+        budget = int(rate * result.stream.packet_duration)
+        errors = pose_errors(reference, character_poses(structure, channels, t))
+        rows.append(Row(name, rate, max(bits), budget, errors))
+    return rows, encode_s, decode_s / len(rates)
+
+
+def plot(rows: list[Row], nearest: str, path: Path) -> bool:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("matplotlib missing: no plot (pip install 'vrmltools[plot]')", file=sys.stderr)
+        return False
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for method in dict.fromkeys(r.method for r in rows):
+        mine = [r for r in rows if r.method == method]
+        kbps = [r.rate / 1000 for r in mine]
+        left.plot(kbps, [r.errors[nearest]["mean"] for r in mine], marker="o", label=method)
+        right.plot(kbps, [r.errors[nearest]["max"] for r in mine], marker="o", label=method)
+    for axis, what, target in ((left, "mean", 1.0), (right, "max", 5.0)):
+        axis.axhline(target, color="grey", linestyle=":", label=f"target {target:g} cm")
+        axis.axvline(TARGET_RATE / 1000, color="grey", linestyle="--", linewidth=0.8)
+        axis.set_yscale("log")
+        axis.set_xlabel("rate (kbps)")
+        axis.set_ylabel(f"{what} joint error, nearest character (cm)")
+        axis.grid(True, which="both", alpha=0.3)
+        axis.legend()
+    fig.suptitle("SHCM rate-distortion on the paper-sized scene (99 channels, 30 fps)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--rates", default="6k,8k,10k,14k,18k,25k,32k,40k")
+    parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--plot", default=str(OUT / "shcm_rd.png"), metavar="PNG")
+    parser.add_argument("--json", metavar="OUT", help="also write the numbers as JSON")
+    args = parser.parse_args(argv)
+    if not MOCAP.is_dir():
+        print(f"no mocap clips at {MOCAP}", file=sys.stderr)
+        return 1
+    rates = tuple(parse_rate(r) for r in args.rates.split(","))
+    text = dump(paper_scene(MOCAP, duration=args.seconds))
+    original = parse(text)
+    t = np.arange(round(args.seconds * 30) + 1) / 30.0
+    reference = character_poses(original, extract(original).channels, t)
+    nearest = min(reference)  # a_...: the characters are named by distance
+    lossless, quantized = raw_rates(text, args.seconds)
+    print(
+        f"paper scene: {len(extract(original).channels)} channels, {args.seconds:g} s at 30 fps; "
+        f"raw full-frame rate {lossless:.1f} kbps lossless float64, {quantized:.1f} kbps "
+        "quantized (largest 1 s packet)"
+    )
+    rows: list[Row] = []
+    speeds = {}
+    for method in args.methods.split(","):
+        mine, encode_s, decode_s = run_method(method, text, rates, t, reference)
+        rows += mine
+        speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
+        print(
+            f"\n{method}: encode {args.seconds / encode_s:.0f}x real time (all "
+            f"{len(rates)} levels, {encode_s:.2f} s), decode {args.seconds / decode_s:.0f}x "
+            f"real time per level ({decode_s * 1000:.0f} ms)"
+        )
+        names = sorted(reference)
+        print(
+            " rate  largest/budget bits  "
+            + "  ".join(f"{n[:1]}: mean/p99/max  vv mean/max" for n in names)
+        )
+        for r in mine:
+            cells = "  ".join(
+                f"{e['mean']:5.2f}/{e['p99']:5.1f}/{e['max']:5.1f}  "
+                f"{e['vv_mean']:5.2f}/{e['vv_max']:5.1f}"
+                for e in (r.errors[n] for n in names)
+            )
+            over = " OVER" if r.largest_bits > r.budget_bits else ""
+            print(f"{r.rate / 1000:4.0f}k  {r.largest_bits:6d}/{r.budget_bits:<6d}{over}  {cells}")
+    report_targets(rows, speeds, nearest)
+    if plot(rows, nearest, Path(args.plot)):
+        print(f"\nrate-distortion curves: {args.plot}")
+    if args.json:
+        Path(args.json).write_text(
+            json.dumps({"rows": [vars(r) for r in rows], "speeds": speeds}, indent=2)
+        )
+    return 0
+
+
+def report_targets(rows: list[Row], speeds: dict, nearest: str) -> None:
+    """The issue's targets, met or not, with the numbers."""
+    over = sum(r.largest_bits > r.budget_bits for r in rows)
+    print(f"\ntargets ({nearest} is the nearest character):")
+    print(f"  budgets never exceeded: {'met' if over == 0 else f'NOT met ({over} levels over)'}")
+    at = {r.method: r for r in rows if r.rate == TARGET_RATE}
+    if "rd" in at:
+        e = at["rd"].errors[nearest]
+        ok = e["mean"] <= 1.0 and e["max"] <= 5.0
+        print(
+            f"  rd at 10 kbps, nearest mean <= 1 cm and max <= 5 cm: mean {e['mean']:.2f}, "
+            f"max {e['max']:.2f}: {'met' if ok else 'NOT met'}"
+        )
+    if "rd" in at and "paper" in at:
+        rd, paper = at["rd"].errors[nearest]["mean"], at["paper"].errors[nearest]["mean"]
+        print(
+            f"  rd mean <= 1/3 of paper's at 10 kbps: {rd:.2f} vs {paper:.2f} "
+            f"({rd / paper:.2f}): {'met' if rd <= paper / 3 else 'NOT met'}"
+        )
+    for method, (encode, decode) in speeds.items():
+        print(
+            f"  {method}: encode {encode:.0f}x (>= 50x: {'met' if encode >= 50 else 'NOT met'}), "
+            f"decode {decode:.0f}x (>= 500x: {'met' if decode >= 500 else 'NOT met'})"
+        )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
