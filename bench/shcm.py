@@ -43,7 +43,7 @@ from vrmltools.anim.interpolate import sample_channel
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Node, Scene
 from vrmltools.stream.cull import RateOptions
-from vrmltools.stream.pack import pack, pack_packets, unpack
+from vrmltools.stream.pack import pack, pack_packets, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
@@ -172,7 +172,7 @@ def run_method(
     rows, decode_s = [], 0.0
     for k, rate in enumerate(rates):
         start = time.perf_counter()
-        channels = channels_from_packets(unpack(data), k)
+        channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
         decode_s += time.perf_counter() - start
         bits = [
             len(b) * 8

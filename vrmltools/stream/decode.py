@@ -14,7 +14,7 @@ from vrmltools.anim.channels import Channel, parent_names, scopes
 from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.model.scene import Node, Route, Scene, Statement
 from vrmltools.spec.nodes import BUILTIN_NODES
-from vrmltools.stream.pack import unpack_lenient
+from vrmltools.stream.pack import Reader, unpack_header, unpack_lenient
 from vrmltools.stream.packets import Level, channels_from_packets
 
 
@@ -178,11 +178,12 @@ def decode_scene(
     """Merge the stream in ``data`` into ``structure`` at ``level`` (default 0) or at the
     level ``bandwidth`` picks; intact packets decode even when others are corrupt (the
     faults are returned)."""
-    unpacked = unpack_lenient(data, name)
-    levels = {lv.level for lv in unpacked.stream.levels}
+    header = unpack_header(Reader(data, name))
+    levels = {lv.level for lv in header.levels}
     if bandwidth is not None:
-        level = level_for_bandwidth(unpacked.stream.levels, bandwidth)
+        level = level_for_bandwidth(header.levels, bandwidth)
     level = 0 if level is None else level
+    unpacked = unpack_lenient(data, name, level if level in levels else None)
     if level not in levels:
         raise LevelError(f"the stream has no level {level} (it has {sorted(levels)})")
     channels = channels_from_packets(unpacked.stream, level)

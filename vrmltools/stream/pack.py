@@ -482,12 +482,23 @@ def unpack(data: bytes, name: str | None = None) -> Stream:
     return result.stream
 
 
-def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
-    """Every intact packet; a bad header still raises (nothing can be read without it)."""
+def unpack_lenient(data: bytes, name: str | None = None, level: int | None = None) -> Unpacked:
+    """Every intact packet (with ``level``: only that level's data packets, and every
+    description packet); a bad header still raises (nothing can be read without it)."""
     reader = Reader(data, name)
     header = unpack_header(reader)
     errors: list[StreamError] = []
-    offsets = _index_offsets(reader, header, errors)
+    entries = _index_entries(reader, header, errors)
+    offsets = None if entries is None else [int(e["offset"]) for e in entries]
+    skip = (
+        set()
+        if entries is None or level is None
+        else {
+            n
+            for n, e in enumerate(entries)
+            if e["kind"] == fmt.PACKET_KINDS.index("data") and e["level"] != level
+        }
+    )
     rows = {c.number: c for c in header.channels}
     levels = {lv.level: lv for lv in header.levels}
     packets: list[Packet] = []
@@ -497,6 +508,9 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
     while (offset < data_end) if offsets is None else (number < len(offsets)):
         if offsets is not None:
             offset = offsets[number]
+        if number in skip:
+            number += 1
+            continue
         reader.packet = number
         start = offset
         try:
@@ -511,6 +525,9 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
             continue
         if isinstance(packet, DescriptionPacket):
             apply_changes(rows, packet)
+        elif level is not None and packet.level != level:
+            number += 1
+            continue
         packets.append(packet)
         places.append((number, start, offset - start))
         number += 1
@@ -525,10 +542,12 @@ def unpack_lenient(data: bytes, name: str | None = None) -> Unpacked:
     return Unpacked(stream, errors, header, places)
 
 
-def _index_offsets(reader: Reader, header: Header, errors: list[StreamError]) -> list[int] | None:
-    """Packet offsets from the index, or None (and a fault) when it is missing or corrupt."""
+def _index_entries(
+    reader: Reader, header: Header, errors: list[StreamError]
+) -> list[dict[str, Any]] | None:
+    """The index entries, or None (and a fault) when the index is missing or corrupt."""
     try:
-        return [int(entry["offset"]) for entry in unpack_index(reader, header)]
+        return unpack_index(reader, header)
     except StreamError as error:
         errors.append(error)
         return None
