@@ -9,6 +9,7 @@ between packetize and pack; every packet carries its ``level``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -294,11 +295,20 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
 
 def _held(row: Channel, packet: DataPacket, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Frames of cycle 0 holding ``value`` over a packet the channel is missing from."""
-    start = cycle_position(row, np.array([packet.time]))
-    end = cycle_position(row, np.array([packet.time + packet.duration]), "left")
+    keys = _held_keys(row.timing, packet.time, packet.duration)
+    return keys, np.repeat(value[None, :], len(keys), axis=0)
+
+
+@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
+def _held_keys(timing: Timing, time: float, duration: float) -> np.ndarray:
+    """The cycle-0 fractions of a packet's start and end on ``timing``'s TimeSensor."""
+    clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
+    start = cycle_position(clock, np.array([time]))
+    end = cycle_position(clock, np.array([time + duration]), "left")
     state = np.concatenate([start, end])
-    state = state[state[:, 0] == 0]
-    return state[:, 1], np.repeat(value[None, :], len(state), axis=0)
+    keys = state[state[:, 0] == 0][:, 1]
+    keys.flags.writeable = False  # shared between calls
+    return keys
 
 
 def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:

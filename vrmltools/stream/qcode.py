@@ -16,17 +16,18 @@ that is what lets culling measure a packet exactly without encoding it
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel
+from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import cycle_position
 from vrmltools.errors import StreamError
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.bits import BitReader, BitWriter
+from vrmltools.shcm.bits import BitWriter
 from vrmltools.shcm.quantize import (
     smallest_three_codes,
     smallest_three_values,
@@ -86,8 +87,14 @@ def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, 
 def packet_start(row: Channel, time: float, level: Level) -> tuple[int, int | None]:
     """The TimeSensor's cycle at the packet start and its fraction on the key grid (or
     ``None`` off the grid): what an ``implied`` block's frames count from."""
-    cycle, fraction = cycle_position(row, np.array([time]))[0]
-    k, ok = _grid(np.array([fraction]), row.timing.cycle_interval, level)
+    return _packet_start(row.timing, time, level)
+
+
+@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
+def _packet_start(timing: Timing, time: float, level: Level) -> tuple[int, int | None]:
+    clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
+    cycle, fraction = cycle_position(clock, np.array([time]))[0]
+    k, ok = _grid(np.array([fraction]), timing.cycle_interval, level)
     return int(cycle), (int(k[0]) if ok else None)
 
 
@@ -223,21 +230,67 @@ def _write_values(
 # --- read --------------------------------------------------------------------------------
 
 
-def _read(src: BitReader, count: int, width: int) -> np.ndarray:
+class FieldReader:
+    """Reads the bit fields a :class:`~vrmltools.shcm.bits.BitWriter` wrote: a body's many
+    small fields through one Python integer (a shift and a mask each, far cheaper than a
+    numpy call), long runs through numpy."""
+
+    def __init__(self, data: bytes) -> None:
+        self.value = int.from_bytes(data, "big")
+        self.total = 8 * len(data)
+        self.position = 0
+        self._bits: np.ndarray | None = None
+        self._data = data
+
+    def _take(self, bits: int) -> int:
+        end = self.position + bits
+        if end > self.total:
+            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
+        self.position = end
+        return (self.value >> (self.total - end)) & ((1 << bits) - 1)
+
+    def read_int(self, width: int) -> int:
+        return self._take(width) if width else 0
+
+    def read(self, count: int, width: int) -> np.ndarray:
+        if count == 0 or width == 0:
+            return np.zeros(count, dtype=np.uint64)
+        if count * width <= 256:
+            run, mask = self._take(count * width), (1 << width) - 1
+            shifts = range(width * (count - 1), -1, -width)
+            return np.array([(run >> s) & mask for s in shifts], dtype=np.uint64)
+        if self._bits is None:
+            self._bits = np.unpackbits(np.frombuffer(self._data, dtype=np.uint8))
+        start = self.position
+        self._take_checked(count * width)
+        chunk = self._bits[start : start + count * width].reshape(count, width).astype(np.uint64)
+        return (chunk << np.arange(width - 1, -1, -1, dtype=np.uint64)).sum(axis=1, dtype=np.uint64)
+
+    def _take_checked(self, bits: int) -> None:
+        if self.position + bits > self.total:
+            raise ValueError(f"truncated: needs {self.position + bits} bits, has {self.total}")
+        self.position += bits
+
+    def read_float64(self, count: int) -> np.ndarray:
+        return self.read(count, 64).astype("<u8").view("<f8")
+
+
+def _read(src: FieldReader, count: int, width: int) -> np.ndarray:
     if width == 0 or count == 0:
         return np.zeros(count, dtype=np.int64)
     return src.read(count, width).astype(np.int64)
 
 
-def _read_sized(src: BitReader) -> int:
-    width = src.read_int(WIDTH_FIELD)
-    return int(_read(src, 1, width)[0])
+def _read_sized(src: FieldReader) -> int:
+    return src.read_int(src.read_int(WIDTH_FIELD))
 
 
-def read_block(src: BitReader, row: Channel, level: Level, time: float) -> Frames:
+def read_block(
+    src: FieldReader, row: Channel, level: Level, time: float, pending: list[_Rotations]
+) -> Frames:
     """The frames :func:`write_block` wrote for ``row`` in the packet at ``time``; its first
     and last frames count as edge frames."""
-    n = int(_read(src, 1, src.read_int(WIDTH_FIELD))[0])
+    n = src.read_int(src.read_int(WIDTH_FIELD))
     constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
     interval = row.timing.cycle_interval
     scale = level.frame_rate * interval
@@ -254,21 +307,52 @@ def read_block(src: BitReader, row: Channel, level: Level, time: float) -> Frame
             keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
         else:
             keys = src.read_float64(n)
-    values = _read_values(src, n, constant, row, level)
+    values = _read_values(src, n, constant, row, level, pending)
     if np.any(cycles < 0) or np.any(cycles > 0xFFFFFFFF):
         raise ValueError("a cycle number out of range")
     edges = (LEAD | TRAIL) if n > 1 else LEAD
     return Frames(row.number, cycles.astype(np.uint32), np.asarray(keys, float), values, edges)
 
 
-def _read_values(src: BitReader, n: int, constant: bool, row: Channel, level: Level) -> np.ndarray:
+@dataclass
+class _Rotations:
+    """A rotation block's codes, turned into values together with the packet's others."""
+
+    values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
+    index: np.ndarray
+    codes: np.ndarray
+
+
+def _finish_rotations(pending: list[_Rotations], bits: int) -> None:
+    if not pending:
+        return
+    index = np.concatenate([p.index for p in pending])
+    codes = np.concatenate([p.codes for p in pending])
+    values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
+    at = 0
+    for p in pending:
+        count = len(p.index)
+        p.values[:] = values[at : at + count]  # a constant block repeats its one value
+        at += count
+
+
+def _read_values(
+    src: FieldReader,
+    n: int,
+    constant: bool,
+    row: Channel,
+    level: Level,
+    pending: list[_Rotations],
+) -> np.ndarray:
     width = row.width
     count = 1 if constant else n
     if row.is_rotation:
         index = src.read(count, INDEX_BITS)
         codes = src.read(count * 3, level.rotation_bits).reshape(count, 3)
-        values = quaternion_to_axis_angle(smallest_three_values(index, codes, level.rotation_bits))
-    elif constant:
+        out = np.zeros((n, 4))
+        pending.append(_Rotations(out, index, codes))
+        return out
+    if constant:
         values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)[None, :]
     else:
         lo = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
@@ -305,14 +389,16 @@ def decode_body(
     data: bytes, rows: dict[int, Channel], level: Level, time: float
 ) -> tuple[list[Frames], int]:
     """The frames of a quantized body and the number of bits it used."""
-    src = BitReader(data)
+    src = FieldReader(data)
     numbers = sorted(rows)
     present = src.read(len(numbers), 1) if numbers else np.zeros(0)
+    pending: list[_Rotations] = []
     frames = [
-        read_block(src, rows[number], level, time)
+        read_block(src, rows[number], level, time, pending)
         for number, bit in zip(numbers, present, strict=True)
         if bit
     ]
+    _finish_rotations(pending, level.rotation_bits)
     return frames, src.position
 
 
