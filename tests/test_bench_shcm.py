@@ -1,0 +1,43 @@
+"""bench/shcm.py runs on a short paper scene: every level within budget, errors and plot."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "bench" / "shcm.py"
+MOCAP = ROOT.parent / "shared" / "mocap"
+
+
+def bench_module():
+    spec = importlib.util.spec_from_file_location("bench_shcm", BENCH)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # its dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not present")
+def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    out, png = tmp_path / "r.json", tmp_path / "rd.png"
+    argv = ["--seconds", "3", "--rates", "10k,40k", "--methods", "paper,rd"]
+    assert bench_module().main([*argv, "--plot", str(png), "--json", str(out)]) == 0
+    result = json.loads(out.read_text())
+    rows = result["rows"]
+    assert {(r["method"], r["rate"]) for r in rows} == {
+        (m, r) for m in ("paper", "rd") for r in (10000.0, 40000.0)
+    }
+    assert all(r["largest_bits"] <= r["budget_bits"] for r in rows)
+    assert len(rows[0]["errors"]) == 4  # the four characters
+    rd = {r["rate"]: r["errors"]["a_hanim_humanoid"]["mean"] for r in rows if r["method"] == "rd"}
+    assert rd[40000.0] < rd[10000.0]
+    assert png.stat().st_size > 10_000
+    printed = capsys.readouterr().out
+    assert "budgets never exceeded: met" in printed and "encode" in printed
