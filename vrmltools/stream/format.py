@@ -40,7 +40,7 @@ LAYOUTS: dict[str, Layout] = {
         ("level_count", "H", "bit-rate levels L; L level records follow"),
     ],
     "level": [
-        ("level", "B", "level number (0 = lossless)"),
+        ("level", "B", "level number: the K-th --rate, or 0 lossless without --rate"),
         ("kind", "B", "LEVEL_KINDS code"),
         ("parameter", "d", "bit rate or error bound of the level's compression (0: lossless)"),
         ("coding", "B", "LEVEL_CODINGS code: how the level's data packets are written"),
