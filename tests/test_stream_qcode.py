@@ -11,10 +11,12 @@ from hypothesis import strategies as st
 
 from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import rotations_to_quaternions
-from vrmltools.shcm.bits import BitWriter
+from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import (
+    FieldReader,
+    FieldWriter,
     body_bits_bound,
     decode_body,
     encode_body,
@@ -69,10 +71,10 @@ def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, dat
     inner = data.draw(st.lists(st.integers(1, max(1, n - 2)), unique=True)) if n > 2 else []
     kept = sorted({0, n - 1, *[i for i in inner if 0 < i < n - 1]})
     sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3)
-    full = BitWriter()
+    full = FieldWriter()
     write_block(full, plan, frames, channel, LEVEL)
     assert full.bits == plan.bits(n)  # exact for the frames it was planned from
-    mine = BitWriter()
+    mine = FieldWriter()
     write_block(mine, plan_block(sub, channel, LEVEL, start), sub, channel, LEVEL)
     assert mine.bits <= plan.bits(len(kept))
     body = encode_body([sub], {7: channel}, LEVEL, start)
@@ -100,3 +102,22 @@ def test_frames_decode_within_the_quantizer_bounds(case):
         span = np.ptp(frames.values, axis=0)
         bound = span / (2 * (2**16 - 1)) + np.abs(want).max(initial=0) * 2e-7 + 1e-12
         assert np.all(np.abs(back.values - want) <= bound)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(1, 64), st.lists(st.integers(0, 2**64 - 1), min_size=1, max_size=40))
+    )
+)
+def test_the_fast_field_writer_and_reader_agree_with_the_core_bit_fields(fields):
+    slow, fast = BitWriter(), FieldWriter()
+    for width, items in fields:
+        values = np.array([v % (1 << width) for v in items], dtype=np.uint64)
+        slow.write(values, width)
+        fast.write(values, width)
+    data = fast.to_bytes()
+    assert data == slow.to_bytes() and fast.bits == slow.bits
+    mine, core = FieldReader(data), BitReader(data)
+    for width, items in fields:
+        assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))

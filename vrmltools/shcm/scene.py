@@ -28,7 +28,8 @@ from vrmltools.anim.channels import Channel
 from vrmltools.anim.diff import TRANSFORM_FIELDS, world_positions
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.errors import Diagnostic
-from vrmltools.hanim.discovery import find_humanoids
+from vrmltools.hanim.discovery import _collect as collect_humanoid  # parts only: no ROUTEs
+from vrmltools.hanim.discovery import role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.priority import (
     ChannelPlace,
@@ -188,7 +189,8 @@ def _seats(
     scene: Scene, channels: Sequence[Channel], positions: dict[str, np.ndarray]
 ) -> list[_Seat]:
     joints: dict[int, tuple[str, int, float, str | None]] = {}  # node id -> facts
-    for humanoid in find_humanoids(scene):
+    bodies = [n for n in scene.walk(unique=True) if role_of(n.spec) == "Humanoid"]
+    for humanoid in (collect_humanoid(n) for n in bodies):
         parts = [p for p in humanoid.parts if p.role == "Joint"]
         label = {id(p.node): p.name or p.node.name or "" for p in parts}
         parents = {

@@ -27,7 +27,6 @@ from vrmltools.anim.interpolate import cycle_position
 from vrmltools.errors import StreamError
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.bits import BitWriter
 from vrmltools.shcm.quantize import (
     smallest_three_codes,
     smallest_three_values,
@@ -172,19 +171,49 @@ def _float32_range(values: np.ndarray, number: int) -> tuple[np.ndarray, np.ndar
 # --- write -------------------------------------------------------------------------------
 
 
-def _write(out: BitWriter, value: int | np.ndarray, width: int) -> None:
+class FieldWriter:
+    """Collects bit fields, most significant bit first, into one Python integer (the same
+    bits as :class:`~vrmltools.shcm.bits.BitWriter`, without a numpy call per field)."""
+
+    def __init__(self) -> None:
+        self.value = 0
+        self.bits = 0
+
+    def write(self, values: np.ndarray | int, width: int) -> None:
+        if not 1 <= width <= 64:
+            raise ValueError(f"a field is 1 to 64 bits wide, not {width}")
+        items = [values] if isinstance(values, int) else np.asarray(values).ravel().tolist()
+        top = 1 << width
+        value = self.value
+        for item in items:
+            item = int(item)
+            if not 0 <= item < top:
+                raise ValueError(f"a value does not fit in {width} bits")
+            value = (value << width) | item
+        self.value = value
+        self.bits += width * len(items)
+
+    def write_float64(self, values: np.ndarray | float) -> None:
+        self.write(np.atleast_1d(np.asarray(values, dtype="<f8")).view("<u8"), 64)
+
+    def to_bytes(self) -> bytes:
+        size = (self.bits + 7) // 8
+        return (self.value << (8 * size - self.bits)).to_bytes(size, "big")
+
+
+def _write(out: FieldWriter, value: int | np.ndarray, width: int) -> None:
     if width > 0 and np.size(value) > 0:
         out.write(np.asarray(value, dtype=np.uint64), width)
 
 
-def _write_sized(out: BitWriter, value: int) -> None:
+def _write_sized(out: FieldWriter, value: int) -> None:
     """A width field then the value in that many bits."""
     out.write(_bitlen(value), WIDTH_FIELD)
     _write(out, value, _bitlen(value))
 
 
 def write_block(
-    out: BitWriter, plan: BlockPlan, frames: Frames, row: Channel, level: Level
+    out: FieldWriter, plan: BlockPlan, frames: Frames, row: Channel, level: Level
 ) -> None:
     """The kept ``frames`` (a subset of those ``plan`` was made from) as bits."""
     n = plan.written(len(frames.keys))
@@ -209,7 +238,7 @@ def write_block(
 
 
 def _write_values(
-    out: BitWriter, plan: BlockPlan, values: np.ndarray, row: Channel, level: Level
+    out: FieldWriter, plan: BlockPlan, values: np.ndarray, row: Channel, level: Level
 ) -> None:
     if plan.constant:
         values = values[:1]
@@ -308,7 +337,7 @@ def read_block(
         else:
             keys = src.read_float64(n)
     values = _read_values(src, n, constant, row, level, pending)
-    if np.any(cycles < 0) or np.any(cycles > 0xFFFFFFFF):
+    if n and int(cycles.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
         raise ValueError("a cycle number out of range")
     edges = (LEAD | TRAIL) if n > 1 else LEAD
     return Frames(row.number, cycles.astype(np.uint32), np.asarray(keys, float), values, edges)
@@ -373,7 +402,7 @@ def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, ti
     unknown = sorted(set(kept) - set(rows))
     if unknown or len(kept) != len(frames):
         raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
-    out = BitWriter()
+    out = FieldWriter()
     numbers = sorted(rows)
     if numbers:
         out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
