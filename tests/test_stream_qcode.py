@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -121,3 +122,15 @@ def test_the_fast_field_writer_and_reader_agree_with_the_core_bit_fields(fields)
     mine, core = FieldReader(data), BitReader(data)
     for width, items in fields:
         assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))
+
+
+def test_a_hostile_frame_count_is_refused_before_anything_is_allocated():
+    out = FieldWriter()
+    out.write(1, 1)  # channel 7 present
+    out.write(31, 5)
+    out.write((1 << 31) - 1, 31)  # two billion frames
+    out.write(1, 1)  # constant
+    out.write(1, 1)  # implied
+    out.write(0, 5)  # zero bits per key offset
+    with pytest.raises(ValueError, match="does not fit the packet"):
+        decode_body(out.to_bytes(), {7: row(7, 3, 1.0, True)}, LEVEL, 0.0)

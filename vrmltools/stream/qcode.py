@@ -321,6 +321,8 @@ def read_block(
     and last frames count as edge frames."""
     n = src.read_int(src.read_int(WIDTH_FIELD))
     constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
+    if (constant and n > 2) or n > src.total - src.position or n < 1:
+        raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
     interval = row.timing.cycle_interval
     scale = level.frame_rate * interval
     if implied:
