@@ -42,7 +42,7 @@ def test_split_rate_writes_one_level_per_rate_in_the_order_given(world, tmp_path
 
 def test_decode_level_and_bandwidth_pick_the_same_level(world, tmp_path):
     out = tmp_path / "out"
-    assert main(["split", str(world), "-o", str(out), "--rate", "40k,800,650"]) == 0
+    assert main(["split", str(world), "-o", str(out), "--rate", "40k,600,550"]) == 0
     struct, vas = str(out / "small.wrl"), str(out / "small.vas")
 
     def decode(name: str, *how: str) -> str:
@@ -110,7 +110,7 @@ def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path
 
 
 def test_a_player_switches_level_at_any_packet_boundary():
-    result = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0, 800.0)))
+    result = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0, 600.0)))
     data = pack(result.stream)
     high, low, either = Player(data, level=0), Player(data, level=1), Player(data)
     times = np.linspace(0.05, 3.95, 40)
@@ -120,5 +120,5 @@ def test_a_player_switches_level_at_any_packet_boundary():
         got = either.sample(t, level=level)
         assert want.keys() == got.keys()
         assert all(np.array_equal(want[n], got[n]) for n in want)
-    # the position channel is dropped at 800 bit/s: it holds its value, every channel is there
+    # position and scalar are dropped at 600 bit/s: they hold their values, all are there
     assert set(low.sample(1.5)) == set(high.sample(1.5))

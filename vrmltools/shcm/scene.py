@@ -43,6 +43,10 @@ from vrmltools.shcm.priority import (
     rd_weight,
 )
 
+APPEARANCE_M = {"color": 0.05, "scalar": 0.05}  # rd: what a full-scale change of a
+# colour or a scalar (intensity, transparency) counts as, in metres of motion: it moves no
+# geometry, so its error is not a displacement (without this a 0.1 colour error weighed
+# as much as 10 cm of a hand)
 DEFAULT_EYE = (0.0, 0.0, 10.0)  # ISO/IEC 14772-1, 6.53 Viewpoint: the default position
 UNPLACED_M = 1.0  # distance of a channel whose object has no position
 
@@ -70,6 +74,7 @@ class ScenePriorities:
     places: list[ChannelPlace]  # at the stream's start (what `vrmltools priorities` shows)
     distances: np.ndarray  # (packets, channels), metres
     kinds: list[str]
+    types: list[str]  # the channel types (position, color...)
     seats: list[_Seat]
     rules: Sequence[PriorityRule]
     warnings: list[Diagnostic]
@@ -96,7 +101,7 @@ class ScenePriorities:
             w = rd_weight(
                 self.kinds[i], self.distances[packet, i], s.chain, local_priority(s.depth)
             )
-            out[n] = w * math.exp(fixed[n] - raw[n])
+            out[n] = w * APPEARANCE_M.get(self.types[i], 1.0) * math.exp(fixed[n] - raw[n])
         return out
 
 
@@ -134,7 +139,8 @@ def scene_priorities(
         {n: 0.0 for n in numbers}, {n: s.names for n, s in zip(numbers, seats, strict=True)}, rules
     )
     kinds = ["rotation" if c.is_rotation else "vector" for c in channels]
-    return ScenePriorities(numbers, places, distances, kinds, seats, rules, warnings)
+    types = [c.type for c in channels]
+    return ScenePriorities(numbers, places, distances, kinds, types, seats, rules, warnings)
 
 
 def _sample_times(bounds: np.ndarray) -> np.ndarray:

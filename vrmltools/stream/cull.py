@@ -35,8 +35,8 @@ class RateOptions:
     rates: tuple[float, ...]
     method: str = "rd"
     coding: str = QUANTIZED
-    rotation_bits: int = 12
-    vector_bits: int = 16
+    rotation_bits: int = 9  # measured best on the paper scene from 10 to 40 kbit/s
+    vector_bits: int = 12  # (docs/shcm.md, "Quantizer widths of split --rate")
     frame_rate: float = 30.0
     early_drops: bool = True  # rd: dropping a channel competes with frame removals
     dynamic: bool = False
