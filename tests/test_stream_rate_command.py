@@ -120,5 +120,16 @@ def test_a_player_switches_level_at_any_packet_boundary():
         got = either.sample(t, level=level)
         assert want.keys() == got.keys()
         assert all(np.array_equal(want[n], got[n]) for n in want)
-    # position and scalar are dropped at 600 bit/s: they hold their values, all are there
-    assert set(low.sample(1.5)) == set(high.sample(1.5))
+    # a channel a level never sends has no value there; the others are all present
+    assert set(low.sample(1.5)) <= set(high.sample(1.5))
+
+
+def test_a_player_holds_a_channel_left_out_of_a_packet_at_its_last_value():
+    stream = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0,))).stream
+    third = stream.data_packets(0)[2]
+    gone = third.frames.pop(0).channel  # culled from packet 2 (2 s to 3 s) only
+    player = Player(pack(stream))
+    before = next(f for f in stream.data_packets(0)[1].frames if f.channel == gone)
+    for t in (2.0, 2.4, 2.99):
+        assert np.array_equal(player.sample(t)[gone], before.values[-1])
+    assert not np.array_equal(player.sample(3.5)[gone], before.values[-1])
