@@ -133,3 +133,10 @@ def test_a_player_holds_a_channel_left_out_of_a_packet_at_its_last_value():
     for t in (2.0, 2.4, 2.99):
         assert np.array_equal(player.sample(t)[gone], before.values[-1])
     assert not np.array_equal(player.sample(3.5)[gone], before.values[-1])
+
+
+def test_split_rate_of_a_world_without_animation_is_a_usage_error(tmp_path, capsys):
+    still = tmp_path / "still.wrl"
+    still.write_text("#VRML V2.0 utf8\nShape { geometry Box { } }\n")
+    assert main(["split", str(still), "-o", str(tmp_path / "out"), "--rate", "10k"]) == 2
+    assert "the stream lasts 0 s" in capsys.readouterr().err

@@ -128,6 +128,8 @@ def cull_packet(
     importance: dict[int, float],
 ) -> list[DataPacket]:
     """The packet at every level of ``levels`` (the ``--rate`` order)."""
+    if not packet.duration > 0:
+        raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
     channels = [channel_frames(f, rows[f.channel]) for f in packet.frames]
     size = PacketSize(packet, rows, levels[0])
     budgets = [budget_bits(rate, packet.duration) for rate in options.rates]
