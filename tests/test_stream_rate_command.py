@@ -140,3 +140,26 @@ def test_split_rate_of_a_world_without_animation_is_a_usage_error(tmp_path, caps
     still.write_text("#VRML V2.0 utf8\nShape { geometry Box { } }\n")
     assert main(["split", str(still), "-o", str(tmp_path / "out"), "--rate", "10k"]) == 2
     assert "the stream lasts 0 s" in capsys.readouterr().err
+
+
+def test_stream_info_hex_shows_quantized_bodies(world, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "2k"]) == 0
+    capsys.readouterr()
+    assert main(["stream-info", "--hex", str(out / "small.vas")]) == 0
+    dump = capsys.readouterr().out
+    assert "level[0] level.coding = 1" in dump and "quantized body (3 blocks" in dump
+
+
+def test_a_corrupt_quantized_packet_is_reported_and_the_others_decode(world, tmp_path, capsys):
+    from vrmltools.stream.pack import unpack_lenient
+
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "2k"]) == 0
+    data = bytearray((out / "small.vas").read_bytes())
+    read = unpack_lenient(bytes(data))
+    _, offset, size = read.places[1]
+    data[offset + size - 2] ^= 0xFF  # inside packet 1's body
+    damaged = unpack_lenient(bytes(data))
+    assert [e.diagnostics[0].code for e in damaged.errors] == ["S114"]
+    assert len(damaged.stream.packets) == len(read.stream.packets) - 1
