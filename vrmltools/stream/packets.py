@@ -266,20 +266,23 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
             continue
         if packet.level != level:
             continue
-        present = {f.channel: f for f in packet.frames}
-        for number, row in rows.items():
-            frames = present.get(number)
-            if frames is None:
-                if number in last:
-                    parts.setdefault(number, []).append(_held(row, packet, last[number]))
-                else:
-                    waiting.setdefault(number, []).append(packet)
-                continue
+        present = set()
+        for frames in packet.frames:
+            number = frames.channel
+            present.add(number)
             for early in waiting.pop(number, []):
-                parts.setdefault(number, []).append(_held(row, early, frames.values[0]))
-            cycle0 = frames.cycles == 0
-            parts.setdefault(number, []).append((frames.keys[cycle0], frames.values[cycle0]))
+                parts.setdefault(number, []).append(_held(rows[number], early, frames.values[0]))
+            if frames.cycles[-1] == 0:  # the usual case: the whole packet in cycle 0
+                parts.setdefault(number, []).append((frames.keys, frames.values))
+            else:
+                cycle0 = frames.cycles == 0
+                parts.setdefault(number, []).append((frames.keys[cycle0], frames.values[cycle0]))
             last[number] = frames.values[-1]
+        for number in rows.keys() - present:
+            if number in last:
+                parts.setdefault(number, []).append(_held(rows[number], packet, last[number]))
+            else:
+                waiting.setdefault(number, []).append(packet)
     out = []
     for number, row in rows.items():
         found = parts.get(number, [])

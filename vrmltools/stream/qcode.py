@@ -323,26 +323,25 @@ def read_block(
     constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
     if (constant and n > 2) or n > src.total - src.position or n < 1:
         raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
-    interval = row.timing.cycle_interval
-    scale = level.frame_rate * interval
+    scale = level.frame_rate * row.timing.cycle_interval
     if implied:
         start_cycle, start_key = packet_start(row, time, level)
         if start_key is None:
             raise ValueError("an implied block in a packet that starts off the key grid")
-        cycles = np.full(n, start_cycle, dtype=np.int64)
-        keys = (start_key + _read(src, n, src.read_int(WIDTH_FIELD))) / scale
+        cycles = np.full(n, start_cycle, dtype=np.uint32)  # a TimeSensor state: in range
+        keys = (start_key + src.read(n, src.read_int(WIDTH_FIELD)).astype(np.float64)) / scale
     else:
         base = _read_sized(src)
-        cycles = base + _read(src, n, src.read_int(WIDTH_FIELD))
+        wide = base + _read(src, n, src.read_int(WIDTH_FIELD))
+        if int(wide.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
+            raise ValueError("a cycle number out of range")
+        cycles = wide.astype(np.uint32)
         if src.read_int(1):
             keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
         else:
             keys = src.read_float64(n)
     values = _read_values(src, n, constant, row, level, pending)
-    if n and int(cycles.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
-        raise ValueError("a cycle number out of range")
-    edges = (LEAD | TRAIL) if n > 1 else LEAD
-    return Frames(row.number, cycles.astype(np.uint32), np.asarray(keys, float), values, edges)
+    return Frames(row.number, cycles, keys, values, (LEAD | TRAIL) if n > 1 else LEAD)
 
 
 @dataclass
