@@ -212,10 +212,19 @@ def _write_sized(out: FieldWriter, value: int) -> None:
     _write(out, value, _bitlen(value))
 
 
+Codes = tuple[np.ndarray, np.ndarray]  # smallest three: (index, codes) of a block
+
+
 def write_block(
-    out: FieldWriter, plan: BlockPlan, frames: Frames, row: Channel, level: Level
+    out: FieldWriter,
+    plan: BlockPlan,
+    frames: Frames,
+    row: Channel,
+    level: Level,
+    rotation: Codes | None = None,
 ) -> None:
-    """The kept ``frames`` (a subset of those ``plan`` was made from) as bits."""
+    """The kept ``frames`` (a subset of those ``plan`` was made from) as bits; a rotation
+    block's smallest-three codes may come precomputed (``rotation``, a packet's at once)."""
     n = plan.written(len(frames.keys))
     take = np.array([0, len(frames.keys) - 1])[:n] if plan.constant else slice(None)
     cycles, keys, values = frames.cycles[take], frames.keys[take], frames.values[take]
@@ -234,16 +243,26 @@ def write_block(
         _write(out, k - plan.key_base, plan.key_width)
     else:
         out.write_float64(keys)
-    _write_values(out, plan, values, row, level)
+    _write_values(out, plan, values, row, level, rotation)
+
+
+def _rotation_values(plan: BlockPlan, frames: Frames) -> np.ndarray:
+    """The rotation values a block writes: every kept frame's, or a constant's one."""
+    return frames.values[:1] if plan.constant else frames.values
 
 
 def _write_values(
-    out: FieldWriter, plan: BlockPlan, values: np.ndarray, row: Channel, level: Level
+    out: FieldWriter,
+    plan: BlockPlan,
+    values: np.ndarray,
+    row: Channel,
+    level: Level,
+    rotation: Codes | None,
 ) -> None:
     if plan.constant:
         values = values[:1]
     if row.is_rotation:
-        index, codes = smallest_three_codes(quaternions(values), level.rotation_bits)
+        index, codes = rotation or smallest_three_codes(quaternions(values), level.rotation_bits)
         out.write(index, INDEX_BITS)
         out.write(codes, level.rotation_bits)
     elif plan.constant:
@@ -407,12 +426,32 @@ def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, ti
     numbers = sorted(rows)
     if numbers:
         out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
-    for number in numbers:
-        if number in kept:
-            block = kept[number]
-            plan = plan_block(block, rows[number], level, time)
-            write_block(out, plan, block, rows[number], level)
+    order = [n for n in numbers if n in kept]
+    plans = {n: plan_block(kept[n], rows[n], level, time) for n in order}
+    codes = _packet_rotation_codes(order, plans, kept, rows, level)
+    for number in order:
+        write_block(out, plans[number], kept[number], rows[number], level, codes.get(number))
     return out.to_bytes()
+
+
+def _packet_rotation_codes(
+    order: list[int],
+    plans: dict[int, BlockPlan],
+    kept: dict[int, Frames],
+    rows: dict[int, Channel],
+    level: Level,
+) -> dict[int, Codes]:
+    """Every rotation block's smallest-three codes, computed in one call per packet."""
+    spins = [n for n in order if rows[n].is_rotation]
+    if not spins:
+        return {}
+    parts = [_rotation_values(plans[n], kept[n]) for n in spins]
+    index, codes = smallest_three_codes(quaternions(np.concatenate(parts)), level.rotation_bits)
+    out, at = {}, 0
+    for number, part in zip(spins, parts, strict=True):
+        out[number] = (index[at : at + len(part)], codes[at : at + len(part)])
+        at += len(part)
+    return out
 
 
 def decode_body(
