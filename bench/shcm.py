@@ -18,7 +18,7 @@ It draws the rate-distortion curves (nearest character's mean and max joint erro
 kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the ``plot``
 extra).
 
-    PYTHONPATH=. python bench/shcm.py [--seconds 60] [--rates 6k,8k,10k,14k,18k,25k,32k,40k]
+    PYTHONPATH=. python bench/shcm.py [--seconds 60] [--rates 6k,8k,...,40k] [--packet 1]
 """
 
 from __future__ import annotations
@@ -54,6 +54,7 @@ MOCAP = ROOT.parent / "shared" / "mocap"
 OUT = ROOT / "bench" / "out"
 VIRTUAL_VERTEX_M = 0.1  # ACL measures a shell of virtual vertices around each joint
 TARGET_RATE = 10000.0
+PACKET_S = [1.0]  # seconds per packet (--packet)
 METHODS: dict[str, dict[str, object]] = {
     "paper": {"method": "paper"},
     "rd": {"method": "rd", "early_drops": True},
@@ -164,7 +165,7 @@ def run_method(
 ) -> tuple[list[Row], float, float]:
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
     start = time.perf_counter()
-    result = split_scene(parse(text), rates=options)
+    result = split_scene(parse(text), packet=PACKET_S[0], rates=options)
     data = pack(result.stream)
     encode_s = time.perf_counter() - start
     sizes = pack_packets(result.stream)
@@ -221,6 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--rates", default="6k,8k,10k,14k,18k,25k,32k,40k")
     parser.add_argument("--methods", default=",".join(METHODS))
+    parser.add_argument("--packet", type=float, default=1.0, help="seconds per packet (1)")
     parser.add_argument("--plot", default=str(OUT / "shcm_rd.png"), metavar="PNG")
     parser.add_argument("--json", metavar="OUT", help="also write the numbers as JSON")
     args = parser.parse_args(argv)
@@ -228,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"no mocap clips at {MOCAP}", file=sys.stderr)
         return 1
     rates = tuple(parse_rate(r) for r in args.rates.split(","))
+    PACKET_S[0] = args.packet
     text = dump(paper_scene(MOCAP, duration=args.seconds))
     original = parse(text)
     t = np.arange(round(args.seconds * 30) + 1) / 30.0
