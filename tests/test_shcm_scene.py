@@ -64,9 +64,9 @@ def test_priorities_fall_with_distance_and_depth(text):
     scene = parse(text)
     ranks = scene_priorities(scene, extract(scene).channels, np.array([0.0, 1.0]))
     by_name = {p.names[0]: p for p in ranks.places}
-    roots = [by_name[f"{c}_hanim_HumanoidRoot"] for c in "abcd"]
+    roots = [by_name[f"{c}_hanim_HumanoidRoot.translation"] for c in "abcd"]
     for root, placed in zip(roots, (2, 5, 12, 30), strict=True):
         assert root.distance == pytest.approx(placed, rel=0.1)  # the nearest in packet 0
     fp = ranks.priorities(0)
     assert [fp[r.id] for r in roots] == sorted((fp[r.id] for r in roots), reverse=True)
-    assert fp[by_name["a_hanim_l_knee"].id] < fp[by_name["a_hanim_l_hip"].id]
+    assert fp[by_name["a_hanim_l_knee.rotation"].id] < fp[by_name["a_hanim_l_hip.rotation"].id]

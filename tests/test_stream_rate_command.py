@@ -101,8 +101,8 @@ def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path
     assert main(["priorities", str(world), "--json", "--priorities", str(rules)]) == 0
     captured = capsys.readouterr()
     rows = json.loads(captured.out)
-    assert rows[0]["name"] == "L" and rows[0]["fp"] == 5 and rows[0]["corrected"]
-    assert {r["name"] for r in rows} == {"A", "L"} and len(rows) == 3
+    assert rows[0]["name"] == "L.intensity" and rows[0]["fp"] == 5 and rows[0]["corrected"]
+    assert {r["name"] for r in rows} == {"A.translation", "A.rotation", "L.intensity"}
     assert all(np.isclose(r["fp"], r["lp"] + r["gp"]) for r in rows[1:])
     assert "[S152]" in captured.err  # the rule that matched nothing
     assert main(["priorities", str(world)]) == 0

@@ -213,10 +213,10 @@ def _seats(
     out = []
     for channel in channels:
         target = scene.defs.get(channel.object) if not channel.scope else None
-        names = [
+        names = [  # the first is what the table shows
+            f"{channel.object}.{channel.field}",
             channel.object,
             f"{channel.parent}/{channel.object}" if channel.parent else channel.object,
-            f"{channel.object}.{channel.field}",
             channel.interpolator,
         ]
         facts = joints.get(id(target)) if target is not None else None
