@@ -9,6 +9,7 @@ between packetize and pack; every packet carries its ``level``.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -25,6 +26,7 @@ from vrmltools.errors import StreamError
 
 LEAD, TRAIL = 1, 2  # Frames.edges bits: the first / last frame is an edge frame
 LOSSLESS = "lossless"
+FLOAT64, QUANTIZED = "float64", "quantized"
 
 
 @dataclass(eq=False)
@@ -86,6 +88,14 @@ class Level:
     level: int = 0
     kind: str = LOSSLESS
     parameter: float = 0.0  # bit rate or error bound of the compression; 0 for lossless
+    coding: str = FLOAT64  # how its data packets are written: float64 blocks or quantized
+    rotation_bits: int = 0  # quantized: bits per smallest-three component
+    vector_bits: int = 0  # quantized: bits per vector component in its packet range
+    frame_rate: float = 0.0  # quantized: the key grid, frames a second
+
+    @property
+    def lossy(self) -> bool:
+        return self.kind != LOSSLESS
 
 
 @dataclass(eq=False)
@@ -206,7 +216,11 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
 
 
 def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
-    """One cycle of keys per channel, rebuilt from the key frames of every packet."""
+    """One cycle of keys per channel, rebuilt from the key frames of every packet (at a
+    compressed level: from every frame, see :func:`lossy_channels`)."""
+    found_level = next((lv for lv in stream.levels if lv.level == level), None)
+    if found_level is not None and found_level.lossy:
+        return lossy_channels(stream, level)
     rows = {c.number: c for c in stream.channels}
     found: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
     tails: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -236,6 +250,68 @@ def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
             values = np.concatenate([values, tails[number][1]])
         out.append(replace(row, keys=keys, values=values))
     return out
+
+
+def lossy_channels(stream: Stream, level: int) -> list[Channel]:
+    """A compressed level rebuilt as a player shows it: every frame of cycle 0 (edge
+    frames included, a repeated one once), and a channel missing from a packet held at
+    the last value it showed (before its first packet: the first value it shows)."""
+    rows = {c.number: c for c in stream.channels}
+    parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
+    last: dict[int, np.ndarray] = {}
+    waiting: dict[int, list[DataPacket]] = {}
+    for packet in stream.packets:
+        if isinstance(packet, DescriptionPacket):
+            apply_changes(rows, packet)
+            continue
+        if packet.level != level:
+            continue
+        present = set()
+        for frames in packet.frames:
+            number = frames.channel
+            present.add(number)
+            for early in waiting.pop(number, []):
+                parts.setdefault(number, []).append(_held(rows[number], early, frames.values[0]))
+            if frames.cycles[-1] == 0:  # the usual case: the whole packet in cycle 0
+                parts.setdefault(number, []).append((frames.keys, frames.values))
+            else:
+                cycle0 = frames.cycles == 0
+                parts.setdefault(number, []).append((frames.keys[cycle0], frames.values[cycle0]))
+            last[number] = frames.values[-1]
+        for number in rows.keys() - present:
+            if number in last:
+                parts.setdefault(number, []).append(_held(rows[number], packet, last[number]))
+            else:
+                waiting.setdefault(number, []).append(packet)
+    out = []
+    for number, row in rows.items():
+        found = parts.get(number, [])
+        keys = np.concatenate([p[0] for p in found]) if found else np.zeros(0)
+        values = np.concatenate([p[1] for p in found]) if found else np.zeros((0, row.width))
+        order = np.argsort(keys, kind="stable")  # held frames may come in before their time
+        keys, values = keys[order], values[order]
+        repeat = np.zeros(keys.size, dtype=bool)
+        repeat[1:] = (keys[1:] == keys[:-1]) & np.all(values[1:] == values[:-1], axis=1)
+        out.append(replace(row, keys=keys[~repeat], values=values[~repeat]))
+    return out
+
+
+def _held(row: Channel, packet: DataPacket, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames of cycle 0 holding ``value`` over a packet the channel is missing from."""
+    keys = _held_keys(row.timing, packet.time, packet.duration)
+    return keys, np.repeat(value[None, :], len(keys), axis=0)
+
+
+@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
+def _held_keys(timing: Timing, time: float, duration: float) -> np.ndarray:
+    """The cycle-0 fractions of a packet's start and end on ``timing``'s TimeSensor."""
+    clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
+    start = cycle_position(clock, np.array([time]))
+    end = cycle_position(clock, np.array([time + duration]), "left")
+    state = np.concatenate([start, end])
+    keys = state[state[:, 0] == 0][:, 1]
+    keys.flags.writeable = False  # shared between calls
+    return keys
 
 
 def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:

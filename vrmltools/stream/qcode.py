@@ -1,0 +1,490 @@
+"""Quantized data packets: the body of a packet at a level coded ``quantized``, one bit stream.
+
+The layout (``docs/stream-format.md``, "Quantized data packets") in bit fields, most
+significant bit first (:mod:`vrmltools.shcm.bits`), padded with zero bits to a whole byte
+at the end of the body:
+
+* a presence bit per channel of the table in force, ascending channel number;
+* per present channel, ascending: ``count_width:5`` then ``n``; ``constant:1``;
+  ``implied:1``; the TimeSensor states of its frames; its values.
+
+How a block is written is decided from all of the channel's frames in the packet (a
+:class:`BlockPlan`), so any subset of those frames costs ``fixed + n x per_frame`` bits:
+that is what lets culling measure a packet exactly without encoding it
+(:func:`block_bits`), and a test checks the two agree byte for byte.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.interpolate import cycle_position
+from vrmltools.errors import StreamError
+from vrmltools.mocap.kinematics import quaternion_to_axis_angle
+from vrmltools.shcm.adapters import quaternions
+from vrmltools.shcm.quantize import (
+    smallest_three_codes,
+    smallest_three_values,
+    uniform_codes,
+    uniform_values,
+)
+from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
+
+WIDTH_FIELD = 5  # every width field: 0..31 bits
+MAX_WIDTH = (1 << WIDTH_FIELD) - 1
+GRID_TOLERANCE = 1e-3  # a key is on the grid within a thousandth of a frame (keys written
+# as decimal text, 0.0333333 for 1/30, miss the grid by far more than float rounding)
+FLOAT32_BITS, FLOAT64_BITS = 32, 64
+INDEX_BITS = 2  # smallest three: which component was largest
+
+
+def _bitlen(value: int) -> int:
+    return int(value).bit_length()
+
+
+@dataclass(frozen=True)
+class BlockPlan:
+    """How one channel's frames in one packet are coded (module notes)."""
+
+    count_width: int
+    constant: bool
+    implied: bool  # every frame in the cycle of the packet start, keys from its fraction
+    cycle_base: int
+    cycle_width: int
+    on_grid: bool
+    key_base: int
+    key_width: int
+    lo: np.ndarray | None  # per-component range (float32 values), non-constant vectors
+    hi: np.ndarray | None
+    fixed_bits: int
+    frame_bits: int
+
+    def written(self, n: int) -> int:
+        """Frames actually written for ``n`` kept: a constant channel sends its two ends."""
+        return min(n, 2) if self.constant else n
+
+    def bits(self, n: int) -> int:
+        return self.fixed_bits + self.written(n) * self.frame_bits
+
+
+def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, bool]:
+    scale = level.frame_rate * interval
+    k = np.rint(keys * scale)
+    ok = bool(
+        np.all(np.abs(k / scale - keys) * level.frame_rate * interval <= GRID_TOLERANCE)
+        and k.min(initial=0) >= 0
+        and k.max(initial=0) < 1 << MAX_WIDTH
+    )
+    return k.astype(np.int64), ok
+
+
+def packet_start(row: Channel, time: float, level: Level) -> tuple[int, int | None]:
+    """The TimeSensor's cycle at the packet start and its fraction on the key grid (or
+    ``None`` off the grid): what an ``implied`` block's frames count from."""
+    return _packet_start(row.timing, time, level)
+
+
+@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
+def _packet_start(timing: Timing, time: float, level: Level) -> tuple[int, int | None]:
+    clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
+    cycle, fraction = cycle_position(clock, np.array([time]))[0]
+    k, ok = _grid(np.array([fraction]), timing.cycle_interval, level)
+    return int(cycle), (int(k[0]) if ok else None)
+
+
+def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> BlockPlan:
+    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
+    n, width = len(frames.keys), row.width
+    count_width = max(1, _bitlen(n))
+    if count_width > MAX_WIDTH:
+        raise StreamError(f"channel {row.number}: {n} frames in one packet is too many")
+    values = frames.values
+    constant = bool(np.all(values == values[:1]))
+    k, on_grid = _grid(frames.keys, row.timing.cycle_interval, level)
+    start_cycle, start_key = packet_start(row, time, level)
+    implied = (
+        on_grid
+        and start_key is not None
+        and bool(np.all(frames.cycles == start_cycle))
+        and int(k.min()) >= start_key
+    )
+    fixed = WIDTH_FIELD + count_width + 2
+    cycle_base = cycle_width = key_base = key_width = 0
+    per_frame = 0
+    if implied:
+        assert start_key is not None
+        key_base, key_width = start_key, _bitlen(int(k.max()) - start_key)
+        fixed += WIDTH_FIELD
+        per_frame += key_width
+    else:
+        cycle_base = int(frames.cycles[0])  # the lowest, and always kept
+        cycle_width = _bitlen(int(frames.cycles.max()) - cycle_base)
+        fixed += 2 * WIDTH_FIELD + _bitlen(cycle_base) + 1
+        per_frame += cycle_width
+        if on_grid:  # absolute frame numbers: a subset never needs wider fields
+            key_width = _bitlen(int(k.max()))
+            fixed += WIDTH_FIELD
+            per_frame += key_width
+        else:
+            per_frame += FLOAT64_BITS
+    lo = hi = None
+    if constant:
+        fixed += (INDEX_BITS + 3 * level.rotation_bits) if row.is_rotation else width * 32
+    elif row.is_rotation:
+        per_frame += INDEX_BITS + 3 * level.rotation_bits
+    else:
+        lo, hi = _float32_range(values, row.number)
+        fixed += 2 * width * FLOAT32_BITS
+        per_frame += width * level.vector_bits
+    return BlockPlan(
+        count_width,
+        constant,
+        implied,
+        cycle_base,
+        cycle_width,
+        on_grid,
+        key_base,
+        key_width,
+        lo,
+        hi,
+        fixed,
+        per_frame,
+    )
+
+
+def _float32_range(values: np.ndarray, number: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per-component ``[lo, hi]`` as float32 values that still hold every value."""
+    lo, hi = values.min(axis=0), values.max(axis=0)
+    lo32, hi32 = lo.astype(np.float32), hi.astype(np.float32)
+    lo32 = np.where(lo32 > lo, np.nextafter(lo32, np.float32(-np.inf)), lo32)
+    hi32 = np.where(hi32 < hi, np.nextafter(hi32, np.float32(np.inf)), hi32)
+    if not (np.all(np.isfinite(lo32)) and np.all(np.isfinite(hi32))):
+        raise StreamError(f"channel {number}: values beyond the float32 range of a quantized level")
+    return lo32, hi32
+
+
+# --- write -------------------------------------------------------------------------------
+
+
+class FieldWriter:
+    """Collects bit fields, most significant bit first, into one Python integer (the same
+    bits as :class:`~vrmltools.shcm.bits.BitWriter`, without a numpy call per field)."""
+
+    def __init__(self) -> None:
+        self.value = 0
+        self.bits = 0
+
+    def write(self, values: np.ndarray | int, width: int) -> None:
+        if not 1 <= width <= 64:
+            raise ValueError(f"a field is 1 to 64 bits wide, not {width}")
+        items = [values] if isinstance(values, int) else np.asarray(values).ravel().tolist()
+        top = 1 << width
+        value = self.value
+        for item in items:
+            item = int(item)
+            if not 0 <= item < top:
+                raise ValueError(f"a value does not fit in {width} bits")
+            value = (value << width) | item
+        self.value = value
+        self.bits += width * len(items)
+
+    def write_float64(self, values: np.ndarray | float) -> None:
+        self.write(np.atleast_1d(np.asarray(values, dtype="<f8")).view("<u8"), 64)
+
+    def to_bytes(self) -> bytes:
+        size = (self.bits + 7) // 8
+        return (self.value << (8 * size - self.bits)).to_bytes(size, "big")
+
+
+def _write(out: FieldWriter, value: int | np.ndarray, width: int) -> None:
+    if width > 0 and np.size(value) > 0:
+        out.write(np.asarray(value, dtype=np.uint64), width)
+
+
+def _write_sized(out: FieldWriter, value: int) -> None:
+    """A width field then the value in that many bits."""
+    out.write(_bitlen(value), WIDTH_FIELD)
+    _write(out, value, _bitlen(value))
+
+
+Codes = tuple[np.ndarray, np.ndarray]  # smallest three: (index, codes) of a block
+
+
+def write_block(
+    out: FieldWriter,
+    plan: BlockPlan,
+    frames: Frames,
+    row: Channel,
+    level: Level,
+    rotation: Codes | None = None,
+) -> None:
+    """The kept ``frames`` (a subset of those ``plan`` was made from) as bits; a rotation
+    block's smallest-three codes may come precomputed (``rotation``, a packet's at once)."""
+    n = plan.written(len(frames.keys))
+    take = np.array([0, len(frames.keys) - 1])[:n] if plan.constant else slice(None)
+    cycles, keys, values = frames.cycles[take], frames.keys[take], frames.values[take]
+    out.write(plan.count_width, WIDTH_FIELD)
+    out.write(n, plan.count_width)
+    out.write(int(plan.constant), 1)
+    out.write(int(plan.implied), 1)
+    k, _ = _grid(keys, row.timing.cycle_interval, level)
+    if not plan.implied:
+        _write_sized(out, plan.cycle_base)
+        out.write(plan.cycle_width, WIDTH_FIELD)
+        _write(out, cycles.astype(np.int64) - plan.cycle_base, plan.cycle_width)
+        out.write(int(plan.on_grid), 1)
+    if plan.implied or plan.on_grid:
+        out.write(plan.key_width, WIDTH_FIELD)
+        _write(out, k - plan.key_base, plan.key_width)
+    else:
+        out.write_float64(keys)
+    _write_values(out, plan, values, row, level, rotation)
+
+
+def _rotation_values(plan: BlockPlan, frames: Frames) -> np.ndarray:
+    """The rotation values a block writes: every kept frame's, or a constant's one."""
+    return frames.values[:1] if plan.constant else frames.values
+
+
+def _write_values(
+    out: FieldWriter,
+    plan: BlockPlan,
+    values: np.ndarray,
+    row: Channel,
+    level: Level,
+    rotation: Codes | None,
+) -> None:
+    if plan.constant:
+        values = values[:1]
+    if row.is_rotation:
+        index, codes = rotation or smallest_three_codes(quaternions(values), level.rotation_bits)
+        out.write(index, INDEX_BITS)
+        out.write(codes, level.rotation_bits)
+    elif plan.constant:
+        out.write(values[0].astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+    else:
+        assert plan.lo is not None and plan.hi is not None
+        out.write(plan.lo.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+        out.write(plan.hi.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
+        lo, hi = plan.lo.astype(np.float64), plan.hi.astype(np.float64)
+        out.write(uniform_codes(values, lo, hi, level.vector_bits), level.vector_bits)
+
+
+# --- read --------------------------------------------------------------------------------
+
+
+class FieldReader:
+    """Reads the bit fields a :class:`~vrmltools.shcm.bits.BitWriter` wrote: a body's many
+    small fields through one Python integer (a shift and a mask each, far cheaper than a
+    numpy call), long runs through numpy."""
+
+    def __init__(self, data: bytes) -> None:
+        self.value = int.from_bytes(data, "big")
+        self.total = 8 * len(data)
+        self.position = 0
+        self._bits: np.ndarray | None = None
+        self._data = data
+
+    def _take(self, bits: int) -> int:
+        end = self.position + bits
+        if end > self.total:
+            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
+        self.position = end
+        return (self.value >> (self.total - end)) & ((1 << bits) - 1)
+
+    def read_int(self, width: int) -> int:
+        return self._take(width) if width else 0
+
+    def read(self, count: int, width: int) -> np.ndarray:
+        if count == 0 or width == 0:
+            return np.zeros(count, dtype=np.uint64)
+        if count * width <= 256:
+            run, mask = self._take(count * width), (1 << width) - 1
+            shifts = range(width * (count - 1), -1, -width)
+            return np.array([(run >> s) & mask for s in shifts], dtype=np.uint64)
+        if self._bits is None:
+            self._bits = np.unpackbits(np.frombuffer(self._data, dtype=np.uint8))
+        start = self.position
+        self._take_checked(count * width)
+        chunk = self._bits[start : start + count * width].reshape(count, width).astype(np.uint64)
+        return (chunk << np.arange(width - 1, -1, -1, dtype=np.uint64)).sum(axis=1, dtype=np.uint64)
+
+    def _take_checked(self, bits: int) -> None:
+        if self.position + bits > self.total:
+            raise ValueError(f"truncated: needs {self.position + bits} bits, has {self.total}")
+        self.position += bits
+
+    def read_float64(self, count: int) -> np.ndarray:
+        return self.read(count, 64).astype("<u8").view("<f8")
+
+
+def _read(src: FieldReader, count: int, width: int) -> np.ndarray:
+    if width == 0 or count == 0:
+        return np.zeros(count, dtype=np.int64)
+    return src.read(count, width).astype(np.int64)
+
+
+def _read_sized(src: FieldReader) -> int:
+    return src.read_int(src.read_int(WIDTH_FIELD))
+
+
+def read_block(
+    src: FieldReader, row: Channel, level: Level, time: float, pending: list[_Rotations]
+) -> Frames:
+    """The frames :func:`write_block` wrote for ``row`` in the packet at ``time``; its first
+    and last frames count as edge frames."""
+    n = src.read_int(src.read_int(WIDTH_FIELD))
+    constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
+    if (constant and n > 2) or n > src.total - src.position or n < 1:
+        raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
+    scale = level.frame_rate * row.timing.cycle_interval
+    if implied:
+        start_cycle, start_key = packet_start(row, time, level)
+        if start_key is None:
+            raise ValueError("an implied block in a packet that starts off the key grid")
+        cycles = np.full(n, start_cycle, dtype=np.uint32)  # a TimeSensor state: in range
+        keys = (start_key + src.read(n, src.read_int(WIDTH_FIELD)).astype(np.float64)) / scale
+    else:
+        base = _read_sized(src)
+        wide = base + _read(src, n, src.read_int(WIDTH_FIELD))
+        if int(wide.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
+            raise ValueError("a cycle number out of range")
+        cycles = wide.astype(np.uint32)
+        if src.read_int(1):
+            keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
+        else:
+            keys = src.read_float64(n)
+    values = _read_values(src, n, constant, row, level, pending)
+    return Frames(row.number, cycles, keys, values, (LEAD | TRAIL) if n > 1 else LEAD)
+
+
+@dataclass
+class _Rotations:
+    """A rotation block's codes, turned into values together with the packet's others."""
+
+    values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
+    index: np.ndarray
+    codes: np.ndarray
+
+
+def _finish_rotations(pending: list[_Rotations], bits: int) -> None:
+    if not pending:
+        return
+    index = np.concatenate([p.index for p in pending])
+    codes = np.concatenate([p.codes for p in pending])
+    values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
+    at = 0
+    for p in pending:
+        count = len(p.index)
+        p.values[:] = values[at : at + count]  # a constant block repeats its one value
+        at += count
+
+
+def _read_values(
+    src: FieldReader,
+    n: int,
+    constant: bool,
+    row: Channel,
+    level: Level,
+    pending: list[_Rotations],
+) -> np.ndarray:
+    width = row.width
+    count = 1 if constant else n
+    if row.is_rotation:
+        index = src.read(count, INDEX_BITS)
+        codes = src.read(count * 3, level.rotation_bits).reshape(count, 3)
+        out = np.zeros((n, 4))
+        pending.append(_Rotations(out, index, codes))
+        return out
+    if constant:
+        values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)[None, :]
+    else:
+        lo = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
+        hi = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
+        codes = src.read(n * width, level.vector_bits).reshape(n, width)
+        values = uniform_values(codes, lo, hi, level.vector_bits)
+    values = np.asarray(values, dtype=np.float64).reshape(count, width)
+    return np.repeat(values, n, axis=0) if constant else values
+
+
+# --- whole bodies ------------------------------------------------------------------------
+
+
+def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, time: float) -> bytes:
+    """A quantized packet body: the presence bits over ``rows`` (ascending number), then
+    the blocks of the channels in ``frames``, each planned from the frames it writes."""
+    kept = {f.channel: f for f in frames}
+    unknown = sorted(set(kept) - set(rows))
+    if unknown or len(kept) != len(frames):
+        raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
+    out = FieldWriter()
+    numbers = sorted(rows)
+    if numbers:
+        out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
+    order = [n for n in numbers if n in kept]
+    plans = {n: plan_block(kept[n], rows[n], level, time) for n in order}
+    codes = _packet_rotation_codes(order, plans, kept, rows, level)
+    for number in order:
+        write_block(out, plans[number], kept[number], rows[number], level, codes.get(number))
+    return out.to_bytes()
+
+
+def _packet_rotation_codes(
+    order: list[int],
+    plans: dict[int, BlockPlan],
+    kept: dict[int, Frames],
+    rows: dict[int, Channel],
+    level: Level,
+) -> dict[int, Codes]:
+    """Every rotation block's smallest-three codes, computed in one call per packet."""
+    spins = [n for n in order if rows[n].is_rotation]
+    if not spins:
+        return {}
+    parts = [_rotation_values(plans[n], kept[n]) for n in spins]
+    index, codes = smallest_three_codes(quaternions(np.concatenate(parts)), level.rotation_bits)
+    out, at = {}, 0
+    for number, part in zip(spins, parts, strict=True):
+        out[number] = (index[at : at + len(part)], codes[at : at + len(part)])
+        at += len(part)
+    return out
+
+
+def decode_body(
+    data: bytes, rows: dict[int, Channel], level: Level, time: float
+) -> tuple[list[Frames], int]:
+    """The frames of a quantized body and the number of bits it used."""
+    src = FieldReader(data)
+    numbers = sorted(rows)
+    present = src.read(len(numbers), 1) if numbers else np.zeros(0)
+    pending: list[_Rotations] = []
+    frames = [
+        read_block(src, rows[number], level, time, pending)
+        for number, bit in zip(numbers, present, strict=True)
+        if bit
+    ]
+    _finish_rotations(pending, level.rotation_bits)
+    return frames, src.position
+
+
+def body_bits_bound(rows: int) -> int:
+    """Bits of an empty quantized body, padding counted at its most (7 bits)."""
+    return rows + 7
+
+
+def padded_bytes(bits: int) -> int:
+    return math.ceil(bits / 8)
+
+
+def valid_quantized(level: Level) -> bool:
+    """Whether a quantized level's parameters can be decoded."""
+    return (
+        4 <= level.rotation_bits <= 32
+        and 1 <= level.vector_bits <= 32
+        and math.isfinite(level.frame_rate)
+        and level.frame_rate > 0
+    )
