@@ -15,8 +15,8 @@ Data (package files, one row per fact):
   - ``keep own name``: the joint stays, under its BVH name (H-Anim 1.1 §4 lets a humanoid
     add non-standard joints).  BVH joints absent from the table are kept the same way.
 
-* ``hanim_joints.tsv`` — the H-Anim 1.1 joint hierarchy (a copy of
-  ``../shared/spec/hanim-1.1-joints.tsv``; the tests check the two agree).  A mapped joint's
+* The H-Anim 1.1 joint hierarchy comes from :mod:`vrmltools.spec.hanim` (the project's copy
+  of ``../shared/spec/hanim-1.1-joints.tsv``; the tests check the two agree).  A mapped joint's
   parent must be an ancestor of it in that tree (levels of articulation may omit joints).
 
 H-Anim Joint semantics used (H-Anim 1.1 Joint PROTO; VRML97 Transform, ISO/IEC 14772-1
@@ -49,6 +49,7 @@ from vrmltools.mocap.kinematics import (
     rest_end_sites,
     rest_positions,
 )
+from vrmltools.spec import hanim
 
 MERGE = "merge into parent"
 KEEP = "keep own name"
@@ -156,12 +157,12 @@ def load_mapping(family: str) -> dict[str, str]:
 
 def hanim_parents() -> dict[str, str]:
     """The H-Anim 1.1 joint tree: joint -> parent joint (``""`` for HumanoidRoot)."""
-    return {r["joint_name"]: r["parent_joint"].strip("-") for r in _rows("hanim_joints.tsv")}
+    return hanim.parents()
 
 
 def segment_names() -> dict[str, str]:
     """The H-Anim 1.1 segment of each joint (``l_knee`` -> ``l_calf``)."""
-    return {r["joint_name"]: r["segment_name"] for r in _rows("hanim_joints.tsv")}
+    return {j.name: j.segment for j in hanim.joints().values()}
 
 
 def is_hanim_ancestor(ancestor: str, joint: str, parents: Mapping[str, str]) -> bool:
