@@ -13,9 +13,9 @@ from vrmltools.errors import Diagnostic, Location
 from vrmltools.hanim.discovery import Humanoid, Part
 from vrmltools.hanim.geometry import check_geometry
 from vrmltools.hanim.names import PREFIX, near_miss
-from vrmltools.mocap.skeletons import is_hanim_ancestor
 from vrmltools.model.scene import Node
 from vrmltools.spec import hanim
+from vrmltools.spec.hanim import is_hanim_ancestor
 
 Rule = Callable[[Humanoid], Iterator[Diagnostic]]
 _NAME_CODES = {  # role -> (near miss, non-standard)

@@ -50,6 +50,7 @@ from vrmltools.mocap.kinematics import (
     rest_positions,
 )
 from vrmltools.spec import hanim
+from vrmltools.spec.hanim import is_hanim_ancestor
 
 MERGE = "merge into parent"
 KEEP = "keep own name"
@@ -163,16 +164,6 @@ def hanim_parents() -> dict[str, str]:
 def segment_names() -> dict[str, str]:
     """The H-Anim 1.1 segment of each joint (``l_knee`` -> ``l_calf``)."""
     return {j.name: j.segment for j in hanim.joints().values()}
-
-
-def is_hanim_ancestor(ancestor: str, joint: str, parents: Mapping[str, str]) -> bool:
-    """True when ``ancestor`` is above ``joint`` in the H-Anim 1.1 tree."""
-    node = parents.get(joint, "")
-    while node:
-        if node == ancestor:
-            return True
-        node = parents.get(node, "")
-    return False
 
 
 # --- families ------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ Tables (package files; facts from ``../shared/spec/hanim-1.1.md``):
 from __future__ import annotations
 
 import csv
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import cache
 from importlib.resources import files
@@ -153,3 +154,13 @@ def mirror(name: str) -> str | None:
     if name[:2] == "r_":
         return "l_" + name[2:]
     return None
+
+
+def is_hanim_ancestor(ancestor: str, joint: str, parents: Mapping[str, str]) -> bool:
+    """True when ``ancestor`` is above ``joint`` in the H-Anim 1.1 tree."""
+    node = parents.get(joint, "")
+    while node:
+        if node == ancestor:
+            return True
+        node = parents.get(node, "")
+    return False
