@@ -115,13 +115,20 @@ class Humanoid:
 
 def find_humanoids(scene: Scene) -> list[Humanoid]:
     """Every humanoid instance of the scene graph, with its parts and animation ROUTEs."""
-    found = [_collect(node) for node in scene.walk(unique=True) if role_of(node.spec) == "Humanoid"]
+    found = [
+        collect_humanoid(node)
+        for node in scene.walk(unique=True)
+        if role_of(node.spec) == "Humanoid"
+    ]
     for humanoid in found:
         humanoid.channels = list(_channels(humanoid, scene.routes))
     return found
 
 
-def _collect(node: Node) -> Humanoid:
+def collect_humanoid(node: Node) -> Humanoid:
+    """One Humanoid node's parts (joints, segments, sites, displacers, in tree order), without
+    matching ROUTEs to them (what :func:`find_humanoids` adds; callers that only need the
+    tree skip that cost)."""
     humanoid = Humanoid(node)
     body = humanoid.body_field
     top = node.get(body, []) if body else []

@@ -28,8 +28,7 @@ from vrmltools.anim.channels import Channel
 from vrmltools.anim.diff import TRANSFORM_FIELDS, world_positions
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.errors import Diagnostic
-from vrmltools.hanim.discovery import _collect as collect_humanoid  # parts only: no ROUTEs
-from vrmltools.hanim.discovery import role_of
+from vrmltools.hanim.discovery import collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.priority import (
     ChannelPlace,
