@@ -21,7 +21,6 @@ MAX_DECIMALS = 15
 _POW10 = 10 ** np.arange(19, dtype=np.int64)
 _EXACT = float(2**53)
 _POINT_ZERO = re.compile(r"\.0(?=[ ,]|$)")
-_DIGITS = np.frombuffer(b"0123456789", np.uint8)
 _SPACE, _COMMA, _NEWLINE, _MINUS, _POINT = b" ,\n-."
 
 
@@ -70,38 +69,47 @@ def decimal_digits(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return decimals, mantissa, special
 
 
-def _digit_columns(number: np.ndarray, count: int) -> np.ndarray:
-    """The last ``count`` decimal digits of each number as ASCII, most significant first."""
-    columns = np.empty((number.size, count), np.uint8)
-    for j in range(count):
-        columns[:, j] = _DIGITS[(number // _POW10[count - 1 - j]) % 10]
-    return columns
+def _write_digits(out: np.ndarray, number: np.ndarray) -> None:
+    """The last ``out.shape[1]`` decimal digits of each number into ``out`` as ASCII."""
+    rest = number
+    for j in range(out.shape[1] - 1, -1, -1):
+        rest, digit = np.divmod(rest, 10)
+        out[:, j] = digit
+    out += ord("0")
 
 
 def number_bytes(
-    negative: np.ndarray, decimals: np.ndarray, mantissa: np.ndarray, special: np.ndarray
+    negative: np.ndarray,
+    decimals: np.ndarray,
+    mantissa: np.ndarray,
+    special: np.ndarray,
+    separators: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The byte matrix of each number's text and the mask of the bytes it uses; a special
-    number is one NUL byte, a placeholder for its ``repr``."""
+    """The byte matrix of each number's text and its separator (``separators``: bytes and
+    mask per number, from the tables below), and the mask of the bytes used; a special number
+    is one NUL byte, a placeholder for its ``repr``."""
     integer = mantissa // _POW10[decimals]
     fraction = mantissa - integer * _POW10[decimals]
     int_width = np.searchsorted(_POW10, integer, side="right").clip(1)  # digits, at least 1
     n_int, n_frac = int(int_width.max(initial=1)), int(decimals.max(initial=0))
-    width = 1 + n_int + (1 + n_frac if n_frac else 0)
-    matrix = np.empty((mantissa.size, width), np.uint8)
-    mask = np.empty((mantissa.size, width), bool)
+    point = 1 + n_int
+    width = point + (1 + n_frac if n_frac else 0)
+    matrix = np.empty((mantissa.size, width + 2), np.uint8)
+    mask = np.empty((mantissa.size, width + 2), bool)
     matrix[:, 0], mask[:, 0] = np.where(special, 0, _MINUS), negative | special
-    matrix[:, 1 : 1 + n_int] = _digit_columns(integer, n_int)
+    _write_digits(matrix[:, 1:point], integer)
     plain = ~special[:, None]
-    mask[:, 1 : 1 + n_int] = (np.arange(n_int) >= (n_int - int_width)[:, None]) & plain
+    np.greater_equal(np.arange(n_int), (n_int - int_width)[:, None], out=mask[:, 1:point])
+    mask[:, 1:point] &= plain
     if n_frac:
-        point = 1 + n_int
         matrix[:, point] = _POINT
         mask[:, point] = (decimals > 0) & ~special
         # left-align the fraction digits: pad on the right to n_frac digits
-        padded = fraction * _POW10[n_frac - decimals]
-        matrix[:, point + 1 :] = _digit_columns(padded, n_frac)
-        mask[:, point + 1 :] = (np.arange(n_frac) < decimals[:, None]) & plain
+        _write_digits(matrix[:, point + 1 : width], fraction * _POW10[n_frac - decimals])
+        np.less(np.arange(n_frac), decimals[:, None], out=mask[:, point + 1 : width])
+        mask[:, point + 1 : width] &= plain
+    matrix[:, width:] = separators[:, 0, :]
+    mask[:, width:] = separators[:, 1, :]
     return matrix, mask
 
 
@@ -167,8 +175,6 @@ def _compact(
     *,
     width: int,
 ) -> bytes:
-    matrix, mask = number_bytes(negative, decimals, mantissa, special)
     separators = (_SEPARATORS if width > 1 else _SEPARATORS_1)[codes]
-    matrix = np.concatenate([matrix, separators[:, 0, :]], axis=1)
-    mask = np.concatenate([mask, separators[:, 1, :].astype(bool)], axis=1)
-    return bytes(matrix[mask].tobytes())
+    matrix, mask = number_bytes(negative, decimals, mantissa, special, separators)
+    return matrix[mask].tobytes()
