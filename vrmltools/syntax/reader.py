@@ -108,7 +108,8 @@ def check_header(data: bytes, filename: str | None) -> tuple[str | None, list[Di
 def leading_comments(data: bytes, has_header: bool) -> list[str]:
     """Comment lines before the first statement (after the header), without the '#'."""
     comments: list[str] = []
-    lines = data.split(b"\n", 200)[1 if has_header else 0 : 200]  # a bounded look
+    end = data.find(b"\n", 1 << 16)  # a bounded look: whole lines of the first 64 KiB
+    lines = (data if end < 0 else data[:end]).split(b"\n", 200)[1 if has_header else 0 : 200]
     for raw in lines:
         stripped = raw.decode("utf-8").strip()
         if not stripped:
