@@ -217,3 +217,12 @@ def test_split_cli_fps_and_duration(tmp_path):
     assert stream.duration == 5.0 and len(stream.packets) == 5
     move = vrmltools.load(decoded).defs["Move"]
     assert len(move["key"]) == 2.5 * 20 + 1
+
+
+@pytest.mark.parametrize("extra", [["--rate", "1"], []])
+def test_a_failed_split_leaves_no_output_folder(tmp_path, extra):
+    world = tmp_path / "w.wrl"
+    world.write_text(SMALL if extra else "#VRML V2.0 utf8\nShape { geometry Box { size 1 1 } }\n")
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), *extra]) in (1, 2)
+    assert not out.exists()

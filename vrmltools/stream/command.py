@@ -74,40 +74,51 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
 
 
 def cmd_split(args: argparse.Namespace) -> int:
-    from vrmltools.stream.split import split_file, stem
-
-    if not os.path.isdir(args.output):
-        if os.path.exists(args.output):
-            raise UsageError(f"{args.output} is not a folder")
-        try:
-            os.makedirs(args.output)
-        except OSError as failure:
-            raise UsageError(f"cannot make {args.output}: {failure.strerror}") from None
-    base = os.path.join(args.output, stem(args.input))
-    for out in (base + ".wrl", base + ".vas"):
-        check_output(out, [args.input], args.force)
     from vrmltools.shcm.priority import read_priority_rules
     from vrmltools.shcm.scene import ViewpointError
     from vrmltools.stream.cull import RateError
+    from vrmltools.stream.split import split_file, stem
 
-    rates = rate_options(args)
-    rules = read_priority_rules(args.priorities) if args.priorities else ()
+    made = _output_folder(args.output)
     try:
-        structure, stream, diagnostics = split_file(
-            args.input,
-            args.output,
-            packet=args.packet,
-            fps=args.fps,
-            duration=args.duration,
-            rates=rates,
-            rules=rules,
-            viewpoint=args.viewpoint,
-        )
-    except (RateError, ViewpointError) as mistake:
-        raise UsageError(str(mistake)) from None
+        base = os.path.join(args.output, stem(args.input))
+        for out in (base + ".wrl", base + ".vas"):
+            check_output(out, [args.input], args.force)
+        rates = rate_options(args)
+        rules = read_priority_rules(args.priorities) if args.priorities else ()
+        try:
+            structure, stream, diagnostics = split_file(
+                args.input,
+                args.output,
+                packet=args.packet,
+                fps=args.fps,
+                duration=args.duration,
+                rates=rates,
+                rules=rules,
+                viewpoint=args.viewpoint,
+            )
+        except (RateError, ViewpointError) as mistake:
+            raise UsageError(str(mistake)) from None
+    except BaseException:
+        if made and not os.listdir(args.output):
+            os.rmdir(args.output)  # a failed split leaves nothing behind
+        raise
     emit(diagnostics)
     print(f"{structure}\n{stream}")
     return EXIT_OK
+
+
+def _output_folder(path: str) -> bool:
+    """Make the output folder if needed; True when this call made it."""
+    if os.path.isdir(path):
+        return False
+    if os.path.exists(path):
+        raise UsageError(f"{path} is not a folder")
+    try:
+        os.makedirs(path)
+    except OSError as failure:
+        raise UsageError(f"cannot make {path}: {failure.strerror}") from None
+    return True
 
 
 def cmd_decode(args: argparse.Namespace) -> int:
