@@ -205,7 +205,7 @@ def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, messag
     assert main(["split", str(source), "-o", str(tmp_path / "o"), *options]) == 1
     err = capsys.readouterr().err
     assert message in err and "[S104]" in err
-    assert not list((tmp_path / "o").iterdir())
+    assert not (tmp_path / "o").exists()  # nothing half-written, not even the folder
 
 
 def test_split_cli_fps_and_duration(tmp_path):
