@@ -30,8 +30,10 @@ def vrml97_parser() -> Lark:
         transformer=Builder(),
         propagate_positions=False,
         maybe_placeholders=False,
-        # UTF-8 bytes in: no decoded copy of the file (2-4x its size as a str once a
-        # character beyond Latin-1 appears)
-        use_bytes=True,
+        # The reader passes the UTF-8 bytes decoded as Latin-1: one character a byte, so the
+        # text costs no more than the bytes (a UTF-8 decode takes 2-4x once a character
+        # beyond Latin-1 appears), columns count bytes, and tokens are cheap str slices
+        # (with use_bytes, Lark makes each token's str from its bytes' repr).
+        use_bytes=False,
         cache=True,
     )

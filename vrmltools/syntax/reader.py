@@ -27,7 +27,7 @@ from vrmltools.io import read_bytes, to_utf8
 from vrmltools.model.scene import Scene
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
-from vrmltools.syntax.transform import char_column
+from vrmltools.syntax.transform import char_column, utf8
 from vrmltools.x3d.sniff import looks_like_x3d_xml
 
 VRML97_HEADER = "#VRML V2.0 utf8"
@@ -147,7 +147,7 @@ def syntax_error(error: UnexpectedInput, data: bytes, filename: str | None) -> V
 
 def _describe_token(token: Any) -> str:
     kind = _TERMINALS.get(token.type, token.type)
-    value = token.value.decode("utf-8", "replace") if isinstance(token.value, bytes) else ""
+    value = utf8(token).decode("utf-8", "replace") if isinstance(token.value, str) else ""
     if len(value) > 40:
         value = value[:37] + "..."
     return f"{kind} {value!r}" if kind.startswith("a ") else repr(value)
@@ -181,7 +181,7 @@ def read_data(
     header, header_diags = check_header(data, filename)
     found.extend(header_diags)
     try:
-        raws: list[Any] = vrml97_parser().parse(data, start="start")  # type: ignore[assignment]
+        raws: list[Any] = vrml97_parser().parse(data.decode("latin-1"), start="start")  # type: ignore[assignment]
     except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
         raise syntax_error(error, data, filename) from None
     if raws and isinstance(raws[0], Token):  # the HEADER; check_header has read it
@@ -254,7 +254,7 @@ def read_value(text: str, type_name: str) -> Any:
     """Read one field value of the given type from its VRML text (``"0 0 1 0"``)."""
     data = text.encode("utf-8")
     try:
-        raw = vrml97_parser().parse(data, start="value_start")
+        raw = vrml97_parser().parse(data.decode("latin-1"), start="value_start")
     except (UnexpectedCharacters, UnexpectedToken, UnexpectedEOF) as error:
         raise syntax_error(error, data, None) from None
     return resolve_value(raw, type_name)

@@ -157,10 +157,10 @@ class Builder(Transformer[Token, Any]):
 
     # terminals -------------------------------------------------------------------------
     def NUMBERS(self, token: Token) -> Numbers:
-        return numbers_from_text(token.value, token.line or 0, token.column or 0)
+        return numbers_from_text(utf8(token), token.line or 0, token.column or 0)
 
     def STRING(self, token: Token) -> str:
-        return decode_string(token.value)
+        return decode_string(utf8(token))
 
     def TRUE(self, token: Token) -> bool:
         return True
@@ -245,10 +245,16 @@ class Builder(Transformer[Token, Any]):
         return children
 
 
+def utf8(token: Token) -> bytes:
+    """A token's UTF-8 bytes: the parser reads the file's bytes as Latin-1 (one character a
+    byte), so its tokens are plain str slices and its columns count bytes."""
+    text: str = token.value
+    return text.encode("latin-1")
+
+
 def _s(token: Token) -> str:
-    """The text of a token (the parser reads UTF-8 bytes)."""
-    value: bytes = token.value
-    return value.decode("utf-8")
+    """The text of a token."""
+    return utf8(token).decode("utf-8")
 
 
 def _opt(token: Token | None) -> str | None:
