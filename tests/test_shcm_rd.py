@@ -14,6 +14,7 @@ from vrmltools.shcm.adapters import frame_errors, span_error_bands, span_error_s
 from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
+from vrmltools.shcm.schedule import Plan
 
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
 T = np.linspace(0.0, 1.0, 9)
@@ -163,3 +164,17 @@ def test_a_window_as_long_as_the_packet_changes_nothing():
     channels = [scalar(i, rng.normal(size=9)) for i in range(3)]
     for budget in (20, 12, 7):
         assert rd_cull(channels, FRAMES, budget, window=8) == rd_cull(channels, FRAMES, budget)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    channels=packets(max_channels=5, max_frames=10), early=st.booleans(), head=st.integers(0, 64)
+)
+def test_plan_sizes_by_count_are_the_measured_sizes_of_every_state(channels, early, head):
+    model = SimpleSizeModel(packet_header_bits=head, channel_header_bits=head // 2)
+    plan = rd_plan(channels, model, {c.id: float(c.id % 3) for c in channels}, early_drops=early)
+    assert plan.known_sizes is not None  # SimpleSizeModel is a CountedSize
+    measured = Plan(channels, plan.last, plan.state, model)
+    assert [plan.size(k) for k in range(plan.last + 1)] == [
+        measured.size(k) for k in range(plan.last + 1)
+    ]

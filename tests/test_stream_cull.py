@@ -8,7 +8,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vrmltools.stream.cull import RateError, RateOptions
+from vrmltools.stream.cull import PacketSize, RateError, RateOptions, channel_frames
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
 from vrmltools.stream.split import split_scene
@@ -170,3 +170,23 @@ def test_each_level_decodes_alone_and_loses_more_as_the_rate_falls():
 def test_a_rate_below_an_empty_packet_is_refused_naming_it():
     with pytest.raises(RateError, match=r"--rate 100: a 1 s packet may take 100 bits"):
         split_scene(parse(SMALL_WORLD), rates=RateOptions((18000.0, 100.0)))
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds(), st.sampled_from(["quantized", "float64"]), st.data())
+def test_packet_size_by_count_is_the_size_of_any_subset_of_that_many_frames(text, coding, data):
+    stream = split_scene(parse(text)).stream
+    rows = {c.number: c for c in stream.channels}
+    level = RateOptions((10000.0,), coding=coding).levels()[0]
+    for packet in stream.packets:
+        assert isinstance(packet, DataPacket)
+        size = PacketSize(packet, rows, level)
+        for frames in packet.frames:
+            channel = channel_frames(frames, rows[frames.channel])
+            interior = list(range(1, channel.n - 1))
+            chosen = data.draw(
+                st.lists(st.sampled_from(interior), unique=True) if interior else st.just([])
+            )
+            kept = sorted({0, channel.n - 1, *chosen})
+            subset = channel.subset(kept)
+            assert size.count_bits(channel, np.array([len(kept)]))[0] == size.channel_bits(subset)

@@ -18,6 +18,7 @@ entries, so greedy culling never re-interpolates.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -91,6 +92,7 @@ class _Triples:
     t: np.ndarray
 
     @staticmethod
+    @functools.lru_cache(maxsize=64)  # every packet of a stream asks for the same ones
     def of(n: int, window: int) -> _Triples:
         rows = []
         for a in range(n):
@@ -98,6 +100,8 @@ class _Triples:
             lengths = b - a - 1
             rows.append((np.full(lengths.sum(), a), np.repeat(b, lengths), _ramps(a, lengths)))
         a_, b_, t_ = (np.concatenate([r[k] for r in rows]).astype(np.intp) for k in range(3))
+        for shared in (a_, b_, t_):
+            shared.setflags(write=False)  # cached: one copy serves every packet
         return _Triples(a_, b_, t_)
 
     def chunks(self, depth: int) -> list[tuple[int, int]]:

@@ -24,7 +24,6 @@ that does, so they are taken only if nothing else is left before dropping channe
 
 from __future__ import annotations
 
-import heapq
 from bisect import bisect_left
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -38,6 +37,7 @@ from vrmltools.shcm.types import (
     DROPPED,
     AdditiveSize,
     ChannelFrames,
+    CountedSize,
     CullResult,
     SizeBits,
     check_packet,
@@ -46,7 +46,6 @@ from vrmltools.shcm.types import (
 )
 
 _NEVER = np.iinfo(np.int64).max
-Key = tuple[int, float, int, int, int]  # (saves nothing, cost, channel id, frame, step)
 
 
 def bits_per_frame(channel: ChannelFrames, size_bits: SizeBits) -> int:
@@ -67,6 +66,31 @@ def channel_edge_bits(channel: ChannelFrames, size_bits: SizeBits) -> int:
     return int(size_bits([edge_only])) - int(size_bits([]))
 
 
+Tables = dict[int, np.ndarray]  # channel id -> its bits with 0, 1, ..., n frames kept
+
+
+def _count_tables(channels: Sequence[ChannelFrames], size_bits: SizeBits) -> Tables | None:
+    """Each channel's bits by kept count when the model is a :class:`CountedSize`."""
+    if not isinstance(size_bits, CountedSize):
+        return None
+    return {c.id: np.asarray(size_bits.count_bits(c, np.arange(c.n + 1))) for c in channels}
+
+
+def _frame_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
+    """:func:`bits_per_frame`, from the count table when there is one."""
+    if tables is None or channel.n <= 2:
+        return bits_per_frame(channel, size_bits)
+    bits = tables[channel.id]
+    return int(bits[channel.n]) - int(bits[channel.n - 1])
+
+
+def _edge_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
+    """:func:`channel_edge_bits`, from the count table when there is one."""
+    if tables is None:
+        return channel_edge_bits(channel, size_bits)
+    return int(tables[channel.id][len(edges(channel.n))])
+
+
 @dataclass(eq=False)
 class _Greedy:
     """One channel's greedy on its own: its interior frames in removal order with their
@@ -75,10 +99,10 @@ class _Greedy:
 
     id: int
     n: int
-    frames: list[int]
-    costs: list[float]
-    errors: list[float]  # summed interpolation error after 0, 1, ... removals
-    last: list[int]  # 1 for removals ordered after every other (no bits saved, long gap)
+    frames: np.ndarray
+    costs: np.ndarray
+    errors: np.ndarray  # summed interpolation error after 0, 1, ... removals
+    last: np.ndarray  # 1 for removals ordered after every other (no bits saved, long gap)
     bits: int  # one interior frame's bits under the caller's size model
     rank: np.ndarray
     dropped: int = _NEVER
@@ -138,9 +162,10 @@ def _greedies(
     size_bits: SizeBits,
     weights: Mapping[int, float],
     window: int,
+    tables: Tables | None,
 ) -> dict[int, _Greedy]:
     bands = span_error_bands(channels, window)
-    bits = {c.id: bits_per_frame(c, size_bits) for c in channels}
+    bits = {c.id: _frame_bits(c, size_bits, tables) for c in channels}
     out = {}
     by_n: dict[int, list[ChannelFrames]] = {}
     for c in channels:
@@ -150,16 +175,17 @@ def _greedies(
         if n > 2:
             frames, costs, incs, flags = _lockstep(np.stack([bands[c.id] for c in group]), scale)
         else:
-            frames = costs = incs = flags = np.zeros((len(group), 0))
+            frames = costs = incs = np.zeros((len(group), 0))
+            flags = np.zeros((len(group), 0), dtype=bool)
+        errors = np.concatenate([np.zeros((len(group), 1)), np.cumsum(incs, axis=1)], axis=1)
         for row, c in enumerate(group):
-            errors = np.concatenate([[0.0], np.cumsum(incs[row])]).tolist()
             out[c.id] = _Greedy(
                 c.id,
                 n,
-                frames[row].astype(int).tolist(),
-                costs[row].tolist(),
-                errors,
-                [int(f or bits[c.id] <= 0) for f in flags[row]],
+                frames[row].astype(np.int64),
+                costs[row],
+                errors[row],
+                (flags[row] | (bits[c.id] <= 0)).astype(np.int64),
                 bits[c.id],
                 np.full(n, _NEVER, dtype=np.int64),
             )
@@ -178,54 +204,103 @@ def removal_ranks(
 
     The cheapest candidate of the packet always goes next; as a channel's candidates change
     only through its own removals, that is each channel's own greedy order
-    (:func:`_lockstep`) merged by the key of each channel's next candidate."""
-    greedies = _greedies(channels, size_bits, weights, window)
-    drop_cost = {}
-    if early_drops:
-        drop_cost = {
-            c.id: _drop_costs(c, greedies[c.id], weights[c.id], size_bits) for c in channels
-        }
-    heap: list[Key] = []
+    (:func:`_lockstep`) merged by the key of each channel's next candidate
+    (:func:`_merge`)."""
+    tables = _count_tables(channels, size_bits)
+    return _ranks(channels, size_bits, weights, early_drops, window, tables)
 
-    def push(g: _Greedy, k: int) -> None:
-        candidates = []
-        if k < len(g.frames):
-            candidates.append((g.last[k], g.costs[k], g.id, g.frames[k], k))
-        if early_drops:
-            flag, cost = drop_cost[g.id][k]
-            candidates.append((flag, cost, g.id, g.n, k))
-        if candidates:
-            heapq.heappush(heap, min(candidates))
 
-    for c in channels:
-        push(greedies[c.id], 0)
-    rank = 0
-    while heap:
-        *_, cid, i, k = heapq.heappop(heap)
-        g = greedies[cid]
+def _ranks(
+    channels: Sequence[ChannelFrames],
+    size_bits: SizeBits,
+    weights: Mapping[int, float],
+    early_drops: bool,
+    window: int,
+    tables: Tables | None,
+) -> dict[int, _Greedy]:
+    greedies = _greedies(channels, size_bits, weights, window, tables)
+    sequences = [
+        _sequence(
+            greedies[c.id],
+            _drop_costs(c, greedies[c.id], weights[c.id], size_bits, tables)
+            if early_drops
+            else None,
+        )
+        for c in channels
+    ]
+    if not sequences:
+        return greedies
+    flag, cost, cid, index, step = (np.concatenate(parts) for parts in zip(*sequences, strict=True))
+    ranks = _merge(flag, cost, cid, index, step, np.array([len(s[0]) for s in sequences]))
+    for r, c, i in zip(ranks.tolist(), cid.tolist(), index.tolist(), strict=True):
+        g = greedies[c]
         if i == g.n:
-            g.dropped = rank
+            g.dropped = r
         else:
-            g.rank[i] = rank
-            push(g, k + 1)
-        rank += 1
+            g.rank[i] = r
     return greedies
 
 
+Sequence5 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _sequence(g: _Greedy, drops: tuple[np.ndarray, np.ndarray] | None) -> Sequence5:
+    """The keys ``(saves nothing, cost, channel id, frame, step)`` one channel offers the
+    merge, in its order: the next frame removal, or (with ``drops``) dropping the channel
+    when that key is lower (frame ``n`` then; the channel's sequence ends there)."""
+    count = len(g.frames)
+    flag, cost, index = g.last, g.costs, g.frames
+    if drops is not None:
+        drop_flag, drop_cost = drops
+        head_flag, head_cost = drop_flag[:count], drop_cost[:count]
+        frame_first = (flag < head_flag) | ((flag == head_flag) & (cost <= head_cost))
+        stop = count if frame_first.all() else int(np.argmin(frame_first))
+        flag = np.append(flag[:stop], drop_flag[stop])
+        cost = np.append(cost[:stop], drop_cost[stop])
+        index = np.append(index[:stop], g.n)
+    steps = np.arange(len(flag), dtype=np.int64)
+    return flag, cost, np.full(len(flag), g.id, dtype=np.int64), index, steps
+
+
+def _merge(
+    flag: np.ndarray,
+    cost: np.ndarray,
+    cid: np.ndarray,
+    index: np.ndarray,
+    step: np.ndarray,
+    lengths: np.ndarray,
+) -> np.ndarray:
+    """The step of the packet's greedy at which each key is taken, when every channel
+    offers its keys in its own order (consecutive runs of ``lengths``) and the lowest
+    offered key always goes next (a heap over each channel's next key).
+
+    A key waits for every earlier key of its channel, so it is taken right after the
+    highest of them and itself: the merge is a sort by that running maximum (unique
+    across channels, as keys carry the channel id), then by step."""
+    order = np.lexsort((step, index, cid, cost, flag))
+    total = len(order)
+    rank = np.empty(total, dtype=np.int64)
+    rank[order] = np.arange(total)
+    run = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths) * total
+    highest = np.maximum.accumulate(rank + run) - run
+    taken = np.empty(total, dtype=np.int64)
+    taken[np.lexsort((step, highest))] = np.arange(total)
+    return taken
+
+
 def _drop_costs(
-    channel: ChannelFrames, g: _Greedy, weight: float, size_bits: SizeBits
-) -> list[tuple[int, float]]:
+    channel: ChannelFrames, g: _Greedy, weight: float, size_bits: SizeBits, tables: Tables | None
+) -> tuple[np.ndarray, np.ndarray]:
     """The drop candidate's (saves nothing, cost) after 0, 1, ... removals: the weight
     times the error of holding the first value minus the current error, per bit the
     channel takes then."""
     hold = float(hold_errors(channel).sum())
-    edge = channel_edge_bits(channel, size_bits)
-    per_frame = g.bits
-    out = []
-    for k, error in enumerate(g.errors):
-        size = edge + max(0, channel.n - k - 2) * per_frame
-        out.append((int(size <= 0), weight * (hold - error) / size if size > 0 else 0.0))
-    return out
+    edge = _edge_bits(channel, size_bits, tables)
+    removed = np.arange(len(g.errors))
+    size = edge + np.maximum(0, channel.n - removed - 2) * g.bits
+    positive = size > 0
+    cost = np.where(positive, weight * (hold - g.errors) / np.where(positive, size, 1), 0.0)
+    return (~positive).astype(np.int64), cost
 
 
 class _KeptSets:
@@ -267,7 +342,8 @@ def rd_plan(
     bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
-    states = removal_ranks(channels, size_bits, w, early_drops, window)
+    tables = _count_tables(channels, size_bits)
+    states = _ranks(channels, size_bits, w, early_drops, window, tables)
     steps = sum(max(0, c.n - 2) for c in channels)
     if early_drops:
         steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())
@@ -282,7 +358,35 @@ def rd_plan(
         return {c.id: DROPPED if drop_at[c.id] < k else kept_sets.at(c, k) for c in channels}
 
     last = steps + len(channels)
-    return Plan(channels, last, state, size_bits)
+    sizes = None
+    if tables is not None:
+        assert isinstance(size_bits, CountedSize)
+        sizes = _state_sizes(channels, states, drop_at, last, tables, size_bits.empty_bits())
+    return Plan(channels, last, state, size_bits, sizes)
+
+
+def _state_sizes(
+    channels: Sequence[ChannelFrames],
+    states: Mapping[int, _Greedy],
+    drop_at: Mapping[int, int],
+    last: int,
+    tables: Tables,
+    empty: int,
+) -> np.ndarray:
+    """The size of every state ``0 .. last`` at once: state ``k`` holds the steps ranked
+    below ``k``, and each step changes one channel's bits by a known amount (a removal
+    from ``m`` to ``m - 1`` kept frames, or a drop of its remaining ones)."""
+    change = np.zeros(last + 1, dtype=np.int64)
+    total = empty
+    for c in channels:
+        g, bits = states[c.id], tables[c.id]
+        ranks = np.sort(g.rank[g.rank != _NEVER])
+        kept = c.n - np.arange(len(ranks) + 1)  # after 0, 1, ... removals
+        total += int(bits[c.n])
+        change[ranks] = bits[kept[1:]] - bits[kept[:-1]]
+        if drop_at[c.id] < last:
+            change[drop_at[c.id]] = -bits[kept[-1]]
+    return total + np.concatenate([[0], np.cumsum(change[:last])])
 
 
 def rd_cull(

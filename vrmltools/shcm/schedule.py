@@ -14,6 +14,8 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from vrmltools.shcm.types import (
     DROPPED,
     AdditiveSize,
@@ -40,10 +42,13 @@ class Plan:
     last: int
     state: Callable[[int], CullResult]
     size_bits: SizeBits
+    known_sizes: np.ndarray | None = None  # every state's size, when the method has them
     _sizes: dict[int, int] = field(default_factory=dict)
     _channel_sizes: dict[tuple[int, Kept], int] = field(default_factory=dict)
 
     def size(self, k: int) -> int:
+        if self.known_sizes is not None:
+            return int(self.known_sizes[k])
         if k not in self._sizes:
             self._sizes[k] = self._measure(self.state(k))
         return self._sizes[k]

@@ -119,6 +119,18 @@ class AdditiveSize(Protocol):
     def channel_bits(self, channel: ChannelFrames) -> int: ...
 
 
+@runtime_checkable
+class CountedSize(AdditiveSize, Protocol):
+    """An additive size model in which a channel's bits depend only on how many of its
+    frames are kept, not which: ``count_bits(channel, counts)`` is, for each count ``m``,
+    ``channel_bits`` of any ``m`` of the channel's frames (edges included).
+
+    Optional: culling then sizes every state of a removal schedule at once instead of
+    building and measuring channel subsets."""
+
+    def count_bits(self, channel: ChannelFrames, counts: np.ndarray) -> np.ndarray: ...
+
+
 class BudgetError(ValueError):
     """Even a packet with every channel dropped is over the budget (the rate is too low
     for the packet framing itself)."""
@@ -172,6 +184,10 @@ class SimpleSizeModel:
         return self.channel_header_bits + channel.n * (
             self.time_bits + channel.width * self.value_bits
         )
+
+    def count_bits(self, channel: ChannelFrames, counts: np.ndarray) -> np.ndarray:
+        per_frame = self.time_bits + channel.width * self.value_bits
+        return self.channel_header_bits + np.asarray(counts, dtype=np.int64) * per_frame
 
 
 def size_of(channels: Sequence[ChannelFrames], result: CullResult, size_bits: SizeBits) -> int:

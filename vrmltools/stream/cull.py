@@ -73,7 +73,8 @@ def channel_frames(frames: Frames, row: Channel) -> ChannelFrames:
 
 
 class PacketSize:
-    """Bits of a culled packet as written at ``level`` (an :class:`AdditiveSize`).
+    """Bits of a culled packet as written at ``level`` (a
+    :class:`~vrmltools.shcm.types.CountedSize`).
 
     float64 levels: exact.  Quantized levels: each channel costs ``fixed + n x per_frame``
     by the :class:`~vrmltools.stream.qcode.BlockPlan` of all its frames in the packet,
@@ -100,6 +101,16 @@ class PacketSize:
         if self.quantized:
             return self.plans[channel.id].bits(channel.n)
         return BLOCK_HEAD_BITS + channel.n * 8 * (4 + 8 + 8 * self.widths[channel.id])
+
+    def count_bits(self, channel: ChannelFrames, counts: np.ndarray) -> np.ndarray:
+        """``channel_bits`` with ``m`` frames kept for each ``m`` of ``counts`` (it depends
+        on the count only: a :class:`~vrmltools.shcm.types.CountedSize`)."""
+        m = np.asarray(counts, dtype=np.int64)
+        if self.quantized:
+            plan = self.plans[channel.id]
+            written = np.minimum(m, 2) if plan.constant else m
+            return plan.fixed_bits + written * plan.frame_bits
+        return BLOCK_HEAD_BITS + m * 8 * (4 + 8 + 8 * self.widths[channel.id])
 
 
 def culled_frames(frames: Frames, kept: Sequence[int]) -> Frames:
