@@ -9,14 +9,16 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from shcm_strategies import channel_frames
+from shcm_strategies import channel_frames, packets
 
 from vrmltools.mocap.kinematics import quaternion_conjugate, quaternion_multiply
 from vrmltools.shcm.adapters import (
+    LazyBands,
     _Triples,
     frame_errors,
     quaternions,
     reconstruct,
+    span_error_bands,
     span_error_sums,
     vector_distance,
 )
@@ -109,3 +111,22 @@ def test_a_coordinate_of_many_points_is_tabulated_in_bounded_passes():
     wide = ChannelFrames(0, "vector", np.arange(12) / 30, rng.normal(size=(12, 3 * 400)))
     kept = [0, 5, 11]
     assert np.isclose(span_error_sums(wide)[0, 5], frame_errors(wide, kept)[1:5].sum())
+
+
+@settings(max_examples=60, deadline=None)
+@given(channels=packets(max_channels=6, max_frames=14), window=st.integers(2, 14), data=st.data())
+def test_bands_on_demand_are_exactly_the_span_bands(channels, window, data):
+    eager = span_error_bands(channels, window)
+    lazy = LazyBands(channels, window)
+    for n in sorted({c.n for c in channels}):
+        group = [c for c in channels if c.n == n]
+        stack = lazy.stack(group)
+        count, _, w1 = stack.shape
+        # asked in a random order, a few entries at a time, as a greedy asks
+        cells = [(r, a, d) for r in range(count) for a in range(n) for d in range(w1)]
+        order = data.draw(st.permutations(cells))
+        for chunk in (order[i : i + 7] for i in range(0, len(order), 7)):
+            r, a, d = (np.array(x, dtype=np.intp) for x in zip(*chunk, strict=True))
+            stack.get(r, a, d)
+        for row, c in enumerate(group):
+            assert np.array_equal(stack.values[row], eager[c.id])  # bit for bit, inf included

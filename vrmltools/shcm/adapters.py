@@ -284,3 +284,112 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
         q = quaternions(channel.values)
         return rotation_error(q @ q[0])
     return vector_distance(channel.values - channel.values[:1])
+
+
+@dataclass(eq=False)
+class _RotationSource:
+    """What a rotation channel's span entries are computed from: its times and, per pair
+    ``(a, a + d)``, the Gram entry, arc ``Ω`` and the two slerp factors of
+    :func:`_rotation_errors` (the same arrays, so the same values)."""
+
+    times: np.ndarray  # (n,)
+    gram: np.ndarray  # (n, w + 1)
+    omega: np.ndarray
+    along_b: np.ndarray  # sign / sin Ω
+    along_a: np.ndarray  # cos Ω / sin Ω
+
+
+class BandStack:
+    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count, with
+    rotation rows filled in only where asked (:meth:`get`): a greedy reads a few percent
+    of a band, and a rotation entry costs a sine and a cosine per frame it spans.  Each
+    entry has exactly the value :func:`span_error_bands` gives it."""
+
+    def __init__(self, bands: np.ndarray, sources: Sequence[_RotationSource | None]) -> None:
+        self.values = bands
+        self.shape = bands.shape
+        lazy = [i for i, s in enumerate(sources) if s is not None]
+        self._lazy = bool(lazy)
+        if self._lazy:
+            full = next(s for s in sources if s is not None)
+            pick = lambda name: np.stack(  # noqa: E731
+                [getattr(s if s is not None else full, name) for s in sources]
+            )
+            self._times, self._gram = pick("times"), pick("gram")
+            self._omega, self._along_b, self._along_a = (
+                pick(name) for name in ("omega", "along_b", "along_a")
+            )
+
+    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
+        value = self.values[rows, a, gap]
+        if self._lazy:
+            missing = np.isnan(value)
+            if missing.any():
+                r, s, d = rows[missing], a[missing], gap[missing]
+                fresh = self._rotation_sums(r, s, d)
+                self.values[r, s, d] = fresh
+                value[missing] = fresh
+        return value
+
+    def _rotation_sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """:func:`_group_bands`' rotation sums for pairs ``(a, a + d)``, ``d >= 2``: the
+        same element-wise operations on the same values, each pair summed alone by
+        ``reduceat`` (its sum depends only on the pair's own errors)."""
+        lengths = d - 1
+        starts = np.cumsum(lengths) - lengths
+        rr, aa, dd = (np.repeat(x, lengths) for x in (r, a, d))
+        tt = aa + 1 + np.arange(int(lengths.sum())) - np.repeat(starts, lengths)
+        bb = aa + dd
+        times = self._times
+        ta = times[rr, aa]
+        span = times[rr, bb] - ta
+        u = np.where(span > 0, (times[rr, tt] - ta) / np.where(span > 0, span, 1.0), 0.0)
+        x = u * self._omega[rr, aa, dd]
+        g_at, g_bt = self._gram[rr, aa, tt - aa], self._gram[rr, tt, bb - tt]
+        along = self._along_b[rr, aa, dd] * g_bt - self._along_a[rr, aa, dd] * g_at
+        dot = np.cos(x) * g_at + np.sin(x) * along
+        return np.add.reduceat(rotation_error(dot), starts)
+
+
+class LazyBands:
+    """:func:`span_error_bands` of a packet, rotation entries left for :class:`BandStack`
+    to compute on demand (vectors and scalars are cheap and computed at once)."""
+
+    def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
+        if window < 2:
+            raise ValueError("the span window must be at least 2 frames")
+        self._window = window
+        others = [c for c in channels if c.kind != "rotation"]
+        self._bands = span_error_bands(others, window) if others else {}
+        self._sources: dict[int, _RotationSource] = {}
+        groups: dict[int, list[ChannelFrames]] = {}
+        for c in channels:
+            if c.kind == "rotation":
+                groups.setdefault(c.n, []).append(c)
+        for n, group in groups.items():
+            w = min(window, max(n - 1, 2))
+            per = max(1, _CELLS // max(1, len(_Triples.of(n, w).a) * 4))  # as span_error_bands
+            for start in range(0, len(group), per):
+                self._add_sources(group[start : start + per], w)
+
+    def _add_sources(self, part: Sequence[ChannelFrames], w: int) -> None:
+        values = np.stack([c.values for c in part])
+        gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
+        sign, cos, omega, inv_sin = _arcs(gram)
+        along_b, along_a = sign * inv_sin, cos * inv_sin
+        for i, c in enumerate(part):
+            self._sources[c.id] = _RotationSource(
+                c.times, gram[i], omega[i], along_b[i], along_a[i]
+            )
+
+    def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
+        """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
+        n = channels[0].n
+        w = min(self._window, max(n - 1, 2))
+        past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
+        unknown = np.where(past_end, np.inf, np.nan)
+        unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
+        bands = np.stack([self._bands.get(c.id, unknown) for c in channels])
+        sources = [self._sources.get(c.id) for c in channels]
+        return BandStack(bands, sources)

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.shcm.adapters import WINDOW, hold_errors, span_error_bands
+from vrmltools.shcm.adapters import WINDOW, BandStack, LazyBands, hold_errors
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
@@ -108,7 +108,7 @@ class _Greedy:
     dropped: int = _NEVER
 
 
-def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
     costs are recomputed.  ``bands`` (C, n, w + 1) span bands; returns, in removal order,
@@ -117,14 +117,19 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     count, n, w1 = bands.shape
     rows = np.arange(count)
 
-    def span(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def spans(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Span entries of (a, b) pairs, (k, count) each row's k pairs; inf out of band."""
         gap = b - a
         inside = (gap >= 0) & (gap < w1) & (a >= 0) & (b < n)
-        value = bands[rows, np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1)]
+        where = (np.broadcast_to(rows, a.shape), np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1))
+        value = bands.get(*(x.ravel() for x in where)).reshape(a.shape)
         return np.where(inside, value, np.inf)
 
-    def increment(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        whole, left, right = span(p, q), span(p, x), span(x, q)
+    def increments(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The cost of removing ``x`` between ``p`` and ``q``, for the rows of (k, count)."""
+        k = len(p)
+        ends = spans(np.concatenate([p, p, x]), np.concatenate([q, x, q]))
+        whole, left, right = ends[:k], ends[k : 2 * k], ends[2 * k :]
         known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
         return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
 
@@ -133,7 +138,12 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
     inc = np.full((count, n), np.inf)
-    inc[:, 1:-1] = bands[:, :-2, 2] - bands[:, :-2, 1] - bands[:, 1:-1, 1]  # gaps of 2 and 1
+    first = np.arange(n - 2)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
+    gaps = spans(
+        np.concatenate([first, first, first + 1]), np.concatenate([first + 2, first + 1, first + 2])
+    )
+    two, one_left, one_right = gaps[: n - 2], gaps[n - 2 : 2 * (n - 2)], gaps[2 * (n - 2) :]
+    inc[:, 1:-1] = (two - one_left - one_right).T  # gaps of 2 and 1
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
@@ -149,11 +159,15 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
         alive[rows, j] = False
         p, q = prev[rows, j], succ[rows, j]
         succ[rows, p], prev[rows, q] = q, p
-        for x in (p, q):
-            inside = (x > 0) & (x < n - 1)
-            x = np.clip(x, 1, n - 2)
-            fresh = increment(prev[rows, x], x, succ[rows, x])
-            inc[rows, x] = np.where(inside, fresh, inc[rows, x])
+        inside = [(x > 0) & (x < n - 1) for x in (p, q)]
+        xs = [np.clip(x, 1, n - 2) for x in (p, q)]
+        fresh = increments(
+            np.stack([prev[rows, x] for x in xs]),
+            np.stack(xs),
+            np.stack([succ[rows, x] for x in xs]),
+        )
+        for x, new, ok in zip(xs, fresh, inside, strict=True):
+            inc[rows, x] = np.where(ok, new, inc[rows, x])
     return frames, costs, incs, flags
 
 
@@ -164,7 +178,7 @@ def _greedies(
     window: int,
     tables: Tables | None,
 ) -> dict[int, _Greedy]:
-    bands = span_error_bands(channels, window)
+    bands = LazyBands(channels, window)
     bits = {c.id: _frame_bits(c, size_bits, tables) for c in channels}
     out = {}
     by_n: dict[int, list[ChannelFrames]] = {}
@@ -173,7 +187,7 @@ def _greedies(
     for n, group in by_n.items():
         scale = np.array([weights[c.id] / bits[c.id] if bits[c.id] > 0 else 0.0 for c in group])
         if n > 2:
-            frames, costs, incs, flags = _lockstep(np.stack([bands[c.id] for c in group]), scale)
+            frames, costs, incs, flags = _lockstep(bands.stack(group), scale)
         else:
             frames = costs = incs = np.zeros((len(group), 0))
             flags = np.zeros((len(group), 0), dtype=bool)
