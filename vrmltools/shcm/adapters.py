@@ -287,100 +287,123 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
 
 
 @dataclass(eq=False)
-class _RotationSource:
-    """What a rotation channel's span entries are computed from: its times and, per pair
-    ``(a, a + d)``, the Gram entry, arc ``Ω`` and the two slerp factors of
-    :func:`_rotation_errors` (the same arrays, so the same values)."""
+class _Source:
+    """What one channel's span entries are computed from: its times and values and, for a
+    rotation, per pair ``(a, a + d)`` the Gram entry, arc ``Ω`` and the two slerp factors
+    of :func:`_rotation_errors` (the same arrays, so the same values)."""
 
     times: np.ndarray  # (n,)
-    gram: np.ndarray  # (n, w + 1)
-    omega: np.ndarray
-    along_b: np.ndarray  # sign / sin Ω
-    along_a: np.ndarray  # cos Ω / sin Ω
+    values: np.ndarray  # (n, width)
+    gram: np.ndarray | None = None  # (n, w + 1), rotations only
+    omega: np.ndarray | None = None
+    along_b: np.ndarray | None = None  # sign / sin Ω
+    along_a: np.ndarray | None = None  # cos Ω / sin Ω
 
 
-class BandStack:
-    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count, with
-    rotation rows filled in only where asked (:meth:`get`): a greedy reads a few percent
-    of a band, and a rotation entry costs a sine and a cosine per frame it spans.  Each
-    entry has exactly the value :func:`span_error_bands` gives it."""
+class _Stacked:
+    """The sources of a stack's rows of one kind and width, stacked (local rows)."""
 
-    def __init__(self, bands: np.ndarray, sources: Sequence[_RotationSource | None]) -> None:
-        self.values = bands
-        self.shape = bands.shape
-        lazy = [i for i, s in enumerate(sources) if s is not None]
-        self._lazy = bool(lazy)
-        if self._lazy:
-            full = next(s for s in sources if s is not None)
-            pick = lambda name: np.stack(  # noqa: E731
-                [getattr(s if s is not None else full, name) for s in sources]
-            )
-            self._times, self._gram = pick("times"), pick("gram")
-            self._omega, self._along_b, self._along_a = (
-                pick(name) for name in ("omega", "along_b", "along_a")
+    def __init__(self, kind: str, sources: Sequence[_Source]) -> None:
+        self.rotation = kind == "rotation"
+        self.times = np.stack([s.times for s in sources])
+        self.values = np.stack([s.values for s in sources])
+        if self.rotation:
+            self.gram, self.omega, self.along_b, self.along_a = (
+                np.stack([getattr(s, name) for s in sources])
+                for name in ("gram", "omega", "along_b", "along_a")
             )
 
-    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
-        value = self.values[rows, a, gap]
-        if self._lazy:
-            missing = np.isnan(value)
-            if missing.any():
-                r, s, d = rows[missing], a[missing], gap[missing]
-                fresh = self._rotation_sums(r, s, d)
-                self.values[r, s, d] = fresh
-                value[missing] = fresh
-        return value
-
-    def _rotation_sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """:func:`_group_bands`' rotation sums for pairs ``(a, a + d)``, ``d >= 2``: the
-        same element-wise operations on the same values, each pair summed alone by
-        ``reduceat`` (its sum depends only on the pair's own errors)."""
+    def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
+        ``r``: the same element-wise operations on the same values, each pair summed alone
+        by ``reduceat`` (its sum depends only on the pair's own errors)."""
         lengths = d - 1
         starts = np.cumsum(lengths) - lengths
         rr, aa, dd = (np.repeat(x, lengths) for x in (r, a, d))
         tt = aa + 1 + np.arange(int(lengths.sum())) - np.repeat(starts, lengths)
         bb = aa + dd
-        times = self._times
+        times = self.times
         ta = times[rr, aa]
         span = times[rr, bb] - ta
         u = np.where(span > 0, (times[rr, tt] - ta) / np.where(span > 0, span, 1.0), 0.0)
-        x = u * self._omega[rr, aa, dd]
-        g_at, g_bt = self._gram[rr, aa, tt - aa], self._gram[rr, tt, bb - tt]
-        along = self._along_b[rr, aa, dd] * g_bt - self._along_a[rr, aa, dd] * g_at
-        dot = np.cos(x) * g_at + np.sin(x) * along
-        return np.add.reduceat(rotation_error(dot), starts)
+        if self.rotation:
+            x = u * self.omega[rr, aa, dd]
+            g_at, g_bt = self.gram[rr, aa, tt - aa], self.gram[rr, tt, bb - tt]
+            along = self.along_b[rr, aa, dd] * g_bt - self.along_a[rr, aa, dd] * g_at
+            errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
+        else:
+            v = self.values
+            interp = v[rr, aa] * (1 - u)[..., None] + v[rr, bb] * u[..., None]
+            errors = vector_distance(interp - v[rr, tt])
+        return np.add.reduceat(errors, starts)
+
+
+class BandStack:
+    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count,
+    filled in only where asked (:meth:`get`): a greedy reads a few percent of a band, and
+    an entry costs an interpolation per frame it spans (a sine and a cosine for a
+    rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
+
+    def __init__(
+        self, bands: np.ndarray, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
+    ) -> None:
+        self.values = bands
+        self.shape = bands.shape
+        names = sorted(set(kinds))
+        self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
+        self._local = np.zeros(len(kinds), dtype=np.intp)
+        self._stacks = []
+        for number, name in enumerate(names):
+            rows = np.flatnonzero(self._category == number)
+            self._local[rows] = np.arange(len(rows))
+            self._stacks.append(_Stacked(name[0], [sources[i] for i in rows.tolist()]))
+
+    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
+        value = self.values[rows, a, gap]
+        missing = np.isnan(value)
+        if missing.any():
+            r, s, d = rows[missing], a[missing], gap[missing]
+            fresh = np.empty(len(r))
+            category = self._category[r]
+            for number, stack in enumerate(self._stacks):
+                mine = category == number
+                if mine.any():
+                    fresh[mine] = stack.sums(self._local[r[mine]], s[mine], d[mine])
+            self.values[r, s, d] = fresh
+            value[missing] = fresh
+        return value
 
 
 class LazyBands:
-    """:func:`span_error_bands` of a packet, rotation entries left for :class:`BandStack`
-    to compute on demand (vectors and scalars are cheap and computed at once)."""
+    """:func:`span_error_bands` of a packet, its entries left for :class:`BandStack` to
+    compute on demand."""
 
     def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
         if window < 2:
             raise ValueError("the span window must be at least 2 frames")
         self._window = window
-        others = [c for c in channels if c.kind != "rotation"]
-        self._bands = span_error_bands(others, window) if others else {}
-        self._sources: dict[int, _RotationSource] = {}
+        self._sources: dict[int, _Source] = {}
         groups: dict[int, list[ChannelFrames]] = {}
         for c in channels:
             if c.kind == "rotation":
                 groups.setdefault(c.n, []).append(c)
+            else:
+                self._sources[c.id] = _Source(c.times, c.values)
         for n, group in groups.items():
             w = min(window, max(n - 1, 2))
             per = max(1, _CELLS // max(1, len(_Triples.of(n, w).a) * 4))  # as span_error_bands
             for start in range(0, len(group), per):
-                self._add_sources(group[start : start + per], w)
+                self._add_rotations(group[start : start + per], w)
 
-    def _add_sources(self, part: Sequence[ChannelFrames], w: int) -> None:
+    def _add_rotations(self, part: Sequence[ChannelFrames], w: int) -> None:
         values = np.stack([c.values for c in part])
         gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
         sign, cos, omega, inv_sin = _arcs(gram)
         along_b, along_a = sign * inv_sin, cos * inv_sin
         for i, c in enumerate(part):
-            self._sources[c.id] = _RotationSource(
-                c.times, gram[i], omega[i], along_b[i], along_a[i]
+            self._sources[c.id] = _Source(
+                c.times, c.values, gram[i], omega[i], along_b[i], along_a[i]
             )
 
     def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
@@ -390,6 +413,6 @@ class LazyBands:
         past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
         unknown = np.where(past_end, np.inf, np.nan)
         unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
-        bands = np.stack([self._bands.get(c.id, unknown) for c in channels])
-        sources = [self._sources.get(c.id) for c in channels]
-        return BandStack(bands, sources)
+        bands = np.repeat(unknown[None], len(channels), axis=0)
+        kinds = [(c.kind, c.width) for c in channels]
+        return BandStack(bands, kinds, [self._sources[c.id] for c in channels])
