@@ -171,16 +171,30 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     return frames, costs, incs, flags
 
 
+@dataclass(eq=False)
+class _Group:
+    """The greedies of a packet's channels of one frame count ``n``, as (C, n - 2) rows."""
+
+    channels: list[ChannelFrames]
+    n: int
+    frames: np.ndarray
+    costs: np.ndarray
+    errors: np.ndarray  # (C, n - 1)
+    last: np.ndarray
+    bits: np.ndarray  # (C,)
+
+
 def _greedies(
     channels: Sequence[ChannelFrames],
     size_bits: SizeBits,
     weights: Mapping[int, float],
     window: int,
     tables: Tables | None,
-) -> dict[int, _Greedy]:
+) -> tuple[dict[int, _Greedy], list[_Group]]:
     bands = LazyBands(channels, window)
     bits = {c.id: _frame_bits(c, size_bits, tables) for c in channels}
     out = {}
+    groups = []
     by_n: dict[int, list[ChannelFrames]] = {}
     for c in channels:
         by_n.setdefault(c.n, []).append(c)
@@ -189,21 +203,26 @@ def _greedies(
         if n > 2:
             frames, costs, incs, flags = _lockstep(bands.stack(group), scale)
         else:
-            frames = costs = incs = np.zeros((len(group), 0))
+            frames = np.zeros((len(group), 0), dtype=np.intp)
+            costs = incs = np.zeros((len(group), 0))
             flags = np.zeros((len(group), 0), dtype=bool)
         errors = np.concatenate([np.zeros((len(group), 1)), np.cumsum(incs, axis=1)], axis=1)
+        group_bits = np.array([bits[c.id] for c in group], dtype=np.int64)
+        last = (flags | (group_bits <= 0)[:, None]).astype(np.int64)
+        frames = frames.astype(np.int64)
+        groups.append(_Group(group, n, frames, costs, errors, last, group_bits))
         for row, c in enumerate(group):
             out[c.id] = _Greedy(
                 c.id,
                 n,
-                frames[row].astype(np.int64),
+                frames[row],
                 costs[row],
                 errors[row],
-                (flags[row] | (bits[c.id] <= 0)).astype(np.int64),
+                last[row],
                 bits[c.id],
                 np.full(n, _NEVER, dtype=np.int64),
             )
-    return out
+    return out, groups
 
 
 def removal_ranks(
@@ -232,20 +251,17 @@ def _ranks(
     window: int,
     tables: Tables | None,
 ) -> dict[int, _Greedy]:
-    greedies = _greedies(channels, size_bits, weights, window, tables)
-    sequences = [
-        _sequence(
-            greedies[c.id],
-            _drop_costs(c, greedies[c.id], weights[c.id], size_bits, tables)
-            if early_drops
-            else None,
-        )
-        for c in channels
-    ]
-    if not sequences:
+    greedies, groups = _greedies(channels, size_bits, weights, window, tables)
+    if not channels:
         return greedies
-    flag, cost, cid, index, step = (np.concatenate(parts) for parts in zip(*sequences, strict=True))
-    ranks = _merge(flag, cost, cid, index, step, np.array([len(s[0]) for s in sequences]))
+    keys = [
+        _group_keys(g, _drop_costs(g, weights, size_bits, tables) if early_drops else None)
+        for g in groups
+    ]
+    flag, cost, cid, index, step, lengths = (
+        np.concatenate(parts) for parts in zip(*keys, strict=True)
+    )
+    ranks = _merge(flag, cost, cid, index, step, lengths)
     for r, c, i in zip(ranks.tolist(), cid.tolist(), index.tolist(), strict=True):
         g = greedies[c]
         if i == g.n:
@@ -255,25 +271,45 @@ def _ranks(
     return greedies
 
 
-Sequence5 = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+Keys = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
 
 
-def _sequence(g: _Greedy, drops: tuple[np.ndarray, np.ndarray] | None) -> Sequence5:
-    """The keys ``(saves nothing, cost, channel id, frame, step)`` one channel offers the
-    merge, in its order: the next frame removal, or (with ``drops``) dropping the channel
-    when that key is lower (frame ``n`` then; the channel's sequence ends there)."""
-    count = len(g.frames)
-    flag, cost, index = g.last, g.costs, g.frames
-    if drops is not None:
+def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> Keys:
+    """The keys ``(saves nothing, cost, channel id, frame, step)`` each channel of
+    ``group`` offers the merge, in its order, channel after channel, and how many each
+    offers: the next frame removal, or (with ``drops``) dropping the channel when that
+    key is lower (frame ``n`` then; the channel's keys end there)."""
+    count, removals = group.frames.shape
+    ids = np.array([c.id for c in group.channels], dtype=np.int64)
+    step = np.broadcast_to(np.arange(removals + 1, dtype=np.int64), (count, removals + 1))
+    if drops is None:
+        flag, cost, index = group.last, group.costs, group.frames
+        valid = np.ones((count, removals), dtype=bool)
+        step = step[:, :removals]
+    else:
         drop_flag, drop_cost = drops
-        head_flag, head_cost = drop_flag[:count], drop_cost[:count]
-        frame_first = (flag < head_flag) | ((flag == head_flag) & (cost <= head_cost))
-        stop = count if frame_first.all() else int(np.argmin(frame_first))
-        flag = np.append(flag[:stop], drop_flag[stop])
-        cost = np.append(cost[:stop], drop_cost[stop])
-        index = np.append(index[:stop], g.n)
-    steps = np.arange(len(flag), dtype=np.int64)
-    return flag, cost, np.full(len(flag), g.id, dtype=np.int64), index, steps
+        head_flag, head_cost = drop_flag[:, :removals], drop_cost[:, :removals]
+        frame_first = (group.last < head_flag) | (
+            (group.last == head_flag) & (group.costs <= head_cost)
+        )
+        stop = np.full(count, removals, dtype=np.int64)
+        if removals:
+            stop = np.where(frame_first.all(axis=1), removals, np.argmin(frame_first, axis=1))
+        is_frame = step < stop[:, None]
+        pad = lambda x: np.concatenate([x, np.zeros((count, 1), dtype=x.dtype)], axis=1)  # noqa: E731
+        flag = np.where(is_frame, pad(group.last), drop_flag)
+        cost = np.where(is_frame, pad(group.costs), drop_cost)
+        index = np.where(is_frame, pad(group.frames), group.n)
+        valid = step <= stop[:, None]
+    ids_2d = np.broadcast_to(ids[:, None], valid.shape)
+    return (
+        flag[valid],
+        cost[valid],
+        ids_2d[valid],
+        index[valid],
+        step[valid],
+        valid.sum(axis=1),
+    )
 
 
 def _merge(
@@ -303,17 +339,23 @@ def _merge(
 
 
 def _drop_costs(
-    channel: ChannelFrames, g: _Greedy, weight: float, size_bits: SizeBits, tables: Tables | None
+    group: _Group, weights: Mapping[int, float], size_bits: SizeBits, tables: Tables | None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """The drop candidate's (saves nothing, cost) after 0, 1, ... removals: the weight
-    times the error of holding the first value minus the current error, per bit the
-    channel takes then."""
-    hold = float(hold_errors(channel).sum())
-    edge = _edge_bits(channel, size_bits, tables)
-    removed = np.arange(len(g.errors))
-    size = edge + np.maximum(0, channel.n - removed - 2) * g.bits
+    """Each channel's drop candidate (saves nothing, cost) after 0, 1, ... removals
+    (C, n - 1): the weight times the error of holding the first value minus the current
+    error, per bit the channel takes then."""
+    channels = group.channels
+    hold = np.array([float(hold_errors(c).sum()) for c in channels])
+    edge = np.array([_edge_bits(c, size_bits, tables) for c in channels], dtype=np.int64)
+    weight = np.array([weights[c.id] for c in channels], dtype=np.float64)
+    removed = np.arange(group.errors.shape[1])
+    size = edge[:, None] + np.maximum(0, group.n - removed - 2)[None, :] * group.bits[:, None]
     positive = size > 0
-    cost = np.where(positive, weight * (hold - g.errors) / np.where(positive, size, 1), 0.0)
+    cost = np.where(
+        positive,
+        weight[:, None] * (hold[:, None] - group.errors) / np.where(positive, size, 1),
+        0.0,
+    )
     return (~positive).astype(np.int64), cost
 
 
