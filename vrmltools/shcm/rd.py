@@ -8,7 +8,9 @@ rd_weight``): a rotation error at the shoulder moves the hand, and a far charact
 errors look smaller.  The cheapest frame of the packet goes first and its two neighbours'
 costs are recomputed; ties break by channel id, then frame index.  (A channel's costs change
 only through its own removals, so each channel's own greedy is run for all channels at
-once in numpy and the orders are merged by a heap over each channel's next candidate.)
+once in numpy and the orders are merged as a heap over each channel's next candidate
+would, by one sort, :func:`_merge`; the span entries are computed only when the greedy
+first reads them, :class:`~vrmltools.shcm.adapters.LazyBands`.)
 When every channel is down to its edge frames, whole channels go, lowest weight first
 (lowest ``weight x motion amount`` with ``dynamic=True``, see :mod:`.dynamic`).
 
