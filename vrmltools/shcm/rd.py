@@ -32,7 +32,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.shcm.adapters import WINDOW, BandStack, LazyBands, hold_errors
+from vrmltools.shcm.adapters import (
+    WINDOW,
+    BandStack,
+    LazyBands,
+    hold_errors,
+    quaternions,
+    rotation_error,
+)
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
@@ -347,7 +354,7 @@ def _drop_costs(
     (C, n - 1): the weight times the error of holding the first value minus the current
     error, per bit the channel takes then."""
     channels = group.channels
-    hold = np.array([float(hold_errors(c).sum()) for c in channels])
+    hold = _hold_sums(channels)
     edge = np.array([_edge_bits(c, size_bits, tables) for c in channels], dtype=np.int64)
     weight = np.array([weights[c.id] for c in channels], dtype=np.float64)
     removed = np.arange(group.errors.shape[1])
@@ -359,6 +366,23 @@ def _drop_costs(
         0.0,
     )
     return (~positive).astype(np.int64), cost
+
+
+def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
+    """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
+    count; the rotations' quaternions in one call (row by row, so the same values)."""
+    out = np.zeros(len(channels))
+    spins = [i for i, c in enumerate(channels) if c.kind == "rotation"]
+    if spins:
+        n = channels[spins[0]].n
+        q = quaternions(np.concatenate([channels[i].values for i in spins]))
+        for k, i in enumerate(spins):
+            own = q[k * n : (k + 1) * n]
+            out[i] = float(rotation_error(own @ own[0]).sum())
+    for i, c in enumerate(channels):
+        if c.kind != "rotation":
+            out[i] = float(hold_errors(c).sum())
+    return out
 
 
 class _KeptSets:
