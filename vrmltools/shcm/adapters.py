@@ -18,6 +18,7 @@ entries, so greedy culling never re-interpolates.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -91,6 +92,7 @@ class _Triples:
     t: np.ndarray
 
     @staticmethod
+    @functools.lru_cache(maxsize=64)  # every packet of a stream asks for the same ones
     def of(n: int, window: int) -> _Triples:
         rows = []
         for a in range(n):
@@ -98,6 +100,8 @@ class _Triples:
             lengths = b - a - 1
             rows.append((np.full(lengths.sum(), a), np.repeat(b, lengths), _ramps(a, lengths)))
         a_, b_, t_ = (np.concatenate([r[k] for r in rows]).astype(np.intp) for k in range(3))
+        for shared in (a_, b_, t_):
+            shared.setflags(write=False)  # cached: one copy serves every packet
         return _Triples(a_, b_, t_)
 
     def chunks(self, depth: int) -> list[tuple[int, int]]:
@@ -280,3 +284,135 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
         q = quaternions(channel.values)
         return rotation_error(q @ q[0])
     return vector_distance(channel.values - channel.values[:1])
+
+
+@dataclass(eq=False)
+class _Source:
+    """What one channel's span entries are computed from: its times and values and, for a
+    rotation, per pair ``(a, a + d)`` the Gram entry, arc ``Ω`` and the two slerp factors
+    of :func:`_rotation_errors` (the same arrays, so the same values)."""
+
+    times: np.ndarray  # (n,)
+    values: np.ndarray  # (n, width)
+    gram: np.ndarray | None = None  # (n, w + 1), rotations only
+    omega: np.ndarray | None = None
+    along_b: np.ndarray | None = None  # sign / sin Ω
+    along_a: np.ndarray | None = None  # cos Ω / sin Ω
+
+
+class _Stacked:
+    """The sources of a stack's rows of one kind and width, stacked (local rows)."""
+
+    def __init__(self, kind: str, sources: Sequence[_Source]) -> None:
+        self.rotation = kind == "rotation"
+        self.times = np.stack([s.times for s in sources])
+        self.values = np.stack([s.values for s in sources])
+        if self.rotation:
+            self.gram, self.omega, self.along_b, self.along_a = (
+                np.stack([getattr(s, name) for s in sources])
+                for name in ("gram", "omega", "along_b", "along_a")
+            )
+
+    def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
+        ``r``: the same element-wise operations on the same values, each pair summed alone
+        by ``reduceat`` (its sum depends only on the pair's own errors)."""
+        lengths = d - 1
+        starts = np.cumsum(lengths) - lengths
+        rr, aa, dd = (np.repeat(x, lengths) for x in (r, a, d))
+        tt = aa + 1 + np.arange(int(lengths.sum())) - np.repeat(starts, lengths)
+        bb = aa + dd
+        times = self.times
+        ta = times[rr, aa]
+        span = times[rr, bb] - ta
+        u = np.where(span > 0, (times[rr, tt] - ta) / np.where(span > 0, span, 1.0), 0.0)
+        if self.rotation:
+            x = u * self.omega[rr, aa, dd]
+            g_at, g_bt = self.gram[rr, aa, tt - aa], self.gram[rr, tt, bb - tt]
+            along = self.along_b[rr, aa, dd] * g_bt - self.along_a[rr, aa, dd] * g_at
+            errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
+        else:
+            v = self.values
+            interp = v[rr, aa] * (1 - u)[..., None] + v[rr, bb] * u[..., None]
+            errors = vector_distance(interp - v[rr, tt])
+        return np.add.reduceat(errors, starts)
+
+
+class BandStack:
+    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count,
+    filled in only where asked (:meth:`get`): a greedy reads a few percent of a band, and
+    an entry costs an interpolation per frame it spans (a sine and a cosine for a
+    rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
+
+    def __init__(
+        self, bands: np.ndarray, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
+    ) -> None:
+        self.values = bands
+        self.shape = bands.shape
+        names = sorted(set(kinds))
+        self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
+        self._local = np.zeros(len(kinds), dtype=np.intp)
+        self._stacks = []
+        for number, name in enumerate(names):
+            rows = np.flatnonzero(self._category == number)
+            self._local[rows] = np.arange(len(rows))
+            self._stacks.append(_Stacked(name[0], [sources[i] for i in rows.tolist()]))
+
+    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
+        value = self.values[rows, a, gap]
+        missing = np.isnan(value)
+        if missing.any():
+            r, s, d = rows[missing], a[missing], gap[missing]
+            fresh = np.empty(len(r))
+            category = self._category[r]
+            for number, stack in enumerate(self._stacks):
+                mine = category == number
+                if mine.any():
+                    fresh[mine] = stack.sums(self._local[r[mine]], s[mine], d[mine])
+            self.values[r, s, d] = fresh
+            value[missing] = fresh
+        return value
+
+
+class LazyBands:
+    """:func:`span_error_bands` of a packet, its entries left for :class:`BandStack` to
+    compute on demand."""
+
+    def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
+        if window < 2:
+            raise ValueError("the span window must be at least 2 frames")
+        self._window = window
+        self._sources: dict[int, _Source] = {}
+        groups: dict[int, list[ChannelFrames]] = {}
+        for c in channels:
+            if c.kind == "rotation":
+                groups.setdefault(c.n, []).append(c)
+            else:
+                self._sources[c.id] = _Source(c.times, c.values)
+        for n, group in groups.items():
+            w = min(window, max(n - 1, 2))
+            per = max(1, _CELLS // max(1, len(_Triples.of(n, w).a) * 4))  # as span_error_bands
+            for start in range(0, len(group), per):
+                self._add_rotations(group[start : start + per], w)
+
+    def _add_rotations(self, part: Sequence[ChannelFrames], w: int) -> None:
+        values = np.stack([c.values for c in part])
+        gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
+        sign, cos, omega, inv_sin = _arcs(gram)
+        along_b, along_a = sign * inv_sin, cos * inv_sin
+        for i, c in enumerate(part):
+            self._sources[c.id] = _Source(
+                c.times, c.values, gram[i], omega[i], along_b[i], along_a[i]
+            )
+
+    def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
+        """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
+        n = channels[0].n
+        w = min(self._window, max(n - 1, 2))
+        past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
+        unknown = np.where(past_end, np.inf, np.nan)
+        unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
+        bands = np.repeat(unknown[None], len(channels), axis=0)
+        kinds = [(c.kind, c.width) for c in channels]
+        return BandStack(bands, kinds, [self._sources[c.id] for c in channels])

@@ -8,7 +8,9 @@ rd_weight``): a rotation error at the shoulder moves the hand, and a far charact
 errors look smaller.  The cheapest frame of the packet goes first and its two neighbours'
 costs are recomputed; ties break by channel id, then frame index.  (A channel's costs change
 only through its own removals, so each channel's own greedy is run for all channels at
-once in numpy and the orders are merged by a heap over each channel's next candidate.)
+once in numpy and the orders are merged as a heap over each channel's next candidate
+would, by one sort, :func:`_merge`; the span entries are computed only when the greedy
+first reads them, :class:`~vrmltools.shcm.adapters.LazyBands`.)
 When every channel is down to its edge frames, whole channels go, lowest weight first
 (lowest ``weight x motion amount`` with ``dynamic=True``, see :mod:`.dynamic`).
 
@@ -24,20 +26,27 @@ that does, so they are taken only if nothing else is left before dropping channe
 
 from __future__ import annotations
 
-import heapq
 from bisect import bisect_left
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.shcm.adapters import WINDOW, hold_errors, span_error_bands
+from vrmltools.shcm.adapters import (
+    WINDOW,
+    BandStack,
+    LazyBands,
+    hold_errors,
+    quaternions,
+    rotation_error,
+)
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
     DROPPED,
     AdditiveSize,
     ChannelFrames,
+    CountedSize,
     CullResult,
     SizeBits,
     check_packet,
@@ -46,7 +55,6 @@ from vrmltools.shcm.types import (
 )
 
 _NEVER = np.iinfo(np.int64).max
-Key = tuple[int, float, int, int, int]  # (saves nothing, cost, channel id, frame, step)
 
 
 def bits_per_frame(channel: ChannelFrames, size_bits: SizeBits) -> int:
@@ -67,6 +75,31 @@ def channel_edge_bits(channel: ChannelFrames, size_bits: SizeBits) -> int:
     return int(size_bits([edge_only])) - int(size_bits([]))
 
 
+Tables = dict[int, np.ndarray]  # channel id -> its bits with 0, 1, ..., n frames kept
+
+
+def _count_tables(channels: Sequence[ChannelFrames], size_bits: SizeBits) -> Tables | None:
+    """Each channel's bits by kept count when the model is a :class:`CountedSize`."""
+    if not isinstance(size_bits, CountedSize):
+        return None
+    return {c.id: np.asarray(size_bits.count_bits(c, np.arange(c.n + 1))) for c in channels}
+
+
+def _frame_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
+    """:func:`bits_per_frame`, from the count table when there is one."""
+    if tables is None or channel.n <= 2:
+        return bits_per_frame(channel, size_bits)
+    bits = tables[channel.id]
+    return int(bits[channel.n]) - int(bits[channel.n - 1])
+
+
+def _edge_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
+    """:func:`channel_edge_bits`, from the count table when there is one."""
+    if tables is None:
+        return channel_edge_bits(channel, size_bits)
+    return int(tables[channel.id][len(edges(channel.n))])
+
+
 @dataclass(eq=False)
 class _Greedy:
     """One channel's greedy on its own: its interior frames in removal order with their
@@ -75,16 +108,16 @@ class _Greedy:
 
     id: int
     n: int
-    frames: list[int]
-    costs: list[float]
-    errors: list[float]  # summed interpolation error after 0, 1, ... removals
-    last: list[int]  # 1 for removals ordered after every other (no bits saved, long gap)
+    frames: np.ndarray
+    costs: np.ndarray
+    errors: np.ndarray  # summed interpolation error after 0, 1, ... removals
+    last: np.ndarray  # 1 for removals ordered after every other (no bits saved, long gap)
     bits: int  # one interior frame's bits under the caller's size model
     rank: np.ndarray
     dropped: int = _NEVER
 
 
-def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
     costs are recomputed.  ``bands`` (C, n, w + 1) span bands; returns, in removal order,
@@ -93,14 +126,19 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     count, n, w1 = bands.shape
     rows = np.arange(count)
 
-    def span(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def spans(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Span entries of (a, b) pairs, (k, count) each row's k pairs; inf out of band."""
         gap = b - a
         inside = (gap >= 0) & (gap < w1) & (a >= 0) & (b < n)
-        value = bands[rows, np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1)]
+        where = (np.broadcast_to(rows, a.shape), np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1))
+        value = bands.get(*(x.ravel() for x in where)).reshape(a.shape)
         return np.where(inside, value, np.inf)
 
-    def increment(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        whole, left, right = span(p, q), span(p, x), span(x, q)
+    def increments(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The cost of removing ``x`` between ``p`` and ``q``, for the rows of (k, count)."""
+        k = len(p)
+        ends = spans(np.concatenate([p, p, x]), np.concatenate([q, x, q]))
+        whole, left, right = ends[:k], ends[k : 2 * k], ends[2 * k :]
         known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
         return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
 
@@ -109,7 +147,12 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
     inc = np.full((count, n), np.inf)
-    inc[:, 1:-1] = bands[:, :-2, 2] - bands[:, :-2, 1] - bands[:, 1:-1, 1]  # gaps of 2 and 1
+    first = np.arange(n - 2)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
+    gaps = spans(
+        np.concatenate([first, first, first + 1]), np.concatenate([first + 2, first + 1, first + 2])
+    )
+    two, one_left, one_right = gaps[: n - 2], gaps[n - 2 : 2 * (n - 2)], gaps[2 * (n - 2) :]
+    inc[:, 1:-1] = (two - one_left - one_right).T  # gaps of 2 and 1
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
@@ -125,12 +168,29 @@ def _lockstep(bands: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
         alive[rows, j] = False
         p, q = prev[rows, j], succ[rows, j]
         succ[rows, p], prev[rows, q] = q, p
-        for x in (p, q):
-            inside = (x > 0) & (x < n - 1)
-            x = np.clip(x, 1, n - 2)
-            fresh = increment(prev[rows, x], x, succ[rows, x])
-            inc[rows, x] = np.where(inside, fresh, inc[rows, x])
+        inside = [(x > 0) & (x < n - 1) for x in (p, q)]
+        xs = [np.clip(x, 1, n - 2) for x in (p, q)]
+        fresh = increments(
+            np.stack([prev[rows, x] for x in xs]),
+            np.stack(xs),
+            np.stack([succ[rows, x] for x in xs]),
+        )
+        for x, new, ok in zip(xs, fresh, inside, strict=True):
+            inc[rows, x] = np.where(ok, new, inc[rows, x])
     return frames, costs, incs, flags
+
+
+@dataclass(eq=False)
+class _Group:
+    """The greedies of a packet's channels of one frame count ``n``, as (C, n - 2) rows."""
+
+    channels: list[ChannelFrames]
+    n: int
+    frames: np.ndarray
+    costs: np.ndarray
+    errors: np.ndarray  # (C, n - 1)
+    last: np.ndarray
+    bits: np.ndarray  # (C,)
 
 
 def _greedies(
@@ -138,32 +198,40 @@ def _greedies(
     size_bits: SizeBits,
     weights: Mapping[int, float],
     window: int,
-) -> dict[int, _Greedy]:
-    bands = span_error_bands(channels, window)
-    bits = {c.id: bits_per_frame(c, size_bits) for c in channels}
+    tables: Tables | None,
+) -> tuple[dict[int, _Greedy], list[_Group]]:
+    bands = LazyBands(channels, window)
+    bits = {c.id: _frame_bits(c, size_bits, tables) for c in channels}
     out = {}
+    groups = []
     by_n: dict[int, list[ChannelFrames]] = {}
     for c in channels:
         by_n.setdefault(c.n, []).append(c)
     for n, group in by_n.items():
         scale = np.array([weights[c.id] / bits[c.id] if bits[c.id] > 0 else 0.0 for c in group])
         if n > 2:
-            frames, costs, incs, flags = _lockstep(np.stack([bands[c.id] for c in group]), scale)
+            frames, costs, incs, flags = _lockstep(bands.stack(group), scale)
         else:
-            frames = costs = incs = flags = np.zeros((len(group), 0))
+            frames = np.zeros((len(group), 0), dtype=np.intp)
+            costs = incs = np.zeros((len(group), 0))
+            flags = np.zeros((len(group), 0), dtype=bool)
+        errors = np.concatenate([np.zeros((len(group), 1)), np.cumsum(incs, axis=1)], axis=1)
+        group_bits = np.array([bits[c.id] for c in group], dtype=np.int64)
+        last = (flags | (group_bits <= 0)[:, None]).astype(np.int64)
+        frames = frames.astype(np.int64)
+        groups.append(_Group(group, n, frames, costs, errors, last, group_bits))
         for row, c in enumerate(group):
-            errors = np.concatenate([[0.0], np.cumsum(incs[row])]).tolist()
             out[c.id] = _Greedy(
                 c.id,
                 n,
-                frames[row].astype(int).tolist(),
-                costs[row].tolist(),
-                errors,
-                [int(f or bits[c.id] <= 0) for f in flags[row]],
+                frames[row],
+                costs[row],
+                errors[row],
+                last[row],
                 bits[c.id],
                 np.full(n, _NEVER, dtype=np.int64),
             )
-    return out
+    return out, groups
 
 
 def removal_ranks(
@@ -178,53 +246,142 @@ def removal_ranks(
 
     The cheapest candidate of the packet always goes next; as a channel's candidates change
     only through its own removals, that is each channel's own greedy order
-    (:func:`_lockstep`) merged by the key of each channel's next candidate."""
-    greedies = _greedies(channels, size_bits, weights, window)
-    drop_cost = {}
-    if early_drops:
-        drop_cost = {
-            c.id: _drop_costs(c, greedies[c.id], weights[c.id], size_bits) for c in channels
-        }
-    heap: list[Key] = []
+    (:func:`_lockstep`) merged by the key of each channel's next candidate
+    (:func:`_merge`)."""
+    tables = _count_tables(channels, size_bits)
+    return _ranks(channels, size_bits, weights, early_drops, window, tables)
 
-    def push(g: _Greedy, k: int) -> None:
-        candidates = []
-        if k < len(g.frames):
-            candidates.append((g.last[k], g.costs[k], g.id, g.frames[k], k))
-        if early_drops:
-            flag, cost = drop_cost[g.id][k]
-            candidates.append((flag, cost, g.id, g.n, k))
-        if candidates:
-            heapq.heappush(heap, min(candidates))
 
-    for c in channels:
-        push(greedies[c.id], 0)
-    rank = 0
-    while heap:
-        *_, cid, i, k = heapq.heappop(heap)
-        g = greedies[cid]
+def _ranks(
+    channels: Sequence[ChannelFrames],
+    size_bits: SizeBits,
+    weights: Mapping[int, float],
+    early_drops: bool,
+    window: int,
+    tables: Tables | None,
+) -> dict[int, _Greedy]:
+    greedies, groups = _greedies(channels, size_bits, weights, window, tables)
+    if not channels:
+        return greedies
+    keys = [
+        _group_keys(g, _drop_costs(g, weights, size_bits, tables) if early_drops else None)
+        for g in groups
+    ]
+    flag, cost, cid, index, step, lengths = (
+        np.concatenate(parts) for parts in zip(*keys, strict=True)
+    )
+    ranks = _merge(flag, cost, cid, index, step, lengths)
+    for r, c, i in zip(ranks.tolist(), cid.tolist(), index.tolist(), strict=True):
+        g = greedies[c]
         if i == g.n:
-            g.dropped = rank
+            g.dropped = r
         else:
-            g.rank[i] = rank
-            push(g, k + 1)
-        rank += 1
+            g.rank[i] = r
     return greedies
 
 
+Keys = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> Keys:
+    """The keys ``(saves nothing, cost, channel id, frame, step)`` each channel of
+    ``group`` offers the merge, in its order, channel after channel, and how many each
+    offers: the next frame removal, or (with ``drops``) dropping the channel when that
+    key is lower (frame ``n`` then; the channel's keys end there)."""
+    count, removals = group.frames.shape
+    ids = np.array([c.id for c in group.channels], dtype=np.int64)
+    step = np.broadcast_to(np.arange(removals + 1, dtype=np.int64), (count, removals + 1))
+    if drops is None:
+        flag, cost, index = group.last, group.costs, group.frames
+        valid = np.ones((count, removals), dtype=bool)
+        step = step[:, :removals]
+    else:
+        drop_flag, drop_cost = drops
+        head_flag, head_cost = drop_flag[:, :removals], drop_cost[:, :removals]
+        frame_first = (group.last < head_flag) | (
+            (group.last == head_flag) & (group.costs <= head_cost)
+        )
+        stop = np.full(count, removals, dtype=np.int64)
+        if removals:
+            stop = np.where(frame_first.all(axis=1), removals, np.argmin(frame_first, axis=1))
+        is_frame = step < stop[:, None]
+        pad = lambda x: np.concatenate([x, np.zeros((count, 1), dtype=x.dtype)], axis=1)  # noqa: E731
+        flag = np.where(is_frame, pad(group.last), drop_flag)
+        cost = np.where(is_frame, pad(group.costs), drop_cost)
+        index = np.where(is_frame, pad(group.frames), group.n)
+        valid = step <= stop[:, None]
+    ids_2d = np.broadcast_to(ids[:, None], valid.shape)
+    return (
+        flag[valid],
+        cost[valid],
+        ids_2d[valid],
+        index[valid],
+        step[valid],
+        valid.sum(axis=1),
+    )
+
+
+def _merge(
+    flag: np.ndarray,
+    cost: np.ndarray,
+    cid: np.ndarray,
+    index: np.ndarray,
+    step: np.ndarray,
+    lengths: np.ndarray,
+) -> np.ndarray:
+    """The step of the packet's greedy at which each key is taken, when every channel
+    offers its keys in its own order (consecutive runs of ``lengths``) and the lowest
+    offered key always goes next (a heap over each channel's next key).
+
+    A key waits for every earlier key of its channel, so it is taken right after the
+    highest of them and itself: the merge is a sort by that running maximum (unique
+    across channels, as keys carry the channel id), then by step."""
+    order = np.lexsort((step, index, cid, cost, flag))
+    total = len(order)
+    rank = np.empty(total, dtype=np.int64)
+    rank[order] = np.arange(total)
+    run = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths) * total
+    highest = np.maximum.accumulate(rank + run) - run
+    taken = np.empty(total, dtype=np.int64)
+    taken[np.lexsort((step, highest))] = np.arange(total)
+    return taken
+
+
 def _drop_costs(
-    channel: ChannelFrames, g: _Greedy, weight: float, size_bits: SizeBits
-) -> list[tuple[int, float]]:
-    """The drop candidate's (saves nothing, cost) after 0, 1, ... removals: the weight
-    times the error of holding the first value minus the current error, per bit the
-    channel takes then."""
-    hold = float(hold_errors(channel).sum())
-    edge = channel_edge_bits(channel, size_bits)
-    per_frame = g.bits
-    out = []
-    for k, error in enumerate(g.errors):
-        size = edge + max(0, channel.n - k - 2) * per_frame
-        out.append((int(size <= 0), weight * (hold - error) / size if size > 0 else 0.0))
+    group: _Group, weights: Mapping[int, float], size_bits: SizeBits, tables: Tables | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each channel's drop candidate (saves nothing, cost) after 0, 1, ... removals
+    (C, n - 1): the weight times the error of holding the first value minus the current
+    error, per bit the channel takes then."""
+    channels = group.channels
+    hold = _hold_sums(channels)
+    edge = np.array([_edge_bits(c, size_bits, tables) for c in channels], dtype=np.int64)
+    weight = np.array([weights[c.id] for c in channels], dtype=np.float64)
+    removed = np.arange(group.errors.shape[1])
+    size = edge[:, None] + np.maximum(0, group.n - removed - 2)[None, :] * group.bits[:, None]
+    positive = size > 0
+    cost = np.where(
+        positive,
+        weight[:, None] * (hold[:, None] - group.errors) / np.where(positive, size, 1),
+        0.0,
+    )
+    return (~positive).astype(np.int64), cost
+
+
+def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
+    """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
+    count; the rotations' quaternions in one call (row by row, so the same values)."""
+    out = np.zeros(len(channels))
+    spins = [i for i, c in enumerate(channels) if c.kind == "rotation"]
+    if spins:
+        n = channels[spins[0]].n
+        q = quaternions(np.concatenate([channels[i].values for i in spins]))
+        for k, i in enumerate(spins):
+            own = q[k * n : (k + 1) * n]
+            out[i] = float(rotation_error(own @ own[0]).sum())
+    for i, c in enumerate(channels):
+        if c.kind != "rotation":
+            out[i] = float(hold_errors(c).sum())
     return out
 
 
@@ -267,7 +424,8 @@ def rd_plan(
     bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
-    states = removal_ranks(channels, size_bits, w, early_drops, window)
+    tables = _count_tables(channels, size_bits)
+    states = _ranks(channels, size_bits, w, early_drops, window, tables)
     steps = sum(max(0, c.n - 2) for c in channels)
     if early_drops:
         steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())
@@ -282,7 +440,35 @@ def rd_plan(
         return {c.id: DROPPED if drop_at[c.id] < k else kept_sets.at(c, k) for c in channels}
 
     last = steps + len(channels)
-    return Plan(channels, last, state, size_bits)
+    sizes = None
+    if tables is not None:
+        assert isinstance(size_bits, CountedSize)
+        sizes = _state_sizes(channels, states, drop_at, last, tables, size_bits.empty_bits())
+    return Plan(channels, last, state, size_bits, sizes)
+
+
+def _state_sizes(
+    channels: Sequence[ChannelFrames],
+    states: Mapping[int, _Greedy],
+    drop_at: Mapping[int, int],
+    last: int,
+    tables: Tables,
+    empty: int,
+) -> np.ndarray:
+    """The size of every state ``0 .. last`` at once: state ``k`` holds the steps ranked
+    below ``k``, and each step changes one channel's bits by a known amount (a removal
+    from ``m`` to ``m - 1`` kept frames, or a drop of its remaining ones)."""
+    change = np.zeros(last + 1, dtype=np.int64)
+    total = empty
+    for c in channels:
+        g, bits = states[c.id], tables[c.id]
+        ranks = np.sort(g.rank[g.rank != _NEVER])
+        kept = c.n - np.arange(len(ranks) + 1)  # after 0, 1, ... removals
+        total += int(bits[c.n])
+        change[ranks] = bits[kept[1:]] - bits[kept[:-1]]
+        if drop_at[c.id] < last:
+            change[drop_at[c.id]] = -bits[kept[-1]]
+    return total + np.concatenate([[0], np.cumsum(change[:last])])
 
 
 def rd_cull(
