@@ -55,6 +55,32 @@ def vrml97_files() -> list[Entry]:
     return [e for e in entries() if e.category != "broken" and e.dialect == "vrml97"]
 
 
+INTERPOLATORS = [
+    f"{kind}Interpolator"
+    for kind in ("Position", "Orientation", "Scalar", "Color", "Coordinate", "Normal")
+]
+
+
+def animated_files() -> list[Entry]:
+    """Every VRML97 world outside broken/ with a TimeSensor and an Interpolator (by STATS.tsv),
+    whatever its category."""
+    stats = CORPUS / "STATS.tsv"
+    if not stats.exists():
+        return []
+    with stats.open(encoding="utf-8") as handle:
+        rows = list(csv.DictReader(handle, delimiter="\t"))
+    moving = {
+        r["path"]
+        for r in rows
+        if _count(r["TimeSensor"]) and any(_count(r[k]) for k in INTERPOLATORS)
+    }
+    return [e for e in vrml97_files() if e.rel in moving]
+
+
+def _count(cell: str) -> int:
+    return int(cell) if cell.isdigit() else 0
+
+
 def broken_files() -> list[Entry]:
     return [e for e in entries() if e.category == "broken"]
 

@@ -8,11 +8,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from corpus import animated_files, ids
+from vrmltools.cli import main
 from vrmltools.stream.cull import PacketSize, RateError, RateOptions, channel_frames
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
+
+WORLDS = animated_files()  # every world with a TimeSensor and an Interpolator, any category
 
 HEADER = "#VRML V2.0 utf8\n"
 KINDS = {
@@ -190,3 +194,21 @@ def test_packet_size_by_count_is_the_size_of_any_subset_of_that_many_frames(text
             kept = sorted({0, channel.n - 1, *chosen})
             subset = channel.subset(kept)
             assert size.count_bits(channel, np.array([len(kept)]))[0] == size.channel_bits(subset)
+
+
+@pytest.mark.parametrize("entry", WORLDS, ids=ids(WORLDS))
+def test_corpus_worlds_split_at_low_rates_and_decode_or_are_refused(tmp_path, entry):
+    # 3 kbit/s is below what many worlds need for their edge frames: a usage error naming the
+    # rate, never a traceback; what splits decodes at every level
+    out = tmp_path / "out"
+    code = main(["split", str(entry.path), "-o", str(out), "--rate", "8k,3k", "--duration", "10"])
+    assert code in (0, 1, 2)
+    if code != 0:
+        assert not out.exists()
+        return
+    structure, stream = sorted(out.glob("*.wrl"))[0], sorted(out.glob("*.vas"))[0]
+    for level in ("0", "1"):
+        decoded = tmp_path / f"level{level}.wrl"
+        assert (
+            main(["decode", str(structure), str(stream), "-o", str(decoded), "--level", level]) == 0
+        )

@@ -122,7 +122,9 @@ def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> Block
         fixed += WIDTH_FIELD
         per_frame += key_width
     else:
-        cycle_base = int(frames.cycles[0])  # the lowest, and always kept
+        # the lowest cycle, not always the first frame's: a packet starting on a cycle
+        # boundary holds (c, key 0) and then (c - 1, key 1), the same instant, for the jump
+        cycle_base = int(frames.cycles.min())
         cycle_width = _bitlen(int(frames.cycles.max()) - cycle_base)
         fixed += 2 * WIDTH_FIELD + _bitlen(cycle_base) + 1
         per_frame += cycle_width
