@@ -33,12 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
-from vrmltools.anim.diff import (
-    CHILD_FIELDS,
-    TRANSFORM_FIELDS,
-    _is_transform,
-    local_matrices,
-)
+from vrmltools.anim.diff import TRANSFORM_FIELDS, world_matrices
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Node, Scene
@@ -74,35 +69,6 @@ class Row:
 def parse_rate(text: str) -> float:
     scale = {"k": 1e3, "m": 1e6}.get(text[-1:].lower(), 1.0)
     return float(text[:-1] if scale != 1.0 else text) * scale
-
-
-def world_matrices(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> dict:
-    """DEF name -> world matrix (n, 4, 4) of each named Joint-like node, about its centre."""
-    out: dict[str, np.ndarray] = {}
-
-    def visit(node: Node, parent: np.ndarray, seen: frozenset[int]) -> None:
-        if id(node) in seen:
-            return
-        seen = seen | {id(node)}
-        world = parent
-        if _is_transform(node):
-            values = {
-                f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated
-            }
-            world = parent @ local_matrices(node, values, n)
-            if node.name and node.name not in out:
-                centre = np.asarray(node.get("center", (0, 0, 0)), float)
-                at = world.copy()
-                at[:, :3, 3] = np.einsum("nij,j->ni", world[:, :3, :3], centre) + world[:, :3, 3]
-                out[node.name] = at
-        for name in CHILD_FIELDS:
-            value = node.fields.get(name)
-            for child in value if isinstance(value, list) else [value]:
-                if isinstance(child, Node):
-                    visit(child, world, seen)
-
-    visit(root, np.broadcast_to(np.eye(4), (n, 4, 4)).copy(), frozenset())
-    return out
 
 
 def animated_fields(scene: Scene, channels: list[Channel], t: np.ndarray) -> dict:

@@ -249,12 +249,12 @@ def local_matrices(node: Node, values: dict[str, np.ndarray], n: int) -> np.ndar
     )
 
 
-def world_positions(
+def joint_frames(
     root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
-) -> dict[str, np.ndarray]:
-    """DEF name -> world position (n, 3) of each named Transform-like node under ``root``
-    (a Joint's centre, where its rotation turns about)."""
-    out: dict[str, np.ndarray] = {}
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
+    under ``root``, over ``n`` samples of the animated fields."""
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
 
     def visit(node: Node, parent: np.ndarray, seen: frozenset[int]) -> None:
         if id(node) in seen:
@@ -272,7 +272,7 @@ def world_positions(
                     center = np.broadcast_to(
                         np.asarray(node.get("center", (0, 0, 0)), float), (n, 3)
                     )
-                out[node.name] = np.einsum("nij,nj->ni", world[:, :3, :3], center) + world[:, :3, 3]
+                out[node.name] = (world, center)
         for name in CHILD_FIELDS:
             value = node.fields.get(name)
             for child in value if isinstance(value, list) else [value]:
@@ -280,6 +280,30 @@ def world_positions(
                     visit(child, world, seen)
 
     visit(root, np.broadcast_to(np.eye(4), (n, 4, 4)).copy(), frozenset())
+    return out
+
+
+def world_positions(
+    root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
+) -> dict[str, np.ndarray]:
+    """DEF name -> world position (n, 3) of each named Transform-like node under ``root``
+    (a Joint's centre, where its rotation turns about)."""
+    return {
+        name: np.einsum("nij,nj->ni", world[:, :3, :3], center) + world[:, :3, 3]
+        for name, (world, center) in joint_frames(root, animated, n).items()
+    }
+
+
+def world_matrices(
+    root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
+) -> dict[str, np.ndarray]:
+    """DEF name -> world matrix (n, 4, 4) of each named Transform-like node, moved to its
+    centre: the joint's position and orientation (for virtual-vertex errors)."""
+    out = {}
+    for name, (world, center) in joint_frames(root, animated, n).items():
+        at = world.copy()
+        at[:, :3, 3] = np.einsum("nij,nj->ni", world[:, :3, :3], center) + world[:, :3, 3]
+        out[name] = at
     return out
 
 
