@@ -6,6 +6,7 @@ Each feature package keeps its subcommands in its own ``command.py`` with an
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from collections.abc import Sequence
@@ -33,3 +34,14 @@ def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
         raise UsageError(f"{out} is the input; inputs are never overwritten")
     if not force:
         raise UsageError(f"{out} exists; use --force to overwrite it")
+
+
+def positive(text: str) -> float:
+    """An argparse type: a finite number above 0 (rates, durations, scales)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from vrmltools.cliutil import EXIT_OK, check_output, emit
+from vrmltools.cliutil import EXIT_OK, check_output, emit, positive
 from vrmltools.mocap import DEFAULT_FPS
 
 # The converter is imported when the command runs: every vrmltools command builds this
@@ -23,12 +23,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     bvh.add_argument("-o", "--output", required=True, metavar="OUT.wrl")
     bvh.add_argument(
         "--fps",
-        type=_positive,
+        type=positive,
         default=DEFAULT_FPS,
         help="output frame rate (default 30; an exact decimation where it divides the source)",
     )
     bvh.add_argument(
-        "--scale", type=_positive, metavar="S", help="metres per BVH unit (default: the family's)"
+        "--scale", type=positive, metavar="S", help="metres per BVH unit (default: the family's)"
     )
     bvh.add_argument(
         "--map",
@@ -64,13 +64,3 @@ def cmd_bvh(args: argparse.Namespace) -> int:
         f"{result.height_m:.2f} m to the highest End Site"
     )
     return EXIT_OK
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, not {text}")
-    return value

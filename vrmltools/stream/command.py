@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, check_output, emit
+from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, check_output, emit, positive
 from vrmltools.io import read_bytes, write_text
 from vrmltools.stream.options import CODINGS, METHODS
 
@@ -18,16 +18,6 @@ if TYPE_CHECKING:
     from vrmltools.stream.cull import RateOptions
 from vrmltools.syntax.reader import load
 from vrmltools.writers.vrml97 import dump
-
-
-def positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text} must be a positive number")
-    return value
 
 
 def folder_of(path: str) -> None:

@@ -154,20 +154,23 @@ def read_mf_int(raw: Any, ftype: FieldType) -> np.ndarray:
     numbers = _flatten_numbers(raw, ftype)
     if numbers is None:
         return np.zeros(0, dtype=np.int32)
-    if _int32_run(numbers):
-        return numbers.values.astype(np.int32)  # type: ignore[union-attr]  # exact, no int64 copy
+    plain = _int32_values(numbers)
+    if plain is not None:
+        return plain.astype(np.int32)  # exact, and no int64 copy on the way
     ints = ints_of(numbers)
     if ints.size and (ints.min() < INT32_MIN or ints.max() > INT32_MAX):
         return ints  # kept exactly as int64; the resolver warns
     return ints.astype(np.int32)
 
 
-def _int32_run(numbers: Numbers) -> bool:
-    """Plain integers (no hex, no error), all within int32: they cast straight from doubles."""
+def _int32_values(numbers: Numbers) -> np.ndarray | None:
+    """The doubles of a run of plain integers (no hex, no error) all within int32: they cast
+    straight to int32; None for any other run."""
     values = numbers.values
     if values is None or not numbers.integral or numbers.error is not None:
-        return False
-    return not values.size or (values.min() >= INT32_MIN and values.max() <= INT32_MAX)
+        return None
+    fits = not values.size or (values.min() >= INT32_MIN and values.max() <= INT32_MAX)
+    return values if fits else None
 
 
 def read_mf_float(raw: Any, ftype: FieldType) -> np.ndarray:

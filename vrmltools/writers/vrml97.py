@@ -88,12 +88,9 @@ def _wrap(items: list[str], width: int, indent: str) -> str:
     return "[\n" + (sep.rstrip() + "\n").join(lines) + "\n" + indent + "]"
 
 
-VECTORISE_AT = 256  # numbers: below this, numpy's per-call cost outweighs repr's per-number one
-
-
 def _wrapped_run(value: np.ndarray, width: int, indent: str) -> str | None:
     """The fast path of :func:`_wrap` for long numeric lists (None: use the slow one)."""
-    if value.size < VECTORISE_AT or len(value) <= INLINE_MAX[width]:
+    if len(value) <= INLINE_MAX[width]:
         return None
     return "[\n" + format_run(value, width, PER_LINE[width], indent + INDENT) + "\n" + indent + "]"
 
