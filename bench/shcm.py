@@ -54,6 +54,7 @@ METHODS: dict[str, dict[str, object]] = {
     "paper": {"method": "paper"},
     "rd": {"method": "rd", "early_drops": True},
     "rd-no-early-drops": {"method": "rd", "early_drops": False},
+    "rd-level-quantizer": {"method": "rd", "early_drops": True, "adaptive": False},
 }
 
 

@@ -143,7 +143,7 @@ ROUTE S.value_changed TO L.set_intensity
 
 
 def test_each_level_decodes_alone_and_loses_more_as_the_rate_falls():
-    options = RateOptions((40000.0, 800.0, 700.0), early_drops=False)
+    options = RateOptions((40000.0, 500.0, 450.0), early_drops=False)
     result = split_scene(parse(SMALL_WORLD), rates=options)
     full = {c.number: c for c in channels_from_packets(split_scene(parse(SMALL_WORLD)).stream)}
     data = pack(result.stream)

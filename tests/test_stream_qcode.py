@@ -18,6 +18,7 @@ from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import (
     FieldReader,
     FieldWriter,
+    PacketTime,
     body_bits_bound,
     decode_body,
     encode_body,
@@ -46,6 +47,10 @@ def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
     n = draw(st.integers(1, 31))
     on_grid = draw(st.booleans())
     frames = np.sort(draw(st.lists(st.integers(0, 30), min_size=n, max_size=n, unique=True)))
+    if n >= 2 and draw(st.booleans()):  # edge frames on the packet's ends: a spanning block
+        frames[0], frames[-1] = 0, 30
+        frames = np.unique(frames)
+        n = len(frames)
     times = start + frames / 30.0
     if not on_grid:
         times = times + draw(st.floats(1e-4, 1e-2))
@@ -60,25 +65,30 @@ def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
         values[:, :3] /= np.linalg.norm(values[:, :3], axis=1, keepdims=True)
     if draw(st.booleans()):
         values[:] = values[0]  # a constant channel
-    return channel, Frames(7, cycles.astype(np.uint32), keys, values, 3), start
+    quantum = None  # the level's own quantizer, or one chosen per block as culling does
+    if draw(st.booleans()):
+        quantum = draw(st.integers(4, 16) if width == 4 else st.integers(-30, 2))
+    return channel, Frames(7, cycles.astype(np.uint32), keys, values, 3, quantum), start
 
 
 @settings(max_examples=150, deadline=None)
 @given(blocks(), st.data())
 def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, data):
     channel, frames, start = case
-    plan = plan_block(frames, channel, LEVEL, start)
+    at = PacketTime(start, 1.0)
+    plan = plan_block(frames, channel, LEVEL, start, 1.0)
     n = len(frames.keys)
     inner = data.draw(st.lists(st.integers(1, max(1, n - 2)), unique=True)) if n > 2 else []
     kept = sorted({0, n - 1, *[i for i in inner if 0 < i < n - 1]})
-    sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3)
+    # culling hands the writer the quantizer the plan settled on (a vector step may widen)
+    sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3, plan.quantum)
     full = FieldWriter()
     write_block(full, plan, frames, channel, LEVEL)
     assert full.bits == plan.bits(n)  # exact for the frames it was planned from
     mine = FieldWriter()
-    write_block(mine, plan_block(sub, channel, LEVEL, start), sub, channel, LEVEL)
+    write_block(mine, plan_block(sub, channel, LEVEL, start, 1.0), sub, channel, LEVEL)
     assert mine.bits <= plan.bits(len(kept))
-    body = encode_body([sub], {7: channel}, LEVEL, start)
+    body = encode_body([sub], {7: channel}, LEVEL, at)
     assert len(body) * 8 <= body_bits_bound(1) + plan.bits(len(kept))
 
 
@@ -86,9 +96,12 @@ def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, dat
 @given(blocks())
 def test_frames_decode_within_the_quantizer_bounds(case):
     channel, frames, start = case
-    body = encode_body([frames], {7: channel}, LEVEL, start)
-    (back,), bits = decode_body(body, {7: channel}, LEVEL, start)
+    at = PacketTime(start, 1.0)
+    body = encode_body([frames], {7: channel}, LEVEL, at)
+    (back,), bits = decode_body(body, {7: channel}, LEVEL, at)
     assert math.ceil(bits / 8) == len(body)
+    if not channel.is_rotation:  # decoded values sit on the grid: they re-pack exactly
+        assert encode_body([back], {7: channel}, LEVEL, at) == body
     constant = bool(np.all(frames.values == frames.values[:1]))
     take = [0, len(frames.keys) - 1][: min(2, len(frames.keys))] if constant else slice(None)
     want_t = (frames.cycles[take] + frames.keys[take]) * channel.timing.cycle_interval
@@ -98,11 +111,15 @@ def test_frames_decode_within_the_quantizer_bounds(case):
     if channel.is_rotation:
         qa, qb = rotations_to_quaternions(want), rotations_to_quaternions(back.values)
         angle = 2 * np.arccos(np.clip(np.abs(np.sum(qa * qb, axis=1)), 0, 1))
-        assert np.all(angle <= smallest_three_bound(12) + 1e-9)
+        bits = frames.quantum if frames.quantum is not None else LEVEL.rotation_bits
+        assert back.quantum == bits
+        assert np.all(angle <= smallest_three_bound(bits) + 1e-9)
+    elif constant:
+        assert np.all(np.abs(back.values - want) <= np.abs(want) * 2**-24 + 1e-38)  # float32
     else:
-        span = np.ptp(frames.values, axis=0)
-        bound = span / (2 * (2**16 - 1)) + np.abs(want).max(initial=0) * 2e-7 + 1e-12
-        assert np.all(np.abs(back.values - want) <= bound)
+        wanted = frames.quantum if frames.quantum is not None else -LEVEL.vector_bits
+        assert back.quantum is not None and back.quantum >= wanted
+        assert np.all(np.abs(back.values - want) <= 2.0**back.quantum / 2)  # half a step
 
 
 @settings(max_examples=100, deadline=None)
@@ -127,10 +144,11 @@ def test_the_fast_field_writer_and_reader_agree_with_the_core_bit_fields(fields)
 def test_a_hostile_frame_count_is_refused_before_anything_is_allocated():
     out = FieldWriter()
     out.write(1, 1)  # channel 7 present
+    out.write(0, 1)  # not spanning the packet
     out.write(31, 5)
     out.write((1 << 31) - 1, 31)  # two billion frames
     out.write(1, 1)  # constant
     out.write(1, 1)  # implied
     out.write(0, 5)  # zero bits per key offset
     with pytest.raises(ValueError, match="does not fit the packet"):
-        decode_body(out.to_bytes(), {7: row(7, 3, 1.0, True)}, LEVEL, 0.0)
+        decode_body(out.to_bytes(), {7: row(7, 3, 1.0, True)}, LEVEL, PacketTime(0.0, 1.0))

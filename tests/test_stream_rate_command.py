@@ -42,7 +42,7 @@ def test_split_rate_writes_one_level_per_rate_in_the_order_given(world, tmp_path
 
 def test_decode_level_and_bandwidth_pick_the_same_level(world, tmp_path):
     out = tmp_path / "out"
-    assert main(["split", str(world), "-o", str(out), "--rate", "40k,600,550"]) == 0
+    assert main(["split", str(world), "-o", str(out), "--rate", "40k,450,400"]) == 0
     struct, vas = str(out / "small.wrl"), str(out / "small.vas")
 
     def decode(name: str, *how: str) -> str:

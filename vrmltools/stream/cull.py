@@ -10,8 +10,9 @@ the body, bit for bit (:class:`PacketSize`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,7 +21,7 @@ from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits, cul
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import body_bits_bound, plan_block
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound, plan_block
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -34,10 +35,11 @@ class RateOptions:
     method: str = "rd"
     coding: str = QUANTIZED
     rotation_bits: int = 9  # measured best on the paper scene from 10 to 40 kbit/s
-    vector_bits: int = 12  # (docs/shcm.md, "Quantizer widths of split --rate")
+    vector_bits: int = 10  # (docs/shcm.md, "Quantizer widths of split --rate")
     frame_rate: float = 30.0
     early_drops: bool = True  # rd: dropping a channel competes with frame removals
     dynamic: bool = False
+    adaptive: bool = True  # quantized: each block's quantizer from its channel's weight
 
     def levels(self) -> list[Level]:
         quantized = self.coding == QUANTIZED
@@ -53,6 +55,26 @@ class RateOptions:
             )
             for k, rate in enumerate(self.rates)
         ]
+
+
+FULL_WEIGHT = 0.2  # the weight at which a level's widths hold: a 1 m chain seen from 5 m
+MAX_COARSER = 24
+
+
+def block_quantum(row: Channel, level: Level, weight: float) -> int:
+    """A block's quantizer from its channel's rd weight (visual angle per unit of error).
+
+    A level's ``rotation_bits`` and ``vector_bits`` (a step of ``2^-vector_bits``) hold
+    at :data:`FULL_WEIGHT` and above; each halving of the weight below it takes a bit off
+    every rotation component or doubles a vector's step, so every channel's quantization
+    error spans about the same visual angle: a finger or a far character costs fewer bits.
+    """
+    coarser = MAX_COARSER
+    if weight > 0:
+        coarser = min(MAX_COARSER, max(0, math.floor(math.log2(FULL_WEIGHT / weight))))
+    if row.is_rotation:
+        return max(MIN_ROTATION_BITS, level.rotation_bits - coarser)
+    return -level.vector_bits + coarser
 
 
 class RateError(ValueError):
@@ -84,7 +106,10 @@ class PacketSize:
     def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
         self.quantized = level.coding == QUANTIZED
         self.plans = (
-            {f.channel: plan_block(f, rows[f.channel], level, packet.time) for f in packet.frames}
+            {
+                f.channel: plan_block(f, rows[f.channel], level, packet.time, packet.duration)
+                for f in packet.frames
+            }
             if self.quantized
             else {}
         )
@@ -109,7 +134,7 @@ class PacketSize:
         if self.quantized:
             plan = self.plans[channel.id]
             written = np.minimum(m, 2) if plan.constant else m
-            return plan.fixed_bits + written * plan.frame_bits
+            return plan.fixed_bits + np.maximum(0, written - plan.base_frames) * plan.frame_bits
         return BLOCK_HEAD_BITS + m * 8 * (4 + 8 + 8 * self.widths[channel.id])
 
 
@@ -123,7 +148,29 @@ def culled_frames(frames: Frames, kept: Sequence[int]) -> Frames:
         frames.keys[index],
         frames.values[index],
         frames.edges,
+        frames.quantum,
     )
+
+
+def with_quanta(
+    packet: DataPacket, rows: dict[int, Channel], level: Level, weights: dict[int, float]
+) -> DataPacket:
+    """``packet`` with each block's quantizer chosen from ``weights``
+    (:func:`block_quantum`)."""
+    frames = [
+        replace(f, quantum=block_quantum(rows[f.channel], level, weights.get(f.channel, 0.0)))
+        for f in packet.frames
+    ]
+    return DataPacket(packet.time, packet.duration, frames, packet.level)
+
+
+def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
+    """``packet`` with the quantizers its plans settled on (a vector step can widen to
+    fit the values), so the writer codes every kept subset the way culling counted it."""
+    if not size.quantized:
+        return packet
+    frames = [replace(f, quantum=size.plans[f.channel].quantum) for f in packet.frames]
+    return DataPacket(packet.time, packet.duration, frames, packet.level)
 
 
 Importance = Callable[[int], dict[int, float]]  # packet index -> per channel FP or weight
@@ -135,12 +182,17 @@ def cull_packet(
     options: RateOptions,
     levels: Sequence[Level],
     importance: dict[int, float],
+    precision: dict[int, float] | None = None,
 ) -> list[DataPacket]:
-    """The packet at every level of ``levels`` (the ``--rate`` order)."""
+    """The packet at every level of ``levels`` (the ``--rate`` order); ``precision``
+    (rd weights) chooses each block's quantizer, else every block takes the level's."""
     if not packet.duration > 0:
         raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
     channels = [channel_frames(f, rows[f.channel]) for f in packet.frames]
+    if precision is not None and levels[0].coding == QUANTIZED:
+        packet = with_quanta(packet, rows, levels[0], precision)
     size = PacketSize(packet, rows, levels[0])
+    packet = _settled(packet, size)
     budgets = [budget_bits(rate, packet.duration) for rate in options.rates]
     try:
         results: list[CullResult] = cull_levels(
@@ -173,10 +225,13 @@ def cull_stream(
     rows: dict[int, Channel],
     options: RateOptions,
     importance: Importance,
+    precision: Importance | None = None,
 ) -> list[DataPacket]:
-    """Every packet at every level, packet by packet (levels of one time side by side)."""
+    """Every packet at every level, packet by packet (levels of one time side by side);
+    ``precision`` gives each packet's rd weights for the quantizers (:func:`cull_packet`)."""
     levels = options.levels()
     out: list[DataPacket] = []
     for index, packet in enumerate(packets):
-        out.extend(cull_packet(packet, rows, options, levels, importance(index)))
+        weights = precision(index) if precision is not None else None
+        out.extend(cull_packet(packet, rows, options, levels, importance(index), weights))
     return out

@@ -15,7 +15,8 @@ from typing import Any
 import numpy as np
 
 MAGIC = b"\x89VAS\r\n\x1a\n"  # PNG-style: catches text-mode and 7-bit transfer damage
-VERSION = 2  # 2: level records say how their data packets are coded
+VERSION = 3  # 2: level records say how their data packets are coded; 3: quantized
+# blocks carry their own quantizer and spanning blocks send no edge keys
 ENDIAN = "<"
 
 Layout = list[tuple[str, str, str]]
@@ -23,7 +24,7 @@ Layout = list[tuple[str, str, str]]
 LAYOUTS: dict[str, Layout] = {
     "preamble": [
         ("magic", "8s", "89 56 41 53 0D 0A 1A 0A (\\x89VAS\\r\\n\\x1a\\n)"),
-        ("version", "H", "format version, 2"),
+        ("version", "H", "format version, 3"),
         ("flags", "H", "reserved, 0"),
         ("header_size", "I", "bytes of the whole Header Part, its CRC included"),
     ],
@@ -44,8 +45,8 @@ LAYOUTS: dict[str, Layout] = {
         ("kind", "B", "LEVEL_KINDS code"),
         ("parameter", "d", "bit rate or error bound of the level's compression (0: lossless)"),
         ("coding", "B", "LEVEL_CODINGS code: how the level's data packets are written"),
-        ("rotation_bits", "B", "bits per smallest-three component (quantized, else 0)"),
-        ("vector_bits", "B", "bits per vector component in its packet range (quantized, else 0)"),
+        ("rotation_bits", "B", "rotation bits a component at full weight (quantized, else 0)"),
+        ("vector_bits", "B", "vector step 2^-N at full weight (quantized, else 0)"),
         ("frame_rate", "d", "the key grid, frames a second (quantized, else 0)"),
     ],
     "channel_table": [

@@ -27,7 +27,13 @@ from vrmltools.stream.packets import (
     Stream,
     apply_changes,
 )
-from vrmltools.stream.qcode import decode_body, encode_body, padded_bytes, valid_quantized
+from vrmltools.stream.qcode import (
+    PacketTime,
+    decode_body,
+    encode_body,
+    padded_bytes,
+    valid_quantized,
+)
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
@@ -110,7 +116,8 @@ def pack_packet(
     if isinstance(packet, DataPacket) and level is not None and level.coding == QUANTIZED:
         if rows is None:
             raise ValueError("a quantized packet needs the channel table")
-        kind, parts = 0, [encode_body(packet.frames, rows, level, packet.time)]
+        at = PacketTime(packet.time, packet.duration)
+        kind, parts = 0, [encode_body(packet.frames, rows, level, at)]
         count, duration = len(packet.frames), packet.duration
         return _framed(kind, packet.level, count, parts, packet.time, duration)
     if isinstance(packet, DataPacket):
@@ -406,7 +413,8 @@ def unpack_packet(
     if kind == "data" and level is not None and level.coding == QUANTIZED:
         if rows is None:
             raise ValueError("a quantized packet needs the channel table")
-        frames = _quantized_frames(reader, start, offset, body_end, rows, level, time)
+        when = PacketTime(time, float(head["duration"]))
+        frames = _quantized_frames(reader, start, offset, body_end, rows, level, when)
         if len(frames) != count:
             raise reader.fail("the packet's block count does not match its body", start)
         packet = DataPacket(time, float(head["duration"]), frames, level.level)
@@ -438,10 +446,10 @@ def _quantized_frames(
     end: int,
     rows: dict[int, Channel],
     level: Level,
-    time: float,
+    at: PacketTime,
 ) -> list[Frames]:
     try:
-        frames, bits = decode_body(reader.data[offset:end], rows, level, time)
+        frames, bits = decode_body(reader.data[offset:end], rows, level, at)
     except (ValueError, IndexError) as failure:
         raise reader.fail(f"a quantized packet body does not decode: {failure}", start) from None
     if padded_bytes(bits) != end - offset:

@@ -41,6 +41,8 @@ class Frames:
     keys: np.ndarray
     values: np.ndarray
     edges: int = 0  # LEAD | TRAIL
+    quantum: int | None = None  # quantized levels: the block's rotation bits or vector step
+    # exponent (``vrmltools.stream.qcode``); None: the level's own
 
     def times(self, interval: float) -> np.ndarray:
         return self.cycles * interval + self.keys * interval

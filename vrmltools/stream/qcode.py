@@ -5,12 +5,17 @@ significant bit first (:mod:`vrmltools.shcm.bits`), padded with zero bits to a w
 at the end of the body:
 
 * a presence bit per channel of the table in force, ascending channel number;
-* per present channel, ascending: ``count_width:5`` then ``n``; ``constant:1``;
-  ``implied:1``; the TimeSensor states of its frames; its values.
+* per present channel, ascending: ``spans:1``; a spanning block (its first and last
+  frames on the packet's first and last grid frames, one TimeSensor cycle) sends only
+  its interior frames' key offsets; any other block its count, ``constant:1``,
+  ``implied:1`` and the TimeSensor states of its frames; then its quantizer (rotation
+  bits, or a vector step's exponent) and its values.
 
-How a block is written is decided from all of the channel's frames in the packet (a
-:class:`BlockPlan`), so any subset of those frames costs ``fixed + n x per_frame`` bits:
-that is what lets culling measure a packet exactly without encoding it
+Each block carries its own quantizer (``Frames.quantum``), so culling can give a far or
+short-chained channel coarser steps (:func:`vrmltools.stream.cull.block_quantum`).  How a
+block is written is decided from all of the channel's frames in the packet (a
+:class:`BlockPlan`), so any subset of those frames costs at most ``fixed + (n - base) x
+per_frame`` bits: that is what lets culling measure a packet exactly without encoding it
 (:func:`block_bits`), and a test checks the two agree byte for byte.
 """
 
@@ -27,12 +32,7 @@ from vrmltools.anim.interpolate import cycle_position
 from vrmltools.errors import StreamError
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.quantize import (
-    smallest_three_codes,
-    smallest_three_values,
-    uniform_codes,
-    uniform_values,
-)
+from vrmltools.shcm.quantize import smallest_three_codes, smallest_three_values
 from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
 
 WIDTH_FIELD = 5  # every width field: 0..31 bits
@@ -41,10 +41,35 @@ GRID_TOLERANCE = 1e-3  # a key is on the grid within a thousandth of a frame (ke
 # as decimal text, 0.0333333 for 1/30, miss the grid by far more than float rounding)
 FLOAT32_BITS, FLOAT64_BITS = 32, 64
 INDEX_BITS = 2  # smallest three: which component was largest
+MIN_ROTATION_BITS = 4  # a block's bits per smallest-three component: 4..31
+EXPONENT_FIELD, EXPONENT_BIAS = 7, 64  # a vector step is 2^(field - 64)
+LOW_FIELD = 6  # width of a component's lowest code, zigzag-coded
+MAX_CODE_BITS = 52  # vector codes times their step stay exact in float64
+MAX_SPAN = 1 << 16  # grid frames in one packet that a spanning block can describe
 
 
 def _bitlen(value: int) -> int:
     return int(value).bit_length()
+
+
+def _zigzag(value: int) -> int:
+    return 2 * value if value >= 0 else -2 * value - 1
+
+
+def _unzigzag(value: int) -> int:
+    return value // 2 if value % 2 == 0 else -(value + 1) // 2
+
+
+@dataclass(frozen=True)
+class VectorCodes:
+    """A vector block on the grid of ``2^exponent``: per component the lowest code and the
+    widths its field and its frames' offsets take."""
+
+    exponent: int
+    low: np.ndarray  # (width,) int64, the lowest code of each component
+    low_widths: np.ndarray  # (width,) bits of each zigzag-coded lowest code
+    widths: np.ndarray  # (width,) bits of each component's offsets from its lowest code
+    offsets: np.ndarray  # (n, width) uint64
 
 
 @dataclass(frozen=True)
@@ -53,23 +78,25 @@ class BlockPlan:
 
     count_width: int
     constant: bool
+    spans: bool  # first and last frames on the packet's first and last grid frames
+    span: int  # grid frames of the packet (spanning blocks)
     implied: bool  # every frame in the cycle of the packet start, keys from its fraction
     cycle_base: int
     cycle_width: int
     on_grid: bool
     key_base: int
     key_width: int
-    lo: np.ndarray | None  # per-component range (float32 values), non-constant vectors
-    hi: np.ndarray | None
+    quantum: int | None  # rotation bits, or a vector's step exponent; None: float32
     fixed_bits: int
     frame_bits: int
+    base_frames: int  # frames the fixed bits already pay for (a spanning block's edges)
 
     def written(self, n: int) -> int:
         """Frames actually written for ``n`` kept: a constant channel sends its two ends."""
         return min(n, 2) if self.constant else n
 
     def bits(self, n: int) -> int:
-        return self.fixed_bits + self.written(n) * self.frame_bits
+        return self.fixed_bits + max(0, self.written(n) - self.base_frames) * self.frame_bits
 
 
 def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, bool]:
@@ -97,14 +124,32 @@ def _packet_start(timing: Timing, time: float, level: Level) -> tuple[int, int |
     return int(cycle), (int(k[0]) if ok else None)
 
 
-def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> BlockPlan:
+def packet_span(duration: float, level: Level) -> int | None:
+    """Grid frames from a packet's start to its end, when the end is on the grid."""
+    frames = duration * level.frame_rate
+    span = round(frames) if math.isfinite(frames) else 0
+    return span if 1 <= span < MAX_SPAN and abs(frames - span) <= GRID_TOLERANCE else None
+
+
+def default_quantum(row: Channel, level: Level) -> int:
+    """The level's own quantizer for ``row``: its rotation bits, or a step of
+    ``2^-vector_bits``."""
+    return level.rotation_bits if row.is_rotation else -level.vector_bits
+
+
+def plan_block(
+    frames: Frames, row: Channel, level: Level, time: float, duration: float
+) -> BlockPlan:
     """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
-    n, width = len(frames.keys), row.width
+    values = frames.values
+    constant = bool(np.all(values == values[:1]))
+    if constant and len(frames.keys) > 2:  # planned from the two frames it writes
+        frames = _ends(frames)
+        values = frames.values
+    n = len(frames.keys)
     count_width = max(1, _bitlen(n))
     if count_width > MAX_WIDTH:
         raise StreamError(f"channel {row.number}: {n} frames in one packet is too many")
-    values = frames.values
-    constant = bool(np.all(values == values[:1]))
     k, on_grid = _grid(frames.keys, row.timing.cycle_interval, level)
     start_cycle, start_key = packet_start(row, time, level)
     implied = (
@@ -113,15 +158,22 @@ def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> Block
         and bool(np.all(frames.cycles == start_cycle))
         and int(k.min()) >= start_key
     )
-    fixed = WIDTH_FIELD + count_width + 2
+    span = packet_span(duration, level) or 0
+    spans = _spans(k, start_key, span, n) if implied else False
     cycle_base = cycle_width = key_base = key_width = 0
-    per_frame = 0
-    if implied:
+    base = 0
+    if spans:
+        assert start_key is not None
+        key_base, key_width, base = start_key, _bitlen(span), 2
+        fixed, per_frame = 1 + key_width + 1, key_width
+    else:
+        fixed, per_frame = 1 + WIDTH_FIELD + count_width + 2, 0
+    if implied and not spans:
         assert start_key is not None
         key_base, key_width = start_key, _bitlen(int(k.max()) - start_key)
         fixed += WIDTH_FIELD
         per_frame += key_width
-    else:
+    elif not implied:
         # the lowest cycle, not always the first frame's: a packet starting on a cycle
         # boundary holds (c, key 0) and then (c - 1, key 1), the same instant, for the jump
         cycle_base = int(frames.cycles.min())
@@ -134,40 +186,95 @@ def plan_block(frames: Frames, row: Channel, level: Level, time: float) -> Block
             per_frame += key_width
         else:
             per_frame += FLOAT64_BITS
-    lo = hi = None
-    if constant:
-        fixed += (INDEX_BITS + 3 * level.rotation_bits) if row.is_rotation else width * 32
-    elif row.is_rotation:
-        per_frame += INDEX_BITS + 3 * level.rotation_bits
-    else:
-        lo, hi = _float32_range(values, row.number)
-        fixed += 2 * width * FLOAT32_BITS
-        per_frame += width * level.vector_bits
+    quantum, value_fixed, value_frame = _value_plan(frames, row, level, constant)
+    fixed += value_fixed + (0 if constant else base * value_frame)
     return BlockPlan(
         count_width,
         constant,
+        spans,
+        span,
         implied,
         cycle_base,
         cycle_width,
         on_grid,
         key_base,
         key_width,
-        lo,
-        hi,
+        quantum,
         fixed,
-        per_frame,
+        per_frame + (0 if constant else value_frame),
+        base,
     )
 
 
-def _float32_range(values: np.ndarray, number: int) -> tuple[np.ndarray, np.ndarray]:
-    """Per-component ``[lo, hi]`` as float32 values that still hold every value."""
-    lo, hi = values.min(axis=0), values.max(axis=0)
-    lo32, hi32 = lo.astype(np.float32), hi.astype(np.float32)
-    lo32 = np.where(lo32 > lo, np.nextafter(lo32, np.float32(-np.inf)), lo32)
-    hi32 = np.where(hi32 < hi, np.nextafter(hi32, np.float32(np.inf)), hi32)
-    if not (np.all(np.isfinite(lo32)) and np.all(np.isfinite(hi32))):
-        raise StreamError(f"channel {number}: values beyond the float32 range of a quantized level")
-    return lo32, hi32
+def _ends(frames: Frames) -> Frames:
+    take = [0, len(frames.keys) - 1]
+    return Frames(
+        frames.channel,
+        frames.cycles[take],
+        frames.keys[take],
+        frames.values[take],
+        frames.edges,
+        frames.quantum,
+    )
+
+
+def _spans(k: np.ndarray, start_key: int | None, span: int, n: int) -> bool:
+    if start_key is None or span == 0 or n < 2 or n - 2 >= 1 << _bitlen(span):
+        return False
+    end = start_key + span
+    inner = k[1:-1]
+    return bool(
+        k[0] == start_key and k[-1] == end and np.all(inner > start_key) and np.all(inner < end)
+    )
+
+
+def _value_plan(
+    frames: Frames, row: Channel, level: Level, constant: bool
+) -> tuple[int | None, int, int]:
+    """``(quantum, fixed bits, bits per written frame)`` of the block's values."""
+    if row.is_rotation:
+        bits = frames.quantum if frames.quantum is not None else level.rotation_bits
+        if not MIN_ROTATION_BITS <= bits <= MAX_WIDTH:
+            raise StreamError(f"channel {row.number}: {bits} bits a rotation component")
+        per_value = INDEX_BITS + 3 * bits
+        return bits, WIDTH_FIELD + (per_value if constant else 0), 0 if constant else per_value
+    if constant:
+        return None, row.width * FLOAT32_BITS, 0
+    codes = vector_codes(frames.values, _wanted_exponent(frames, row, level), row.number)
+    fixed = EXPONENT_FIELD + int(codes.low_widths.sum()) + row.width * (LOW_FIELD + WIDTH_FIELD)
+    return codes.exponent, fixed, int(codes.widths.sum())
+
+
+def _wanted_exponent(frames: Frames, row: Channel, level: Level) -> int:
+    return frames.quantum if frames.quantum is not None else default_quantum(row, level)
+
+
+def vector_codes(values: np.ndarray, exponent: int, number: int) -> VectorCodes:
+    """``values`` (n, width) as integer codes on the grid of ``2^e``, ``e`` the finest at or
+    above ``exponent`` that keeps every code exact and every width in its field."""
+    magnitude = float(np.abs(values).max(initial=0.0))
+    spread = float(np.ptp(values, axis=0).max(initial=0.0)) if len(values) else 0.0
+    e = exponent
+    if magnitude > 0:
+        e = max(e, math.frexp(magnitude)[1] - MAX_CODE_BITS)
+    if spread > 0:
+        e = max(e, math.frexp(spread)[1] - MAX_WIDTH + 1)
+    if not (np.all(np.isfinite(values)) and -EXPONENT_BIAS <= e < EXPONENT_BIAS):
+        raise StreamError(f"channel {number}: values beyond the range of a quantized level")
+    codes = np.rint(np.ldexp(values, -e)).astype(np.int64)
+    low, high = codes.min(axis=0), codes.max(axis=0)
+    offsets = (codes - low).astype(np.uint64)
+    widths = np.array([_bitlen(int(v)) for v in high - low], dtype=np.int64)
+    # the lowest code's field is as wide as the highest code would need, so the lowest
+    # code of any subset (between the two) fits a field no wider
+    low_widths = np.array(
+        [
+            max(_bitlen(_zigzag(int(a))), _bitlen(_zigzag(int(b))))
+            for a, b in zip(low, high, strict=True)
+        ],
+        dtype=np.int64,
+    )
+    return VectorCodes(e, low, low_widths, widths, offsets)
 
 
 # --- write -------------------------------------------------------------------------------
@@ -230,22 +337,28 @@ def write_block(
     n = plan.written(len(frames.keys))
     take = np.array([0, len(frames.keys) - 1])[:n] if plan.constant else slice(None)
     cycles, keys, values = frames.cycles[take], frames.keys[take], frames.values[take]
-    out.write(plan.count_width, WIDTH_FIELD)
-    out.write(n, plan.count_width)
-    out.write(int(plan.constant), 1)
-    out.write(int(plan.implied), 1)
     k, _ = _grid(keys, row.timing.cycle_interval, level)
-    if not plan.implied:
-        _write_sized(out, plan.cycle_base)
-        out.write(plan.cycle_width, WIDTH_FIELD)
-        _write(out, cycles.astype(np.int64) - plan.cycle_base, plan.cycle_width)
-        out.write(int(plan.on_grid), 1)
-    if plan.implied or plan.on_grid:
-        out.write(plan.key_width, WIDTH_FIELD)
-        _write(out, k - plan.key_base, plan.key_width)
+    out.write(int(plan.spans), 1)
+    if plan.spans:
+        out.write(n - 2, plan.key_width)
+        _write(out, k[1:-1] - plan.key_base, plan.key_width)
+        out.write(int(plan.constant), 1)
     else:
-        out.write_float64(keys)
-    _write_values(out, plan, values, row, level, rotation)
+        out.write(plan.count_width, WIDTH_FIELD)
+        out.write(n, plan.count_width)
+        out.write(int(plan.constant), 1)
+        out.write(int(plan.implied), 1)
+        if not plan.implied:
+            _write_sized(out, plan.cycle_base)
+            out.write(plan.cycle_width, WIDTH_FIELD)
+            _write(out, cycles.astype(np.int64) - plan.cycle_base, plan.cycle_width)
+            out.write(int(plan.on_grid), 1)
+        if plan.implied or plan.on_grid:
+            out.write(plan.key_width, WIDTH_FIELD)
+            _write(out, k - plan.key_base, plan.key_width)
+        else:
+            out.write_float64(keys)
+    _write_values(out, plan, values, row, rotation)
 
 
 def _rotation_values(plan: BlockPlan, frames: Frames) -> np.ndarray:
@@ -258,23 +371,30 @@ def _write_values(
     plan: BlockPlan,
     values: np.ndarray,
     row: Channel,
-    level: Level,
     rotation: Codes | None,
 ) -> None:
     if plan.constant:
         values = values[:1]
     if row.is_rotation:
-        index, codes = rotation or smallest_three_codes(quaternions(values), level.rotation_bits)
+        assert plan.quantum is not None
+        index, codes = rotation or smallest_three_codes(quaternions(values), plan.quantum)
+        out.write(plan.quantum, WIDTH_FIELD)
         out.write(index, INDEX_BITS)
-        out.write(codes, level.rotation_bits)
+        out.write(codes, plan.quantum)
     elif plan.constant:
         out.write(values[0].astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
     else:
-        assert plan.lo is not None and plan.hi is not None
-        out.write(plan.lo.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
-        out.write(plan.hi.astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
-        lo, hi = plan.lo.astype(np.float64), plan.hi.astype(np.float64)
-        out.write(uniform_codes(values, lo, hi, level.vector_bits), level.vector_bits)
+        assert plan.quantum is not None
+        grid = vector_codes(values, plan.quantum, row.number)
+        out.write(grid.exponent + EXPONENT_BIAS, EXPONENT_FIELD)
+        for low, low_width, width in zip(
+            grid.low.tolist(), grid.low_widths.tolist(), grid.widths.tolist(), strict=True
+        ):
+            out.write(low_width, LOW_FIELD)
+            _write(out, _zigzag(low), low_width)
+            out.write(width, WIDTH_FIELD)
+        for column, width in enumerate(grid.widths.tolist()):
+            _write(out, grid.offsets[:, column], width)
 
 
 # --- read --------------------------------------------------------------------------------
@@ -335,34 +455,58 @@ def _read_sized(src: FieldReader) -> int:
     return src.read_int(src.read_int(WIDTH_FIELD))
 
 
+@dataclass(frozen=True)
+class PacketTime:
+    """Where a packet sits: what a block's implied keys count from."""
+
+    time: float
+    duration: float
+
+
 def read_block(
-    src: FieldReader, row: Channel, level: Level, time: float, pending: list[_Rotations]
+    src: FieldReader, row: Channel, level: Level, at: PacketTime, pending: list[_Rotations]
 ) -> Frames:
-    """The frames :func:`write_block` wrote for ``row`` in the packet at ``time``; its first
+    """The frames :func:`write_block` wrote for ``row`` in the packet ``at``; its first
     and last frames count as edge frames."""
-    n = src.read_int(src.read_int(WIDTH_FIELD))
-    constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
-    if (constant and n > 2) or n > src.total - src.position or n < 1:
-        raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
     scale = level.frame_rate * row.timing.cycle_interval
-    if implied:
-        start_cycle, start_key = packet_start(row, time, level)
-        if start_key is None:
-            raise ValueError("an implied block in a packet that starts off the key grid")
-        cycles = np.full(n, start_cycle, dtype=np.uint32)  # a TimeSensor state: in range
-        keys = (start_key + src.read(n, src.read_int(WIDTH_FIELD)).astype(np.float64)) / scale
+    if src.read_int(1):  # spans the packet
+        span = packet_span(at.duration, level)
+        start_cycle, start_key = packet_start(row, at.time, level)
+        if span is None or start_key is None:
+            raise ValueError("a spanning block in a packet whose ends are off the key grid")
+        width = _bitlen(span)
+        inner = src.read_int(width)
+        offsets = np.concatenate([[0], _read(src, inner, width), [span]])
+        n, constant = inner + 2, bool(src.read_int(1))
+        if constant and n > 2:
+            raise ValueError("a constant block of more than two frames")
+        cycles = np.full(n, start_cycle, dtype=np.uint32)
+        keys = (start_key + offsets.astype(np.float64)) / scale
     else:
-        base = _read_sized(src)
-        wide = base + _read(src, n, src.read_int(WIDTH_FIELD))
-        if int(wide.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
-            raise ValueError("a cycle number out of range")
-        cycles = wide.astype(np.uint32)
-        if src.read_int(1):
-            keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
+        n = src.read_int(src.read_int(WIDTH_FIELD))
+        constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
+        if (constant and n > 2) or n > src.total - src.position or n < 1:
+            raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
+        if implied:
+            start_cycle, start_key = packet_start(row, at.time, level)
+            if start_key is None:
+                raise ValueError("an implied block in a packet that starts off the key grid")
+            cycles = np.full(n, start_cycle, dtype=np.uint32)  # a TimeSensor state: in range
+            offsets = src.read(n, src.read_int(WIDTH_FIELD)).astype(np.float64)
+            keys = (start_key + offsets) / scale
         else:
-            keys = src.read_float64(n)
-    values = _read_values(src, n, constant, row, level, pending)
-    return Frames(row.number, cycles, keys, values, (LEAD | TRAIL) if n > 1 else LEAD)
+            base = _read_sized(src)
+            wide = base + _read(src, n, src.read_int(WIDTH_FIELD))
+            if int(wide.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
+                raise ValueError("a cycle number out of range")
+            cycles = wide.astype(np.uint32)
+            if src.read_int(1):
+                keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
+            else:
+                keys = src.read_float64(n)
+    values, quantum = _read_values(src, n, constant, row, pending)
+    edges = (LEAD | TRAIL) if n > 1 else LEAD
+    return Frames(row.number, cycles, keys, values, edges, quantum)
 
 
 @dataclass
@@ -372,19 +516,21 @@ class _Rotations:
     values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
     index: np.ndarray
     codes: np.ndarray
+    bits: int
 
 
-def _finish_rotations(pending: list[_Rotations], bits: int) -> None:
-    if not pending:
-        return
-    index = np.concatenate([p.index for p in pending])
-    codes = np.concatenate([p.codes for p in pending])
-    values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
-    at = 0
-    for p in pending:
-        count = len(p.index)
-        p.values[:] = values[at : at + count]  # a constant block repeats its one value
-        at += count
+def _finish_rotations(pending: list[_Rotations]) -> None:
+    """Every rotation block's values, one conversion per distinct width."""
+    for bits in sorted({p.bits for p in pending}):
+        group = [p for p in pending if p.bits == bits]
+        index = np.concatenate([p.index for p in group])
+        codes = np.concatenate([p.codes for p in group])
+        values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
+        at = 0
+        for p in group:
+            count = len(p.index)
+            p.values[:] = values[at : at + count]  # a constant block repeats its one value
+            at += count
 
 
 def _read_values(
@@ -392,32 +538,40 @@ def _read_values(
     n: int,
     constant: bool,
     row: Channel,
-    level: Level,
     pending: list[_Rotations],
-) -> np.ndarray:
+) -> tuple[np.ndarray, int | None]:
     width = row.width
     count = 1 if constant else n
     if row.is_rotation:
+        bits = src.read_int(WIDTH_FIELD)
+        if bits < MIN_ROTATION_BITS:
+            raise ValueError(f"{bits} bits a rotation component")
         index = src.read(count, INDEX_BITS)
-        codes = src.read(count * 3, level.rotation_bits).reshape(count, 3)
+        codes = src.read(count * 3, bits).reshape(count, 3)
         out = np.zeros((n, 4))
-        pending.append(_Rotations(out, index, codes))
-        return out
+        pending.append(_Rotations(out, index, codes, bits))
+        return out, bits
     if constant:
-        values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)[None, :]
-    else:
-        lo = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
-        hi = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
-        codes = src.read(n * width, level.vector_bits).reshape(n, width)
-        values = uniform_values(codes, lo, hi, level.vector_bits)
-    values = np.asarray(values, dtype=np.float64).reshape(count, width)
-    return np.repeat(values, n, axis=0) if constant else values
+        values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
+        return np.repeat(values[None, :], n, axis=0), None
+    exponent = src.read_int(EXPONENT_FIELD) - EXPONENT_BIAS
+    lows, widths = [], []
+    for _ in range(width):
+        lows.append(_unzigzag(src.read_int(src.read_int(LOW_FIELD))))
+        widths.append(src.read_int(WIDTH_FIELD))
+    if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
+        raise ValueError("a vector code out of range")
+    columns = [_read(src, n, w) for w in widths]
+    codes = np.stack(columns, axis=1) + np.array(lows, dtype=np.int64)
+    return np.ldexp(codes.astype(np.float64), exponent), exponent
 
 
 # --- whole bodies ------------------------------------------------------------------------
 
 
-def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, time: float) -> bytes:
+def encode_body(
+    frames: list[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
+) -> bytes:
     """A quantized packet body: the presence bits over ``rows`` (ascending number), then
     the blocks of the channels in ``frames``, each planned from the frames it writes."""
     kept = {f.channel: f for f in frames}
@@ -429,8 +583,8 @@ def encode_body(frames: list[Frames], rows: dict[int, Channel], level: Level, ti
     if numbers:
         out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
     order = [n for n in numbers if n in kept]
-    plans = {n: plan_block(kept[n], rows[n], level, time) for n in order}
-    codes = _packet_rotation_codes(order, plans, kept, rows, level)
+    plans = {n: plan_block(kept[n], rows[n], level, at.time, at.duration) for n in order}
+    codes = _packet_rotation_codes(order, plans, kept, rows)
     for number in order:
         write_block(out, plans[number], kept[number], rows[number], level, codes.get(number))
     return out.to_bytes()
@@ -441,23 +595,23 @@ def _packet_rotation_codes(
     plans: dict[int, BlockPlan],
     kept: dict[int, Frames],
     rows: dict[int, Channel],
-    level: Level,
 ) -> dict[int, Codes]:
-    """Every rotation block's smallest-three codes, computed in one call per packet."""
+    """Every rotation block's smallest-three codes, one call per distinct width."""
+    out: dict[int, Codes] = {}
     spins = [n for n in order if rows[n].is_rotation]
-    if not spins:
-        return {}
-    parts = [_rotation_values(plans[n], kept[n]) for n in spins]
-    index, codes = smallest_three_codes(quaternions(np.concatenate(parts)), level.rotation_bits)
-    out, at = {}, 0
-    for number, part in zip(spins, parts, strict=True):
-        out[number] = (index[at : at + len(part)], codes[at : at + len(part)])
-        at += len(part)
+    for bits in sorted({plans[n].quantum or 0 for n in spins}):
+        group = [n for n in spins if plans[n].quantum == bits]
+        parts = [_rotation_values(plans[n], kept[n]) for n in group]
+        index, codes = smallest_three_codes(quaternions(np.concatenate(parts)), bits)
+        at = 0
+        for number, part in zip(group, parts, strict=True):
+            out[number] = (index[at : at + len(part)], codes[at : at + len(part)])
+            at += len(part)
     return out
 
 
 def decode_body(
-    data: bytes, rows: dict[int, Channel], level: Level, time: float
+    data: bytes, rows: dict[int, Channel], level: Level, at: PacketTime
 ) -> tuple[list[Frames], int]:
     """The frames of a quantized body and the number of bits it used."""
     src = FieldReader(data)
@@ -465,11 +619,11 @@ def decode_body(
     present = src.read(len(numbers), 1) if numbers else np.zeros(0)
     pending: list[_Rotations] = []
     frames = [
-        read_block(src, rows[number], level, time, pending)
+        read_block(src, rows[number], level, at, pending)
         for number, bit in zip(numbers, present, strict=True)
         if bit
     ]
-    _finish_rotations(pending, level.rotation_bits)
+    _finish_rotations(pending)
     return frames, src.position
 
 
@@ -485,7 +639,7 @@ def padded_bytes(bits: int) -> int:
 def valid_quantized(level: Level) -> bool:
     """Whether a quantized level's parameters can be decoded."""
     return (
-        4 <= level.rotation_bits <= 32
+        MIN_ROTATION_BITS <= level.rotation_bits <= MAX_WIDTH
         and 1 <= level.vector_bits <= 32
         and math.isfinite(level.frame_rate)
         and level.frame_rate > 0

@@ -90,7 +90,8 @@ def split_scene(
         diagnostics.extend(ranks.warnings)
         importance = ranks.priorities if rates.method == "paper" else ranks.weights
         rows = {c.number: c for c in stream.channels}
-        stream.packets = list(cull_stream(packets, rows, rates, importance))
+        precision = ranks.weights if rates.adaptive else None
+        stream.packets = list(cull_stream(packets, rows, rates, importance, precision))
         stream.levels = rates.levels()
     strip(scene, {id(n) for n in found.streamed}, {id(r) for r in found.routes})
     return SplitResult(scene, stream, diagnostics)
