@@ -18,6 +18,7 @@ import numpy as np
 
 from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits, cull_levels
+from vrmltools.shcm.refit import refit
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
@@ -40,6 +41,7 @@ class RateOptions:
     early_drops: bool = True  # rd: dropping a channel competes with frame removals
     dynamic: bool = False
     adaptive: bool = True  # quantized: each block's quantizer from its channel's weight
+    refit: bool = True  # kept interior frames take least-squares values (shcm.refit)
 
     def levels(self) -> list[Level]:
         quantized = self.coding == QUANTIZED
@@ -212,12 +214,25 @@ def cull_packet(
             f"but an empty packet takes {error.empty_bits}"
         ) from None
     out = []
+    times = {c.id: c.times for c in channels}
     for level, result in zip(levels, results, strict=True):
         frames = [
-            culled_frames(f, kept) for f in packet.frames if (kept := result[f.channel]) != DROPPED
+            _kept(f, kept, times[f.channel], rows[f.channel], options.refit)
+            for f in packet.frames
+            if (kept := result[f.channel]) != DROPPED
         ]
         out.append(DataPacket(packet.time, packet.duration, frames, level.level))
     return out
+
+
+def _kept(
+    frames: Frames, kept: Sequence[int], times: np.ndarray, row: Channel, fit: bool
+) -> Frames:
+    culled = culled_frames(frames, kept)
+    if not fit or culled is frames:
+        return culled
+    values = refit(times, frames.values, np.asarray(kept), row.is_rotation)
+    return replace(culled, values=values)
 
 
 def cull_stream(
