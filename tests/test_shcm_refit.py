@@ -1,0 +1,62 @@
+"""Least-squares key values (shcm.refit): the edges stay, vectors stay in their range, and
+the curve through the refitted knots is never further from the frames than the subset's."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vrmltools.mocap.kinematics import quaternion_to_axis_angle
+from vrmltools.shcm.adapters import quaternions
+from vrmltools.shcm.refit import refit
+
+
+@st.composite
+def packets(draw: st.DrawFn) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = draw(st.integers(3, 31))
+    width = draw(st.sampled_from([1, 3]))
+    values = np.array(
+        draw(st.lists(st.floats(-10, 10), min_size=n * width, max_size=n * width))
+    ).reshape(n, width)
+    inner = draw(st.lists(st.integers(1, n - 2), unique=True))
+    kept = np.array(sorted({0, n - 1, *inner}))
+    return np.arange(n) / 30.0, values, kept
+
+
+def curve(times: np.ndarray, knots: np.ndarray, values: np.ndarray) -> np.ndarray:
+    return np.stack([np.interp(times, knots, values[:, j]) for j in range(values.shape[1])], 1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(packets())
+def test_refitted_vectors_fit_at_least_as_well_keep_edges_and_range(case):
+    times, values, kept = case
+    fitted = refit(times, values, kept, rotation=False)
+    assert np.array_equal(fitted[[0, -1]], values[kept[[0, -1]]])
+    assert np.all(fitted >= values.min(axis=0) - 1e-12)
+    assert np.all(fitted <= values.max(axis=0) + 1e-12)
+    before = np.sum((curve(times, times[kept], values[kept]) - values) ** 2)
+    after = np.sum((curve(times, times[kept], fitted) - values) ** 2)
+    unclipped = np.all((fitted > values.min(axis=0)) & (fitted < values.max(axis=0)))
+    if unclipped:  # the least-squares optimum itself: never worse than the subset
+        assert after <= before * (1 + 1e-9) + 1e-12
+
+
+def test_refitted_rotations_are_unit_keep_edges_and_follow_a_turn():
+    angles = np.linspace(0.0, 1.5, 31) ** 2  # an accelerating turn about y
+    values = np.stack([np.zeros(31), np.ones(31), np.zeros(31), angles], axis=1)
+    kept = np.array([0, 10, 20, 30])
+    fitted = refit(np.arange(31) / 30.0, values, kept, rotation=True)
+    assert np.array_equal(fitted[[0, -1]], values[[0, -1]])
+    q = quaternions(fitted)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0)
+    mid = quaternion_to_axis_angle(q)[1:-1]
+    error = lambda v: np.abs(np.interp(np.arange(31), kept, v) - angles).sum()  # noqa: E731
+    assert error(np.r_[angles[0], mid[:, 3], angles[-1]]) < error(angles[kept])
+
+
+def test_a_jump_or_no_interior_frame_keeps_the_values():
+    values = np.arange(12.0).reshape(4, 3)
+    assert np.array_equal(refit(np.array([0, 0.1, 0.1, 0.2]), values, np.arange(4), False), values)
+    assert np.array_equal(refit(np.arange(4.0), values, np.array([0, 3]), False), values[[0, 3]])
