@@ -8,8 +8,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+from vrmltools.model.scene import Image
 from vrmltools.spec.fieldtypes import FIELD_TYPES
-from vrmltools.x3d.encoding import DecodeError, decode, encode
+from vrmltools.x3d.encoding import VECTOR_MIN, DecodeError, decode, encode
 
 FINITE = st.floats(allow_nan=False, allow_infinity=False)
 
@@ -56,3 +57,22 @@ def test_mfstring_is_a_quoted_list_with_escapes():
 def test_bad_text_is_a_decode_error(text, type_name):
     with pytest.raises(DecodeError):
         decode(text, FIELD_TYPES[type_name])
+
+
+@pytest.mark.parametrize("components", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("count", [1, VECTOR_MIN - 1, VECTOR_MIN, 3 * VECTOR_MIN])
+def test_sfimage_hex_is_per_pixel_formatting(components, count):
+    """The numpy layout of long images gives what formatting each pixel gives."""
+    digits = 2 * max(components, 1)
+    rng = np.random.default_rng(components * 1000 + count)
+    pixels = rng.integers(0, min(16**digits, 2**32), count).astype(np.uint32)
+    pixels[-1] = min(16**digits, 2**32) - 1
+    text = encode(Image(count, 1, components, pixels), FIELD_TYPES["SFImage"])
+    expected = [f"{count} 1 {components}", *(f"0x{p:0{digits}X}" for p in pixels.tolist())]
+    assert text == " ".join(expected)
+    assert decode(text, FIELD_TYPES["SFImage"]) == Image(count, 1, components, pixels)
+
+
+def test_sfimage_pixel_wider_than_its_components_keeps_its_digits():
+    pixels = np.full(VECTOR_MIN, 0x1FF, np.uint32)
+    assert encode(Image(VECTOR_MIN, 1, 1, pixels), FIELD_TYPES["SFImage"]).split()[3] == "0x1FF"

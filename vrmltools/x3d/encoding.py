@@ -22,6 +22,10 @@ from vrmltools.writers.vrml97 import format_floats
 _QUOTED = re.compile(r'"((?:\\.|[^"\\])*)"')
 _UNESCAPE = re.compile(r"\\(.)", re.DOTALL)
 _POINT_ZERO = re.compile(r"\.0(?=,|$)")
+_HEX_DIGITS = np.frombuffer(b"0123456789ABCDEF", np.uint8)
+# From this many pixels on, an SFImage's hex is laid out by numpy; below it the fixed cost of
+# the array passes is more than formatting each pixel costs.
+VECTOR_MIN = 400
 
 
 class DecodeError(ValueError):
@@ -36,7 +40,8 @@ def quote(text: str) -> str:
 
 
 def _floats_text(values: np.ndarray | list[float], width: int) -> str:
-    """Shortest round-trip text of each number; one ``repr`` of the whole list (C speed)."""
+    """Shortest round-trip text of each number; one ``repr`` of the whole list (C speed; the
+    numpy digits of ``format_run`` measured slower on the many decimals of real worlds)."""
     flat = np.asarray(values, dtype=np.float64).ravel().tolist()
     if not flat:
         return ""
@@ -49,6 +54,20 @@ def _floats_text(values: np.ndarray | list[float], width: int) -> str:
         return text.replace(",", "")
     texts = text.split(", ")
     return ", ".join(map(" ".join, zip(*[iter(texts)] * width, strict=True)))
+
+
+def _hex_text(pixels: np.ndarray, digits: int) -> str | None:
+    """``0x`` and ``digits`` upper-case hex digits per pixel, space separated, from one byte
+    matrix (None: a pixel needs more digits, or is negative)."""
+    if pixels.min() < 0 or int(pixels.max()) >= 16**digits:
+        return None
+    values = pixels.astype(np.uint64)
+    matrix = np.empty((values.size, digits + 3), np.uint8)
+    matrix[:, 0], matrix[:, 1], matrix[:, -1] = ord("0"), ord("x"), ord(" ")
+    for j in range(digits):
+        shift = np.uint64(4 * (digits - 1 - j))
+        matrix[:, 2 + j] = _HEX_DIGITS[(values >> shift) & np.uint64(15)]
+    return matrix.tobytes()[:-1].decode("ascii")
 
 
 def encode_bool(value: Any, ftype: FieldType) -> str:
@@ -78,7 +97,11 @@ def encode_string(value: Any, ftype: FieldType) -> str:
 def encode_image(value: Image, ftype: FieldType) -> str:
     head = f"{value.width} {value.height} {value.components}"
     digits = 2 * max(value.components, 1)
-    return " ".join([head, *(f"0x{p:0{digits}X}" for p in value.pixels.tolist())])
+    pixels = np.asarray(value.pixels)
+    text = _hex_text(pixels, digits) if pixels.size >= VECTOR_MIN else None
+    if text is None:
+        return " ".join([head, *(f"0x{p:0{digits}X}" for p in pixels.tolist())])
+    return head + " " + text
 
 
 ENCODERS: dict[str, Callable[[Any, FieldType], str]] = {
