@@ -17,7 +17,7 @@ import numpy as np
 
 from vrmltools.model.scene import Image
 from vrmltools.spec.fieldtypes import FieldType
-from vrmltools.writers.vrml97 import format_floats
+from vrmltools.writers.numbers import format_float, format_floats
 
 _QUOTED = re.compile(r'"((?:\\.|[^"\\])*)"')
 _UNESCAPE = re.compile(r"\\(.)", re.DOTALL)
@@ -83,9 +83,11 @@ def encode_int(value: Any, ftype: FieldType) -> str:
 
 
 def encode_float(value: Any, ftype: FieldType) -> str:
-    if not ftype.multi and ftype.width == 1:
-        return _floats_text([float(value)], 1)
-    return _floats_text(value, ftype.width if ftype.multi else 1)
+    if ftype.multi:
+        return _floats_text(value, ftype.width)
+    if ftype.width == 1:  # SF values: without numpy's fixed cost
+        return format_float(float(value))
+    return " ".join(format_floats([float(v) for v in value]))
 
 
 def encode_string(value: Any, ftype: FieldType) -> str:

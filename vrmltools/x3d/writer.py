@@ -192,11 +192,12 @@ class X3dWriter:
             return None
         tag = "ProtoInstance" if proto else node.type
         element = etree.Element(tag)
+        info = None if proto else x3d_nodes()[node.type]
         if proto:
             element.set("name", encode_name(node.type))
         # An instance always says its field: a reader that cannot load an EXTERNPROTO
         # cannot know the default (tovrmlx3d drops such instances otherwise).
-        default = None if proto else x3d_nodes()[node.type].container
+        default = None if info is None else info.container
         if node.name is not None:
             key = id(node)
             element.set("USE" if key in self.written else "DEF", self.ids.id_of(key, node.name))
@@ -208,8 +209,7 @@ class X3dWriter:
             if key in self.written:
                 return element
             self.written.add(key)
-        if not proto:
-            info = x3d_nodes()[node.type]
+        if info is not None:
             self.need(info.component, info.level)
         outer, self.owner = self.owner, node
         self.node_content(element, node, proto)
@@ -274,15 +274,20 @@ class X3dWriter:
             for decl in node.interface:
                 element.append(self.declaration(decl, values=True))
         # PROTOs declared in the body come first (the fields may use them), ROUTEs last
+        statements = node.statements
         if proto:  # the schema wants fieldValue, then IS
-            self.statements(element, node.statements, routes=False)
+            if statements:
+                self.statements(element, statements, routes=False)
             self.instance_fields(element, node)
             self.is_connects(element, node)
         else:
-            self.is_connects(element, node)
-            self.statements(element, node.statements, routes=False)
+            if node.is_maps or node.interface:
+                self.is_connects(element, node)
+            if statements:
+                self.statements(element, statements, routes=False)
             self.fields(element, node)
-        self.statements(element, node.statements, routes=True)
+        if statements:
+            self.statements(element, statements, routes=True)
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
         pairs = [(self.x3d_name(node, f), p) for f, p in node.is_maps]
@@ -416,11 +421,13 @@ class X3dWriter:
             high = FLOAT_MAX if high is None else high
         if low is None and high is None:
             return value
+        lo = -math.inf if low is None else low
+        hi = math.inf if high is None else high
+        if not ftype.multi and _within(value, lo, hi):
+            return value
         array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
         if not array.size:
             return value
-        lo = -math.inf if low is None else low
-        hi = math.inf if high is None else high
         if array.min() >= lo and array.max() <= hi:
             return value
         clipped = np.clip(array, lo, hi)
@@ -472,6 +479,13 @@ class X3dWriter:
             root.append(head)
         root.append(body)
         return root
+
+
+def _within(value: Any, lo: float, hi: float) -> bool:
+    """An SF number or tuple within [lo, hi] (False for NaN, as numpy's min/max test gives)."""
+    if isinstance(value, tuple):
+        return all(lo <= v <= hi for v in value)
+    return isinstance(value, int | float) and lo <= value <= hi
 
 
 def _num(value: float) -> str:
