@@ -11,7 +11,6 @@
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from functools import cache
 from importlib.resources import files
@@ -46,8 +45,11 @@ class X3dField:
 
 
 def _rows(name: str) -> list[dict[str, str]]:
-    text = files("vrmltools.x3d").joinpath(name).read_text("utf-8")
-    return list(csv.DictReader(text.splitlines(), delimiter="\t", quoting=csv.QUOTE_NONE))
+    """The rows of a table as dicts by header (tab-separated, no quoting: a split is csv's
+    reading of it, at half the cost every run pays)."""
+    header, *lines = files("vrmltools.x3d").joinpath(name).read_text("utf-8").splitlines()
+    names = header.split("\t")
+    return [dict(zip(names, line.split("\t"), strict=True)) for line in lines if line]
 
 
 def _number(text: str) -> float | None:
