@@ -4,7 +4,7 @@ paper scene, pinned: speed work on the culling must not change which frames are 
 The pin is a digest of every level's kept frame indices (into the lossless packet's
 frames) per packet and channel, with the readable totals beside it so a change shows
 where it happened.  A deliberate change of the method updates the numbers here (last: format 3's spanning
-blocks and per-block quantizers, which buy more frames at every rate)."""
+blocks, per-block quantizers and rotation turns, which buy more frames at every rate)."""
 
 from __future__ import annotations
 
@@ -25,8 +25,8 @@ pytestmark = pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not 
 RATES = (18000.0, 14000.0, 10000.0)
 
 # per level: frames kept, channel blocks sent (of 10 packets x 99 channels)
-EXPECTED_TOTALS = {0: (5818, 816), 1: (4435, 736), 2: (3072, 626)}
-EXPECTED_DIGEST = "ee74a562cc455b1ebe7bb0dd2d0ec73065433e838f6f801910019eb7b4d547d7"
+EXPECTED_TOTALS = {0: (6939, 840), 1: (5203, 786), 2: (3501, 666)}
+EXPECTED_DIGEST = "5d23ce2feb023519ebc86bbbccdd86ae81fc536cb628e87bf023c3f523211ed1"
 
 
 def kept_indices(text: str) -> dict[int, list[list[object]]]:

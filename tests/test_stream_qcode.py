@@ -152,3 +152,38 @@ def test_a_hostile_frame_count_is_refused_before_anything_is_allocated():
     out.write(0, 5)  # zero bits per key offset
     with pytest.raises(ValueError, match="does not fit the packet"):
         decode_body(out.to_bytes(), {7: row(7, 3, 1.0, True)}, LEVEL, PacketTime(0.0, 1.0))
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(2, 31),
+    st.floats(0.01, 0.5),
+    st.integers(4, 16),
+    st.lists(st.floats(-1, 1), min_size=3, max_size=3),
+)
+def test_a_slow_turn_is_sent_as_turns_from_its_first_frame_within_the_bound(n, turn, bits, axis):
+    """A joint that turns little in a packet (often sent as turns from the decoded first
+    frame) decodes within the absolute error bound."""
+    channel = row(7, 4, 10.0, True)
+    direction = np.array(axis) + np.array([0.0, 0.0, 1.5])
+    angles = 0.3 + turn * np.linspace(0, 1, n) ** 2
+    values = np.column_stack([np.tile(direction, (n, 1)), angles])
+    keys = np.arange(n) / 300.0  # frames 0 .. n-1 of a 10 s cycle at 30 frames/s
+    frames = Frames(7, np.zeros(n, dtype=np.uint32), keys, values, 3, bits)
+    at = PacketTime(0.0, 1.0)
+    (back,), _ = decode_body(
+        encode_body([frames], {7: channel}, LEVEL, at), {7: channel}, LEVEL, at
+    )
+    qa, qb = rotations_to_quaternions(values), rotations_to_quaternions(back.values)
+    angle = 2 * np.arccos(np.clip(np.abs(np.sum(qa * qb, axis=1)), 0, 1))
+    assert np.all(angle <= smallest_three_bound(bits) + 1e-9)
+
+
+def test_turns_are_chosen_when_a_joint_barely_moves():
+    channel = row(7, 4, 10.0, True)
+    n = 20
+    values = np.column_stack([np.tile([0.0, 1.0, 0.0], (n, 1)), np.linspace(0.5, 0.55, n)])
+    frames = Frames(7, np.zeros(n, dtype=np.uint32), np.arange(n) / 300.0, values, 3, 9)
+    plan = plan_block(frames, channel, LEVEL, 0.0, 1.0)
+    assert plan.rotation is not None and plan.rotation.shift is not None
+    assert plan.rotation.shift >= 4  # a 3° turn: at least 4 bits saved a component

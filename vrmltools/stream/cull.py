@@ -22,7 +22,7 @@ from vrmltools.shcm.refit import refit
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound, plan_block
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_block
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -105,8 +105,11 @@ class PacketSize:
     the body's padding counts as 7 bits; the writer plans each block from the frames it
     keeps, which never costs more, so a packet is never larger than this says."""
 
-    def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
+    def __init__(
+        self, packet: DataPacket, rows: dict[int, Channel], level: Level, refit: bool = False
+    ) -> None:
         self.quantized = level.coding == QUANTIZED
+        self.rows, self.level, self.packet, self.refit = rows, level, packet, refit
         self.plans = (
             {
                 f.channel: plan_block(f, rows[f.channel], level, packet.time, packet.duration)
@@ -117,6 +120,11 @@ class PacketSize:
         )
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
+
+    def plan(self, frames: Frames) -> BlockPlan:
+        """The block plan of other ``frames`` of one of the packet's channels."""
+        row = self.rows[frames.channel]
+        return plan_block(frames, row, self.level, self.packet.time, self.packet.duration)
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
         return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
@@ -193,7 +201,7 @@ def cull_packet(
     channels = [channel_frames(f, rows[f.channel]) for f in packet.frames]
     if precision is not None and levels[0].coding == QUANTIZED:
         packet = with_quanta(packet, rows, levels[0], precision)
-    size = PacketSize(packet, rows, levels[0])
+    size = PacketSize(packet, rows, levels[0], options.refit)
     packet = _settled(packet, size)
     budgets = [budget_bits(rate, packet.duration) for rate in options.rates]
     try:
@@ -217,7 +225,7 @@ def cull_packet(
     times = {c.id: c.times for c in channels}
     for level, result in zip(levels, results, strict=True):
         frames = [
-            _kept(f, kept, times[f.channel], rows[f.channel], options.refit)
+            _kept(f, kept, times[f.channel], size)
             for f in packet.frames
             if (kept := result[f.channel]) != DROPPED
         ]
@@ -225,14 +233,20 @@ def cull_packet(
     return out
 
 
-def _kept(
-    frames: Frames, kept: Sequence[int], times: np.ndarray, row: Channel, fit: bool
-) -> Frames:
+def _kept(frames: Frames, kept: Sequence[int], times: np.ndarray, size: PacketSize) -> Frames:
+    """A level's frames of one channel: the kept subset, its interior values refitted
+    (:mod:`vrmltools.shcm.refit`) unless that would cost more bits than culling counted
+    (a refitted rotation may turn further from its first frame than any original)."""
     culled = culled_frames(frames, kept)
-    if not fit or culled is frames:
+    row = size.rows[frames.channel]
+    if not size.refit or culled is frames:
         return culled
-    values = refit(times, frames.values, np.asarray(kept), row.is_rotation)
-    return replace(culled, values=values)
+    fitted = replace(culled, values=refit(times, frames.values, np.asarray(kept), row.is_rotation))
+    if size.quantized and row.is_rotation:
+        counted = size.plans[frames.channel].bits(len(kept))
+        if size.plan(fitted).bits(len(kept)) > counted:
+            return culled
+    return fitted
 
 
 def cull_stream(

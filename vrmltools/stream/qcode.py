@@ -34,13 +34,19 @@ from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.quantize import smallest_three_codes, smallest_three_values
 from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
+from vrmltools.stream.qrot import (
+    INDEX_BITS,
+    SHIFT_FIELD,
+    RotationCodes,
+    rotation_codes,
+    rotation_values,
+)
 
 WIDTH_FIELD = 5  # every width field: 0..31 bits
 MAX_WIDTH = (1 << WIDTH_FIELD) - 1
 GRID_TOLERANCE = 1e-3  # a key is on the grid within a thousandth of a frame (keys written
 # as decimal text, 0.0333333 for 1/30, miss the grid by far more than float rounding)
 FLOAT32_BITS, FLOAT64_BITS = 32, 64
-INDEX_BITS = 2  # smallest three: which component was largest
 MIN_ROTATION_BITS = 4  # a block's bits per smallest-three component: 4..31
 EXPONENT_FIELD, EXPONENT_BIAS = 7, 64  # a vector step is 2^(field - 64)
 LOW_FIELD = 6  # width of a component's lowest code, zigzag-coded
@@ -87,6 +93,7 @@ class BlockPlan:
     key_base: int
     key_width: int
     quantum: int | None  # rotation bits, or a vector's step exponent; None: float32
+    rotation: RotationCodes | None  # a non-constant rotation block's codes
     fixed_bits: int
     frame_bits: int
     base_frames: int  # frames the fixed bits already pay for (a spanning block's edges)
@@ -186,7 +193,7 @@ def plan_block(
             per_frame += key_width
         else:
             per_frame += FLOAT64_BITS
-    quantum, value_fixed, value_frame = _value_plan(frames, row, level, constant)
+    quantum, rotation, value_fixed, value_frame = _value_plan(frames, row, level, constant)
     fixed += value_fixed + (0 if constant else base * value_frame)
     return BlockPlan(
         count_width,
@@ -200,6 +207,7 @@ def plan_block(
         key_base,
         key_width,
         quantum,
+        rotation,
         fixed,
         per_frame + (0 if constant else value_frame),
         base,
@@ -230,19 +238,23 @@ def _spans(k: np.ndarray, start_key: int | None, span: int, n: int) -> bool:
 
 def _value_plan(
     frames: Frames, row: Channel, level: Level, constant: bool
-) -> tuple[int | None, int, int]:
-    """``(quantum, fixed bits, bits per written frame)`` of the block's values."""
+) -> tuple[int | None, RotationCodes | None, int, int]:
+    """``(quantum, rotation codes, fixed bits, bits per written frame)`` of the block's
+    values: the fixed bits are what ``n`` frames cost less ``n`` times the second."""
     if row.is_rotation:
         bits = frames.quantum if frames.quantum is not None else level.rotation_bits
         if not MIN_ROTATION_BITS <= bits <= MAX_WIDTH:
             raise StreamError(f"channel {row.number}: {bits} bits a rotation component")
-        per_value = INDEX_BITS + 3 * bits
-        return bits, WIDTH_FIELD + (per_value if constant else 0), 0 if constant else per_value
+        if constant:
+            return bits, None, WIDTH_FIELD + INDEX_BITS + 3 * bits, 0
+        codes = rotation_codes(quaternions(frames.values), bits)
+        fixed, per_frame = codes.value_bits()
+        return bits, codes, WIDTH_FIELD + 1 + fixed, per_frame
     if constant:
-        return None, row.width * FLOAT32_BITS, 0
-    codes = vector_codes(frames.values, _wanted_exponent(frames, row, level), row.number)
-    fixed = EXPONENT_FIELD + int(codes.low_widths.sum()) + row.width * (LOW_FIELD + WIDTH_FIELD)
-    return codes.exponent, fixed, int(codes.widths.sum())
+        return None, None, row.width * FLOAT32_BITS, 0
+    grid = vector_codes(frames.values, _wanted_exponent(frames, row, level), row.number)
+    fixed = EXPONENT_FIELD + int(grid.low_widths.sum()) + row.width * (LOW_FIELD + WIDTH_FIELD)
+    return grid.exponent, None, fixed, int(grid.widths.sum())
 
 
 def _wanted_exponent(frames: Frames, row: Channel, level: Level) -> int:
@@ -321,19 +333,10 @@ def _write_sized(out: FieldWriter, value: int) -> None:
     _write(out, value, _bitlen(value))
 
 
-Codes = tuple[np.ndarray, np.ndarray]  # smallest three: (index, codes) of a block
-
-
 def write_block(
-    out: FieldWriter,
-    plan: BlockPlan,
-    frames: Frames,
-    row: Channel,
-    level: Level,
-    rotation: Codes | None = None,
+    out: FieldWriter, plan: BlockPlan, frames: Frames, row: Channel, level: Level
 ) -> None:
-    """The kept ``frames`` (a subset of those ``plan`` was made from) as bits; a rotation
-    block's smallest-three codes may come precomputed (``rotation``, a packet's at once)."""
+    """``frames`` as bits, the way ``plan`` (made from them) says."""
     n = plan.written(len(frames.keys))
     take = np.array([0, len(frames.keys) - 1])[:n] if plan.constant else slice(None)
     cycles, keys, values = frames.cycles[take], frames.keys[take], frames.values[take]
@@ -358,29 +361,29 @@ def write_block(
             _write(out, k - plan.key_base, plan.key_width)
         else:
             out.write_float64(keys)
-    _write_values(out, plan, values, row, rotation)
+    _write_values(out, plan, values, row)
 
 
-def _rotation_values(plan: BlockPlan, frames: Frames) -> np.ndarray:
-    """The rotation values a block writes: every kept frame's, or a constant's one."""
-    return frames.values[:1] if plan.constant else frames.values
-
-
-def _write_values(
-    out: FieldWriter,
-    plan: BlockPlan,
-    values: np.ndarray,
-    row: Channel,
-    rotation: Codes | None,
-) -> None:
+def _write_values(out: FieldWriter, plan: BlockPlan, values: np.ndarray, row: Channel) -> None:
     if plan.constant:
         values = values[:1]
     if row.is_rotation:
         assert plan.quantum is not None
-        index, codes = rotation or smallest_three_codes(quaternions(values), plan.quantum)
         out.write(plan.quantum, WIDTH_FIELD)
-        out.write(index, INDEX_BITS)
-        out.write(codes, plan.quantum)
+        if plan.constant:
+            index, codes = smallest_three_codes(quaternions(values), plan.quantum)
+            out.write(index, INDEX_BITS)
+            out.write(codes, plan.quantum)
+            return
+        rotation = plan.rotation
+        assert rotation is not None
+        out.write(int(rotation.shift is not None), 1)
+        if rotation.shift is not None:
+            out.write(rotation.shift, SHIFT_FIELD)
+        out.write(rotation.index, INDEX_BITS)
+        out.write(rotation.codes, plan.quantum)
+        if rotation.turns is not None and rotation.shift is not None:
+            _write(out, rotation.turns, plan.quantum - rotation.shift)
     elif plan.constant:
         out.write(values[0].astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
     else:
@@ -514,23 +517,24 @@ class _Rotations:
     """A rotation block's codes, turned into values together with the packet's others."""
 
     values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
-    index: np.ndarray
-    codes: np.ndarray
-    bits: int
+    codes: RotationCodes
 
 
 def _finish_rotations(pending: list[_Rotations]) -> None:
-    """Every rotation block's values, one conversion per distinct width."""
-    for bits in sorted({p.bits for p in pending}):
-        group = [p for p in pending if p.bits == bits]
-        index = np.concatenate([p.index for p in group])
-        codes = np.concatenate([p.codes for p in group])
+    """Every rotation block's values: the all-absolute ones in one conversion per width."""
+    for bits in sorted({p.codes.bits for p in pending if p.codes.shift is None}):
+        group = [p for p in pending if p.codes.bits == bits and p.codes.shift is None]
+        index = np.concatenate([p.codes.index for p in group])
+        codes = np.concatenate([p.codes.codes for p in group])
         values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
         at = 0
         for p in group:
-            count = len(p.index)
+            count = len(p.codes.index)
             p.values[:] = values[at : at + count]  # a constant block repeats its one value
             at += count
+    for p in pending:
+        if p.codes.shift is not None:
+            p.values[:] = quaternion_to_axis_angle(rotation_values(p.codes, len(p.values)))
 
 
 def _read_values(
@@ -546,10 +550,19 @@ def _read_values(
         bits = src.read_int(WIDTH_FIELD)
         if bits < MIN_ROTATION_BITS:
             raise ValueError(f"{bits} bits a rotation component")
-        index = src.read(count, INDEX_BITS)
-        codes = src.read(count * 3, bits).reshape(count, 3)
+        shift = None
+        if not constant and src.read_int(1):
+            shift = src.read_int(SHIFT_FIELD)
+            if shift >= bits:
+                raise ValueError(f"a turn shifted {shift} of {bits} bits")
+        first = 1 if shift is not None else count
+        index = src.read(first, INDEX_BITS)
+        codes = src.read(first * 3, bits).reshape(first, 3)
+        turns = None
+        if shift is not None:
+            turns = src.read((n - 1) * 3, bits - shift).reshape(n - 1, 3)
         out = np.zeros((n, 4))
-        pending.append(_Rotations(out, index, codes, bits))
+        pending.append(_Rotations(out, RotationCodes(bits, shift, index, codes, turns)))
         return out, bits
     if constant:
         values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
@@ -583,31 +596,10 @@ def encode_body(
     if numbers:
         out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
     order = [n for n in numbers if n in kept]
-    plans = {n: plan_block(kept[n], rows[n], level, at.time, at.duration) for n in order}
-    codes = _packet_rotation_codes(order, plans, kept, rows)
     for number in order:
-        write_block(out, plans[number], kept[number], rows[number], level, codes.get(number))
+        plan = plan_block(kept[number], rows[number], level, at.time, at.duration)
+        write_block(out, plan, kept[number], rows[number], level)
     return out.to_bytes()
-
-
-def _packet_rotation_codes(
-    order: list[int],
-    plans: dict[int, BlockPlan],
-    kept: dict[int, Frames],
-    rows: dict[int, Channel],
-) -> dict[int, Codes]:
-    """Every rotation block's smallest-three codes, one call per distinct width."""
-    out: dict[int, Codes] = {}
-    spins = [n for n in order if rows[n].is_rotation]
-    for bits in sorted({plans[n].quantum or 0 for n in spins}):
-        group = [n for n in spins if plans[n].quantum == bits]
-        parts = [_rotation_values(plans[n], kept[n]) for n in group]
-        index, codes = smallest_three_codes(quaternions(np.concatenate(parts)), bits)
-        at = 0
-        for number, part in zip(group, parts, strict=True):
-            out[number] = (index[at : at + len(part)], codes[at : at + len(part)])
-            at += len(part)
-    return out
 
 
 def decode_body(
