@@ -114,8 +114,6 @@ def test_frames_decode_within_the_quantizer_bounds(case):
         bits = frames.quantum if frames.quantum is not None else LEVEL.rotation_bits
         assert back.quantum == bits
         assert np.all(angle <= smallest_three_bound(bits) + 1e-9)
-    elif constant:
-        assert np.all(np.abs(back.values - want) <= np.abs(want) * 2**-24 + 1e-38)  # float32
     else:
         wanted = frames.quantum if frames.quantum is not None else -LEVEL.vector_bits
         assert back.quantum is not None and back.quantum >= wanted

@@ -22,7 +22,7 @@ from vrmltools.shcm.refit import refit
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_block
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_blocks
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -110,21 +110,17 @@ class PacketSize:
     ) -> None:
         self.quantized = level.coding == QUANTIZED
         self.rows, self.level, self.packet, self.refit = rows, level, packet, refit
-        self.plans = (
-            {
-                f.channel: plan_block(f, rows[f.channel], level, packet.time, packet.duration)
-                for f in packet.frames
-            }
-            if self.quantized
-            else {}
-        )
+        self.plans = {}
+        if self.quantized:
+            plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
+            self.plans = {f.channel: plan for f, plan in zip(packet.frames, plans, strict=True)}
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
 
-    def plan(self, frames: Frames) -> BlockPlan:
-        """The block plan of other ``frames`` of one of the packet's channels."""
-        row = self.rows[frames.channel]
-        return plan_block(frames, row, self.level, self.packet.time, self.packet.duration)
+    def plan(self, blocks: list[Frames]) -> list[BlockPlan]:
+        """The block plans of other frames of the packet's channels."""
+        time, duration = self.packet.time, self.packet.duration
+        return plan_blocks(blocks, self.rows, self.level, time, duration)
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
         return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
@@ -221,32 +217,41 @@ def cull_packet(
             f"--rate {rate:g}: a {packet.duration:g} s packet may take {error.budget_bits} bits, "
             f"but an empty packet takes {error.empty_bits}"
         ) from None
-    out = []
     times = {c.id: c.times for c in channels}
-    for level, result in zip(levels, results, strict=True):
-        frames = [
-            _kept(f, kept, times[f.channel], size)
-            for f in packet.frames
-            if (kept := result[f.channel]) != DROPPED
-        ]
-        out.append(DataPacket(packet.time, packet.duration, frames, level.level))
+    return [
+        DataPacket(packet.time, packet.duration, _level_frames(packet, r, times, size), level.level)
+        for level, r in zip(levels, results, strict=True)
+    ]
+
+
+def _level_frames(
+    packet: DataPacket, result: CullResult, times: dict[int, np.ndarray], size: PacketSize
+) -> list[Frames]:
+    """A level's frames: each channel's kept subset, its interior values refitted
+    (:mod:`vrmltools.shcm.refit`) unless that would cost more bits than culling counted
+    (a refitted rotation may turn further from its first frame than any original)."""
+    kept = [(f, k) for f in packet.frames if (k := result[f.channel]) != DROPPED]
+    culled = [culled_frames(f, k) for f, k in kept]
+    if not size.refit:
+        return culled
+    out = [
+        c
+        if c is f
+        else replace(c, values=refit(times[f.channel], f.values, np.asarray(k), _spin(f, size)))
+        for (f, k), c in zip(kept, culled, strict=True)
+    ]
+    if size.quantized:
+        check = [i for i, (f, _) in enumerate(kept) if out[i] is not culled[i] and _spin(f, size)]
+        plans = size.plan([out[i] for i in check])
+        for i, plan in zip(check, plans, strict=True):
+            n = len(culled[i].keys)
+            if plan.bits(n) > size.plans[culled[i].channel].bits(n):
+                out[i] = culled[i]
     return out
 
 
-def _kept(frames: Frames, kept: Sequence[int], times: np.ndarray, size: PacketSize) -> Frames:
-    """A level's frames of one channel: the kept subset, its interior values refitted
-    (:mod:`vrmltools.shcm.refit`) unless that would cost more bits than culling counted
-    (a refitted rotation may turn further from its first frame than any original)."""
-    culled = culled_frames(frames, kept)
-    row = size.rows[frames.channel]
-    if not size.refit or culled is frames:
-        return culled
-    fitted = replace(culled, values=refit(times, frames.values, np.asarray(kept), row.is_rotation))
-    if size.quantized and row.is_rotation:
-        counted = size.plans[frames.channel].bits(len(kept))
-        if size.plan(fitted).bits(len(kept)) > counted:
-            return culled
-    return fitted
+def _spin(frames: Frames, size: PacketSize) -> bool:
+    return size.rows[frames.channel].is_rotation
 
 
 def cull_stream(

@@ -32,21 +32,21 @@ from vrmltools.anim.interpolate import cycle_position
 from vrmltools.errors import StreamError
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.quantize import smallest_three_codes, smallest_three_values
+from vrmltools.shcm.quantize import smallest_three_codes
 from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
 from vrmltools.stream.qrot import (
     INDEX_BITS,
     SHIFT_FIELD,
     RotationCodes,
-    rotation_codes,
-    rotation_values,
+    packet_rotation_codes,
+    packet_rotation_values,
 )
 
 WIDTH_FIELD = 5  # every width field: 0..31 bits
 MAX_WIDTH = (1 << WIDTH_FIELD) - 1
 GRID_TOLERANCE = 1e-3  # a key is on the grid within a thousandth of a frame (keys written
 # as decimal text, 0.0333333 for 1/30, miss the grid by far more than float rounding)
-FLOAT32_BITS, FLOAT64_BITS = 32, 64
+FLOAT64_BITS = 64
 MIN_ROTATION_BITS = 4  # a block's bits per smallest-three component: 4..31
 EXPONENT_FIELD, EXPONENT_BIAS = 7, 64  # a vector step is 2^(field - 64)
 LOW_FIELD = 6  # width of a component's lowest code, zigzag-coded
@@ -92,7 +92,7 @@ class BlockPlan:
     on_grid: bool
     key_base: int
     key_width: int
-    quantum: int | None  # rotation bits, or a vector's step exponent; None: float32
+    quantum: int | None  # rotation bits, or a vector's step exponent
     rotation: RotationCodes | None  # a non-constant rotation block's codes
     fixed_bits: int
     frame_bits: int
@@ -144,15 +144,50 @@ def default_quantum(row: Channel, level: Level) -> int:
     return level.rotation_bits if row.is_rotation else -level.vector_bits
 
 
-def plan_block(
-    frames: Frames, row: Channel, level: Level, time: float, duration: float
-) -> BlockPlan:
-    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
+def plan_blocks(
+    blocks: list[Frames], rows: dict[int, Channel], level: Level, time: float, duration: float
+) -> list[BlockPlan]:
+    """:func:`plan_block` of a packet's blocks, their rotation codes computed together."""
+    shaped = [_written(f) for f in blocks]
+    spins = [
+        i for i, (f, constant) in enumerate(shaped) if rows[f.channel].is_rotation and not constant
+    ]
+    codes = packet_rotation_codes(
+        [quaternions(shaped[i][0].values) for i in spins],
+        [_rotation_bits(shaped[i][0], rows[shaped[i][0].channel], level) for i in spins],
+    )
+    given = dict(zip(spins, codes, strict=True))
+    return [
+        plan_block(f, rows[f.channel], level, time, duration, given.get(i))
+        for i, f in enumerate(blocks)
+    ]
+
+
+def _written(frames: Frames) -> tuple[Frames, bool]:
+    """The frames a block writes (a constant one: its first and last) and if constant."""
     values = frames.values
     constant = bool(np.all(values == values[:1]))
-    if constant and len(frames.keys) > 2:  # planned from the two frames it writes
-        frames = _ends(frames)
-        values = frames.values
+    return (_ends(frames) if constant and len(frames.keys) > 2 else frames), constant
+
+
+def _rotation_bits(frames: Frames, row: Channel, level: Level) -> int:
+    bits = frames.quantum if frames.quantum is not None else level.rotation_bits
+    if not MIN_ROTATION_BITS <= bits <= MAX_WIDTH:
+        raise StreamError(f"channel {row.number}: {bits} bits a rotation component")
+    return bits
+
+
+def plan_block(
+    frames: Frames,
+    row: Channel,
+    level: Level,
+    time: float,
+    duration: float,
+    rotation: RotationCodes | None = None,
+) -> BlockPlan:
+    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``);
+    a rotation block's codes may come computed (``rotation``, :func:`plan_blocks`)."""
+    frames, constant = _written(frames)
     n = len(frames.keys)
     count_width = max(1, _bitlen(n))
     if count_width > MAX_WIDTH:
@@ -193,7 +228,9 @@ def plan_block(
             per_frame += key_width
         else:
             per_frame += FLOAT64_BITS
-    quantum, rotation, value_fixed, value_frame = _value_plan(frames, row, level, constant)
+    quantum, rotation, value_fixed, value_frame = _value_plan(
+        frames, row, level, constant, rotation
+    )
     fixed += value_fixed + (0 if constant else base * value_frame)
     return BlockPlan(
         count_width,
@@ -237,22 +274,22 @@ def _spans(k: np.ndarray, start_key: int | None, span: int, n: int) -> bool:
 
 
 def _value_plan(
-    frames: Frames, row: Channel, level: Level, constant: bool
+    frames: Frames, row: Channel, level: Level, constant: bool, codes: RotationCodes | None
 ) -> tuple[int | None, RotationCodes | None, int, int]:
     """``(quantum, rotation codes, fixed bits, bits per written frame)`` of the block's
     values: the fixed bits are what ``n`` frames cost less ``n`` times the second."""
     if row.is_rotation:
-        bits = frames.quantum if frames.quantum is not None else level.rotation_bits
-        if not MIN_ROTATION_BITS <= bits <= MAX_WIDTH:
-            raise StreamError(f"channel {row.number}: {bits} bits a rotation component")
+        bits = _rotation_bits(frames, row, level)
         if constant:
             return bits, None, WIDTH_FIELD + INDEX_BITS + 3 * bits, 0
-        codes = rotation_codes(quaternions(frames.values), bits)
+        if codes is None:
+            (codes,) = packet_rotation_codes([quaternions(frames.values)], [bits])
         fixed, per_frame = codes.value_bits()
         return bits, codes, WIDTH_FIELD + 1 + fixed, per_frame
-    if constant:
-        return None, None, row.width * FLOAT32_BITS, 0
-    grid = vector_codes(frames.values, _wanted_exponent(frames, row, level), row.number)
+    # a constant is one frame on the grid (cheaper than float32 at any useful step, and a
+    # subset that turns constant then never costs more than its block did)
+    values = frames.values[:1] if constant else frames.values
+    grid = vector_codes(values, _wanted_exponent(frames, row, level), row.number)
     fixed = EXPONENT_FIELD + int(grid.low_widths.sum()) + row.width * (LOW_FIELD + WIDTH_FIELD)
     return grid.exponent, None, fixed, int(grid.widths.sum())
 
@@ -384,8 +421,6 @@ def _write_values(out: FieldWriter, plan: BlockPlan, values: np.ndarray, row: Ch
         out.write(rotation.codes, plan.quantum)
         if rotation.turns is not None and rotation.shift is not None:
             _write(out, rotation.turns, plan.quantum - rotation.shift)
-    elif plan.constant:
-        out.write(values[0].astype("<f4").view("<u4").astype(np.uint64), FLOAT32_BITS)
     else:
         assert plan.quantum is not None
         grid = vector_codes(values, plan.quantum, row.number)
@@ -521,20 +556,16 @@ class _Rotations:
 
 
 def _finish_rotations(pending: list[_Rotations]) -> None:
-    """Every rotation block's values: the all-absolute ones in one conversion per width."""
-    for bits in sorted({p.codes.bits for p in pending if p.codes.shift is None}):
-        group = [p for p in pending if p.codes.bits == bits and p.codes.shift is None]
-        index = np.concatenate([p.codes.index for p in group])
-        codes = np.concatenate([p.codes.codes for p in group])
-        values = quaternion_to_axis_angle(smallest_three_values(index, codes, bits))
-        at = 0
-        for p in group:
-            count = len(p.codes.index)
-            p.values[:] = values[at : at + count]  # a constant block repeats its one value
-            at += count
-    for p in pending:
-        if p.codes.shift is not None:
-            p.values[:] = quaternion_to_axis_angle(rotation_values(p.codes, len(p.values)))
+    """Every rotation block's values, the packet's together."""
+    if not pending:
+        return
+    counts = [len(p.values) for p in pending]
+    quaternions_ = packet_rotation_values([p.codes for p in pending], counts)
+    values = quaternion_to_axis_angle(np.concatenate(quaternions_))
+    at = 0
+    for p, count in zip(pending, counts, strict=True):
+        p.values[:] = values[at : at + count]
+        at += count
 
 
 def _read_values(
@@ -564,9 +595,6 @@ def _read_values(
         out = np.zeros((n, 4))
         pending.append(_Rotations(out, RotationCodes(bits, shift, index, codes, turns)))
         return out, bits
-    if constant:
-        values = src.read(width, FLOAT32_BITS).astype("<u4").view("<f4").astype(float)
-        return np.repeat(values[None, :], n, axis=0), None
     exponent = src.read_int(EXPONENT_FIELD) - EXPONENT_BIAS
     lows, widths = [], []
     for _ in range(width):
@@ -574,9 +602,10 @@ def _read_values(
         widths.append(src.read_int(WIDTH_FIELD))
     if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
         raise ValueError("a vector code out of range")
-    columns = [_read(src, n, w) for w in widths]
+    columns = [_read(src, count, w) for w in widths]
     codes = np.stack(columns, axis=1) + np.array(lows, dtype=np.int64)
-    return np.ldexp(codes.astype(np.float64), exponent), exponent
+    values = np.ldexp(codes.astype(np.float64), exponent)
+    return (np.repeat(values, n, axis=0) if constant else values), exponent
 
 
 # --- whole bodies ------------------------------------------------------------------------
@@ -596,9 +625,10 @@ def encode_body(
     if numbers:
         out.write(np.array([int(n in kept) for n in numbers], dtype=np.uint64), 1)
     order = [n for n in numbers if n in kept]
-    for number in order:
-        plan = plan_block(kept[number], rows[number], level, at.time, at.duration)
-        write_block(out, plan, kept[number], rows[number], level)
+    blocks = [kept[n] for n in order]
+    plans = plan_blocks(blocks, rows, level, at.time, at.duration)
+    for block, plan in zip(blocks, plans, strict=True):
+        write_block(out, plan, block, rows[block.channel], level)
     return out.to_bytes()
 
 

@@ -61,38 +61,122 @@ class RotationCodes:
 
 def rotation_codes(q: np.ndarray, bits: int) -> RotationCodes:
     """The cheaper coding of unit quaternions ``q`` (n, 4) at ``bits``."""
-    index, codes = smallest_three_codes(q, bits)
-    absolute = RotationCodes(bits, None, index, codes, None)
-    if len(q) < 2:
-        return absolute
-    first = smallest_three_values(index[:1], codes[:1], bits)
-    turn = quaternion_multiply(quaternion_conjugate(first), q[1:])
+    return packet_rotation_codes([q], [bits])[0]
+
+
+def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[RotationCodes]:
+    """:func:`rotation_codes` of many blocks (unit quaternions (n, 4) each, at their
+    ``widths``), computed together: a packet's blocks in a few numpy passes."""
+    if not blocks:
+        return []
+    q = np.concatenate(blocks)
+    sizes = np.array([len(b) for b in blocks])
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    block_bits = np.array(widths, dtype=np.int64)
+    row_bits = np.repeat(block_bits, sizes)
+    index = np.zeros(len(q), dtype=np.uint64)
+    codes = np.zeros((len(q), 3), dtype=np.uint64)
+    first = np.zeros((len(blocks), 4))
+    for bits in np.unique(block_bits).tolist():
+        rows = row_bits == bits
+        index[rows], codes[rows] = smallest_three_codes(q[rows], bits)
+        mine = block_bits == bits
+        at = starts[mine]
+        first[mine] = smallest_three_values(index[at], codes[at], bits)
+    owner = np.repeat(np.arange(len(blocks)), sizes)
+    turn = quaternion_multiply(quaternion_conjugate(first[owner]), q)
     turn = np.where(turn[:, :1] < 0, -turn, turn)
-    vector = turn[:, 1:]
-    if float(np.linalg.norm(vector, axis=1).max()) > _MAX_TURN:
-        return absolute
-    largest = float(np.abs(vector).max())
-    shifts = [s for s in range(min(MAX_SHIFT, bits - 1) + 1) if largest <= radius(bits, s)]
-    if not shifts:
-        return absolute
-    shift = shifts[-1]
-    top = (1 << (bits - shift)) - 1
-    turns = np.clip(np.rint((vector + radius(bits, shift)) / step(bits)), 0, top)
-    delta = RotationCodes(bits, shift, index[:1], codes[:1], turns.astype(np.uint64))
-    cost = lambda c: c.value_bits()[0] + len(q) * c.value_bits()[1]  # noqa: E731
-    return delta if cost(delta) < cost(absolute) else absolute
+    later = np.ones(len(q), dtype=bool)
+    later[starts] = False
+    vector = np.where(later[:, None], turn[:, 1:], 0.0)
+    largest = np.maximum.reduceat(np.abs(vector).max(axis=1), starts)
+    longest = np.maximum.reduceat(np.linalg.norm(vector, axis=1), starts)
+    shift = _shifts(largest, block_bits)
+    absolute = INDEX_BITS + 3 * block_bits
+    delta_cost = SHIFT_FIELD + absolute + (sizes - 1) * 3 * (block_bits - shift)
+    use = (sizes >= 2) & (shift >= 0) & (longest <= _MAX_TURN) & (delta_cost < sizes * absolute)
+    step_rows = np.repeat(_steps(block_bits), sizes)
+    radius_rows = np.repeat(_radii(block_bits, np.maximum(shift, 0)), sizes)
+    top_rows = np.repeat((1 << (block_bits - np.maximum(shift, 0))) - 1, sizes)
+    turns = np.clip(np.rint((vector + radius_rows[:, None]) / step_rows[:, None]), 0, None)
+    turns = np.minimum(turns, top_rows[:, None]).astype(np.uint64)
+    out = []
+    for b, (begin, n) in enumerate(zip(starts.tolist(), sizes.tolist(), strict=True)):
+        bits = int(block_bits[b])
+        if use[b]:
+            end = begin + n
+            out.append(
+                RotationCodes(
+                    bits,
+                    int(shift[b]),
+                    index[begin : begin + 1],
+                    codes[begin : begin + 1],
+                    turns[begin + 1 : end],
+                )
+            )
+        else:
+            out.append(
+                RotationCodes(bits, None, index[begin : begin + n], codes[begin : begin + n], None)
+            )
+    return out
+
+
+def _steps(bits: np.ndarray) -> np.ndarray:
+    return 2 * _HALF_SQRT2 / ((1 << bits) - 1).astype(np.float64)
+
+
+def _radii(bits: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    return _steps(bits) * ((1 << (bits - shift)) - 1) / 2
+
+
+def _shifts(largest: np.ndarray, bits: np.ndarray) -> np.ndarray:
+    """Per block the largest shift whose radius holds ``largest`` (-1: none does)."""
+    candidates = np.arange(MAX_SHIFT + 1)[None, :]
+    allowed = candidates <= (bits - 1)[:, None]
+    safe = np.minimum(candidates, (bits - 1)[:, None])
+    fits = allowed & (largest[:, None] <= _radii(bits[:, None], safe))
+    return np.where(fits.any(axis=1), MAX_SHIFT - np.argmax(fits[:, ::-1], axis=1), -1)
 
 
 def rotation_values(codes: RotationCodes, count: int) -> np.ndarray:
     """The unit quaternions (count, 4) of a block's codes (a constant block: one value
     repeated)."""
-    first = smallest_three_values(codes.index, codes.codes, codes.bits)
-    if codes.shift is None:
-        return np.repeat(first, count, axis=0) if len(first) < count else first
-    assert codes.turns is not None
-    vector = codes.turns.astype(np.float64) * step(codes.bits) - radius(codes.bits, codes.shift)
-    w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
-    turn = np.concatenate([w[:, None], vector], axis=1)
-    later = quaternion_multiply(first, turn)
-    out = np.concatenate([first, later])
-    return out / np.linalg.norm(out, axis=1, keepdims=True)
+    return packet_rotation_values([codes], [count])[0]
+
+
+def packet_rotation_values(blocks: list[RotationCodes], counts: list[int]) -> list[np.ndarray]:
+    """:func:`rotation_values` of many blocks, computed together."""
+    if not blocks:
+        return []
+    firsts = [len(c.index) for c in blocks]
+    index = np.concatenate([c.index for c in blocks])
+    codes = np.concatenate([c.codes for c in blocks])
+    bits_rows = np.repeat([c.bits for c in blocks], firsts)
+    absolute = np.zeros((len(index), 4))
+    for bits in np.unique(bits_rows).tolist():
+        rows = bits_rows == bits
+        absolute[rows] = smallest_three_values(index[rows], codes[rows], bits)
+    turned = [c for c in blocks if c.turns is not None]
+    later = np.zeros((0, 4))
+    if turned:
+        turns = np.concatenate([c.turns for c in turned if c.turns is not None])
+        sizes = [len(c.turns) for c in turned if c.turns is not None]
+        bits = np.repeat([c.bits for c in turned], sizes)
+        shift = np.repeat([c.shift or 0 for c in turned], sizes)
+        vector = turns.astype(np.float64) * _steps(bits)[:, None] - _radii(bits, shift)[:, None]
+        w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
+        at = np.cumsum([0, *firsts])[:-1]
+        heads = absolute[[a for a, c in zip(at, blocks, strict=True) if c.turns is not None]]
+        heads = np.repeat(heads, sizes, axis=0)
+        later = quaternion_multiply(heads, np.concatenate([w[:, None], vector], axis=1))
+        later /= np.linalg.norm(later, axis=1, keepdims=True)
+    out, a_at, t_at = [], 0, 0
+    for c, count in zip(blocks, counts, strict=True):
+        head = absolute[a_at : a_at + len(c.index)]
+        a_at += len(c.index)
+        if c.turns is None:
+            out.append(np.repeat(head, count, axis=0) if len(head) < count else head)
+        else:
+            out.append(np.concatenate([head, later[t_at : t_at + len(c.turns)]]))
+            t_at += len(c.turns)
+    return out
