@@ -408,11 +408,21 @@ class LazyBands:
 
     def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
         """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
-        n = channels[0].n
-        w = min(self._window, max(n - 1, 2))
-        past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
-        unknown = np.where(past_end, np.inf, np.nan)
-        unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
-        bands = np.repeat(unknown[None], len(channels), axis=0)
-        kinds = [(c.kind, c.width) for c in channels]
-        return BandStack(bands, kinds, [self._sources[c.id] for c in channels])
+        return band_stack([(self, channels)])
+
+
+def band_stack(parts: Sequence[tuple[LazyBands, Sequence[ChannelFrames]]]) -> BandStack:
+    """The bands of channels of one frame count ``n`` from several packets' bands (all of
+    one window) as one stack, rows in the order given: a greedy's cost is per step, not per
+    row, so the packets of a stream share one."""
+    window = parts[0][0]._window
+    n = parts[0][1][0].n
+    w = min(window, max(n - 1, 2))
+    past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
+    unknown = np.where(past_end, np.inf, np.nan)
+    unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
+    channels = [c for _, group in parts for c in group]
+    bands = np.repeat(unknown[None], len(channels), axis=0)
+    kinds = [(c.kind, c.width) for c in channels]
+    sources = [lazy._sources[c.id] for lazy, group in parts for c in group]
+    return BandStack(bands, kinds, sources)

@@ -27,7 +27,7 @@ that does, so they are taken only if nothing else is left before dropping channe
 from __future__ import annotations
 
 from bisect import bisect_left
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +36,7 @@ from vrmltools.shcm.adapters import (
     WINDOW,
     BandStack,
     LazyBands,
+    band_stack,
     hold_errors,
     quaternions,
     rotation_error,
@@ -193,24 +194,63 @@ class _Group:
     bits: np.ndarray  # (C,)
 
 
+@dataclass(frozen=True, eq=False)
+class _Packet:
+    """One packet's input to the greedies: its channels, size model, weights and, for a
+    :class:`CountedSize` model, its count tables."""
+
+    channels: Sequence[ChannelFrames]
+    size_bits: SizeBits
+    weights: Mapping[int, float]
+    tables: Tables | None
+
+
+_BATCH = 16  # packets whose greedies run together (bounds the stacked band memory)
+
+
 def _greedies(
-    channels: Sequence[ChannelFrames],
-    size_bits: SizeBits,
-    weights: Mapping[int, float],
-    window: int,
-    tables: Tables | None,
+    packets: Sequence[_Packet], window: int
+) -> list[tuple[dict[int, _Greedy], list[_Group]]]:
+    """Every channel's own greedy, for several packets at once: channels of one frame count
+    go through one :func:`_lockstep` whatever their packet (its cost is per step, and
+    rows never interact), then each packet gets its own rows back."""
+    bands = [LazyBands(p.channels, window) for p in packets]
+    bits = [{c.id: _frame_bits(c, p.size_bits, p.tables) for c in p.channels} for p in packets]
+    by_n: list[dict[int, list[ChannelFrames]]] = []
+    for p in packets:
+        mine: dict[int, list[ChannelFrames]] = {}
+        for c in p.channels:
+            mine.setdefault(c.n, []).append(c)
+        by_n.append(mine)
+    steps: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # (packet, n) -> its rows
+    for n in sorted({n for mine in by_n for n in mine if n > 2}):
+        parts = [(i, mine[n]) for i, mine in enumerate(by_n) if n in mine]
+        scale = np.array(
+            [
+                packets[i].weights[c.id] / bits[i][c.id] if bits[i][c.id] > 0 else 0.0
+                for i, group in parts
+                for c in group
+            ]
+        )
+        out = _lockstep(band_stack([(bands[i], group) for i, group in parts]), scale)
+        start = 0
+        for i, group in parts:
+            steps[i, n] = tuple(x[start : start + len(group)] for x in out)
+            start += len(group)
+    return [_packet_greedies(mine, bits[i], steps, i) for i, mine in enumerate(by_n)]
+
+
+def _packet_greedies(
+    by_n: dict[int, list[ChannelFrames]],
+    bits: dict[int, int],
+    steps: dict[tuple[int, int], tuple[np.ndarray, ...]],
+    packet: int,
 ) -> tuple[dict[int, _Greedy], list[_Group]]:
-    bands = LazyBands(channels, window)
-    bits = {c.id: _frame_bits(c, size_bits, tables) for c in channels}
     out = {}
     groups = []
-    by_n: dict[int, list[ChannelFrames]] = {}
-    for c in channels:
-        by_n.setdefault(c.n, []).append(c)
     for n, group in by_n.items():
-        scale = np.array([weights[c.id] / bits[c.id] if bits[c.id] > 0 else 0.0 for c in group])
         if n > 2:
-            frames, costs, incs, flags = _lockstep(bands.stack(group), scale)
+            frames, costs, incs, flags = steps[packet, n]
         else:
             frames = np.zeros((len(group), 0), dtype=np.intp)
             costs = incs = np.zeros((len(group), 0))
@@ -248,21 +288,18 @@ def removal_ranks(
     only through its own removals, that is each channel's own greedy order
     (:func:`_lockstep`) merged by the key of each channel's next candidate
     (:func:`_merge`)."""
-    tables = _count_tables(channels, size_bits)
-    return _ranks(channels, size_bits, weights, early_drops, window, tables)
+    packet = _Packet(channels, size_bits, weights, _count_tables(channels, size_bits))
+    ((greedies, groups),) = _greedies([packet], window)
+    return _ranks(packet, greedies, groups, early_drops)
 
 
 def _ranks(
-    channels: Sequence[ChannelFrames],
-    size_bits: SizeBits,
-    weights: Mapping[int, float],
-    early_drops: bool,
-    window: int,
-    tables: Tables | None,
+    packet: _Packet, greedies: dict[int, _Greedy], groups: list[_Group], early_drops: bool
 ) -> dict[int, _Greedy]:
-    greedies, groups = _greedies(channels, size_bits, weights, window, tables)
-    if not channels:
+    """The merge of one packet's greedies (:func:`_merge`), written into them."""
+    if not packet.channels:
         return greedies
+    weights, size_bits, tables = packet.weights, packet.size_bits, packet.tables
     keys = [
         _group_keys(g, _drop_costs(g, weights, size_bits, tables) if early_drops else None)
         for g in groups
@@ -419,13 +456,44 @@ def rd_plan(
 ) -> Plan:
     """The greedy removal order of one packet as a :class:`Plan` (one plan serves every
     level).  ``weights`` maps channel id to a weight >= 0 (default 1 for every channel)."""
+    return next(rd_plans([(channels, size_bits, weights)], dynamic, early_drops, window))
+
+
+RdInput = tuple[Sequence[ChannelFrames], SizeBits, Mapping[int, float] | None]
+
+
+def rd_plans(
+    packets: Sequence[RdInput],
+    dynamic: bool = False,
+    early_drops: bool = False,
+    window: int = WINDOW,
+) -> Iterator[Plan]:
+    """:func:`rd_plan` of each ``(channels, size_bits, weights)`` packet, in order; the
+    same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
+    for start in range(0, len(packets), _BATCH):
+        batch = [_packet(*p) for p in packets[start : start + _BATCH]]
+        for packet, (greedies, groups) in zip(batch, _greedies(batch, window), strict=True):
+            yield _plan(packet, _ranks(packet, greedies, groups, early_drops), dynamic, early_drops)
+
+
+def _packet(
+    channels: Sequence[ChannelFrames], size_bits: SizeBits, weights: Mapping[int, float] | None
+) -> _Packet:
     check_packet(channels)
     w = {c.id: 1.0 for c in channels} if weights is None else dict(weights)
     bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
-    tables = _count_tables(channels, size_bits)
-    states = _ranks(channels, size_bits, w, early_drops, window, tables)
+    return _Packet(channels, size_bits, w, _count_tables(channels, size_bits))
+
+
+def _plan(packet: _Packet, states: dict[int, _Greedy], dynamic: bool, early_drops: bool) -> Plan:
+    channels, size_bits, w, tables = (
+        packet.channels,
+        packet.size_bits,
+        packet.weights,
+        packet.tables,
+    )
     steps = sum(max(0, c.n - 2) for c in channels)
     if early_drops:
         steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())

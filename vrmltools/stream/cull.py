@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits, cull_levels
+from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
+from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
@@ -137,35 +138,7 @@ def cull_packet(
     importance: dict[int, float],
 ) -> list[DataPacket]:
     """The packet at every level of ``levels`` (the ``--rate`` order)."""
-    if not packet.duration > 0:
-        raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
-    channels = [channel_frames(f, rows[f.channel]) for f in packet.frames]
-    size = PacketSize(packet, rows, levels[0])
-    budgets = [budget_bits(rate, packet.duration) for rate in options.rates]
-    try:
-        results: list[CullResult] = cull_levels(
-            channels,
-            budgets,
-            size,
-            method=options.method,
-            priorities=importance if options.method == "paper" else None,
-            weights=importance if options.method == "rd" else None,
-            dynamic=options.dynamic,
-            early_drops=options.early_drops and options.method == "rd",
-        )
-    except BudgetError as error:
-        rate = next(r for r, b in zip(options.rates, budgets, strict=True) if b < error.empty_bits)
-        raise RateError(
-            f"--rate {rate:g}: a {packet.duration:g} s packet may take {error.budget_bits} bits, "
-            f"but an empty packet takes {error.empty_bits}"
-        ) from None
-    out = []
-    for level, result in zip(levels, results, strict=True):
-        frames = [
-            culled_frames(f, kept) for f in packet.frames if (kept := result[f.channel]) != DROPPED
-        ]
-        out.append(DataPacket(packet.time, packet.duration, frames, level.level))
-    return out
+    return cull_stream([packet], rows, options, lambda _: importance, levels)
 
 
 def cull_stream(
@@ -173,10 +146,55 @@ def cull_stream(
     rows: dict[int, Channel],
     options: RateOptions,
     importance: Importance,
+    levels: Sequence[Level] | None = None,
 ) -> list[DataPacket]:
-    """Every packet at every level, packet by packet (levels of one time side by side)."""
-    levels = options.levels()
+    """Every packet at every level (levels of one time side by side); the packets are
+    culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own."""
+    levels = options.levels() if levels is None else levels
+    jobs = [_job(p, rows, options, levels, importance(i)) for i, p in enumerate(packets)]
+    results = cull_packets(
+        jobs,
+        method=options.method,
+        dynamic=options.dynamic,
+        early_drops=options.early_drops and options.method == "rd",
+    )
     out: list[DataPacket] = []
-    for index, packet in enumerate(packets):
-        out.extend(cull_packet(packet, rows, options, levels, importance(index)))
+    for packet, job in zip(packets, jobs, strict=True):
+        try:
+            culled: list[CullResult] = next(results)
+        except BudgetError as error:
+            rate = next(
+                r for r, b in zip(options.rates, job.budgets, strict=True) if b < error.empty_bits
+            )
+            raise RateError(
+                f"--rate {rate:g}: a {packet.duration:g} s packet may take "
+                f"{error.budget_bits} bits, but an empty packet takes {error.empty_bits}"
+            ) from None
+        for level, result in zip(levels, culled, strict=True):
+            frames = [
+                culled_frames(f, kept)
+                for f in packet.frames
+                if (kept := result[f.channel]) != DROPPED
+            ]
+            out.append(DataPacket(packet.time, packet.duration, frames, level.level))
     return out
+
+
+def _job(
+    packet: DataPacket,
+    rows: dict[int, Channel],
+    options: RateOptions,
+    levels: Sequence[Level],
+    importance: dict[int, float],
+) -> PacketCull:
+    """What culling ``packet`` takes: its frames as the methods see them, its budgets and
+    size model, and its channels' priorities (paper) or weights (rd)."""
+    if not packet.duration > 0:
+        raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
+    return PacketCull(
+        [channel_frames(f, rows[f.channel]) for f in packet.frames],
+        [budget_bits(rate, packet.duration) for rate in options.rates],
+        PacketSize(packet, rows, levels[0]),
+        priorities=importance if options.method == "paper" else None,
+        weights=importance if options.method == "rd" else None,
+    )
