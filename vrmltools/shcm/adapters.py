@@ -289,52 +289,56 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
 @dataclass(eq=False)
 class _Source:
     """What one channel's span entries are computed from: its times and values and, for a
-    rotation, per pair ``(a, a + d)`` the Gram entry, arc ``Ω`` and the two slerp factors
-    of :func:`_rotation_errors` (the same arrays, so the same values)."""
+    rotation, the Gram band of :func:`_rotation_errors` (the same array, so the same
+    values)."""
 
     times: np.ndarray  # (n,)
     values: np.ndarray  # (n, width)
     gram: np.ndarray | None = None  # (n, w + 1), rotations only
-    omega: np.ndarray | None = None
-    along_b: np.ndarray | None = None  # sign / sin Ω
-    along_a: np.ndarray | None = None  # cos Ω / sin Ω
 
 
 class _Stacked:
-    """The sources of a stack's rows of one kind and width, stacked (local rows)."""
+    """The sources of a stack's rows of one kind and width, stacked (local rows), flat so
+    that an entry's frames are gathered by one index each."""
 
     def __init__(self, kind: str, sources: Sequence[_Source]) -> None:
         self.rotation = kind == "rotation"
-        self.times = np.stack([s.times for s in sources])
-        self.values = np.stack([s.values for s in sources])
+        self.n = sources[0].times.shape[0]
+        self.times = np.concatenate([s.times for s in sources])  # (rows * n,)
+        self.values = np.concatenate([s.values for s in sources])  # (rows * n, width)
         if self.rotation:
-            self.gram, self.omega, self.along_b, self.along_a = (
-                np.stack([getattr(s, name) for s in sources])
-                for name in ("gram", "omega", "along_b", "along_a")
-            )
+            self.w1 = sources[0].gram.shape[1]  # type: ignore[union-attr]
+            self.gram = np.concatenate([s.gram.ravel() for s in sources])  # type: ignore[union-attr]
 
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
-        ``r``: the same element-wise operations on the same values, each pair summed alone
-        by ``reduceat`` (its sum depends only on the pair's own errors)."""
+        ``r``: the same element-wise operations on the same values (a pair's own terms
+        computed once per pair), each pair summed alone by ``reduceat`` (its sum depends
+        only on the pair's own errors)."""
         lengths = d - 1
         starts = np.cumsum(lengths) - lengths
-        rr, aa, dd = (np.repeat(x, lengths) for x in (r, a, d))
-        tt = aa + 1 + np.arange(int(lengths.sum())) - np.repeat(starts, lengths)
-        bb = aa + dd
+        pair = np.repeat(np.arange(len(r)), lengths)  # each frame's pair
+        k = 1 + np.arange(len(pair)) - starts[pair]  # frame t = a + k, 0 < k < d
+        first = r * self.n + a  # flat frame a
         times = self.times
-        ta = times[rr, aa]
-        span = times[rr, bb] - ta
-        u = np.where(span > 0, (times[rr, tt] - ta) / np.where(span > 0, span, 1.0), 0.0)
+        ta = times[first]
+        span = times[first + d] - ta
+        safe = np.where(span > 0, span, 1.0)
+        u = np.where((span > 0)[pair], (times[first[pair] + k] - ta[pair]) / safe[pair], 0.0)
         if self.rotation:
-            x = u * self.omega[rr, aa, dd]
-            g_at, g_bt = self.gram[rr, aa, tt - aa], self.gram[rr, tt, bb - tt]
-            along = self.along_b[rr, aa, dd] * g_bt - self.along_a[rr, aa, dd] * g_at
+            at = first * self.w1  # flat Gram entry (a, 0); (t, b - t) is at + k w + d
+            sign, cos, omega, inv_sin = _arcs(self.gram[at + d])
+            along_b, along_a = sign * inv_sin, cos * inv_sin
+            x = u * omega[pair]
+            g_at = self.gram[at[pair] + k]
+            g_bt = self.gram[(at + d)[pair] + k * (self.w1 - 1)]
+            along = along_b[pair] * g_bt - along_a[pair] * g_at
             errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
         else:
             v = self.values
-            interp = v[rr, aa] * (1 - u)[..., None] + v[rr, bb] * u[..., None]
-            errors = vector_distance(interp - v[rr, tt])
+            fa = first[pair]
+            interp = v[fa] * (1 - u)[..., None] + v[fa + d[pair]] * u[..., None]
+            errors = vector_distance(interp - v[fa + k])
         return np.add.reduceat(errors, starts)
 
 
@@ -399,12 +403,8 @@ class LazyBands:
     def _add_rotations(self, part: Sequence[ChannelFrames], w: int) -> None:
         values = np.stack([c.values for c in part])
         gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
-        sign, cos, omega, inv_sin = _arcs(gram)
-        along_b, along_a = sign * inv_sin, cos * inv_sin
         for i, c in enumerate(part):
-            self._sources[c.id] = _Source(
-                c.times, c.values, gram[i], omega[i], along_b[i], along_a[i]
-            )
+            self._sources[c.id] = _Source(c.times, c.values, gram[i])
 
     def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
         """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
