@@ -89,9 +89,10 @@ def _check(channel: ChannelFrames) -> None:
     width = _FIXED_WIDTH.get(channel.kind)
     if width is not None and channel.width != width:
         raise ValueError(f"{where}: a {channel.kind} channel has width {width}")
-    if np.any(np.diff(channel.times) < 0):
+    # array methods, not np.any(np.diff(...)): a stream culls thousands of these a second
+    if (channel.times[1:] < channel.times[:-1]).any():
         raise ValueError(f"{where}: times must be non-decreasing")
-    if not (np.all(np.isfinite(channel.times)) and np.all(np.isfinite(channel.values))):
+    if not (np.isfinite(channel.times).all() and np.isfinite(channel.values).all()):
         raise ValueError(f"{where}: times and values must be finite")
 
 
