@@ -122,13 +122,12 @@ def scene_priorities(
     eye = _eye(scene, channels, t, viewpoint)
     seats = _seats(scene, channels, positions)
     distances = np.empty((bounds.size - 1, len(channels)))
+    shared: dict[str | None, np.ndarray] = {}  # a Humanoid's joints share its root's
     for i, seat in enumerate(seats):
-        where = positions.get(seat.anchor) if seat.anchor else None
-        for p in range(bounds.size - 1):
-            window = slice(2 * p, 2 * p + 3)
-            distances[p, i] = (
-                UNPLACED_M if where is None else packet_distance(eye[window], where[window])
-            )
+        if seat.anchor not in shared:
+            where = positions.get(seat.anchor) if seat.anchor else None
+            shared[seat.anchor] = _packet_distances(eye, where, bounds.size - 1)
+        distances[:, i] = shared[seat.anchor]
     numbers = [c.number for c in channels]
     places = [
         ChannelPlace(n, s.names, s.depth, float(distances[0, i]) if len(bounds) > 1 else 1.0)
@@ -140,6 +139,16 @@ def scene_priorities(
     kinds = ["rotation" if c.is_rotation else "vector" for c in channels]
     types = [c.type for c in channels]
     return ScenePriorities(numbers, places, distances, kinds, types, seats, rules, warnings)
+
+
+def _packet_distances(eye: np.ndarray, where: np.ndarray | None, packets: int) -> np.ndarray:
+    """Per packet, the nearest ``where`` comes to the eye (:data:`UNPLACED_M` if nowhere)."""
+    out = np.full(packets, UNPLACED_M)
+    if where is not None:
+        for p in range(packets):
+            window = slice(2 * p, 2 * p + 3)
+            out[p] = packet_distance(eye[window], where[window])
+    return out
 
 
 def _sample_times(bounds: np.ndarray) -> np.ndarray:
