@@ -17,6 +17,7 @@ recomputed from the original frames, so they need not be nested.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 
 from vrmltools.shcm.schedule import Plan
@@ -30,6 +31,7 @@ from vrmltools.shcm.types import (
 )
 
 
+@functools.lru_cache(maxsize=4096)  # every state of every packet asks for the same few
 def evenly_spaced(n: int, m: int) -> tuple[int, ...]:
     """``m`` of the frame indices ``0 .. n-1``, evenly spaced, both ends included."""
     if n <= 2 or m >= n:

@@ -21,6 +21,7 @@ from vrmltools.shcm.types import (
     AdditiveSize,
     BudgetError,
     ChannelFrames,
+    CountedSize,
     CullResult,
     Kept,
     SizeBits,
@@ -35,7 +36,8 @@ class Plan:
 
     Sizes are remembered per state (the searches of several levels share probes) and,
     when the size model is additive (:class:`~vrmltools.shcm.types.AdditiveSize`), per
-    channel and kept set, so each distinct subset of a channel is measured once.
+    channel and kept set, so each distinct subset of a channel is measured once (per
+    channel and kept count when the model is a :class:`~vrmltools.shcm.types.CountedSize`).
     """
 
     channels: Sequence[ChannelFrames]
@@ -45,6 +47,7 @@ class Plan:
     known_sizes: np.ndarray | None = None  # every state's size, when the method has them
     _sizes: dict[int, int] = field(default_factory=dict)
     _channel_sizes: dict[tuple[int, Kept], int] = field(default_factory=dict)
+    _count_sizes: dict[tuple[int, int], int] = field(default_factory=dict)
 
     def size(self, k: int) -> int:
         if self.known_sizes is not None:
@@ -55,6 +58,8 @@ class Plan:
 
     def _measure(self, result: CullResult) -> int:
         model = self.size_bits
+        if isinstance(model, CountedSize):  # bits by count: no subsets to build
+            return self._measure_counts(result, model)
         if not isinstance(model, AdditiveSize):
             return size_of(self.channels, result, model)
         total = model.empty_bits()
@@ -66,6 +71,18 @@ class Plan:
             if key not in self._channel_sizes:
                 self._channel_sizes[key] = model.channel_bits(apply_cull([channel], result)[0])
             total += self._channel_sizes[key]
+        return total
+
+    def _measure_counts(self, result: CullResult, model: CountedSize) -> int:
+        total = model.empty_bits()
+        for channel in self.channels:
+            kept = result[channel.id]
+            if kept == DROPPED:
+                continue
+            key = (channel.id, len(kept))
+            if key not in self._count_sizes:
+                self._count_sizes[key] = int(model.count_bits(channel, np.array([len(kept)]))[0])
+            total += self._count_sizes[key]
         return total
 
     def fit(self, budget_bits: int) -> CullResult:
