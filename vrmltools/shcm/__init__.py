@@ -9,7 +9,8 @@ The pieces are plain functions over :class:`~vrmltools.shcm.types.ChannelFrames`
 * :mod:`.quantize` — quantized frame coding with exact error bounds (bit fields in
   :mod:`.bits`);
 * :mod:`.adapters` — per-kind interpolation and distance shared by the above;
-* :mod:`.levels` — :func:`cull_levels`, the one call a stream writer makes per packet;
+* :mod:`.levels` — :func:`cull_levels`, every level of a packet at once (``cull_packets``
+  for a stream's packets);
 * :mod:`.scene` — a real scene's priorities and rd weights per packet (viewpoint distance,
   H-Anim depth and chain lengths, hand corrections), what ``split --rate`` uses.
 

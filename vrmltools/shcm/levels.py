@@ -2,7 +2,8 @@
 
 ``split --rate 18k,14k,10k --packet 1`` gives each level a budget of ``rate x packet
 duration`` bits (:func:`budget_bits`); :func:`cull_levels` builds the packet's removal plan
-once and fits it to each budget, in the order the rates were given.
+once and fits it to each budget, in the order the rates were given.  A stream writer calls
+:func:`cull_packets` with all its packets: the same results, much faster for rd.
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ costs are recomputed; ties break by channel id, then frame index.  (A channel's 
 only through its own removals, so each channel's own greedy is run for all channels at
 once in numpy and the orders are merged as a heap over each channel's next candidate
 would, by one sort, :func:`_merge`; the span entries are computed only when the greedy
-first reads them, :class:`~vrmltools.shcm.adapters.LazyBands`.)
+first reads them, :class:`~vrmltools.shcm.adapters.LazyBands`; :func:`rd_plans` runs the
+greedies of several packets' channels together, as rows never interact.)
 When every channel is down to its edge frames, whole channels go, lowest weight first
 (lowest ``weight x motion amount`` with ``dynamic=True``, see :mod:`.dynamic`).
 

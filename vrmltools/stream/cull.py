@@ -2,8 +2,9 @@
 
 ``[DataPacket] --cull--> [DataPacket] x levels`` (``docs/stream-format.md``, "Levels and
 compression").  Per packet the frames become :class:`~vrmltools.shcm.ChannelFrames`
-(stream times), :func:`~vrmltools.shcm.cull_levels` builds one removal plan and fits it
-to every budget, and each level's packet keeps the frames it chose (edge frames always).
+(stream times), :func:`~vrmltools.shcm.levels.cull_packets` builds each packet's removal
+plan (rd: the channels' greedies of a few packets at once) and fits it to every budget, and
+each level's packet keeps the frames it chose (edge frames always).
 The size model counts what the writer emits: the 28-byte packet header with its CRC and
 the body, bit for bit (:class:`PacketSize`).
 """
@@ -163,21 +164,31 @@ def cull_stream(
         try:
             culled: list[CullResult] = next(results)
         except BudgetError as error:
-            rate = next(
-                r for r, b in zip(options.rates, job.budgets, strict=True) if b < error.empty_bits
-            )
-            raise RateError(
-                f"--rate {rate:g}: a {packet.duration:g} s packet may take "
-                f"{error.budget_bits} bits, but an empty packet takes {error.empty_bits}"
-            ) from None
-        for level, result in zip(levels, culled, strict=True):
-            frames = [
-                culled_frames(f, kept)
-                for f in packet.frames
-                if (kept := result[f.channel]) != DROPPED
-            ]
-            out.append(DataPacket(packet.time, packet.duration, frames, level.level))
+            raise _rate_error(error, packet, job.budgets, options.rates) from None
+        out.extend(_at_levels(packet, culled, levels))
     return out
+
+
+def _at_levels(
+    packet: DataPacket, culled: Sequence[CullResult], levels: Sequence[Level]
+) -> list[DataPacket]:
+    out = []
+    for level, result in zip(levels, culled, strict=True):
+        frames = [
+            culled_frames(f, kept) for f in packet.frames if (kept := result[f.channel]) != DROPPED
+        ]
+        out.append(DataPacket(packet.time, packet.duration, frames, level.level))
+    return out
+
+
+def _rate_error(
+    error: BudgetError, packet: DataPacket, budgets: Sequence[int], rates: Sequence[float]
+) -> RateError:
+    rate = next(r for r, b in zip(rates, budgets, strict=True) if b < error.empty_bits)
+    return RateError(
+        f"--rate {rate:g}: a {packet.duration:g} s packet may take {error.budget_bits} bits, "
+        f"but an empty packet takes {error.empty_bits}"
+    )
 
 
 def _job(
