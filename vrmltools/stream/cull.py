@@ -2,8 +2,9 @@
 
 ``[DataPacket] --cull--> [DataPacket] x levels`` (``docs/stream-format.md``, "Levels and
 compression").  Per packet the frames become :class:`~vrmltools.shcm.ChannelFrames`
-(stream times), :func:`~vrmltools.shcm.cull_levels` builds one removal plan and fits it
-to every budget, and each level's packet keeps the frames it chose (edge frames always).
+(stream times), :func:`~vrmltools.shcm.levels.cull_packets` builds each packet's removal
+plan (rd: the channels' greedies of a few packets at once) and fits it to every budget, and
+each level's packet keeps the frames it chose (edge frames always).
 The size model counts what the writer emits: the 28-byte packet header with its CRC and
 the body, bit for bit (:class:`PacketSize`).
 """
@@ -17,7 +18,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits, cull_levels
+from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
+from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.refit import refit
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
@@ -192,36 +194,62 @@ def cull_packet(
 ) -> list[DataPacket]:
     """The packet at every level of ``levels`` (the ``--rate`` order); ``precision``
     (rd weights) chooses each block's quantizer, else every block takes the level's."""
+    weights = None if precision is None else (lambda _: precision)
+    return cull_stream([packet], rows, options, lambda _: importance, weights, levels)
+
+
+def cull_stream(
+    packets: Sequence[DataPacket],
+    rows: dict[int, Channel],
+    options: RateOptions,
+    importance: Importance,
+    precision: Importance | None = None,
+    levels: Sequence[Level] | None = None,
+) -> list[DataPacket]:
+    """Every packet at every level (levels of one time side by side); the packets are
+    culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
+    ``precision`` gives each packet's rd weights for the quantizers."""
+    levels = options.levels() if levels is None else levels
+    sized = [
+        _sized(p, rows, options, levels[0], None if precision is None else precision(i))
+        for i, p in enumerate(packets)
+    ]
+    jobs = [_job(p, size, options, importance(i)) for i, (p, size) in enumerate(sized)]
+    results = cull_packets(
+        jobs,
+        method=options.method,
+        dynamic=options.dynamic,
+        early_drops=options.early_drops and options.method == "rd",
+    )
+    out: list[DataPacket] = []
+    for (packet, size), job in zip(sized, jobs, strict=True):
+        try:
+            culled: list[CullResult] = next(results)
+        except BudgetError as error:
+            raise _rate_error(error, packet, job.budgets, options.rates) from None
+        times = {c.id: c.times for c in job.channels}
+        out.extend(
+            DataPacket(packet.time, packet.duration, _level_frames(packet, r, times, size), k.level)
+            for k, r in zip(levels, culled, strict=True)
+        )
+    return out
+
+
+def _sized(
+    packet: DataPacket,
+    rows: dict[int, Channel],
+    options: RateOptions,
+    level: Level,
+    precision: dict[int, float] | None,
+) -> tuple[DataPacket, PacketSize]:
+    """``packet`` with its blocks' quantizers (from ``precision``, else the level's, as
+    its plans settled them) and its size model."""
     if not packet.duration > 0:
         raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
-    channels = [channel_frames(f, rows[f.channel]) for f in packet.frames]
-    if precision is not None and levels[0].coding == QUANTIZED:
-        packet = with_quanta(packet, rows, levels[0], precision)
-    size = PacketSize(packet, rows, levels[0], options.refit)
-    packet = _settled(packet, size)
-    budgets = [budget_bits(rate, packet.duration) for rate in options.rates]
-    try:
-        results: list[CullResult] = cull_levels(
-            channels,
-            budgets,
-            size,
-            method=options.method,
-            priorities=importance if options.method == "paper" else None,
-            weights=importance if options.method == "rd" else None,
-            dynamic=options.dynamic,
-            early_drops=options.early_drops and options.method == "rd",
-        )
-    except BudgetError as error:
-        rate = next(r for r, b in zip(options.rates, budgets, strict=True) if b < error.empty_bits)
-        raise RateError(
-            f"--rate {rate:g}: a {packet.duration:g} s packet may take {error.budget_bits} bits, "
-            f"but an empty packet takes {error.empty_bits}"
-        ) from None
-    times = {c.id: c.times for c in channels}
-    return [
-        DataPacket(packet.time, packet.duration, _level_frames(packet, r, times, size), level.level)
-        for level, r in zip(levels, results, strict=True)
-    ]
+    if precision is not None and level.coding == QUANTIZED:
+        packet = with_quanta(packet, rows, level, precision)
+    size = PacketSize(packet, rows, level, options.refit)
+    return _settled(packet, size), size
 
 
 def _level_frames(
@@ -254,18 +282,25 @@ def _spin(frames: Frames, size: PacketSize) -> bool:
     return size.rows[frames.channel].is_rotation
 
 
-def cull_stream(
-    packets: Sequence[DataPacket],
-    rows: dict[int, Channel],
-    options: RateOptions,
-    importance: Importance,
-    precision: Importance | None = None,
-) -> list[DataPacket]:
-    """Every packet at every level, packet by packet (levels of one time side by side);
-    ``precision`` gives each packet's rd weights for the quantizers (:func:`cull_packet`)."""
-    levels = options.levels()
-    out: list[DataPacket] = []
-    for index, packet in enumerate(packets):
-        weights = precision(index) if precision is not None else None
-        out.extend(cull_packet(packet, rows, options, levels, importance(index), weights))
-    return out
+def _rate_error(
+    error: BudgetError, packet: DataPacket, budgets: Sequence[int], rates: Sequence[float]
+) -> RateError:
+    rate = next(r for r, b in zip(rates, budgets, strict=True) if b < error.empty_bits)
+    return RateError(
+        f"--rate {rate:g}: a {packet.duration:g} s packet may take {error.budget_bits} bits, "
+        f"but an empty packet takes {error.empty_bits}"
+    )
+
+
+def _job(
+    packet: DataPacket, size: PacketSize, options: RateOptions, importance: dict[int, float]
+) -> PacketCull:
+    """What culling ``packet`` takes: its frames as the methods see them, its budgets and
+    size model, and its channels' priorities (paper) or weights (rd)."""
+    return PacketCull(
+        [channel_frames(f, size.rows[f.channel]) for f in packet.frames],
+        [budget_bits(rate, packet.duration) for rate in options.rates],
+        size,
+        priorities=importance if options.method == "paper" else None,
+        weights=importance if options.method == "rd" else None,
+    )
