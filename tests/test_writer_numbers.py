@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from vrmltools import Scene, parse
-from vrmltools.writers.numbers import decimal_digits, format_float, format_run
+from vrmltools.writers.numbers import decimal_digits, format_float, format_run, format_runs
 from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap, iter_dump
 
 # values as VRML files hold them: short decimals, plus every awkward double
@@ -81,3 +81,29 @@ def test_a_nul_in_a_string_does_not_confuse_the_stream() -> None:
 
 def _points(scene: Scene) -> np.ndarray:
     return np.asarray(scene.nodes[1]["geometry"]["coord"]["point"])
+
+
+run_cases = st.lists(
+    st.one_of(
+        st.integers(1, 4).flatmap(
+            lambda w: st.tuples(
+                hnp.arrays(np.float64, st.tuples(st.integers(0, 40), st.just(w)), elements=floats),
+                st.just(w),
+            )
+        ),
+        st.tuples(
+            hnp.arrays(np.int64, st.integers(0, 40), elements=st.integers(-(2**31), 2**31)),
+            st.just(1),
+        ),
+    ),
+    max_size=12,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(run_cases, st.sampled_from(["", "  ", "      "]))
+def test_runs_formatted_together_read_as_one_by_one(
+    cases: list[tuple[np.ndarray, int]], indent: str
+) -> None:
+    runs = [(values, width, PER_LINE[width], indent) for values, width in cases]
+    assert list(format_runs(runs)) == [format_run(*run) for run in runs]

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable, Iterator
+from itertools import pairwise
 
 import numpy as np
 
@@ -164,6 +166,95 @@ def format_run(values: np.ndarray, width: int, per_line: int, indent: str) -> st
         reprs = [format_float(v) for v in flat[special].tolist()] + [""]
         text = "".join(p + r for p, r in zip(pieces, reprs, strict=True))
     return indent + text.replace("\n", "\n" + indent)
+
+
+# After each number of a batch of runs: the codes of separator_codes, with a width-1 run's
+# 2 and 3 moved to 1 (space) and 4 (newline only), so one table serves every width.
+_BATCH_SEPARATORS = np.concatenate([_SEPARATORS, _SEPARATORS_1[3:4]])
+
+
+def format_runs(runs: Iterable[tuple[np.ndarray, int, int, str]]) -> Iterator[str]:
+    """``format_run(*run)`` for each run in turn, with short runs formatted together (numpy's
+    fixed cost per call, ~0.2 ms, outweighs the work on runs of a few hundred numbers).
+    Lazy: at most CHUNK numbers' texts are held at a time."""
+    batch: list[tuple[np.ndarray, int, int, str]] = []
+    total = 0
+    for run in runs:
+        size = run[0].size
+        if batch and (total + size > CHUNK or size > CHUNK // 4 or not _batchable(run[0])):
+            yield from _format_batch(batch)
+            batch, total = [], 0
+        if size > CHUNK // 4 or not _batchable(run[0]):
+            yield format_run(*run)
+            continue
+        batch.append(run)
+        total += size
+    yield from _format_batch(batch)
+
+
+def _batchable(values: np.ndarray) -> bool:
+    """Doubles and integers mix in one batch exactly (a float32 run would be widened)."""
+    return values.dtype == np.float64 or values.dtype.kind in "iu"
+
+
+def _format_batch(runs: list[tuple[np.ndarray, int, int, str]]) -> list[str]:
+    """The runs' texts from one byte matrix; each run is cut out by its numbers' lengths."""
+    if not runs:
+        return []
+    flats = [values.ravel() for values, _, _, _ in runs]
+    sizes = np.array([f.size for f in flats], np.int64)
+    starts = np.cumsum(sizes) - sizes
+    negative, decimals, mantissa, special = _batch_columns(flats, sizes)
+    codes = _batch_codes(runs, sizes, starts)
+    matrix, mask = number_bytes(negative, decimals, mantissa, special, _BATCH_SEPARATORS[codes])
+    body = matrix[mask].tobytes().decode("ascii")
+    ends = (starts + sizes)[sizes > 0] - 1
+    cuts = [0, *np.cumsum(mask.sum(axis=1))[ends].tolist()]
+    pieces = iter(body[a:b] for a, b in pairwise(cuts))
+    texts = []
+    for flat, (_, _, _, indent), start in zip(flats, runs, starts.tolist(), strict=True):
+        text = next(pieces) if flat.size else ""
+        if "\0" in text:  # exponent forms: repr writes them
+            reprs = [format_float(v) for v in flat[special[start : start + flat.size]].tolist()]
+            parts = text.split("\0")
+            text = "".join(p + r for p, r in zip(parts, [*reprs, ""], strict=True))
+        texts.append(indent + text.replace("\n", "\n" + indent))
+    return texts
+
+
+def _batch_columns(
+    flats: list[np.ndarray], sizes: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sign, decimals, mantissa and special of every number of a batch (as format_run)."""
+    count = int(sizes.sum())
+    is_float = np.repeat([f.dtype.kind == "f" for f in flats], sizes).astype(bool)
+    negative, special = np.zeros(count, bool), np.zeros(count, bool)
+    decimals, mantissa = np.zeros(count, np.int64), np.zeros(count, np.int64)
+    if is_float.any():
+        floats = np.concatenate([f for f in flats if f.dtype.kind == "f"])
+        decimals[is_float], mantissa[is_float], special[is_float] = decimal_digits(floats)
+        negative[is_float] = np.signbit(floats)
+    if not is_float.all():
+        ints = np.concatenate([f.astype(np.int64) for f in flats if f.dtype.kind != "f"])
+        mantissa[~is_float] = np.abs(ints)
+        negative[~is_float] = ints < 0
+    return negative, decimals, mantissa, special
+
+
+def _batch_codes(
+    runs: list[tuple[np.ndarray, int, int, str]], sizes: np.ndarray, starts: np.ndarray
+) -> np.ndarray:
+    """separator_codes of each run, laid end to end (width-1 runs moved to codes 1 and 4)."""
+    position = np.arange(int(sizes.sum())) - np.repeat(starts, sizes)
+    width = np.repeat([w for _, w, _, _ in runs], sizes)
+    per_line = np.repeat([p for _, _, p, _ in runs], sizes)
+    codes = np.where(position % width < width - 1, 1, 2)
+    codes[(position + 1) % (width * per_line) == 0] = 3
+    single = width == 1
+    codes[single & (codes == 2)] = 1
+    codes[single & (codes == 3)] = 4
+    codes[(starts + sizes)[sizes > 0] - 1] = 0
+    return codes
 
 
 def _compact(

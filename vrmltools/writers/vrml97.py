@@ -28,7 +28,7 @@ from vrmltools.model.scene import (
     canonical_header,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
-from vrmltools.writers.numbers import format_float, format_floats, format_run
+from vrmltools.writers.numbers import format_float, format_floats, format_run, format_runs
 
 INDENT = "  "
 # Values per line in a wrapped MF list, by width; short lists stay on one line.
@@ -138,14 +138,12 @@ MF_WRITERS: dict[str, Callable[[Any, FieldType, str], str]] = {
 # the scene -------------------------------------------------------------------------------
 
 
-DEFER_AT = 4096  # numbers: longer runs are formatted only when the text is streamed out
-
-
 class Writer:
     """Writes statements in order; remembers which DEF'd nodes a namespace has written.
 
-    Long numeric lists are left as ``NUL index NUL`` markers in the text and formatted one by
-    one as :func:`iter_dump` streams it out, so the whole output never sits in memory.
+    Wrapped numeric lists are left as ``NUL index NUL`` markers in the text and formatted in
+    batches as :func:`iter_dump` streams it out: the whole output never sits in memory, and
+    the many short lists of a structure-heavy file share numpy's fixed cost per call.
     """
 
     def __init__(self, deferred: list[tuple[np.ndarray, int, str]] | None = None) -> None:
@@ -280,8 +278,11 @@ class Writer:
 
 
 def _long_numbers(value: Any, ftype: FieldType) -> bool:
+    """Lists :func:`_wrapped_run` would format (shorter ones stay on one line)."""
     return (
-        ftype.kind in ("int", "float") and isinstance(value, np.ndarray) and value.size > DEFER_AT
+        ftype.kind in ("int", "float")
+        and isinstance(value, np.ndarray)
+        and len(value) > INLINE_MAX[ftype.width]
     )
 
 
@@ -326,13 +327,18 @@ def iter_dump(scene: Scene) -> Iterator[str]:
         yield _text(scene, Writer())
         return
     pieces = text.split("\0")
+    in_order = [deferred[int(index)] for index in pieces[1::2]]
+    runs = _formatted(in_order)
     for i, piece in enumerate(pieces):
         if i % 2 == 0:
             yield piece
         else:
-            values, width, indent = deferred[int(piece)]
-            yield "[\n" + format_run(values, width, PER_LINE[width], indent + INDENT)
-            yield "\n" + indent + "]"
+            yield "[\n" + next(runs) + "\n" + in_order[i // 2][2] + "]"
+
+
+def _formatted(deferred: list[tuple[np.ndarray, int, str]]) -> Iterator[str]:
+    """The deferred lists' texts in order, short ones formatted in batches."""
+    return format_runs((v, w, PER_LINE[w], indent + INDENT) for v, w, indent in deferred)
 
 
 def _text(scene: Scene, writer: Writer) -> str:
