@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import vrmltools
 from vrmltools.errors import VrmlSyntaxError
+from vrmltools.syntax.grammar import vrml97_parser
 
 H = "#VRML V2.0 utf8\n"
 
@@ -80,6 +85,30 @@ def test_sfimage_hex_pixels():
     image = one("PixelTexture { image 2 1 3 0xFF0000 0x00ff00 }")["image"]
     assert (image.width, image.height, image.components) == (2, 1, 3)
     assert image.pixels.tolist() == [0xFF0000, 0x00FF00]
+
+
+def test_mixed_and_signed_pixels_read_as_one_at_a_time():
+    image = one("PixelTexture { image 4 1 1 0xff 7, 0X0a # c\n 007 }")["image"]
+    assert image.pixels.tolist() == [255, 7, 10, 7]  # 007: base 0 refuses it, the slow path not
+
+
+# The NUMBERS terminal without its _HEXES loop: the general tail the loop must agree with.
+_GENERAL_TAIL = re.compile(
+    r"(?:0[xX][0-9a-fA-F]+|[+\-.0-9](?:[0-9.+\-eE \t\r\n,]*[0-9.])?(?![xX]))"
+    r"(?:(?:[ \t\r\n,]|#[^\n\r]*(?![^\n\r]))+"
+    r"[+-]?(?:0[xX][0-9a-fA-F]+|(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?))*"
+)
+_PIECES = ["0x1F", "0Xa", "-0x2", "12", "-.5", "1e3", " ", ",", "\n", "# c\n", "x", "G", "DEF", "}"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.sampled_from(_PIECES), min_size=1, max_size=12))
+def test_hex_loop_takes_what_the_general_tail_takes(pieces: list[str]) -> None:
+    text = "3 " + " ".join(pieces)
+    numbers = next(t for t in vrml97_parser().terminals if t.name == "NUMBERS")
+    ours = re.compile(numbers.pattern.to_regexp()).match(text)
+    general = _GENERAL_TAIL.match(text)
+    assert ours is not None and general is not None and ours.end() == general.end()
 
 
 def test_layout_is_free():

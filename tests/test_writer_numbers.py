@@ -7,9 +7,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from vrmltools import Scene, parse
+from vrmltools import Image, Scene, parse
+from vrmltools.spec.fieldtypes import FIELD_TYPES
 from vrmltools.writers.numbers import decimal_digits, format_float, format_run, format_runs
-from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap, iter_dump
+from vrmltools.writers.vrml97 import INDENT, PER_LINE, _wrap, iter_dump, sf_image
 
 # values as VRML files hold them: short decimals, plus every awkward double
 decimals = st.builds(lambda m, k: m / 10**k, st.integers(-(10**9), 10**9), st.integers(0, 9))
@@ -107,3 +108,19 @@ def test_runs_formatted_together_read_as_one_by_one(
 ) -> None:
     runs = [(values, width, PER_LINE[width], indent) for values, width in cases]
     assert list(format_runs(runs)) == [format_run(*run) for run in runs]
+
+
+@given(
+    st.integers(0, 4).flatmap(
+        lambda c: st.tuples(
+            st.just(c),
+            hnp.arrays(np.uint32, st.integers(1, 30), elements=st.integers(0, 2**32 - 1)),
+        )
+    )
+)
+def test_hex_pixels_read_as_one_at_a_time(case: tuple[int, np.ndarray]) -> None:
+    components, pixels = case
+    digits = 2 * max(components, 1)
+    image = Image(pixels.size, 1, components, pixels)
+    slow = " ".join(f"0x{p:0{digits}X}" for p in pixels.tolist())
+    assert sf_image(image, FIELD_TYPES["SFImage"]) == f"{pixels.size} 1 {components} {slow}"

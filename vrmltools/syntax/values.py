@@ -8,6 +8,7 @@ kinds (SFNode/MFNode) are typed by the resolver, which owns the DEF/USE scopes.
 from __future__ import annotations
 
 from collections.abc import Callable
+from itertools import repeat
 from typing import Any
 
 import numpy as np
@@ -49,6 +50,9 @@ def ints_of(raw: Numbers) -> np.ndarray:
     if raw.error is not None:
         raise ValueTypeError(raw.error)
     if raw.text is not None:  # hex present
+        fast = run_ints(raw.text)
+        if fast is not None:
+            return fast
         try:
             return np.array(
                 [int(t, 16) if "x" in t or "X" in t else int(t) for t in raw.text.split()],
@@ -60,6 +64,17 @@ def ints_of(raw: Numbers) -> np.ndarray:
         raise ValueTypeError("expected integers, found a number with a fraction or exponent")
     assert raw.values is not None
     return raw.values.astype(np.int64)
+
+
+def run_ints(text: str) -> np.ndarray | None:
+    """The integers of a run holding hex (``0xFF00FF``: SFImage pixels) in one C loop:
+    ``int(t, 0)`` reads both bases, so no Python code runs per pixel.  None when base 0
+    refuses a number (``007``, ``1.5``); the caller then reads them one at a time."""
+    words = text.split()
+    try:
+        return np.fromiter(map(int, words, repeat(0)), np.int64, len(words))
+    except (ValueError, OverflowError):
+        return None
 
 
 def floats_of(raw: Numbers) -> np.ndarray:

@@ -69,7 +69,23 @@ def sf_image(value: Image, ftype: FieldType) -> str:
     if not value.pixels.size:
         return head
     digits = 2 * max(value.components, 1)
+    if int(value.pixels.max()) < 16**digits and value.pixels.dtype.kind == "u":
+        return head + hex_pixels(value.pixels, digits)
     return head + " " + " ".join(f"0x{p:0{digits}X}" for p in value.pixels.tolist())
+
+
+_HEX_DIGITS = np.frombuffer(b"0123456789ABCDEF", np.uint8)
+
+
+def hex_pixels(pixels: np.ndarray, digits: int) -> str:
+    """`` 0x..`` for each pixel, ``digits`` hex digits each, laid out in one byte matrix (an
+    f-string a pixel is most of an image-heavy file's write time)."""
+    matrix = np.empty((pixels.size, 3 + digits), np.uint8)
+    matrix[:, :3] = np.frombuffer(b" 0x", np.uint8)
+    wide = pixels.astype(np.uint64)
+    for j in range(digits):
+        matrix[:, 3 + j] = _HEX_DIGITS[(wide >> np.uint64(4 * (digits - 1 - j))) & np.uint64(15)]
+    return matrix.tobytes().decode("ascii")
 
 
 # MF values (lines, for wrapping) -------------------------------------------------------------
