@@ -72,12 +72,26 @@ def decimal_digits(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 def _write_digits(out: np.ndarray, number: np.ndarray) -> None:
-    """The last ``out.shape[1]`` decimal digits of each number into ``out`` as ASCII."""
+    """The last ``out.shape[1]`` decimal digits of each number into ``out`` as ASCII.
+
+    Nine digits at a time go through uint32, where numpy divides by a constant about ten
+    times faster than in int64 (most of the writer's time went to int64 divmod), and each
+    digit place is written as one contiguous row, then transposed in one copy."""
+    digits = np.empty((out.shape[1], number.size), np.uint8)  # a digit's row is contiguous
     rest = number
-    for j in range(out.shape[1] - 1, -1, -1):
-        rest, digit = np.divmod(rest, 10)
-        out[:, j] = digit
-    out += ord("0")
+    for end in range(out.shape[1], 0, -9):
+        start = max(end - 9, 0)
+        if start:
+            rest, low = np.divmod(rest, 10**9)
+        else:
+            low = rest  # below 10**9: every number has at most out.shape[1] digits
+        chunk = low.astype(np.uint32)
+        for j in range(end - 1, start - 1, -1):
+            quotient = chunk // 10
+            digits[j] = chunk - quotient * 10
+            chunk = quotient
+    digits += ord("0")
+    out[...] = digits.T
 
 
 def number_bytes(
@@ -97,20 +111,20 @@ def number_bytes(
     point = 1 + n_int
     width = point + (1 + n_frac if n_frac else 0)
     matrix = np.empty((mantissa.size, width + 2), np.uint8)
-    mask = np.empty((mantissa.size, width + 2), bool)
-    matrix[:, 0], mask[:, 0] = np.where(special, 0, _MINUS), negative | special
+    matrix[:, 0] = np.where(special, 0, _MINUS)
     _write_digits(matrix[:, 1:point], integer)
-    plain = ~special[:, None]
-    np.greater_equal(np.arange(n_int), (n_int - int_width)[:, None], out=mask[:, 1:point])
-    mask[:, 1:point] &= plain
     if n_frac:
         matrix[:, point] = _POINT
-        mask[:, point] = (decimals > 0) & ~special
         # left-align the fraction digits: pad on the right to n_frac digits
         _write_digits(matrix[:, point + 1 : width], fraction * _POW10[n_frac - decimals])
-        np.less(np.arange(n_frac), decimals[:, None], out=mask[:, point + 1 : width])
-        mask[:, point + 1 : width] &= plain
     matrix[:, width:] = separators[:, 0, :]
+    # A number's digits and point are one span of its row: right-aligned integer digits,
+    # then the point and fraction digits if it has decimals (none for a special number).
+    first = np.where(special, point, point - int_width)
+    last = np.where(special | (decimals == 0), point, point + 1 + decimals)
+    columns = np.arange(width + 2)[:, None]  # compared column by column: numpy's inner loop
+    mask = np.ascontiguousarray(((columns >= first) & (columns < last)).T)  # runs long
+    mask[:, 0] = negative | special
     mask[:, width:] = separators[:, 1, :]
     return matrix, mask
 
