@@ -8,7 +8,6 @@ still be understood is kept, so one run reports every problem of a file.
 
 from __future__ import annotations
 
-import difflib
 from collections import ChainMap
 from dataclasses import dataclass, field
 from typing import Any
@@ -255,7 +254,7 @@ class Resolver:
     def unknown_node(self, node: Node, raw: RawNode, scope: Scope) -> None:
         """Keep a node of unknown type as written: its values untyped, its nodes resolved."""
         names = list(BUILTIN_NODES) + list(scope.protos)
-        close = difflib.get_close_matches(raw.type, names, n=1)
+        close = close_matches(raw.type, names)
         hint = f"did you mean {close[0]}?" if close else "declare it with PROTO or EXTERNPROTO"
         self.report("V301", f"unknown node type {raw.type}; kept as written", raw.location, hint)
         for element in raw.elements:
@@ -350,7 +349,7 @@ class Resolver:
                 "V304", f"{node.type}.{name} is an event; it cannot be given a value", location
             )
             return False
-        close = difflib.get_close_matches(name, list(spec.fields), n=1)
+        close = close_matches(name, list(spec.fields))
         hint = f"did you mean {close[0]}?" if close else None
         self.report("V302", f"{node.type} has no field {name}; kept as written", location, hint)
         return True
@@ -631,8 +630,16 @@ class Resolver:
             for n, f in spec.fields.items()
             if f.access in (("eventOut", "exposedField") if out else ("eventIn", "exposedField"))
         ]
-        close = difflib.get_close_matches(name, names, n=1)
+        close = close_matches(name, names)
         return f"did you mean {close[0]}?" if close else None
+
+
+def close_matches(name: str, names: list[str]) -> list[str]:
+    """The closest of ``names`` to a misspelt one, for a hint (difflib is loaded only for a
+    file that has a problem: a clean read never needs it)."""
+    import difflib
+
+    return difflib.get_close_matches(name, names, n=1)
 
 
 def error_place(raw: Any) -> Location | None:
