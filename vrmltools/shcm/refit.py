@@ -21,17 +21,30 @@ from vrmltools.shcm.adapters import quaternions
 def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: bool) -> np.ndarray:
     """The values (len(kept), width) to send for the frames ``kept`` (indices, ascending,
     first and last included) of a channel sampled at ``times`` (n,) with ``values``."""
+    return refit_target(times, values, target(values, rotation), kept, rotation)
+
+
+def target(values: np.ndarray, rotation: bool) -> np.ndarray:
+    """What the fit approximates: the values, or a rotation's aligned quaternions (the
+    same for every level of a packet, so computed once)."""
+    return _aligned(quaternions(values)) if rotation else np.asarray(values, dtype=np.float64)
+
+
+def refit_target(
+    times: np.ndarray, values: np.ndarray, goal: np.ndarray, kept: np.ndarray, rotation: bool
+) -> np.ndarray:
+    """:func:`refit` with the :func:`target` of ``values`` given."""
     kept = np.asarray(kept, dtype=np.intp)
     if len(kept) <= 2 or np.any(np.diff(times) <= 0):
         return values[kept]  # nothing inside to move, or a jump (two frames at one time)
-    target = _aligned(quaternions(values)) if rotation else np.asarray(values, dtype=np.float64)
     basis = _hat_basis(times, times[kept])
-    ends = basis[:, [0, -1]] @ target[kept[[0, -1]]]
-    inner, *_ = np.linalg.lstsq(basis[:, 1:-1], target - ends, rcond=None)
-    fitted = target[kept].copy()
-    fitted[1:-1] = inner
+    inner = basis[:, 1:-1]
+    rhs = goal - basis[:, [0, -1]] @ goal[kept[[0, -1]]]
+    # normal equations: each interior knot has its own frame, so the matrix is definite
+    fitted = goal[kept].copy()
+    fitted[1:-1] = np.linalg.solve(inner.T @ inner, inner.T @ rhs)
     if not rotation:  # within the packet's own range: the block costs no more bits
-        return np.clip(fitted, target.min(axis=0), target.max(axis=0))
+        return np.clip(fitted, goal.min(axis=0), goal.max(axis=0))
     norm = np.linalg.norm(fitted, axis=1, keepdims=True)
     fitted[1:-1] /= np.where(norm[1:-1] > 0, norm[1:-1], 1.0)
     out = quaternion_to_axis_angle(fitted)

@@ -20,7 +20,7 @@ import numpy as np
 from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.levels import PacketCull, cull_packets
-from vrmltools.shcm.refit import refit
+from vrmltools.shcm.refit import refit_target, target
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
@@ -107,11 +107,9 @@ class PacketSize:
     the body's padding counts as 7 bits; the writer plans each block from the frames it
     keeps, which never costs more, so a packet is never larger than this says."""
 
-    def __init__(
-        self, packet: DataPacket, rows: dict[int, Channel], level: Level, refit: bool = False
-    ) -> None:
+    def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
         self.quantized = level.coding == QUANTIZED
-        self.rows, self.level, self.packet, self.refit = rows, level, packet, refit
+        self.rows, self.level, self.packet = rows, level, packet
         self.plans = {}
         if self.quantized:
             plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
@@ -227,9 +225,9 @@ def cull_stream(
             culled: list[CullResult] = next(results)
         except BudgetError as error:
             raise _rate_error(error, packet, job.budgets, options.rates) from None
-        times = {c.id: c.times for c in job.channels}
+        fit = _Fit(packet, job.channels, size) if options.refit else None
         out.extend(
-            DataPacket(packet.time, packet.duration, _level_frames(packet, r, times, size), k.level)
+            DataPacket(packet.time, packet.duration, _level_frames(packet, r, size, fit), k.level)
             for k, r in zip(levels, culled, strict=True)
         )
     return out
@@ -248,24 +246,37 @@ def _sized(
         raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
     if precision is not None and level.coding == QUANTIZED:
         packet = with_quanta(packet, rows, level, precision)
-    size = PacketSize(packet, rows, level, options.refit)
+    size = PacketSize(packet, rows, level)
     return _settled(packet, size), size
 
 
+class _Fit:
+    """What refitting a packet's levels needs, computed once for all of them."""
+
+    def __init__(
+        self, packet: DataPacket, channels: Sequence[ChannelFrames], size: PacketSize
+    ) -> None:
+        self.times = {c.id: c.times for c in channels}
+        self.goals = {f.channel: target(f.values, _spin(f, size)) for f in packet.frames}
+
+    def values(self, frames: Frames, kept: Sequence[int], size: PacketSize) -> np.ndarray:
+        goal, times = self.goals[frames.channel], self.times[frames.channel]
+        return refit_target(times, frames.values, goal, np.asarray(kept), _spin(frames, size))
+
+
 def _level_frames(
-    packet: DataPacket, result: CullResult, times: dict[int, np.ndarray], size: PacketSize
+    packet: DataPacket, result: CullResult, size: PacketSize, fit: _Fit | None
 ) -> list[Frames]:
     """A level's frames: each channel's kept subset, its interior values refitted
-    (:mod:`vrmltools.shcm.refit`) unless that would cost more bits than culling counted
-    (a refitted rotation may turn further from its first frame than any original)."""
+    (:mod:`vrmltools.shcm.refit`, with ``fit``) unless that would cost more bits than
+    culling counted (a refitted rotation may turn further from its first frame than any
+    original)."""
     kept = [(f, k) for f in packet.frames if (k := result[f.channel]) != DROPPED]
     culled = [culled_frames(f, k) for f, k in kept]
-    if not size.refit:
+    if fit is None:
         return culled
     out = [
-        c
-        if c is f
-        else replace(c, values=refit(times[f.channel], f.values, np.asarray(k), _spin(f, size)))
+        c if c is f else replace(c, values=fit.values(f, k, size))
         for (f, k), c in zip(kept, culled, strict=True)
     ]
     if size.quantized:
