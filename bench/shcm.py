@@ -55,6 +55,7 @@ METHODS: dict[str, dict[str, object]] = {
     "rd": {"method": "rd", "early_drops": True},
     "rd-no-early-drops": {"method": "rd", "early_drops": False},
     "rd-level-quantizer": {"method": "rd", "early_drops": True, "adaptive": False},
+    "rd-no-refit": {"method": "rd", "early_drops": True, "refit": False},
 }
 
 
