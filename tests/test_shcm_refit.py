@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.refit import refit
+from vrmltools.shcm.refit import Block, refit, refit_blocks, target
 
 
 @st.composite
@@ -60,3 +60,27 @@ def test_a_jump_or_no_interior_frame_keeps_the_values():
     values = np.arange(12.0).reshape(4, 3)
     assert np.array_equal(refit(np.array([0, 0.1, 0.1, 0.2]), values, np.arange(4), False), values)
     assert np.array_equal(refit(np.arange(4.0), values, np.array([0, 3]), False), values[[0, 3]])
+
+
+def reference(times: np.ndarray, goal: np.ndarray, kept: np.ndarray) -> np.ndarray:
+    """The interior knots by a dense least-squares solve, one block at a time."""
+    knots = times[kept]
+    segment = np.clip(np.searchsorted(knots, times, side="right") - 1, 0, len(knots) - 2)
+    u = (times - knots[segment]) / (knots[segment + 1] - knots[segment])
+    basis = np.zeros((len(times), len(knots)))
+    basis[np.arange(len(times)), segment] = 1 - u
+    basis[np.arange(len(times)), segment + 1] += u
+    rhs = goal - basis[:, [0, -1]] @ goal[kept[[0, -1]]]
+    inner, *_ = np.linalg.lstsq(basis[:, 1:-1], rhs, rcond=None)
+    return inner
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(packets(), min_size=1, max_size=6))
+def test_blocks_solved_together_match_a_dense_solve_of_each(cases):
+    blocks = [Block(t, v, target(v, False), k, False) for t, v, k in cases]
+    together = refit_blocks(blocks)
+    for (times, values, kept), fitted in zip(cases, together, strict=True):
+        if len(kept) > 2:
+            want = np.clip(reference(times, values, kept), values.min(axis=0), values.max(axis=0))
+            assert np.allclose(fitted[1:-1], want, atol=1e-8 * (1 + np.abs(values).max()))

@@ -100,9 +100,10 @@ def test_frames_decode_within_the_quantizer_bounds(case):
     body = encode_body([frames], {7: channel}, LEVEL, at)
     (back,), bits = decode_body(body, {7: channel}, LEVEL, at)
     assert math.ceil(bits / 8) == len(body)
-    if not channel.is_rotation:  # decoded values sit on the grid: they re-pack exactly
-        assert encode_body([back], {7: channel}, LEVEL, at) == body
     constant = bool(np.all(frames.values == frames.values[:1]))
+    collapsed = not constant and bool(np.all(back.values == back.values[:1]))
+    if not channel.is_rotation and not collapsed:  # on the grid: they re-pack exactly
+        assert encode_body([back], {7: channel}, LEVEL, at) == body
     take = [0, len(frames.keys) - 1][: min(2, len(frames.keys))] if constant else slice(None)
     want_t = (frames.cycles[take] + frames.keys[take]) * channel.timing.cycle_interval
     got_t = (back.cycles + back.keys) * channel.timing.cycle_interval

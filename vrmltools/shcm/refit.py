@@ -8,9 +8,15 @@ between the knots.  The two edge frames keep their values, so neighbouring packe
 meet, and vectors stay inside the packet's range of values (a block costs no more bits).
 Rotations are fitted as quaternion components (each aligned with the previous one) and
 normalized, which is slerp's chord to first order.
+
+The normal equations of a hat basis are tridiagonal, so every block of a packet is
+solved together (:func:`refit_blocks`): one accumulation of all samples, then one
+Thomas sweep across the blocks.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,10 +24,16 @@ from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
 
 
-def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: bool) -> np.ndarray:
-    """The values (len(kept), width) to send for the frames ``kept`` (indices, ascending,
-    first and last included) of a channel sampled at ``times`` (n,) with ``values``."""
-    return refit_target(times, values, target(values, rotation), kept, rotation)
+@dataclass(frozen=True)
+class Block:
+    """One channel's frames in a packet: sample ``times`` (n,), ``values`` (n, width),
+    their :func:`target`, and the ``kept`` frame indices (ascending, both edges in)."""
+
+    times: np.ndarray
+    values: np.ndarray
+    goal: np.ndarray
+    kept: np.ndarray
+    rotation: bool
 
 
 def target(values: np.ndarray, rotation: bool) -> np.ndarray:
@@ -30,25 +42,115 @@ def target(values: np.ndarray, rotation: bool) -> np.ndarray:
     return _aligned(quaternions(values)) if rotation else np.asarray(values, dtype=np.float64)
 
 
-def refit_target(
-    times: np.ndarray, values: np.ndarray, goal: np.ndarray, kept: np.ndarray, rotation: bool
+def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: bool) -> np.ndarray:
+    """The values (len(kept), width) to send for the frames ``kept`` (indices, ascending,
+    first and last included) of a channel sampled at ``times`` (n,) with ``values``."""
+    block = Block(times, values, target(values, rotation), np.asarray(kept), rotation)
+    return refit_blocks([block])[0]
+
+
+def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
+    """:func:`refit` of many blocks, solved together per value width."""
+    out: list[np.ndarray] = [b.values[np.asarray(b.kept, dtype=np.intp)] for b in blocks]
+    fit = [i for i, b in enumerate(blocks) if len(b.kept) > 2 and _spaced(b.times)]
+    spins: list[tuple[int, np.ndarray]] = []
+    for width in sorted({blocks[i].goal.shape[1] for i in fit}):
+        group = [i for i in fit if blocks[i].goal.shape[1] == width]
+        for i, knots in zip(group, _solve([blocks[i] for i in group]), strict=True):
+            b = blocks[i]
+            if not np.isfinite(knots).all():
+                continue  # left as it is (no such case is known; a guard, not a path)
+            if b.rotation:
+                spins.append((i, knots))
+            else:  # within the packet's range: the block costs no more bits
+                out[i] = np.clip(knots, b.goal.min(axis=0), b.goal.max(axis=0))
+    if spins:  # normalized, back to SFRotations together, the edges exactly as they were
+        knots = np.concatenate([k for _, k in spins])
+        knots /= np.linalg.norm(knots, axis=1, keepdims=True)
+        values = quaternion_to_axis_angle(knots)
+        at = 0
+        for i, k in spins:
+            b, mine = blocks[i], values[at : at + len(k)]
+            mine[[0, -1]] = b.values[b.kept[[0, -1]]]
+            out[i] = mine
+            at += len(k)
+    return out
+
+
+def _spaced(times: np.ndarray) -> bool:
+    """Whether frames are far enough apart to fit between: not a jump (two frames at one
+    time) nor keys a hair apart (a legacy file's 1e-300), where the basis degenerates."""
+    gaps = np.diff(times)
+    return bool(len(gaps) and gaps.min() > MIN_GAP_S * max(1.0, float(times[-1] - times[0])))
+
+
+MIN_GAP_S = 1e-9
+
+
+def _solve(blocks: list[Block]) -> list[np.ndarray]:
+    """Every block's knot values (k, width): edges fixed, interior by least squares."""
+    kept = [np.asarray(b.kept, dtype=np.intp) for b in blocks]
+    counts = np.array([len(k) for k in kept])
+    knot_at = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    samples = np.array([len(b.times) for b in blocks])
+    owner = np.repeat(np.arange(len(blocks)), samples)
+    times = np.concatenate([b.times for b in blocks])
+    goal = np.concatenate([b.goal for b in blocks])
+    knots = np.concatenate([b.times[k] for b, k in zip(blocks, kept, strict=True)])
+    # each sample's segment: its block's knots searched on a line where blocks never overlap
+    first, last = knots[knot_at], knots[knot_at + counts - 1]
+    scale = np.where(last > first, last - first, 1.0)
+    lane = lambda t, who: (t - first[who]) / scale[who] + 2.0 * who  # noqa: E731
+    knot_owner = np.repeat(np.arange(len(blocks)), counts)
+    found = np.searchsorted(lane(knots, knot_owner), lane(times, owner), side="right") - 1
+    segment = np.clip(found, knot_at[owner], knot_at[owner] + counts[owner] - 2)
+    left, right = knots[segment], knots[segment + 1]
+    u = np.clip((times - left) / np.where(right > left, right - left, 1.0), 0.0, 1.0)
+    size = len(knots)
+    diag = np.bincount(segment, (1 - u) ** 2, size) + np.bincount(segment + 1, u * u, size)
+    off = np.bincount(segment, u * (1 - u), size)  # between knot i and i + 1
+    rhs = np.stack(
+        [
+            np.bincount(segment, (1 - u) * goal[:, c], size)
+            + np.bincount(segment + 1, u * goal[:, c], size)
+            for c in range(goal.shape[1])
+        ],
+        axis=1,
+    )
+    sample_at = np.concatenate([[0], np.cumsum(samples)[:-1]])
+    start = goal[sample_at + np.array([k[0] for k in kept])]
+    end = goal[sample_at + np.array([k[-1] for k in kept])]
+    rhs[knot_at + 1] -= off[knot_at, None] * start
+    rhs[knot_at + counts - 2] -= off[knot_at + counts - 2, None] * end
+    inner = _thomas(diag, off, rhs, knot_at + 1, counts - 2)
+    out = []
+    for b, (at, k) in enumerate(zip(knot_at.tolist(), counts.tolist(), strict=True)):
+        out.append(np.concatenate([start[b : b + 1], inner[at + 1 : at + k - 1], end[b : b + 1]]))
+    return out
+
+
+def _thomas(
+    diag: np.ndarray, off: np.ndarray, rhs: np.ndarray, begin: np.ndarray, length: np.ndarray
 ) -> np.ndarray:
-    """:func:`refit` with the :func:`target` of ``values`` given."""
-    kept = np.asarray(kept, dtype=np.intp)
-    if len(kept) <= 2 or np.any(np.diff(times) <= 0):
-        return values[kept]  # nothing inside to move, or a jump (two frames at one time)
-    basis = _hat_basis(times, times[kept])
-    inner = basis[:, 1:-1]
-    rhs = goal - basis[:, [0, -1]] @ goal[kept[[0, -1]]]
-    # normal equations: each interior knot has its own frame, so the matrix is definite
-    fitted = goal[kept].copy()
-    fitted[1:-1] = np.linalg.solve(inner.T @ inner, inner.T @ rhs)
-    if not rotation:  # within the packet's own range: the block costs no more bits
-        return np.clip(fitted, goal.min(axis=0), goal.max(axis=0))
-    norm = np.linalg.norm(fitted, axis=1, keepdims=True)
-    fitted[1:-1] /= np.where(norm[1:-1] > 0, norm[1:-1], 1.0)
-    out = quaternion_to_axis_angle(fitted)
-    out[[0, -1]] = values[kept[[0, -1]]]  # the edges exactly as they were
+    """Solve each tridiagonal system ``begin[b] .. begin[b] + length[b]`` of ``diag``
+    (main), ``off`` (``i, i + 1``) and ``rhs`` (n, width), all blocks step by step; the
+    result is laid out like ``rhs``.  Each interior knot has its own sample with weight 1,
+    so every system is positive definite and the sweep needs no pivoting."""
+    out = np.zeros_like(rhs)
+    d = diag.copy()
+    r = rhs.copy()
+    for p in range(1, int(length.max(initial=0))):
+        live = length > p
+        i = begin[live] + p
+        w = off[i - 1] / d[i - 1]
+        d[i] -= w * off[i - 1]
+        r[i] -= w[:, None] * r[i - 1]
+    top = begin + length - 1
+    out[top] = r[top] / d[top, None]
+    for p in range(int(length.max(initial=0)) - 2, -1, -1):
+        live = length - 1 > p
+        i = begin[live] + p
+        out[i] = (r[i] - off[i, None] * out[i + 1]) / d[i, None]
     return out
 
 
@@ -57,15 +159,3 @@ def _aligned(q: np.ndarray) -> np.ndarray:
     flips = np.concatenate([[1.0], np.sign(np.einsum("ij,ij->i", q[1:], q[:-1]) + 0.0)])
     flips[flips == 0] = 1.0
     return q * np.cumprod(flips)[:, None]
-
-
-def _hat_basis(times: np.ndarray, knots: np.ndarray) -> np.ndarray:
-    """(n, k) weights of each knot's value in the straight-line curve at each time."""
-    segment = np.clip(np.searchsorted(knots, times, side="right") - 1, 0, len(knots) - 2)
-    left, right = knots[segment], knots[segment + 1]
-    share = np.clip((times - left) / (right - left), 0.0, 1.0)
-    basis = np.zeros((len(times), len(knots)))
-    rows = np.arange(len(times))
-    basis[rows, segment] = 1.0 - share
-    basis[rows, segment + 1] += share
-    return basis

@@ -19,12 +19,14 @@ import numpy as np
 
 from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
+from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
-from vrmltools.shcm.refit import refit_target, target
+from vrmltools.shcm.refit import Block, refit_blocks, target
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_blocks
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound, plan_blocks
+from vrmltools.stream.qrot import packet_rotation_codes
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -116,11 +118,6 @@ class PacketSize:
             self.plans = {f.channel: plan for f, plan in zip(packet.frames, plans, strict=True)}
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
-
-    def plan(self, blocks: list[Frames]) -> list[BlockPlan]:
-        """The block plans of other frames of the packet's channels."""
-        time, duration = self.packet.time, self.packet.duration
-        return plan_blocks(blocks, self.rows, self.level, time, duration)
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
         return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
@@ -259,9 +256,9 @@ class _Fit:
         self.times = {c.id: c.times for c in channels}
         self.goals = {f.channel: target(f.values, _spin(f, size)) for f in packet.frames}
 
-    def values(self, frames: Frames, kept: Sequence[int], size: PacketSize) -> np.ndarray:
+    def block(self, frames: Frames, kept: Sequence[int], size: PacketSize) -> Block:
         goal, times = self.goals[frames.channel], self.times[frames.channel]
-        return refit_target(times, frames.values, goal, np.asarray(kept), _spin(frames, size))
+        return Block(times, frames.values, goal, np.asarray(kept), _spin(frames, size))
 
 
 def _level_frames(
@@ -275,18 +272,36 @@ def _level_frames(
     culled = [culled_frames(f, k) for f, k in kept]
     if fit is None:
         return culled
-    out = [
-        c if c is f else replace(c, values=fit.values(f, k, size))
-        for (f, k), c in zip(kept, culled, strict=True)
+    moved = [
+        i
+        for i, ((f, _), c) in enumerate(zip(kept, culled, strict=True))
+        if c is not f and not (size.quantized and size.plans[f.channel].constant)
     ]
+    values = refit_blocks([fit.block(*kept[i], size) for i in moved])
+    out = list(culled)
+    for i, v in zip(moved, values, strict=True):
+        out[i] = replace(culled[i], values=v)
     if size.quantized:
-        check = [i for i, (f, _) in enumerate(kept) if out[i] is not culled[i] and _spin(f, size)]
-        plans = size.plan([out[i] for i in check])
-        for i, plan in zip(check, plans, strict=True):
-            n = len(culled[i].keys)
-            if plan.bits(n) > size.plans[culled[i].channel].bits(n):
-                out[i] = culled[i]
+        _keep_within_counted(out, culled, [i for i in moved if _spin(culled[i], size)], size)
     return out
+
+
+def _keep_within_counted(
+    out: list[Frames], culled: list[Frames], spins: list[int], size: PacketSize
+) -> None:
+    """Put back the original values of refitted rotation blocks whose codes would cost
+    more than culling counted (only the turn range can grow: every other field of the
+    block depends on the frame times and the quantizer, which refitting keeps)."""
+    plans = [size.plans[culled[i].channel] for i in spins]
+    codes = packet_rotation_codes(
+        [quaternions(out[i].values) for i in spins], [int(p.quantum or 0) for p in plans]
+    )
+    for i, plan, mine in zip(spins, plans, codes, strict=True):
+        assert plan.rotation is not None
+        n = len(culled[i].keys)
+        counted, fixed = plan.rotation.value_bits(), mine.value_bits()
+        if fixed[0] + n * fixed[1] > counted[0] + n * counted[1]:
+            out[i] = culled[i]
 
 
 def _spin(frames: Frames, size: PacketSize) -> bool:

@@ -110,7 +110,7 @@ def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, 
     scale = level.frame_rate * interval
     k = np.rint(keys * scale)
     ok = bool(
-        np.all(np.abs(k / scale - keys) * level.frame_rate * interval <= GRID_TOLERANCE)
+        (np.abs(k / scale - keys) * level.frame_rate * interval <= GRID_TOLERANCE).all()
         and k.min(initial=0) >= 0
         and k.max(initial=0) < 1 << MAX_WIDTH
     )
@@ -152,8 +152,11 @@ def plan_blocks(
     spins = [
         i for i, (f, constant) in enumerate(shaped) if rows[f.channel].is_rotation and not constant
     ]
+    parts = [shaped[i][0].values for i in spins]
+    together = quaternions(np.concatenate(parts)) if parts else np.zeros((0, 4))
+    bounds = np.cumsum([len(v) for v in parts])[:-1]
     codes = packet_rotation_codes(
-        [quaternions(shaped[i][0].values) for i in spins],
+        np.split(together, bounds) if parts else [],
         [_rotation_bits(shaped[i][0], rows[shaped[i][0].channel], level) for i in spins],
     )
     given = dict(zip(spins, codes, strict=True))
@@ -166,7 +169,7 @@ def plan_blocks(
 def _written(frames: Frames) -> tuple[Frames, bool]:
     """The frames a block writes (a constant one: its first and last) and if constant."""
     values = frames.values
-    constant = bool(np.all(values == values[:1]))
+    constant = bool((values == values[:1]).all())
     return (_ends(frames) if constant and len(frames.keys) > 2 else frames), constant
 
 
@@ -197,7 +200,7 @@ def plan_block(
     implied = (
         on_grid
         and start_key is not None
-        and bool(np.all(frames.cycles == start_cycle))
+        and bool((frames.cycles == start_cycle).all())
         and int(k.min()) >= start_key
     )
     span = packet_span(duration, level) or 0
@@ -269,7 +272,7 @@ def _spans(k: np.ndarray, start_key: int | None, span: int, n: int) -> bool:
     end = start_key + span
     inner = k[1:-1]
     return bool(
-        k[0] == start_key and k[-1] == end and np.all(inner > start_key) and np.all(inner < end)
+        k[0] == start_key and k[-1] == end and (inner > start_key).all() and (inner < end).all()
     )
 
 
@@ -340,7 +343,13 @@ class FieldWriter:
     def write(self, values: np.ndarray | int, width: int) -> None:
         if not 1 <= width <= 64:
             raise ValueError(f"a field is 1 to 64 bits wide, not {width}")
-        items = [values] if isinstance(values, int) else np.asarray(values).ravel().tolist()
+        if isinstance(values, int):  # most fields: one number, no list
+            if not 0 <= values < 1 << width:
+                raise ValueError(f"a value does not fit in {width} bits")
+            self.value = (self.value << width) | values
+            self.bits += width
+            return
+        items = np.asarray(values).ravel().tolist()
         top = 1 << width
         value = self.value
         for item in items:
