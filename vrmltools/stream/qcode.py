@@ -469,6 +469,13 @@ class FieldReader:
     def read_int(self, width: int) -> int:
         return self._take(width) if width else 0
 
+    def read_ints(self, count: int, width: int) -> list[int]:
+        """A short run of fields as Python ints (no array: most runs are a few fields)."""
+        if count == 0 or width == 0:
+            return [0] * count
+        run, mask = self._take(count * width), (1 << width) - 1
+        return [(run >> s) & mask for s in range(width * (count - 1), -1, -width)]
+
     def read(self, count: int, width: int) -> np.ndarray:
         if count == 0 or width == 0:
             return np.zeros(count, dtype=np.uint64)
@@ -523,12 +530,12 @@ def read_block(
             raise ValueError("a spanning block in a packet whose ends are off the key grid")
         width = _bitlen(span)
         inner = src.read_int(width)
-        offsets = np.concatenate([[0], _read(src, inner, width), [span]])
+        grid = [start_key, *(start_key + k for k in src.read_ints(inner, width))]
         n, constant = inner + 2, bool(src.read_int(1))
         if constant and n > 2:
             raise ValueError("a constant block of more than two frames")
         cycles = np.full(n, start_cycle, dtype=np.uint32)
-        keys = (start_key + offsets.astype(np.float64)) / scale
+        keys = np.array([*grid, start_key + span], dtype=np.float64) / scale
     else:
         n = src.read_int(src.read_int(WIDTH_FIELD))
         constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
