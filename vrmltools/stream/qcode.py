@@ -470,9 +470,11 @@ class FieldReader:
         return self._take(width) if width else 0
 
     def read_ints(self, count: int, width: int) -> list[int]:
-        """A short run of fields as Python ints (no array: most runs are a few fields)."""
+        """A run of fields as Python ints (no array: most runs are a few fields)."""
         if count == 0 or width == 0:
             return [0] * count
+        if count * width > self.total - self.position:
+            raise ValueError(f"truncated: needs {self.position + count * width} bits")
         run, mask = self._take(count * width), (1 << width) - 1
         return [(run >> s) & mask for s in range(width * (count - 1), -1, -width)]
 
@@ -565,18 +567,32 @@ def read_block(
 
 @dataclass
 class _Rotations:
-    """A rotation block's codes, turned into values together with the packet's others."""
+    """A rotation block's fields as read (Python ints: most blocks hold a few frames),
+    turned into values together with the packet's others."""
 
     values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
-    codes: RotationCodes
+    bits: int
+    shift: int | None
+    index: list[int]
+    codes: list[int]
+    turns: list[int]
 
 
 def _finish_rotations(pending: list[_Rotations]) -> None:
-    """Every rotation block's values, the packet's together."""
+    """Every rotation block's values, the packet's together (one array per kind of field)."""
     if not pending:
         return
+    index = np.array([i for p in pending for i in p.index], dtype=np.uint64)
+    codes = np.array([c for p in pending for c in p.codes], dtype=np.uint64).reshape(-1, 3)
+    turns = np.array([t for p in pending for t in p.turns], dtype=np.uint64).reshape(-1, 3)
+    blocks, at, t_at = [], 0, 0
+    for p in pending:
+        k, m = len(p.index), len(p.turns) // 3
+        mine = turns[t_at : t_at + m] if p.shift is not None else None
+        blocks.append(RotationCodes(p.bits, p.shift, index[at : at + k], codes[at : at + k], mine))
+        at, t_at = at + k, t_at + m
     counts = [len(p.values) for p in pending]
-    quaternions_ = packet_rotation_values([p.codes for p in pending], counts)
+    quaternions_ = packet_rotation_values(blocks, counts)
     values = quaternion_to_axis_angle(np.concatenate(quaternions_))
     at = 0
     for p, count in zip(pending, counts, strict=True):
@@ -603,13 +619,11 @@ def _read_values(
             if shift >= bits:
                 raise ValueError(f"a turn shifted {shift} of {bits} bits")
         first = 1 if shift is not None else count
-        index = src.read(first, INDEX_BITS)
-        codes = src.read(first * 3, bits).reshape(first, 3)
-        turns = None
-        if shift is not None:
-            turns = src.read((n - 1) * 3, bits - shift).reshape(n - 1, 3)
+        index = src.read_ints(first, INDEX_BITS)
+        codes = src.read_ints(first * 3, bits)
+        turns = src.read_ints((n - 1) * 3, bits - shift) if shift is not None else []
         out = np.zeros((n, 4))
-        pending.append(_Rotations(out, RotationCodes(bits, shift, index, codes, turns)))
+        pending.append(_Rotations(out, bits, shift, index, codes, turns))
         return out, bits
     exponent = src.read_int(EXPONENT_FIELD) - EXPONENT_BIAS
     lows, widths = [], []
@@ -619,8 +633,8 @@ def _read_values(
     if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
         raise ValueError("a vector code out of range")
     columns = [_read(src, count, w) for w in widths]
-    codes = np.stack(columns, axis=1) + np.array(lows, dtype=np.int64)
-    values = np.ldexp(codes.astype(np.float64), exponent)
+    grid = np.stack(columns, axis=1) + np.array(lows, dtype=np.int64)
+    values = np.ldexp(grid.astype(np.float64), exponent)
     return (np.repeat(values, n, axis=0) if constant else values), exponent
 
 
