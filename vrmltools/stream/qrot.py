@@ -2,14 +2,15 @@
 from the first.
 
 Absolute: each frame in smallest three (a 2-bit index, three components of ``bits``).
-Delta: the first frame so, then each later frame ``q`` as the turn ``r = first' ⁻¹ q`` from
-the *decoded* first frame ``first'`` (so errors do not add up), ``w >= 0``, its three
-vector components on the same step as the absolute ones but in ``[-R, R]``,
-``R = radius(bits, shift)``, ``bits - shift`` bits each.  A joint that turns little in a
-packet (most of a walking body, over a second) saves ``2 + 3 x shift`` bits a frame.  The
-error bound is the absolute one (:func:`~vrmltools.shcm.quantize.smallest_three_bound`):
-every component is off by at most half a step, and a turn is used only while its vector
-part stays within ``√3/2``, as the smallest three of a unit quaternion do.
+Turns: the first frame so, then each later frame ``q`` as the turn ``r = first'⁻¹ q``
+from the *decoded* first frame ``first'`` (so errors do not add up), ``w >= 0``, its
+three vector components on the smallest-three step ``√2 / (2^bits - 1)`` but in
+``[-R, R]``, ``R = step x (2^(bits - shift) - 1) / 2``, ``bits - shift`` bits each.  A
+joint that turns little in a packet (most of a walking body, over a second) saves
+``2 + 3 x shift`` bits a frame.  The error bound is the absolute one
+(:func:`~vrmltools.shcm.quantize.smallest_three_bound`): every component is off by at
+most half a step, and turns are used only while their vector parts stay within ``√3/2``,
+as the smallest three of a unit quaternion do.
 """
 
 from __future__ import annotations
@@ -27,16 +28,6 @@ SHIFT_FIELD = 3  # a delta block's shift, 0..7
 MAX_SHIFT = (1 << SHIFT_FIELD) - 1
 _HALF_SQRT2 = math.sqrt(0.5)
 _MAX_TURN = math.sqrt(3.0) / 2  # a turn's vector part at most this: w >= 1/2
-
-
-def step(bits: int) -> float:
-    """The quantizer step of a smallest-three component of ``bits``."""
-    return 2 * _HALF_SQRT2 / ((1 << bits) - 1)
-
-
-def radius(bits: int, shift: int) -> float:
-    """The half-range of a delta component of ``bits - shift`` bits on :func:`step`."""
-    return step(bits) * ((1 << (bits - shift)) - 1) / 2
 
 
 @dataclass(frozen=True)
@@ -59,14 +50,9 @@ class RotationCodes:
         return SHIFT_FIELD + absolute - per, per
 
 
-def rotation_codes(q: np.ndarray, bits: int) -> RotationCodes:
-    """The cheaper coding of unit quaternions ``q`` (n, 4) at ``bits``."""
-    return packet_rotation_codes([q], [bits])[0]
-
-
 def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[RotationCodes]:
-    """:func:`rotation_codes` of many blocks (unit quaternions (n, 4) each, at their
-    ``widths``), computed together: a packet's blocks in a few numpy passes."""
+    """The cheaper coding of each block of unit quaternions (n, 4) at its ``widths``
+    (absolute or turns), a packet's blocks together in a few numpy passes."""
     if not blocks:
         return []
     q = np.concatenate(blocks)
@@ -138,14 +124,9 @@ def _shifts(largest: np.ndarray, bits: np.ndarray) -> np.ndarray:
     return np.where(fits.any(axis=1), MAX_SHIFT - np.argmax(fits[:, ::-1], axis=1), -1)
 
 
-def rotation_values(codes: RotationCodes, count: int) -> np.ndarray:
-    """The unit quaternions (count, 4) of a block's codes (a constant block: one value
-    repeated)."""
-    return packet_rotation_values([codes], [count])[0]
-
-
 def packet_rotation_values(blocks: list[RotationCodes], counts: list[int]) -> list[np.ndarray]:
-    """:func:`rotation_values` of many blocks, computed together."""
+    """The unit quaternions (count, 4) of each block's codes (a constant block: its one
+    value repeated), a packet's blocks together."""
     if not blocks:
         return []
     firsts = [len(c.index) for c in blocks]
