@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.shcm.refit import Block, refit, refit_blocks, target
+from vrmltools.shcm.refit import Block, refit, refit_blocks
 
 
 @st.composite
@@ -78,7 +78,7 @@ def reference(times: np.ndarray, goal: np.ndarray, kept: np.ndarray) -> np.ndarr
 @settings(max_examples=50, deadline=None)
 @given(st.lists(packets(), min_size=1, max_size=6))
 def test_blocks_solved_together_match_a_dense_solve_of_each(cases):
-    blocks = [Block(t, v, target(v, False), k, False) for t, v, k in cases]
+    blocks = [Block(t, v, k, False) for t, v, k in cases]
     together = refit_blocks(blocks)
     for (times, values, kept), fitted in zip(cases, together, strict=True):
         if len(kept) > 2:

@@ -26,44 +26,37 @@ from vrmltools.shcm.adapters import quaternions
 
 @dataclass(frozen=True)
 class Block:
-    """One channel's frames in a packet: sample ``times`` (n,), ``values`` (n, width),
-    their :func:`target`, and the ``kept`` frame indices (ascending, both edges in)."""
+    """One channel's frames in a packet: sample ``times`` (n,), ``values`` (n, width) and
+    the ``kept`` frame indices (ascending, both edges in)."""
 
     times: np.ndarray
     values: np.ndarray
-    goal: np.ndarray
     kept: np.ndarray
     rotation: bool
-
-
-def target(values: np.ndarray, rotation: bool) -> np.ndarray:
-    """What the fit approximates: the values, or a rotation's aligned quaternions (the
-    same for every level of a packet, so computed once)."""
-    return _aligned(quaternions(values)) if rotation else np.asarray(values, dtype=np.float64)
 
 
 def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: bool) -> np.ndarray:
     """The values (len(kept), width) to send for the frames ``kept`` (indices, ascending,
     first and last included) of a channel sampled at ``times`` (n,) with ``values``."""
-    block = Block(times, values, target(values, rotation), np.asarray(kept), rotation)
-    return refit_blocks([block])[0]
+    return refit_blocks([Block(times, values, np.asarray(kept), rotation)])[0]
 
 
 def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
-    """:func:`refit` of many blocks, solved together per value width."""
+    """:func:`refit` of many blocks, solved together per kind and value width."""
     out: list[np.ndarray] = [b.values[np.asarray(b.kept, dtype=np.intp)] for b in blocks]
     fit = [i for i, b in enumerate(blocks) if len(b.kept) > 2 and _spaced(b.times)]
     spins: list[tuple[int, np.ndarray]] = []
-    for width in sorted({blocks[i].goal.shape[1] for i in fit}):
-        group = [i for i in fit if blocks[i].goal.shape[1] == width]
-        for i, knots in zip(group, _solve([blocks[i] for i in group]), strict=True):
-            b = blocks[i]
+    for kind in sorted({(blocks[i].rotation, blocks[i].values.shape[1]) for i in fit}):
+        group = [i for i in fit if (blocks[i].rotation, blocks[i].values.shape[1]) == kind]
+        members = [blocks[i] for i in group]
+        goals = _targets(members)
+        for i, goal, knots in zip(group, goals, _solve(goals, members), strict=True):
             if not np.isfinite(knots).all():
                 continue  # left as it is (no such case is known; a guard, not a path)
-            if b.rotation:
+            if blocks[i].rotation:
                 spins.append((i, knots))
             else:  # within the packet's range: the block costs no more bits
-                out[i] = np.clip(knots, b.goal.min(axis=0), b.goal.max(axis=0))
+                out[i] = np.clip(knots, goal.min(axis=0), goal.max(axis=0))
     if spins:  # normalized, back to SFRotations together, the edges exactly as they were
         knots = np.concatenate([k for _, k in spins])
         knots /= np.linalg.norm(knots, axis=1, keepdims=True)
@@ -87,15 +80,27 @@ def _spaced(times: np.ndarray) -> bool:
 MIN_GAP_S = 1e-9
 
 
-def _solve(blocks: list[Block]) -> list[np.ndarray]:
-    """Every block's knot values (k, width): edges fixed, interior by least squares."""
+def _targets(blocks: list[Block]) -> list[np.ndarray]:
+    """What each block's fit approximates: its values, or for rotations its quaternions,
+    each aligned with the one before (blocks of one kind, converted together)."""
+    values = np.concatenate([b.values for b in blocks]).astype(np.float64)
+    sizes = [len(b.values) for b in blocks]
+    if blocks[0].rotation:
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        values = _aligned(quaternions(values), starts)
+    return np.split(values, np.cumsum(sizes)[:-1])
+
+
+def _solve(goals: list[np.ndarray], blocks: list[Block]) -> list[np.ndarray]:
+    """Every block's knot values (k, width) fitting ``goals``: edges fixed, interior by
+    least squares."""
     kept = [np.asarray(b.kept, dtype=np.intp) for b in blocks]
     counts = np.array([len(k) for k in kept])
     knot_at = np.concatenate([[0], np.cumsum(counts)[:-1]])
     samples = np.array([len(b.times) for b in blocks])
     owner = np.repeat(np.arange(len(blocks)), samples)
     times = np.concatenate([b.times for b in blocks])
-    goal = np.concatenate([b.goal for b in blocks])
+    goal = np.concatenate(goals)
     knots = np.concatenate([b.times[k] for b, k in zip(blocks, kept, strict=True)])
     # each sample's segment: its block's knots searched on a line where blocks never overlap
     first, last = knots[knot_at], knots[knot_at + counts - 1]
@@ -154,8 +159,11 @@ def _thomas(
     return out
 
 
-def _aligned(q: np.ndarray) -> np.ndarray:
-    """``q`` with each quaternion's sign chosen to be nearest its predecessor."""
-    flips = np.concatenate([[1.0], np.sign(np.einsum("ij,ij->i", q[1:], q[:-1]) + 0.0)])
-    flips[flips == 0] = 1.0
-    return q * np.cumprod(flips)[:, None]
+def _aligned(q: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """``q`` with each quaternion's sign chosen to be nearest its predecessor, afresh
+    from each block's first (``starts``)."""
+    turned = np.concatenate([[False], np.einsum("ij,ij->i", q[1:], q[:-1]) < 0])
+    turned[starts] = False
+    flips = np.cumsum(turned)
+    parity = (flips - np.repeat(flips[starts], np.diff(np.r_[starts, len(q)]))) % 2
+    return np.where(parity[:, None] == 1, -q, q)

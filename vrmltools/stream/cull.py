@@ -21,7 +21,7 @@ from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
-from vrmltools.shcm.refit import Block, refit_blocks, target
+from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
@@ -64,7 +64,7 @@ class RateOptions:
 
 
 FULL_WEIGHT = 0.2  # the weight at which a level's widths hold: a 1 m chain seen from 5 m
-MAX_COARSER = 24
+MAX_COARSER = 24  # a zero weight: 24 halvings, down to the coarsest step a block allows
 
 
 def block_quantum(row: Channel, level: Level, weight: float) -> int:
@@ -111,7 +111,7 @@ class PacketSize:
 
     def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
         self.quantized = level.coding == QUANTIZED
-        self.rows, self.level, self.packet = rows, level, packet
+        self.rows = rows
         self.plans = {}
         if self.quantized:
             plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
@@ -179,20 +179,6 @@ def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
 Importance = Callable[[int], dict[int, float]]  # packet index -> per channel FP or weight
 
 
-def cull_packet(
-    packet: DataPacket,
-    rows: dict[int, Channel],
-    options: RateOptions,
-    levels: Sequence[Level],
-    importance: dict[int, float],
-    precision: dict[int, float] | None = None,
-) -> list[DataPacket]:
-    """The packet at every level of ``levels`` (the ``--rate`` order); ``precision``
-    (rd weights) chooses each block's quantizer, else every block takes the level's."""
-    weights = None if precision is None else (lambda _: precision)
-    return cull_stream([packet], rows, options, lambda _: importance, weights, levels)
-
-
 def cull_stream(
     packets: Sequence[DataPacket],
     rows: dict[int, Channel],
@@ -222,9 +208,9 @@ def cull_stream(
             culled: list[CullResult] = next(results)
         except BudgetError as error:
             raise _rate_error(error, packet, job.budgets, options.rates) from None
-        fit = _Fit(packet, job.channels, size) if options.refit else None
+        times = {c.id: c.times for c in job.channels} if options.refit else None
         out.extend(
-            DataPacket(packet.time, packet.duration, _level_frames(packet, r, size, fit), k.level)
+            DataPacket(packet.time, packet.duration, _level_frames(packet, r, size, times), k.level)
             for k, r in zip(levels, culled, strict=True)
         )
     return out
@@ -247,37 +233,31 @@ def _sized(
     return _settled(packet, size), size
 
 
-class _Fit:
-    """What refitting a packet's levels needs, computed once for all of them."""
-
-    def __init__(
-        self, packet: DataPacket, channels: Sequence[ChannelFrames], size: PacketSize
-    ) -> None:
-        self.times = {c.id: c.times for c in channels}
-        self.goals = {f.channel: target(f.values, _spin(f, size)) for f in packet.frames}
-
-    def block(self, frames: Frames, kept: Sequence[int], size: PacketSize) -> Block:
-        goal, times = self.goals[frames.channel], self.times[frames.channel]
-        return Block(times, frames.values, goal, np.asarray(kept), _spin(frames, size))
-
-
 def _level_frames(
-    packet: DataPacket, result: CullResult, size: PacketSize, fit: _Fit | None
+    packet: DataPacket,
+    result: CullResult,
+    size: PacketSize,
+    times: dict[int, np.ndarray] | None,
 ) -> list[Frames]:
     """A level's frames: each channel's kept subset, its interior values refitted
-    (:mod:`vrmltools.shcm.refit`, with ``fit``) unless that would cost more bits than
-    culling counted (a refitted rotation may turn further from its first frame than any
-    original)."""
+    (:mod:`vrmltools.shcm.refit`, to each channel's stream ``times``; None: not refitted)
+    unless that would cost more bits than culling counted (a refitted rotation may turn
+    further from its first frame than any original)."""
     kept = [(f, k) for f in packet.frames if (k := result[f.channel]) != DROPPED]
     culled = [culled_frames(f, k) for f, k in kept]
-    if fit is None:
+    if times is None:
         return culled
     moved = [
         i
         for i, ((f, _), c) in enumerate(zip(kept, culled, strict=True))
         if c is not f and not (size.quantized and size.plans[f.channel].constant)
     ]
-    values = refit_blocks([fit.block(*kept[i], size) for i in moved])
+    values = refit_blocks(
+        [
+            Block(times[f.channel], f.values, np.asarray(k), _spin(f, size))
+            for f, k in (kept[i] for i in moved)
+        ]
+    )
     out = list(culled)
     for i, v in zip(moved, values, strict=True):
         out[i] = replace(culled[i], values=v)
