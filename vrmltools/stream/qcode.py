@@ -85,7 +85,6 @@ class BlockPlan:
     count_width: int
     constant: bool
     spans: bool  # first and last frames on the packet's first and last grid frames
-    span: int  # grid frames of the packet (spanning blocks)
     implied: bool  # every frame in the cycle of the packet start, keys from its fraction
     cycle_base: int
     cycle_width: int
@@ -138,12 +137,6 @@ def packet_span(duration: float, level: Level) -> int | None:
     return span if 1 <= span < MAX_SPAN and abs(frames - span) <= GRID_TOLERANCE else None
 
 
-def default_quantum(row: Channel, level: Level) -> int:
-    """The level's own quantizer for ``row``: its rotation bits, or a step of
-    ``2^-vector_bits``."""
-    return level.rotation_bits if row.is_rotation else -level.vector_bits
-
-
 def plan_blocks(
     blocks: list[Frames], rows: dict[int, Channel], level: Level, time: float, duration: float
 ) -> list[BlockPlan]:
@@ -161,8 +154,8 @@ def plan_blocks(
     )
     given = dict(zip(spins, codes, strict=True))
     return [
-        plan_block(f, rows[f.channel], level, time, duration, given.get(i))
-        for i, f in enumerate(blocks)
+        _plan(f, constant, rows[f.channel], level, time, duration, given.get(i))
+        for i, (f, constant) in enumerate(shaped)
     ]
 
 
@@ -181,16 +174,23 @@ def _rotation_bits(frames: Frames, row: Channel, level: Level) -> int:
 
 
 def plan_block(
+    frames: Frames, row: Channel, level: Level, time: float, duration: float
+) -> BlockPlan:
+    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
+    return _plan(*_written(frames), row, level, time, duration, None)
+
+
+def _plan(
     frames: Frames,
+    constant: bool,
     row: Channel,
     level: Level,
     time: float,
     duration: float,
-    rotation: RotationCodes | None = None,
+    rotation: RotationCodes | None,
 ) -> BlockPlan:
-    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``);
-    a rotation block's codes may come computed (``rotation``, :func:`plan_blocks`)."""
-    frames, constant = _written(frames)
+    """:func:`plan_block` of the frames a block writes; a rotation block's codes may come
+    computed (``rotation``, :func:`plan_blocks`)."""
     n = len(frames.keys)
     count_width = max(1, _bitlen(n))
     if count_width > MAX_WIDTH:
@@ -239,7 +239,6 @@ def plan_block(
         count_width,
         constant,
         spans,
-        span,
         implied,
         cycle_base,
         cycle_width,
@@ -292,13 +291,14 @@ def _value_plan(
     # a constant is one frame on the grid (cheaper than float32 at any useful step, and a
     # subset that turns constant then never costs more than its block did)
     values = frames.values[:1] if constant else frames.values
-    grid = vector_codes(values, _wanted_exponent(frames, row, level), row.number)
+    grid = vector_codes(values, _vector_exponent(frames, level), row.number)
     fixed = EXPONENT_FIELD + int(grid.low_widths.sum()) + row.width * (LOW_FIELD + WIDTH_FIELD)
     return grid.exponent, None, fixed, int(grid.widths.sum())
 
 
-def _wanted_exponent(frames: Frames, row: Channel, level: Level) -> int:
-    return frames.quantum if frames.quantum is not None else default_quantum(row, level)
+def _vector_exponent(frames: Frames, level: Level) -> int:
+    """The block's wanted vector step exponent: its own, or the level's ``2^-vector_bits``."""
+    return frames.quantum if frames.quantum is not None else -level.vector_bits
 
 
 def vector_codes(values: np.ndarray, exponent: int, number: int) -> VectorCodes:
