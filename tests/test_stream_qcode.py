@@ -16,15 +16,14 @@ from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import (
-    FieldReader,
     FieldWriter,
     PacketTime,
     body_bits_bound,
-    decode_body,
     encode_body,
     plan_block,
     write_block,
 )
+from vrmltools.stream.qread import FieldReader, decode_body
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
 KIND = {1: ("ScalarInterpolator", "scalar"), 3: ("PositionInterpolator", "position")}

@@ -100,9 +100,16 @@ def smallest_three_codes(q: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarr
     return index.astype(np.uint64), uniform_codes(rest, -_HALF_SQRT2, _HALF_SQRT2, bits)
 
 
-def smallest_three_values(index: np.ndarray, codes: np.ndarray, bits: int) -> np.ndarray:
-    """The unit quaternions (n, 4) of :func:`smallest_three_codes`."""
-    rest = uniform_values(codes, -_HALF_SQRT2, _HALF_SQRT2, bits)
+def smallest_three_values(
+    index: np.ndarray, codes: np.ndarray, bits: int | np.ndarray
+) -> np.ndarray:
+    """The unit quaternions (n, 4) of :func:`smallest_three_codes`; ``bits`` one width, or
+    one per row (a packet's blocks of any widths at once)."""
+    if isinstance(bits, np.ndarray):  # uniform_values row by row, the same arithmetic
+        step = (_HALF_SQRT2 - -_HALF_SQRT2) / ((1 << bits) - 1).astype(np.float64)
+        rest = -_HALF_SQRT2 + codes.astype(np.float64) * step[:, None]
+    else:
+        rest = uniform_values(codes, -_HALF_SQRT2, _HALF_SQRT2, bits)
     largest = np.sqrt(np.maximum(0.0, 1.0 - np.sum(rest * rest, axis=1)))
     q = np.empty((len(rest), 4))
     rows = np.arange(len(rest))

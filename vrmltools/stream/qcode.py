@@ -16,7 +16,8 @@ short-chained channel coarser steps (:func:`vrmltools.stream.cull.block_quantum`
 block is written is decided from all of the channel's frames in the packet (a
 :class:`BlockPlan`), so any subset of those frames costs at most ``fixed + (n - base) x
 per_frame`` bits: that is what lets culling measure a packet exactly without encoding it
-(:func:`block_bits`), and a test checks the two agree byte for byte.
+(:meth:`BlockPlan.bits`), and a test checks the two agree byte for byte.  The reader is
+:mod:`vrmltools.stream.qread`.
 """
 
 from __future__ import annotations
@@ -30,16 +31,14 @@ import numpy as np
 from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import cycle_position
 from vrmltools.errors import StreamError
-from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.quantize import smallest_three_codes
-from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
+from vrmltools.stream.packets import Frames, Level
 from vrmltools.stream.qrot import (
     INDEX_BITS,
     SHIFT_FIELD,
     RotationCodes,
     packet_rotation_codes,
-    packet_rotation_values,
 )
 
 WIDTH_FIELD = 5  # every width field: 0..31 bits
@@ -60,10 +59,6 @@ def _bitlen(value: int) -> int:
 
 def _zigzag(value: int) -> int:
     return 2 * value if value >= 0 else -2 * value - 1
-
-
-def _unzigzag(value: int) -> int:
-    return value // 2 if value % 2 == 0 else -(value + 1) // 2
 
 
 @dataclass(frozen=True)
@@ -444,71 +439,7 @@ def _write_values(out: FieldWriter, plan: BlockPlan, values: np.ndarray, row: Ch
             _write(out, grid.offsets[:, column], width)
 
 
-# --- read --------------------------------------------------------------------------------
-
-
-class FieldReader:
-    """Reads the bit fields a :class:`~vrmltools.shcm.bits.BitWriter` wrote: a body's many
-    small fields through one Python integer (a shift and a mask each, far cheaper than a
-    numpy call), long runs through numpy."""
-
-    def __init__(self, data: bytes) -> None:
-        self.value = int.from_bytes(data, "big")
-        self.total = 8 * len(data)
-        self.position = 0
-        self._bits: np.ndarray | None = None
-        self._data = data
-
-    def _take(self, bits: int) -> int:
-        end = self.position + bits
-        if end > self.total:
-            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
-        self.position = end
-        return (self.value >> (self.total - end)) & ((1 << bits) - 1)
-
-    def read_int(self, width: int) -> int:
-        return self._take(width) if width else 0
-
-    def read_ints(self, count: int, width: int) -> list[int]:
-        """A run of fields as Python ints (no array: most runs are a few fields)."""
-        if count == 0 or width == 0:
-            return [0] * count
-        if count * width > self.total - self.position:
-            raise ValueError(f"truncated: needs {self.position + count * width} bits")
-        run, mask = self._take(count * width), (1 << width) - 1
-        return [(run >> s) & mask for s in range(width * (count - 1), -1, -width)]
-
-    def read(self, count: int, width: int) -> np.ndarray:
-        if count == 0 or width == 0:
-            return np.zeros(count, dtype=np.uint64)
-        if count * width <= 256:
-            run, mask = self._take(count * width), (1 << width) - 1
-            shifts = range(width * (count - 1), -1, -width)
-            return np.array([(run >> s) & mask for s in shifts], dtype=np.uint64)
-        if self._bits is None:
-            self._bits = np.unpackbits(np.frombuffer(self._data, dtype=np.uint8))
-        start = self.position
-        self._take_checked(count * width)
-        chunk = self._bits[start : start + count * width].reshape(count, width).astype(np.uint64)
-        return (chunk << np.arange(width - 1, -1, -1, dtype=np.uint64)).sum(axis=1, dtype=np.uint64)
-
-    def _take_checked(self, bits: int) -> None:
-        if self.position + bits > self.total:
-            raise ValueError(f"truncated: needs {self.position + bits} bits, has {self.total}")
-        self.position += bits
-
-    def read_float64(self, count: int) -> np.ndarray:
-        return self.read(count, 64).astype("<u8").view("<f8")
-
-
-def _read(src: FieldReader, count: int, width: int) -> np.ndarray:
-    if width == 0 or count == 0:
-        return np.zeros(count, dtype=np.int64)
-    return src.read(count, width).astype(np.int64)
-
-
-def _read_sized(src: FieldReader) -> int:
-    return src.read_int(src.read_int(WIDTH_FIELD))
+# --- whole bodies ------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -517,128 +448,6 @@ class PacketTime:
 
     time: float
     duration: float
-
-
-def read_block(
-    src: FieldReader, row: Channel, level: Level, at: PacketTime, pending: list[_Rotations]
-) -> Frames:
-    """The frames :func:`write_block` wrote for ``row`` in the packet ``at``; its first
-    and last frames count as edge frames."""
-    scale = level.frame_rate * row.timing.cycle_interval
-    if src.read_int(1):  # spans the packet
-        span = packet_span(at.duration, level)
-        start_cycle, start_key = packet_start(row, at.time, level)
-        if span is None or start_key is None:
-            raise ValueError("a spanning block in a packet whose ends are off the key grid")
-        width = _bitlen(span)
-        inner = src.read_int(width)
-        grid = [start_key, *(start_key + k for k in src.read_ints(inner, width))]
-        n, constant = inner + 2, bool(src.read_int(1))
-        if constant and n > 2:
-            raise ValueError("a constant block of more than two frames")
-        cycles = np.full(n, start_cycle, dtype=np.uint32)
-        keys = np.array([*grid, start_key + span], dtype=np.float64) / scale
-    else:
-        n = src.read_int(src.read_int(WIDTH_FIELD))
-        constant, implied = bool(src.read_int(1)), bool(src.read_int(1))
-        if (constant and n > 2) or n > src.total - src.position or n < 1:
-            raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
-        if implied:
-            start_cycle, start_key = packet_start(row, at.time, level)
-            if start_key is None:
-                raise ValueError("an implied block in a packet that starts off the key grid")
-            cycles = np.full(n, start_cycle, dtype=np.uint32)  # a TimeSensor state: in range
-            offsets = src.read(n, src.read_int(WIDTH_FIELD)).astype(np.float64)
-            keys = (start_key + offsets) / scale
-        else:
-            base = _read_sized(src)
-            wide = base + _read(src, n, src.read_int(WIDTH_FIELD))
-            if int(wide.max()) > 0xFFFFFFFF:  # base and offsets are non-negative
-                raise ValueError("a cycle number out of range")
-            cycles = wide.astype(np.uint32)
-            if src.read_int(1):
-                keys = _read(src, n, src.read_int(WIDTH_FIELD)) / scale
-            else:
-                keys = src.read_float64(n)
-    values, quantum = _read_values(src, n, constant, row, pending)
-    edges = (LEAD | TRAIL) if n > 1 else LEAD
-    return Frames(row.number, cycles, keys, values, edges, quantum)
-
-
-@dataclass
-class _Rotations:
-    """A rotation block's fields as read (Python ints: most blocks hold a few frames),
-    turned into values together with the packet's others."""
-
-    values: np.ndarray  # (n, 4), filled in by :func:`_finish_rotations`
-    bits: int
-    shift: int | None
-    index: list[int]
-    codes: list[int]
-    turns: list[int]
-
-
-def _finish_rotations(pending: list[_Rotations]) -> None:
-    """Every rotation block's values, the packet's together (one array per kind of field)."""
-    if not pending:
-        return
-    index = np.array([i for p in pending for i in p.index], dtype=np.uint64)
-    codes = np.array([c for p in pending for c in p.codes], dtype=np.uint64).reshape(-1, 3)
-    turns = np.array([t for p in pending for t in p.turns], dtype=np.uint64).reshape(-1, 3)
-    blocks, at, t_at = [], 0, 0
-    for p in pending:
-        k, m = len(p.index), len(p.turns) // 3
-        mine = turns[t_at : t_at + m] if p.shift is not None else None
-        blocks.append(RotationCodes(p.bits, p.shift, index[at : at + k], codes[at : at + k], mine))
-        at, t_at = at + k, t_at + m
-    counts = [len(p.values) for p in pending]
-    quaternions_ = packet_rotation_values(blocks, counts)
-    values = quaternion_to_axis_angle(np.concatenate(quaternions_))
-    at = 0
-    for p, count in zip(pending, counts, strict=True):
-        p.values[:] = values[at : at + count]
-        at += count
-
-
-def _read_values(
-    src: FieldReader,
-    n: int,
-    constant: bool,
-    row: Channel,
-    pending: list[_Rotations],
-) -> tuple[np.ndarray, int | None]:
-    width = row.width
-    count = 1 if constant else n
-    if row.is_rotation:
-        bits = src.read_int(WIDTH_FIELD)
-        if bits < MIN_ROTATION_BITS:
-            raise ValueError(f"{bits} bits a rotation component")
-        shift = None
-        if not constant and src.read_int(1):
-            shift = src.read_int(SHIFT_FIELD)
-            if shift >= bits:
-                raise ValueError(f"a turn shifted {shift} of {bits} bits")
-        first = 1 if shift is not None else count
-        index = src.read_ints(first, INDEX_BITS)
-        codes = src.read_ints(first * 3, bits)
-        turns = src.read_ints((n - 1) * 3, bits - shift) if shift is not None else []
-        out = np.zeros((n, 4))
-        pending.append(_Rotations(out, bits, shift, index, codes, turns))
-        return out, bits
-    exponent = src.read_int(EXPONENT_FIELD) - EXPONENT_BIAS
-    lows, widths = [], []
-    for _ in range(width):
-        lows.append(_unzigzag(src.read_int(src.read_int(LOW_FIELD))))
-        widths.append(src.read_int(WIDTH_FIELD))
-    if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
-        raise ValueError("a vector code out of range")
-    columns = [_read(src, count, w) for w in widths]
-    grid = np.stack(columns, axis=1) + np.array(lows, dtype=np.int64)
-    values = np.ldexp(grid.astype(np.float64), exponent)
-    return (np.repeat(values, n, axis=0) if constant else values), exponent
-
-
-# --- whole bodies ------------------------------------------------------------------------
 
 
 def encode_body(
@@ -660,23 +469,6 @@ def encode_body(
     for block, plan in zip(blocks, plans, strict=True):
         write_block(out, plan, block, rows[block.channel], level)
     return out.to_bytes()
-
-
-def decode_body(
-    data: bytes, rows: dict[int, Channel], level: Level, at: PacketTime
-) -> tuple[list[Frames], int]:
-    """The frames of a quantized body and the number of bits it used."""
-    src = FieldReader(data)
-    numbers = sorted(rows)
-    present = src.read(len(numbers), 1) if numbers else np.zeros(0)
-    pending: list[_Rotations] = []
-    frames = [
-        read_block(src, rows[number], level, at, pending)
-        for number, bit in zip(numbers, present, strict=True)
-        if bit
-    ]
-    _finish_rotations(pending)
-    return frames, src.position
 
 
 def body_bits_bound(rows: int) -> int:

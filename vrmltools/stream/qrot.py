@@ -81,8 +81,8 @@ def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[R
     absolute = INDEX_BITS + 3 * block_bits
     delta_cost = SHIFT_FIELD + absolute + (sizes - 1) * 3 * (block_bits - shift)
     use = (sizes >= 2) & (shift >= 0) & (longest <= _MAX_TURN) & (delta_cost < sizes * absolute)
-    step_rows = np.repeat(_steps(block_bits), sizes)
-    radius_rows = np.repeat(_radii(block_bits, np.maximum(shift, 0)), sizes)
+    step_rows = np.repeat(steps(block_bits), sizes)
+    radius_rows = np.repeat(radii(block_bits, np.maximum(shift, 0)), sizes)
     top_rows = np.repeat((1 << (block_bits - np.maximum(shift, 0))) - 1, sizes)
     turns = np.clip(np.rint((vector + radius_rows[:, None]) / step_rows[:, None]), 0, None)
     turns = np.minimum(turns, top_rows[:, None]).astype(np.uint64)
@@ -107,12 +107,14 @@ def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[R
     return out
 
 
-def _steps(bits: np.ndarray) -> np.ndarray:
+def steps(bits: np.ndarray) -> np.ndarray:
+    """The smallest-three step of each width."""
     return 2 * _HALF_SQRT2 / ((1 << bits) - 1).astype(np.float64)
 
 
-def _radii(bits: np.ndarray, shift: np.ndarray) -> np.ndarray:
-    return _steps(bits) * ((1 << (bits - shift)) - 1) / 2
+def radii(bits: np.ndarray, shift: np.ndarray) -> np.ndarray:
+    """The largest turn component of each width and shift (module notes)."""
+    return steps(bits) * ((1 << (bits - shift)) - 1) / 2
 
 
 def _shifts(largest: np.ndarray, bits: np.ndarray) -> np.ndarray:
@@ -120,44 +122,5 @@ def _shifts(largest: np.ndarray, bits: np.ndarray) -> np.ndarray:
     candidates = np.arange(MAX_SHIFT + 1)[None, :]
     allowed = candidates <= (bits - 1)[:, None]
     safe = np.minimum(candidates, (bits - 1)[:, None])
-    fits = allowed & (largest[:, None] <= _radii(bits[:, None], safe))
+    fits = allowed & (largest[:, None] <= radii(bits[:, None], safe))
     return np.where(fits.any(axis=1), MAX_SHIFT - np.argmax(fits[:, ::-1], axis=1), -1)
-
-
-def packet_rotation_values(blocks: list[RotationCodes], counts: list[int]) -> list[np.ndarray]:
-    """The unit quaternions (count, 4) of each block's codes (a constant block: its one
-    value repeated), a packet's blocks together."""
-    if not blocks:
-        return []
-    firsts = [len(c.index) for c in blocks]
-    index = np.concatenate([c.index for c in blocks])
-    codes = np.concatenate([c.codes for c in blocks])
-    bits_rows = np.repeat([c.bits for c in blocks], firsts)
-    absolute = np.zeros((len(index), 4))
-    for bits in np.unique(bits_rows).tolist():
-        rows = bits_rows == bits
-        absolute[rows] = smallest_three_values(index[rows], codes[rows], bits)
-    turned = [c for c in blocks if c.turns is not None]
-    later = np.zeros((0, 4))
-    if turned:
-        turns = np.concatenate([c.turns for c in turned if c.turns is not None])
-        sizes = [len(c.turns) for c in turned if c.turns is not None]
-        bits = np.repeat([c.bits for c in turned], sizes)
-        shift = np.repeat([c.shift or 0 for c in turned], sizes)
-        vector = turns.astype(np.float64) * _steps(bits)[:, None] - _radii(bits, shift)[:, None]
-        w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
-        at = np.cumsum([0, *firsts])[:-1]
-        heads = absolute[[a for a, c in zip(at, blocks, strict=True) if c.turns is not None]]
-        heads = np.repeat(heads, sizes, axis=0)
-        later = quaternion_multiply(heads, np.concatenate([w[:, None], vector], axis=1))
-        later /= np.linalg.norm(later, axis=1, keepdims=True)
-    out, a_at, t_at = [], 0, 0
-    for c, count in zip(blocks, counts, strict=True):
-        head = absolute[a_at : a_at + len(c.index)]
-        a_at += len(c.index)
-        if c.turns is None:
-            out.append(np.repeat(head, count, axis=0) if len(head) < count else head)
-        else:
-            out.append(np.concatenate([head, later[t_at : t_at + len(c.turns)]]))
-            t_at += len(c.turns)
-    return out
