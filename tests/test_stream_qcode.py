@@ -4,6 +4,7 @@ costs more, and the frames decode back within the quantizers' bounds."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -38,11 +39,11 @@ def row(number: int, width: int, interval: float, loop: bool) -> Channel:
 
 
 @st.composite
-def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
+def blocks(draw: st.DrawFn, start: float | None = None) -> tuple[Channel, Frames, float]:
     """One channel's frames in a 1 s packet at 30 frames/s (on the grid or not)."""
     width = draw(st.sampled_from([1, 3, 4]))
     interval = draw(st.sampled_from([1.0, 2.0, 10.0]))
-    start = float(draw(st.integers(0, 5)))
+    start = float(draw(st.integers(0, 5))) if start is None else start
     n = draw(st.integers(1, 31))
     on_grid = draw(st.booleans())
     frames = np.sort(draw(st.lists(st.integers(0, 30), min_size=n, max_size=n, unique=True)))
@@ -61,7 +62,11 @@ def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
     ).reshape(n, width)
     if width == 4:
         values[:, :3] += [0.0, 0.0, 1.0]
-        values[:, :3] /= np.linalg.norm(values[:, :3], axis=1, keepdims=True)
+        norm = np.linalg.norm(values[:, :3], axis=1, keepdims=True)
+        values[:, :3] = np.where(norm > 1e-6, values[:, :3] / np.maximum(norm, 1e-6), [0, 0, 1])
+    if width == 4 and draw(st.booleans()):  # a slow turn: often sent as turns
+        values[:, 3] = values[0, 3] + np.linspace(0, draw(st.floats(0.001, 0.2)), n)
+        values[:, :3] = values[0, :3]
     if draw(st.booleans()):
         values[:] = values[0]  # a constant channel
     quantum = None  # the level's own quantizer, or one chosen per block as culling does
@@ -185,3 +190,68 @@ def test_turns_are_chosen_when_a_joint_barely_moves():
     plan = plan_block(frames, channel, LEVEL, 0.0, 1.0)
     assert plan.rotation is not None and plan.rotation.shift is not None
     assert plan.rotation.shift >= 4  # a 3° turn: at least 4 bits saved a component
+
+
+@st.composite
+def packets(draw: st.DrawFn) -> tuple[float, list[tuple[Channel, Frames, float]]]:
+    start = float(draw(st.integers(0, 5)))
+    return start, draw(st.lists(blocks(start=start), min_size=2, max_size=6))
+
+
+@settings(max_examples=100, deadline=None)
+@given(packets())
+def test_a_packet_of_many_blocks_decodes_each_as_it_would_alone(case):
+    """The reader makes a packet's arrays together: no block's frames leak into another's."""
+    start, cases = case
+    at = PacketTime(start, 1.0)
+    rows = {n: replace(channel, number=n) for n, (channel, _, _) in enumerate(cases)}
+    frames = [replace(block, channel=n) for n, (_, block, _) in enumerate(cases)]
+    together, _ = decode_body(encode_body(frames, rows, LEVEL, at), rows, LEVEL, at)
+    assert [f.channel for f in together] == list(rows)
+    for block, back in zip(frames, together, strict=True):
+        alone = {block.channel: rows[block.channel]}
+        (single,), _ = decode_body(encode_body([block], alone, LEVEL, at), alone, LEVEL, at)
+        for field in ("cycles", "keys", "values"):
+            assert np.array_equal(getattr(back, field), getattr(single, field))
+        assert (back.edges, back.quantum) == (single.edges, single.quantum)
+
+
+@settings(max_examples=200, deadline=None)
+@given(packets(), st.data())
+def test_a_damaged_body_decodes_or_is_refused_with_a_value_error(case, data):
+    """Hostile bodies (a CRC only proves the bytes arrived as sent): frames, or a
+    ValueError that the stream reader reports as a located fault."""
+    start, cases = case
+    at = PacketTime(start, 1.0)
+    rows = {n: replace(channel, number=n) for n, (channel, _, _) in enumerate(cases)}
+    frames = [replace(block, channel=n) for n, (_, block, _) in enumerate(cases)]
+    body = bytearray(encode_body(frames, rows, LEVEL, at))
+    for _ in range(data.draw(st.integers(1, 3))):
+        body[data.draw(st.integers(0, len(body) - 1))] = data.draw(st.integers(0, 255))
+    body = body[: data.draw(st.integers(0, len(body)))]
+    try:
+        back, bits = decode_body(bytes(body), rows, LEVEL, at)
+    except (ValueError, IndexError):
+        return
+    assert bits <= 8 * len(body)
+    assert all(len(f.keys) == len(f.cycles) == len(f.values) >= 1 for f in back)
+
+
+def test_turns_of_several_blocks_in_one_packet_stay_with_their_blocks():
+    n, at = 10, PacketTime(0.0, 1.0)
+    rows = {k: row(k, 4, 1.0, True) for k in (1, 2, 3)}
+    rows[2] = row(2, 3, 1.0, True)  # a vector between the rotations
+    keys = np.arange(n) / 30.0
+    frames = [
+        Frames(k, np.zeros(n, dtype=np.uint32), keys, values, 3, None)
+        for k, values in (
+            (1, np.column_stack([np.tile([0.0, 0.0, 1.0], (n, 1)), np.linspace(0.3, 0.4, n)])),
+            (2, np.column_stack([np.linspace(0, 1, n)] * 3)),
+            (3, np.column_stack([np.tile([1.0, 0.0, 0.0], (n, 1)), np.linspace(1.0, 1.1, n)])),
+        )
+    ]
+    plans = [plan_block(f, rows[f.channel], LEVEL, 0.0, 1.0) for f in frames]
+    assert all(p.rotation.shift is not None for p in plans if p.rotation is not None)
+    back, _ = decode_body(encode_body(frames, rows, LEVEL, at), rows, LEVEL, at)
+    for sent, got in zip(frames, back, strict=True):
+        assert np.allclose(got.values, sent.values, atol=2e-3)
