@@ -19,12 +19,14 @@ kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the `
 extra).
 
     PYTHONPATH=. python bench/shcm.py [--seconds 60] [--rates 6k,8k,...,40k] [--packet 1]
+        [--repeat 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass
@@ -129,20 +131,26 @@ def raw_rates(text: str, seconds: float) -> tuple[float, float]:
 
 
 def run_method(
-    name: str, text: str, rates: tuple[float, ...], t: np.ndarray, reference: dict
+    name: str, text: str, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
 ) -> tuple[list[Row], float, float]:
+    """The method's rows, and its encode and per-level decode seconds (best of ``repeat``)."""
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
-    start = time.perf_counter()
-    result = split_scene(parse(text), packet=PACKET_S[0], rates=options)
-    data = pack(result.stream)
-    encode_s = time.perf_counter() - start
+    encode_s = math.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        result = split_scene(parse(text), packet=PACKET_S[0], rates=options)
+        data = pack(result.stream)
+        encode_s = min(encode_s, time.perf_counter() - start)
     sizes = pack_packets(result.stream)
     structure = result.structure
     rows, decode_s = [], 0.0
     for k, rate in enumerate(rates):
-        start = time.perf_counter()
-        channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
-        decode_s += time.perf_counter() - start
+        best = math.inf
+        for _ in range(repeat):
+            start = time.perf_counter()
+            channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
+            best = min(best, time.perf_counter() - start)
+        decode_s += best
         bits = [
             len(b) * 8
             for b, p in zip(sizes, result.stream.packets, strict=True)
@@ -193,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--packet", type=float, default=1.0, help="seconds per packet (1)")
     parser.add_argument("--plot", default=str(OUT / "shcm_rd.png"), metavar="PNG")
     parser.add_argument("--json", metavar="OUT", help="also write the numbers as JSON")
+    parser.add_argument(
+        "--repeat", type=int, default=1, help="timings: the best of this many runs (1)"
+    )
     args = parser.parse_args(argv)
     if not MOCAP.is_dir():
         print(f"no mocap clips at {MOCAP}", file=sys.stderr)
@@ -213,7 +224,7 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[Row] = []
     speeds = {}
     for method in args.methods.split(","):
-        mine, encode_s, decode_s = run_method(method, text, rates, t, reference)
+        mine, encode_s, decode_s = run_method(method, text, rates, t, reference, args.repeat)
         rows += mine
         speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
         print(

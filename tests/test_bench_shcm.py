@@ -27,7 +27,7 @@ def bench_module():
 def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     out, png = tmp_path / "r.json", tmp_path / "rd.png"
-    argv = ["--seconds", "3", "--rates", "10k,40k", "--methods", "paper,rd"]
+    argv = ["--seconds", "3", "--rates", "10k,40k", "--methods", "paper,rd", "--repeat", "2"]
     assert bench_module().main([*argv, "--plot", str(png), "--json", str(out)]) == 0
     result = json.loads(out.read_text())
     rows = result["rows"]
