@@ -44,7 +44,7 @@ def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: boo
 def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
     """:func:`refit` of many blocks, solved together per kind and value width."""
     out: list[np.ndarray] = [b.values[np.asarray(b.kept, dtype=np.intp)] for b in blocks]
-    fit = [i for i, b in enumerate(blocks) if len(b.kept) > 2 and _spaced(b.times)]
+    fit = np.flatnonzero(_fits(blocks)).tolist()
     spins: list[tuple[int, np.ndarray]] = []
     for kind in sorted({(blocks[i].rotation, blocks[i].values.shape[1]) for i in fit}):
         group = [i for i in fit if (blocks[i].rotation, blocks[i].values.shape[1]) == kind]
@@ -70,11 +70,22 @@ def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
     return out
 
 
-def _spaced(times: np.ndarray) -> bool:
-    """Whether frames are far enough apart to fit between: not a jump (two frames at one
-    time) nor keys a hair apart (a legacy file's 1e-300), where the basis degenerates."""
-    gaps = np.diff(times)
-    return bool(len(gaps) and gaps.min() > MIN_GAP_S * max(1.0, float(times[-1] - times[0])))
+def _fits(blocks: list[Block]) -> np.ndarray:
+    """Which blocks have an interior knot to fit and frames far enough apart to fit
+    between: not a jump (two frames at one time) nor keys a hair apart (a legacy file's
+    1e-300), where the basis degenerates."""
+    if not blocks:
+        return np.zeros(0, dtype=bool)
+    sizes = np.array([len(b.times) for b in blocks])
+    times = np.concatenate([b.times for b in blocks])
+    starts = np.cumsum(sizes) - sizes
+    ends = starts + sizes - 1
+    gaps = np.append(np.diff(times), np.inf)
+    gaps[ends] = np.inf  # no gap from a block's last frame to the next block's first
+    smallest = np.minimum.reduceat(gaps, starts)
+    spread = np.maximum(1.0, times[ends] - times[starts])
+    kept = np.array([len(b.kept) for b in blocks])
+    return (kept > 2) & (sizes > 1) & (smallest > MIN_GAP_S * spread)
 
 
 MIN_GAP_S = 1e-9

@@ -22,10 +22,10 @@ from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.refit import Block, refit_blocks
-from vrmltools.shcm.types import CullResult, Kind
+from vrmltools.shcm.types import CullResult, Kept, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound, plan_blocks
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_blocks
 from vrmltools.stream.qrot import packet_rotation_codes
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
@@ -202,18 +202,21 @@ def cull_stream(
         dynamic=options.dynamic,
         early_drops=options.early_drops and options.method == "rd",
     )
-    out: list[DataPacket] = []
+    culled: list[_Culled] = []
     for (packet, size), job in zip(sized, jobs, strict=True):
         try:
-            culled: list[CullResult] = next(results)
+            levels_of_packet: list[CullResult] = next(results)
         except BudgetError as error:
             raise _rate_error(error, packet, job.budgets, options.rates) from None
         times = {c.id: c.times for c in job.channels} if options.refit else None
-        out.extend(
-            DataPacket(packet.time, packet.duration, _level_frames(packet, r, size, times), k.level)
-            for k, r in zip(levels, culled, strict=True)
+        culled.extend(
+            _Culled(packet, level.level, r, size, times)
+            for level, r in zip(levels, levels_of_packet, strict=True)
         )
-    return out
+    return [
+        DataPacket(c.packet.time, c.packet.duration, frames, c.level)
+        for c, frames in zip(culled, _level_frames(culled), strict=True)
+    ]
 
 
 def _sized(
@@ -233,55 +236,77 @@ def _sized(
     return _settled(packet, size), size
 
 
-def _level_frames(
-    packet: DataPacket,
-    result: CullResult,
-    size: PacketSize,
-    times: dict[int, np.ndarray] | None,
-) -> list[Frames]:
-    """A level's frames: each channel's kept subset, its interior values refitted
-    (:mod:`vrmltools.shcm.refit`, to each channel's stream ``times``; None: not refitted)
-    unless that would cost more bits than culling counted (a refitted rotation may turn
-    further from its first frame than any original)."""
-    kept = [(f, k) for f in packet.frames if (k := result[f.channel]) != DROPPED]
-    culled = [culled_frames(f, k) for f, k in kept]
-    if times is None:
-        return culled
-    moved = [
-        i
-        for i, ((f, _), c) in enumerate(zip(kept, culled, strict=True))
-        if c is not f and not (size.quantized and size.plans[f.channel].constant)
+@dataclass(frozen=True, eq=False)
+class _Culled:
+    """One packet's cull at one level, with its size model and, to refit its kept values,
+    its channels' stream times."""
+
+    packet: DataPacket
+    level: int
+    result: CullResult
+    size: PacketSize
+    times: dict[int, np.ndarray] | None
+
+
+def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
+    """Each level's frames: each channel's kept subset, its interior values refitted
+    (:mod:`vrmltools.shcm.refit`, to each channel's stream times; not when ``times`` is
+    None) unless that would cost more bits than culling counted (a refitted rotation may
+    turn further from its first frame than any original).  Every block of every packet
+    and level is refitted together: the sweeps cost per step, not per block."""
+    kept = [
+        [(f, k) for f in c.packet.frames if (k := c.result[f.channel]) != DROPPED] for c in culls
     ]
-    values = refit_blocks(
-        [
-            Block(times[f.channel], f.values, np.asarray(k), _spin(f, size))
-            for f, k in (kept[i] for i in moved)
-        ]
+    out = [[culled_frames(f, k) for f, k in mine] for mine in kept]
+    moved = [
+        (j, i)
+        for j, (c, mine) in enumerate(zip(culls, kept, strict=True))
+        if c.times is not None
+        for i, (f, _) in enumerate(mine)
+        if out[j][i] is not f and not (c.size.quantized and c.size.plans[f.channel].constant)
+    ]
+    blocks = [_refit_block(culls[j], *kept[j][i]) for j, i in moved]
+    refitted = [
+        replace(out[j][i], values=v) for (j, i), v in zip(moved, refit_blocks(blocks), strict=True)
+    ]
+    spins = [
+        (j, i, mine)
+        for (j, i), mine, block in zip(moved, refitted, blocks, strict=True)
+        if block.rotation and culls[j].size.quantized
+    ]
+    within = _within_counted(
+        [mine for _, _, mine in spins],
+        [culls[j].size.plans[mine.channel] for j, _, mine in spins],
     )
-    out = list(culled)
-    for i, v in zip(moved, values, strict=True):
-        out[i] = replace(culled[i], values=v)
-    if size.quantized:
-        _keep_within_counted(out, culled, [i for i in moved if _spin(culled[i], size)], size)
+    over = {(j, i) for (j, i, _), ok in zip(spins, within, strict=True) if not ok}
+    for (j, i), mine in zip(moved, refitted, strict=True):
+        if (j, i) not in over:
+            out[j][i] = mine
     return out
 
 
-def _keep_within_counted(
-    out: list[Frames], culled: list[Frames], spins: list[int], size: PacketSize
-) -> None:
-    """Put back the original values of refitted rotation blocks whose codes would cost
-    more than culling counted (only the turn range can grow: every other field of the
-    block depends on the frame times and the quantizer, which refitting keeps)."""
-    plans = [size.plans[culled[i].channel] for i in spins]
-    codes = packet_rotation_codes(
-        [quaternions(out[i].values) for i in spins], [int(p.quantum or 0) for p in plans]
-    )
-    for i, plan, mine in zip(spins, plans, codes, strict=True):
+def _refit_block(cull: _Culled, frames: Frames, kept: Kept) -> Block:
+    assert cull.times is not None
+    rotation = _spin(frames, cull.size)
+    return Block(cull.times[frames.channel], frames.values, np.asarray(kept), rotation)
+
+
+def _within_counted(blocks: list[Frames], plans: list[BlockPlan]) -> list[bool]:
+    """Whether each refitted rotation block's codes cost no more than culling counted by
+    its ``plans`` (only the turn range can grow: every other field of the block depends on
+    the frame times and the quantizer, which refitting keeps)."""
+    if not blocks:
+        return []
+    together = quaternions(np.concatenate([f.values for f in blocks]))
+    bounds = np.cumsum([len(f.values) for f in blocks])[:-1]
+    codes = packet_rotation_codes(np.split(together, bounds), [int(p.quantum or 0) for p in plans])
+    out = []
+    for f, plan, mine in zip(blocks, plans, codes, strict=True):
         assert plan.rotation is not None
-        n = len(culled[i].keys)
+        n = len(f.keys)
         counted, fixed = plan.rotation.value_bits(), mine.value_bits()
-        if fixed[0] + n * fixed[1] > counted[0] + n * counted[1]:
-            out[i] = culled[i]
+        out.append(fixed[0] + n * fixed[1] <= counted[0] + n * counted[1])
+    return out
 
 
 def _spin(frames: Frames, size: PacketSize) -> bool:
