@@ -21,10 +21,8 @@ from vrmltools.stream.qcode import (
     PacketTime,
     body_bits_bound,
     decode_body,
-    encode_body,
-    plan_block,
-    write_block,
 )
+from vrmltools.stream.qwrite import body_fields, encode_body, plan_block
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
 KIND = {1: ("ScalarInterpolator", "scalar"), 3: ("PositionInterpolator", "position")}
@@ -71,6 +69,12 @@ def blocks(draw: st.DrawFn) -> tuple[Channel, Frames, float]:
     return channel, Frames(7, cycles.astype(np.uint32), keys, values, 3, quantum), start
 
 
+def block_bits(frames: Frames, channel: Channel, at: PacketTime) -> int:
+    """The bits the writer takes for one block (the body less its presence bit)."""
+    _, widths = body_fields([frames], {channel.number: channel}, LEVEL, at)
+    return int(widths.sum()) - 1
+
+
 @settings(max_examples=150, deadline=None)
 @given(blocks(), st.data())
 def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, data):
@@ -82,12 +86,10 @@ def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, dat
     kept = sorted({0, n - 1, *[i for i in inner if 0 < i < n - 1]})
     # culling hands the writer the quantizer the plan settled on (a vector step may widen)
     sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3, plan.quantum)
-    full = FieldWriter()
-    write_block(full, plan, frames, channel, LEVEL)
-    assert full.bits == plan.bits(n)  # exact for the frames it was planned from
-    mine = FieldWriter()
-    write_block(mine, plan_block(sub, channel, LEVEL, start, 1.0), sub, channel, LEVEL)
-    assert mine.bits <= plan.bits(len(kept))
+    assert block_bits(frames, channel, at) == plan.bits(
+        n
+    )  # exact for the frames it was planned from
+    assert block_bits(sub, channel, at) <= plan.bits(len(kept))
     body = encode_body([sub], {7: channel}, LEVEL, at)
     assert len(body) * 8 <= body_bits_bound(1) + plan.bits(len(kept))
 
@@ -184,5 +186,5 @@ def test_turns_are_chosen_when_a_joint_barely_moves():
     values = np.column_stack([np.tile([0.0, 1.0, 0.0], (n, 1)), np.linspace(0.5, 0.55, n)])
     frames = Frames(7, np.zeros(n, dtype=np.uint32), np.arange(n) / 300.0, values, 3, 9)
     plan = plan_block(frames, channel, LEVEL, 0.0, 1.0)
-    assert plan.rotation is not None and plan.rotation.shift is not None
-    assert plan.rotation.shift >= 4  # a 3° turn: at least 4 bits saved a component
+    assert plan.shift is not None
+    assert plan.shift >= 4  # a 3° turn: at least 4 bits saved a component

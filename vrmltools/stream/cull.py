@@ -25,8 +25,9 @@ from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kept, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, BlockPlan, body_bits_bound, plan_blocks
-from vrmltools.stream.qrot import packet_rotation_codes
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
+from vrmltools.stream.qrot import packet_rotations, value_bits
+from vrmltools.stream.qwrite import BlockPlan, plan_blocks
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -291,22 +292,19 @@ def _refit_block(cull: _Culled, frames: Frames, kept: Kept) -> Block:
     return Block(cull.times[frames.channel], frames.values, np.asarray(kept), rotation)
 
 
-def _within_counted(blocks: list[Frames], plans: list[BlockPlan]) -> list[bool]:
+def _within_counted(blocks: list[Frames], plans: list[BlockPlan]) -> np.ndarray:
     """Whether each refitted rotation block's codes cost no more than culling counted by
     its ``plans`` (only the turn range can grow: every other field of the block depends on
     the frame times and the quantizer, which refitting keeps)."""
     if not blocks:
-        return []
-    together = quaternions(np.concatenate([f.values for f in blocks]))
-    bounds = np.cumsum([len(f.values) for f in blocks])[:-1]
-    codes = packet_rotation_codes(np.split(together, bounds), [int(p.quantum or 0) for p in plans])
-    out = []
-    for f, plan, mine in zip(blocks, plans, codes, strict=True):
-        assert plan.rotation is not None
-        n = len(f.keys)
-        counted, fixed = plan.rotation.value_bits(), mine.value_bits()
-        out.append(fixed[0] + n * fixed[1] <= counted[0] + n * counted[1])
-    return out
+        return np.zeros(0, dtype=bool)
+    sizes = np.array([len(f.values) for f in blocks], dtype=np.int64)
+    bits = np.array([p.quantum for p in plans], dtype=np.int64)
+    counted_shift = np.array([-1 if p.shift is None else p.shift for p in plans])
+    mine = packet_rotations(quaternions(np.concatenate([f.values for f in blocks])), sizes, bits)
+    fixed, per_frame = value_bits(bits, mine.shift)
+    counted_fixed, counted_frame = value_bits(bits, counted_shift)
+    return fixed + sizes * per_frame <= counted_fixed + sizes * counted_frame
 
 
 def _spin(frames: Frames, size: PacketSize) -> bool:

@@ -27,13 +27,8 @@ from vrmltools.stream.packets import (
     Stream,
     apply_changes,
 )
-from vrmltools.stream.qcode import (
-    PacketTime,
-    decode_body,
-    encode_body,
-    padded_bytes,
-    valid_quantized,
-)
+from vrmltools.stream.qcode import PacketTime, decode_body, padded_bytes, valid_quantized
+from vrmltools.stream.qwrite import encode_body
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field

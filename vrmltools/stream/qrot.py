@@ -41,35 +41,56 @@ class RotationCodes:
     codes: np.ndarray
     turns: np.ndarray | None
 
-    def value_bits(self) -> tuple[int, int]:
-        """``(fixed, per frame)`` bits of the values after the mode bit and the width."""
-        absolute = INDEX_BITS + 3 * self.bits
-        if self.shift is None:
-            return 0, absolute
-        per = 3 * (self.bits - self.shift)
-        return SHIFT_FIELD + absolute - per, per
+
+def value_bits(bits: np.ndarray, shift: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(fixed, per frame)`` bits of rotation blocks' values after the mode bit and the
+    width, per block of ``bits`` and ``shift`` (-1: every frame absolute)."""
+    absolute = INDEX_BITS + 3 * bits
+    per = np.where(shift >= 0, 3 * (bits - shift), absolute)
+    return np.where(shift >= 0, SHIFT_FIELD + absolute - per, 0), per
 
 
-def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[RotationCodes]:
-    """The cheaper coding of each block of unit quaternions (n, 4) at its ``widths``
-    (absolute or turns), a packet's blocks together in a few numpy passes."""
-    if not blocks:
-        return []
-    q = np.concatenate(blocks)
-    sizes = np.array([len(b) for b in blocks])
-    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-    block_bits = np.array(widths, dtype=np.int64)
+@dataclass(frozen=True, eq=False)
+class PacketRotations:
+    """The codes of a packet's rotation blocks side by side: per block its ``bits`` and
+    ``shift`` (-1: every frame absolute), its rows ``starts`` and ``sizes``; per row the
+    smallest-three ``index`` (R,) and ``codes`` (R, 3), what a delta block sends of its
+    first row, and the ``turns`` (R, 3) its later rows send."""
+
+    bits: np.ndarray
+    shift: np.ndarray
+    starts: np.ndarray
+    sizes: np.ndarray
+    index: np.ndarray
+    codes: np.ndarray
+    turns: np.ndarray
+
+    def absolute_rows(self) -> np.ndarray:
+        """Which rows are sent in smallest three (the others as turns)."""
+        turned = np.repeat(self.shift >= 0, self.sizes)
+        turned[self.starts] = False
+        return ~turned
+
+
+def packet_rotations(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> PacketRotations:
+    """The cheaper coding of each block of unit quaternions (``sizes`` rows of ``q`` (R,
+    4) each) at its ``widths`` (absolute or turns), a packet's blocks together in a few
+    numpy passes."""
+    starts = np.cumsum(sizes) - sizes
+    block_bits = np.asarray(widths, dtype=np.int64)
     row_bits = np.repeat(block_bits, sizes)
     index = np.zeros(len(q), dtype=np.uint64)
     codes = np.zeros((len(q), 3), dtype=np.uint64)
-    first = np.zeros((len(blocks), 4))
+    first = np.zeros((len(sizes), 4))
     for bits in np.unique(block_bits).tolist():
         rows = row_bits == bits
         index[rows], codes[rows] = smallest_three_codes(q[rows], bits)
         mine = block_bits == bits
         at = starts[mine]
         first[mine] = smallest_three_values(index[at], codes[at], bits)
-    owner = np.repeat(np.arange(len(blocks)), sizes)
+    if not len(sizes):
+        return PacketRotations(block_bits, block_bits, starts, sizes, index, codes, codes)
+    owner = np.repeat(np.arange(len(sizes)), sizes)
     turn = quaternion_multiply(quaternion_conjugate(first[owner]), q)
     turn = np.where(turn[:, :1] < 0, -turn, turn)
     later = np.ones(len(q), dtype=bool)
@@ -86,25 +107,7 @@ def packet_rotation_codes(blocks: list[np.ndarray], widths: list[int]) -> list[R
     top_rows = np.repeat((1 << (block_bits - np.maximum(shift, 0))) - 1, sizes)
     turns = np.clip(np.rint((vector + radius_rows[:, None]) / step_rows[:, None]), 0, None)
     turns = np.minimum(turns, top_rows[:, None]).astype(np.uint64)
-    out = []
-    for b, (begin, n) in enumerate(zip(starts.tolist(), sizes.tolist(), strict=True)):
-        bits = int(block_bits[b])
-        if use[b]:
-            end = begin + n
-            out.append(
-                RotationCodes(
-                    bits,
-                    int(shift[b]),
-                    index[begin : begin + 1],
-                    codes[begin : begin + 1],
-                    turns[begin + 1 : end],
-                )
-            )
-        else:
-            out.append(
-                RotationCodes(bits, None, index[begin : begin + n], codes[begin : begin + n], None)
-            )
-    return out
+    return PacketRotations(block_bits, np.where(use, shift, -1), starts, sizes, index, codes, turns)
 
 
 def _steps(bits: np.ndarray) -> np.ndarray:

@@ -1,0 +1,538 @@
+"""Quantized packet bodies, the writing side: how each of a packet's blocks is coded (its
+:class:`BlockPlan`) and the body's bits, for all of a packet's blocks at once in numpy.
+
+The layout is in :mod:`vrmltools.stream.qcode`.  A block is planned from the frames it
+writes, so any subset of those frames costs at most ``fixed + (n - base) x per_frame``
+bits (:meth:`BlockPlan.bits`): culling plans every packet from all its frames and measures
+each level exactly without encoding it, and the writer plans each kept block again from
+its own frames (planning a whole packet costs a few dozen numpy passes, whatever its block
+count).  The body is written as one list of fields, each block's in its layout order, and
+packed into bytes by numpy.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from vrmltools.anim.channels import Channel
+from vrmltools.errors import StreamError
+from vrmltools.shcm.adapters import quaternions
+from vrmltools.stream.packets import Frames, Level
+from vrmltools.stream.qcode import (
+    EXPONENT_BIAS,
+    EXPONENT_FIELD,
+    FLOAT64_BITS,
+    GRID_TOLERANCE,
+    LOW_FIELD,
+    MAX_CODE_BITS,
+    MAX_WIDTH,
+    MIN_ROTATION_BITS,
+    WIDTH_FIELD,
+    PacketTime,
+    packet_span,
+    packet_start,
+)
+from vrmltools.stream.qrot import INDEX_BITS, SHIFT_FIELD, PacketRotations, packet_rotations
+from vrmltools.stream.qrot import value_bits as rotation_value_bits
+
+
+@dataclass(frozen=True)
+class BlockPlan:
+    """How one channel's frames in one packet are coded (module notes)."""
+
+    count_width: int
+    constant: bool
+    spans: bool  # first and last frames on the packet's first and last grid frames
+    implied: bool  # every frame in the cycle of the packet start, keys from its fraction
+    quantum: int  # rotation bits, or a vector's step exponent
+    shift: int | None  # a non-constant rotation block's turn shift; None: absolute frames
+    fixed_bits: int
+    frame_bits: int
+    base_frames: int  # frames the fixed bits already pay for (a spanning block's edges)
+
+    def written(self, n: int) -> int:
+        """Frames actually written for ``n`` kept: a constant channel sends its two ends."""
+        return min(n, 2) if self.constant else n
+
+    def bits(self, n: int) -> int:
+        return self.fixed_bits + max(0, self.written(n) - self.base_frames) * self.frame_bits
+
+
+def plan_blocks(
+    blocks: list[Frames], rows: dict[int, Channel], level: Level, time: float, duration: float
+) -> list[BlockPlan]:
+    """The plan of each block (all of its channel's frames in the packet at ``time``)."""
+    plan = _PacketPlan.of(blocks, rows, level, PacketTime(time, duration))
+    return [
+        BlockPlan(
+            int(plan.count_width[b]),
+            bool(plan.constant[b]),
+            bool(plan.spans[b]),
+            bool(plan.implied[b]),
+            int(plan.quantum[b]),
+            int(plan.shift[b]) if plan.shift[b] >= 0 else None,
+            int(plan.fixed_bits[b]),
+            int(plan.frame_bits[b]),
+            2 if plan.spans[b] else 0,
+        )
+        for b in range(len(blocks))
+    ]
+
+
+def plan_block(
+    frames: Frames, row: Channel, level: Level, time: float, duration: float
+) -> BlockPlan:
+    """The coding of ``frames`` (all of the channel's frames in the packet at ``time``)."""
+    return plan_blocks([frames], {frames.channel: row}, level, time, duration)[0]
+
+
+def encode_body(
+    frames: list[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
+) -> bytes:
+    """A quantized packet body: the presence bits over ``rows`` (ascending number), then
+    the blocks of the channels in ``frames``, each planned from the frames it writes."""
+    values, widths = body_fields(frames, rows, level, at)
+    return _packed(values, widths)
+
+
+def body_fields(
+    frames: list[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
+) -> tuple[np.ndarray, np.ndarray]:
+    """The fields of :func:`encode_body`, in order: their values and widths in bits."""
+    kept = {f.channel: f for f in frames}
+    unknown = sorted(set(kept) - set(rows))
+    if unknown or len(kept) != len(frames):
+        raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
+    numbers = sorted(rows)
+    presence = np.array([n in kept for n in numbers], dtype=np.uint64)
+    blocks = [kept[n] for n in numbers if n in kept]
+    fields = _Fields()
+    fields.add(np.full(len(presence), -1), presence, 1)
+    _PacketPlan.of(blocks, rows, level, at).write(fields)
+    return fields.ordered()
+
+
+def _packed(values: np.ndarray, widths: np.ndarray) -> bytes:
+    """Fields most significant bit first, padded with zero bits to a whole byte."""
+    if ((widths < 0) | (widths > 64)).any():
+        raise ValueError("a field is 0 to 64 bits wide")
+    short = widths < 64
+    if (values[short] >> widths[short].astype(np.uint64)).any():
+        raise ValueError("a value does not fit its field")
+    ends = np.cumsum(widths)
+    shifts = np.repeat(ends - 1, widths) - np.arange(int(ends[-1]) if len(ends) else 0)
+    bits = (np.repeat(values, widths) >> shifts.astype(np.uint64)) & np.uint64(1)
+    return np.packbits(bits.astype(np.uint8)).tobytes()
+
+
+class _Slot(enum.IntEnum):
+    """A block's kinds of fields in the order they are written (a block has some)."""
+
+    SPANS = enum.auto()
+    SPAN_COUNT = enum.auto()
+    SPAN_KEYS = enum.auto()
+    SPAN_CONSTANT = enum.auto()
+    COUNT_WIDTH = enum.auto()
+    COUNT = enum.auto()
+    CONSTANT = enum.auto()
+    IMPLIED = enum.auto()
+    CYCLE_BASE = enum.auto()
+    CYCLES = enum.auto()
+    ON_GRID = enum.auto()
+    KEY_WIDTH = enum.auto()
+    KEYS = enum.auto()
+    FLOAT_KEYS = enum.auto()
+    QUANTUM = enum.auto()
+    MODE = enum.auto()
+    SHIFT = enum.auto()
+    INDEX = enum.auto()
+    CODES = enum.auto()
+    TURNS = enum.auto()
+    EXPONENT = enum.auto()
+    LOWS = enum.auto()
+    OFFSETS = enum.auto()
+
+
+_SLOT_COUNT = len(_Slot) + 1
+
+
+class _Fields:
+    """A body's fields, gathered slot by slot over all blocks and put in order at the
+    end: by block, then slot, then as added (each slot adds a block's fields in order)."""
+
+    def __init__(self) -> None:
+        self.keys: list[np.ndarray] = []
+        self.values: list[np.ndarray] = []
+        self.widths: list[np.ndarray] = []
+
+    def add(
+        self, key: np.ndarray, values: np.ndarray, widths: np.ndarray | int, slot: int = 0
+    ) -> None:
+        """Fields of ``values`` owned by the blocks ``key`` (-1: before every block)."""
+        values = np.asarray(values).ravel()
+        self.keys.append(np.asarray(key, dtype=np.int64).ravel() * _SLOT_COUNT + slot)
+        self.values.append(values.astype(np.uint64))
+        self.widths.append(
+            np.broadcast_to(np.asarray(widths, dtype=np.int64).ravel(), values.shape)
+        )
+
+    def ordered(self) -> tuple[np.ndarray, np.ndarray]:
+        order = np.argsort(np.concatenate(self.keys), kind="stable")
+        return np.concatenate(self.values)[order], np.concatenate(self.widths)[order]
+
+
+def _bit_lengths(values: np.ndarray) -> np.ndarray:
+    """``int.bit_length`` of non-negative integers below ``2^53`` (exact in float64)."""
+    return np.frexp(np.asarray(values, dtype=np.float64))[1].astype(np.int64)
+
+
+def _zigzag(values: np.ndarray) -> np.ndarray:
+    return np.where(values >= 0, 2 * values, -2 * values - 1)
+
+
+@dataclass(frozen=True, eq=False)
+class _Written:
+    """The frames a packet's blocks write (a constant block: its first and last), side by
+    side: ``starts`` and ``sizes`` per block, and which rows carry values (a constant
+    block's first only)."""
+
+    starts: np.ndarray
+    sizes: np.ndarray
+    constant: np.ndarray
+    cycles: np.ndarray
+    keys: np.ndarray
+    values: list[np.ndarray]  # per block, the rows it sends values of
+    owner: np.ndarray  # each row's block
+
+    @classmethod
+    def of(cls, blocks: Sequence[Frames]) -> _Written:
+        counts = np.array([len(f.keys) for f in blocks], dtype=np.int64)
+        constant = _constant_blocks(blocks)
+        position = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+        ends = (position == 0) | (position == np.repeat(counts - 1, counts))
+        take = ~np.repeat(constant, counts) | ends
+        sizes = np.where(constant, np.minimum(counts, 2), counts)
+        cycles = np.concatenate([f.cycles for f in blocks]) if blocks else np.zeros(0)
+        keys = np.concatenate([f.keys for f in blocks]) if blocks else np.zeros(0)
+        values = [f.values[:1] if c else f.values for f, c in zip(blocks, constant, strict=True)]
+        return cls(
+            np.cumsum(sizes) - sizes,
+            sizes,
+            constant,
+            cycles[take].astype(np.int64),
+            keys[take],
+            values,
+            np.repeat(np.arange(len(blocks)), sizes),
+        )
+
+    def first(self, per_row: np.ndarray, reduce: np.ufunc) -> np.ndarray:
+        """``reduce`` of ``per_row`` over each block's rows."""
+        if not len(self.sizes):
+            return per_row[:0]
+        return reduce.reduceat(per_row, self.starts)
+
+
+def _constant_blocks(blocks: Sequence[Frames]) -> np.ndarray:
+    """Whether each block's values are all equal, blocks of one width compared together."""
+    out = np.zeros(len(blocks), dtype=bool)
+    by_width: dict[int, list[int]] = {}
+    for i, f in enumerate(blocks):
+        by_width.setdefault(f.values.shape[1], []).append(i)
+    for members in by_width.values():
+        values = np.concatenate([blocks[i].values for i in members])
+        sizes = np.array([len(blocks[i].values) for i in members])
+        starts = np.cumsum(sizes) - sizes
+        same = (values == np.repeat(values[starts], sizes, axis=0)).all(axis=1)
+        out[members] = np.logical_and.reduceat(same, starts)
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _PacketPlan:
+    """The plans of a packet's blocks as arrays over its blocks, with what writing them
+    needs: the written frames on the key grid, the rotations' codes and the vectors'."""
+
+    frames: _Written
+    numbers: np.ndarray
+    grid: np.ndarray  # (rows,) each written frame's key on the grid
+    count_width: np.ndarray
+    constant: np.ndarray
+    spans: np.ndarray
+    implied: np.ndarray
+    on_grid: np.ndarray
+    cycle_base: np.ndarray
+    cycle_width: np.ndarray
+    key_base: np.ndarray
+    key_width: np.ndarray
+    quantum: np.ndarray
+    shift: np.ndarray  # -1: absolute (or not a rotation block)
+    fixed_bits: np.ndarray
+    frame_bits: np.ndarray
+    rotations: tuple[np.ndarray, PacketRotations]  # the rotation blocks and their codes
+    vectors: list[_VectorCodes]
+
+    @classmethod
+    def of(
+        cls, blocks: Sequence[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
+    ) -> _PacketPlan:
+        """Every block's plan, the arithmetic of the single-block coding done per array."""
+        frames = _Written.of(blocks)
+        mine = [rows[f.channel] for f in blocks]
+        numbers = np.array([r.number for r in mine], dtype=np.int64)
+        interval = np.array([r.timing.cycle_interval for r in mine], dtype=np.float64)
+        start = [packet_start(r, at.time, level) for r in mine]
+        start_cycle = np.array([c for c, _ in start], dtype=np.int64)
+        has_start = np.array([k is not None for _, k in start], dtype=bool)
+        start_key = np.array([k or 0 for _, k in start], dtype=np.int64)
+        n, owner, constant = frames.sizes, frames.owner, frames.constant
+        count_width = np.maximum(1, _bit_lengths(n))
+        scale = level.frame_rate * interval
+        exact = np.rint(frames.keys * scale[owner])
+        miss = np.abs(exact / scale[owner] - frames.keys) * level.frame_rate * interval[owner]
+        fits = (miss <= GRID_TOLERANCE) & (exact >= 0) & (exact < 1 << MAX_WIDTH)
+        on_grid = frames.first(fits, np.logical_and)
+        grid = np.where(fits, exact, 0).astype(np.int64)
+        low, high = frames.first(grid, np.minimum), frames.first(grid, np.maximum)
+        same_cycle = frames.first(frames.cycles == start_cycle[owner], np.logical_and)
+        implied = on_grid & has_start & same_cycle & (low >= start_key)
+        span = packet_span(at.duration, level) or 0
+        spans = implied & _spanning(frames, grid, start_key, span)
+        cycle_base = frames.first(frames.cycles, np.minimum)
+        cycle_width = _bit_lengths(frames.first(frames.cycles, np.maximum) - cycle_base)
+        span_width = _bit_lengths(np.array([span]))[0]
+        key_base = np.where(implied, start_key, 0)
+        key_width = np.where(
+            spans, span_width, _bit_lengths(np.where(implied, high - start_key, high))
+        )
+        key_width = np.where(implied | on_grid, key_width, 0)
+        fixed = np.where(spans, 2 + span_width, 1 + WIDTH_FIELD + count_width + 2)
+        fixed += np.where(implied & ~spans, WIDTH_FIELD, 0)
+        fixed += np.where(
+            implied, 0, 2 * WIDTH_FIELD + _bit_lengths(cycle_base) + 1 + WIDTH_FIELD * on_grid
+        )
+        per_frame = key_width + np.where(implied, 0, cycle_width)
+        per_frame += np.where(implied | on_grid, 0, FLOAT64_BITS)
+        spin = np.array([r.is_rotation for r in mine], dtype=bool)
+        levels = np.where(spin, level.rotation_bits, -level.vector_bits).tolist()
+        wanted = np.array(
+            [
+                own if (own := f.quantum) is not None else lv
+                for f, lv in zip(blocks, levels, strict=True)
+            ],
+            dtype=np.int64,
+        )
+        value_fixed = np.zeros(len(blocks), dtype=np.int64)
+        value_frame = np.zeros(len(blocks), dtype=np.int64)
+        quantum, shift = wanted.copy(), np.full(len(blocks), -1, dtype=np.int64)
+        bad_bits = spin & ((wanted < MIN_ROTATION_BITS) | (wanted > MAX_WIDTH))
+        _refuse(numbers, n, count_width > MAX_WIDTH, wanted, bad_bits)
+        turning = np.flatnonzero(spin)
+        spins = [frames.values[b] for b in turning.tolist()]
+        rotations = packet_rotations(
+            quaternions(np.concatenate(spins)) if spins else np.zeros((0, 4)),
+            np.array([len(v) for v in spins], dtype=np.int64),
+            wanted[turning],
+        )
+        shift[turning] = rotations.shift
+        fixed_codes, frame_codes = rotation_value_bits(rotations.bits, rotations.shift)
+        value_fixed[turning] = np.where(
+            constant[turning], WIDTH_FIELD + INDEX_BITS + 3 * rotations.bits,
+            WIDTH_FIELD + 1 + fixed_codes,
+        )  # fmt: skip
+        value_frame[turning] = np.where(constant[turning], 0, frame_codes)
+        vectors = _vector_codes(frames, ~spin, wanted, numbers)
+        for codes in vectors:
+            quantum[codes.blocks] = codes.exponent
+            value_fixed[codes.blocks] = (
+                EXPONENT_FIELD
+                + codes.low_widths.sum(axis=1)
+                + codes.low_widths.shape[1] * (LOW_FIELD + WIDTH_FIELD)
+            )
+            value_frame[codes.blocks] = codes.widths.sum(axis=1)
+        base = np.where(spans, 2, 0)
+        return cls(
+            frames,
+            numbers,
+            grid,
+            count_width,
+            constant,
+            spans,
+            implied,
+            on_grid,
+            cycle_base,
+            cycle_width,
+            key_base,
+            key_width,
+            quantum,
+            shift,
+            fixed + value_fixed + np.where(constant, 0, base * value_frame),
+            per_frame + np.where(constant, 0, value_frame),
+            (turning, rotations),
+            vectors,
+        )
+
+    def write(self, out: _Fields) -> None:
+        """Every block's fields, in the layout of :mod:`vrmltools.stream.qcode`."""
+        frames, owner = self.frames, self.frames.owner
+        blocks = np.arange(len(self.spans))
+        spans, implied, n = self.spans, self.implied, frames.sizes
+        out.add(blocks, spans, 1, _Slot.SPANS)
+        at = np.flatnonzero(spans)
+        out.add(at, n[at] - 2, self.key_width[at], _Slot.SPAN_COUNT)
+        position = np.arange(len(owner)) - frames.starts[owner]
+        inner = spans[owner] & (position > 0) & (position < n[owner] - 1)
+        offsets = self.grid - self.key_base[owner]
+        out.add(owner[inner], offsets[inner], self.key_width[owner[inner]], _Slot.SPAN_KEYS)
+        out.add(at, self.constant[at], 1, _Slot.SPAN_CONSTANT)
+        at = np.flatnonzero(~spans)
+        out.add(at, self.count_width[at], WIDTH_FIELD, _Slot.COUNT_WIDTH)
+        out.add(at, n[at], self.count_width[at], _Slot.COUNT)
+        out.add(at, self.constant[at], 1, _Slot.CONSTANT)
+        out.add(at, implied[at], 1, _Slot.IMPLIED)
+        at = np.flatnonzero(~implied)
+        base_width = _bit_lengths(self.cycle_base[at])
+        sized = np.stack([base_width, self.cycle_base[at], self.cycle_width[at]], axis=1)
+        field = np.full(len(at), WIDTH_FIELD)
+        widths = np.stack([field, base_width, field], axis=1)
+        out.add(np.repeat(at, 3), sized, widths, _Slot.CYCLE_BASE)
+        mine = ~implied[owner]
+        cycles = frames.cycles - self.cycle_base[owner]
+        out.add(owner[mine], cycles[mine], self.cycle_width[owner[mine]], _Slot.CYCLES)
+        out.add(at, self.on_grid[at], 1, _Slot.ON_GRID)
+        at = np.flatnonzero(~spans & (implied | self.on_grid))
+        out.add(at, self.key_width[at], WIDTH_FIELD, _Slot.KEY_WIDTH)
+        mine = (~spans & (implied | self.on_grid))[owner]
+        out.add(owner[mine], offsets[mine], self.key_width[owner[mine]], _Slot.KEYS)
+        mine = ~(implied | self.on_grid)[owner]
+        floats = frames.keys[mine].astype("<f8").view("<u8")
+        out.add(owner[mine], floats, FLOAT64_BITS, _Slot.FLOAT_KEYS)
+        self._write_rotations(out)
+        self._write_vectors(out)
+
+    def _write_rotations(self, out: _Fields) -> None:
+        blocks, codes = self.rotations
+        out.add(blocks, codes.bits, WIDTH_FIELD, _Slot.QUANTUM)
+        moving = ~self.constant[blocks]
+        out.add(blocks[moving], codes.shift[moving] >= 0, 1, _Slot.MODE)
+        turned = codes.shift >= 0
+        out.add(blocks[turned], codes.shift[turned], SHIFT_FIELD, _Slot.SHIFT)
+        row_block = np.repeat(np.arange(len(blocks)), codes.sizes)
+        absolute = codes.absolute_rows()
+        owner = blocks[row_block]
+        out.add(owner[absolute], codes.index[absolute], INDEX_BITS, _Slot.INDEX)
+        bits = codes.bits[row_block]
+        out.add(
+            np.repeat(owner[absolute], 3),
+            codes.codes[absolute],
+            np.repeat(bits[absolute], 3),
+            _Slot.CODES,
+        )
+        later = ~absolute
+        turn_bits = (codes.bits - codes.shift)[row_block[later]]
+        out.add(
+            np.repeat(owner[later], 3), codes.turns[later], np.repeat(turn_bits, 3), _Slot.TURNS
+        )
+
+    def _write_vectors(self, out: _Fields) -> None:
+        for codes in self.vectors:
+            out.add(codes.blocks, codes.exponent + EXPONENT_BIAS, EXPONENT_FIELD, _Slot.EXPONENT)
+            count, width = codes.low.shape
+            head = np.stack([codes.low_widths, _zigzag(codes.low), codes.widths], axis=2)
+            head_widths = np.stack(
+                [
+                    np.full((count, width), LOW_FIELD),
+                    codes.low_widths,
+                    np.full((count, width), WIDTH_FIELD),
+                ],
+                axis=2,
+            )
+            out.add(np.repeat(codes.blocks, 3 * width), head, head_widths, _Slot.LOWS)
+            row_block = np.repeat(np.arange(count), codes.sizes)
+            by_column = np.tile(codes.blocks[row_block], width)  # column after column
+            column_widths = codes.widths[row_block].T
+            out.add(by_column, codes.offsets.T, column_widths, _Slot.OFFSETS)
+
+
+def _spanning(frames: _Written, grid: np.ndarray, start: np.ndarray, span: int) -> np.ndarray:
+    """Whether each block's first and last frames sit on the packet's first and last grid
+    frames with every other frame strictly between (an implied block, the span on the
+    grid), and its interior count fits the key field."""
+    n, owner = frames.sizes, frames.owner
+    if span == 0:
+        return np.zeros(len(n), dtype=bool)
+    end = start + span
+    position = np.arange(len(owner)) - frames.starts[owner]
+    inner = (position > 0) & (position < n[owner] - 1)
+    outside = inner & ((grid <= start[owner]) | (grid >= end[owner]))
+    last = frames.starts + n - 1
+    room = n - 2 < 1 << int(_bit_lengths(np.array([span]))[0])
+    return (
+        (n >= 2)
+        & room
+        & (grid[frames.starts] == start)
+        & (grid[last] == end)
+        & ~frames.first(outside, np.logical_or)
+    )
+
+
+def _refuse(
+    numbers: np.ndarray, n: np.ndarray, too_many: np.ndarray, bits: np.ndarray, bad: np.ndarray
+) -> None:
+    """A StreamError for the first block that cannot be coded."""
+    for b in np.flatnonzero(too_many | bad)[:1].tolist():
+        if too_many[b]:
+            raise StreamError(f"channel {numbers[b]}: {n[b]} frames in one packet is too many")
+        raise StreamError(f"channel {numbers[b]}: {bits[b]} bits a rotation component")
+
+
+@dataclass(frozen=True, eq=False)
+class _VectorCodes:
+    """Vector blocks of one width on their grids: per block the step ``exponent`` and per
+    component the lowest code and the widths of its field and of its frames' offsets."""
+
+    blocks: np.ndarray  # (B,) which blocks of the packet
+    sizes: np.ndarray  # (B,) rows of values each sends
+    exponent: np.ndarray  # (B,)
+    low: np.ndarray  # (B, width)
+    low_widths: np.ndarray  # (B, width)
+    widths: np.ndarray  # (B, width)
+    offsets: np.ndarray  # (rows, width) uint64
+
+
+def _vector_codes(
+    frames: _Written, vector: np.ndarray, wanted: np.ndarray, numbers: np.ndarray
+) -> list[_VectorCodes]:
+    """The vector blocks' codes on the grid of ``2^e``, ``e`` the finest at or above the
+    block's ``wanted`` exponent that keeps every code exact and every width in its field."""
+    by_width: dict[int, list[int]] = {}
+    for b in np.flatnonzero(vector).tolist():
+        by_width.setdefault(frames.values[b].shape[1], []).append(b)
+    out = []
+    for members in by_width.values():
+        blocks = np.array(members, dtype=np.int64)
+        values = np.concatenate([frames.values[b] for b in members])
+        sizes = np.array([len(frames.values[b]) for b in members], dtype=np.int64)
+        starts = np.cumsum(sizes) - sizes
+        magnitude = np.maximum.reduceat(np.abs(values).max(axis=1), starts)
+        spread = (np.maximum.reduceat(values, starts) - np.minimum.reduceat(values, starts)).max(1)
+        e = wanted[blocks]
+        e = np.where(magnitude > 0, np.maximum(e, np.frexp(magnitude)[1] - MAX_CODE_BITS), e)
+        e = np.where(spread > 0, np.maximum(e, np.frexp(spread)[1] - MAX_WIDTH + 1), e)
+        finite = np.logical_and.reduceat(np.isfinite(values).all(axis=1), starts)
+        bad = ~finite | (e < -EXPONENT_BIAS) | (e >= EXPONENT_BIAS)
+        if bad.any():
+            number = numbers[blocks[np.argmax(bad)]]
+            raise StreamError(f"channel {number}: values beyond the range of a quantized level")
+        codes = np.rint(np.ldexp(values, -np.repeat(e, sizes)[:, None])).astype(np.int64)
+        low, high = np.minimum.reduceat(codes, starts), np.maximum.reduceat(codes, starts)
+        offsets = (codes - np.repeat(low, sizes, axis=0)).astype(np.uint64)
+        # the lowest code's field is as wide as the highest code would need, so the lowest
+        # code of any subset (between the two) fits a field no wider
+        low_widths = np.maximum(_bit_lengths(_zigzag(low)), _bit_lengths(_zigzag(high)))
+        widths = _bit_lengths(high - low)
+        out.append(_VectorCodes(blocks, sizes, e, low, low_widths, widths, offsets))
+    return out
