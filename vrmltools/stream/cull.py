@@ -27,7 +27,7 @@ from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
 from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
 from vrmltools.stream.qrot import packet_rotations, value_bits
-from vrmltools.stream.qwrite import BlockPlan, plan_blocks
+from vrmltools.stream.qwrite import BlockPlan, plan_blocks, plan_packets
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -110,12 +110,21 @@ class PacketSize:
     the body's padding counts as 7 bits; the writer plans each block from the frames it
     keeps, which never costs more, so a packet is never larger than this says."""
 
-    def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
+    def __init__(
+        self,
+        packet: DataPacket,
+        rows: dict[int, Channel],
+        level: Level,
+        plans: list[BlockPlan] | None = None,
+    ) -> None:
+        """``plans``: the blocks' :func:`~vrmltools.stream.qwrite.plan_blocks` when made
+        already (:func:`packet_sizes`)."""
         self.quantized = level.coding == QUANTIZED
         self.rows = rows
         self.plans = {}
         if self.quantized:
-            plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
+            if plans is None:
+                plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
             self.plans = {f.channel: plan for f, plan in zip(packet.frames, plans, strict=True)}
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
@@ -142,6 +151,16 @@ class PacketSize:
         return BLOCK_HEAD_BITS + m * 8 * (4 + 8 + 8 * self.widths[channel.id])
 
 
+def packet_sizes(
+    packets: Sequence[DataPacket], rows: dict[int, Channel], level: Level
+) -> list[PacketSize]:
+    """The :class:`PacketSize` of each packet, their blocks planned together."""
+    if level.coding != QUANTIZED:
+        return [PacketSize(p, rows, level) for p in packets]
+    plans = plan_packets(packets, rows, level)
+    return [PacketSize(p, rows, level, mine) for p, mine in zip(packets, plans, strict=True)]
+
+
 def culled_frames(frames: Frames, kept: Sequence[int]) -> Frames:
     index = np.asarray(kept, dtype=np.intp)
     if index.size == len(frames.keys):
@@ -162,10 +181,17 @@ def with_quanta(
     """``packet`` with each block's quantizer chosen from ``weights``
     (:func:`block_quantum`)."""
     frames = [
-        replace(f, quantum=block_quantum(rows[f.channel], level, weights.get(f.channel, 0.0)))
+        _quantized(f, block_quantum(rows[f.channel], level, weights.get(f.channel, 0.0)))
         for f in packet.frames
     ]
     return DataPacket(packet.time, packet.duration, frames, packet.level)
+
+
+def _quantized(frames: Frames, quantum: int) -> Frames:
+    """``frames`` with its own quantizer (``dataclasses.replace`` costs more than the cull
+    of a block)."""
+    f = frames
+    return Frames(f.channel, f.cycles, f.keys, f.values, f.edges, quantum)
 
 
 def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
@@ -173,7 +199,7 @@ def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
     fit the values), so the writer codes every kept subset the way culling counted it."""
     if not size.quantized:
         return packet
-    frames = [replace(f, quantum=size.plans[f.channel].quantum) for f in packet.frames]
+    frames = [_quantized(f, size.plans[f.channel].quantum) for f in packet.frames]
     return DataPacket(packet.time, packet.duration, frames, packet.level)
 
 
@@ -192,10 +218,7 @@ def cull_stream(
     culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
-    sized = [
-        _sized(p, rows, options, levels[0], None if precision is None else precision(i))
-        for i, p in enumerate(packets)
-    ]
+    sized = _sized(packets, rows, levels[0], precision)
     jobs = [_job(p, size, options, importance(i)) for i, (p, size) in enumerate(sized)]
     results = cull_packets(
         jobs,
@@ -221,20 +244,19 @@ def cull_stream(
 
 
 def _sized(
-    packet: DataPacket,
+    packets: Sequence[DataPacket],
     rows: dict[int, Channel],
-    options: RateOptions,
     level: Level,
-    precision: dict[int, float] | None,
-) -> tuple[DataPacket, PacketSize]:
-    """``packet`` with its blocks' quantizers (from ``precision``, else the level's, as
+    precision: Importance | None,
+) -> list[tuple[DataPacket, PacketSize]]:
+    """Each packet with its blocks' quantizers (from ``precision``, else the level's, as
     its plans settled them) and its size model."""
-    if not packet.duration > 0:
+    if any(not p.duration > 0 for p in packets):
         raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
     if precision is not None and level.coding == QUANTIZED:
-        packet = with_quanta(packet, rows, level, precision)
-    size = PacketSize(packet, rows, level)
-    return _settled(packet, size), size
+        packets = [with_quanta(p, rows, level, precision(i)) for i, p in enumerate(packets)]
+    sizes = packet_sizes(packets, rows, level)
+    return [(_settled(p, size), size) for p, size in zip(packets, sizes, strict=True)]
 
 
 @dataclass(frozen=True, eq=False)

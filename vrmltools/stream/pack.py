@@ -28,7 +28,7 @@ from vrmltools.stream.packets import (
     apply_changes,
 )
 from vrmltools.stream.qcode import PacketTime, decode_body, padded_bytes, valid_quantized
-from vrmltools.stream.qwrite import encode_body
+from vrmltools.stream.qwrite import Body, encode_bodies, encode_body
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
@@ -112,9 +112,7 @@ def pack_packet(
         if rows is None:
             raise ValueError("a quantized packet needs the channel table")
         at = PacketTime(packet.time, packet.duration)
-        kind, parts = 0, [encode_body(packet.frames, rows, level, at)]
-        count, duration = len(packet.frames), packet.duration
-        return _framed(kind, packet.level, count, parts, packet.time, duration)
+        return _quantized_packet(packet, encode_body(packet.frames, rows, level, at))
     if isinstance(packet, DataPacket):
         kind, level_number, parts = 0, packet.level, [pack_frames(f) for f in packet.frames]
         duration = packet.duration
@@ -122,6 +120,10 @@ def pack_packet(
         kind, level_number, parts = 1, fmt.ALL_LEVELS, [pack_change(c) for c in packet.changes]
         duration = 0.0
     return _framed(kind, level_number, len(parts), parts, packet.time, duration)
+
+
+def _quantized_packet(packet: DataPacket, body: bytes) -> bytes:
+    return _framed(0, packet.level, len(packet.frames), [body], packet.time, packet.duration)
 
 
 def _framed(
@@ -191,16 +193,29 @@ def pack_index(entries: list[dict[str, int | float]]) -> bytes:
 
 
 def pack_packets(stream: Stream) -> list[bytes]:
-    """Every packet's bytes, following the channel table through description packets."""
+    """Every packet's bytes, following the channel table through description packets; the
+    quantized bodies of each level are written together (:func:`encode_bodies`)."""
     rows = {c.number: c for c in stream.channels}
     levels = {lv.level: lv for lv in stream.levels}
-    out = []
+    out: list[bytes] = []
+    bodies: dict[int, list[tuple[int, DataPacket, Body]]] = {}  # level -> where, what
     for packet in stream.packets:
+        level = levels.get(packet.level) if isinstance(packet, DataPacket) else None
         if isinstance(packet, DescriptionPacket):
+            rows = dict(rows)  # the bodies before it keep the table they were written under
             apply_changes(rows, packet)
             out.append(pack_packet(packet))
+        elif isinstance(packet, DataPacket) and level is not None and level.coding == QUANTIZED:
+            at = PacketTime(packet.time, packet.duration)
+            body = (packet.frames, rows, at)
+            bodies.setdefault(packet.level, []).append((len(out), packet, body))
+            out.append(b"")
         else:
-            out.append(pack_packet(packet, rows, levels.get(packet.level)))
+            out.append(pack_packet(packet, rows, level))
+    for number, mine in bodies.items():
+        written = encode_bodies([body for _, _, body in mine], levels[number])
+        for (index, packet, _), data in zip(mine, written, strict=True):
+            out[index] = _quantized_packet(packet, data)
     return out
 
 

@@ -13,6 +13,7 @@ packed into bytes by numpy.
 from __future__ import annotations
 
 import enum
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -21,7 +22,7 @@ import numpy as np
 from vrmltools.anim.channels import Channel
 from vrmltools.errors import StreamError
 from vrmltools.shcm.adapters import quaternions
-from vrmltools.stream.packets import Frames, Level
+from vrmltools.stream.packets import DataPacket, Frames, Level
 from vrmltools.stream.qcode import (
     EXPONENT_BIAS,
     EXPONENT_FIELD,
@@ -66,21 +67,31 @@ def plan_blocks(
     blocks: list[Frames], rows: dict[int, Channel], level: Level, time: float, duration: float
 ) -> list[BlockPlan]:
     """The plan of each block (all of its channel's frames in the packet at ``time``)."""
-    plan = _PacketPlan.of(blocks, rows, level, PacketTime(time, duration))
-    return [
-        BlockPlan(
-            int(plan.count_width[b]),
-            bool(plan.constant[b]),
-            bool(plan.spans[b]),
-            bool(plan.implied[b]),
-            int(plan.quantum[b]),
-            int(plan.shift[b]) if plan.shift[b] >= 0 else None,
-            int(plan.fixed_bits[b]),
-            int(plan.frame_bits[b]),
-            2 if plan.spans[b] else 0,
-        )
-        for b in range(len(blocks))
-    ]
+    return plan_packets([DataPacket(time, duration, blocks)], rows, level)[0]
+
+
+def plan_packets(
+    packets: Sequence[DataPacket], rows: dict[int, Channel], level: Level
+) -> list[list[BlockPlan]]:
+    """:func:`plan_blocks` of each packet's blocks, all planned together."""
+    blocks = [f for p in packets for f in p.frames]
+    at = [PacketTime(p.time, p.duration) for p in packets for _ in p.frames]
+    plan = _Plans.of(blocks, [rows[f.channel] for f in blocks], level, at)
+    fields = zip(
+        plan.count_width.tolist(),
+        plan.constant.tolist(),
+        plan.spans.tolist(),
+        plan.implied.tolist(),
+        plan.quantum.tolist(),
+        [None if s < 0 else s for s in plan.shift.tolist()],
+        plan.fixed_bits.tolist(),
+        plan.frame_bits.tolist(),
+        np.where(plan.spans, 2, 0).tolist(),
+        strict=True,
+    )
+    plans = [BlockPlan(*f) for f in fields]
+    ends = np.cumsum([len(p.frames) for p in packets]).tolist()
+    return [plans[a:b] for a, b in itertools.pairwise([0, *ends])]
 
 
 def plan_block(
@@ -90,34 +101,64 @@ def plan_block(
     return plan_blocks([frames], {frames.channel: row}, level, time, duration)[0]
 
 
+Body = tuple[list[Frames], dict[int, Channel], PacketTime]  # blocks, table, where
+
+
 def encode_body(
     frames: list[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
 ) -> bytes:
     """A quantized packet body: the presence bits over ``rows`` (ascending number), then
     the blocks of the channels in ``frames``, each planned from the frames it writes."""
-    values, widths = body_fields(frames, rows, level, at)
-    return _packed(values, widths)
+    return encode_bodies([(frames, rows, at)], level)[0]
+
+
+def encode_bodies(bodies: Sequence[Body], level: Level) -> list[bytes]:
+    """:func:`encode_body` of packets of one level, all planned and written together."""
+    values, widths, bounds = _fields(bodies, level)
+    bits = _bits(values, widths)
+    ends = np.concatenate([[0], np.cumsum(widths)])[bounds]
+    return [np.packbits(bits[a:b]).tobytes() for a, b in itertools.pairwise(ends.tolist())]
 
 
 def body_fields(
     frames: list[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
 ) -> tuple[np.ndarray, np.ndarray]:
     """The fields of :func:`encode_body`, in order: their values and widths in bits."""
-    kept = {f.channel: f for f in frames}
-    unknown = sorted(set(kept) - set(rows))
-    if unknown or len(kept) != len(frames):
-        raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
-    numbers = sorted(rows)
-    presence = np.array([n in kept for n in numbers], dtype=np.uint64)
-    blocks = [kept[n] for n in numbers if n in kept]
-    fields = _Fields()
-    fields.add(np.full(len(presence), -1), presence, 1)
-    _PacketPlan.of(blocks, rows, level, at).write(fields)
-    return fields.ordered()
+    values, widths, _ = _fields([(frames, rows, at)], level)
+    return values, widths
 
 
-def _packed(values: np.ndarray, widths: np.ndarray) -> bytes:
-    """Fields most significant bit first, padded with zero bits to a whole byte."""
+def _fields(bodies: Sequence[Body], level: Level) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every body's fields in order, and where each body starts (and the last ends)."""
+    blocks: list[Frames] = []
+    tables: list[Channel] = []
+    where: list[PacketTime] = []
+    firsts, presence = [], []
+    for body, (frames, rows, at) in enumerate(bodies):
+        kept = {f.channel: f for f in frames}
+        unknown = sorted(set(kept) - set(rows))
+        if unknown or len(kept) != len(frames):
+            raise StreamError(f"a packet's channels {unknown or sorted(kept)} do not fit its table")
+        numbers = sorted(rows)
+        firsts.append(len(blocks) + body)  # a body's place: its presence bits
+        presence.append(np.array([n in kept for n in numbers], dtype=np.uint64))
+        mine = [kept[n] for n in numbers if n in kept]
+        blocks += mine
+        tables += [rows[f.channel] for f in mine]
+        where += [at] * len(mine)
+    places = np.arange(len(blocks)) + np.repeat(
+        np.arange(len(bodies)) + 1, np.diff([*firsts, len(blocks) + len(bodies)]) - 1
+    )
+    out = _Fields(places)
+    out.add_at(np.repeat(firsts, [len(p) for p in presence]), np.concatenate(presence), 1)
+    _Plans.of(blocks, tables, level, where).write(out)
+    keys, values, widths = out.ordered()
+    starts = np.array([*firsts, len(blocks) + len(bodies)]) * _SLOT_COUNT
+    return values, widths, np.searchsorted(keys, starts)
+
+
+def _bits(values: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """Fields as bits (uint8, 0 or 1), most significant first."""
     if ((widths < 0) | (widths > 64)).any():
         raise ValueError("a field is 0 to 64 bits wide")
     short = widths < 64
@@ -126,7 +167,7 @@ def _packed(values: np.ndarray, widths: np.ndarray) -> bytes:
     ends = np.cumsum(widths)
     shifts = np.repeat(ends - 1, widths) - np.arange(int(ends[-1]) if len(ends) else 0)
     bits = (np.repeat(values, widths) >> shifts.astype(np.uint64)) & np.uint64(1)
-    return np.packbits(bits.astype(np.uint8)).tobytes()
+    return bits.astype(np.uint8)
 
 
 class _Slot(enum.IntEnum):
@@ -161,28 +202,36 @@ _SLOT_COUNT = len(_Slot) + 1
 
 
 class _Fields:
-    """A body's fields, gathered slot by slot over all blocks and put in order at the
-    end: by block, then slot, then as added (each slot adds a block's fields in order)."""
+    """Bodies' fields, gathered slot by slot over all blocks and put in order at the end:
+    by place (a body's presence bits, then each of its blocks), slot, then as added (each
+    slot adds a block's fields in order)."""
 
-    def __init__(self) -> None:
+    def __init__(self, places: np.ndarray) -> None:
+        self.places = places  # each block's
         self.keys: list[np.ndarray] = []
         self.values: list[np.ndarray] = []
         self.widths: list[np.ndarray] = []
 
     def add(
-        self, key: np.ndarray, values: np.ndarray, widths: np.ndarray | int, slot: int = 0
+        self, blocks: np.ndarray, values: np.ndarray, widths: np.ndarray | int, slot: _Slot
     ) -> None:
-        """Fields of ``values`` owned by the blocks ``key`` (-1: before every block)."""
+        """Fields of ``values`` (in order) owned by ``blocks`` (one each)."""
+        self.add_at(self.places[np.asarray(blocks, dtype=np.intp).ravel()], values, widths, slot)
+
+    def add_at(
+        self, places: np.ndarray, values: np.ndarray, widths: np.ndarray | int, slot: int = 0
+    ) -> None:
         values = np.asarray(values).ravel()
-        self.keys.append(np.asarray(key, dtype=np.int64).ravel() * _SLOT_COUNT + slot)
+        self.keys.append(np.asarray(places, dtype=np.int64).ravel() * _SLOT_COUNT + slot)
         self.values.append(values.astype(np.uint64))
         self.widths.append(
             np.broadcast_to(np.asarray(widths, dtype=np.int64).ravel(), values.shape)
         )
 
-    def ordered(self) -> tuple[np.ndarray, np.ndarray]:
-        order = np.argsort(np.concatenate(self.keys), kind="stable")
-        return np.concatenate(self.values)[order], np.concatenate(self.widths)[order]
+    def ordered(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        keys = np.concatenate(self.keys)
+        order = np.argsort(keys, kind="stable")
+        return keys[order], np.concatenate(self.values)[order], np.concatenate(self.widths)[order]
 
 
 def _bit_lengths(values: np.ndarray) -> np.ndarray:
@@ -252,9 +301,10 @@ def _constant_blocks(blocks: Sequence[Frames]) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class _PacketPlan:
-    """The plans of a packet's blocks as arrays over its blocks, with what writing them
-    needs: the written frames on the key grid, the rotations' codes and the vectors'."""
+class _Plans:
+    """The plans of blocks (of one packet or several) as arrays over the blocks, with
+    what writing them needs: the written frames on the key grid, the rotations' codes and
+    the vectors'."""
 
     frames: _Written
     numbers: np.ndarray
@@ -277,14 +327,18 @@ class _PacketPlan:
 
     @classmethod
     def of(
-        cls, blocks: Sequence[Frames], rows: dict[int, Channel], level: Level, at: PacketTime
-    ) -> _PacketPlan:
-        """Every block's plan, the arithmetic of the single-block coding done per array."""
+        cls,
+        blocks: Sequence[Frames],
+        mine: Sequence[Channel],
+        level: Level,
+        at: Sequence[PacketTime],
+    ) -> _Plans:
+        """Every block's plan (its channel ``mine``, its packet ``at``), the arithmetic of
+        the single-block coding done per array."""
         frames = _Written.of(blocks)
-        mine = [rows[f.channel] for f in blocks]
         numbers = np.array([r.number for r in mine], dtype=np.int64)
         interval = np.array([r.timing.cycle_interval for r in mine], dtype=np.float64)
-        start = [packet_start(r, at.time, level) for r in mine]
+        start = [packet_start(r, a.time, level) for r, a in zip(mine, at, strict=True)]
         start_cycle = np.array([c for c, _ in start], dtype=np.int64)
         has_start = np.array([k is not None for _, k in start], dtype=bool)
         start_key = np.array([k or 0 for _, k in start], dtype=np.int64)
@@ -299,11 +353,11 @@ class _PacketPlan:
         low, high = frames.first(grid, np.minimum), frames.first(grid, np.maximum)
         same_cycle = frames.first(frames.cycles == start_cycle[owner], np.logical_and)
         implied = on_grid & has_start & same_cycle & (low >= start_key)
-        span = packet_span(at.duration, level) or 0
+        span = np.array([packet_span(a.duration, level) or 0 for a in at], dtype=np.int64)
         spans = implied & _spanning(frames, grid, start_key, span)
         cycle_base = frames.first(frames.cycles, np.minimum)
         cycle_width = _bit_lengths(frames.first(frames.cycles, np.maximum) - cycle_base)
-        span_width = _bit_lengths(np.array([span]))[0]
+        span_width = _bit_lengths(span)
         key_base = np.where(implied, start_key, 0)
         key_width = np.where(
             spans, span_width, _bit_lengths(np.where(implied, high - start_key, high))
@@ -457,21 +511,22 @@ class _PacketPlan:
             out.add(by_column, codes.offsets.T, column_widths, _Slot.OFFSETS)
 
 
-def _spanning(frames: _Written, grid: np.ndarray, start: np.ndarray, span: int) -> np.ndarray:
+def _spanning(
+    frames: _Written, grid: np.ndarray, start: np.ndarray, span: np.ndarray
+) -> np.ndarray:
     """Whether each block's first and last frames sit on the packet's first and last grid
     frames with every other frame strictly between (an implied block, the span on the
     grid), and its interior count fits the key field."""
     n, owner = frames.sizes, frames.owner
-    if span == 0:
-        return np.zeros(len(n), dtype=bool)
     end = start + span
     position = np.arange(len(owner)) - frames.starts[owner]
     inner = (position > 0) & (position < n[owner] - 1)
     outside = inner & ((grid <= start[owner]) | (grid >= end[owner]))
     last = frames.starts + n - 1
-    room = n - 2 < 1 << int(_bit_lengths(np.array([span]))[0])
+    room = n - 2 < np.left_shift(1, _bit_lengths(span))
     return (
-        (n >= 2)
+        (span > 0)
+        & (n >= 2)
         & room
         & (grid[frames.starts] == start)
         & (grid[last] == end)
