@@ -106,7 +106,7 @@ class PacketSize:
     :class:`~vrmltools.shcm.types.CountedSize`).
 
     float64 levels: exact.  Quantized levels: each channel costs ``fixed + n x per_frame``
-    by the :class:`~vrmltools.stream.qcode.BlockPlan` of all its frames in the packet,
+    by the :class:`~vrmltools.stream.qwrite.BlockPlan` of all its frames in the packet,
     the body's padding counts as 7 bits; the writer plans each block from the frames it
     keeps, which never costs more, so a packet is never larger than this says."""
 

@@ -1,13 +1,13 @@
-"""Quantized packet bodies, the writing side: how each of a packet's blocks is coded (its
-:class:`BlockPlan`) and the body's bits, for all of a packet's blocks at once in numpy.
+"""Quantized packet bodies, the writing side: how each block is coded (its
+:class:`BlockPlan`) and the bodies' bits, for many packets' blocks at once in numpy.
 
 The layout is in :mod:`vrmltools.stream.qcode`.  A block is planned from the frames it
 writes, so any subset of those frames costs at most ``fixed + (n - base) x per_frame``
 bits (:meth:`BlockPlan.bits`): culling plans every packet from all its frames and measures
 each level exactly without encoding it, and the writer plans each kept block again from
-its own frames (planning a whole packet costs a few dozen numpy passes, whatever its block
-count).  The body is written as one list of fields, each block's in its layout order, and
-packed into bytes by numpy.
+its own frames (a few dozen numpy passes plan a whole level's blocks, whatever their
+count).  The bodies are written as one list of fields, ordered by packet, block and
+layout slot, and packed into bytes by numpy.
 """
 
 from __future__ import annotations
@@ -207,7 +207,7 @@ class _Fields:
     slot adds a block's fields in order)."""
 
     def __init__(self, places: np.ndarray) -> None:
-        self.places = places  # each block's
+        self.places = places  # each block's place among the bodies' blocks
         self.keys: list[np.ndarray] = []
         self.values: list[np.ndarray] = []
         self.widths: list[np.ndarray] = []
