@@ -16,15 +16,9 @@ from vrmltools.anim.interpolate import rotations_to_quaternions
 from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
-from vrmltools.stream.qcode import (
-    FieldWriter,
-    PacketTime,
-    body_bits_bound,
-    encode_body,
-    plan_block,
-    write_block,
-)
+from vrmltools.stream.qcode import PacketTime, body_bits_bound
 from vrmltools.stream.qread import FieldReader, decode_body
+from vrmltools.stream.qwrite import body_fields, encode_body, plan_block
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
 KIND = {1: ("ScalarInterpolator", "scalar"), 3: ("PositionInterpolator", "position")}
@@ -75,6 +69,12 @@ def blocks(draw: st.DrawFn, start: float | None = None) -> tuple[Channel, Frames
     return channel, Frames(7, cycles.astype(np.uint32), keys, values, 3, quantum), start
 
 
+def block_bits(frames: Frames, channel: Channel, at: PacketTime) -> int:
+    """The bits the writer takes for one block (the body less its presence bit)."""
+    _, widths = body_fields([frames], {channel.number: channel}, LEVEL, at)
+    return int(widths.sum()) - 1
+
+
 @settings(max_examples=150, deadline=None)
 @given(blocks(), st.data())
 def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, data):
@@ -86,12 +86,10 @@ def test_written_bits_of_any_kept_subset_never_exceed_the_planned_bits(case, dat
     kept = sorted({0, n - 1, *[i for i in inner if 0 < i < n - 1]})
     # culling hands the writer the quantizer the plan settled on (a vector step may widen)
     sub = Frames(7, frames.cycles[kept], frames.keys[kept], frames.values[kept], 3, plan.quantum)
-    full = FieldWriter()
-    write_block(full, plan, frames, channel, LEVEL)
-    assert full.bits == plan.bits(n)  # exact for the frames it was planned from
-    mine = FieldWriter()
-    write_block(mine, plan_block(sub, channel, LEVEL, start, 1.0), sub, channel, LEVEL)
-    assert mine.bits <= plan.bits(len(kept))
+    assert block_bits(frames, channel, at) == plan.bits(
+        n
+    )  # exact for the frames it was planned from
+    assert block_bits(sub, channel, at) <= plan.bits(len(kept))
     body = encode_body([sub], {7: channel}, LEVEL, at)
     assert len(body) * 8 <= body_bits_bound(1) + plan.bits(len(kept))
 
@@ -131,21 +129,19 @@ def test_frames_decode_within_the_quantizer_bounds(case):
         st.tuples(st.integers(1, 64), st.lists(st.integers(0, 2**64 - 1), min_size=1, max_size=40))
     )
 )
-def test_the_fast_field_writer_and_reader_agree_with_the_core_bit_fields(fields):
-    slow, fast = BitWriter(), FieldWriter()
+def test_the_fast_field_reader_agrees_with_the_core_bit_fields(fields):
+    out = BitWriter()
     for width, items in fields:
-        values = np.array([v % (1 << width) for v in items], dtype=np.uint64)
-        slow.write(values, width)
-        fast.write(values, width)
-    data = fast.to_bytes()
-    assert data == slow.to_bytes() and fast.bits == slow.bits
+        out.write(np.array([v % (1 << width) for v in items], dtype=np.uint64), width)
+    data = out.to_bytes()
     mine, core = FieldReader(data), BitReader(data)
     for width, items in fields:
         assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))
+        assert mine.position == core.position
 
 
 def test_a_hostile_frame_count_is_refused_before_anything_is_allocated():
-    out = FieldWriter()
+    out = BitWriter()
     out.write(1, 1)  # channel 7 present
     out.write(0, 1)  # not spanning the packet
     out.write(31, 5)
@@ -188,8 +184,8 @@ def test_turns_are_chosen_when_a_joint_barely_moves():
     values = np.column_stack([np.tile([0.0, 1.0, 0.0], (n, 1)), np.linspace(0.5, 0.55, n)])
     frames = Frames(7, np.zeros(n, dtype=np.uint32), np.arange(n) / 300.0, values, 3, 9)
     plan = plan_block(frames, channel, LEVEL, 0.0, 1.0)
-    assert plan.rotation is not None and plan.rotation.shift is not None
-    assert plan.rotation.shift >= 4  # a 3° turn: at least 4 bits saved a component
+    assert plan.shift is not None
+    assert plan.shift >= 4  # a 3° turn: at least 4 bits saved a component
 
 
 @st.composite
@@ -251,7 +247,7 @@ def test_turns_of_several_blocks_in_one_packet_stay_with_their_blocks():
         )
     ]
     plans = [plan_block(f, rows[f.channel], LEVEL, 0.0, 1.0) for f in frames]
-    assert all(p.rotation.shift is not None for p in plans if p.rotation is not None)
+    assert plans[0].shift is not None and plans[2].shift is not None
     back, _ = decode_body(encode_body(frames, rows, LEVEL, at), rows, LEVEL, at)
     for sent, got in zip(frames, back, strict=True):
         assert np.allclose(got.values, sent.values, atol=2e-3)

@@ -22,11 +22,12 @@ from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.refit import Block, refit_blocks
-from vrmltools.shcm.types import CullResult, Kind
+from vrmltools.shcm.types import CullResult, Kept, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
-from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound, plan_blocks
-from vrmltools.stream.qrot import packet_rotation_codes
+from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
+from vrmltools.stream.qrot import packet_rotations, value_bits
+from vrmltools.stream.qwrite import BlockPlan, plan_blocks, plan_packets
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
 BLOCK_HEAD_BITS = 8 * fmt.STRUCTS["block"].size
@@ -105,16 +106,25 @@ class PacketSize:
     :class:`~vrmltools.shcm.types.CountedSize`).
 
     float64 levels: exact.  Quantized levels: each channel costs ``fixed + n x per_frame``
-    by the :class:`~vrmltools.stream.qcode.BlockPlan` of all its frames in the packet,
+    by the :class:`~vrmltools.stream.qwrite.BlockPlan` of all its frames in the packet,
     the body's padding counts as 7 bits; the writer plans each block from the frames it
     keeps, which never costs more, so a packet is never larger than this says."""
 
-    def __init__(self, packet: DataPacket, rows: dict[int, Channel], level: Level) -> None:
+    def __init__(
+        self,
+        packet: DataPacket,
+        rows: dict[int, Channel],
+        level: Level,
+        plans: list[BlockPlan] | None = None,
+    ) -> None:
+        """``plans``: the blocks' :func:`~vrmltools.stream.qwrite.plan_blocks` when made
+        already (:func:`packet_sizes`)."""
         self.quantized = level.coding == QUANTIZED
         self.rows = rows
         self.plans = {}
         if self.quantized:
-            plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
+            if plans is None:
+                plans = plan_blocks(packet.frames, rows, level, packet.time, packet.duration)
             self.plans = {f.channel: plan for f, plan in zip(packet.frames, plans, strict=True)}
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
@@ -141,6 +151,16 @@ class PacketSize:
         return BLOCK_HEAD_BITS + m * 8 * (4 + 8 + 8 * self.widths[channel.id])
 
 
+def packet_sizes(
+    packets: Sequence[DataPacket], rows: dict[int, Channel], level: Level
+) -> list[PacketSize]:
+    """The :class:`PacketSize` of each packet, their blocks planned together."""
+    if level.coding != QUANTIZED:
+        return [PacketSize(p, rows, level) for p in packets]
+    plans = plan_packets(packets, rows, level)
+    return [PacketSize(p, rows, level, mine) for p, mine in zip(packets, plans, strict=True)]
+
+
 def culled_frames(frames: Frames, kept: Sequence[int]) -> Frames:
     index = np.asarray(kept, dtype=np.intp)
     if index.size == len(frames.keys):
@@ -161,10 +181,17 @@ def with_quanta(
     """``packet`` with each block's quantizer chosen from ``weights``
     (:func:`block_quantum`)."""
     frames = [
-        replace(f, quantum=block_quantum(rows[f.channel], level, weights.get(f.channel, 0.0)))
+        _quantized(f, block_quantum(rows[f.channel], level, weights.get(f.channel, 0.0)))
         for f in packet.frames
     ]
     return DataPacket(packet.time, packet.duration, frames, packet.level)
+
+
+def _quantized(frames: Frames, quantum: int) -> Frames:
+    """``frames`` with its own quantizer (``dataclasses.replace`` costs more than the cull
+    of a block)."""
+    f = frames
+    return Frames(f.channel, f.cycles, f.keys, f.values, f.edges, quantum)
 
 
 def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
@@ -172,7 +199,7 @@ def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
     fit the values), so the writer codes every kept subset the way culling counted it."""
     if not size.quantized:
         return packet
-    frames = [replace(f, quantum=size.plans[f.channel].quantum) for f in packet.frames]
+    frames = [_quantized(f, size.plans[f.channel].quantum) for f in packet.frames]
     return DataPacket(packet.time, packet.duration, frames, packet.level)
 
 
@@ -191,10 +218,7 @@ def cull_stream(
     culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
-    sized = [
-        _sized(p, rows, options, levels[0], None if precision is None else precision(i))
-        for i, p in enumerate(packets)
-    ]
+    sized = _sized(packets, rows, levels[0], precision)
     jobs = [_job(p, size, options, importance(i)) for i, (p, size) in enumerate(sized)]
     results = cull_packets(
         jobs,
@@ -202,86 +226,107 @@ def cull_stream(
         dynamic=options.dynamic,
         early_drops=options.early_drops and options.method == "rd",
     )
-    out: list[DataPacket] = []
+    culled: list[_Culled] = []
     for (packet, size), job in zip(sized, jobs, strict=True):
         try:
-            culled: list[CullResult] = next(results)
+            levels_of_packet: list[CullResult] = next(results)
         except BudgetError as error:
             raise _rate_error(error, packet, job.budgets, options.rates) from None
         times = {c.id: c.times for c in job.channels} if options.refit else None
-        out.extend(
-            DataPacket(packet.time, packet.duration, _level_frames(packet, r, size, times), k.level)
-            for k, r in zip(levels, culled, strict=True)
+        culled.extend(
+            _Culled(packet, level.level, r, size, times)
+            for level, r in zip(levels, levels_of_packet, strict=True)
         )
-    return out
+    return [
+        DataPacket(c.packet.time, c.packet.duration, frames, c.level)
+        for c, frames in zip(culled, _level_frames(culled), strict=True)
+    ]
 
 
 def _sized(
-    packet: DataPacket,
+    packets: Sequence[DataPacket],
     rows: dict[int, Channel],
-    options: RateOptions,
     level: Level,
-    precision: dict[int, float] | None,
-) -> tuple[DataPacket, PacketSize]:
-    """``packet`` with its blocks' quantizers (from ``precision``, else the level's, as
+    precision: Importance | None,
+) -> list[tuple[DataPacket, PacketSize]]:
+    """Each packet with its blocks' quantizers (from ``precision``, else the level's, as
     its plans settled them) and its size model."""
-    if not packet.duration > 0:
+    if any(not p.duration > 0 for p in packets):
         raise RateError("--rate: the stream lasts 0 s, there is nothing to send at a rate")
     if precision is not None and level.coding == QUANTIZED:
-        packet = with_quanta(packet, rows, level, precision)
-    size = PacketSize(packet, rows, level)
-    return _settled(packet, size), size
+        packets = [with_quanta(p, rows, level, precision(i)) for i, p in enumerate(packets)]
+    sizes = packet_sizes(packets, rows, level)
+    return [(_settled(p, size), size) for p, size in zip(packets, sizes, strict=True)]
 
 
-def _level_frames(
-    packet: DataPacket,
-    result: CullResult,
-    size: PacketSize,
-    times: dict[int, np.ndarray] | None,
-) -> list[Frames]:
-    """A level's frames: each channel's kept subset, its interior values refitted
-    (:mod:`vrmltools.shcm.refit`, to each channel's stream ``times``; None: not refitted)
-    unless that would cost more bits than culling counted (a refitted rotation may turn
-    further from its first frame than any original)."""
-    kept = [(f, k) for f in packet.frames if (k := result[f.channel]) != DROPPED]
-    culled = [culled_frames(f, k) for f, k in kept]
-    if times is None:
-        return culled
-    moved = [
-        i
-        for i, ((f, _), c) in enumerate(zip(kept, culled, strict=True))
-        if c is not f and not (size.quantized and size.plans[f.channel].constant)
+@dataclass(frozen=True, eq=False)
+class _Culled:
+    """One packet's cull at one level, with its size model and, to refit its kept values,
+    its channels' stream times."""
+
+    packet: DataPacket
+    level: int
+    result: CullResult
+    size: PacketSize
+    times: dict[int, np.ndarray] | None
+
+
+def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
+    """Each level's frames: each channel's kept subset, its interior values refitted
+    (:mod:`vrmltools.shcm.refit`, to each channel's stream times; not when ``times`` is
+    None) unless that would cost more bits than culling counted (a refitted rotation may
+    turn further from its first frame than any original).  Every block of every packet
+    and level is refitted together: the sweeps cost per step, not per block."""
+    kept = [
+        [(f, k) for f in c.packet.frames if (k := c.result[f.channel]) != DROPPED] for c in culls
     ]
-    values = refit_blocks(
-        [
-            Block(times[f.channel], f.values, np.asarray(k), _spin(f, size))
-            for f, k in (kept[i] for i in moved)
-        ]
+    out = [[culled_frames(f, k) for f, k in mine] for mine in kept]
+    moved = [
+        (j, i)
+        for j, (c, mine) in enumerate(zip(culls, kept, strict=True))
+        if c.times is not None
+        for i, (f, _) in enumerate(mine)
+        if out[j][i] is not f and not (c.size.quantized and c.size.plans[f.channel].constant)
+    ]
+    blocks = [_refit_block(culls[j], *kept[j][i]) for j, i in moved]
+    refitted = [
+        replace(out[j][i], values=v) for (j, i), v in zip(moved, refit_blocks(blocks), strict=True)
+    ]
+    spins = [
+        (j, i, mine)
+        for (j, i), mine, block in zip(moved, refitted, blocks, strict=True)
+        if block.rotation and culls[j].size.quantized
+    ]
+    within = _within_counted(
+        [mine for _, _, mine in spins],
+        [culls[j].size.plans[mine.channel] for j, _, mine in spins],
     )
-    out = list(culled)
-    for i, v in zip(moved, values, strict=True):
-        out[i] = replace(culled[i], values=v)
-    if size.quantized:
-        _keep_within_counted(out, culled, [i for i in moved if _spin(culled[i], size)], size)
+    over = {(j, i) for (j, i, _), ok in zip(spins, within, strict=True) if not ok}
+    for (j, i), mine in zip(moved, refitted, strict=True):
+        if (j, i) not in over:
+            out[j][i] = mine
     return out
 
 
-def _keep_within_counted(
-    out: list[Frames], culled: list[Frames], spins: list[int], size: PacketSize
-) -> None:
-    """Put back the original values of refitted rotation blocks whose codes would cost
-    more than culling counted (only the turn range can grow: every other field of the
-    block depends on the frame times and the quantizer, which refitting keeps)."""
-    plans = [size.plans[culled[i].channel] for i in spins]
-    codes = packet_rotation_codes(
-        [quaternions(out[i].values) for i in spins], [int(p.quantum or 0) for p in plans]
-    )
-    for i, plan, mine in zip(spins, plans, codes, strict=True):
-        assert plan.rotation is not None
-        n = len(culled[i].keys)
-        counted, fixed = plan.rotation.value_bits(), mine.value_bits()
-        if fixed[0] + n * fixed[1] > counted[0] + n * counted[1]:
-            out[i] = culled[i]
+def _refit_block(cull: _Culled, frames: Frames, kept: Kept) -> Block:
+    assert cull.times is not None
+    rotation = _spin(frames, cull.size)
+    return Block(cull.times[frames.channel], frames.values, np.asarray(kept), rotation)
+
+
+def _within_counted(blocks: list[Frames], plans: list[BlockPlan]) -> np.ndarray:
+    """Whether each refitted rotation block's codes cost no more than culling counted by
+    its ``plans`` (only the turn range can grow: every other field of the block depends on
+    the frame times and the quantizer, which refitting keeps)."""
+    if not blocks:
+        return np.zeros(0, dtype=bool)
+    sizes = np.array([len(f.values) for f in blocks], dtype=np.int64)
+    bits = np.array([p.quantum for p in plans], dtype=np.int64)
+    counted_shift = np.array([-1 if p.shift is None else p.shift for p in plans])
+    mine = packet_rotations(quaternions(np.concatenate([f.values for f in blocks])), sizes, bits)
+    fixed, per_frame = value_bits(bits, mine.shift)
+    counted_fixed, counted_frame = value_bits(bits, counted_shift)
+    return fixed + sizes * per_frame <= counted_fixed + sizes * counted_frame
 
 
 def _spin(frames: Frames, size: PacketSize) -> bool:

@@ -119,8 +119,8 @@ class _Body:
         self.vectors = _Vectors()
 
     def read_block(self, row: Channel) -> None:
-        """One block's fields (``qcode.write_block``); its first and last frames count
-        as edge frames."""
+        """One block's fields (``docs/stream-format.md``); its first and last frames
+        count as edge frames."""
         n, constant = self._read_times(row)
         if row.is_rotation:
             quantum = self.rotations.read(self.src, n, constant)
