@@ -29,7 +29,7 @@ LOSSLESS = "lossless"
 FLOAT64, QUANTIZED = "float64", "quantized"
 
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Frames:
     """One channel's frames in one packet: the TimeSensor's state, ``cycles`` (n,) uint32
     and ``keys`` (n,) fractions of the cycle, with ``values`` (n, width).  A key frame's
@@ -260,7 +260,7 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
     the last value it showed (before its first packet: the first value it shows)."""
     rows = {c.number: c for c in stream.channels}
     parts: dict[int, list[tuple[np.ndarray, np.ndarray]]] = {n: [] for n in rows}
-    last: dict[int, np.ndarray] = {}
+    last: dict[int, Frames] = {}  # the frames each channel showed last
     waiting: dict[int, list[DataPacket]] = {}
     for packet in stream.packets:
         if isinstance(packet, DescriptionPacket):
@@ -268,21 +268,22 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
             continue
         if packet.level != level:
             continue
-        present = set()
         for frames in packet.frames:
             number = frames.channel
-            present.add(number)
-            for early in waiting.pop(number, []):
-                parts.setdefault(number, []).append(_held(rows[number], early, frames.values[0]))
+            mine = parts.setdefault(number, [])
+            if number in waiting:
+                mine += [_held(rows[number], early, frames.values[0]) for early in waiting[number]]
+                del waiting[number]
             if frames.cycles[-1] == 0:  # the usual case: the whole packet in cycle 0
-                parts.setdefault(number, []).append((frames.keys, frames.values))
+                mine.append((frames.keys, frames.values))
             else:
                 cycle0 = frames.cycles == 0
-                parts.setdefault(number, []).append((frames.keys[cycle0], frames.values[cycle0]))
-            last[number] = frames.values[-1]
-        for number in rows.keys() - present:
+                mine.append((frames.keys[cycle0], frames.values[cycle0]))
+            last[number] = frames
+        for number in rows.keys() - {f.channel for f in packet.frames}:
             if number in last:
-                parts.setdefault(number, []).append(_held(rows[number], packet, last[number]))
+                held = _held(rows[number], packet, last[number].values[-1])
+                parts.setdefault(number, []).append(held)
             else:
                 waiting.setdefault(number, []).append(packet)
     out = []

@@ -206,11 +206,14 @@ class _Rotations:
     def __init__(self) -> None:
         self.head_index: list[int] = []
         self.head_codes: list[int] = []
-        self.head_bits: list[int] = []
+        self.head_bits: list[int] = []  # per block, with its number of heads
+        self.head_counts: list[int] = []
         self.turn_codes: list[int] = []
-        self.turn_bits: list[int] = []
+        self.turn_bits: list[int] = []  # per turned block: bits, shift, head, turns
         self.turn_shifts: list[int] = []
         self.turn_heads: list[int] = []
+        self.turn_counts: list[int] = []
+        self.heads = self.turns = 0
         self.rows: list[int] = []  # a turn's row as -1 - its number
 
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
@@ -224,18 +227,22 @@ class _Rotations:
             if shift >= bits:
                 raise ValueError(f"a turn shifted {shift} of {bits} bits")
         first = 1 if shift is not None or constant else n
-        head = len(self.head_bits)
+        head = self.heads
         self.head_index.extend(src.read_ints(first, INDEX_BITS))
         self.head_codes.extend(src.read_ints(first * 3, bits))
-        self.head_bits.extend([bits] * first)
+        self.head_bits.append(bits)
+        self.head_counts.append(first)
+        self.heads += first
         if shift is None:  # every frame absolute; a constant block's one frame repeated
             self.rows.extend(range(head, head + n) if first == n else [head] * n)
             return bits
-        turn = len(self.turn_bits)
+        turn = self.turns
         self.turn_codes.extend(src.read_ints((n - 1) * 3, bits - shift))
-        self.turn_bits.extend([bits] * (n - 1))
-        self.turn_shifts.extend([shift] * (n - 1))
-        self.turn_heads.extend([head] * (n - 1))
+        self.turn_bits.append(bits)
+        self.turn_shifts.append(shift)
+        self.turn_heads.append(head)
+        self.turn_counts.append(n - 1)
+        self.turns += n - 1
         self.rows.append(head)
         self.rows.extend(range(-1 - turn, -n - turn, -1))
         return bits
@@ -246,20 +253,25 @@ class _Rotations:
             return np.zeros((0, 4))
         index = np.array(self.head_index, dtype=np.uint64)
         codes = np.array(self.head_codes, dtype=np.uint64).reshape(-1, 3)
-        heads = smallest_three_values(index, codes, np.array(self.head_bits, dtype=np.int64))
+        heads = smallest_three_values(index, codes, _per_row(self.head_bits, self.head_counts))
         turns = np.zeros((0, 4))
         if self.turn_bits:
-            widths = np.array(self.turn_bits, dtype=np.int64)
-            shifts = np.array(self.turn_shifts, dtype=np.int64)
+            widths = _per_row(self.turn_bits, self.turn_counts)
+            shifts = _per_row(self.turn_shifts, self.turn_counts)
             turn_codes = np.array(self.turn_codes, dtype=np.uint64).reshape(-1, 3)
             vector = turn_codes * steps(widths)[:, None] - radii(widths, shifts)[:, None]
             w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
             turn = np.concatenate([w[:, None], vector], axis=1)
-            turns = quaternion_multiply(heads[np.array(self.turn_heads)], turn)
+            turns = quaternion_multiply(heads[_per_row(self.turn_heads, self.turn_counts)], turn)
             turns /= np.linalg.norm(turns, axis=1, keepdims=True)
         rows = np.array(self.rows, dtype=np.intp)
         rows = np.where(rows < 0, len(heads) - 1 - rows, rows)
         return quaternion_to_axis_angle(np.concatenate([heads, turns])[rows])
+
+
+def _per_row(values: list[int], counts: list[int]) -> np.ndarray:
+    """Per-block ``values`` repeated for each of the block's ``counts`` rows."""
+    return np.repeat(np.array(values, dtype=np.int64), counts)
 
 
 class _Vectors:
