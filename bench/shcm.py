@@ -25,6 +25,7 @@ extra).
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import math
 import sys
@@ -137,6 +138,7 @@ def run_method(
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
     encode_s = math.inf
     for _ in range(repeat):
+        gc.collect()  # no garbage of an earlier run collected inside this one's timing
         start = time.perf_counter()
         result = split_scene(parse(text), packet=PACKET_S[0], rates=options)
         data = pack(result.stream)
@@ -147,6 +149,7 @@ def run_method(
     for k, rate in enumerate(rates):
         best = math.inf
         for _ in range(repeat):
+            gc.collect()
             start = time.perf_counter()
             channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
             best = min(best, time.perf_counter() - start)
