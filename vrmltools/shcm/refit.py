@@ -43,31 +43,34 @@ def refit(times: np.ndarray, values: np.ndarray, kept: np.ndarray, rotation: boo
 
 def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
     """:func:`refit` of many blocks, solved together per kind and value width."""
-    out: list[np.ndarray] = [b.values[np.asarray(b.kept, dtype=np.intp)] for b in blocks]
-    fit = np.flatnonzero(_fits(blocks)).tolist()
-    spins: list[tuple[int, np.ndarray]] = []
-    for kind in sorted({(blocks[i].rotation, blocks[i].values.shape[1]) for i in fit}):
-        group = [i for i in fit if (blocks[i].rotation, blocks[i].values.shape[1]) == kind]
+    out: list[np.ndarray | None] = [None] * len(blocks)
+    groups: dict[tuple[bool, int], list[int]] = {}
+    for i in np.flatnonzero(_fits(blocks)).tolist():
+        groups.setdefault((blocks[i].rotation, blocks[i].values.shape[1]), []).append(i)
+    for (rotation, _), group in sorted(groups.items()):
         members = [blocks[i] for i in group]
-        goals = _targets(members)
-        for i, goal, knots in zip(group, goals, _solve(goals, members), strict=True):
-            if not np.isfinite(knots).all():
-                continue  # left as it is (no such case is known; a guard, not a path)
-            if blocks[i].rotation:
-                spins.append((i, knots))
-            else:  # within the packet's range: the block costs no more bits
-                out[i] = np.clip(knots, goal.min(axis=0), goal.max(axis=0))
-    if spins:  # normalized, back to SFRotations together, the edges exactly as they were
-        knots = np.concatenate([k for _, k in spins])
-        knots /= np.linalg.norm(knots, axis=1, keepdims=True)
-        values = quaternion_to_axis_angle(knots)
-        at = 0
-        for i, k in spins:
-            b, mine = blocks[i], values[at : at + len(k)]
-            mine[[0, -1]] = b.values[b.kept[[0, -1]]]
-            out[i] = mine
-            at += len(k)
-    return out
+        values, sample_at = _samples(members)
+        goal = _aligned(quaternions(values), sample_at) if rotation else values
+        knots, knot_at = _solve(goal, sample_at, members)
+        finite = np.logical_and.reduceat(np.isfinite(knots).all(axis=1), knot_at)
+        counts = np.diff(np.r_[knot_at, len(knots)])
+        if rotation:  # normalized, back to SFRotations, the edges exactly as they were
+            knots = quaternion_to_axis_angle(knots / np.linalg.norm(knots, axis=1, keepdims=True))
+            ends = np.stack([knot_at, knot_at + counts - 1], axis=1).ravel()
+            kept_ends = np.array([b.kept[[0, -1]] for b in members]).ravel()
+            knots[ends] = values[np.repeat(sample_at, 2) + kept_ends]
+        else:  # within the packet's range: the block costs no more bits
+            low = np.repeat(np.minimum.reduceat(goal, sample_at), counts, axis=0)
+            knots = np.clip(
+                knots, low, np.repeat(np.maximum.reduceat(goal, sample_at), counts, axis=0)
+            )
+        for i, mine, ok in zip(group, np.split(knots, knot_at[1:]), finite.tolist(), strict=True):
+            if ok:  # else left as it is (no such case is known; a guard, not a path)
+                out[i] = mine
+    return [
+        b.values[np.asarray(b.kept, dtype=np.intp)] if mine is None else mine
+        for b, mine in zip(blocks, out, strict=True)
+    ]
 
 
 def _fits(blocks: list[Block]) -> np.ndarray:
@@ -91,27 +94,24 @@ def _fits(blocks: list[Block]) -> np.ndarray:
 MIN_GAP_S = 1e-9
 
 
-def _targets(blocks: list[Block]) -> list[np.ndarray]:
-    """What each block's fit approximates: its values, or for rotations its quaternions,
-    each aligned with the one before (blocks of one kind, converted together)."""
+def _samples(blocks: list[Block]) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks' values end to end, and where each block's first sample is."""
     values = np.concatenate([b.values for b in blocks]).astype(np.float64)
-    sizes = [len(b.values) for b in blocks]
-    if blocks[0].rotation:
-        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
-        values = _aligned(quaternions(values), starts)
-    return np.split(values, np.cumsum(sizes)[:-1])
+    sizes = np.array([len(b.values) for b in blocks])
+    return values, np.cumsum(sizes) - sizes
 
 
-def _solve(goals: list[np.ndarray], blocks: list[Block]) -> list[np.ndarray]:
-    """Every block's knot values (k, width) fitting ``goals``: edges fixed, interior by
-    least squares."""
+def _solve(
+    goal: np.ndarray, sample_at: np.ndarray, blocks: list[Block]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every block's knot values fitting its rows of ``goal`` (from ``sample_at``): edges
+    fixed, interior by least squares; the knots end to end, and where each block's start."""
     kept = [np.asarray(b.kept, dtype=np.intp) for b in blocks]
     counts = np.array([len(k) for k in kept])
     knot_at = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    samples = np.array([len(b.times) for b in blocks])
+    samples = np.diff(np.r_[sample_at, len(goal)])
     owner = np.repeat(np.arange(len(blocks)), samples)
     times = np.concatenate([b.times for b in blocks])
-    goal = np.concatenate(goals)
     knots = np.concatenate([b.times[k] for b, k in zip(blocks, kept, strict=True)])
     # each sample's segment: its block's knots searched on a line where blocks never overlap
     first, last = knots[knot_at], knots[knot_at + counts - 1]
@@ -133,16 +133,13 @@ def _solve(goals: list[np.ndarray], blocks: list[Block]) -> list[np.ndarray]:
         ],
         axis=1,
     )
-    sample_at = np.concatenate([[0], np.cumsum(samples)[:-1]])
     start = goal[sample_at + np.array([k[0] for k in kept])]
     end = goal[sample_at + np.array([k[-1] for k in kept])]
     rhs[knot_at + 1] -= off[knot_at, None] * start
     rhs[knot_at + counts - 2] -= off[knot_at + counts - 2, None] * end
-    inner = _thomas(diag, off, rhs, knot_at + 1, counts - 2)
-    out = []
-    for b, (at, k) in enumerate(zip(knot_at.tolist(), counts.tolist(), strict=True)):
-        out.append(np.concatenate([start[b : b + 1], inner[at + 1 : at + k - 1], end[b : b + 1]]))
-    return out
+    out = _thomas(diag, off, rhs, knot_at + 1, counts - 2)
+    out[knot_at], out[knot_at + counts - 1] = start, end
+    return out, knot_at
 
 
 def _thomas(
