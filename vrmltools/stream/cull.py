@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -194,6 +194,13 @@ def _quantized(frames: Frames, quantum: int) -> Frames:
     return Frames(f.channel, f.cycles, f.keys, f.values, f.edges, quantum)
 
 
+def _with_values(frames: Frames, values: np.ndarray) -> Frames:
+    """``frames`` sending ``values`` instead (as :func:`_quantized`, cheaper than
+    ``dataclasses.replace``)."""
+    f = frames
+    return Frames(f.channel, f.cycles, f.keys, values, f.edges, f.quantum)
+
+
 def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
     """``packet`` with the quantizers its plans settled on (a vector step can widen to
     fit the values), so the writer codes every kept subset the way culling counted it."""
@@ -290,7 +297,7 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     ]
     blocks = [_refit_block(culls[j], *kept[j][i]) for j, i in moved]
     refitted = [
-        replace(out[j][i], values=v) for (j, i), v in zip(moved, refit_blocks(blocks), strict=True)
+        _with_values(out[j][i], v) for (j, i), v in zip(moved, refit_blocks(blocks), strict=True)
     ]
     spins = [
         (j, i, mine)
