@@ -36,8 +36,9 @@ class Plan:
 
     Sizes are remembered per state (the searches of several levels share probes) and,
     when the size model is additive (:class:`~vrmltools.shcm.types.AdditiveSize`), per
-    channel and kept set, so each distinct subset of a channel is measured once (per
-    channel and kept count when the model is a :class:`~vrmltools.shcm.types.CountedSize`).
+    channel and kept set, so each distinct subset of a channel is measured once (a
+    channel's bits for every kept count at once when the model is a
+    :class:`~vrmltools.shcm.types.CountedSize`).
     """
 
     channels: Sequence[ChannelFrames]
@@ -47,7 +48,7 @@ class Plan:
     known_sizes: np.ndarray | None = None  # every state's size, when the method has them
     _sizes: dict[int, int] = field(default_factory=dict)
     _channel_sizes: dict[tuple[int, Kept], int] = field(default_factory=dict)
-    _count_sizes: dict[tuple[int, int], int] = field(default_factory=dict)
+    _count_tables: dict[int, list[int]] = field(default_factory=dict)  # bits by kept count
 
     def size(self, k: int) -> int:
         if self.known_sizes is not None:
@@ -79,10 +80,11 @@ class Plan:
             kept = result[channel.id]
             if kept == DROPPED:
                 continue
-            key = (channel.id, len(kept))
-            if key not in self._count_sizes:
-                self._count_sizes[key] = int(model.count_bits(channel, np.array([len(kept)]))[0])
-            total += self._count_sizes[key]
+            table = self._count_tables.get(channel.id)
+            if table is None:  # every count at once: one numpy call per channel, not per count
+                table = model.count_bits(channel, np.arange(channel.n + 1)).tolist()
+                self._count_tables[channel.id] = table
+            total += table[len(kept)]
         return total
 
     def fit(self, budget_bits: int) -> CullResult:
