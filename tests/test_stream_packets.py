@@ -75,6 +75,22 @@ def test_each_packet_spans_its_time_with_edge_frames(channel, packet, duration):
         assert np.allclose(alone, sample_channel(channel, t), atol=1e-7)
 
 
+def test_a_packet_starting_on_a_cycle_boundary_shows_the_end_of_the_cycle_before():
+    """Two keys at fraction 0 (a jump) in a 0.1 s cycle cut into 0.1 s packets: at each
+    boundary the sensor shows fraction 1 of the cycle before (ISO/IEC 14772-1 6.50), so a
+    packet alone must start with that state, not with the next cycle's first key."""
+    channel = replace(
+        TEMPLATE,
+        keys=np.array([0.0, 0.0]),
+        values=np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+        timing=Timing(0.1, True),
+    )
+    rows = {channel.number: channel}
+    for p in packetize([channel], 5.0, 0.1):
+        t = np.linspace(p.time, p.time + p.duration, 6)[:-1]
+        assert np.array_equal(sample_packet(p, rows, t)[0], sample_channel(channel, t))
+
+
 def test_a_channel_added_mid_stream_is_rebuilt_from_its_packets():
     first = TEMPLATE
     late = replace(TEMPLATE, number=1, object="Other")

@@ -195,7 +195,10 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
         t = times[inner]
         parts_c, parts_k, parts_v = [cycles[inner]], [keys[inner]], [channel.values[rows[inner]]]
         edges = 0
-        if not (t.size and t[0] == bounds[i]):
+        # a key at the packet's start is its lead frame only in the TimeSensor's cycle
+        # there: on a cycle boundary the sensor still shows the end of the cycle before
+        # (fraction 1, ISO/IEC 14772-1 6.50), and the next cycle's first key follows it
+        if not (t.size and t[0] == bounds[i] and cycles[starts[i]] == lead_at[i, 0]):
             parts_c.insert(0, lead_at[i : i + 1, 0])
             parts_k.insert(0, lead_at[i : i + 1, 1])
             parts_v.insert(0, lead[i : i + 1])
