@@ -11,8 +11,9 @@ capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory 
 * world-space joint error per character by forward kinematics (max, mean, p99, cm) and an
   ACL-style virtual-vertex error (three points ``VIRTUAL_VERTEX_M`` from each joint on its
   local axes, the largest of the three distances; max and mean, cm);
-* encode (split: extract, packetize, priorities, culling, pack) and decode (unpack and
-  rebuild one level's Interpolators) speed as multiples of real time.
+* encode (parse, split: extract, packetize, priorities, culling, pack) and decode (unpack
+  and rebuild one level's Interpolators) speed as multiples of real time, the best of
+  ``--repeat`` runs, timed in a process of their own (``bench/shcm_timing.py``).
 
 It draws the rate-distortion curves (nearest character's mean and max joint error against
 kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the ``plot``
@@ -25,11 +26,11 @@ extra).
 from __future__ import annotations
 
 import argparse
-import gc
 import json
-import math
+import os
+import subprocess
 import sys
-import time
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,37 +133,48 @@ def raw_rates(text: str, seconds: float) -> tuple[float, float]:
 
 
 def run_method(
-    name: str, text: str, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
+    name: str, scene: Path, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
 ) -> tuple[list[Row], float, float]:
-    """The method's rows, and its encode and per-level decode seconds (best of ``repeat``)."""
+    """The method's rows, and its encode and per-level decode seconds (best of ``repeat``,
+    timed in a process of their own: ``bench/shcm_timing.py``)."""
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
-    encode_s = math.inf
-    for _ in range(repeat):
-        gc.collect()  # no garbage of an earlier run collected inside this one's timing
-        start = time.perf_counter()
-        result = split_scene(parse(text), packet=PACKET_S[0], rates=options)
-        data = pack(result.stream)
-        encode_s = min(encode_s, time.perf_counter() - start)
+    result = split_scene(
+        parse(scene.read_text(encoding="utf-8")), packet=PACKET_S[0], rates=options
+    )
+    data = pack(result.stream)
     sizes = pack_packets(result.stream)
-    structure = result.structure
-    rows, decode_s = [], 0.0
+    rows = []
     for k, rate in enumerate(rates):
-        best = math.inf
-        for _ in range(repeat):
-            gc.collect()
-            start = time.perf_counter()
-            channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
-            best = min(best, time.perf_counter() - start)
-        decode_s += best
+        channels = channels_from_packets(unpack_lenient(data, level=k).stream, k)
         bits = [
             len(b) * 8
             for b, p in zip(sizes, result.stream.packets, strict=True)
             if isinstance(p, DataPacket) and p.level == k
         ]
         budget = int(rate * result.stream.packet_duration)
-        errors = pose_errors(reference, character_poses(structure, channels, t))
+        errors = pose_errors(reference, character_poses(result.structure, channels, t))
         rows.append(Row(name, rate, max(bits), budget, errors))
-    return rows, encode_s, decode_s / len(rates)
+    encode_s, decode_s = timings(name, scene, rates, repeat)
+    return rows, encode_s, sum(decode_s) / len(rates)
+
+
+def timings(
+    name: str, scene: Path, rates: tuple[float, ...], repeat: int
+) -> tuple[float, list[float]]:
+    """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level."""
+    job = {"rates": rates, "packet": PACKET_S[0], "repeat": repeat, "options": METHODS[name]}
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    )
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "bench" / "shcm_timing.py"), str(scene), json.dumps(job)],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+    )
+    found = json.loads(done.stdout)
+    return found["encode_s"], found["decode_s"]
 
 
 def plot(rows: list[Row], nearest: str, path: Path) -> bool:
@@ -224,10 +236,14 @@ def main(argv: list[str] | None = None) -> int:
         f"raw full-frame rate {lossless:.1f} kbps lossless float64, {quantized:.1f} kbps "
         "quantized (largest 1 s packet)"
     )
+    with tempfile.TemporaryDirectory() as folder:  # the scene, for the timing processes
+        scene = Path(folder) / "scene.wrl"
+        scene.write_text(text, encoding="utf-8")
+        methods = args.methods.split(",")
+        results = [run_method(m, scene, rates, t, reference, args.repeat) for m in methods]
     rows: list[Row] = []
     speeds = {}
-    for method in args.methods.split(","):
-        mine, encode_s, decode_s = run_method(method, text, rates, t, reference, args.repeat)
+    for method, (mine, encode_s, decode_s) in zip(methods, results, strict=True):
         rows += mine
         speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
         print(
