@@ -144,6 +144,11 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
         known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
         return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
 
+    def keyed(usable: np.ndarray, inc: np.ndarray, scale: np.ndarray) -> np.ndarray:
+        """The greedy's cost of each usable frame with a known increment; inf otherwise."""
+        usable = usable & np.isfinite(inc)
+        return np.where(usable, np.where(usable, inc, 0.0) * scale, np.inf)
+
     prev = np.tile(np.arange(-1, n - 1), (count, 1))
     succ = np.tile(np.arange(1, n + 1), (count, 1))
     alive = np.zeros((count, n), dtype=bool)
@@ -158,16 +163,18 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
+    # Each step changes the costs of two frames per row, so they are kept up to date
+    # rather than recomputed from ``inc`` (inf for removed frames and unknown increments).
+    cost = keyed(alive, inc, scale[:, None])
     for k in range(n - 2):
-        usable = alive & np.isfinite(inc)
-        cost = np.where(usable, np.where(usable, inc, 0.0) * scale[:, None], np.inf)
         best = np.argmin(cost, axis=1)
         known = np.isfinite(cost[rows, best])
-        j = np.where(known, best, np.argmax(alive, axis=1))
+        j = best if known.all() else np.where(known, best, np.argmax(alive, axis=1))
         frames[:, k], flags[:, k] = j, ~known
         costs[:, k] = np.where(known, cost[rows, j], 0.0)
         incs[:, k] = np.where(known, inc[rows, j], 0.0)
         alive[rows, j] = False
+        cost[rows, j] = np.inf
         p, q = prev[rows, j], succ[rows, j]
         succ[rows, p], prev[rows, q] = q, p
         inside = [(x > 0) & (x < n - 1) for x in (p, q)]
@@ -179,6 +186,7 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
         )
         for x, new, ok in zip(xs, fresh, inside, strict=True):
             inc[rows, x] = np.where(ok, new, inc[rows, x])
+            cost[rows, x] = np.where(ok, keyed(ok, new, scale), cost[rows, x])
     return frames, costs, incs, flags
 
 
