@@ -38,9 +38,9 @@ from vrmltools.shcm.adapters import (
     BandStack,
     LazyBands,
     band_stack,
-    hold_errors,
     quaternions,
     rotation_error,
+    vector_distance,
 )
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
@@ -416,18 +416,19 @@ def _drop_costs(
 
 def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
     """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
-    count; the rotations' quaternions in one call (row by row, so the same values)."""
+    count; the channels of one kind and width stacked (row by row, so the same values)."""
     out = np.zeros(len(channels))
-    spins = [i for i, c in enumerate(channels) if c.kind == "rotation"]
-    if spins:
-        n = channels[spins[0]].n
-        q = quaternions(np.concatenate([channels[i].values for i in spins]))
-        for k, i in enumerate(spins):
-            own = q[k * n : (k + 1) * n]
-            out[i] = float(rotation_error(own @ own[0]).sum())
+    kinds: dict[tuple[str, int], list[int]] = {}
     for i, c in enumerate(channels):
-        if c.kind != "rotation":
-            out[i] = float(hold_errors(c).sum())
+        kinds.setdefault((c.kind, c.width), []).append(i)
+    for (kind, _), rows in kinds.items():
+        values = np.stack([channels[i].values for i in rows])  # (rows, n, width)
+        if kind == "rotation":
+            q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
+            errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
+        else:
+            errors = vector_distance(values - values[:, :1])
+        out[rows] = errors.sum(axis=1)
     return out
 
 
