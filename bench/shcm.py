@@ -154,20 +154,23 @@ def run_method(
         budget = int(rate * result.stream.packet_duration)
         errors = pose_errors(reference, character_poses(result.structure, channels, t))
         rows.append(Row(name, rate, max(bits), budget, errors))
-    encode_s, decode_s = timings(name, scene, rates, repeat)
+    stream = scene.with_suffix(".vas")
+    stream.write_bytes(data)
+    encode_s, decode_s = timings(name, scene, stream, rates, repeat)
     return rows, encode_s, sum(decode_s) / len(rates)
 
 
 def timings(
-    name: str, scene: Path, rates: tuple[float, ...], repeat: int
+    name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int
 ) -> tuple[float, list[float]]:
     """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level."""
     job = {"rates": rates, "packet": PACKET_S[0], "repeat": repeat, "options": METHODS[name]}
     env = dict(
         os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     )
+    timer = ROOT / "bench" / "shcm_timing.py"
     done = subprocess.run(
-        [sys.executable, str(ROOT / "bench" / "shcm_timing.py"), str(scene), json.dumps(job)],
+        [sys.executable, str(timer), str(scene), str(stream), json.dumps(job)],
         capture_output=True,
         text=True,
         env=env,

@@ -4,12 +4,13 @@
 reference poses, the other methods' results) does not weigh on the timings: in its
 process the same decode measured 15-40% slower, more the more it held.
 
-    python bench/shcm_timing.py SCENE.wrl JOB
+    python bench/shcm_timing.py SCENE.wrl STREAM.vas JOB
 
 ``JOB`` is JSON: ``{"rates": [...], "packet": 1.0, "repeat": 3, "options": {...}}``
-(``options``: the method's ``RateOptions`` fields).  Prints JSON: ``encode_s`` (parse,
-split at every rate, pack) and ``decode_s`` per level (unpack the level and rebuild its
-Interpolators), each the best of ``repeat`` runs.
+(``options``: the method's ``RateOptions`` fields; ``STREAM.vas`` is what they make of
+``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
+Interpolators) and ``encode_s`` (parse, split at every rate, pack), each the best of
+``repeat`` runs; the decodes run first, in a process that has read nothing else.
 """
 
 from __future__ import annotations
@@ -41,20 +42,20 @@ def best_of(repeat: int, run: Callable[[], object]) -> float:
 
 
 def main(argv: list[str]) -> int:
-    text = Path(argv[0]).read_text(encoding="utf-8")
-    job = json.loads(argv[1])
+    data = Path(argv[1]).read_bytes()
+    job = json.loads(argv[2])
     options = RateOptions(tuple(job["rates"]), **job["options"])
-
-    def encode() -> bytes:
-        return pack(split_scene(parse(text), packet=job["packet"], rates=options).stream)
-
-    encode_s = best_of(job["repeat"], encode)
-    data = encode()
 
     def decode(level: int) -> Callable[[], object]:
         return lambda: channels_from_packets(unpack_lenient(data, level=level).stream, level)
 
     decode_s = [best_of(job["repeat"], decode(k)) for k in range(len(options.rates))]
+    text = Path(argv[0]).read_text(encoding="utf-8")
+
+    def encode() -> bytes:
+        return pack(split_scene(parse(text), packet=job["packet"], rates=options).stream)
+
+    encode_s = best_of(job["repeat"], encode)
     print(json.dumps({"encode_s": encode_s, "decode_s": decode_s}))
     return 0
 
