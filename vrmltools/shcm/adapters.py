@@ -353,6 +353,7 @@ class BandStack:
     ) -> None:
         self.values = bands
         self.shape = bands.shape
+        self._flat = bands.reshape(-1)  # a view: one index per entry is cheaper than three
         names = sorted(set(kinds))
         self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
         self._local = np.zeros(len(kinds), dtype=np.intp)
@@ -364,7 +365,9 @@ class BandStack:
 
     def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
         """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
-        value = self.values[rows, a, gap]
+        _, n, w1 = self.shape
+        flat = (rows * n + a) * w1 + gap
+        value = self._flat[flat]
         missing = np.isnan(value)
         if missing.any():
             r, s, d = rows[missing], a[missing], gap[missing]
@@ -374,7 +377,7 @@ class BandStack:
                 mine = category == number
                 if mine.any():
                     fresh[mine] = stack.sums(self._local[r[mine]], s[mine], d[mine])
-            self.values[r, s, d] = fresh
+            self._flat[flat[missing]] = fresh
             value[missing] = fresh
         return value
 
