@@ -317,12 +317,18 @@ def _ranks(
         np.concatenate(parts) for parts in zip(*keys, strict=True)
     )
     ranks = _merge(flag, cost, cid, index, step, lengths)
-    for r, c, i in zip(ranks.tolist(), cid.tolist(), index.tolist(), strict=True):
-        g = greedies[c]
-        if i == g.n:
-            g.dropped = r
-        else:
-            g.rank[i] = r
+    # Each channel's keys are one run, a drop (frame n) only its last: a slice per channel.
+    ids = [c.id for g in groups for c in g.channels]
+    start = 0
+    for c, end in zip(ids, np.cumsum(lengths).tolist(), strict=True):
+        if end > start:
+            g = greedies[c]
+            frames, steps = index[start:end], ranks[start:end]
+            if frames[-1] == g.n:
+                g.dropped = int(steps[-1])
+                frames, steps = frames[:-1], steps[:-1]
+            g.rank[frames] = steps
+        start = end
     return greedies
 
 
