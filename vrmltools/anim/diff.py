@@ -201,9 +201,9 @@ def _is_transform(node: Node) -> bool:
 
 
 def _matrices(rotations: np.ndarray) -> np.ndarray:
-    n = rotations.shape[0]
-    out = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    out[:, :3, :3] = quaternion_to_matrix(rotations_to_quaternions(rotations))
+    """Homogeneous rotation matrices (..., 4, 4) of SFRotations (..., 4)."""
+    out = np.broadcast_to(np.eye(4), (*rotations.shape[:-1], 4, 4)).copy()
+    out[..., :3, :3] = quaternion_to_matrix(rotations_to_quaternions(rotations))
     return out
 
 
@@ -219,8 +219,9 @@ def _scales(vectors: np.ndarray) -> np.ndarray:
     return out
 
 
-def local_matrices(node: Node, values: dict[str, np.ndarray], n: int) -> np.ndarray:
-    """``T C R SR S -SR -C`` (n, 4, 4) of a Transform-like node, animated where given."""
+def _transform_fields(node: Node, values: dict[str, np.ndarray], n: int) -> list[np.ndarray]:
+    """``translation, center, rotation, scale, scaleOrientation`` (n, width) each of a
+    Transform-like node, animated where given."""
 
     def get(name: str, default: tuple[float, ...]) -> np.ndarray:
         if name in values:
@@ -232,16 +233,24 @@ def local_matrices(node: Node, values: dict[str, np.ndarray], n: int) -> np.ndar
         )
         return np.broadcast_to(np.asarray(value, dtype=np.float64), (n, len(default)))
 
-    t = get("translation", (0.0, 0.0, 0.0))
-    c = get("center", (0.0, 0.0, 0.0))
-    r = get("rotation", (0.0, 0.0, 1.0, 0.0))
-    s = get("scale", (1.0, 1.0, 1.0))
-    so = get("scaleOrientation", (0.0, 0.0, 1.0, 0.0))
-    sr = _matrices(so)
+    return [
+        get("translation", (0.0, 0.0, 0.0)),
+        get("center", (0.0, 0.0, 0.0)),
+        get("rotation", (0.0, 0.0, 1.0, 0.0)),
+        get("scale", (1.0, 1.0, 1.0)),
+        get("scaleOrientation", (0.0, 0.0, 1.0, 0.0)),
+    ]
+
+
+def _composed(
+    t: np.ndarray, c: np.ndarray, r: np.ndarray, s: np.ndarray, sr: np.ndarray
+) -> np.ndarray:
+    """``T C R SR S -SR -C`` (n, 4, 4) from the translation, centre and scale vectors and
+    the rotation and scale orientation matrices."""
     return (
         _translations(t)
         @ _translations(c)
-        @ _matrices(r)
+        @ r
         @ sr
         @ _scales(s)
         @ np.transpose(sr, (0, 2, 1))
@@ -254,32 +263,47 @@ def joint_frames(
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
     under ``root``, over ``n`` samples of the animated fields."""
-    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    # Transform-like nodes in visit order, each with the index of its nearest such ancestor
+    # (-1: none), so that all their rotation matrices are made in one pass (a few numpy
+    # calls on a stack, not dozens per node; every step is row by row, the same values).
+    found: list[tuple[Node, int]] = []
 
-    def visit(node: Node, parent: np.ndarray, seen: frozenset[int]) -> None:
+    def visit(node: Node, parent: int, seen: frozenset[int]) -> None:
         if id(node) in seen:
             return
         seen = seen | {id(node)}
-        world = parent
         if _is_transform(node):
-            values = {
-                f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated
-            }
-            world = parent @ local_matrices(node, values, n)
-            if node.name and node.name not in out:
-                center = values.get("center")
-                if center is None:
-                    center = np.broadcast_to(
-                        np.asarray(node.get("center", (0, 0, 0)), float), (n, 3)
-                    )
-                out[node.name] = (world, center)
+            found.append((node, parent))
+            parent = len(found) - 1
         for name in CHILD_FIELDS:
             value = node.fields.get(name)
             for child in value if isinstance(value, list) else [value]:
                 if isinstance(child, Node):
-                    visit(child, world, seen)
+                    visit(child, parent, seen)
 
-    visit(root, np.broadcast_to(np.eye(4), (n, 4, 4)).copy(), frozenset())
+    visit(root, -1, frozenset())
+    if not found:
+        return {}
+    values = [
+        {f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated}
+        for node, _ in found
+    ]
+    fields = [_transform_fields(node, v, n) for (node, _), v in zip(found, values, strict=True)]
+    rotations = _matrices(np.stack([x for t, c, r, s, so in fields for x in (r, so)]))
+    top = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+    worlds: list[np.ndarray] = []
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for k, ((node, parent), (t, c, _, s, _), mine) in enumerate(
+        zip(found, fields, values, strict=True)
+    ):
+        local = _composed(t, c, rotations[2 * k], s, rotations[2 * k + 1])
+        world = (top if parent < 0 else worlds[parent]) @ local
+        worlds.append(world)
+        if node.name and node.name not in out:
+            center = mine.get("center")
+            if center is None:
+                center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
+            out[node.name] = (world, center)
     return out
 
 
