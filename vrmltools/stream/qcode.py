@@ -42,10 +42,6 @@ MAX_CODE_BITS = 52  # vector codes times their step stay exact in float64
 MAX_SPAN = 1 << 16  # grid frames in one packet that a spanning block can describe
 
 
-def _bitlen(value: int) -> int:
-    return int(value).bit_length()
-
-
 def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, bool]:
     scale = level.frame_rate * interval
     k = np.rint(keys * scale)

@@ -14,7 +14,7 @@ from itertools import chain
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.channels import Channel
 from vrmltools.mocap.kinematics import quaternion_multiply, quaternion_to_axis_angle
 from vrmltools.shcm.quantize import smallest_three_values
 from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
@@ -109,7 +109,6 @@ class _Body:
         self.src = FieldReader(data)
         self.level, self.at = level, at
         self.span = packet_span(at.duration, level)
-        self.starts: dict[Timing, tuple[int, int | None]] = {}  # a few TimeSensors a packet
         self.blocks: list[tuple[int, int, int, bool]] = []  # channel, frames, quantum, spins
         self.scales: list[float] = []  # per block: key grid frames per cycle
         self.cycles: list[int] = []  # per frame
@@ -128,16 +127,11 @@ class _Body:
             quantum = self.vectors.read(self.src, n, constant, row.width)
         self.blocks.append((row.number, n, quantum, row.is_rotation))
 
-    def _start(self, row: Channel) -> tuple[int, int | None]:
-        if row.timing not in self.starts:
-            self.starts[row.timing] = packet_start(row, self.at.time, self.level)
-        return self.starts[row.timing]
-
     def _read_times(self, row: Channel) -> tuple[int, bool]:
         src = self.src
         self.scales.append(self.level.frame_rate * row.timing.cycle_interval)
         if src.take(1):  # spans the packet
-            start_cycle, start_key = self._start(row)
+            start_cycle, start_key = packet_start(row, self.at.time, self.level)
             if self.span is None or start_key is None:
                 raise ValueError("a spanning block in a packet whose ends are off the key grid")
             width = self.span.bit_length()
@@ -155,7 +149,7 @@ class _Body:
         if (constant and n > 2) or n > src.total - src.position or n < 1:
             raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
         if implied:
-            start_cycle, start_key = self._start(row)
+            start_cycle, start_key = packet_start(row, self.at.time, self.level)
             if start_key is None:
                 raise ValueError("an implied block in a packet that starts off the key grid")
             self.cycles.extend([start_cycle] * n)  # a TimeSensor state: in range
