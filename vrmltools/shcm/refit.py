@@ -45,101 +45,134 @@ def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
     """:func:`refit` of many blocks, solved together per kind and value width."""
     out: list[np.ndarray | None] = [None] * len(blocks)
     groups: dict[tuple[bool, int], list[int]] = {}
-    for i in np.flatnonzero(_fits(blocks)).tolist():
-        groups.setdefault((blocks[i].rotation, blocks[i].values.shape[1]), []).append(i)
+    for i, b in enumerate(blocks):
+        groups.setdefault((b.rotation, b.values.shape[1]), []).append(i)
     for (rotation, _), group in sorted(groups.items()):
-        members = [blocks[i] for i in group]
-        values, sample_at = _samples(members)
-        goal = _aligned(quaternions(values), sample_at) if rotation else values
-        knots, knot_at = _solve(goal, sample_at, members)
-        finite = np.logical_and.reduceat(np.isfinite(knots).all(axis=1), knot_at)
-        counts = np.diff(np.r_[knot_at, len(knots)])
-        if rotation:  # normalized, back to SFRotations, the edges exactly as they were
-            knots = quaternion_to_axis_angle(knots / np.linalg.norm(knots, axis=1, keepdims=True))
-            ends = np.stack([knot_at, knot_at + counts - 1], axis=1).ravel()
-            kept_ends = np.array([b.kept[[0, -1]] for b in members]).ravel()
-            knots[ends] = values[np.repeat(sample_at, 2) + kept_ends]
-        else:  # within the packet's range: the block costs no more bits
-            low = np.repeat(np.minimum.reduceat(goal, sample_at), counts, axis=0)
-            knots = np.clip(
-                knots, low, np.repeat(np.maximum.reduceat(goal, sample_at), counts, axis=0)
-            )
-        for i, mine, ok in zip(group, np.split(knots, knot_at[1:]), finite.tolist(), strict=True):
-            if ok:  # else left as it is (no such case is known; a guard, not a path)
-                out[i] = mine
+        lanes = _Lanes([blocks[i] for i in group])
+        fitting = np.flatnonzero(lanes.fits()).tolist()
+        if fitting:
+            for j, mine in zip(fitting, _fitted(lanes, fitting, rotation), strict=True):
+                out[group[j]] = mine
     return [
         b.values[np.asarray(b.kept, dtype=np.intp)] if mine is None else mine
         for b, mine in zip(blocks, out, strict=True)
     ]
 
 
-def _fits(blocks: list[Block]) -> np.ndarray:
-    """Which blocks have an interior knot to fit and frames far enough apart to fit
-    between: not a jump (two frames at one time) nor keys a hair apart (a legacy file's
-    1e-300), where the basis degenerates."""
-    if not blocks:
-        return np.zeros(0, dtype=bool)
-    sizes = np.array([len(b.times) for b in blocks])
-    times = np.concatenate([b.times for b in blocks])
-    starts = np.cumsum(sizes) - sizes
-    ends = starts + sizes - 1
-    gaps = np.append(np.diff(times), np.inf)
-    gaps[ends] = np.inf  # no gap from a block's last frame to the next block's first
-    smallest = np.minimum.reduceat(gaps, starts)
-    spread = np.maximum(1.0, times[ends] - times[starts])
-    kept = np.array([len(b.kept) for b in blocks])
-    return (kept > 2) & (sizes > 1) & (smallest > MIN_GAP_S * spread)
+class _Lanes:
+    """Blocks of one kind and width with their distinct samples end to end: the levels of
+    a packet cull the same frames (one ``times`` and ``values`` array) to different knots,
+    so each distinct block's samples are converted and checked once."""
+
+    def __init__(self, blocks: list[Block]) -> None:
+        self.blocks = blocks
+        first: dict[tuple[int, int], int] = {}  # (id(times), id(values)) -> distinct index
+        distinct: list[Block] = []
+        owner = []
+        for b in blocks:
+            key = (id(b.times), id(b.values))
+            if key not in first:
+                first[key] = len(distinct)
+                distinct.append(b)
+            owner.append(first[key])
+        self.owner = np.array(owner, dtype=np.intp)  # block -> its distinct samples
+        self.sizes = np.array([len(b.times) for b in distinct], dtype=np.intp)
+        self.starts = np.cumsum(self.sizes) - self.sizes
+        self.times = np.concatenate([b.times for b in distinct])
+        self.values = np.concatenate([b.values for b in distinct]).astype(np.float64, copy=False)
+
+    def fits(self) -> np.ndarray:
+        """Which blocks have an interior knot to fit and frames far enough apart to fit
+        between: not a jump (two frames at one time) nor keys a hair apart (a legacy
+        file's 1e-300), where the basis degenerates."""
+        times, starts = self.times, self.starts
+        ends = starts + self.sizes - 1
+        gaps = np.append(np.diff(times), np.inf)
+        gaps[ends] = np.inf  # no gap from a block's last frame to the next block's first
+        smallest = np.minimum.reduceat(gaps, starts)
+        spread = np.maximum(1.0, times[ends] - times[starts])
+        distinct = (self.sizes > 1) & (smallest > MIN_GAP_S * spread)
+        kept = np.array([len(b.kept) for b in self.blocks])
+        return (kept > 2) & distinct[self.owner]
 
 
 MIN_GAP_S = 1e-9
 
 
-def _samples(blocks: list[Block]) -> tuple[np.ndarray, np.ndarray]:
-    """The blocks' values end to end, and where each block's first sample is."""
-    values = np.concatenate([b.values for b in blocks]).astype(np.float64)
-    sizes = np.array([len(b.values) for b in blocks])
-    return values, np.cumsum(sizes) - sizes
+def _fitted(lanes: _Lanes, fitting: list[int], rotation: bool) -> list[np.ndarray]:
+    """The knots of the blocks ``fitting`` (indices into ``lanes.blocks``), each block's
+    own array: rotations normalized, back to SFRotations, the edges exactly as they were;
+    vectors within the packet's range (the block costs no more bits)."""
+    owner = lanes.owner[fitting]
+    kept = [np.asarray(lanes.blocks[i].kept, dtype=np.intp) for i in fitting]
+    counts = np.array([len(k) for k in kept], dtype=np.intp)
+    knot_at = np.cumsum(counts) - counts
+    # each knot's row among the distinct samples
+    knot_rows = np.concatenate(kept) + np.repeat(lanes.starts[owner], counts)
+    goal = _aligned(quaternions(lanes.values), lanes.starts) if rotation else lanes.values
+    knots = _solve(lanes, goal, owner, knot_rows, knot_at, counts)
+    finite = np.logical_and.reduceat(np.isfinite(knots).all(axis=1), knot_at)
+    if rotation:
+        knots = quaternion_to_axis_angle(knots / np.linalg.norm(knots, axis=1, keepdims=True))
+        ends = np.stack([knot_at, knot_at + counts - 1], axis=1).ravel()
+        knots[ends] = lanes.values[knot_rows[ends]]
+    else:
+        low = np.minimum.reduceat(goal, lanes.starts)[owner]
+        high = np.maximum.reduceat(goal, lanes.starts)[owner]
+        knots = np.clip(knots, np.repeat(low, counts, axis=0), np.repeat(high, counts, axis=0))
+    bounds = np.append(knot_at, len(knots)).tolist()
+    out = []
+    for i, ok, a, b in zip(fitting, finite.tolist(), bounds[:-1], bounds[1:], strict=True):
+        block = lanes.blocks[i]  # not finite: left as it is (a guard, not a known path)
+        out.append(knots[a:b] if ok else block.values[np.asarray(block.kept, dtype=np.intp)])
+    return out
 
 
 def _solve(
-    goal: np.ndarray, sample_at: np.ndarray, blocks: list[Block]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Every block's knot values fitting its rows of ``goal`` (from ``sample_at``): edges
-    fixed, interior by least squares; the knots end to end, and where each block's start."""
-    kept = [np.asarray(b.kept, dtype=np.intp) for b in blocks]
-    counts = np.array([len(k) for k in kept])
-    knot_at = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    samples = np.diff(np.r_[sample_at, len(goal)])
-    owner = np.repeat(np.arange(len(blocks)), samples)
-    times = np.concatenate([b.times for b in blocks])
-    knots = np.concatenate([b.times[k] for b, k in zip(blocks, kept, strict=True)])
-    # each sample's segment: its block's knots searched on a line where blocks never overlap
-    first, last = knots[knot_at], knots[knot_at + counts - 1]
-    scale = np.where(last > first, last - first, 1.0)
-    lane = lambda t, who: (t - first[who]) / scale[who] + 2.0 * who  # noqa: E731
-    knot_owner = np.repeat(np.arange(len(blocks)), counts)
-    found = np.searchsorted(lane(knots, knot_owner), lane(times, owner), side="right") - 1
-    segment = np.clip(found, knot_at[owner], knot_at[owner] + counts[owner] - 2)
+    lanes: _Lanes,
+    goal: np.ndarray,
+    owner: np.ndarray,
+    knot_rows: np.ndarray,
+    knot_at: np.ndarray,
+    counts: np.ndarray,
+) -> np.ndarray:
+    """Every block's knot values fitting its distinct samples' rows of ``goal``: edges
+    fixed, interior by least squares; the knots end to end (block ``b``'s from
+    ``knot_at[b]``, ``counts[b]`` of them, at rows ``knot_rows`` of the samples)."""
+    samples = lanes.sizes[owner]
+    sample_at = np.cumsum(samples) - samples
+    # each block's samples, a block of every level on a lane of its own
+    rows = np.arange(int(samples.sum())) + np.repeat(lanes.starts[owner] - sample_at, samples)
+    block = np.repeat(np.arange(len(owner)), samples)
+    times = lanes.times[rows]
+    knots = lanes.times[knot_rows]
+    # each sample's segment: the last knot at or before it (a fitted block's times rise
+    # strictly, and its knots are some of its samples), counted over all blocks at once
+    is_knot = np.zeros(len(rows), dtype=np.intp)
+    is_knot[knot_rows - np.repeat(lanes.starts[owner] - sample_at, counts)] = 1
+    found = np.cumsum(is_knot) - 1
+    segment = np.clip(found, knot_at[block], knot_at[block] + counts[block] - 2)
     left, right = knots[segment], knots[segment + 1]
     u = np.clip((times - left) / np.where(right > left, right - left, 1.0), 0.0, 1.0)
     size = len(knots)
     diag = np.bincount(segment, (1 - u) ** 2, size) + np.bincount(segment + 1, u * u, size)
     off = np.bincount(segment, u * (1 - u), size)  # between knot i and i + 1
+    mine = goal[rows]
     rhs = np.stack(
         [
-            np.bincount(segment, (1 - u) * goal[:, c], size)
-            + np.bincount(segment + 1, u * goal[:, c], size)
+            np.bincount(segment, (1 - u) * mine[:, c], size)
+            + np.bincount(segment + 1, u * mine[:, c], size)
             for c in range(goal.shape[1])
         ],
         axis=1,
     )
-    start = goal[sample_at + np.array([k[0] for k in kept])]
-    end = goal[sample_at + np.array([k[-1] for k in kept])]
+    start = goal[knot_rows[knot_at]]
+    end = goal[knot_rows[knot_at + counts - 1]]
     rhs[knot_at + 1] -= off[knot_at, None] * start
     rhs[knot_at + counts - 2] -= off[knot_at + counts - 2, None] * end
     out = _thomas(diag, off, rhs, knot_at + 1, counts - 2)
     out[knot_at], out[knot_at + counts - 1] = start, end
-    return out, knot_at
+    return out
 
 
 def _thomas(

@@ -22,11 +22,11 @@ from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.refit import Block, refit_blocks
-from vrmltools.shcm.types import CullResult, Kept, Kind
+from vrmltools.shcm.types import CullResult, Kind
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
 from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
-from vrmltools.stream.qrot import packet_rotations, value_bits
+from vrmltools.stream.qrot import rotation_shifts, value_bits
 from vrmltools.stream.qwrite import BlockPlan, plan_blocks, plan_packets
 
 PACKET_HEAD_BITS = 8 * fmt.STRUCTS["packet"].size  # the header, its CRC included
@@ -284,54 +284,72 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     None) unless that would cost more bits than culling counted (a refitted rotation may
     turn further from its first frame than any original).  Every block of every packet
     and level is refitted together: the sweeps cost per step, not per block."""
-    kept = [
-        [(f, k) for f in c.packet.frames if (k := c.result[f.channel]) != DROPPED] for c in culls
-    ]
-    out = [[culled_frames(f, k) for f, k in mine] for mine in kept]
-    moved = [
-        (j, i)
-        for j, (c, mine) in enumerate(zip(culls, kept, strict=True))
-        if c.times is not None
-        for i, (f, _) in enumerate(mine)
-        if out[j][i] is not f and not (c.size.quantized and c.size.plans[f.channel].constant)
-    ]
-    blocks = [_refit_block(culls[j], *kept[j][i]) for j, i in moved]
-    refitted = [
-        _with_values(out[j][i], v) for (j, i), v in zip(moved, refit_blocks(blocks), strict=True)
-    ]
+    out: list[list[Frames]] = []
+    moved: list[_Moved] = []
+    for c in culls:
+        mine: list[Frames] = []
+        for f in c.packet.frames:
+            kept = c.result[f.channel]
+            if kept == DROPPED:
+                continue
+            if len(kept) == len(f.keys):
+                mine.append(f)
+            elif c.times is None or (c.size.quantized and c.size.plans[f.channel].constant):
+                mine.append(culled_frames(f, kept))
+            else:  # its place is filled once every block is refitted
+                moved.append(_Moved(mine, len(mine), c, f, np.array(kept, dtype=np.intp)))
+                mine.append(f)
+        out.append(mine)
+    blocks = [_refit_block(m) for m in moved]
+    values = refit_blocks(blocks)
     spins = [
-        (j, i, mine)
-        for (j, i), mine, block in zip(moved, refitted, blocks, strict=True)
-        if block.rotation and culls[j].size.quantized
+        n for n, (m, b) in enumerate(zip(moved, blocks, strict=True)) if b.rotation and m.quantized
     ]
-    within = _within_counted(
-        [mine for _, _, mine in spins],
-        [culls[j].size.plans[mine.channel] for j, _, mine in spins],
-    )
-    over = {(j, i) for (j, i, _), ok in zip(spins, within, strict=True) if not ok}
-    for (j, i), mine in zip(moved, refitted, strict=True):
-        if (j, i) not in over:
-            out[j][i] = mine
+    within = np.ones(len(moved), dtype=bool)
+    within[spins] = _within_counted([values[n] for n in spins], [moved[n].plan() for n in spins])
+    for m, fitted, ok in zip(moved, values, within.tolist(), strict=True):
+        f = m.frames
+        sent = fitted if ok else f.values[m.kept]
+        m.out[m.at] = Frames(f.channel, f.cycles[m.kept], f.keys[m.kept], sent, f.edges, f.quantum)
     return out
 
 
-def _refit_block(cull: _Culled, frames: Frames, kept: Kept) -> Block:
-    assert cull.times is not None
-    rotation = _spin(frames, cull.size)
-    return Block(cull.times[frames.channel], frames.values, np.asarray(kept), rotation)
+@dataclass(frozen=True, eq=False, slots=True)
+class _Moved:
+    """A block to refit: ``out[at]`` of its level's frames will be ``frames`` at ``kept``."""
+
+    out: list[Frames]
+    at: int
+    cull: _Culled
+    frames: Frames
+    kept: np.ndarray
+
+    @property
+    def quantized(self) -> bool:
+        return self.cull.size.quantized
+
+    def plan(self) -> BlockPlan:
+        return self.cull.size.plans[self.frames.channel]
 
 
-def _within_counted(blocks: list[Frames], plans: list[BlockPlan]) -> np.ndarray:
-    """Whether each refitted rotation block's codes cost no more than culling counted by
+def _refit_block(moved: _Moved) -> Block:
+    times = moved.cull.times
+    assert times is not None
+    f = moved.frames
+    return Block(times[f.channel], f.values, moved.kept, _spin(f, moved.cull.size))
+
+
+def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndarray:
+    """Whether each refitted rotation block's values cost no more than culling counted by
     its ``plans`` (only the turn range can grow: every other field of the block depends on
     the frame times and the quantizer, which refitting keeps)."""
     if not blocks:
         return np.zeros(0, dtype=bool)
-    sizes = np.array([len(f.values) for f in blocks], dtype=np.int64)
+    sizes = np.array([len(v) for v in blocks], dtype=np.int64)
     bits = np.array([p.quantum for p in plans], dtype=np.int64)
     counted_shift = np.array([-1 if p.shift is None else p.shift for p in plans])
-    mine = packet_rotations(quaternions(np.concatenate([f.values for f in blocks])), sizes, bits)
-    fixed, per_frame = value_bits(bits, mine.shift)
+    shift = rotation_shifts(quaternions(np.concatenate(blocks)), sizes, bits)
+    fixed, per_frame = value_bits(bits, shift)
     counted_fixed, counted_frame = value_bits(bits, counted_shift)
     return fixed + sizes * per_frame <= counted_fixed + sizes * counted_frame
 

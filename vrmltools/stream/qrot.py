@@ -78,6 +78,37 @@ def packet_rotations(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> Pa
         first[mine] = smallest_three_values(index[at], codes[at], bits)
     if not len(sizes):
         return PacketRotations(block_bits, block_bits, starts, sizes, index, codes, codes)
+    vector, shift, use = _turns(q, first, starts, sizes, block_bits)
+    step_rows = np.repeat(steps(block_bits), sizes)
+    radius_rows = np.repeat(radii(block_bits, np.maximum(shift, 0)), sizes)
+    top_rows = np.repeat((1 << (block_bits - np.maximum(shift, 0))) - 1, sizes)
+    turns = np.clip(np.rint((vector + radius_rows[:, None]) / step_rows[:, None]), 0, None)
+    turns = np.minimum(turns, top_rows[:, None]).astype(np.uint64)
+    return PacketRotations(block_bits, np.where(use, shift, -1), starts, sizes, index, codes, turns)
+
+
+def rotation_shifts(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """The ``shift`` of each block of :func:`packet_rotations` (-1: every frame absolute)
+    alone, coding only each block's first row."""
+    starts = np.cumsum(sizes) - sizes
+    block_bits = np.asarray(widths, dtype=np.int64)
+    first = np.zeros((len(sizes), 4))
+    for bits in np.unique(block_bits).tolist():
+        mine = block_bits == bits
+        index, codes = smallest_three_codes(q[starts[mine]], bits)
+        first[mine] = smallest_three_values(index, codes, bits)
+    if not len(sizes):
+        return block_bits
+    _, shift, use = _turns(q, first, starts, sizes, block_bits)
+    return np.where(use, shift, -1)
+
+
+def _turns(
+    q: np.ndarray, first: np.ndarray, starts: np.ndarray, sizes: np.ndarray, bits: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per row the vector part of its turn from its block's decoded ``first`` row (0 on
+    the first rows), per block the largest shift that holds them and whether turns are
+    used (they fit, and cost less than every frame absolute)."""
     owner = np.repeat(np.arange(len(sizes)), sizes)
     turn = quaternion_multiply(quaternion_conjugate(first[owner]), q)
     turn = np.where(turn[:, :1] < 0, -turn, turn)
@@ -86,16 +117,11 @@ def packet_rotations(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> Pa
     vector = np.where(later[:, None], turn[:, 1:], 0.0)
     largest = np.maximum.reduceat(np.abs(vector).max(axis=1), starts)
     longest = np.maximum.reduceat(np.linalg.norm(vector, axis=1), starts)
-    shift = _shifts(largest, block_bits)
-    absolute = INDEX_BITS + 3 * block_bits
-    delta_cost = SHIFT_FIELD + absolute + (sizes - 1) * 3 * (block_bits - shift)
+    shift = _shifts(largest, bits)
+    absolute = INDEX_BITS + 3 * bits
+    delta_cost = SHIFT_FIELD + absolute + (sizes - 1) * 3 * (bits - shift)
     use = (sizes >= 2) & (shift >= 0) & (longest <= _MAX_TURN) & (delta_cost < sizes * absolute)
-    step_rows = np.repeat(steps(block_bits), sizes)
-    radius_rows = np.repeat(radii(block_bits, np.maximum(shift, 0)), sizes)
-    top_rows = np.repeat((1 << (block_bits - np.maximum(shift, 0))) - 1, sizes)
-    turns = np.clip(np.rint((vector + radius_rows[:, None]) / step_rows[:, None]), 0, None)
-    turns = np.minimum(turns, top_rows[:, None]).astype(np.uint64)
-    return PacketRotations(block_bits, np.where(use, shift, -1), starts, sizes, index, codes, turns)
+    return vector, shift, use
 
 
 def steps(bits: np.ndarray) -> np.ndarray:
