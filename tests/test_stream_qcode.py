@@ -13,11 +13,13 @@ from hypothesis import strategies as st
 
 from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import rotations_to_quaternions
+from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import PacketTime, body_bits_bound
 from vrmltools.stream.qread import FieldReader, decode_body
+from vrmltools.stream.qrot import packet_rotations, rotation_shifts
 from vrmltools.stream.qwrite import body_fields, encode_body, plan_block
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
@@ -251,3 +253,22 @@ def test_turns_of_several_blocks_in_one_packet_stay_with_their_blocks():
     back, _ = decode_body(encode_body(frames, rows, LEVEL, at), rows, LEVEL, at)
     for sent, got in zip(frames, back, strict=True):
         assert np.allclose(got.values, sent.values, atol=2e-3)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(st.tuples(st.integers(1, 12), st.integers(4, 12), st.floats(0.0, 0.3)), max_size=6),
+    st.integers(0, 2**32 - 1),
+)
+def test_the_shifts_alone_are_the_shifts_of_the_full_coding(blocks, seed):
+    """Sizing a plan codes only each block's first row (qrot.rotation_shifts); the
+    writer codes every row: both pick the same shift for every block."""
+    rng = np.random.default_rng(seed)
+    sizes = np.array([n for n, _, _ in blocks], dtype=np.int64)
+    bits = np.array([b for _, b, _ in blocks], dtype=np.int64)
+    parts = [
+        np.column_stack([np.tile(rng.normal(size=3), (n, 1)), 1 + spread * rng.random(n)])
+        for n, _, spread in blocks
+    ]
+    q = quaternions(np.concatenate(parts)) if parts else np.zeros((0, 4))
+    assert np.array_equal(rotation_shifts(q, sizes, bits), packet_rotations(q, sizes, bits).shift)

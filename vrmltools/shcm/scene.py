@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -78,30 +78,49 @@ class ScenePriorities:
     rules: Sequence[PriorityRule]
     warnings: list[Diagnostic]
 
+    _local: list[float] = field(init=False, repr=False, compare=False)  # each channel's LP
+    _fps: dict[int, tuple[dict[int, float], dict[int, float]]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+    _weights: dict[int, dict[int, float]] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        self._local = [local_priority(s.depth) for s in self.seats]
+
     def _fp(self, packet: int) -> tuple[dict[int, float], dict[int, float]]:
-        raw = {
-            n: local_priority(s.depth) + global_priority(self.distances[packet, i])
-            for i, (n, s) in enumerate(zip(self.numbers, self.seats, strict=True))
-        }
-        names = {n: s.names for n, s in zip(self.numbers, self.seats, strict=True)}
-        fixed, _ = apply_priority_rules(raw, names, self.rules)
-        return raw, fixed
+        """Per channel FP before and after the rules in ``packet`` (made once a packet,
+        like its weights: culling asks for them twice, for the quantizers and the greedy)."""
+        if packet not in self._fps:
+            gp: dict[float, float] = {}  # a Humanoid's channels share its distance
+            raw = {}
+            distances = self.distances[packet].tolist()
+            for n, lp, d in zip(self.numbers, self._local, distances, strict=True):
+                if d not in gp:
+                    gp[d] = global_priority(d)
+                raw[n] = lp + gp[d]
+            names = {n: s.names for n, s in zip(self.numbers, self.seats, strict=True)}
+            fixed, _ = apply_priority_rules(raw, names, self.rules)
+            self._fps[packet] = raw, fixed
+        return self._fps[packet]
 
     def priorities(self, packet: int) -> dict[int, float]:
         """FP of every channel in packet ``packet`` (paper mode)."""
-        return self._fp(packet)[1]
+        return dict(self._fp(packet)[1])
 
     def weights(self, packet: int) -> dict[int, float]:
         """rd weight of every channel in packet ``packet``; a hand correction of ``+x`` to FP
         multiplies the weight by ``e^x`` (FP is the log of the same visual angle)."""
-        raw, fixed = self._fp(packet)
-        out = {}
-        for i, (n, s) in enumerate(zip(self.numbers, self.seats, strict=True)):
-            w = rd_weight(
-                self.kinds[i], self.distances[packet, i], s.chain, local_priority(s.depth)
-            )
-            out[n] = w * APPEARANCE_M.get(self.types[i], 1.0) * math.exp(fixed[n] - raw[n])
-        return out
+        if packet not in self._weights:
+            raw, fixed = self._fp(packet)
+            out = {}
+            distances = self.distances[packet].tolist()
+            for i, (n, s) in enumerate(zip(self.numbers, self.seats, strict=True)):
+                w = rd_weight(self.kinds[i], distances[i], s.chain, self._local[i])
+                out[n] = w * APPEARANCE_M.get(self.types[i], 1.0) * math.exp(fixed[n] - raw[n])
+            self._weights[packet] = out
+        return dict(self._weights[packet])
 
 
 def scene_priorities(

@@ -96,6 +96,55 @@ def _check(channel: ChannelFrames) -> None:
         raise ValueError(f"{where}: times and values must be finite")
 
 
+def channels_of(
+    ids: Sequence[int],
+    kinds: Sequence[Kind],
+    times: np.ndarray,
+    sizes: Sequence[int],
+    values: Sequence[np.ndarray],
+) -> list[ChannelFrames]:
+    """The :class:`ChannelFrames` of blocks whose ``times`` lie end to end in one float64
+    array (``sizes`` each), checked together: a packet's blocks in a few numpy passes,
+    not a dozen calls each.  Should any check fail, each block is made on its own, which
+    raises the error naming its channel."""
+    ends = np.cumsum(np.asarray(sizes, dtype=np.intp))
+    starts = ends - sizes
+    if not _fine(kinds, times, values, sizes, starts):
+        parts = np.split(times, ends[:-1]) if len(sizes) else []
+        return [ChannelFrames(*c) for c in zip(ids, kinds, parts, values, strict=True)]
+    out = []
+    for id, kind, a, b, v in zip(ids, kinds, starts.tolist(), ends.tolist(), values, strict=True):
+        mine = object.__new__(ChannelFrames)
+        for name, value in (("id", id), ("kind", kind), ("times", times[a:b]), ("values", v)):
+            object.__setattr__(mine, name, value)
+        out.append(mine)
+    return out
+
+
+def _fine(
+    kinds: Sequence[Kind],
+    times: np.ndarray,
+    values: Sequence[np.ndarray],
+    sizes: Sequence[int],
+    starts: np.ndarray,
+) -> bool:
+    """Whether every block passes :func:`_check` as it is (values float64 (n, width))."""
+    if not len(sizes):
+        return True
+    if times.dtype != np.float64 or times.ndim != 1 or len(times) != sum(sizes):
+        return False
+    for kind, v, n in zip(kinds, values, sizes, strict=True):
+        if kind not in KINDS or n < 1 or v.dtype != np.float64 or v.ndim != 2:
+            return False
+        if v.shape[0] != n or _FIXED_WIDTH.get(kind, v.shape[1]) != v.shape[1]:
+            return False
+    falls = times[1:] < times[:-1]
+    falls[starts[1:] - 1] = False  # from one block's last time to the next block's first
+    if falls.any() or not np.isfinite(times).all():
+        return False
+    return bool(np.isfinite(np.concatenate([v.ravel() for v in values])).all())
+
+
 def check_packet(channels: Sequence[ChannelFrames]) -> None:
     """Channel ids must be unique within a packet (they name the channels in a result)."""
     ids = [c.id for c in channels]

@@ -22,7 +22,7 @@ from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.refit import Block, refit_blocks
-from vrmltools.shcm.types import CullResult, Kind
+from vrmltools.shcm.types import CullResult, Kind, channels_of
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
 from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
@@ -99,6 +99,25 @@ def channel_frames(frames: Frames, row: Channel) -> ChannelFrames:
     interval = row.timing.cycle_interval
     times = (frames.cycles.astype(np.float64) + frames.keys) * interval
     return ChannelFrames(frames.channel, kind_of(row), times, frames.values)
+
+
+def packet_channels(packet: DataPacket, rows: dict[int, Channel]) -> list[ChannelFrames]:
+    """:func:`channel_frames` of every block of ``packet``, their times made at once."""
+    frames = packet.frames
+    if not frames:
+        return []
+    mine = [rows[f.channel] for f in frames]
+    sizes = [len(f.keys) for f in frames]
+    cycles = np.concatenate([f.cycles for f in frames]).astype(np.float64)
+    keys = np.concatenate([f.keys for f in frames])
+    interval = np.repeat([r.timing.cycle_interval for r in mine], sizes)
+    return channels_of(
+        [f.channel for f in frames],
+        [kind_of(r) for r in mine],
+        (cycles + keys) * interval,
+        sizes,
+        [f.values for f in frames],
+    )
 
 
 class PacketSize:
@@ -206,7 +225,10 @@ def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
     fit the values), so the writer codes every kept subset the way culling counted it."""
     if not size.quantized:
         return packet
-    frames = [_quantized(f, size.plans[f.channel].quantum) for f in packet.frames]
+    frames = [
+        f if f.quantum == (q := size.plans[f.channel].quantum) else _quantized(f, q)
+        for f in packet.frames
+    ]
     return DataPacket(packet.time, packet.duration, frames, packet.level)
 
 
@@ -374,7 +396,7 @@ def _job(
     """What culling ``packet`` takes: its frames as the methods see them, its budgets and
     size model, and its channels' priorities (paper) or weights (rd)."""
     return PacketCull(
-        [channel_frames(f, size.rows[f.channel]) for f in packet.frames],
+        packet_channels(packet, size.rows),
         [budget_bits(rate, packet.duration) for rate in options.rates],
         size,
         priorities=importance if options.method == "paper" else None,

@@ -37,7 +37,13 @@ from vrmltools.stream.qcode import (
     packet_span,
     packet_start,
 )
-from vrmltools.stream.qrot import INDEX_BITS, SHIFT_FIELD, PacketRotations, packet_rotations
+from vrmltools.stream.qrot import (
+    INDEX_BITS,
+    SHIFT_FIELD,
+    PacketRotations,
+    packet_rotations,
+    rotation_shifts,
+)
 from vrmltools.stream.qrot import value_bits as rotation_value_bits
 
 
@@ -76,7 +82,7 @@ def plan_packets(
     """:func:`plan_blocks` of each packet's blocks, all planned together."""
     blocks = [f for p in packets for f in p.frames]
     at = [PacketTime(p.time, p.duration) for p in packets for _ in p.frames]
-    plan = _Plans.of(blocks, [rows[f.channel] for f in blocks], level, at)
+    plan = _Plans.of(blocks, [rows[f.channel] for f in blocks], level, at, coded=False)
     fields = zip(
         plan.count_width.tolist(),
         plan.constant.tolist(),
@@ -322,7 +328,7 @@ class _Plans:
     shift: np.ndarray  # -1: absolute (or not a rotation block)
     fixed_bits: np.ndarray
     frame_bits: np.ndarray
-    rotations: tuple[np.ndarray, PacketRotations]  # the rotation blocks and their codes
+    rotations: tuple[np.ndarray, PacketRotations | None]  # the rotation blocks, their codes
     vectors: list[_VectorCodes]
 
     @classmethod
@@ -332,9 +338,11 @@ class _Plans:
         mine: Sequence[Channel],
         level: Level,
         at: Sequence[PacketTime],
+        coded: bool = True,
     ) -> _Plans:
         """Every block's plan (its channel ``mine``, its packet ``at``), the arithmetic of
-        the single-block coding done per array."""
+        the single-block coding done per array; without the rotations' codes unless
+        ``coded`` (a plan's size needs only their shifts)."""
         frames = _Written.of(blocks)
         numbers = np.array([r.number for r in mine], dtype=np.int64)
         interval = np.array([r.timing.cycle_interval for r in mine], dtype=np.float64)
@@ -386,15 +394,14 @@ class _Plans:
         _refuse(numbers, n, count_width > MAX_WIDTH, wanted, bad_bits)
         turning = np.flatnonzero(spin)
         spins = [frames.values[b] for b in turning.tolist()]
-        rotations = packet_rotations(
-            quaternions(np.concatenate(spins)) if spins else np.zeros((0, 4)),
-            np.array([len(v) for v in spins], dtype=np.int64),
-            wanted[turning],
-        )
-        shift[turning] = rotations.shift
-        fixed_codes, frame_codes = rotation_value_bits(rotations.bits, rotations.shift)
+        q = quaternions(np.concatenate(spins)) if spins else np.zeros((0, 4))
+        sizes = np.array([len(v) for v in spins], dtype=np.int64)
+        bits = wanted[turning]
+        rotations = packet_rotations(q, sizes, bits) if coded else None
+        shift[turning] = rotation_shifts(q, sizes, bits) if rotations is None else rotations.shift
+        fixed_codes, frame_codes = rotation_value_bits(bits, shift[turning])
         value_fixed[turning] = np.where(
-            constant[turning], WIDTH_FIELD + INDEX_BITS + 3 * rotations.bits,
+            constant[turning], WIDTH_FIELD + INDEX_BITS + 3 * bits,
             WIDTH_FIELD + 1 + fixed_codes,
         )  # fmt: skip
         value_frame[turning] = np.where(constant[turning], 0, frame_codes)
@@ -469,6 +476,7 @@ class _Plans:
 
     def _write_rotations(self, out: _Fields) -> None:
         blocks, codes = self.rotations
+        assert codes is not None, "planned without the rotations' codes"
         out.add(blocks, codes.bits, WIDTH_FIELD, _Slot.QUANTUM)
         moving = ~self.constant[blocks]
         out.add(blocks[moving], codes.shift[moving] >= 0, 1, _Slot.MODE)
