@@ -11,14 +11,16 @@ from hypothesis import strategies as st
 from streamcases import SMALL
 
 import vrmltools
-from vrmltools.anim.channels import extract
+from vrmltools.anim.channels import Channel, Timing, extract
 from vrmltools.anim.diff import rotation_error_degrees
 from vrmltools.anim.interpolate import (
     cycle_position,
     resample,
     rotations_to_quaternions,
     sample_channel,
+    sample_channels,
     sample_keys,
+    sharing_keys,
     slerp,
 )
 
@@ -103,3 +105,42 @@ def test_before_a_jump_on_the_first_key_the_first_value_holds():
     t = np.array([0.5, 1.0, 1.5])
     assert sample_keys(times, values, False, t).tolist() == [[0.0], [1.0], [1.0]]
     assert sample_keys(times, values, False, t, "left").tolist() == [[0.0], [0.0], [1.0]]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 4),
+    st.integers(1, 8),
+    st.booleans(),
+    st.booleans(),
+    st.sampled_from(["left", "right"]),
+    st.integers(0, 2**32 - 1),
+)
+def test_channels_sampled_together_are_each_sampled_alone(count, keys, rotation, loop, side, seed):
+    """The bits of every channel, whatever its neighbours (edge frames of packets are
+    sampled for a group at once)."""
+    rng = np.random.default_rng(seed)
+    times = np.sort(rng.choice([0.0, 0.25, 0.25, 0.5, 0.75, 1.0], size=keys))
+    width = 4 if rotation else 3
+    kind = "OrientationInterpolator" if rotation else "PositionInterpolator"
+    channels = [
+        Channel(n, "t", kind, "", "", "f", "", "", Timing(2.0, loop), times, values)
+        for n, values in enumerate(rng.normal(size=(count, keys, width)))
+    ]
+    t = np.linspace(-1.0, 5.0, 25)
+    together = sample_channels(channels, t, side)
+    for k, channel in enumerate(channels):
+        assert together[:, k].tobytes() == sample_channel(channel, t, side).tobytes()
+    assert sharing_keys(channels) == [list(range(count))]
+
+
+def test_channels_sample_alike_only_with_the_same_keys_timing_and_kind():
+    channels = {c.interpolator: c for c in extract(vrmltools.parse(SMALL)).channels}
+    mine = list(channels.values())
+    groups = sharing_keys(mine)
+    assert sorted(i for g in groups for i in g) == list(range(len(mine)))
+    for group in groups:
+        first = mine[group[0]]
+        for i in group:
+            assert mine[i].timing == first.timing and mine[i].is_rotation == first.is_rotation
+            assert np.array_equal(mine[i].keys, first.keys)

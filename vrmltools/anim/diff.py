@@ -8,13 +8,19 @@ time, and their error reported: rotations in degrees, everything else in scene u
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
-from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+from vrmltools.anim.interpolate import (
+    rotations_to_quaternions,
+    sample_channel,
+    sample_channels,
+    sharing_keys,
+)
 from vrmltools.mocap.kinematics import quaternion_to_matrix
 from vrmltools.model.scene import Node, Scene
 
@@ -208,52 +214,65 @@ def _matrices(rotations: np.ndarray) -> np.ndarray:
 
 
 def _translations(vectors: np.ndarray) -> np.ndarray:
-    out = np.broadcast_to(np.eye(4), (vectors.shape[0], 4, 4)).copy()
-    out[:, :3, 3] = vectors
+    """Translation matrices (..., 4, 4) of vectors (..., 3)."""
+    out = np.broadcast_to(np.eye(4), (*vectors.shape[:-1], 4, 4)).copy()
+    out[..., :3, 3] = vectors
     return out
 
 
 def _scales(vectors: np.ndarray) -> np.ndarray:
-    out = np.broadcast_to(np.eye(4), (vectors.shape[0], 4, 4)).copy()
-    out[:, 0, 0], out[:, 1, 1], out[:, 2, 2] = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    out = np.broadcast_to(np.eye(4), (*vectors.shape[:-1], 4, 4)).copy()
+    out[..., 0, 0], out[..., 1, 1], out[..., 2, 2] = (
+        vectors[..., 0],
+        vectors[..., 1],
+        vectors[..., 2],
+    )
     return out
 
 
-def _transform_fields(node: Node, values: dict[str, np.ndarray], n: int) -> list[np.ndarray]:
-    """``translation, center, rotation, scale, scaleOrientation`` (n, width) each of a
-    Transform-like node, animated where given."""
+_FIELD_DEFAULTS = (
+    ("translation", (0.0, 0.0, 0.0)),
+    ("center", (0.0, 0.0, 0.0)),
+    ("rotation", (0.0, 0.0, 1.0, 0.0)),
+    ("scale", (1.0, 1.0, 1.0)),
+    ("scaleOrientation", (0.0, 0.0, 1.0, 0.0)),
+)
 
-    def get(name: str, default: tuple[float, ...]) -> np.ndarray:
-        if name in values:
-            return values[name]
-        value = (
-            node.get(name, default)
-            if node.spec is not None and name in node.spec.fields
-            else default
-        )
-        return np.broadcast_to(np.asarray(value, dtype=np.float64), (n, len(default)))
 
-    return [
-        get("translation", (0.0, 0.0, 0.0)),
-        get("center", (0.0, 0.0, 0.0)),
-        get("rotation", (0.0, 0.0, 1.0, 0.0)),
-        get("scale", (1.0, 1.0, 1.0)),
-        get("scaleOrientation", (0.0, 0.0, 1.0, 0.0)),
-    ]
+def _transform_fields(
+    nodes: list[Node], values: list[dict[str, np.ndarray]], n: int
+) -> list[np.ndarray]:
+    """``translation, center, rotation, scale, scaleOrientation`` (nodes, n, width) each
+    of Transform-like nodes, animated where given."""
+    out = []
+    for name, default in _FIELD_DEFAULTS:
+        rows = np.empty((len(nodes), n, len(default)))
+        for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
+            if name in mine:
+                rows[k] = mine[name]
+                continue
+            value = (
+                node.get(name, default)
+                if node.spec is not None and name in node.spec.fields
+                else default
+            )
+            rows[k] = np.broadcast_to(np.asarray(value, dtype=np.float64), (n, len(default)))
+        out.append(rows)
+    return out
 
 
 def _composed(
     t: np.ndarray, c: np.ndarray, r: np.ndarray, s: np.ndarray, sr: np.ndarray
 ) -> np.ndarray:
-    """``T C R SR S -SR -C`` (n, 4, 4) from the translation, centre and scale vectors and
-    the rotation and scale orientation matrices."""
+    """``T C R SR S -SR -C`` (..., 4, 4) from the translation, centre and scale vectors
+    and the rotation and scale orientation matrices."""
     return (
         _translations(t)
         @ _translations(c)
         @ r
         @ sr
         @ _scales(s)
-        @ np.transpose(sr, (0, 2, 1))
+        @ np.swapaxes(sr, -1, -2)
         @ _translations(-c)
     )
 
@@ -264,8 +283,9 @@ def joint_frames(
     """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
     under ``root``, over ``n`` samples of the animated fields."""
     # Transform-like nodes in visit order, each with the index of its nearest such ancestor
-    # (-1: none), so that all their rotation matrices are made in one pass (a few numpy
-    # calls on a stack, not dozens per node; every step is row by row, the same values).
+    # (-1: none), so that all their matrices are made in a few numpy calls on stacks, and
+    # their world matrices a level of the tree at a time (every product is the same
+    # 4 x 4 product as node by node, so the same values).
     found: list[tuple[Node, int]] = []
 
     def visit(node: Node, parent: int, seen: frozenset[int]) -> None:
@@ -284,26 +304,33 @@ def joint_frames(
     visit(root, -1, frozenset())
     if not found:
         return {}
+    nodes = [node for node, _ in found]
     values = [
         {f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated}
-        for node, _ in found
+        for node in nodes
     ]
-    fields = [_transform_fields(node, v, n) for (node, _), v in zip(found, values, strict=True)]
-    rotations = _matrices(np.stack([x for t, c, r, s, so in fields for x in (r, so)]))
+    t, c, r, s, so = _transform_fields(nodes, values, n)
+    rotations = _matrices(np.concatenate([r, so]))
+    local = _composed(t, c, rotations[: len(nodes)], s, rotations[len(nodes) :])
+    parents = [p for _, p in found]
+    depth: list[int] = []
+    for p in parents:
+        depth.append(0 if p < 0 else depth[p] + 1)
     top = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    worlds: list[np.ndarray] = []
+    worlds = np.empty_like(local)
+    by_depth: dict[int, list[int]] = {}
+    for k, d in enumerate(depth):
+        by_depth.setdefault(d, []).append(k)
+    for d, members in sorted(by_depth.items()):
+        above = top if d == 0 else worlds[[parents[k] for k in members]]
+        worlds[members] = above @ local[members]
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for k, ((node, parent), (t, c, _, s, _), mine) in enumerate(
-        zip(found, fields, values, strict=True)
-    ):
-        local = _composed(t, c, rotations[2 * k], s, rotations[2 * k + 1])
-        world = (top if parent < 0 else worlds[parent]) @ local
-        worlds.append(world)
+    for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
         if node.name and node.name not in out:
             center = mine.get("center")
             if center is None:
                 center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
-            out[node.name] = (world, center)
+            out[node.name] = (worlds[k], center)
     return out
 
 
@@ -331,17 +358,27 @@ def world_matrices(
     return out
 
 
-def _animated(
-    scene: Scene, channels: list[Channel], t: np.ndarray
+def animated_fields(
+    scene: Scene, channels: Sequence[Channel], t: np.ndarray
 ) -> dict[tuple[int, str], np.ndarray]:
-    out: dict[tuple[int, str], np.ndarray] = {}
+    """(id of the target node, field) -> its values (n, width) at stream times ``t``, for
+    every channel that drives a Transform field of a node of the file (the first channel
+    of a field wins); channels that sample alike are sampled together."""
+    first: dict[tuple[int, str], Channel] = {}
     for channel in channels:
         target = scene.defs.get(channel.object)
         width = TRANSFORM_FIELDS.get(channel.field)
         if channel.scope or target is None or width != channel.width:
             continue  # FK follows the file's own Transform fields, SFVec3f or SFRotation
-        out.setdefault((id(target), channel.field), sample_channel(channel, t))  # first wins
-    return out
+        first.setdefault((id(target), channel.field), channel)
+    where = list(first)
+    mine = list(first.values())
+    out: dict[tuple[int, str], np.ndarray] = {}
+    for group in sharing_keys(mine):
+        values = sample_channels([mine[i] for i in group], t)
+        for k, i in enumerate(group):
+            out[where[i]] = np.ascontiguousarray(values[:, k])
+    return {key: out[key] for key in where}
 
 
 def _hierarchy_name(root: Node, index: int) -> str:
@@ -361,7 +398,7 @@ def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> li
     if length <= 0:
         return []
     t = np.linspace(0.0, length, JOINT_GRID + 1)
-    anim_a, anim_b = _animated(a, ca, t), _animated(b, cb, t)
+    anim_a, anim_b = animated_fields(a, ca, t), animated_fields(b, cb, t)
     roots_b = {r.name: r for r in b.nodes if r.name}
     out = []
     for index, root in enumerate(a.nodes):

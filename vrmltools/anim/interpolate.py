@@ -7,6 +7,7 @@ it, ``"left"`` the value before it (what an edge frame at a packet's end must ho
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 from typing import Literal
 
@@ -120,16 +121,35 @@ def sample_channel(channel: Channel, t: np.ndarray, side: Side = "right") -> np.
     """The channel's values (n, width) at stream times ``t`` (seconds from its cycle start).
     After a single cycle has ended the TimeSensor stands still at fraction 1, so there the
     value from the left is the value from the right."""
+    return sample_channels([channel], t, side)[:, 0, :]
+
+
+def sample_channels(channels: Sequence[Channel], t: np.ndarray, side: Side = "right") -> np.ndarray:
+    """:func:`sample_channel` of C channels sharing their keys, timing, kind and width
+    (:func:`sharing_keys`) at once: (n, C, width)."""
+    channel = channels[0]
     t = np.asarray(t, dtype=np.float64)
     fraction = cycle_position(channel, t, side)[:, 1]
-    out = sample_keys(channel.keys, channel.values, channel.is_rotation, fraction, side)
+    values = np.stack([c.values for c in channels], axis=1)
+    out = sample_keys_many(channel.keys, values, channel.is_rotation, fraction, side)
     if side == "left" and not channel.timing.loop:
         ended = t > channel.timing.cycle_interval
         if ended.any():
-            out[ended] = sample_keys(
-                channel.keys, channel.values, channel.is_rotation, fraction[ended], "right"
+            out[ended] = sample_keys_many(
+                channel.keys, values, channel.is_rotation, fraction[ended], "right"
             )
     return out
+
+
+def sharing_keys(channels: Sequence[Channel]) -> list[list[int]]:
+    """Indices of ``channels`` in groups that sample alike (:func:`sample_channels`): the
+    same key times, TimeSensor timing, kind and value width; groups in order of their
+    first."""
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for i, c in enumerate(channels):
+        key = (c.timing, c.is_rotation, c.values.shape[1:], c.values.dtype.str, c.keys.dtype.str)
+        groups.setdefault((*key, c.keys.tobytes()), []).append(i)
+    return list(groups.values())
 
 
 def resample(channel: Channel, fps: float) -> Channel:

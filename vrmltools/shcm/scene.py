@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.anim.diff import TRANSFORM_FIELDS, world_positions
+from vrmltools.anim.diff import animated_fields, world_positions
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import collect_humanoid, role_of
@@ -133,7 +133,7 @@ def scene_priorities(
     """Priorities of ``channels`` (extracted from ``scene``, before it is stripped) in the
     packets between ``bounds`` (packet count + 1 times)."""
     t = _sample_times(bounds)
-    animated = _animated(scene, channels, t)
+    animated = animated_fields(scene, channels, t)
     positions: dict[str, np.ndarray] = {}
     for root in scene.nodes:
         for name, at in world_positions(root, animated, t.size).items():
@@ -175,18 +175,6 @@ def _sample_times(bounds: np.ndarray) -> np.ndarray:
     mids = (bounds[:-1] + bounds[1:]) / 2
     out = np.empty(2 * (bounds.size - 1) + 1)
     out[0::2], out[1::2] = bounds, mids
-    return out
-
-
-def _animated(
-    scene: Scene, channels: Sequence[Channel], t: np.ndarray
-) -> dict[tuple[int, str], np.ndarray]:
-    out: dict[tuple[int, str], np.ndarray] = {}
-    for channel in channels:
-        target = scene.defs.get(channel.object)
-        if channel.scope or target is None or TRANSFORM_FIELDS.get(channel.field) != channel.width:
-            continue
-        out.setdefault((id(target), channel.field), sample_channel(channel, t))
     return out
 
 

@@ -19,8 +19,9 @@ from vrmltools.anim.channels import Channel, Timing
 from vrmltools.anim.interpolate import (
     Side,
     cycle_position,
-    sample_channel,
+    sample_channels,
     sample_keys_many,
+    sharing_keys,
 )
 from vrmltools.errors import StreamError
 
@@ -168,14 +169,27 @@ def packetize(
         DataPacket(float(bounds[i]), float(bounds[i + 1] - bounds[i]), [], level)
         for i in range(count)
     ]
-    for channel in channels:
-        for target, frames in zip(packets, channel_frames(channel, bounds), strict=True):
+    made: list[list[Frames]] = [[] for _ in channels]  # each channel's frames, packet by packet
+    for group in sharing_keys(channels):
+        made_together = _group_frames([channels[i] for i in group], bounds)
+        for i, mine in zip(group, made_together, strict=True):
+            made[i] = mine
+    for mine in made:
+        for target, frames in zip(packets, mine, strict=True):
             target.frames.append(frames)
     return packets
 
 
 def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
     """One channel's frames in each packet between ``bounds`` (count + 1 times)."""
+    return _group_frames([channel], bounds)[0]
+
+
+def _group_frames(group: list[Channel], bounds: np.ndarray) -> list[list[Frames]]:
+    """:func:`channel_frames` of channels that sample alike
+    (:func:`~vrmltools.anim.interpolate.sharing_keys`), made together: each channel's
+    packets are views into one array of cycles, one of keys and one of values."""
+    channel = group[0]
     count = bounds.size - 1
     duration = float(bounds[-1])
     cycles, keys, rows = unrolled(channel, duration)
@@ -183,41 +197,47 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
     times = cycles * interval + keys * interval
     slot = np.minimum(np.searchsorted(bounds, times, side="right") - 1, count - 1)
     starts = np.searchsorted(slot, np.arange(count + 1), side="left")
+    inner = np.diff(starts)
     # edge frames at every boundary, sampled at once: the value after it and the one before,
     # each with the TimeSensor's state there (cycle, fraction)
     lead_at = cycle_position(channel, bounds[:-1])
     trail_at = cycle_position(channel, bounds[1:], "left")
-    lead = sample_channel(channel, bounds[:-1])
-    trail = sample_channel(channel, bounds[1:], "left")
-    out = []
-    for i in range(count):
-        inner = slice(starts[i], starts[i + 1])
-        t = times[inner]
-        parts_c, parts_k, parts_v = [cycles[inner]], [keys[inner]], [channel.values[rows[inner]]]
-        edges = 0
-        # a key at the packet's start is its lead frame only in the TimeSensor's cycle
-        # there: on a cycle boundary the sensor still shows the end of the cycle before
-        # (fraction 1, ISO/IEC 14772-1 6.50), and the next cycle's first key follows it
-        if not (t.size and t[0] == bounds[i] and cycles[starts[i]] == lead_at[i, 0]):
-            parts_c.insert(0, lead_at[i : i + 1, 0])
-            parts_k.insert(0, lead_at[i : i + 1, 1])
-            parts_v.insert(0, lead[i : i + 1])
-            edges |= LEAD
-        if not (i == count - 1 and t.size and t[-1] == bounds[i + 1]):
-            parts_c.append(trail_at[i : i + 1, 0])
-            parts_k.append(trail_at[i : i + 1, 1])
-            parts_v.append(trail[i : i + 1])
-            edges |= TRAIL
-        out.append(
-            Frames(
-                channel.number,
-                np.concatenate(parts_c).astype(np.uint32),
-                np.concatenate(parts_k),
-                np.concatenate(parts_v),
-                edges,
-            )
-        )
-    return out
+    lead = sample_channels(group, bounds[:-1]).transpose(1, 0, 2)
+    trail = sample_channels(group, bounds[1:], "left").transpose(1, 0, 2)
+    # a key at the packet's start is its lead frame only in the TimeSensor's cycle there:
+    # on a cycle boundary the sensor still shows the end of the cycle before (fraction 1,
+    # ISO/IEC 14772-1 6.50), and the next cycle's first key follows it
+    has_lead = np.ones(count, dtype=bool)
+    has_trail = np.ones(count, dtype=bool)
+    if times.size:
+        first = np.minimum(starts[:-1], times.size - 1)
+        keyed = (times[first] == bounds[:-1]) & (cycles[first] == lead_at[:, 0])
+        has_lead = ~((inner > 0) & keyed)
+        has_trail[-1] = not (inner[-1] > 0 and times[-1] == bounds[-1])
+    sizes = inner + has_lead + has_trail
+    ends = np.cumsum(sizes)
+    begin = ends - sizes
+    total = int(ends[-1])
+    values = np.stack([c.values for c in group])[:, rows]  # (channels, frames, width)
+    out_cycles = np.empty(total, dtype=np.uint32)
+    out_keys = np.empty(total, dtype=np.result_type(keys, lead_at, trail_at))
+    out_values = np.empty(
+        (len(group), total, *values.shape[2:]), dtype=np.result_type(values, lead, trail)
+    )
+    at = np.arange(times.size) + np.repeat(begin + has_lead - starts[:-1], inner)
+    out_cycles[at], out_keys[at], out_values[:, at] = cycles, keys, values
+    at = begin[has_lead]
+    out_cycles[at], out_keys[at] = lead_at[has_lead, 0], lead_at[has_lead, 1]
+    out_values[:, at] = lead[:, has_lead]
+    at = ends[has_trail] - 1
+    out_cycles[at], out_keys[at] = trail_at[has_trail, 0], trail_at[has_trail, 1]
+    out_values[:, at] = trail[:, has_trail]
+    edges = (np.where(has_lead, LEAD, 0) | np.where(has_trail, TRAIL, 0)).tolist()
+    spans = list(zip(begin.tolist(), ends.tolist(), edges, strict=True))
+    return [
+        [Frames(c.number, out_cycles[a:b], out_keys[a:b], mine[a:b], e) for a, b, e in spans]
+        for c, mine in zip(group, out_values, strict=True)
+    ]
 
 
 def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
