@@ -11,6 +11,7 @@ the body, bit for bit (:class:`PacketSize`).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -319,20 +320,25 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
             elif c.times is None or (c.size.quantized and c.size.plans[f.channel].constant):
                 mine.append(culled_frames(f, kept))
             else:  # its place is filled once every block is refitted
-                moved.append(_Moved(mine, len(mine), c, f, np.array(kept, dtype=np.intp)))
+                moved.append(_Moved(mine, len(mine), c, f, kept))
                 mine.append(f)
         out.append(mine)
-    blocks = [_refit_block(m) for m in moved]
+    indices = _Kept([m.kept for m in moved])
+    blocks = [_refit_block(m, k) for m, k in zip(moved, indices.each(), strict=True)]
     values = refit_blocks(blocks)
     spins = [
         n for n, (m, b) in enumerate(zip(moved, blocks, strict=True)) if b.rotation and m.quantized
     ]
     within = np.ones(len(moved), dtype=bool)
     within[spins] = _within_counted([values[n] for n in spins], [moved[n].plan() for n in spins])
-    for m, fitted, ok in zip(moved, values, within.tolist(), strict=True):
+    cycles = indices.take([m.frames.cycles for m in moved])
+    keys = indices.take([m.frames.keys for m in moved])
+    for m, b, fitted, ok, cycle, key in zip(
+        moved, blocks, values, within.tolist(), cycles, keys, strict=True
+    ):
         f = m.frames
-        sent = fitted if ok else f.values[m.kept]
-        m.out[m.at] = Frames(f.channel, f.cycles[m.kept], f.keys[m.kept], sent, f.edges, f.quantum)
+        sent = fitted if ok else f.values[b.kept]
+        m.out[m.at] = Frames(f.channel, cycle, key, sent, f.edges, f.quantum)
     return out
 
 
@@ -344,7 +350,7 @@ class _Moved:
     at: int
     cull: _Culled
     frames: Frames
-    kept: np.ndarray
+    kept: tuple[int, ...]
 
     @property
     def quantized(self) -> bool:
@@ -354,11 +360,36 @@ class _Moved:
         return self.cull.size.plans[self.frames.channel]
 
 
-def _refit_block(moved: _Moved) -> Block:
+class _Kept:
+    """Blocks' kept frame indices end to end, to take the kept rows of every block's
+    arrays at once (one gather, not one per block)."""
+
+    def __init__(self, kept: list[tuple[int, ...]]) -> None:
+        self.counts = np.array([len(k) for k in kept], dtype=np.intp)
+        self.flat = np.fromiter(itertools.chain.from_iterable(kept), np.intp, self.counts.sum())
+        self.bounds = list(itertools.pairwise([0, *np.cumsum(self.counts).tolist()]))
+
+    def each(self) -> list[np.ndarray]:
+        return [self.flat[a:b] for a, b in self.bounds]
+
+    def take(self, arrays: list[np.ndarray]) -> list[np.ndarray]:
+        """``arrays[b][kept of b]`` for each block ``b`` (1-d arrays of one dtype)."""
+        sizes = np.array([len(a) for a in arrays], dtype=np.intp)
+        inside = (self.flat >= 0) & (self.flat < np.repeat(sizes, self.counts))
+        if len({a.dtype for a in arrays}) > 1 or not inside.all():  # as numpy has it
+            return [a[k] for a, k in zip(arrays, self.each(), strict=True)]
+        if not arrays:
+            return []
+        rows = self.flat + np.repeat(np.cumsum(sizes) - sizes, self.counts)
+        taken = np.concatenate(arrays)[rows]
+        return [taken[a:b] for a, b in self.bounds]
+
+
+def _refit_block(moved: _Moved, kept: np.ndarray) -> Block:
     times = moved.cull.times
     assert times is not None
     f = moved.frames
-    return Block(times[f.channel], f.values, moved.kept, _spin(f, moved.cull.size))
+    return Block(times[f.channel], f.values, kept, _spin(f, moved.cull.size))
 
 
 def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndarray:

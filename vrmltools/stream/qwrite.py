@@ -301,7 +301,10 @@ def _constant_blocks(blocks: Sequence[Frames]) -> np.ndarray:
         values = np.concatenate([blocks[i].values for i in members])
         sizes = np.array([len(blocks[i].values) for i in members])
         starts = np.cumsum(sizes) - sizes
-        same = (values == np.repeat(values[starts], sizes, axis=0)).all(axis=1)
+        # each row equal to the one before (so to the first), a first row equal to itself
+        same = np.empty(len(values), dtype=bool)
+        same[1:] = (values[1:] == values[:-1]).all(axis=1)
+        same[starts] = (values[starts] == values[starts]).all(axis=1)  # not NaN
         out[members] = np.logical_and.reduceat(same, starts)
     return out
 
@@ -346,7 +349,7 @@ class _Plans:
         frames = _Written.of(blocks)
         numbers = np.array([r.number for r in mine], dtype=np.int64)
         interval = np.array([r.timing.cycle_interval for r in mine], dtype=np.float64)
-        start = [packet_start(r, a.time, level) for r, a in zip(mine, at, strict=True)]
+        start = _packet_starts(mine, at, level)
         start_cycle = np.array([c for c, _ in start], dtype=np.int64)
         has_start = np.array([k is not None for _, k in start], dtype=bool)
         start_key = np.array([k or 0 for _, k in start], dtype=np.int64)
@@ -361,7 +364,8 @@ class _Plans:
         low, high = frames.first(grid, np.minimum), frames.first(grid, np.maximum)
         same_cycle = frames.first(frames.cycles == start_cycle[owner], np.logical_and)
         implied = on_grid & has_start & same_cycle & (low >= start_key)
-        span = np.array([packet_span(a.duration, level) or 0 for a in at], dtype=np.int64)
+        spans_of = {d: packet_span(d, level) or 0 for d in {a.duration for a in at}}
+        span = np.array([spans_of[a.duration] for a in at], dtype=np.int64)
         spans = implied & _spanning(frames, grid, start_key, span)
         cycle_base = frames.first(frames.cycles, np.minimum)
         cycle_width = _bit_lengths(frames.first(frames.cycles, np.maximum) - cycle_base)
@@ -517,6 +521,21 @@ class _Plans:
             by_column = np.tile(codes.blocks[row_block], width)  # column after column
             column_widths = codes.widths[row_block].T
             out.add(by_column, codes.offsets.T, column_widths, _Slot.OFFSETS)
+
+
+def _packet_starts(
+    rows: Sequence[Channel], at: Sequence[PacketTime], level: Level
+) -> list[tuple[int, int | None]]:
+    """:func:`~vrmltools.stream.qcode.packet_start` of each block, once per TimeSensor and
+    packet (a packet's channels mostly share a few)."""
+    found: dict[tuple[int, float], tuple[int, int | None]] = {}
+    out = []
+    for row, where in zip(rows, at, strict=True):
+        key = (id(row.timing), where.time)
+        if key not in found:
+            found[key] = packet_start(row, where.time, level)
+        out.append(found[key])
+    return out
 
 
 def _spanning(
