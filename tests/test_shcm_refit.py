@@ -4,6 +4,7 @@ the curve through the refitted knots is never further from the frames than the s
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -84,3 +85,25 @@ def test_blocks_solved_together_match_a_dense_solve_of_each(cases):
         if len(kept) > 2:
             want = np.clip(reference(times, values, kept), values.min(axis=0), values.max(axis=0))
             assert np.allclose(fitted[1:-1], want, atol=1e-8 * (1 + np.abs(values).max()))
+
+
+def test_blocks_of_many_levels_sharing_their_frames_are_each_fitted_as_alone():
+    """The levels of a packet share each block's frames (one array): refitted together,
+    each block's knots are its own, bit for bit, whatever its neighbours."""
+    rng = np.random.default_rng(7)
+    times = np.arange(31) / 30.0
+    values = np.cumsum(rng.normal(size=(31, 4)), axis=0)
+    kept = [np.array([0, 30]), np.array([0, 10, 20, 30]), np.array([0, 3, 4, 17, 30])]
+    for rotation in (False, True):
+        together = refit_blocks([Block(times, values, k, rotation) for k in kept])
+        for k, mine in zip(kept, together, strict=True):
+            assert mine.tobytes() == refit(times, values, k, rotation).tobytes()
+
+
+def test_kept_frames_that_do_not_rise_are_sent_as_they_are():
+    values = np.cumsum(np.ones((10, 3)), axis=0) ** 2
+    for kept in ([0, 3, 3, 9], [0, 6, 3, 9]):
+        (fitted,) = refit_blocks([Block(np.arange(10.0), values, np.array(kept), False)])
+        assert np.array_equal(fitted, values[kept])
+    with pytest.raises(IndexError):  # a frame the block does not have
+        refit_blocks([Block(np.arange(10.0), values, np.array([0, 4, 12]), False)])

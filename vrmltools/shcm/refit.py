@@ -16,7 +16,7 @@ Thomas sweep across the blocks.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,10 +24,10 @@ from vrmltools.mocap.kinematics import quaternion_to_axis_angle
 from vrmltools.shcm.adapters import quaternions
 
 
-@dataclass(frozen=True)
-class Block:
+class Block(NamedTuple):
     """One channel's frames in a packet: sample ``times`` (n,), ``values`` (n, width) and
-    the ``kept`` frame indices (ascending, both edges in)."""
+    the ``kept`` frame indices (strictly ascending, both edges in: other blocks are sent
+    as they are)."""
 
     times: np.ndarray
     values: np.ndarray
@@ -49,10 +49,11 @@ def refit_blocks(blocks: list[Block]) -> list[np.ndarray]:
         groups.setdefault((b.rotation, b.values.shape[1]), []).append(i)
     for (rotation, _), group in sorted(groups.items()):
         lanes = _Lanes([blocks[i] for i in group])
-        fitting = np.flatnonzero(lanes.fits()).tolist()
-        if fitting:
-            for j, mine in zip(fitting, _fitted(lanes, fitting, rotation), strict=True):
-                out[group[j]] = mine
+        fitting = lanes.fits()
+        if fitting.any():
+            mine = _fitted(lanes, fitting, rotation)
+            for j, fitted in zip(np.flatnonzero(fitting).tolist(), mine, strict=True):
+                out[group[j]] = fitted
     return [
         b.values[np.asarray(b.kept, dtype=np.intp)] if mine is None else mine
         for b, mine in zip(blocks, out, strict=True)
@@ -80,11 +81,15 @@ class _Lanes:
         self.starts = np.cumsum(self.sizes) - self.sizes
         self.times = np.concatenate([b.times for b in distinct])
         self.values = np.concatenate([b.values for b in distinct]).astype(np.float64, copy=False)
+        kept = [np.asarray(b.kept, dtype=np.intp) for b in blocks]
+        self.counts = np.array([len(k) for k in kept], dtype=np.intp)  # knots of each block
+        self.kept = np.concatenate(kept)  # every block's knots, end to end
 
     def fits(self) -> np.ndarray:
-        """Which blocks have an interior knot to fit and frames far enough apart to fit
-        between: not a jump (two frames at one time) nor keys a hair apart (a legacy
-        file's 1e-300), where the basis degenerates."""
+        """Which blocks have an interior knot to fit, knots rising strictly within their
+        frames and frames far enough apart to fit between: not a jump (two frames at one
+        time) nor keys a hair apart (a legacy file's 1e-300), where the basis
+        degenerates."""
         times, starts = self.times, self.starts
         ends = starts + self.sizes - 1
         gaps = np.append(np.diff(times), np.inf)
@@ -92,23 +97,30 @@ class _Lanes:
         smallest = np.minimum.reduceat(gaps, starts)
         spread = np.maximum(1.0, times[ends] - times[starts])
         distinct = (self.sizes > 1) & (smallest > MIN_GAP_S * spread)
-        kept = np.array([len(b.kept) for b in self.blocks])
-        return (kept > 2) & distinct[self.owner]
+        kept, counts = self.kept, self.counts
+        knot_at = np.cumsum(counts) - counts
+        wrong = np.ones(len(kept), dtype=bool)  # a knot not after the one before
+        wrong[1:] = kept[1:] <= kept[:-1]
+        wrong[knot_at[counts > 0]] = False
+        wrong |= (kept < 0) | (kept >= np.repeat(self.sizes[self.owner], counts))
+        wrongs = np.concatenate([[0], np.cumsum(wrong)])
+        rising = wrongs[knot_at + counts] == wrongs[knot_at]
+        return (counts > 2) & rising & distinct[self.owner]
 
 
 MIN_GAP_S = 1e-9
 
 
-def _fitted(lanes: _Lanes, fitting: list[int], rotation: bool) -> list[np.ndarray]:
-    """The knots of the blocks ``fitting`` (indices into ``lanes.blocks``), each block's
+def _fitted(lanes: _Lanes, fitting: np.ndarray, rotation: bool) -> list[np.ndarray]:
+    """The knots of the blocks ``fitting`` (a mask over ``lanes.blocks``), each block's
     own array: rotations normalized, back to SFRotations, the edges exactly as they were;
     vectors within the packet's range (the block costs no more bits)."""
     owner = lanes.owner[fitting]
-    kept = [np.asarray(lanes.blocks[i].kept, dtype=np.intp) for i in fitting]
-    counts = np.array([len(k) for k in kept], dtype=np.intp)
+    counts = lanes.counts[fitting]
     knot_at = np.cumsum(counts) - counts
     # each knot's row among the distinct samples
-    knot_rows = np.concatenate(kept) + np.repeat(lanes.starts[owner], counts)
+    kept = lanes.kept if fitting.all() else lanes.kept[np.repeat(fitting, lanes.counts)]
+    knot_rows = kept + np.repeat(lanes.starts[owner], counts)
     goal = _aligned(quaternions(lanes.values), lanes.starts) if rotation else lanes.values
     knots = _solve(lanes, goal, owner, knot_rows, knot_at, counts)
     finite = np.logical_and.reduceat(np.isfinite(knots).all(axis=1), knot_at)
@@ -122,7 +134,9 @@ def _fitted(lanes: _Lanes, fitting: list[int], rotation: bool) -> list[np.ndarra
         knots = np.clip(knots, np.repeat(low, counts, axis=0), np.repeat(high, counts, axis=0))
     bounds = np.append(knot_at, len(knots)).tolist()
     out = []
-    for i, ok, a, b in zip(fitting, finite.tolist(), bounds[:-1], bounds[1:], strict=True):
+    for i, ok, a, b in zip(
+        np.flatnonzero(fitting).tolist(), finite.tolist(), bounds[:-1], bounds[1:], strict=True
+    ):
         block = lanes.blocks[i]  # not finite: left as it is (a guard, not a known path)
         out.append(knots[a:b] if ok else block.values[np.asarray(block.kept, dtype=np.intp)])
     return out
@@ -152,16 +166,17 @@ def _solve(
     is_knot[knot_rows - np.repeat(lanes.starts[owner] - sample_at, counts)] = 1
     found = np.cumsum(is_knot) - 1
     segment = np.clip(found, knot_at[block], knot_at[block] + counts[block] - 2)
-    left, right = knots[segment], knots[segment + 1]
+    after = segment + 1
+    left, right = knots[segment], knots[after]
     u = np.clip((times - left) / np.where(right > left, right - left, 1.0), 0.0, 1.0)
+    rest = 1 - u
     size = len(knots)
-    diag = np.bincount(segment, (1 - u) ** 2, size) + np.bincount(segment + 1, u * u, size)
-    off = np.bincount(segment, u * (1 - u), size)  # between knot i and i + 1
+    diag = np.bincount(segment, rest**2, size) + np.bincount(after, u * u, size)
+    off = np.bincount(segment, u * rest, size)  # between knot i and i + 1
     mine = goal[rows]
     rhs = np.stack(
         [
-            np.bincount(segment, (1 - u) * mine[:, c], size)
-            + np.bincount(segment + 1, u * mine[:, c], size)
+            np.bincount(segment, rest * mine[:, c], size) + np.bincount(after, u * mine[:, c], size)
             for c in range(goal.shape[1])
         ],
         axis=1,

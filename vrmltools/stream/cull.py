@@ -15,6 +15,7 @@ import itertools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -342,9 +343,9 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     return out
 
 
-@dataclass(frozen=True, eq=False, slots=True)
-class _Moved:
-    """A block to refit: ``out[at]`` of its level's frames will be ``frames`` at ``kept``."""
+class _Moved(NamedTuple):
+    """A block to refit: ``out[at]`` of its level's frames will be ``frames`` at ``kept``
+    (a tuple: thousands are made, a dataclass costs more)."""
 
     out: list[Frames]
     at: int

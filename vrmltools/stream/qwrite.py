@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel
+from vrmltools.anim.channels import Channel, Timing
 from vrmltools.errors import StreamError
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.stream.packets import DataPacket, Frames, Level
@@ -528,10 +528,15 @@ def _packet_starts(
 ) -> list[tuple[int, int | None]]:
     """:func:`~vrmltools.stream.qcode.packet_start` of each block, once per TimeSensor and
     packet (a packet's channels mostly share a few)."""
+    sensors: dict[int, int] = {}  # id of a row's timing -> which distinct timing
+    distinct: dict[Timing, int] = {}
     found: dict[tuple[int, float], tuple[int, int | None]] = {}
     out = []
     for row, where in zip(rows, at, strict=True):
-        key = (id(row.timing), where.time)
+        sensor = sensors.get(id(row.timing))
+        if sensor is None:
+            sensor = sensors[id(row.timing)] = distinct.setdefault(row.timing, len(distinct))
+        key = (sensor, where.time)
         if key not in found:
             found[key] = packet_start(row, where.time, level)
         out.append(found[key])
