@@ -240,24 +240,27 @@ _FIELD_DEFAULTS = (
 
 
 def _transform_fields(
-    nodes: list[Node], values: list[dict[str, np.ndarray]], n: int
+    given: list[list[np.ndarray]], values: list[dict[str, np.ndarray]], n: int
 ) -> list[np.ndarray]:
     """``translation, center, rotation, scale, scaleOrientation`` (nodes, n, width) each
-    of Transform-like nodes, animated where given."""
+    of Transform-like nodes, animated where ``values`` has them, else as ``given``
+    (:func:`_given`)."""
+    out = []
+    for f, (name, default) in enumerate(_FIELD_DEFAULTS):
+        rows = np.empty((len(given), n, len(default)))
+        for k, (fields, mine) in enumerate(zip(given, values, strict=True)):
+            rows[k] = mine[name] if name in mine else np.broadcast_to(fields[f], rows.shape[1:])
+        out.append(rows)
+    return out
+
+
+def _given(node: Node) -> list[np.ndarray]:
+    """The node's Transform fields as the file gives them (else their defaults)."""
     out = []
     for name, default in _FIELD_DEFAULTS:
-        rows = np.empty((len(nodes), n, len(default)))
-        for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
-            if name in mine:
-                rows[k] = mine[name]
-                continue
-            value = (
-                node.get(name, default)
-                if node.spec is not None and name in node.spec.fields
-                else default
-            )
-            rows[k] = np.broadcast_to(np.asarray(value, dtype=np.float64), (n, len(default)))
-        out.append(rows)
+        known = node.spec is not None and name in node.spec.fields
+        value = node.get(name, default) if known else default
+        out.append(np.asarray(value, dtype=np.float64))
     return out
 
 
@@ -309,9 +312,23 @@ def joint_frames(
         {f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated}
         for node in nodes
     ]
-    t, c, r, s, so = _transform_fields(nodes, values, n)
-    rotations = _matrices(np.concatenate([r, so]))
-    local = _composed(t, c, rotations[: len(nodes)], s, rotations[len(nodes) :])
+    given = [_given(node) for node in nodes]
+    # a node with no animated field has one local matrix: made once, the same product
+    fixed = np.array(
+        [
+            not mine
+            and all(v.shape == (len(d),) for v, (_, d) in zip(g, _FIELD_DEFAULTS, strict=True))
+            for g, mine in zip(given, values, strict=True)
+        ]
+    )
+    local = np.empty((len(nodes), n, 4, 4))
+    for members, samples in ((np.flatnonzero(fixed), 1), (np.flatnonzero(~fixed), n)):
+        if members.size:
+            at = members.tolist()
+            fields = _transform_fields([given[k] for k in at], [values[k] for k in at], samples)
+            t, c, r, s, so = fields
+            rotations = _matrices(np.concatenate([r, so]))
+            local[members] = _composed(t, c, rotations[: len(at)], s, rotations[len(at) :])
     parents = [p for _, p in found]
     depth: list[int] = []
     for p in parents:
@@ -321,9 +338,9 @@ def joint_frames(
     by_depth: dict[int, list[int]] = {}
     for k, d in enumerate(depth):
         by_depth.setdefault(d, []).append(k)
-    for d, members in sorted(by_depth.items()):
-        above = top if d == 0 else worlds[[parents[k] for k in members]]
-        worlds[members] = above @ local[members]
+    for d, level in sorted(by_depth.items()):
+        above = top if d == 0 else worlds[[parents[k] for k in level]]
+        worlds[level] = above @ local[level]
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
         if node.name and node.name not in out:

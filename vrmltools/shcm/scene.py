@@ -13,7 +13,7 @@ Where each channel sits (``docs/shcm.md``, "Priorities of a scene"):
   Viewpoint, the VRML default eye at (0, 0, 10).
 
 Distances are sampled at each packet's start, middle and end, and a packet uses the
-nearest (:func:`~vrmltools.shcm.priority.packet_distance`).
+nearest (as :func:`~vrmltools.shcm.priority.packet_distance`).
 """
 
 from __future__ import annotations
@@ -38,7 +38,6 @@ from vrmltools.shcm.priority import (
     global_priority,
     joint_depths,
     local_priority,
-    packet_distance,
     rd_weight,
 )
 
@@ -162,12 +161,12 @@ def scene_priorities(
 
 def _packet_distances(eye: np.ndarray, where: np.ndarray | None, packets: int) -> np.ndarray:
     """Per packet, the nearest ``where`` comes to the eye (:data:`UNPLACED_M` if nowhere)."""
-    out = np.full(packets, UNPLACED_M)
-    if where is not None:
-        for p in range(packets):
-            window = slice(2 * p, 2 * p + 3)
-            out[p] = packet_distance(eye[window], where[window])
-    return out
+    if where is None:
+        return np.full(packets, UNPLACED_M)
+    # packet_distance of each packet's samples 2p .. 2p + 2, every sample's distance once
+    at = np.linalg.norm(np.asarray(where, dtype=np.float64) - eye, axis=1)
+    ends = 2 * packets + 1
+    return np.minimum(np.minimum(at[0 : ends - 2 : 2], at[1 : ends - 1 : 2]), at[2:ends:2])
 
 
 def _sample_times(bounds: np.ndarray) -> np.ndarray:
