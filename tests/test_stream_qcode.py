@@ -20,7 +20,7 @@ from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import PacketTime, body_bits_bound
 from vrmltools.stream.qread import FieldReader, decode_body
 from vrmltools.stream.qrot import packet_rotations, rotation_shifts
-from vrmltools.stream.qwrite import body_fields, encode_body, plan_block
+from vrmltools.stream.qwrite import _packed, body_fields, encode_body, plan_block
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
 KIND = {1: ("ScalarInterpolator", "scalar"), 3: ("PositionInterpolator", "position")}
@@ -272,3 +272,26 @@ def test_the_shifts_alone_are_the_shifts_of_the_full_coding(blocks, seed):
     ]
     q = quaternions(np.concatenate(parts)) if parts else np.zeros((0, 4))
     assert np.array_equal(rotation_shifts(q, sizes, bits), packet_rotations(q, sizes, bits).shift)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(
+        st.lists(st.tuples(st.integers(0, 64), st.integers(0, 2**64 - 1)), max_size=30),
+        min_size=1,
+        max_size=5,
+    )
+)
+def test_bodies_packed_by_word_are_the_core_bit_fields(bodies):
+    """The writer packs every body's fields into 64-bit words at once: each body is what
+    the core bit writer makes of its fields alone, padded to a whole byte."""
+    fields = [(w, v % (1 << w)) for body in bodies for w, v in body]
+    values = np.array([v for _, v in fields], dtype=np.uint64)
+    widths = np.array([w for w, _ in fields], dtype=np.int64)
+    bounds = np.cumsum([0] + [len(body) for body in bodies])
+    for body, packed in zip(bodies, _packed(values, widths, bounds), strict=True):
+        core = BitWriter()
+        for width, value in body:
+            if width:
+                core.write(value % (1 << width), width)
+        assert packed == core.to_bytes()

@@ -121,9 +121,7 @@ def encode_body(
 def encode_bodies(bodies: Sequence[Body], level: Level) -> list[bytes]:
     """:func:`encode_body` of packets of one level, all planned and written together."""
     values, widths, bounds = _fields(bodies, level)
-    bits = _bits(values, widths)
-    ends = np.concatenate([[0], np.cumsum(widths)])[bounds]
-    return [np.packbits(bits[a:b]).tobytes() for a, b in itertools.pairwise(ends.tolist())]
+    return _packed(values, widths, bounds)
 
 
 def body_fields(
@@ -163,17 +161,36 @@ def _fields(bodies: Sequence[Body], level: Level) -> tuple[np.ndarray, np.ndarra
     return values, widths, np.searchsorted(keys, starts)
 
 
-def _bits(values: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """Fields as bits (uint8, 0 or 1), most significant first."""
+def _packed(values: np.ndarray, widths: np.ndarray, bounds: np.ndarray) -> list[bytes]:
+    """The bytes of each body (fields ``bounds[k]`` to ``bounds[k + 1]``): its fields' bits
+    most significant first, padded with zero bits to a whole byte.  Fields are put into
+    64-bit words (a field fills the rest of its word and spills into the next), so the
+    work goes by field, not by bit."""
     if ((widths < 0) | (widths > 64)).any():
         raise ValueError("a field is 0 to 64 bits wide")
     short = widths < 64
     if (values[short] >> widths[short].astype(np.uint64)).any():
         raise ValueError("a value does not fit its field")
-    ends = np.cumsum(widths)
-    shifts = np.repeat(ends - 1, widths) - np.arange(int(ends[-1]) if len(ends) else 0)
-    bits = (np.repeat(values, widths) >> shifts.astype(np.uint64)) & np.uint64(1)
-    return bits.astype(np.uint8)
+    ends = np.concatenate([[0], np.cumsum(widths)])
+    body_bits = np.diff(ends[bounds])
+    byte_at = np.concatenate([[0], np.cumsum((body_bits + 7) // 8)])
+    # each field's first bit, every body from a byte of its own
+    mine = np.arange(bounds[0], bounds[-1])
+    body = np.repeat(np.arange(len(body_bits)), np.diff(bounds))
+    first = ends[mine] - ends[bounds[:-1]][body] + 8 * byte_at[:-1][body]
+    sent = widths[mine] > 0
+    first, width, value = first[sent], widths[mine][sent], values[mine][sent]
+    word, room = first // 64, 64 - first % 64
+    spill = np.maximum(width - room, 0)  # low bits that go on in the next word
+    head = (value >> spill.astype(np.uint64)) << np.maximum(room - width, 0).astype(np.uint64)
+    words = np.zeros((int(byte_at[-1]) + 7) // 8, dtype=np.uint64)
+    if len(word):
+        runs = np.flatnonzero(np.r_[True, word[1:] != word[:-1]])
+        words[word[runs]] = np.bitwise_or.reduceat(head, runs)
+        over = spill > 0  # at most one field spills into a word
+        words[word[over] + 1] |= value[over] << (64 - spill[over]).astype(np.uint64)
+    data = words.astype(">u8").tobytes()
+    return [data[a:b] for a, b in itertools.pairwise(byte_at.tolist())]
 
 
 class _Slot(enum.IntEnum):
