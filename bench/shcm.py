@@ -8,12 +8,19 @@ capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory 
 * the raw full-frame rate (largest lossless float64 packet, and the same packet quantized
   with nothing culled), and each level's largest packet against its budget (real bytes,
   header and CRC included);
-* world-space joint error per character by forward kinematics (max, mean, p99, cm) and an
-  ACL-style virtual-vertex error (three points ``VIRTUAL_VERTEX_M`` from each joint on its
-  local axes, the largest of the three distances; max and mean, cm);
+* world-space joint error per character by forward kinematics at its H-Anim Joints (max,
+  mean, p99, cm; the issue's measure), the same at every named point with the Sites (finger,
+  toe and skull tips) included (mean, max), and an ACL-style virtual-vertex error (three
+  points ``VIRTUAL_VERTEX_M`` from each joint on its local axes, the largest of the three
+  distances; max and mean, cm);
 * encode (parse, split: extract, packetize, priorities, culling, pack) and decode (unpack
   and rebuild one level's Interpolators) speed as multiples of real time, the best of
   ``--repeat`` runs, timed in a process of their own (``bench/shcm_timing.py``).
+
+The methods are ``METHODS``: paper mode, rd (the default) and rd without one of its
+pieces each, and rd with the nearest character favoured by hand correction
+(``rd-nearest+2``, ``--priorities`` of ``a_* +2``: what meeting the 10 kbit/s targets for
+it costs the others).
 
 It draws the rate-distortion curves (nearest character's mean and max joint error against
 kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the ``plot``
@@ -41,6 +48,7 @@ from vrmltools.anim.diff import TRANSFORM_FIELDS, world_matrices
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Node, Scene
+from vrmltools.shcm.priority import parse_priority_rules
 from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.pack import pack, pack_packets, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
@@ -60,7 +68,11 @@ METHODS: dict[str, dict[str, object]] = {
     "rd-no-early-drops": {"method": "rd", "early_drops": False},
     "rd-level-quantizer": {"method": "rd", "early_drops": True, "adaptive": False},
     "rd-no-refit": {"method": "rd", "early_drops": True, "refit": False},
+    "rd-nearest+2": {"method": "rd", "early_drops": True},
 }
+# Hand corrections (``--priorities``) of a method: the nearest character favoured by e^2 shows
+# what its error at 10 kbit/s costs the others.
+PRIORITIES: dict[str, str] = {"rd-nearest+2": "a_* +2"}
 
 
 @dataclass
@@ -99,17 +111,26 @@ def character_poses(scene: Scene, channels: list[Channel], t: np.ndarray) -> dic
     return {str(root.name): world_matrices(root, animated, t.size) for root in characters(scene)}
 
 
+def joint_names(scene: Scene) -> set[str]:
+    """The DEF names of H-Anim Joints: the issue's "joint error" is measured at these; the
+    Sites (finger, toe and skull tips) and the Humanoid are measured besides them."""
+    return {name for name, node in scene.defs.items() if node.type == "Joint"}
+
+
 AXES = np.eye(3) * VIRTUAL_VERTEX_M
 
 
-def pose_errors(reference: dict, decoded: dict) -> dict[str, dict[str, float]]:
+def pose_errors(reference: dict, decoded: dict, joints: set[str]) -> dict[str, dict[str, float]]:
+    """Per character, in cm: at its Joints mean/p99/max, at every named point (Sites
+    included) ``all_mean``/``all_max``, and the virtual-vertex error ``vv_mean``/``vv_max``."""
     out = {}
-    for name, joints in reference.items():
+    for name, poses in reference.items():
         mine = decoded[name]
-        common = [j for j in joints if j in mine]
-        a = np.stack([joints[j] for j in common], axis=1)  # (n, J, 4, 4)
+        common = [j for j in poses if j in mine]
+        a = np.stack([poses[j] for j in common], axis=1)  # (n, J, 4, 4)
         b = np.stack([mine[j] for j in common], axis=1)
-        joint = 100 * np.linalg.norm(a[..., :3, 3] - b[..., :3, 3], axis=-1)
+        point = 100 * np.linalg.norm(a[..., :3, 3] - b[..., :3, 3], axis=-1)
+        joint = point[:, [j in joints for j in common]]
         va = np.einsum("njik,vk->njvi", a[..., :3, :3], AXES) + a[..., None, :3, 3]
         vb = np.einsum("njik,vk->njvi", b[..., :3, :3], AXES) + b[..., None, :3, 3]
         virtual = 100 * np.linalg.norm(va - vb, axis=-1).max(axis=-1)
@@ -117,6 +138,8 @@ def pose_errors(reference: dict, decoded: dict) -> dict[str, dict[str, float]]:
             "max": float(joint.max()),
             "mean": float(joint.mean()),
             "p99": float(np.percentile(joint, 99)),
+            "all_max": float(point.max()),
+            "all_mean": float(point.mean()),
             "vv_max": float(virtual.max()),
             "vv_mean": float(virtual.mean()),
         }
@@ -138,9 +161,11 @@ def run_method(
     """The method's rows, and its encode and per-level decode seconds (best of ``repeat``,
     timed in a process of their own: ``bench/shcm_timing.py``)."""
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
+    rules = parse_priority_rules(PRIORITIES.get(name, ""))
     result = split_scene(
-        parse(scene.read_text(encoding="utf-8")), packet=PACKET_S[0], rates=options
+        parse(scene.read_text(encoding="utf-8")), packet=PACKET_S[0], rates=options, rules=rules
     )
+    joints = joint_names(result.structure)
     data = pack(result.stream)
     sizes = pack_packets(result.stream)
     rows = []
@@ -152,7 +177,7 @@ def run_method(
             if isinstance(p, DataPacket) and p.level == k
         ]
         budget = int(rate * result.stream.packet_duration)
-        errors = pose_errors(reference, character_poses(result.structure, channels, t))
+        errors = pose_errors(reference, character_poses(result.structure, channels, t), joints)
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
@@ -164,7 +189,13 @@ def timings(
     name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int
 ) -> tuple[float, list[float]]:
     """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level."""
-    job = {"rates": rates, "packet": PACKET_S[0], "repeat": repeat, "options": METHODS[name]}
+    job = {
+        "rates": rates,
+        "packet": PACKET_S[0],
+        "repeat": repeat,
+        "options": METHODS[name],
+        "priorities": PRIORITIES.get(name, ""),
+    }
     env = dict(
         os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
     )
@@ -257,11 +288,12 @@ def main(argv: list[str] | None = None) -> int:
         names = sorted(reference)
         print(
             " rate  largest/budget bits  "
-            + "  ".join(f"{n[:1]}: mean/p99/max  vv mean/max" for n in names)
+            + "  ".join(f"{n[:1]}: mean/p99/max  +sites mean/max  vv mean/max" for n in names)
         )
         for r in mine:
             cells = "  ".join(
                 f"{e['mean']:5.2f}/{e['p99']:5.1f}/{e['max']:5.1f}  "
+                f"{e['all_mean']:5.2f}/{e['all_max']:5.1f}  "
                 f"{e['vv_mean']:5.2f}/{e['vv_max']:5.1f}"
                 for e in (r.errors[n] for n in names)
             )
@@ -287,8 +319,9 @@ def report_targets(rows: list[Row], speeds: dict, nearest: str) -> None:
         e = at["rd"].errors[nearest]
         ok = e["mean"] <= 1.0 and e["max"] <= 5.0
         print(
-            f"  rd at 10 kbps, nearest mean <= 1 cm and max <= 5 cm: mean {e['mean']:.2f}, "
-            f"max {e['max']:.2f}: {'met' if ok else 'NOT met'}"
+            f"  rd at 10 kbps, nearest joint mean <= 1 cm and max <= 5 cm: mean {e['mean']:.2f}, "
+            f"max {e['max']:.2f}: {'met' if ok else 'NOT met'} (with the Sites: mean "
+            f"{e['all_mean']:.2f}, max {e['all_max']:.2f})"
         )
     if "rd" in at and "paper" in at:
         rd, paper = at["rd"].errors[nearest]["mean"], at["paper"].errors[nearest]["mean"]

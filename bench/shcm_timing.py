@@ -6,8 +6,9 @@ process the same decode measured 15-40% slower, more the more it held.
 
     python bench/shcm_timing.py SCENE.wrl STREAM.vas JOB
 
-``JOB`` is JSON: ``{"rates": [...], "packet": 1.0, "repeat": 3, "options": {...}}``
-(``options``: the method's ``RateOptions`` fields; ``STREAM.vas`` is what they make of
+``JOB`` is JSON: ``{"rates": [...], "packet": 1.0, "repeat": 3, "options": {...},
+"priorities": "..."}`` (``options``: the method's ``RateOptions`` fields, ``priorities`` its
+hand corrections as a ``--priorities`` file's text; ``STREAM.vas`` is what they make of
 ``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
 Interpolators) and ``encode_s`` (parse, split at every rate, pack), each the best of
 ``repeat`` runs; the decodes run first, in a process that has read nothing else.
@@ -23,6 +24,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from vrmltools.shcm.priority import parse_priority_rules
 from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import channels_from_packets
@@ -45,6 +47,7 @@ def main(argv: list[str]) -> int:
     data = Path(argv[1]).read_bytes()
     job = json.loads(argv[2])
     options = RateOptions(tuple(job["rates"]), **job["options"])
+    rules = parse_priority_rules(job.get("priorities", ""))
 
     def decode(level: int) -> Callable[[], object]:
         return lambda: channels_from_packets(unpack_lenient(data, level=level).stream, level)
@@ -53,7 +56,8 @@ def main(argv: list[str]) -> int:
     text = Path(argv[0]).read_text(encoding="utf-8")
 
     def encode() -> bytes:
-        return pack(split_scene(parse(text), packet=job["packet"], rates=options).stream)
+        result = split_scene(parse(text), packet=job["packet"], rates=options, rules=rules)
+        return pack(result.stream)
 
     encode_s = best_of(job["repeat"], encode)
     print(json.dumps({"encode_s": encode_s, "decode_s": decode_s}))

@@ -36,6 +36,8 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     }
     assert all(r["largest_bits"] <= r["budget_bits"] for r in rows)
     assert len(rows[0]["errors"]) == 4  # the four characters
+    for errors in (e for r in rows for e in r["errors"].values()):
+        assert errors["max"] <= errors["all_max"]  # the Joints are some of the points measured
     rd = {r["rate"]: r["errors"]["a_hanim_humanoid"]["mean"] for r in rows if r["method"] == "rd"}
     assert rd[40000.0] < rd[10000.0]
     assert png.stat().st_size > 10_000
