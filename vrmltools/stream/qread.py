@@ -44,11 +44,10 @@ class FieldReader:
     cheaper than a numpy call), long runs through numpy."""
 
     def __init__(self, data: bytes) -> None:
+        self.data = data
         self.total = 8 * len(data)
         self.text = format(int.from_bytes(data, "big"), f"0{self.total}b") if data else ""
         self.position = 0
-        self._bits: np.ndarray | None = None
-        self._data = data
 
     def take(self, bits: int) -> int:
         """The next field of ``bits`` (at least 1) bits."""
@@ -61,38 +60,30 @@ class FieldReader:
     def read_int(self, width: int) -> int:
         return self.take(width) if width else 0
 
-    def skip(self, count: int, width: int) -> int:
-        """Step over a run of ``count`` fields of ``width`` bits; where it starts."""
-        start = self.position
-        end = start + count * width
-        if end > self.total:
-            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
-        self.position = end
-        return start
-
-    def bits(self) -> np.ndarray:
-        """The body's bits (uint8, 0 or 1), most significant first."""
-        if self._bits is None:
-            self._bits = np.unpackbits(np.frombuffer(self._data, dtype=np.uint8))
-        return self._bits
-
     def read(self, count: int, width: int) -> np.ndarray:
-        """The next ``count`` fields of ``width`` bits (uint64)."""
-        start = self.skip(count, width)
-        return _field_values(self.bits(), start + width * np.arange(count), np.full(count, width))
+        """The next ``count`` fields of ``width`` (0 to 64) bits, uint64."""
+        runs = _Runs()
+        runs.step_over(self, count, width)
+        return _read_runs(self, [runs])[0]
 
 
 class _Runs:
     """Runs of one kind of field, in the order their values are wanted: per run where it
-    starts (a bit offset), how many fields it has and how wide they are (a zero-width run
-    reads as zeros)."""
+    starts (a bit offset), how many fields it has and how wide they are (0 to 64 bits; a
+    zero-width run reads as zeros)."""
 
     def __init__(self) -> None:
-        self.runs: list[tuple[int, int, int]] = []
+        self.runs: list[int] = []  # start, count, width, run after run
         self.fields = 0
 
     def step_over(self, src: FieldReader, count: int, width: int) -> None:
-        self.runs.append((src.skip(count, width), count, width))
+        """Note the run at ``src``'s position and move past it."""
+        start = src.position
+        end = start + count * width
+        if end > src.total:
+            raise ValueError(f"truncated: needs {end} bits, has {src.total}")
+        src.position = end
+        self.runs += (start, count, width)
         self.fields += count
 
 
@@ -103,21 +94,20 @@ def _read_runs(src: FieldReader, kinds: Sequence[_Runs]) -> list[np.ndarray]:
     width = np.repeat(widths, counts)  # per field
     first = np.cumsum(counts) - counts  # each run's first field
     starts = np.repeat(starts - first * widths, counts) + np.arange(len(width)) * width
-    values = _field_values(src.bits(), starts, width)
+    values = _field_values(src.data, starts, width)
     return np.split(values, np.cumsum([kind.fields for kind in kinds[:-1]]).tolist())
 
 
-def _field_values(bits: np.ndarray, starts: np.ndarray, widths: np.ndarray) -> np.ndarray:
-    """The fields (uint64) of ``widths`` (0 to 64) bits at ``starts`` in ``bits``: the
-    inverse of the writer's ``_bits``, each bit shifted to its place and summed."""
-    ends = np.cumsum(widths)
-    total = int(ends[-1]) if len(ends) else 0
-    at = np.repeat(starts - (ends - widths), widths) + np.arange(total)
-    shifts = np.repeat(ends - 1, widths) - np.arange(total)
-    placed = bits[at].astype(np.uint64) << shifts.astype(np.uint64)
-    # sums modulo 2^64 (uint64 wraps), so each field's difference is exact
-    sums = np.concatenate([np.zeros(1, dtype=np.uint64), np.cumsum(placed, dtype=np.uint64)])
-    return sums[ends] - sums[ends - widths]
+def _field_values(data: bytes, starts: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """The fields (uint64) of ``widths`` (0 to 64) bits at bit offsets ``starts`` in
+    ``data``: the 64 bits from each field's start, from the 9 bytes that hold them,
+    shifted down to its width (numpy shifts by 64 or more give 0: a zero-width field)."""
+    padded = data + bytes(9)
+    words = np.ndarray((len(data) + 1,), dtype=">u8", buffer=padded, strides=(1,))  # per byte
+    byte, bit = starts >> 3, (starts & 7).astype(np.uint64)
+    after = np.frombuffer(padded, dtype=np.uint8)[byte + 8].astype(np.uint64)
+    window = words[byte].astype(np.uint64) << bit | after >> (np.uint64(8) - bit)
+    return window >> (64 - widths).astype(np.uint64)
 
 
 def decode_body(
@@ -138,6 +128,11 @@ def _unzigzag(value: int) -> int:
     return value // 2 if value % 2 == 0 else -(value + 1) // 2
 
 
+# how a block's keys and cycles are sent (``docs/stream-format.md``)
+SPANS, IMPLIED, ON_GRID, FLOAT_KEYS = range(4)
+_BLOCK_FIELDS = 7  # per block: channel, frames, quantum, spins, how, key base, cycle base
+
+
 class _Body:
     """One body's blocks: their layout fields read and their runs noted block by block,
     then every run read and the arrays made together."""
@@ -146,13 +141,10 @@ class _Body:
         self.src = FieldReader(data)
         self.level, self.at = level, at
         self.span = packet_span(at.duration, level)
-        self.blocks: list[tuple[int, int, int, bool]] = []  # channel, frames, quantum, spins
+        self.blocks: list[int] = []  # _BLOCK_FIELDS a block
         self.scales: list[float] = []  # per block: key grid frames per cycle
-        # per block: the base of its key offsets and of its cycles, what its last key adds
-        # (a spanning block's end), whether its keys are float64
-        self.times: list[tuple[int, int, int, bool]] = []
-        self.keys = _Runs()  # per frame (float64 keys: zero-width here)
-        self.cycles = _Runs()  # per frame
+        self.keys = _Runs()  # per frame, but a spanning block's ends and float64 keys
+        self.cycles = _Runs()  # per frame of a block that is not implied
         self.float_keys = _Runs()
         self.rotations = _Rotations()
         self.vectors = _Vectors()
@@ -161,12 +153,13 @@ class _Body:
     def read_block(self, row: Channel) -> None:
         """One block's fields (``docs/stream-format.md``); its first and last frames
         count as edge frames."""
-        n, constant = self._read_times(row)
-        if row.is_rotation:
+        n, constant, how, key_base, cycle_base = self._read_times(row)
+        spins = row.is_rotation
+        if spins:
             quantum = self.rotations.read(self.src, n, constant)
         else:
             quantum = self.vectors.read(self.src, n, constant, row.width)
-        self.blocks.append((row.number, n, quantum, row.is_rotation))
+        self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base)
 
     def _start(self, row: Channel) -> tuple[int, int | None]:
         """:func:`packet_start`, once per TimeSensor timing in the body."""
@@ -175,46 +168,39 @@ class _Body:
             start = self._starts[row.timing] = packet_start(row, self.at.time, self.level)
         return start
 
-    def _read_times(self, row: Channel) -> tuple[int, bool]:
+    def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
+        """A block's frame count, constant flag, how its times are sent, and the bases
+        of its key offsets and cycles; its key and cycle fields noted."""
         src = self.src
         self.scales.append(self.level.frame_rate * row.timing.cycle_interval)
-        if src.take(1):  # spans the packet
+        if src.take(1):  # spans the packet: its ends are the packet's
             start_cycle, start_key = self._start(row)
             if self.span is None or start_key is None:
                 raise ValueError("a spanning block in a packet whose ends are off the key grid")
             width = self.span.bit_length()
             inner = src.read_int(width)
-            self.keys.step_over(src, 1, 0)  # the first frame: the packet start
             self.keys.step_over(src, inner, width)
-            self.keys.step_over(src, 1, 0)  # the last: the packet end
             n, constant = inner + 2, bool(src.take(1))
             if constant and n > 2:
                 raise ValueError("a constant block of more than two frames")
-            self.cycles.step_over(src, n, 0)
-            self.times.append((start_key, start_cycle, self.span, False))
-            return n, constant
+            return n, constant, SPANS, start_key, start_cycle
         n = src.read_int(src.take(WIDTH_FIELD))
         constant, implied = bool(src.take(1)), bool(src.take(1))
         if (constant and n > 2) or n > src.total - src.position or n < 1:
             raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
-        if implied:
+        if implied:  # every frame in the packet start's cycle (a TimeSensor state: in range)
             start_cycle, start_key = self._start(row)
             if start_key is None:
                 raise ValueError("an implied block in a packet that starts off the key grid")
-            self.cycles.step_over(src, n, 0)  # a TimeSensor state: in range
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
-            self.times.append((start_key, start_cycle, 0, False))
-            return n, constant
+            return n, constant, IMPLIED, start_key, start_cycle
         base = src.read_int(src.take(WIDTH_FIELD))
         self.cycles.step_over(src, n, src.take(WIDTH_FIELD))
-        on_grid = bool(src.take(1))
-        if on_grid:
+        if src.take(1):  # on the grid
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
-        else:
-            self.keys.step_over(src, n, 0)
-            self.float_keys.step_over(src, n, FLOAT64_BITS)
-        self.times.append((0, base, 0, not on_grid))
-        return n, constant
+            return n, constant, ON_GRID, 0, base
+        self.float_keys.step_over(src, n, FLOAT64_BITS)
+        return n, constant, FLOAT_KEYS, 0, base
 
     def frames(self) -> list[Frames]:
         """Every block's :class:`Frames`, views of the packet's arrays."""
@@ -222,12 +208,16 @@ class _Body:
             self.src,
             [self.keys, self.cycles, self.float_keys, *self.rotations.kinds, self.vectors.offsets],
         )
-        keys, cycles = self._keys_and_cycles(*fields[:3])
+        table = np.array(self.blocks, dtype=np.int64).reshape(-1, _BLOCK_FIELDS)
+        keys, cycles = self._keys_and_cycles(table, *fields[:3])
         rotations = self.rotations.values(*fields[3:6])
         vectors = self.vectors.values(fields[6])
-        sizes = iter(self.vectors.sizes)
         out, frame, rotation, vector = [], 0, 0, 0
-        for number, n, quantum, spins in self.blocks:
+        sizes = iter(self.vectors.sizes)
+        step = _BLOCK_FIELDS
+        blocks = zip(self.blocks[::step], self.blocks[1::step], self.blocks[2::step],
+                     self.blocks[3::step], strict=True)  # fmt: skip
+        for number, n, quantum, spins in blocks:
             if spins:
                 values = rotations[rotation : rotation + n]
                 rotation += n
@@ -242,16 +232,21 @@ class _Body:
         return out
 
     def _keys_and_cycles(
-        self, offsets: np.ndarray, cycle_offsets: np.ndarray, floats: np.ndarray
+        self, table: np.ndarray, offsets: np.ndarray, cycle_offsets: np.ndarray, floats: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Every frame's key (a fraction of its cycle) and cycle (uint32)."""
-        counts = np.array([b[1] for b in self.blocks], dtype=np.int64)
-        key_base, cycle_base, last_key, off_grid = np.array(self.times, dtype=np.int64).T
-        grid = offsets.astype(np.int64) + np.repeat(key_base, counts)
-        grid[np.cumsum(counts) - 1] += last_key
-        keys = grid / np.repeat(self.scales, counts)
-        keys[np.repeat(off_grid > 0, counts)] = floats.astype("<u8").view("<f8")
-        cycles = cycle_offsets.astype(np.int64) + np.repeat(cycle_base, counts)
+        n, how, key_base, cycle_base = table[:, 1], table[:, 4], table[:, 5], table[:, 6]
+        first = np.cumsum(n) - n
+        spans = how == SPANS
+        grid = np.repeat(key_base, n)
+        grid[first[spans] + n[spans] - 1] += self.span or 0  # a spanning block's end
+        keyed = np.repeat(how != FLOAT_KEYS, n)
+        keyed[first[spans]] = keyed[first[spans] + n[spans] - 1] = False
+        grid[keyed] += offsets.astype(np.int64)
+        keys = grid / np.repeat(self.scales, n)
+        keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
+        cycles = np.repeat(cycle_base, n)
+        cycles[np.repeat(how >= ON_GRID, n)] += cycle_offsets.astype(np.int64)
         if cycles.min(initial=0) < 0 or cycles.max(initial=0) > MAX_CYCLE:
             raise ValueError("a cycle number out of range")
         return keys, cycles.astype(np.uint32)
@@ -264,7 +259,7 @@ class _Rotations:
     def __init__(self) -> None:
         self.index, self.codes, self.turns = _Runs(), _Runs(), _Runs()
         self.kinds = (self.index, self.codes, self.turns)
-        self.blocks: list[tuple[int, int, int, int]] = []  # frames, heads, bits, shift
+        self.blocks: list[int] = []  # frames, heads, bits, shift, block after block
 
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
         """One block's layout, its values stepped over; its bits per component."""
@@ -281,38 +276,33 @@ class _Rotations:
         self.codes.step_over(src, first * 3, bits)
         if shift >= 0:
             self.turns.step_over(src, (n - 1) * 3, bits - shift)
-        self.blocks.append((n, first, bits, shift))
+        self.blocks += (n, first, bits, shift)
         return bits
 
     def values(self, index: np.ndarray, codes: np.ndarray, turn_codes: np.ndarray) -> np.ndarray:
         """Every block's frames (n, 4) as VRML axis-angle, in block order."""
         if not self.blocks:
             return np.zeros((0, 4))
-        n, first, bits, shift = np.array(self.blocks, dtype=np.int64).T
+        n, first, bits, shift = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
         heads = smallest_three_values(index, codes.reshape(-1, 3), np.repeat(bits, first))
-        turned = shift >= 0
-        later = np.where(turned, n - 1, 0)
+        head = np.cumsum(first) - first  # each block's first head
+        later = np.where(shift >= 0, n - 1, 0)  # its turns
         turns = np.zeros((0, 4))
-        if turned.any():
+        if len(turn_codes):
             widths, shifts = np.repeat(bits, later), np.repeat(shift, later)
             vector = turn_codes.reshape(-1, 3) * steps(widths)[:, None]
             vector -= radii(widths, shifts)[:, None]
             w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
             turn = np.concatenate([w[:, None], vector], axis=1)
-            head = np.cumsum(first) - first
             turns = quaternion_multiply(heads[np.repeat(head, later)], turn)
-            turns /= np.linalg.norm(turns, axis=1, keepdims=True)
-        return quaternion_to_axis_angle(np.concatenate([heads, turns])[self._rows(len(heads))])
-
-    def _rows(self, heads: int) -> np.ndarray:
-        """Each frame's row of ``[heads; turns]``: a block's heads in turn (a constant
-        block's one head repeated), then its turns after its first frame."""
-        n, first, _, shift = np.array(self.blocks, dtype=np.int64).T
-        later = np.where(shift >= 0, n - 1, 0)
+            turns /= np.sqrt(np.add.reduce(turns * turns, axis=1, keepdims=True))  # norm
+        # each frame's row of [heads; turns]: a block's heads in turn (a constant block's
+        # one head repeated), or after its first frame its turns
         frame = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # within its block
-        head = np.repeat(np.cumsum(first) - first, n) + np.minimum(frame, np.repeat(first - 1, n))
-        turn = heads + np.repeat(np.cumsum(later) - later, n) + frame - 1
-        return np.where(np.repeat(shift >= 0, n) & (frame > 0), turn, head)
+        rows = np.repeat(head, n) + np.minimum(frame, np.repeat(first - 1, n))
+        turned = np.repeat(later > 0, n) & (frame > 0)
+        rows[turned] = len(heads) + np.arange(len(turns))
+        return quaternion_to_axis_angle(np.concatenate([heads, turns])[rows])
 
 
 class _Vectors:
@@ -323,7 +313,7 @@ class _Vectors:
     def __init__(self) -> None:
         self.offsets = _Runs()
         self.lows: list[int] = []
-        self.blocks: list[tuple[int, int, int, int]] = []  # frames, width, sent, exponent
+        self.blocks: list[int] = []  # frames, width, sent, exponent, block after block
         self.sizes: list[int] = []  # frames x width
 
     def read(self, src: FieldReader, n: int, constant: bool, width: int) -> int:
@@ -338,8 +328,8 @@ class _Vectors:
         sent = 1 if constant else n
         for w in widths:
             self.offsets.step_over(src, sent, w)
-        self.lows.extend(lows)
-        self.blocks.append((n, width, sent, exponent))
+        self.lows += lows
+        self.blocks += (n, width, sent, exponent)
         self.sizes.append(n * width)
         return exponent
 
@@ -348,7 +338,7 @@ class _Vectors:
         order."""
         if not self.blocks:
             return np.zeros(0)
-        n, width, sent, exponent = np.array(self.blocks, dtype=np.int64).T
+        n, width, sent, exponent = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
         size = n * width
         block = np.repeat(np.arange(len(n)), size)
         code = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
