@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.channels import Channel
 from vrmltools.mocap.kinematics import quaternion_multiply, quaternion_to_axis_angle
 from vrmltools.shcm.quantize import smallest_three_values
 from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
@@ -53,9 +53,17 @@ class FieldReader:
         """The next field of ``bits`` (at least 1) bits."""
         end = self.position + bits
         if end > self.total:
-            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
+            raise _truncated(end, self.total)
         start, self.position = self.position, end
         return int(self.text[start:end], 2)
+
+    def flags(self, count: int) -> str:
+        """The next ``count`` one-bit fields, as a string of ``0`` and ``1``."""
+        start, end = self.position, self.position + count
+        if end > self.total:
+            raise _truncated(end, self.total)
+        self.position = end
+        return self.text[start:end]
 
     def read_int(self, width: int) -> int:
         return self.take(width) if width else 0
@@ -65,6 +73,10 @@ class FieldReader:
         runs = _Runs()
         runs.step_over(self, count, width)
         return _read_runs(self, [runs])[0]
+
+
+def _truncated(end: int, total: int) -> ValueError:
+    return ValueError(f"truncated: needs {end} bits, has {total}")
 
 
 class _Runs:
@@ -81,7 +93,7 @@ class _Runs:
         start = src.position
         end = start + count * width
         if end > src.total:
-            raise ValueError(f"truncated: needs {end} bits, has {src.total}")
+            raise _truncated(end, src.total)
         src.position = end
         self.runs += (start, count, width)
         self.fields += count
@@ -116,9 +128,8 @@ def decode_body(
     """The frames of a quantized body and the number of bits it used."""
     body = _Body(data, level, at)
     numbers = sorted(rows)
-    present = body.src.take(len(numbers)) if numbers else 0
-    for k, number in enumerate(numbers):
-        if present >> (len(numbers) - 1 - k) & 1:
+    for number, present in zip(numbers, body.src.flags(len(numbers)), strict=True):
+        if present == "1":
             body.read_block(rows[number])
     return body.frames(), body.src.position
 
@@ -148,7 +159,7 @@ class _Body:
         self.float_keys = _Runs()
         self.rotations = _Rotations()
         self.vectors = _Vectors()
-        self._starts: dict[Timing, tuple[int, int | None]] = {}
+        self._starts: dict[tuple[float, bool], tuple[int, int | None]] = {}
 
     def read_block(self, row: Channel) -> None:
         """One block's fields (``docs/stream-format.md``); its first and last frames
@@ -162,10 +173,12 @@ class _Body:
         self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base)
 
     def _start(self, row: Channel) -> tuple[int, int | None]:
-        """:func:`packet_start`, once per TimeSensor timing in the body."""
-        start = self._starts.get(row.timing)
+        """:func:`packet_start`, once per TimeSensor timing in the body (what a TimeSensor's
+        position depends on: :func:`~vrmltools.anim.interpolate.cycle_position`)."""
+        timing = (row.timing.cycle_interval, row.timing.loop)  # hashed in C, not a dataclass
+        start = self._starts.get(timing)
         if start is None:
-            start = self._starts[row.timing] = packet_start(row, self.at.time, self.level)
+            start = self._starts[timing] = packet_start(row, self.at.time, self.level)
         return start
 
     def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
@@ -263,11 +276,14 @@ class _Rotations:
 
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
         """One block's layout, its values stepped over; its bits per component."""
-        bits = src.take(WIDTH_FIELD)
+        if constant:
+            bits, turns = src.take(WIDTH_FIELD), 0
+        else:  # the width and the turns bit in one take
+            bits, turns = divmod(src.take(WIDTH_FIELD + 1), 2)
         if bits < MIN_ROTATION_BITS:
             raise ValueError(f"{bits} bits a rotation component")
         shift = -1
-        if not constant and src.take(1):
+        if turns:
             shift = src.take(SHIFT_FIELD)
             if shift >= bits:
                 raise ValueError(f"a turn shifted {shift} of {bits} bits")
@@ -321,9 +337,11 @@ class _Vectors:
         exponent = src.take(EXPONENT_FIELD) - EXPONENT_BIAS
         lows, widths = [], []
         for _ in range(width):
-            lows.append(_unzigzag(src.read_int(src.take(LOW_FIELD))))
-            widths.append(src.take(WIDTH_FIELD))
-        if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
+            low_width = src.take(LOW_FIELD)  # then the lowest code and the offsets' width
+            low, offset_width = divmod(src.take(low_width + WIDTH_FIELD), 1 << WIDTH_FIELD)
+            lows.append(_unzigzag(low))
+            widths.append(offset_width)
+        if max(map(abs, lows)) >= 1 << (MAX_CODE_BITS + 1):
             raise ValueError("a vector code out of range")
         sent = 1 if constant else n
         for w in widths:
