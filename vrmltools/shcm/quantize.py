@@ -115,15 +115,13 @@ def smallest_three_values(
     rows = np.arange(len(rest))
     q[rows, index.astype(np.intp)] = largest
     q[rows[:, None], _others(index.astype(np.intp))] = rest
-    return q / np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's sum
-
-
-_OTHERS = np.array([[1, 2, 3], [0, 2, 3], [0, 1, 3], [0, 1, 2]])
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 def _others(index: np.ndarray) -> np.ndarray:
     """The three component indices other than ``index``, ascending, (n, 3)."""
-    return _OTHERS[index]
+    every = np.arange(4)
+    return np.array([every[every != i] for i in range(4)])[index]
 
 
 def smallest_three_bound(bits: int) -> float:

@@ -86,7 +86,6 @@ class _Runs:
 
     def __init__(self) -> None:
         self.runs: list[int] = []  # start, count, width, run after run
-        self.fields = 0
 
     def step_over(self, src: FieldReader, count: int, width: int) -> None:
         """Note the run at ``src``'s position and move past it."""
@@ -96,7 +95,6 @@ class _Runs:
             raise _truncated(end, src.total)
         src.position = end
         self.runs += (start, count, width)
-        self.fields += count
 
 
 def _read_runs(src: FieldReader, kinds: Sequence[_Runs]) -> list[np.ndarray]:
@@ -107,7 +105,8 @@ def _read_runs(src: FieldReader, kinds: Sequence[_Runs]) -> list[np.ndarray]:
     first = np.cumsum(counts) - counts  # each run's first field
     starts = np.repeat(starts - first * widths, counts) + np.arange(len(width)) * width
     values = _field_values(src.data, starts, width)
-    return np.split(values, np.cumsum([kind.fields for kind in kinds[:-1]]).tolist())
+    kind_ends = np.cumsum([len(kind.runs) // 3 for kind in kinds])  # in runs
+    return np.split(values, np.append(first, len(width))[kind_ends[:-1]].tolist())
 
 
 def _field_values(data: bytes, starts: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -190,8 +189,8 @@ class _Body:
             start_cycle, start_key = self._start(row)
             if self.span is None or start_key is None:
                 raise ValueError("a spanning block in a packet whose ends are off the key grid")
-            width = self.span.bit_length()
-            inner = src.read_int(width)
+            width = self.span.bit_length()  # at least 1
+            inner = src.take(width)
             self.keys.step_over(src, inner, width)
             n, constant = inner + 2, bool(src.take(1))
             if constant and n > 2:
