@@ -17,7 +17,7 @@ from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import PacketTime, body_bits_bound
-from vrmltools.stream.qread import FieldReader, decode_body
+from vrmltools.stream.qread import FieldReader, _read_runs, _Runs, decode_body
 from vrmltools.stream.qwrite import body_fields, encode_body, plan_block
 
 LEVEL = Level(0, "shcm", 10000.0, QUANTIZED, 12, 16, 30.0)
@@ -138,6 +138,33 @@ def test_the_fast_field_reader_agrees_with_the_core_bit_fields(fields):
     for width, items in fields:
         assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))
         assert mine.position == core.position
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(0, 2),  # the kind the run is noted under
+            st.integers(0, 64),  # its width (0: nothing written, read as zeros)
+            st.lists(st.integers(0, 2**64 - 1), max_size=12),
+        )
+    )
+)
+def test_runs_noted_under_several_kinds_read_back_kind_by_kind_in_order(runs):
+    """The reader's one gather: each kind gets its runs' fields, in the order noted,
+    whatever the runs' widths and how they interleave in the body."""
+    out = BitWriter()
+    for _, width, items in runs:
+        if width and items:
+            out.write(np.array([v % (1 << width) for v in items], dtype=np.uint64), width)
+    out.write(1, 1)  # a field after the last run: runs need not reach the end
+    src, kinds = FieldReader(out.to_bytes()), [_Runs(), _Runs(), _Runs()]
+    for kind, width, items in runs:
+        kinds[kind].step_over(src, len(items), width)
+    assert src.take(1) == 1
+    for kind, got in enumerate(_read_runs(src, kinds)):
+        want = [v % (1 << w) if w else 0 for k, w, items in runs if k == kind for v in items]
+        assert got.dtype == np.uint64 and got.tolist() == want
 
 
 def test_a_hostile_frame_count_is_refused_before_anything_is_allocated():

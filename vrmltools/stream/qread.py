@@ -7,7 +7,7 @@ codes and turns, vector offsets) it only notes as a :class:`_Runs` entry (where 
 starts, how many fields, how wide) and steps over.  The second reads every noted field
 of the packet from the body's bits in one numpy gather (:func:`_read_runs`) and makes the
 packet's arrays at once (the keys, the TimeSensor cycles, the rotations, the vectors),
-so a packet costs a few dozen numpy calls whatever its block count; each block's
+so a packet costs the same numpy calls whatever its block count; each block's
 :class:`Frames` are views of those arrays.
 """
 
@@ -226,10 +226,7 @@ class _Body:
         vectors = self.vectors.values(fields[6])
         out, frame, rotation, vector = [], 0, 0, 0
         sizes = iter(self.vectors.sizes)
-        step = _BLOCK_FIELDS
-        blocks = zip(self.blocks[::step], self.blocks[1::step], self.blocks[2::step],
-                     self.blocks[3::step], strict=True)  # fmt: skip
-        for number, n, quantum, spins in blocks:
+        for number, n, quantum, spins in table[:, :4].tolist():
             if spins:
                 values = rotations[rotation : rotation + n]
                 rotation += n
@@ -310,7 +307,7 @@ class _Rotations:
             w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
             turn = np.concatenate([w[:, None], vector], axis=1)
             turns = quaternion_multiply(heads[np.repeat(head, later)], turn)
-            turns /= np.sqrt(np.add.reduce(turns * turns, axis=1, keepdims=True))  # norm
+            turns /= np.linalg.norm(turns, axis=1, keepdims=True)
         # each frame's row of [heads; turns]: a block's heads in turn (a constant block's
         # one head repeated), or after its first frame its turns
         frame = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # within its block
