@@ -115,7 +115,7 @@ def test_a_coordinate_of_many_points_is_tabulated_in_bounded_passes():
 
 @settings(max_examples=60, deadline=None)
 @given(channels=packets(max_channels=6, max_frames=14), window=st.integers(2, 14), data=st.data())
-def test_bands_on_demand_are_exactly_the_span_bands(channels, window, data):
+def test_span_entries_on_demand_are_exactly_the_span_bands(channels, window, data):
     eager = span_error_bands(channels, window)
     lazy = LazyBands(channels, window)
     for n in sorted({c.n for c in channels}):
@@ -123,10 +123,11 @@ def test_bands_on_demand_are_exactly_the_span_bands(channels, window, data):
         stack = lazy.stack(group)
         count, _, w1 = stack.shape
         # asked in a random order, a few entries at a time, as a greedy asks
-        cells = [(r, a, d) for r in range(count) for a in range(n) for d in range(w1)]
+        cells = [(r, a, d) for r in range(count) for a in range(n - 2) for d in range(2, w1)]
+        cells = [(r, a, d) for r, a, d in cells if a + d < n]
         order = data.draw(st.permutations(cells))
         for chunk in (order[i : i + 7] for i in range(0, len(order), 7)):
             r, a, d = (np.array(x, dtype=np.intp) for x in zip(*chunk, strict=True))
-            stack.get(r, a, d)
-        for row, c in enumerate(group):
-            assert np.array_equal(stack.values[row], eager[c.id])  # bit for bit, inf included
+            got = stack.sums(r, a, d)
+            want = [eager[group[row].id][s, gap] for row, s, gap in chunk]
+            assert np.array_equal(got, want)  # bit for bit

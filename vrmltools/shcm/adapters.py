@@ -342,18 +342,16 @@ class _Stacked:
         return np.add.reduceat(errors, starts)
 
 
-class BandStack:
-    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count,
-    filled in only where asked (:meth:`get`): a greedy reads a few percent of a band, and
-    an entry costs an interpolation per frame it spans (a sine and a cosine for a
-    rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
+class SpanStack:
+    """The span entries ``S[a, a + gap]`` of channels of one frame count (rows), computed
+    when asked (:meth:`sums`): a greedy reads each entry at most once, a few percent of
+    the band, and an entry costs an interpolation per frame it spans (a sine and a cosine
+    for a rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
 
     def __init__(
-        self, bands: np.ndarray, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
+        self, n: int, w1: int, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
     ) -> None:
-        self.values = bands
-        self.shape = bands.shape
-        self._flat = bands.reshape(-1)  # a view: one index per entry is cheaper than three
+        self.shape = (len(kinds), n, w1)  # as the bands (C, n, w + 1) it reads from
         names = sorted(set(kinds))
         self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
         self._local = np.zeros(len(kinds), dtype=np.intp)
@@ -363,27 +361,21 @@ class BandStack:
             self._local[rows] = np.arange(len(rows))
             self._stacks.append(_Stacked(name[0], [sources[i] for i in rows.tolist()]))
 
-    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
-        _, n, w1 = self.shape
-        flat = (rows * n + a) * w1 + gap
-        value = self._flat[flat]
-        missing = np.isnan(value)
-        if missing.any():
-            r, s, d = rows[missing], a[missing], gap[missing]
-            fresh = np.empty(len(r))
-            category = self._category[r]
-            for number, stack in enumerate(self._stacks):
-                mine = category == number
-                if mine.any():
-                    fresh[mine] = stack.sums(self._local[r[mine]], s[mine], d[mine])
-            self._flat[flat[missing]] = fresh
-            value[missing] = fresh
-        return value
+    def sums(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """Entries at (rows, a, gap), ``2 <= gap <= w`` and ``a + gap < n``."""
+        if len(self._stacks) == 1:
+            return self._stacks[0].sums(self._local[rows], a, gap)
+        out = np.empty(len(rows))
+        category = self._category[rows]
+        for number, stack in enumerate(self._stacks):
+            mine = category == number
+            if mine.any():
+                out[mine] = stack.sums(self._local[rows[mine]], a[mine], gap[mine])
+        return out
 
 
 class LazyBands:
-    """:func:`span_error_bands` of a packet, its entries left for :class:`BandStack` to
+    """:func:`span_error_bands` of a packet, its entries left for :class:`SpanStack` to
     compute on demand."""
 
     def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
@@ -409,23 +401,18 @@ class LazyBands:
         for i, c in enumerate(part):
             self._sources[c.id] = _Source(c.times, c.values, gram[i])
 
-    def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
-        """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
-        return band_stack([(self, channels)])
+    def stack(self, channels: Sequence[ChannelFrames]) -> SpanStack:
+        """The span entries of ``channels`` (all of one frame count ``n``) as one stack."""
+        return span_stack([(self, channels)])
 
 
-def band_stack(parts: Sequence[tuple[LazyBands, Sequence[ChannelFrames]]]) -> BandStack:
-    """The bands of channels of one frame count ``n`` from several packets' bands (all of
-    one window) as one stack, rows in the order given: a greedy's cost is per step, not per
-    row, so the packets of a stream share one."""
+def span_stack(parts: Sequence[tuple[LazyBands, Sequence[ChannelFrames]]]) -> SpanStack:
+    """The span entries of channels of one frame count ``n`` from several packets' bands
+    (all of one window) as one stack, rows in the order given: a greedy's cost is per
+    step, not per row, so the packets of a stream share one."""
     window = parts[0][0]._window
     n = parts[0][1][0].n
     w = min(window, max(n - 1, 2))
-    past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
-    unknown = np.where(past_end, np.inf, np.nan)
-    unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
-    channels = [c for _, group in parts for c in group]
-    bands = np.repeat(unknown[None], len(channels), axis=0)
-    kinds = [(c.kind, c.width) for c in channels]
+    kinds = [(c.kind, c.width) for _, group in parts for c in group]
     sources = [lazy._sources[c.id] for lazy, group in parts for c in group]
-    return BandStack(bands, kinds, sources)
+    return SpanStack(n, w + 1, kinds, sources)

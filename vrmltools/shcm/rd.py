@@ -35,11 +35,11 @@ import numpy as np
 
 from vrmltools.shcm.adapters import (
     WINDOW,
-    BandStack,
     LazyBands,
-    band_stack,
+    SpanStack,
     quaternions,
     rotation_error,
+    span_stack,
     vector_distance,
 )
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
@@ -119,30 +119,72 @@ class _Greedy:
     dropped: int = _NEVER
 
 
-def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+@dataclass(frozen=True, eq=False)
+class _DropTerms:
+    """What the drop candidates of rows of one frame count ``n`` come from: each row's
+    error of holding its first value, bits with its edge frames only, weight and bits
+    per interior frame (C,) each."""
+
+    n: int
+    hold: np.ndarray
+    edge: np.ndarray
+    weight: np.ndarray
+    bits: np.ndarray
+
+    def keys(self, errors: np.ndarray, removed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(saves nothing, cost) of dropping each row after ``removed`` removals (a row
+        of counts, broadcast) with summed error ``errors`` then (C, k): the weight times
+        the error of holding the first value minus the current error, per bit the
+        channel takes then."""
+        size = self.edge[:, None] + np.maximum(0, self.n - removed - 2) * self.bits[:, None]
+        positive = size > 0
+        cost = np.where(
+            positive,
+            self.weight[:, None] * (self.hold[:, None] - errors) / np.where(positive, size, 1),
+            0.0,
+        )
+        return (~positive).astype(np.int64), cost
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        return self.hold, self.edge, self.weight, self.bits
+
+
+def _frame_first(
+    last: np.ndarray, cost: np.ndarray, drop: tuple[np.ndarray, np.ndarray]
+) -> np.ndarray:
+    """Whether each frame key ``(last, cost)`` goes before the drop key beside it."""
+    drop_flag, drop_cost = drop
+    return (last < drop_flag) | ((last == drop_flag) & (cost <= drop_cost))
+
+
+def _lockstep(
+    spans: SpanStack, scale: np.ndarray, drops: _DropTerms | None = None
+) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
-    costs are recomputed.  ``bands`` (C, n, w + 1) span bands; returns, in removal order,
-    the frames (C, n-2), their key costs, error increments, and flags for removals whose
-    new gap is longer than the band (taken last, in index order, counted as no error)."""
-    count, n, w1 = bands.shape
+    costs are recomputed.  ``spans`` gives the rows' span entries (C, n, w + 1); returns,
+    in removal order, the frames (C, n-2), their key costs, error increments, and flags
+    for removals whose new gap is longer than the band (taken last, in index order,
+    counted as no error).
+
+    A frame's cost needs the entries of its two kept gaps and of the gap its removal
+    opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so
+    each neighbour of a removal asks for one new entry, and no entry is asked twice.
+    With ``drops`` (early drops) a row stops asking once its drop key goes before its
+    next removal's: the merge never takes its later removals, so their steps are left
+    meaningless (each row's steps up to and including that one are exact)."""
+    count, n, w1 = spans.shape
     rows = np.arange(count)
+    bits_none = None if drops is None else (drops.bits <= 0).astype(np.int64)
 
-    def spans(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Span entries of (a, b) pairs, (k, count) each row's k pairs; inf out of band."""
+    def opened(a: np.ndarray, b: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+        """``S[a, b]`` of (k, count) pairs of kept frames ``b - a >= 2``; inf out of band
+        and where not ``wanted``."""
         gap = b - a
-        inside = (gap >= 0) & (gap < w1) & (a >= 0) & (b < n)
-        where = (np.broadcast_to(rows, a.shape), np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1))
-        value = bands.get(*(x.ravel() for x in where)).reshape(a.shape)
-        return np.where(inside, value, np.inf)
-
-    def increments(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """The cost of removing ``x`` between ``p`` and ``q``, for the rows of (k, count)."""
-        k = len(p)
-        ends = spans(np.concatenate([p, p, x]), np.concatenate([q, x, q]))
-        whole, left, right = ends[:k], ends[k : 2 * k], ends[2 * k :]
-        known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
-        return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
+        inside = wanted & (gap < w1)
+        value = np.full(a.shape, np.inf)
+        value[inside] = spans.sums(np.broadcast_to(rows, a.shape)[inside], a[inside], gap[inside])
+        return value
 
     def keyed(usable: np.ndarray, inc: np.ndarray, scale: np.ndarray) -> np.ndarray:
         """The greedy's cost of each usable frame with a known increment; inf otherwise."""
@@ -153,16 +195,16 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
     succ = np.tile(np.arange(1, n + 1), (count, 1))
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
-    inc = np.full((count, n), np.inf)
-    first = np.arange(n - 2)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
-    gaps = spans(
-        np.concatenate([first, first, first + 1]), np.concatenate([first + 2, first + 1, first + 2])
-    )
-    two, one_left, one_right = gaps[: n - 2], gaps[n - 2 : 2 * (n - 2)], gaps[2 * (n - 2) :]
-    inc[:, 1:-1] = (two - one_left - one_right).T  # gaps of 2 and 1
+    seg = np.zeros((count, n))  # S[x, succ[x]] of kept x (no frame inside a gap of 1)
+    whole = np.full((count, n), np.inf)  # S[prev[x], succ[x]] of interior x
+    interior = np.arange(1, n - 1)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
+    whole[:, 1:-1] = opened(interior - 1, interior + 1, np.ones(interior.shape, dtype=bool)).T
+    inc = whole - (seg + seg)  # gaps of 2 and 1
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
+    active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
+    error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
     # Each step changes the costs of two frames per row, so they are kept up to date
     # rather than recomputed from ``inc`` (inf for removed frames and unknown increments).
     cost = keyed(alive, inc, scale[:, None])
@@ -173,20 +215,30 @@ def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
         frames[:, k], flags[:, k] = j, ~known
         costs[:, k] = np.where(known, cost[rows, j], 0.0)
         incs[:, k] = np.where(known, inc[rows, j], 0.0)
+        if drops is not None:
+            assert bits_none is not None
+            drop = drops.keys(error[:, None], np.array([k]))
+            last = (flags[:, k] | bits_none).astype(np.int64)[:, None]
+            active &= _frame_first(last, costs[:, k, None], drop)[:, 0]
+            if not active.any():
+                break
+            error = error + incs[:, k]
         alive[rows, j] = False
         cost[rows, j] = np.inf
         p, q = prev[rows, j], succ[rows, j]
+        seg[rows, p] = whole[rows, j]
         succ[rows, p], prev[rows, q] = q, p
-        inside = [(x > 0) & (x < n - 1) for x in (p, q)]
-        xs = [np.clip(x, 1, n - 2) for x in (p, q)]
-        fresh = increments(
-            np.stack([prev[rows, x] for x in xs]),
-            np.stack(xs),
-            np.stack([succ[rows, x] for x in xs]),
-        )
-        for x, new, ok in zip(xs, fresh, inside, strict=True):
-            inc[rows, x] = np.where(ok, new, inc[rows, x])
-            cost[rows, x] = np.where(ok, keyed(ok, new, scale), cost[rows, x])
+        xs = np.stack([np.clip(p, 1, n - 2), np.clip(q, 1, n - 2)])
+        ok = np.stack([(p > 0) & active, (q < n - 1) & active])
+        before, after = np.take_along_axis(prev.T, xs, 0), np.take_along_axis(succ.T, xs, 0)
+        span = opened(before, after, ok)
+        left, right = np.take_along_axis(seg.T, before, 0), np.take_along_axis(seg.T, xs, 0)
+        fine = np.isfinite(span) & np.isfinite(left) & np.isfinite(right)
+        fresh = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
+        for x, new, entry, usable in zip(xs, fresh, span, ok, strict=True):
+            inc[rows, x] = np.where(usable, new, inc[rows, x])
+            whole[rows, x] = np.where(usable, entry, whole[rows, x])
+            cost[rows, x] = np.where(usable, keyed(usable, new, scale), cost[rows, x])
     return frames, costs, incs, flags
 
 
@@ -201,6 +253,7 @@ class _Group:
     errors: np.ndarray  # (C, n - 1)
     last: np.ndarray
     bits: np.ndarray  # (C,)
+    drops: _DropTerms | None  # with early drops
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,7 +271,7 @@ _BATCH = 16  # packets whose greedies run together (bounds the stacked band memo
 
 
 def _greedies(
-    packets: Sequence[_Packet], window: int
+    packets: Sequence[_Packet], window: int, early_drops: bool = False
 ) -> list[tuple[dict[int, _Greedy], list[_Group]]]:
     """Every channel's own greedy, for several packets at once: channels of one frame count
     go through one :func:`_lockstep` whatever their packet (its cost is per step, and
@@ -231,6 +284,11 @@ def _greedies(
         for c in p.channels:
             mine.setdefault(c.n, []).append(c)
         by_n.append(mine)
+    drops: dict[tuple[int, int], _DropTerms] = {}  # (packet, n) -> its rows' drop terms
+    if early_drops:
+        for i, mine in enumerate(by_n):
+            for n, group in mine.items():
+                drops[i, n] = _drop_terms(group, packets[i], bits[i])
     steps: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # (packet, n) -> its rows
     for n in sorted({n for mine in by_n for n in mine if n > 2}):
         parts = [(i, mine[n]) for i, mine in enumerate(by_n) if n in mine]
@@ -241,12 +299,38 @@ def _greedies(
                 for c in group
             ]
         )
-        out = _lockstep(band_stack([(bands[i], group) for i, group in parts]), scale)
+        stacked = None
+        if early_drops:
+            stacked = _DropTerms(
+                n,
+                *(
+                    np.concatenate(x)
+                    for x in zip(*(drops[i, n].columns() for i, _ in parts), strict=True)
+                ),
+            )
+        out = _lockstep(span_stack([(bands[i], group) for i, group in parts]), scale, stacked)
         start = 0
         for i, group in parts:
             steps[i, n] = tuple(x[start : start + len(group)] for x in out)
             start += len(group)
-    return [_packet_greedies(mine, bits[i], steps, i) for i, mine in enumerate(by_n)]
+    return [
+        _packet_greedies(mine, bits[i], steps, i, {n: drops[i, n] for n in mine} if drops else {})
+        for i, mine in enumerate(by_n)
+    ]
+
+
+def _drop_terms(
+    group: Sequence[ChannelFrames], packet: _Packet, bits: Mapping[int, int]
+) -> _DropTerms:
+    """The :class:`_DropTerms` of a packet's channels of one frame count."""
+    edge = [_edge_bits(c, packet.size_bits, packet.tables) for c in group]
+    return _DropTerms(
+        group[0].n,
+        _hold_sums(group),
+        np.array(edge, dtype=np.int64),
+        np.array([packet.weights[c.id] for c in group], dtype=np.float64),
+        np.array([bits[c.id] for c in group], dtype=np.int64),
+    )
 
 
 def _packet_greedies(
@@ -254,6 +338,7 @@ def _packet_greedies(
     bits: dict[int, int],
     steps: dict[tuple[int, int], tuple[np.ndarray, ...]],
     packet: int,
+    drops: Mapping[int, _DropTerms],
 ) -> tuple[dict[int, _Greedy], list[_Group]]:
     out = {}
     groups = []
@@ -268,7 +353,7 @@ def _packet_greedies(
         group_bits = np.array([bits[c.id] for c in group], dtype=np.int64)
         last = (flags | (group_bits <= 0)[:, None]).astype(np.int64)
         frames = frames.astype(np.int64)
-        groups.append(_Group(group, n, frames, costs, errors, last, group_bits))
+        groups.append(_Group(group, n, frames, costs, errors, last, group_bits, drops.get(n)))
         for row, c in enumerate(group):
             out[c.id] = _Greedy(
                 c.id,
@@ -298,7 +383,7 @@ def removal_ranks(
     (:func:`_lockstep`) merged by the key of each channel's next candidate
     (:func:`_merge`)."""
     packet = _Packet(channels, size_bits, weights, _count_tables(channels, size_bits))
-    ((greedies, groups),) = _greedies([packet], window)
+    ((greedies, groups),) = _greedies([packet], window, early_drops)
     return _ranks(packet, greedies, groups, early_drops)
 
 
@@ -308,11 +393,7 @@ def _ranks(
     """The merge of one packet's greedies (:func:`_merge`), written into them."""
     if not packet.channels:
         return greedies
-    weights, size_bits, tables = packet.weights, packet.size_bits, packet.tables
-    keys = [
-        _group_keys(g, _drop_costs(g, weights, size_bits, tables) if early_drops else None)
-        for g in groups
-    ]
+    keys = [_group_keys(g, _drop_costs(g) if early_drops else None) for g in groups]
     flag, cost, cid, index, step, lengths = (
         np.concatenate(parts) for parts in zip(*keys, strict=True)
     )
@@ -399,25 +480,11 @@ def _merge(
     return taken
 
 
-def _drop_costs(
-    group: _Group, weights: Mapping[int, float], size_bits: SizeBits, tables: Tables | None
-) -> tuple[np.ndarray, np.ndarray]:
+def _drop_costs(group: _Group) -> tuple[np.ndarray, np.ndarray]:
     """Each channel's drop candidate (saves nothing, cost) after 0, 1, ... removals
-    (C, n - 1): the weight times the error of holding the first value minus the current
-    error, per bit the channel takes then."""
-    channels = group.channels
-    hold = _hold_sums(channels)
-    edge = np.array([_edge_bits(c, size_bits, tables) for c in channels], dtype=np.int64)
-    weight = np.array([weights[c.id] for c in channels], dtype=np.float64)
-    removed = np.arange(group.errors.shape[1])
-    size = edge[:, None] + np.maximum(0, group.n - removed - 2)[None, :] * group.bits[:, None]
-    positive = size > 0
-    cost = np.where(
-        positive,
-        weight[:, None] * (hold[:, None] - group.errors) / np.where(positive, size, 1),
-        0.0,
-    )
-    return (~positive).astype(np.int64), cost
+    (C, n - 1) (:meth:`_DropTerms.keys`)."""
+    assert group.drops is not None
+    return group.drops.keys(group.errors, np.arange(group.errors.shape[1])[None, :])
 
 
 def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
@@ -488,7 +555,8 @@ def rd_plans(
     same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
     for start in range(0, len(packets), _BATCH):
         batch = [_packet(*p) for p in packets[start : start + _BATCH]]
-        for packet, (greedies, groups) in zip(batch, _greedies(batch, window), strict=True):
+        planned = _greedies(batch, window, early_drops)
+        for packet, (greedies, groups) in zip(batch, planned, strict=True):
             yield _plan(packet, _ranks(packet, greedies, groups, early_drops), dynamic, early_drops)
 
 
