@@ -27,9 +27,9 @@ that does, so they are taken only if nothing else is left before dropping channe
 
 from __future__ import annotations
 
-from bisect import bisect_left
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import compress
 
 import numpy as np
 
@@ -87,36 +87,19 @@ def _count_tables(channels: Sequence[ChannelFrames], size_bits: SizeBits) -> Tab
     return {c.id: np.asarray(size_bits.count_bits(c, np.arange(c.n + 1))) for c in channels}
 
 
-def _frame_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
-    """:func:`bits_per_frame`, from the count table when there is one."""
-    if tables is None or channel.n <= 2:
-        return bits_per_frame(channel, size_bits)
-    bits = tables[channel.id]
-    return int(bits[channel.n]) - int(bits[channel.n - 1])
-
-
-def _edge_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
-    """:func:`channel_edge_bits`, from the count table when there is one."""
-    if tables is None:
-        return channel_edge_bits(channel, size_bits)
-    return int(tables[channel.id][len(edges(channel.n))])
+def _unset() -> np.ndarray:
+    """A :class:`_Group` array not computed yet."""
+    return np.zeros((0, 0))
 
 
 @dataclass(eq=False)
-class _Greedy:
-    """One channel's greedy on its own: its interior frames in removal order with their
-    keys' costs, the error after each removal, and the outcome of the merge (``rank`` of
-    each frame, ``dropped`` step; ``_NEVER`` when it does not happen)."""
+class _Ranked:
+    """One channel's outcome of the merge: the step at which each frame goes (``rank``)
+    and the step at which the channel is dropped (``dropped``); ``_NEVER`` when it does
+    not happen."""
 
-    id: int
-    n: int
-    frames: np.ndarray
-    costs: np.ndarray
-    errors: np.ndarray  # summed interpolation error after 0, 1, ... removals
-    last: np.ndarray  # 1 for removals ordered after every other (no bits saved, long gap)
-    bits: int  # one interior frame's bits under the caller's size model
     rank: np.ndarray
-    dropped: int = _NEVER
+    dropped: int
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,16 +227,38 @@ def _lockstep(
 
 @dataclass(eq=False)
 class _Group:
-    """The greedies of a packet's channels of one frame count ``n``, as (C, n - 2) rows."""
+    """A packet's channels of one frame count ``n`` as rows (C,): what their greedies
+    need, their greedies (C, n - 2) in removal order (:func:`_lockstep`), and the
+    outcome of the merge (:func:`_ranks`): ``rank`` (C, n) and ``dropped`` (C,)."""
 
     channels: list[ChannelFrames]
     n: int
-    frames: np.ndarray
-    costs: np.ndarray
-    errors: np.ndarray  # (C, n - 1)
-    last: np.ndarray
-    bits: np.ndarray  # (C,)
-    drops: _DropTerms | None  # with early drops
+    ids: np.ndarray  # (C,) channel ids
+    weights: np.ndarray  # (C,)
+    bits: np.ndarray  # (C,) one interior frame's bits under the caller's size model
+    tables: np.ndarray | None  # (C, n + 1) bits by kept count, for a CountedSize
+    drops: _DropTerms | None = None  # with early drops
+    frames: np.ndarray = field(default_factory=_unset)
+    costs: np.ndarray = field(default_factory=_unset)
+    errors: np.ndarray = field(
+        default_factory=_unset
+    )  # (C, n - 1) summed error after 0, 1, ... removals
+    last: np.ndarray = field(default_factory=_unset)  # 1 for removals ordered after every other
+    rank: np.ndarray = field(default_factory=_unset)
+    dropped: np.ndarray = field(default_factory=_unset)
+
+    def scale(self) -> np.ndarray:
+        """Weight per bit of each row (0 when a frame saves no bits)."""
+        saves = self.bits > 0
+        return np.where(saves, self.weights / np.where(saves, self.bits, 1), 0.0)
+
+    def take(self, steps: tuple[np.ndarray, ...]) -> None:
+        """Keep the rows' greedies (:func:`_lockstep`'s frames, costs, increments, flags)."""
+        frames, costs, incs, flags = steps
+        count = len(self.channels)
+        self.frames, self.costs = frames.astype(np.int64), costs
+        self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
+        self.last = (flags | (self.bits <= 0)[:, None]).astype(np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -270,102 +275,58 @@ class _Packet:
 _BATCH = 16  # packets whose greedies run together (bounds the stacked band memory)
 
 
-def _greedies(
-    packets: Sequence[_Packet], window: int, early_drops: bool = False
-) -> list[tuple[dict[int, _Greedy], list[_Group]]]:
+def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> list[list[_Group]]:
     """Every channel's own greedy, for several packets at once: channels of one frame count
     go through one :func:`_lockstep` whatever their packet (its cost is per step, and
     rows never interact), then each packet gets its own rows back."""
     bands = [LazyBands(p.channels, window) for p in packets]
-    bits = [{c.id: _frame_bits(c, p.size_bits, p.tables) for c in p.channels} for p in packets]
-    by_n: list[dict[int, list[ChannelFrames]]] = []
-    for p in packets:
-        mine: dict[int, list[ChannelFrames]] = {}
-        for c in p.channels:
-            mine.setdefault(c.n, []).append(c)
-        by_n.append(mine)
-    drops: dict[tuple[int, int], _DropTerms] = {}  # (packet, n) -> its rows' drop terms
-    if early_drops:
-        for i, mine in enumerate(by_n):
-            for n, group in mine.items():
-                drops[i, n] = _drop_terms(group, packets[i], bits[i])
-    steps: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # (packet, n) -> its rows
-    for n in sorted({n for mine in by_n for n in mine if n > 2}):
-        parts = [(i, mine[n]) for i, mine in enumerate(by_n) if n in mine]
-        scale = np.array(
-            [
-                packets[i].weights[c.id] / bits[i][c.id] if bits[i][c.id] > 0 else 0.0
-                for i, group in parts
-                for c in group
-            ]
-        )
-        stacked = None
+    groups = [_groups(p, early_drops) for p in packets]
+    for n in sorted({g.n for mine in groups for g in mine if g.n > 2}):
+        parts = [(i, g) for i, mine in enumerate(groups) for g in mine if g.n == n]
+        drops = None
         if early_drops:
-            stacked = _DropTerms(
-                n,
-                *(
-                    np.concatenate(x)
-                    for x in zip(*(drops[i, n].columns() for i, _ in parts), strict=True)
-                ),
-            )
-        out = _lockstep(span_stack([(bands[i], group) for i, group in parts]), scale, stacked)
+            terms = [g.drops.columns() for _, g in parts if g.drops is not None]
+            drops = _DropTerms(n, *(np.concatenate(x) for x in zip(*terms, strict=True)))
+        stack = span_stack([(bands[i], g.channels) for i, g in parts])
+        scale = np.concatenate([g.scale() for _, g in parts])
+        out = _lockstep(stack, scale, drops)
         start = 0
-        for i, group in parts:
-            steps[i, n] = tuple(x[start : start + len(group)] for x in out)
-            start += len(group)
-    return [
-        _packet_greedies(mine, bits[i], steps, i, {n: drops[i, n] for n in mine} if drops else {})
-        for i, mine in enumerate(by_n)
-    ]
+        for _, g in parts:
+            g.take(tuple(x[start : start + len(g.channels)] for x in out))
+            start += len(g.channels)
+    for mine in groups:
+        for g in mine:
+            if g.n <= 2:
+                count = len(g.channels)
+                nothing = np.zeros((count, 0))
+                g.take((nothing.astype(np.int64), nothing, nothing, nothing.astype(bool)))
+    return groups
 
 
-def _drop_terms(
-    group: Sequence[ChannelFrames], packet: _Packet, bits: Mapping[int, int]
-) -> _DropTerms:
-    """The :class:`_DropTerms` of a packet's channels of one frame count."""
-    edge = [_edge_bits(c, packet.size_bits, packet.tables) for c in group]
-    return _DropTerms(
-        group[0].n,
-        _hold_sums(group),
-        np.array(edge, dtype=np.int64),
-        np.array([packet.weights[c.id] for c in group], dtype=np.float64),
-        np.array([bits[c.id] for c in group], dtype=np.int64),
-    )
-
-
-def _packet_greedies(
-    by_n: dict[int, list[ChannelFrames]],
-    bits: dict[int, int],
-    steps: dict[tuple[int, int], tuple[np.ndarray, ...]],
-    packet: int,
-    drops: Mapping[int, _DropTerms],
-) -> tuple[dict[int, _Greedy], list[_Group]]:
-    out = {}
-    groups = []
-    for n, group in by_n.items():
-        if n > 2:
-            frames, costs, incs, flags = steps[packet, n]
-        else:
-            frames = np.zeros((len(group), 0), dtype=np.intp)
-            costs = incs = np.zeros((len(group), 0))
-            flags = np.zeros((len(group), 0), dtype=bool)
-        errors = np.concatenate([np.zeros((len(group), 1)), np.cumsum(incs, axis=1)], axis=1)
-        group_bits = np.array([bits[c.id] for c in group], dtype=np.int64)
-        last = (flags | (group_bits <= 0)[:, None]).astype(np.int64)
-        frames = frames.astype(np.int64)
-        groups.append(_Group(group, n, frames, costs, errors, last, group_bits, drops.get(n)))
-        for row, c in enumerate(group):
-            out[c.id] = _Greedy(
-                c.id,
-                n,
-                frames[row],
-                costs[row],
-                errors[row],
-                last[row],
-                bits[c.id],
-                np.full(n, _NEVER, dtype=np.int64),
-            )
-    return out, groups
+def _groups(packet: _Packet, early_drops: bool) -> list[_Group]:
+    """The packet's channels by frame count (in order of first appearance), with their
+    weights, bits per frame and count tables (and drop terms with ``early_drops``)."""
+    by_n: dict[int, list[ChannelFrames]] = {}
+    for c in packet.channels:
+        by_n.setdefault(c.n, []).append(c)
+    out = []
+    for n, channels in by_n.items():
+        ids = np.array([c.id for c in channels], dtype=np.int64)
+        weights = np.array([packet.weights[c.id] for c in channels], dtype=np.float64)
+        tables = None
+        if packet.tables is None:
+            bits = [bits_per_frame(c, packet.size_bits) for c in channels]
+            edge = [channel_edge_bits(c, packet.size_bits) for c in channels]
+            frame_bits, edge_bits = np.array(bits, dtype=np.int64), np.array(edge, dtype=np.int64)
+        else:  # bits_per_frame and channel_edge_bits, from the tables
+            tables = np.stack([packet.tables[c.id] for c in channels]).astype(np.int64)
+            frame_bits = tables[:, n] - tables[:, n - 1] if n > 2 else np.zeros(len(ids), np.int64)
+            edge_bits = tables[:, len(edges(n))]
+        group = _Group(channels, n, ids, weights, frame_bits, tables)
+        if early_drops:
+            group.drops = _DropTerms(n, _hold_sums(channels), edge_bits, weights, frame_bits)
+        out.append(group)
+    return out
 
 
 def removal_ranks(
@@ -374,7 +335,7 @@ def removal_ranks(
     weights: Mapping[int, float],
     early_drops: bool = False,
     window: int = WINDOW,
-) -> dict[int, _Greedy]:
+) -> dict[int, _Ranked]:
     """The greedy over the whole packet: every channel's frame removal steps (``rank``)
     and, with ``early_drops``, the step at which it is dropped (``dropped``).
 
@@ -383,34 +344,33 @@ def removal_ranks(
     (:func:`_lockstep`) merged by the key of each channel's next candidate
     (:func:`_merge`)."""
     packet = _Packet(channels, size_bits, weights, _count_tables(channels, size_bits))
-    ((greedies, groups),) = _greedies([packet], window, early_drops)
-    return _ranks(packet, greedies, groups, early_drops)
+    (groups,) = _greedies([packet], window, early_drops)
+    _ranks(groups, early_drops)
+    return {
+        int(cid): _Ranked(g.rank[row], int(g.dropped[row]))
+        for g in groups
+        for row, cid in enumerate(g.ids)
+    }
 
 
-def _ranks(
-    packet: _Packet, greedies: dict[int, _Greedy], groups: list[_Group], early_drops: bool
-) -> dict[int, _Greedy]:
-    """The merge of one packet's greedies (:func:`_merge`), written into them."""
-    if not packet.channels:
-        return greedies
+def _ranks(groups: list[_Group], early_drops: bool) -> None:
+    """The merge of one packet's greedies (:func:`_merge`), written into its groups."""
+    if not groups:
+        return
     keys = [_group_keys(g, _drop_costs(g) if early_drops else None) for g in groups]
     flag, cost, cid, index, step, lengths = (
         np.concatenate(parts) for parts in zip(*keys, strict=True)
     )
-    ranks = _merge(flag, cost, cid, index, step, lengths)
-    # Each channel's keys are one run, a drop (frame n) only its last: a slice per channel.
-    ids = [c.id for g in groups for c in g.channels]
+    taken = _merge(flag, cost, cid, index, step, lengths)
+    # Each channel's keys are one run, a drop (frame n) only its last.
     start = 0
-    for c, end in zip(ids, np.cumsum(lengths).tolist(), strict=True):
-        if end > start:
-            g = greedies[c]
-            frames, steps = index[start:end], ranks[start:end]
-            if frames[-1] == g.n:
-                g.dropped = int(steps[-1])
-                frames, steps = frames[:-1], steps[:-1]
-            g.rank[frames] = steps
+    for g, (*_, mine) in zip(groups, keys, strict=True):
+        end = start + int(mine.sum())
+        ranks = np.full((len(g.channels), g.n + 1), _NEVER, dtype=np.int64)
+        rows = np.repeat(np.arange(len(g.channels)), mine)
+        ranks[rows, index[start:end]] = taken[start:end]
+        g.rank, g.dropped = ranks[:, : g.n], ranks[:, g.n]
         start = end
-    return greedies
 
 
 Keys = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -422,7 +382,7 @@ def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> K
     offers: the next frame removal, or (with ``drops``) dropping the channel when that
     key is lower (frame ``n`` then; the channel's keys end there)."""
     count, removals = group.frames.shape
-    ids = np.array([c.id for c in group.channels], dtype=np.int64)
+    ids = group.ids
     step = np.broadcast_to(np.arange(removals + 1, dtype=np.int64), (count, removals + 1))
     if drops is None:
         flag, cost, index = group.last, group.costs, group.frames
@@ -505,30 +465,6 @@ def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
     return out
 
 
-class _KeptSets:
-    """A channel's kept frames after the first ``k`` steps, built once per distinct count
-    of its removals (the budget search asks for the same ones again and again)."""
-
-    def __init__(self, states: Mapping[int, _Greedy]) -> None:
-        self._steps: dict[int, list[int]] = {}
-        self._order: dict[int, list[int]] = {}
-        for cid, state in states.items():
-            removed = np.flatnonzero(state.rank != _NEVER)
-            by_rank = removed[np.argsort(state.rank[removed], kind="stable")]
-            self._order[cid] = by_rank.tolist()
-            self._steps[cid] = state.rank[by_rank].tolist()
-        self._cache: dict[tuple[int, int], tuple[int, ...]] = {}
-
-    def at(self, channel: ChannelFrames, k: int) -> tuple[int, ...]:
-        count = bisect_left(self._steps[channel.id], k)
-        key = (channel.id, count)
-        if key not in self._cache:
-            gone = set(self._order[channel.id][:count])
-            kept = tuple(i for i in range(channel.n) if i not in gone)
-            self._cache[key] = kept or edges(channel.n)
-        return self._cache[key]
-
-
 def rd_plan(
     channels: Sequence[ChannelFrames],
     size_bits: SizeBits,
@@ -555,9 +491,9 @@ def rd_plans(
     same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
     for start in range(0, len(packets), _BATCH):
         batch = [_packet(*p) for p in packets[start : start + _BATCH]]
-        planned = _greedies(batch, window, early_drops)
-        for packet, (greedies, groups) in zip(batch, planned, strict=True):
-            yield _plan(packet, _ranks(packet, greedies, groups, early_drops), dynamic, early_drops)
+        for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
+            _ranks(groups, early_drops)
+            yield _plan(packet, groups, dynamic, early_drops)
 
 
 def _packet(
@@ -571,55 +507,56 @@ def _packet(
     return _Packet(channels, size_bits, w, _count_tables(channels, size_bits))
 
 
-def _plan(packet: _Packet, states: dict[int, _Greedy], dynamic: bool, early_drops: bool) -> Plan:
-    channels, size_bits, w, tables = (
-        packet.channels,
-        packet.size_bits,
-        packet.weights,
-        packet.tables,
-    )
-    steps = sum(max(0, c.n - 2) for c in channels)
+def _plan(packet: _Packet, groups: list[_Group], dynamic: bool, early_drops: bool) -> Plan:
+    channels, size_bits, w = packet.channels, packet.size_bits, packet.weights
     if early_drops:
-        steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())
-        drop_at = {cid: s.dropped for cid, s in states.items()}
+        steps = sum(int(np.count_nonzero(g.rank != _NEVER)) for g in groups)
+        drop_at = [g.dropped for g in groups]
     else:
+        steps = sum(len(g.channels) * max(0, g.n - 2) for g in groups)
         drop_keys = dynamic_weights(w, motion_amounts(channels)) if dynamic else w
-        order = ordered_ids(drop_keys, channels)
-        drop_at = {cid: steps + position for position, cid in enumerate(order)}
-    kept_sets = _KeptSets(states)
+        position = {cid: i for i, cid in enumerate(ordered_ids(drop_keys, channels))}
+        drop_at = [steps + np.array([position[c.id] for c in g.channels]) for g in groups]
+    ids = [c.id for c in channels]
+    group_ids = [g.ids.tolist() for g in groups]
+    in_order = [cid for mine in group_ids for cid in mine] == ids
 
     def state(k: int) -> CullResult:
-        return {c.id: DROPPED if drop_at[c.id] < k else kept_sets.at(c, k) for c in channels}
+        out: CullResult = {}
+        for g, mine, at in zip(groups, group_ids, drop_at, strict=True):
+            frames, edge = range(g.n), edges(g.n)
+            rows = zip(mine, (g.rank >= k).tolist(), (at < k).tolist(), strict=True)
+            for cid, kept, gone in rows:
+                out[cid] = DROPPED if gone else (tuple(compress(frames, kept)) or edge)
+        return out if in_order else {cid: out[cid] for cid in ids}
 
     last = steps + len(channels)
+
     sizes = None
-    if tables is not None:
+    if packet.tables is not None:
         assert isinstance(size_bits, CountedSize)
-        sizes = _state_sizes(channels, states, drop_at, last, tables, size_bits.empty_bits())
+        sizes = _state_sizes(groups, drop_at, last, size_bits.empty_bits())
     return Plan(channels, last, state, size_bits, sizes)
 
 
 def _state_sizes(
-    channels: Sequence[ChannelFrames],
-    states: Mapping[int, _Greedy],
-    drop_at: Mapping[int, int],
-    last: int,
-    tables: Tables,
-    empty: int,
+    groups: Sequence[_Group], drop_at: Sequence[np.ndarray], last: int, empty: int
 ) -> np.ndarray:
     """The size of every state ``0 .. last`` at once: state ``k`` holds the steps ranked
     below ``k``, and each step changes one channel's bits by a known amount (a removal
     from ``m`` to ``m - 1`` kept frames, or a drop of its remaining ones)."""
     change = np.zeros(last + 1, dtype=np.int64)
     total = empty
-    for c in channels:
-        g, bits = states[c.id], tables[c.id]
-        ranks = np.sort(g.rank[g.rank != _NEVER])
-        kept = c.n - np.arange(len(ranks) + 1)  # after 0, 1, ... removals
-        total += int(bits[c.n])
-        change[ranks] = bits[kept[1:]] - bits[kept[:-1]]
-        if drop_at[c.id] < last:
-            change[drop_at[c.id]] = -bits[kept[-1]]
+    for g, at in zip(groups, drop_at, strict=True):
+        bits, n = g.tables, g.n
+        assert bits is not None
+        total += int(bits[:, n].sum())
+        ranks = np.sort(g.rank, axis=1)  # each row's removals in order, then _NEVER
+        rows, m = np.nonzero(ranks != _NEVER)  # the m-th removal: n - m to n - m - 1 kept
+        change[ranks[rows, m]] = bits[rows, n - m - 1] - bits[rows, n - m]
+        kept = n - np.count_nonzero(ranks != _NEVER, axis=1)
+        dropped = np.flatnonzero(at < last)
+        change[at[dropped]] = -bits[dropped, kept[dropped]]
     return total + np.concatenate([[0], np.cumsum(change[:last])])
 
 
