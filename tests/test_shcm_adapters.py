@@ -117,10 +117,11 @@ def test_a_coordinate_of_many_points_is_tabulated_in_bounded_passes():
 @given(channels=packets(max_channels=6, max_frames=14), window=st.integers(2, 14), data=st.data())
 def test_span_entries_on_demand_are_exactly_the_span_bands(channels, window, data):
     eager = span_error_bands(channels, window)
-    lazy = LazyBands(channels, window)
+    lazy = LazyBands([channels, channels[::-1]], window)  # two packets, stacked together
     for n in sorted({c.n for c in channels}):
         group = [c for c in channels if c.n == n]
-        stack = lazy.stack(group)
+        stack = lazy.stack([(0, c) for c in group] + [(1, c) for c in group])
+        group = group + group
         count, _, w1 = stack.shape
         # asked in a random order, a few entries at a time, as a greedy asks
         cells = [(r, a, d) for r in range(count) for a in range(n - 2) for d in range(2, w1)]

@@ -286,29 +286,24 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
     return vector_distance(channel.values - channel.values[:1])
 
 
-@dataclass(eq=False)
-class _Source:
-    """What one channel's span entries are computed from: its times and values and, for a
-    rotation, the Gram band of :func:`_rotation_errors` (the same array, so the same
-    values)."""
-
-    times: np.ndarray  # (n,)
-    values: np.ndarray  # (n, width)
-    gram: np.ndarray | None = None  # (n, w + 1), rotations only
-
-
 class _Stacked:
-    """The sources of a stack's rows of one kind and width, stacked (local rows), flat so
-    that an entry's frames are gathered by one index each."""
+    """What the span entries of channels of one kind, frame count and width are computed
+    from, stacked (local rows) and flat so that an entry's frames are gathered by one
+    index each: times, values and, for rotations, the Gram band of
+    :func:`_rotation_errors` (the same values)."""
 
-    def __init__(self, kind: str, sources: Sequence[_Source]) -> None:
+    def __init__(self, kind: str, channels: Sequence[ChannelFrames], w: int) -> None:
         self.rotation = kind == "rotation"
-        self.n = sources[0].times.shape[0]
-        self.times = np.concatenate([s.times for s in sources])  # (rows * n,)
-        self.values = np.concatenate([s.values for s in sources])  # (rows * n, width)
+        self.n = channels[0].n
+        self.times = np.concatenate([c.times for c in channels])  # (rows * n,)
+        self.values = np.concatenate([c.values for c in channels])  # (rows * n, width)
+        self.w1 = w + 1
+        self.quaternions = np.zeros((0, 4))
+        self.gram = np.zeros(0)
         if self.rotation:
-            self.w1 = sources[0].gram.shape[1]  # type: ignore[union-attr]
-            self.gram = np.concatenate([s.gram.ravel() for s in sources])  # type: ignore[union-attr]
+            self.quaternions = quaternions(self.values)  # (rows * n, 4)
+            q = self.quaternions.reshape(len(channels), self.n, 4)
+            self.gram = _gram_band(q, w).ravel()  # (rows * n * (w + 1),)
 
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
@@ -349,17 +344,16 @@ class SpanStack:
     for a rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
 
     def __init__(
-        self, n: int, w1: int, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
+        self,
+        shape: tuple[int, int, int],
+        stacks: Sequence[_Stacked],
+        category: np.ndarray,
+        local: np.ndarray,
     ) -> None:
-        self.shape = (len(kinds), n, w1)  # as the bands (C, n, w + 1) it reads from
-        names = sorted(set(kinds))
-        self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
-        self._local = np.zeros(len(kinds), dtype=np.intp)
-        self._stacks = []
-        for number, name in enumerate(names):
-            rows = np.flatnonzero(self._category == number)
-            self._local[rows] = np.arange(len(rows))
-            self._stacks.append(_Stacked(name[0], [sources[i] for i in rows.tolist()]))
+        self.shape = shape  # as the bands (C, n, w + 1) it reads from
+        self._stacks = stacks
+        self._category = category  # each row's stack
+        self._local = local  # and its row there
 
     def sums(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
         """Entries at (rows, a, gap), ``2 <= gap <= w`` and ``a + gap < n``."""
@@ -375,44 +369,41 @@ class SpanStack:
 
 
 class LazyBands:
-    """:func:`span_error_bands` of a packet, its entries left for :class:`SpanStack` to
-    compute on demand."""
+    """:func:`span_error_bands` of one or more packets (each a sequence of channels), their
+    entries left for :class:`SpanStack` to compute on demand; the channels of one kind,
+    frame count and width of every packet stacked once (one pass for all of them)."""
 
-    def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
+    def __init__(self, packets: Sequence[Sequence[ChannelFrames]], window: int = WINDOW) -> None:
         if window < 2:
             raise ValueError("the span window must be at least 2 frames")
         self._window = window
-        self._sources: dict[int, _Source] = {}
-        groups: dict[int, list[ChannelFrames]] = {}
-        for c in channels:
-            if c.kind == "rotation":
-                groups.setdefault(c.n, []).append(c)
-            else:
-                self._sources[c.id] = _Source(c.times, c.values)
-        for n, group in groups.items():
-            w = min(window, max(n - 1, 2))
-            per = max(1, _CELLS // max(1, len(_Triples.of(n, w).a) * 4))  # as span_error_bands
-            for start in range(0, len(group), per):
-                self._add_rotations(group[start : start + per], w)
+        members: dict[tuple[int, str, int], list[ChannelFrames]] = {}
+        self._row: dict[tuple[int, int], tuple[tuple[int, str, int], int]] = {}
+        for packet, channels in enumerate(packets):
+            for c in channels:
+                mine = members.setdefault((c.n, c.kind, c.width), [])
+                self._row[packet, c.id] = ((c.n, c.kind, c.width), len(mine))
+                mine.append(c)
+        self._stacks = {
+            key: _Stacked(key[1], group, min(window, max(key[0] - 1, 2)))
+            for key, group in members.items()
+        }
 
-    def _add_rotations(self, part: Sequence[ChannelFrames], w: int) -> None:
-        values = np.stack([c.values for c in part])
-        gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
-        for i, c in enumerate(part):
-            self._sources[c.id] = _Source(c.times, c.values, gram[i])
+    def quaternions(self, packet: int, channel: ChannelFrames) -> np.ndarray:
+        """The unit quaternions (n, 4) of a rotation channel of packet ``packet``."""
+        key, row = self._row[packet, channel.id]
+        return self._stacks[key].quaternions[row * channel.n : (row + 1) * channel.n]
 
-    def stack(self, channels: Sequence[ChannelFrames]) -> SpanStack:
-        """The span entries of ``channels`` (all of one frame count ``n``) as one stack."""
-        return span_stack([(self, channels)])
-
-
-def span_stack(parts: Sequence[tuple[LazyBands, Sequence[ChannelFrames]]]) -> SpanStack:
-    """The span entries of channels of one frame count ``n`` from several packets' bands
-    (all of one window) as one stack, rows in the order given: a greedy's cost is per
-    step, not per row, so the packets of a stream share one."""
-    window = parts[0][0]._window
-    n = parts[0][1][0].n
-    w = min(window, max(n - 1, 2))
-    kinds = [(c.kind, c.width) for _, group in parts for c in group]
-    sources = [lazy._sources[c.id] for lazy, group in parts for c in group]
-    return SpanStack(n, w + 1, kinds, sources)
+    def stack(self, members: Sequence[tuple[int, ChannelFrames]]) -> SpanStack:
+        """The span entries of ``(packet, channel)`` rows, all of one frame count ``n``, as
+        one stack, rows in the order given: a greedy's cost is per step, not per row, so
+        the packets of a stream share one."""
+        n = members[0][1].n
+        w = min(self._window, max(n - 1, 2))
+        keys = [self._row[p, c.id] for p, c in members]
+        names = sorted({key for key, _ in keys})
+        category = np.array([names.index(key) for key, _ in keys], dtype=np.intp)
+        local = np.array([row for _, row in keys], dtype=np.intp)
+        return SpanStack(
+            (len(members), n, w + 1), [self._stacks[k] for k in names], category, local
+        )

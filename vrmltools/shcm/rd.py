@@ -37,9 +37,7 @@ from vrmltools.shcm.adapters import (
     WINDOW,
     LazyBands,
     SpanStack,
-    quaternions,
     rotation_error,
-    span_stack,
     vector_distance,
 )
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
@@ -160,29 +158,19 @@ def _lockstep(
     rows = np.arange(count)
     bits_none = None if drops is None else (drops.bits <= 0).astype(np.int64)
 
-    def opened(a: np.ndarray, b: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-        """``S[a, b]`` of (k, count) pairs of kept frames ``b - a >= 2``; inf out of band
-        and where not ``wanted``."""
-        gap = b - a
-        inside = wanted & (gap < w1)
-        value = np.full(a.shape, np.inf)
-        value[inside] = spans.sums(np.broadcast_to(rows, a.shape)[inside], a[inside], gap[inside])
-        return value
-
-    def keyed(usable: np.ndarray, inc: np.ndarray, scale: np.ndarray) -> np.ndarray:
-        """The greedy's cost of each usable frame with a known increment; inf otherwise."""
-        usable = usable & np.isfinite(inc)
-        return np.where(usable, np.where(usable, inc, 0.0) * scale, np.inf)
-
-    prev = np.tile(np.arange(-1, n - 1), (count, 1))
-    succ = np.tile(np.arange(1, n + 1), (count, 1))
+    # (C, n) state, flat: row r's frame x is at r * n + x
+    base = rows * n
+    prev = np.tile(np.arange(-1, n - 1), count)
+    succ = np.tile(np.arange(1, n + 1), count)
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
-    seg = np.zeros((count, n))  # S[x, succ[x]] of kept x (no frame inside a gap of 1)
+    seg = np.zeros(count * n)  # S[x, succ[x]] of kept x (no frame inside a gap of 1)
     whole = np.full((count, n), np.inf)  # S[prev[x], succ[x]] of interior x
-    interior = np.arange(1, n - 1)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
-    whole[:, 1:-1] = opened(interior - 1, interior + 1, np.ones(interior.shape, dtype=bool)).T
-    inc = whole - (seg + seg)  # gaps of 2 and 1
+    inner = np.arange(n - 2)
+    whole[:, 1:-1] = spans.sums(
+        np.repeat(rows, n - 2), np.tile(inner, count), np.full(count * (n - 2), 2)
+    ).reshape(count, n - 2)
+    inc = whole.copy()  # gaps of 2 and 1: nothing inside the kept ones
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
@@ -190,38 +178,50 @@ def _lockstep(
     error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
     # Each step changes the costs of two frames per row, so they are kept up to date
     # rather than recomputed from ``inc`` (inf for removed frames and unknown increments).
-    cost = keyed(alive, inc, scale[:, None])
+    usable = alive & np.isfinite(inc)
+    cost = np.where(usable, np.where(usable, inc, 0.0) * scale[:, None], np.inf)
+    flat_cost, flat_inc, flat_whole = cost.reshape(-1), inc.reshape(-1), whole.reshape(-1)
+    two_rows = np.concatenate([rows, rows])
     for k in range(n - 2):
-        best = np.argmin(cost, axis=1)
-        known = np.isfinite(cost[rows, best])
-        j = best if known.all() else np.where(known, best, np.argmax(alive, axis=1))
+        j = np.argmin(cost, axis=1)
+        at = base + j
+        taken = flat_cost[at]
+        known = np.isfinite(taken)
+        if not known.all():
+            j = np.where(known, j, np.argmax(alive, axis=1))
+            at = base + j
+            taken = np.where(known, flat_cost[at], 0.0)
         frames[:, k], flags[:, k] = j, ~known
-        costs[:, k] = np.where(known, cost[rows, j], 0.0)
-        incs[:, k] = np.where(known, inc[rows, j], 0.0)
+        costs[:, k] = taken
+        incs[:, k] = np.where(known, flat_inc[at], 0.0)
         if drops is not None:
             assert bits_none is not None
             drop = drops.keys(error[:, None], np.array([k]))
-            last = (flags[:, k] | bits_none).astype(np.int64)[:, None]
-            active &= _frame_first(last, costs[:, k, None], drop)[:, 0]
+            last = (~known | bits_none).astype(np.int64)[:, None]
+            active &= _frame_first(last, taken[:, None], drop)[:, 0]
             if not active.any():
                 break
             error = error + incs[:, k]
         alive[rows, j] = False
-        cost[rows, j] = np.inf
-        p, q = prev[rows, j], succ[rows, j]
-        seg[rows, p] = whole[rows, j]
-        succ[rows, p], prev[rows, q] = q, p
-        xs = np.stack([np.clip(p, 1, n - 2), np.clip(q, 1, n - 2)])
-        ok = np.stack([(p > 0) & active, (q < n - 1) & active])
-        before, after = np.take_along_axis(prev.T, xs, 0), np.take_along_axis(succ.T, xs, 0)
-        span = opened(before, after, ok)
-        left, right = np.take_along_axis(seg.T, before, 0), np.take_along_axis(seg.T, xs, 0)
+        flat_cost[at] = np.inf
+        p, q = prev[at], succ[at]
+        seg[base + p] = flat_whole[at]
+        succ[base + p], prev[base + q] = q, p
+        # the neighbours whose costs change: interior ones of rows still asking
+        ask = np.flatnonzero(np.concatenate([(p > 0) & active, (q < n - 1) & active]))
+        row = two_rows[ask]
+        x = np.concatenate([p, q])[ask]
+        fx = base[row] + x
+        before, after = prev[fx], succ[fx]
+        gap = after - before
+        span = np.full(len(ask), np.inf)  # out of band
+        inside = gap < w1
+        span[inside] = spans.sums(row[inside], before[inside], gap[inside])
+        left, right = seg[base[row] + before], seg[fx]
         fine = np.isfinite(span) & np.isfinite(left) & np.isfinite(right)
-        fresh = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
-        for x, new, entry, usable in zip(xs, fresh, span, ok, strict=True):
-            inc[rows, x] = np.where(usable, new, inc[rows, x])
-            whole[rows, x] = np.where(usable, entry, whole[rows, x])
-            cost[rows, x] = np.where(usable, keyed(usable, new, scale), cost[rows, x])
+        new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
+        flat_inc[fx], flat_whole[fx] = new, span
+        flat_cost[fx] = np.where(fine, np.where(fine, new, 0.0) * scale[row], np.inf)
     return frames, costs, incs, flags
 
 
@@ -279,15 +279,15 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
     """Every channel's own greedy, for several packets at once: channels of one frame count
     go through one :func:`_lockstep` whatever their packet (its cost is per step, and
     rows never interact), then each packet gets its own rows back."""
-    bands = [LazyBands(p.channels, window) for p in packets]
-    groups = [_groups(p, early_drops) for p in packets]
+    bands = LazyBands([p.channels for p in packets], window)
+    groups = [_groups(p, early_drops, bands, i) for i, p in enumerate(packets)]
     for n in sorted({g.n for mine in groups for g in mine if g.n > 2}):
         parts = [(i, g) for i, mine in enumerate(groups) for g in mine if g.n == n]
         drops = None
         if early_drops:
             terms = [g.drops.columns() for _, g in parts if g.drops is not None]
             drops = _DropTerms(n, *(np.concatenate(x) for x in zip(*terms, strict=True)))
-        stack = span_stack([(bands[i], g.channels) for i, g in parts])
+        stack = bands.stack([(i, c) for i, g in parts for c in g.channels])
         scale = np.concatenate([g.scale() for _, g in parts])
         out = _lockstep(stack, scale, drops)
         start = 0
@@ -303,9 +303,10 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
     return groups
 
 
-def _groups(packet: _Packet, early_drops: bool) -> list[_Group]:
+def _groups(packet: _Packet, early_drops: bool, bands: LazyBands, number: int) -> list[_Group]:
     """The packet's channels by frame count (in order of first appearance), with their
-    weights, bits per frame and count tables (and drop terms with ``early_drops``)."""
+    weights, bits per frame and count tables (and drop terms with ``early_drops``;
+    ``bands`` has the rotations' quaternions, the packet as its ``number``)."""
     by_n: dict[int, list[ChannelFrames]] = {}
     for c in packet.channels:
         by_n.setdefault(c.n, []).append(c)
@@ -324,7 +325,9 @@ def _groups(packet: _Packet, early_drops: bool) -> list[_Group]:
             edge_bits = tables[:, len(edges(n))]
         group = _Group(channels, n, ids, weights, frame_bits, tables)
         if early_drops:
-            group.drops = _DropTerms(n, _hold_sums(channels), edge_bits, weights, frame_bits)
+            group.drops = _DropTerms(
+                n, _hold_sums(channels, bands, number), edge_bits, weights, frame_bits
+            )
         out.append(group)
     return out
 
@@ -447,19 +450,20 @@ def _drop_costs(group: _Group) -> tuple[np.ndarray, np.ndarray]:
     return group.drops.keys(group.errors, np.arange(group.errors.shape[1])[None, :])
 
 
-def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
+def _hold_sums(channels: Sequence[ChannelFrames], bands: LazyBands, packet: int) -> np.ndarray:
     """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
-    count; the channels of one kind and width stacked (row by row, so the same values)."""
+    count; the channels of one kind and width stacked (row by row, so the same values;
+    the quaternions are those ``bands`` made for the packet)."""
     out = np.zeros(len(channels))
     kinds: dict[tuple[str, int], list[int]] = {}
     for i, c in enumerate(channels):
         kinds.setdefault((c.kind, c.width), []).append(i)
     for (kind, _), rows in kinds.items():
-        values = np.stack([channels[i].values for i in rows])  # (rows, n, width)
         if kind == "rotation":
-            q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
+            q = np.stack([bands.quaternions(packet, channels[i]) for i in rows])  # (rows, n, 4)
             errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
         else:
+            values = np.stack([channels[i].values for i in rows])  # (rows, n, width)
             errors = vector_distance(values - values[:, :1])
         out[rows] = errors.sum(axis=1)
     return out
