@@ -300,10 +300,24 @@ class _Stacked:
         self.w1 = w + 1
         self.quaternions = np.zeros((0, 4))
         self.gram = np.zeros(0)
+        self._holds: np.ndarray | None = None
         if self.rotation:
             self.quaternions = quaternions(self.values)  # (rows * n, 4)
             q = self.quaternions.reshape(len(channels), self.n, 4)
             self.gram = _gram_band(q, w).ravel()  # (rows * n * (w + 1),)
+
+    def holds(self) -> np.ndarray:
+        """:func:`hold_errors` summed, per row (the same values, row by row)."""
+        if self._holds is None:
+            rows = len(self.times) // self.n
+            if self.rotation:
+                q = self.quaternions.reshape(rows, self.n, 4)
+                errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
+            else:
+                values = self.values.reshape(rows, self.n, -1)
+                errors = vector_distance(values - values[:, :1])
+            self._holds = errors.sum(axis=1)
+        return self._holds
 
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
@@ -313,27 +327,34 @@ class _Stacked:
         lengths = d - 1
         starts = np.cumsum(lengths) - lengths
         pair = np.repeat(np.arange(len(r)), lengths)  # each frame's pair
-        k = 1 + np.arange(len(pair)) - starts[pair]  # frame t = a + k, 0 < k < d
+        step = np.arange(len(pair))  # frame t = a + k of its pair: k = step - start + 1
         first = r * self.n + a  # flat frame a
         times = self.times
         ta = times[first]
         span = times[first + d] - ta
-        safe = np.where(span > 0, span, 1.0)
-        u = np.where((span > 0)[pair], (times[first[pair] + k] - ta[pair]) / safe[pair], 0.0)
+        ft = (first + 1 - starts)[pair] + step  # flat frame t
+        if (span > 0).all():  # the usual case: the same values as the where below
+            u = (times[ft] - ta[pair]) / span[pair]
+        else:
+            safe = np.where(span > 0, span, 1.0)
+            u = np.where((span > 0)[pair], (times[ft] - ta[pair]) / safe[pair], 0.0)
         if self.rotation:
-            at = first * self.w1  # flat Gram entry (a, 0); (t, b - t) is at + k w + d
+            w = self.w1 - 1
+            at = (
+                first * self.w1
+            )  # flat Gram entry (a, 0); (a, k) is at + k, (t, b - t) at + d + k w
             sign, cos, omega, inv_sin = _arcs(self.gram[at + d])
             along_b, along_a = sign * inv_sin, cos * inv_sin
             x = u * omega[pair]
-            g_at = self.gram[at[pair] + k]
-            g_bt = self.gram[(at + d)[pair] + k * (self.w1 - 1)]
+            g_at = self.gram[(at + 1 - starts)[pair] + step]
+            g_bt = self.gram[(at + d + (1 - starts) * w)[pair] + step * w]
             along = along_b[pair] * g_bt - along_a[pair] * g_at
             errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
         else:
             v = self.values
             fa = first[pair]
             interp = v[fa] * (1 - u)[..., None] + v[fa + d[pair]] * u[..., None]
-            errors = vector_distance(interp - v[fa + k])
+            errors = vector_distance(interp - v[ft])
         return np.add.reduceat(errors, starts)
 
 
@@ -389,10 +410,10 @@ class LazyBands:
             for key, group in members.items()
         }
 
-    def quaternions(self, packet: int, channel: ChannelFrames) -> np.ndarray:
-        """The unit quaternions (n, 4) of a rotation channel of packet ``packet``."""
-        key, row = self._row[packet, channel.id]
-        return self._stacks[key].quaternions[row * channel.n : (row + 1) * channel.n]
+    def hold_sums(self, packet: int, channels: Sequence[ChannelFrames]) -> np.ndarray:
+        """:func:`hold_errors` summed, for ``channels`` of packet ``packet``."""
+        rows = [self._row[packet, c.id] for c in channels]
+        return np.array([self._stacks[key].holds()[row] for key, row in rows])
 
     def stack(self, members: Sequence[tuple[int, ChannelFrames]]) -> SpanStack:
         """The span entries of ``(packet, channel)`` rows, all of one frame count ``n``, as

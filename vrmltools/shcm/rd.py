@@ -37,8 +37,6 @@ from vrmltools.shcm.adapters import (
     WINDOW,
     LazyBands,
     SpanStack,
-    rotation_error,
-    vector_distance,
 )
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
@@ -306,7 +304,7 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
 def _groups(packet: _Packet, early_drops: bool, bands: LazyBands, number: int) -> list[_Group]:
     """The packet's channels by frame count (in order of first appearance), with their
     weights, bits per frame and count tables (and drop terms with ``early_drops``;
-    ``bands`` has the rotations' quaternions, the packet as its ``number``)."""
+    ``bands`` has their hold errors, the packet as its ``number``)."""
     by_n: dict[int, list[ChannelFrames]] = {}
     for c in packet.channels:
         by_n.setdefault(c.n, []).append(c)
@@ -326,7 +324,7 @@ def _groups(packet: _Packet, early_drops: bool, bands: LazyBands, number: int) -
         group = _Group(channels, n, ids, weights, frame_bits, tables)
         if early_drops:
             group.drops = _DropTerms(
-                n, _hold_sums(channels, bands, number), edge_bits, weights, frame_bits
+                n, bands.hold_sums(number, channels), edge_bits, weights, frame_bits
             )
         out.append(group)
     return out
@@ -432,14 +430,18 @@ def _merge(
     A key waits for every earlier key of its channel, so it is taken right after the
     highest of them and itself: the merge is a sort by that running maximum (unique
     across channels, as keys carry the channel id), then by step."""
-    order = np.lexsort((step, index, cid, cost, flag))
-    total = len(order)
+    total = len(cost)
+    if not total:
+        return np.zeros(0, dtype=np.int64)
+    # (channel id, frame) is unique, so it ends the order: one integer key for both
+    ident = (cid - cid.min()) * (int(index.max()) + 1) + index
+    order = np.lexsort((ident, cost, flag))
     rank = np.empty(total, dtype=np.int64)
     rank[order] = np.arange(total)
     run = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths) * total
     highest = np.maximum.accumulate(rank + run) - run
     taken = np.empty(total, dtype=np.int64)
-    taken[np.lexsort((step, highest))] = np.arange(total)
+    taken[np.argsort(highest * (int(step.max()) + 1) + step, kind="stable")] = np.arange(total)
     return taken
 
 
@@ -448,25 +450,6 @@ def _drop_costs(group: _Group) -> tuple[np.ndarray, np.ndarray]:
     (C, n - 1) (:meth:`_DropTerms.keys`)."""
     assert group.drops is not None
     return group.drops.keys(group.errors, np.arange(group.errors.shape[1])[None, :])
-
-
-def _hold_sums(channels: Sequence[ChannelFrames], bands: LazyBands, packet: int) -> np.ndarray:
-    """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
-    count; the channels of one kind and width stacked (row by row, so the same values;
-    the quaternions are those ``bands`` made for the packet)."""
-    out = np.zeros(len(channels))
-    kinds: dict[tuple[str, int], list[int]] = {}
-    for i, c in enumerate(channels):
-        kinds.setdefault((c.kind, c.width), []).append(i)
-    for (kind, _), rows in kinds.items():
-        if kind == "rotation":
-            q = np.stack([bands.quaternions(packet, channels[i]) for i in rows])  # (rows, n, 4)
-            errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
-        else:
-            values = np.stack([channels[i].values for i in rows])  # (rows, n, width)
-            errors = vector_distance(values - values[:, :1])
-        out[rows] = errors.sum(axis=1)
-    return out
 
 
 def rd_plan(

@@ -10,6 +10,7 @@ packet's two edge frames and are never removed.  A culling method returns a
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Literal, Protocol, runtime_checkable
@@ -48,11 +49,12 @@ class ChannelFrames:
         object.__setattr__(self, "values", values)
         _check(self)
 
-    @property
+    # cached (the arrays never change): culling asks for these tens of thousands of times
+    @functools.cached_property
     def n(self) -> int:
         return int(self.times.shape[0])
 
-    @property
+    @functools.cached_property
     def width(self) -> int:
         return int(self.values.shape[1])
 
