@@ -270,7 +270,7 @@ class _Packet:
     tables: Tables | None
 
 
-_BATCH = 16  # packets whose greedies run together (bounds the stacked band memory)
+_BATCH = 16  # packets whose greedies run together (bounds the stacked Gram band memory)
 
 
 def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> list[list[_Group]]:
