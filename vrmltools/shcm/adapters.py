@@ -286,29 +286,38 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
     return vector_distance(channel.values - channel.values[:1])
 
 
-@dataclass(eq=False)
-class _Source:
-    """What one channel's span entries are computed from: its times and values and, for a
-    rotation, the Gram band of :func:`_rotation_errors` (the same array, so the same
-    values)."""
-
-    times: np.ndarray  # (n,)
-    values: np.ndarray  # (n, width)
-    gram: np.ndarray | None = None  # (n, w + 1), rotations only
-
-
 class _Stacked:
-    """The sources of a stack's rows of one kind and width, stacked (local rows), flat so
-    that an entry's frames are gathered by one index each."""
+    """What the span entries of channels of one kind, frame count and width are computed
+    from, stacked (local rows) and flat so that an entry's frames are gathered by one
+    index each: times, values and, for rotations, the Gram band of
+    :func:`_rotation_errors` (the same values)."""
 
-    def __init__(self, kind: str, sources: Sequence[_Source]) -> None:
+    def __init__(self, kind: str, channels: Sequence[ChannelFrames], w: int) -> None:
         self.rotation = kind == "rotation"
-        self.n = sources[0].times.shape[0]
-        self.times = np.concatenate([s.times for s in sources])  # (rows * n,)
-        self.values = np.concatenate([s.values for s in sources])  # (rows * n, width)
+        self.n = channels[0].n
+        self.times = np.concatenate([c.times for c in channels])  # (rows * n,)
+        self.values = np.concatenate([c.values for c in channels])  # (rows * n, width)
+        self.w1 = w + 1
+        self.quaternions = np.zeros((0, 4))
+        self.gram = np.zeros(0)
+        self._holds: np.ndarray | None = None
         if self.rotation:
-            self.w1 = sources[0].gram.shape[1]  # type: ignore[union-attr]
-            self.gram = np.concatenate([s.gram.ravel() for s in sources])  # type: ignore[union-attr]
+            self.quaternions = quaternions(self.values)  # (rows * n, 4)
+            q = self.quaternions.reshape(len(channels), self.n, 4)
+            self.gram = _gram_band(q, w).ravel()  # (rows * n * (w + 1),)
+
+    def holds(self) -> np.ndarray:
+        """:func:`hold_errors` summed, per row (the same values, row by row)."""
+        if self._holds is None:
+            rows = len(self.times) // self.n
+            if self.rotation:
+                q = self.quaternions.reshape(rows, self.n, 4)
+                errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
+            else:
+                values = self.values.reshape(rows, self.n, -1)
+                errors = vector_distance(values - values[:, :1])
+            self._holds = errors.sum(axis=1)
+        return self._holds
 
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
@@ -318,114 +327,104 @@ class _Stacked:
         lengths = d - 1
         starts = np.cumsum(lengths) - lengths
         pair = np.repeat(np.arange(len(r)), lengths)  # each frame's pair
-        k = 1 + np.arange(len(pair)) - starts[pair]  # frame t = a + k, 0 < k < d
+        step = np.arange(len(pair))  # frame t = a + k of its pair: k = step - start + 1
         first = r * self.n + a  # flat frame a
         times = self.times
         ta = times[first]
         span = times[first + d] - ta
-        safe = np.where(span > 0, span, 1.0)
-        u = np.where((span > 0)[pair], (times[first[pair] + k] - ta[pair]) / safe[pair], 0.0)
+        ft = (first + 1 - starts)[pair] + step  # flat frame t
+        if (span > 0).all():  # the usual case: the same values as the where below
+            u = (times[ft] - ta[pair]) / span[pair]
+        else:
+            safe = np.where(span > 0, span, 1.0)
+            u = np.where((span > 0)[pair], (times[ft] - ta[pair]) / safe[pair], 0.0)
         if self.rotation:
-            at = first * self.w1  # flat Gram entry (a, 0); (t, b - t) is at + k w + d
+            w = self.w1 - 1
+            at = (
+                first * self.w1
+            )  # flat Gram entry (a, 0); (a, k) is at + k, (t, b - t) at + d + k w
             sign, cos, omega, inv_sin = _arcs(self.gram[at + d])
             along_b, along_a = sign * inv_sin, cos * inv_sin
             x = u * omega[pair]
-            g_at = self.gram[at[pair] + k]
-            g_bt = self.gram[(at + d)[pair] + k * (self.w1 - 1)]
+            g_at = self.gram[(at + 1 - starts)[pair] + step]
+            g_bt = self.gram[(at + d + (1 - starts) * w)[pair] + step * w]
             along = along_b[pair] * g_bt - along_a[pair] * g_at
             errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
         else:
             v = self.values
             fa = first[pair]
             interp = v[fa] * (1 - u)[..., None] + v[fa + d[pair]] * u[..., None]
-            errors = vector_distance(interp - v[fa + k])
+            errors = vector_distance(interp - v[ft])
         return np.add.reduceat(errors, starts)
 
 
-class BandStack:
-    """The span bands ``B[row, a, d]`` (C, n, w + 1) of channels of one frame count,
-    filled in only where asked (:meth:`get`): a greedy reads a few percent of a band, and
-    an entry costs an interpolation per frame it spans (a sine and a cosine for a
-    rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
+class SpanStack:
+    """The span entries ``S[a, a + gap]`` of channels of one frame count (rows), computed
+    when asked (:meth:`sums`): a greedy reads each entry at most once, a few percent of
+    the band, and an entry costs an interpolation per frame it spans (a sine and a cosine
+    for a rotation).  Each entry has exactly the value :func:`span_error_bands` gives it."""
 
     def __init__(
-        self, bands: np.ndarray, kinds: Sequence[tuple[str, int]], sources: Sequence[_Source]
+        self,
+        shape: tuple[int, int, int],
+        stacks: Sequence[_Stacked],
+        category: np.ndarray,
+        local: np.ndarray,
     ) -> None:
-        self.values = bands
-        self.shape = bands.shape
-        self._flat = bands.reshape(-1)  # a view: one index per entry is cheaper than three
-        names = sorted(set(kinds))
-        self._category = np.array([names.index(k) for k in kinds], dtype=np.intp)
-        self._local = np.zeros(len(kinds), dtype=np.intp)
-        self._stacks = []
-        for number, name in enumerate(names):
-            rows = np.flatnonzero(self._category == number)
-            self._local[rows] = np.arange(len(rows))
-            self._stacks.append(_Stacked(name[0], [sources[i] for i in rows.tolist()]))
+        self.shape = shape  # as the bands (C, n, w + 1) it reads from
+        self._stacks = stacks
+        self._category = category  # each row's stack
+        self._local = local  # and its row there
 
-    def get(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
-        """Entries at (rows, a, gap) (in range; distinct), computing the missing ones."""
-        _, n, w1 = self.shape
-        flat = (rows * n + a) * w1 + gap
-        value = self._flat[flat]
-        missing = np.isnan(value)
-        if missing.any():
-            r, s, d = rows[missing], a[missing], gap[missing]
-            fresh = np.empty(len(r))
-            category = self._category[r]
-            for number, stack in enumerate(self._stacks):
-                mine = category == number
-                if mine.any():
-                    fresh[mine] = stack.sums(self._local[r[mine]], s[mine], d[mine])
-            self._flat[flat[missing]] = fresh
-            value[missing] = fresh
-        return value
+    def sums(self, rows: np.ndarray, a: np.ndarray, gap: np.ndarray) -> np.ndarray:
+        """Entries at (rows, a, gap), ``2 <= gap <= w`` and ``a + gap < n``."""
+        if len(self._stacks) == 1:
+            return self._stacks[0].sums(self._local[rows], a, gap)
+        out = np.empty(len(rows))
+        category = self._category[rows]
+        for number, stack in enumerate(self._stacks):
+            mine = category == number
+            if mine.any():
+                out[mine] = stack.sums(self._local[rows[mine]], a[mine], gap[mine])
+        return out
 
 
 class LazyBands:
-    """:func:`span_error_bands` of a packet, its entries left for :class:`BandStack` to
-    compute on demand."""
+    """:func:`span_error_bands` of one or more packets (each a sequence of channels), their
+    entries left for :class:`SpanStack` to compute on demand; the channels of one kind,
+    frame count and width of every packet stacked once (one pass for all of them)."""
 
-    def __init__(self, channels: Sequence[ChannelFrames], window: int = WINDOW) -> None:
+    def __init__(self, packets: Sequence[Sequence[ChannelFrames]], window: int = WINDOW) -> None:
         if window < 2:
             raise ValueError("the span window must be at least 2 frames")
         self._window = window
-        self._sources: dict[int, _Source] = {}
-        groups: dict[int, list[ChannelFrames]] = {}
-        for c in channels:
-            if c.kind == "rotation":
-                groups.setdefault(c.n, []).append(c)
-            else:
-                self._sources[c.id] = _Source(c.times, c.values)
-        for n, group in groups.items():
-            w = min(window, max(n - 1, 2))
-            per = max(1, _CELLS // max(1, len(_Triples.of(n, w).a) * 4))  # as span_error_bands
-            for start in range(0, len(group), per):
-                self._add_rotations(group[start : start + per], w)
+        members: dict[tuple[int, str, int], list[ChannelFrames]] = {}
+        self._row: dict[tuple[int, int], tuple[tuple[int, str, int], int]] = {}
+        for packet, channels in enumerate(packets):
+            for c in channels:
+                mine = members.setdefault((c.n, c.kind, c.width), [])
+                self._row[packet, c.id] = ((c.n, c.kind, c.width), len(mine))
+                mine.append(c)
+        self._stacks = {
+            key: _Stacked(key[1], group, min(window, max(key[0] - 1, 2)))
+            for key, group in members.items()
+        }
 
-    def _add_rotations(self, part: Sequence[ChannelFrames], w: int) -> None:
-        values = np.stack([c.values for c in part])
-        gram = _gram_band(quaternions(values.reshape(-1, 4)).reshape(values.shape), w)
-        for i, c in enumerate(part):
-            self._sources[c.id] = _Source(c.times, c.values, gram[i])
+    def hold_sums(self, packet: int, channels: Sequence[ChannelFrames]) -> np.ndarray:
+        """:func:`hold_errors` summed, for ``channels`` of packet ``packet``."""
+        rows = [self._row[packet, c.id] for c in channels]
+        return np.array([self._stacks[key].holds()[row] for key, row in rows])
 
-    def stack(self, channels: Sequence[ChannelFrames]) -> BandStack:
-        """The bands of ``channels`` (all of one frame count ``n``) as one stack."""
-        return band_stack([(self, channels)])
-
-
-def band_stack(parts: Sequence[tuple[LazyBands, Sequence[ChannelFrames]]]) -> BandStack:
-    """The bands of channels of one frame count ``n`` from several packets' bands (all of
-    one window) as one stack, rows in the order given: a greedy's cost is per step, not per
-    row, so the packets of a stream share one."""
-    window = parts[0][0]._window
-    n = parts[0][1][0].n
-    w = min(window, max(n - 1, 2))
-    past_end = np.arange(n)[:, None] + np.arange(w + 1)[None, :] >= n
-    unknown = np.where(past_end, np.inf, np.nan)
-    unknown[:, :2] = np.where(past_end[:, :2], np.inf, 0.0)  # no frame strictly inside
-    channels = [c for _, group in parts for c in group]
-    bands = np.repeat(unknown[None], len(channels), axis=0)
-    kinds = [(c.kind, c.width) for c in channels]
-    sources = [lazy._sources[c.id] for lazy, group in parts for c in group]
-    return BandStack(bands, kinds, sources)
+    def stack(self, members: Sequence[tuple[int, ChannelFrames]]) -> SpanStack:
+        """The span entries of ``(packet, channel)`` rows, all of one frame count ``n``, as
+        one stack, rows in the order given: a greedy's cost is per step, not per row, so
+        the packets of a stream share one."""
+        n = members[0][1].n
+        w = min(self._window, max(n - 1, 2))
+        keys = [self._row[p, c.id] for p, c in members]
+        names = sorted({key for key, _ in keys})
+        category = np.array([names.index(key) for key, _ in keys], dtype=np.intp)
+        local = np.array([row for _, row in keys], dtype=np.intp)
+        return SpanStack(
+            (len(members), n, w + 1), [self._stacks[k] for k in names], category, local
+        )
