@@ -27,20 +27,16 @@ that does, so they are taken only if nothing else is left before dropping channe
 
 from __future__ import annotations
 
-from bisect import bisect_left
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from itertools import compress
 
 import numpy as np
 
 from vrmltools.shcm.adapters import (
     WINDOW,
-    BandStack,
     LazyBands,
-    band_stack,
-    quaternions,
-    rotation_error,
-    vector_distance,
+    SpanStack,
 )
 from vrmltools.shcm.dynamic import dynamic_weights, motion_amounts
 from vrmltools.shcm.schedule import Plan
@@ -87,120 +83,180 @@ def _count_tables(channels: Sequence[ChannelFrames], size_bits: SizeBits) -> Tab
     return {c.id: np.asarray(size_bits.count_bits(c, np.arange(c.n + 1))) for c in channels}
 
 
-def _frame_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
-    """:func:`bits_per_frame`, from the count table when there is one."""
-    if tables is None or channel.n <= 2:
-        return bits_per_frame(channel, size_bits)
-    bits = tables[channel.id]
-    return int(bits[channel.n]) - int(bits[channel.n - 1])
-
-
-def _edge_bits(channel: ChannelFrames, size_bits: SizeBits, tables: Tables | None) -> int:
-    """:func:`channel_edge_bits`, from the count table when there is one."""
-    if tables is None:
-        return channel_edge_bits(channel, size_bits)
-    return int(tables[channel.id][len(edges(channel.n))])
+def _unset() -> np.ndarray:
+    """A :class:`_Group` array not computed yet."""
+    return np.zeros((0, 0))
 
 
 @dataclass(eq=False)
-class _Greedy:
-    """One channel's greedy on its own: its interior frames in removal order with their
-    keys' costs, the error after each removal, and the outcome of the merge (``rank`` of
-    each frame, ``dropped`` step; ``_NEVER`` when it does not happen)."""
+class _Ranked:
+    """One channel's outcome of the merge: the step at which each frame goes (``rank``)
+    and the step at which the channel is dropped (``dropped``); ``_NEVER`` when it does
+    not happen."""
 
-    id: int
-    n: int
-    frames: np.ndarray
-    costs: np.ndarray
-    errors: np.ndarray  # summed interpolation error after 0, 1, ... removals
-    last: np.ndarray  # 1 for removals ordered after every other (no bits saved, long gap)
-    bits: int  # one interior frame's bits under the caller's size model
     rank: np.ndarray
-    dropped: int = _NEVER
+    dropped: int
 
 
-def _lockstep(bands: BandStack, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+@dataclass(frozen=True, eq=False)
+class _DropTerms:
+    """What the drop candidates of rows of one frame count ``n`` come from: each row's
+    error of holding its first value, bits with its edge frames only, weight and bits
+    per interior frame (C,) each."""
+
+    n: int
+    hold: np.ndarray
+    edge: np.ndarray
+    weight: np.ndarray
+    bits: np.ndarray
+
+    def keys(self, errors: np.ndarray, removed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(saves nothing, cost) of dropping each row after ``removed`` removals (a row
+        of counts, broadcast) with summed error ``errors`` then (C, k): the weight times
+        the error of holding the first value minus the current error, per bit the
+        channel takes then."""
+        size = self.edge[:, None] + np.maximum(0, self.n - removed - 2) * self.bits[:, None]
+        positive = size > 0
+        cost = np.where(
+            positive,
+            self.weight[:, None] * (self.hold[:, None] - errors) / np.where(positive, size, 1),
+            0.0,
+        )
+        return (~positive).astype(np.int64), cost
+
+    def columns(self) -> tuple[np.ndarray, ...]:
+        return self.hold, self.edge, self.weight, self.bits
+
+
+def _frame_first(
+    last: np.ndarray, cost: np.ndarray, drop: tuple[np.ndarray, np.ndarray]
+) -> np.ndarray:
+    """Whether each frame key ``(last, cost)`` goes before the drop key beside it."""
+    drop_flag, drop_cost = drop
+    return (last < drop_flag) | ((last == drop_flag) & (cost <= drop_cost))
+
+
+def _lockstep(
+    spans: SpanStack, scale: np.ndarray, drops: _DropTerms | None = None
+) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
-    costs are recomputed.  ``bands`` (C, n, w + 1) span bands; returns, in removal order,
-    the frames (C, n-2), their key costs, error increments, and flags for removals whose
-    new gap is longer than the band (taken last, in index order, counted as no error)."""
-    count, n, w1 = bands.shape
+    costs are recomputed.  ``spans`` gives the rows' span entries (C, n, w + 1); returns,
+    in removal order, the frames (C, n-2), their key costs, error increments, and flags
+    for removals whose new gap is longer than the band (taken last, in index order,
+    counted as no error).
+
+    A frame's cost needs the entries of its two kept gaps and of the gap its removal
+    opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so
+    each neighbour of a removal asks for one new entry, and no entry is asked twice.
+    With ``drops`` (early drops) a row stops asking once its drop key goes before its
+    next removal's: the merge never takes its later removals, so their steps are left
+    meaningless (each row's steps up to and including that one are exact)."""
+    count, n, w1 = spans.shape
     rows = np.arange(count)
+    bits_none = None if drops is None else (drops.bits <= 0).astype(np.int64)
 
-    def spans(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Span entries of (a, b) pairs, (k, count) each row's k pairs; inf out of band."""
-        gap = b - a
-        inside = (gap >= 0) & (gap < w1) & (a >= 0) & (b < n)
-        where = (np.broadcast_to(rows, a.shape), np.clip(a, 0, n - 1), np.clip(gap, 0, w1 - 1))
-        value = bands.get(*(x.ravel() for x in where)).reshape(a.shape)
-        return np.where(inside, value, np.inf)
-
-    def increments(p: np.ndarray, x: np.ndarray, q: np.ndarray) -> np.ndarray:
-        """The cost of removing ``x`` between ``p`` and ``q``, for the rows of (k, count)."""
-        k = len(p)
-        ends = spans(np.concatenate([p, p, x]), np.concatenate([q, x, q]))
-        whole, left, right = ends[:k], ends[k : 2 * k], ends[2 * k :]
-        known = np.isfinite(whole) & np.isfinite(left) & np.isfinite(right)
-        return np.where(known, np.where(known, whole, 0) - np.where(known, left + right, 0), np.inf)
-
-    def keyed(usable: np.ndarray, inc: np.ndarray, scale: np.ndarray) -> np.ndarray:
-        """The greedy's cost of each usable frame with a known increment; inf otherwise."""
-        usable = usable & np.isfinite(inc)
-        return np.where(usable, np.where(usable, inc, 0.0) * scale, np.inf)
-
-    prev = np.tile(np.arange(-1, n - 1), (count, 1))
-    succ = np.tile(np.arange(1, n + 1), (count, 1))
+    # (C, n) state, flat: row r's frame x is at r * n + x
+    base = rows * n
+    prev = np.tile(np.arange(-1, n - 1), count)
+    succ = np.tile(np.arange(1, n + 1), count)
     alive = np.zeros((count, n), dtype=bool)
     alive[:, 1:-1] = True
-    inc = np.full((count, n), np.inf)
-    first = np.arange(n - 2)[:, None] + np.zeros(count, dtype=np.intp)[None, :]
-    gaps = spans(
-        np.concatenate([first, first, first + 1]), np.concatenate([first + 2, first + 1, first + 2])
-    )
-    two, one_left, one_right = gaps[: n - 2], gaps[n - 2 : 2 * (n - 2)], gaps[2 * (n - 2) :]
-    inc[:, 1:-1] = (two - one_left - one_right).T  # gaps of 2 and 1
+    seg = np.zeros(count * n)  # S[x, succ[x]] of kept x (no frame inside a gap of 1)
+    whole = np.full((count, n), np.inf)  # S[prev[x], succ[x]] of interior x
+    inner = np.arange(n - 2)
+    whole[:, 1:-1] = spans.sums(
+        np.repeat(rows, n - 2), np.tile(inner, count), np.full(count * (n - 2), 2)
+    ).reshape(count, n - 2)
+    inc = whole.copy()  # gaps of 2 and 1: nothing inside the kept ones
     frames = np.zeros((count, n - 2), dtype=np.intp)
     costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
+    active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
+    error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
     # Each step changes the costs of two frames per row, so they are kept up to date
     # rather than recomputed from ``inc`` (inf for removed frames and unknown increments).
-    cost = keyed(alive, inc, scale[:, None])
+    usable = alive & np.isfinite(inc)
+    cost = np.where(usable, np.where(usable, inc, 0.0) * scale[:, None], np.inf)
+    flat_cost, flat_inc, flat_whole = cost.reshape(-1), inc.reshape(-1), whole.reshape(-1)
+    two_rows = np.concatenate([rows, rows])
     for k in range(n - 2):
-        best = np.argmin(cost, axis=1)
-        known = np.isfinite(cost[rows, best])
-        j = best if known.all() else np.where(known, best, np.argmax(alive, axis=1))
+        j = np.argmin(cost, axis=1)
+        at = base + j
+        taken = flat_cost[at]
+        known = np.isfinite(taken)
+        if not known.all():
+            j = np.where(known, j, np.argmax(alive, axis=1))
+            at = base + j
+            taken = np.where(known, flat_cost[at], 0.0)
         frames[:, k], flags[:, k] = j, ~known
-        costs[:, k] = np.where(known, cost[rows, j], 0.0)
-        incs[:, k] = np.where(known, inc[rows, j], 0.0)
+        costs[:, k] = taken
+        incs[:, k] = np.where(known, flat_inc[at], 0.0)
+        if drops is not None:
+            assert bits_none is not None
+            drop = drops.keys(error[:, None], np.array([k]))
+            last = (~known | bits_none).astype(np.int64)[:, None]
+            active &= _frame_first(last, taken[:, None], drop)[:, 0]
+            if not active.any():
+                break
+            error = error + incs[:, k]
         alive[rows, j] = False
-        cost[rows, j] = np.inf
-        p, q = prev[rows, j], succ[rows, j]
-        succ[rows, p], prev[rows, q] = q, p
-        inside = [(x > 0) & (x < n - 1) for x in (p, q)]
-        xs = [np.clip(x, 1, n - 2) for x in (p, q)]
-        fresh = increments(
-            np.stack([prev[rows, x] for x in xs]),
-            np.stack(xs),
-            np.stack([succ[rows, x] for x in xs]),
-        )
-        for x, new, ok in zip(xs, fresh, inside, strict=True):
-            inc[rows, x] = np.where(ok, new, inc[rows, x])
-            cost[rows, x] = np.where(ok, keyed(ok, new, scale), cost[rows, x])
+        flat_cost[at] = np.inf
+        p, q = prev[at], succ[at]
+        seg[base + p] = flat_whole[at]
+        succ[base + p], prev[base + q] = q, p
+        # the neighbours whose costs change: interior ones of rows still asking
+        ask = np.flatnonzero(np.concatenate([(p > 0) & active, (q < n - 1) & active]))
+        row = two_rows[ask]
+        x = np.concatenate([p, q])[ask]
+        fx = base[row] + x
+        before, after = prev[fx], succ[fx]
+        gap = after - before
+        span = np.full(len(ask), np.inf)  # out of band
+        inside = gap < w1
+        span[inside] = spans.sums(row[inside], before[inside], gap[inside])
+        left, right = seg[base[row] + before], seg[fx]
+        fine = np.isfinite(span) & np.isfinite(left) & np.isfinite(right)
+        new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
+        flat_inc[fx], flat_whole[fx] = new, span
+        flat_cost[fx] = np.where(fine, np.where(fine, new, 0.0) * scale[row], np.inf)
     return frames, costs, incs, flags
 
 
 @dataclass(eq=False)
 class _Group:
-    """The greedies of a packet's channels of one frame count ``n``, as (C, n - 2) rows."""
+    """A packet's channels of one frame count ``n`` as rows (C,): what their greedies
+    need, their greedies (C, n - 2) in removal order (:func:`_lockstep`), and the
+    outcome of the merge (:func:`_ranks`): ``rank`` (C, n) and ``dropped`` (C,)."""
 
     channels: list[ChannelFrames]
     n: int
-    frames: np.ndarray
-    costs: np.ndarray
-    errors: np.ndarray  # (C, n - 1)
-    last: np.ndarray
-    bits: np.ndarray  # (C,)
+    ids: np.ndarray  # (C,) channel ids
+    weights: np.ndarray  # (C,)
+    bits: np.ndarray  # (C,) one interior frame's bits under the caller's size model
+    tables: np.ndarray | None  # (C, n + 1) bits by kept count, for a CountedSize
+    drops: _DropTerms | None = None  # with early drops
+    frames: np.ndarray = field(default_factory=_unset)
+    costs: np.ndarray = field(default_factory=_unset)
+    errors: np.ndarray = field(
+        default_factory=_unset
+    )  # (C, n - 1) summed error after 0, 1, ... removals
+    last: np.ndarray = field(default_factory=_unset)  # 1 for removals ordered after every other
+    rank: np.ndarray = field(default_factory=_unset)
+    dropped: np.ndarray = field(default_factory=_unset)
+
+    def scale(self) -> np.ndarray:
+        """Weight per bit of each row (0 when a frame saves no bits)."""
+        saves = self.bits > 0
+        return np.where(saves, self.weights / np.where(saves, self.bits, 1), 0.0)
+
+    def take(self, steps: tuple[np.ndarray, ...]) -> None:
+        """Keep the rows' greedies (:func:`_lockstep`'s frames, costs, increments, flags)."""
+        frames, costs, incs, flags = steps
+        count = len(self.channels)
+        self.frames, self.costs = frames.astype(np.int64), costs
+        self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
+        self.last = (flags | (self.bits <= 0)[:, None]).astype(np.int64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -214,73 +270,64 @@ class _Packet:
     tables: Tables | None
 
 
-_BATCH = 16  # packets whose greedies run together (bounds the stacked band memory)
+_BATCH = 16  # packets whose greedies run together (bounds the stacked Gram band memory)
 
 
-def _greedies(
-    packets: Sequence[_Packet], window: int
-) -> list[tuple[dict[int, _Greedy], list[_Group]]]:
+def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> list[list[_Group]]:
     """Every channel's own greedy, for several packets at once: channels of one frame count
     go through one :func:`_lockstep` whatever their packet (its cost is per step, and
     rows never interact), then each packet gets its own rows back."""
-    bands = [LazyBands(p.channels, window) for p in packets]
-    bits = [{c.id: _frame_bits(c, p.size_bits, p.tables) for c in p.channels} for p in packets]
-    by_n: list[dict[int, list[ChannelFrames]]] = []
-    for p in packets:
-        mine: dict[int, list[ChannelFrames]] = {}
-        for c in p.channels:
-            mine.setdefault(c.n, []).append(c)
-        by_n.append(mine)
-    steps: dict[tuple[int, int], tuple[np.ndarray, ...]] = {}  # (packet, n) -> its rows
-    for n in sorted({n for mine in by_n for n in mine if n > 2}):
-        parts = [(i, mine[n]) for i, mine in enumerate(by_n) if n in mine]
-        scale = np.array(
-            [
-                packets[i].weights[c.id] / bits[i][c.id] if bits[i][c.id] > 0 else 0.0
-                for i, group in parts
-                for c in group
-            ]
-        )
-        out = _lockstep(band_stack([(bands[i], group) for i, group in parts]), scale)
+    bands = LazyBands([p.channels for p in packets], window)
+    groups = [_groups(p, early_drops, bands, i) for i, p in enumerate(packets)]
+    for n in sorted({g.n for mine in groups for g in mine if g.n > 2}):
+        parts = [(i, g) for i, mine in enumerate(groups) for g in mine if g.n == n]
+        drops = None
+        if early_drops:
+            terms = [g.drops.columns() for _, g in parts if g.drops is not None]
+            drops = _DropTerms(n, *(np.concatenate(x) for x in zip(*terms, strict=True)))
+        stack = bands.stack([(i, c) for i, g in parts for c in g.channels])
+        scale = np.concatenate([g.scale() for _, g in parts])
+        out = _lockstep(stack, scale, drops)
         start = 0
-        for i, group in parts:
-            steps[i, n] = tuple(x[start : start + len(group)] for x in out)
-            start += len(group)
-    return [_packet_greedies(mine, bits[i], steps, i) for i, mine in enumerate(by_n)]
+        for _, g in parts:
+            g.take(tuple(x[start : start + len(g.channels)] for x in out))
+            start += len(g.channels)
+    for mine in groups:
+        for g in mine:
+            if g.n <= 2:
+                count = len(g.channels)
+                nothing = np.zeros((count, 0))
+                g.take((nothing.astype(np.int64), nothing, nothing, nothing.astype(bool)))
+    return groups
 
 
-def _packet_greedies(
-    by_n: dict[int, list[ChannelFrames]],
-    bits: dict[int, int],
-    steps: dict[tuple[int, int], tuple[np.ndarray, ...]],
-    packet: int,
-) -> tuple[dict[int, _Greedy], list[_Group]]:
-    out = {}
-    groups = []
-    for n, group in by_n.items():
-        if n > 2:
-            frames, costs, incs, flags = steps[packet, n]
-        else:
-            frames = np.zeros((len(group), 0), dtype=np.intp)
-            costs = incs = np.zeros((len(group), 0))
-            flags = np.zeros((len(group), 0), dtype=bool)
-        errors = np.concatenate([np.zeros((len(group), 1)), np.cumsum(incs, axis=1)], axis=1)
-        group_bits = np.array([bits[c.id] for c in group], dtype=np.int64)
-        last = (flags | (group_bits <= 0)[:, None]).astype(np.int64)
-        frames = frames.astype(np.int64)
-        groups.append(_Group(group, n, frames, costs, errors, last, group_bits))
-        for row, c in enumerate(group):
-            out[c.id] = _Greedy(
-                c.id,
-                n,
-                frames[row],
-                costs[row],
-                errors[row],
-                last[row],
-                bits[c.id],
-                np.full(n, _NEVER, dtype=np.int64),
+def _groups(packet: _Packet, early_drops: bool, bands: LazyBands, number: int) -> list[_Group]:
+    """The packet's channels by frame count (in order of first appearance), with their
+    weights, bits per frame and count tables (and drop terms with ``early_drops``;
+    ``bands`` has their hold errors, the packet as its ``number``)."""
+    by_n: dict[int, list[ChannelFrames]] = {}
+    for c in packet.channels:
+        by_n.setdefault(c.n, []).append(c)
+    out = []
+    for n, channels in by_n.items():
+        ids = np.array([c.id for c in channels], dtype=np.int64)
+        weights = np.array([packet.weights[c.id] for c in channels], dtype=np.float64)
+        tables = None
+        if packet.tables is None:
+            bits = [bits_per_frame(c, packet.size_bits) for c in channels]
+            edge = [channel_edge_bits(c, packet.size_bits) for c in channels]
+            frame_bits, edge_bits = np.array(bits, dtype=np.int64), np.array(edge, dtype=np.int64)
+        else:  # bits_per_frame and channel_edge_bits, from the tables
+            tables = np.stack([packet.tables[c.id] for c in channels]).astype(np.int64)
+            frame_bits = tables[:, n] - tables[:, n - 1] if n > 2 else np.zeros(len(ids), np.int64)
+            edge_bits = tables[:, len(edges(n))]
+        group = _Group(channels, n, ids, weights, frame_bits, tables)
+        if early_drops:
+            group.drops = _DropTerms(
+                n, bands.hold_sums(number, channels), edge_bits, weights, frame_bits
             )
-    return out, groups
+        out.append(group)
+    return out
 
 
 def removal_ranks(
@@ -289,7 +336,7 @@ def removal_ranks(
     weights: Mapping[int, float],
     early_drops: bool = False,
     window: int = WINDOW,
-) -> dict[int, _Greedy]:
+) -> dict[int, _Ranked]:
     """The greedy over the whole packet: every channel's frame removal steps (``rank``)
     and, with ``early_drops``, the step at which it is dropped (``dropped``).
 
@@ -298,38 +345,33 @@ def removal_ranks(
     (:func:`_lockstep`) merged by the key of each channel's next candidate
     (:func:`_merge`)."""
     packet = _Packet(channels, size_bits, weights, _count_tables(channels, size_bits))
-    ((greedies, groups),) = _greedies([packet], window)
-    return _ranks(packet, greedies, groups, early_drops)
-
-
-def _ranks(
-    packet: _Packet, greedies: dict[int, _Greedy], groups: list[_Group], early_drops: bool
-) -> dict[int, _Greedy]:
-    """The merge of one packet's greedies (:func:`_merge`), written into them."""
-    if not packet.channels:
-        return greedies
-    weights, size_bits, tables = packet.weights, packet.size_bits, packet.tables
-    keys = [
-        _group_keys(g, _drop_costs(g, weights, size_bits, tables) if early_drops else None)
+    (groups,) = _greedies([packet], window, early_drops)
+    _ranks(groups, early_drops)
+    return {
+        int(cid): _Ranked(g.rank[row], int(g.dropped[row]))
         for g in groups
-    ]
+        for row, cid in enumerate(g.ids)
+    }
+
+
+def _ranks(groups: list[_Group], early_drops: bool) -> None:
+    """The merge of one packet's greedies (:func:`_merge`), written into its groups."""
+    if not groups:
+        return
+    keys = [_group_keys(g, _drop_costs(g) if early_drops else None) for g in groups]
     flag, cost, cid, index, step, lengths = (
         np.concatenate(parts) for parts in zip(*keys, strict=True)
     )
-    ranks = _merge(flag, cost, cid, index, step, lengths)
-    # Each channel's keys are one run, a drop (frame n) only its last: a slice per channel.
-    ids = [c.id for g in groups for c in g.channels]
+    taken = _merge(flag, cost, cid, index, step, lengths)
+    # Each channel's keys are one run, a drop (frame n) only its last.
     start = 0
-    for c, end in zip(ids, np.cumsum(lengths).tolist(), strict=True):
-        if end > start:
-            g = greedies[c]
-            frames, steps = index[start:end], ranks[start:end]
-            if frames[-1] == g.n:
-                g.dropped = int(steps[-1])
-                frames, steps = frames[:-1], steps[:-1]
-            g.rank[frames] = steps
+    for g, (*_, mine) in zip(groups, keys, strict=True):
+        end = start + int(mine.sum())
+        ranks = np.full((len(g.channels), g.n + 1), _NEVER, dtype=np.int64)
+        rows = np.repeat(np.arange(len(g.channels)), mine)
+        ranks[rows, index[start:end]] = taken[start:end]
+        g.rank, g.dropped = ranks[:, : g.n], ranks[:, g.n]
         start = end
-    return greedies
 
 
 Keys = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -341,7 +383,7 @@ def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> K
     offers: the next frame removal, or (with ``drops``) dropping the channel when that
     key is lower (frame ``n`` then; the channel's keys end there)."""
     count, removals = group.frames.shape
-    ids = np.array([c.id for c in group.channels], dtype=np.int64)
+    ids = group.ids
     step = np.broadcast_to(np.arange(removals + 1, dtype=np.int64), (count, removals + 1))
     if drops is None:
         flag, cost, index = group.last, group.costs, group.frames
@@ -388,78 +430,26 @@ def _merge(
     A key waits for every earlier key of its channel, so it is taken right after the
     highest of them and itself: the merge is a sort by that running maximum (unique
     across channels, as keys carry the channel id), then by step."""
-    order = np.lexsort((step, index, cid, cost, flag))
-    total = len(order)
+    total = len(cost)
+    if not total:
+        return np.zeros(0, dtype=np.int64)
+    # (channel id, frame) is unique, so it ends the order: one integer key for both
+    ident = (cid - cid.min()) * (int(index.max()) + 1) + index
+    order = np.lexsort((ident, cost, flag))
     rank = np.empty(total, dtype=np.int64)
     rank[order] = np.arange(total)
     run = np.repeat(np.arange(len(lengths), dtype=np.int64), lengths) * total
     highest = np.maximum.accumulate(rank + run) - run
     taken = np.empty(total, dtype=np.int64)
-    taken[np.lexsort((step, highest))] = np.arange(total)
+    taken[np.argsort(highest * (int(step.max()) + 1) + step, kind="stable")] = np.arange(total)
     return taken
 
 
-def _drop_costs(
-    group: _Group, weights: Mapping[int, float], size_bits: SizeBits, tables: Tables | None
-) -> tuple[np.ndarray, np.ndarray]:
+def _drop_costs(group: _Group) -> tuple[np.ndarray, np.ndarray]:
     """Each channel's drop candidate (saves nothing, cost) after 0, 1, ... removals
-    (C, n - 1): the weight times the error of holding the first value minus the current
-    error, per bit the channel takes then."""
-    channels = group.channels
-    hold = _hold_sums(channels)
-    edge = np.array([_edge_bits(c, size_bits, tables) for c in channels], dtype=np.int64)
-    weight = np.array([weights[c.id] for c in channels], dtype=np.float64)
-    removed = np.arange(group.errors.shape[1])
-    size = edge[:, None] + np.maximum(0, group.n - removed - 2)[None, :] * group.bits[:, None]
-    positive = size > 0
-    cost = np.where(
-        positive,
-        weight[:, None] * (hold[:, None] - group.errors) / np.where(positive, size, 1),
-        0.0,
-    )
-    return (~positive).astype(np.int64), cost
-
-
-def _hold_sums(channels: Sequence[ChannelFrames]) -> np.ndarray:
-    """:func:`~vrmltools.shcm.adapters.hold_errors` summed, per channel of one frame
-    count; the channels of one kind and width stacked (row by row, so the same values)."""
-    out = np.zeros(len(channels))
-    kinds: dict[tuple[str, int], list[int]] = {}
-    for i, c in enumerate(channels):
-        kinds.setdefault((c.kind, c.width), []).append(i)
-    for (kind, _), rows in kinds.items():
-        values = np.stack([channels[i].values for i in rows])  # (rows, n, width)
-        if kind == "rotation":
-            q = quaternions(values.reshape(-1, 4)).reshape(values.shape)
-            errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
-        else:
-            errors = vector_distance(values - values[:, :1])
-        out[rows] = errors.sum(axis=1)
-    return out
-
-
-class _KeptSets:
-    """A channel's kept frames after the first ``k`` steps, built once per distinct count
-    of its removals (the budget search asks for the same ones again and again)."""
-
-    def __init__(self, states: Mapping[int, _Greedy]) -> None:
-        self._steps: dict[int, list[int]] = {}
-        self._order: dict[int, list[int]] = {}
-        for cid, state in states.items():
-            removed = np.flatnonzero(state.rank != _NEVER)
-            by_rank = removed[np.argsort(state.rank[removed], kind="stable")]
-            self._order[cid] = by_rank.tolist()
-            self._steps[cid] = state.rank[by_rank].tolist()
-        self._cache: dict[tuple[int, int], tuple[int, ...]] = {}
-
-    def at(self, channel: ChannelFrames, k: int) -> tuple[int, ...]:
-        count = bisect_left(self._steps[channel.id], k)
-        key = (channel.id, count)
-        if key not in self._cache:
-            gone = set(self._order[channel.id][:count])
-            kept = tuple(i for i in range(channel.n) if i not in gone)
-            self._cache[key] = kept or edges(channel.n)
-        return self._cache[key]
+    (C, n - 1) (:meth:`_DropTerms.keys`)."""
+    assert group.drops is not None
+    return group.drops.keys(group.errors, np.arange(group.errors.shape[1])[None, :])
 
 
 def rd_plan(
@@ -488,8 +478,9 @@ def rd_plans(
     same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
     for start in range(0, len(packets), _BATCH):
         batch = [_packet(*p) for p in packets[start : start + _BATCH]]
-        for packet, (greedies, groups) in zip(batch, _greedies(batch, window), strict=True):
-            yield _plan(packet, _ranks(packet, greedies, groups, early_drops), dynamic, early_drops)
+        for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
+            _ranks(groups, early_drops)
+            yield _plan(packet, groups, dynamic, early_drops)
 
 
 def _packet(
@@ -503,55 +494,56 @@ def _packet(
     return _Packet(channels, size_bits, w, _count_tables(channels, size_bits))
 
 
-def _plan(packet: _Packet, states: dict[int, _Greedy], dynamic: bool, early_drops: bool) -> Plan:
-    channels, size_bits, w, tables = (
-        packet.channels,
-        packet.size_bits,
-        packet.weights,
-        packet.tables,
-    )
-    steps = sum(max(0, c.n - 2) for c in channels)
+def _plan(packet: _Packet, groups: list[_Group], dynamic: bool, early_drops: bool) -> Plan:
+    channels, size_bits, w = packet.channels, packet.size_bits, packet.weights
     if early_drops:
-        steps = sum(int(np.sum(s.rank != _NEVER)) for s in states.values())
-        drop_at = {cid: s.dropped for cid, s in states.items()}
+        steps = sum(int(np.count_nonzero(g.rank != _NEVER)) for g in groups)
+        drop_at = [g.dropped for g in groups]
     else:
+        steps = sum(len(g.channels) * max(0, g.n - 2) for g in groups)
         drop_keys = dynamic_weights(w, motion_amounts(channels)) if dynamic else w
-        order = ordered_ids(drop_keys, channels)
-        drop_at = {cid: steps + position for position, cid in enumerate(order)}
-    kept_sets = _KeptSets(states)
+        position = {cid: i for i, cid in enumerate(ordered_ids(drop_keys, channels))}
+        drop_at = [steps + np.array([position[c.id] for c in g.channels]) for g in groups]
+    ids = [c.id for c in channels]
+    group_ids = [g.ids.tolist() for g in groups]
+    in_order = [cid for mine in group_ids for cid in mine] == ids
 
     def state(k: int) -> CullResult:
-        return {c.id: DROPPED if drop_at[c.id] < k else kept_sets.at(c, k) for c in channels}
+        out: CullResult = {}
+        for g, mine, at in zip(groups, group_ids, drop_at, strict=True):
+            frames, edge = range(g.n), edges(g.n)
+            rows = zip(mine, (g.rank >= k).tolist(), (at < k).tolist(), strict=True)
+            for cid, kept, gone in rows:
+                out[cid] = DROPPED if gone else (tuple(compress(frames, kept)) or edge)
+        return out if in_order else {cid: out[cid] for cid in ids}
 
     last = steps + len(channels)
+
     sizes = None
-    if tables is not None:
+    if packet.tables is not None:
         assert isinstance(size_bits, CountedSize)
-        sizes = _state_sizes(channels, states, drop_at, last, tables, size_bits.empty_bits())
+        sizes = _state_sizes(groups, drop_at, last, size_bits.empty_bits())
     return Plan(channels, last, state, size_bits, sizes)
 
 
 def _state_sizes(
-    channels: Sequence[ChannelFrames],
-    states: Mapping[int, _Greedy],
-    drop_at: Mapping[int, int],
-    last: int,
-    tables: Tables,
-    empty: int,
+    groups: Sequence[_Group], drop_at: Sequence[np.ndarray], last: int, empty: int
 ) -> np.ndarray:
     """The size of every state ``0 .. last`` at once: state ``k`` holds the steps ranked
     below ``k``, and each step changes one channel's bits by a known amount (a removal
     from ``m`` to ``m - 1`` kept frames, or a drop of its remaining ones)."""
     change = np.zeros(last + 1, dtype=np.int64)
     total = empty
-    for c in channels:
-        g, bits = states[c.id], tables[c.id]
-        ranks = np.sort(g.rank[g.rank != _NEVER])
-        kept = c.n - np.arange(len(ranks) + 1)  # after 0, 1, ... removals
-        total += int(bits[c.n])
-        change[ranks] = bits[kept[1:]] - bits[kept[:-1]]
-        if drop_at[c.id] < last:
-            change[drop_at[c.id]] = -bits[kept[-1]]
+    for g, at in zip(groups, drop_at, strict=True):
+        bits, n = g.tables, g.n
+        assert bits is not None
+        total += int(bits[:, n].sum())
+        ranks = np.sort(g.rank, axis=1)  # each row's removals in order, then _NEVER
+        rows, m = np.nonzero(ranks != _NEVER)  # the m-th removal: n - m to n - m - 1 kept
+        change[ranks[rows, m]] = bits[rows, n - m - 1] - bits[rows, n - m]
+        kept = n - np.count_nonzero(ranks != _NEVER, axis=1)
+        dropped = np.flatnonzero(at < last)
+        change[at[dropped]] = -bits[dropped, kept[dropped]]
     return total + np.concatenate([[0], np.cumsum(change[:last])])
 
 

@@ -1,16 +1,19 @@
 """Reading quantized packet bodies (the layout is in :mod:`vrmltools.stream.qcode`).
 
-A body is read in two passes.  The first walks its bit fields block by block into plain
-Python numbers: a block holds a few small fields, and a numpy call each would cost more
-than reading them.  The second turns the numbers of the whole packet into arrays at once
-(the keys, the TimeSensor cycles, the rotations, the vectors), so a packet costs a few
-numpy calls whatever its block count; each block's :class:`Frames` are views of those
-arrays.
+A body is read in two passes.  The first walks it block by block in Python, as the writer
+laid it out, reading only the small fields that say how the rest is laid out (flags,
+counts, widths, quantizers); each run of bulk fields (key offsets, cycles, rotation
+codes and turns, vector offsets) it only notes as a :class:`_Runs` entry (where it
+starts, how many fields, how wide) and steps over.  The second reads every noted field
+of the packet from the body's bits in one numpy gather (:func:`_read_runs`) and makes the
+packet's arrays at once (the keys, the TimeSensor cycles, the rotations, the vectors),
+so a packet costs the same numpy calls whatever its block count; each block's
+:class:`Frames` are views of those arrays.
 """
 
 from __future__ import annotations
 
-from itertools import chain
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -21,6 +24,7 @@ from vrmltools.stream.packets import LEAD, TRAIL, Frames, Level
 from vrmltools.stream.qcode import (
     EXPONENT_BIAS,
     EXPONENT_FIELD,
+    FLOAT64_BITS,
     LOW_FIELD,
     MAX_CODE_BITS,
     MIN_ROTATION_BITS,
@@ -36,52 +40,85 @@ MAX_CYCLE = 0xFFFFFFFF  # TimeSensor cycles are uint32
 
 class FieldReader:
     """Reads the bit fields a :class:`~vrmltools.shcm.bits.BitWriter` wrote: a body's many
-    small fields through one Python integer (a shift and a mask each, far cheaper than a
-    numpy call), long runs through numpy."""
+    small fields through one Python string of its bits (a slice and an ``int`` each, far
+    cheaper than a numpy call), long runs through numpy."""
 
     def __init__(self, data: bytes) -> None:
+        self.data = data
         self.total = 8 * len(data)
         self.text = format(int.from_bytes(data, "big"), f"0{self.total}b") if data else ""
         self.position = 0
-        self._bits: np.ndarray | None = None
-        self._data = data
 
     def take(self, bits: int) -> int:
         """The next field of ``bits`` (at least 1) bits."""
         end = self.position + bits
         if end > self.total:
-            raise ValueError(f"truncated: needs {end} bits, has {self.total}")
+            raise _truncated(end, self.total)
         start, self.position = self.position, end
         return int(self.text[start:end], 2)
+
+    def flags(self, count: int) -> str:
+        """The next ``count`` one-bit fields, as a string of ``0`` and ``1``."""
+        start, end = self.position, self.position + count
+        if end > self.total:
+            raise _truncated(end, self.total)
+        self.position = end
+        return self.text[start:end]
 
     def read_int(self, width: int) -> int:
         return self.take(width) if width else 0
 
-    def read_ints(self, count: int, width: int) -> list[int]:
-        """A run of fields as Python ints (no array: most runs are a few fields)."""
-        if count == 0 or width == 0:
-            return [0] * count
-        if count * width > self.total - self.position:
-            raise ValueError(f"truncated: needs {self.position + count * width} bits")
-        run, mask = self.take(count * width), (1 << width) - 1
-        return [(run >> s) & mask for s in range(width * (count - 1), -1, -width)]
-
     def read(self, count: int, width: int) -> np.ndarray:
-        if count == 0 or width == 0:
-            return np.zeros(count, dtype=np.uint64)
-        if count * width <= 256:
-            return np.array(self.read_ints(count, width), dtype=np.uint64)
-        if self._bits is None:
-            self._bits = np.unpackbits(np.frombuffer(self._data, dtype=np.uint8))
-        start = self.position
-        if start + count * width > self.total:
-            raise ValueError(f"truncated: needs {start + count * width} bits, has {self.total}")
-        self.position += count * width
-        chunk = self._bits[start : start + count * width].reshape(count, width).astype(np.uint64)
-        return (chunk << np.arange(width - 1, -1, -1, dtype=np.uint64)).sum(axis=1, dtype=np.uint64)
+        """The next ``count`` fields of ``width`` (0 to 64) bits, uint64."""
+        runs = _Runs()
+        runs.step_over(self, count, width)
+        return _read_runs(self, [runs])[0]
 
-    def read_float64(self, count: int) -> np.ndarray:
-        return self.read(count, 64).astype("<u8").view("<f8")
+
+def _truncated(end: int, total: int) -> ValueError:
+    return ValueError(f"truncated: needs {end} bits, has {total}")
+
+
+class _Runs:
+    """Runs of one kind of field, in the order their values are wanted: per run where it
+    starts (a bit offset), how many fields it has and how wide they are (0 to 64 bits; a
+    zero-width run reads as zeros)."""
+
+    def __init__(self) -> None:
+        self.runs: list[int] = []  # start, count, width, run after run
+
+    def step_over(self, src: FieldReader, count: int, width: int) -> None:
+        """Note the run at ``src``'s position and move past it."""
+        start = src.position
+        end = start + count * width
+        if end > src.total:
+            raise _truncated(end, src.total)
+        src.position = end
+        self.runs += (start, count, width)
+
+
+def _read_runs(src: FieldReader, kinds: Sequence[_Runs]) -> list[np.ndarray]:
+    """The fields of every kind's runs (uint64), all of them gathered at once."""
+    runs = np.array([r for kind in kinds for r in kind.runs], dtype=np.int64).reshape(-1, 3)
+    starts, counts, widths = runs.T
+    width = np.repeat(widths, counts)  # per field
+    first = np.cumsum(counts) - counts  # each run's first field
+    starts = np.repeat(starts - first * widths, counts) + np.arange(len(width)) * width
+    values = _field_values(src.data, starts, width)
+    kind_ends = np.cumsum([len(kind.runs) // 3 for kind in kinds])  # in runs
+    return np.split(values, np.append(first, len(width))[kind_ends[:-1]].tolist())
+
+
+def _field_values(data: bytes, starts: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """The fields (uint64) of ``widths`` (0 to 64) bits at bit offsets ``starts`` in
+    ``data``: the 64 bits from each field's start, from the 9 bytes that hold them,
+    shifted down to its width (numpy shifts by 64 or more give 0: a zero-width field)."""
+    padded = data + bytes(9)
+    words = np.ndarray((len(data) + 1,), dtype=">u8", buffer=padded, strides=(1,))  # per byte
+    byte, bit = starts >> 3, (starts & 7).astype(np.uint64)
+    after = np.frombuffer(padded, dtype=np.uint8)[byte + 8].astype(np.uint64)
+    window = words[byte].astype(np.uint64) << bit | after >> (np.uint64(8) - bit)
+    return window >> (64 - widths).astype(np.uint64)
 
 
 def decode_body(
@@ -90,9 +127,8 @@ def decode_body(
     """The frames of a quantized body and the number of bits it used."""
     body = _Body(data, level, at)
     numbers = sorted(rows)
-    present = body.src.read_ints(len(numbers), 1)
-    for number, bit in zip(numbers, present, strict=True):
-        if bit:
+    for number, present in zip(numbers, body.src.flags(len(numbers)), strict=True):
+        if present == "1":
             body.read_block(rows[number])
     return body.frames(), body.src.position
 
@@ -102,83 +138,95 @@ def _unzigzag(value: int) -> int:
     return value // 2 if value % 2 == 0 else -(value + 1) // 2
 
 
+# how a block's keys and cycles are sent (``docs/stream-format.md``)
+SPANS, IMPLIED, ON_GRID, FLOAT_KEYS = range(4)
+_BLOCK_FIELDS = 7  # per block: channel, frames, quantum, spins, how, key base, cycle base
+
+
 class _Body:
-    """One body's blocks: read field by field into lists, then made arrays together."""
+    """One body's blocks: their layout fields read and their runs noted block by block,
+    then every run read and the arrays made together."""
 
     def __init__(self, data: bytes, level: Level, at: PacketTime) -> None:
         self.src = FieldReader(data)
         self.level, self.at = level, at
         self.span = packet_span(at.duration, level)
-        self.blocks: list[tuple[int, int, int, bool]] = []  # channel, frames, quantum, spins
+        self.blocks: list[int] = []  # _BLOCK_FIELDS a block
         self.scales: list[float] = []  # per block: key grid frames per cycle
-        self.cycles: list[int] = []  # per frame
-        self.grid: list[int] = []  # per frame: its key in grid frames (0 where sent as float)
-        self.float_keys: list[tuple[int, np.ndarray]] = []  # (first frame, keys)
+        self.keys = _Runs()  # per frame, but a spanning block's ends and float64 keys
+        self.cycles = _Runs()  # per frame of a block that is not implied
+        self.float_keys = _Runs()
         self.rotations = _Rotations()
         self.vectors = _Vectors()
+        self._starts: dict[tuple[float, bool], tuple[int, int | None]] = {}
 
     def read_block(self, row: Channel) -> None:
         """One block's fields (``docs/stream-format.md``); its first and last frames
         count as edge frames."""
-        n, constant = self._read_times(row)
-        if row.is_rotation:
+        n, constant, how, key_base, cycle_base = self._read_times(row)
+        spins = row.is_rotation
+        if spins:
             quantum = self.rotations.read(self.src, n, constant)
         else:
             quantum = self.vectors.read(self.src, n, constant, row.width)
-        self.blocks.append((row.number, n, quantum, row.is_rotation))
+        self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base)
 
-    def _read_times(self, row: Channel) -> tuple[int, bool]:
+    def _start(self, row: Channel) -> tuple[int, int | None]:
+        """:func:`packet_start`, once per TimeSensor timing in the body (what a TimeSensor's
+        position depends on: :func:`~vrmltools.anim.interpolate.cycle_position`)."""
+        timing = (row.timing.cycle_interval, row.timing.loop)  # hashed in C, not a dataclass
+        start = self._starts.get(timing)
+        if start is None:
+            start = self._starts[timing] = packet_start(row, self.at.time, self.level)
+        return start
+
+    def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
+        """A block's frame count, constant flag, how its times are sent, and the bases
+        of its key offsets and cycles; its key and cycle fields noted."""
         src = self.src
         self.scales.append(self.level.frame_rate * row.timing.cycle_interval)
-        if src.take(1):  # spans the packet
-            start_cycle, start_key = packet_start(row, self.at.time, self.level)
+        if src.take(1):  # spans the packet: its ends are the packet's
+            start_cycle, start_key = self._start(row)
             if self.span is None or start_key is None:
                 raise ValueError("a spanning block in a packet whose ends are off the key grid")
-            width = self.span.bit_length()
-            inner = src.read_int(width)
-            self.grid.append(start_key)
-            self.grid.extend([start_key + k for k in src.read_ints(inner, width)])
-            self.grid.append(start_key + self.span)
+            width = self.span.bit_length()  # at least 1
+            inner = src.take(width)
+            self.keys.step_over(src, inner, width)
             n, constant = inner + 2, bool(src.take(1))
             if constant and n > 2:
                 raise ValueError("a constant block of more than two frames")
-            self.cycles.extend([start_cycle] * n)
-            return n, constant
+            return n, constant, SPANS, start_key, start_cycle
         n = src.read_int(src.take(WIDTH_FIELD))
         constant, implied = bool(src.take(1)), bool(src.take(1))
         if (constant and n > 2) or n > src.total - src.position or n < 1:
             raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
-        if implied:
-            start_cycle, start_key = packet_start(row, self.at.time, self.level)
+        if implied:  # every frame in the packet start's cycle (a TimeSensor state: in range)
+            start_cycle, start_key = self._start(row)
             if start_key is None:
                 raise ValueError("an implied block in a packet that starts off the key grid")
-            self.cycles.extend([start_cycle] * n)  # a TimeSensor state: in range
-            offsets = src.read_ints(n, src.take(WIDTH_FIELD))
-            self.grid.extend([start_key + k for k in offsets])
-            return n, constant
+            self.keys.step_over(src, n, src.take(WIDTH_FIELD))
+            return n, constant, IMPLIED, start_key, start_cycle
         base = src.read_int(src.take(WIDTH_FIELD))
-        cycles = [base + c for c in src.read_ints(n, src.take(WIDTH_FIELD))]
-        if max(cycles) > MAX_CYCLE:  # base and offsets are non-negative
-            raise ValueError("a cycle number out of range")
-        self.cycles.extend(cycles)
+        self.cycles.step_over(src, n, src.take(WIDTH_FIELD))
         if src.take(1):  # on the grid
-            self.grid.extend(src.read_ints(n, src.take(WIDTH_FIELD)))
-        else:
-            self.float_keys.append((len(self.grid), src.read_float64(n)))
-            self.grid.extend([0] * n)
-        return n, constant
+            self.keys.step_over(src, n, src.take(WIDTH_FIELD))
+            return n, constant, ON_GRID, 0, base
+        self.float_keys.step_over(src, n, FLOAT64_BITS)
+        return n, constant, FLOAT_KEYS, 0, base
 
     def frames(self) -> list[Frames]:
         """Every block's :class:`Frames`, views of the packet's arrays."""
-        counts = [b[1] for b in self.blocks]
-        cycles = np.array(self.cycles, dtype=np.uint32)
-        keys = np.array(self.grid, dtype=np.float64) / np.repeat(self.scales, counts)
-        for at, given in self.float_keys:
-            keys[at : at + len(given)] = given
-        rotations, vectors = self.rotations.values(), self.vectors.values()
-        sizes = iter(self.vectors.sizes)
+        fields = _read_runs(
+            self.src,
+            [self.keys, self.cycles, self.float_keys, *self.rotations.kinds, self.vectors.offsets],
+        )
+        table = np.array(self.blocks, dtype=np.int64).reshape(-1, _BLOCK_FIELDS)
+        keys, cycles = self._keys_and_cycles(table, *fields[:3])
+        rotations = self.rotations.values(*fields[3:6])
+        vectors = self.vectors.values(fields[6])
         out, frame, rotation, vector = [], 0, 0, 0
-        for number, n, quantum, spins in self.blocks:
+        sizes = iter(self.vectors.sizes)
+        for number, n, quantum, spins in table[:, :4].tolist():
             if spins:
                 values = rotations[rotation : rotation + n]
                 rotation += n
@@ -192,112 +240,126 @@ class _Body:
             frame = end
         return out
 
+    def _keys_and_cycles(
+        self, table: np.ndarray, offsets: np.ndarray, cycle_offsets: np.ndarray, floats: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Every frame's key (a fraction of its cycle) and cycle (uint32)."""
+        n, how, key_base, cycle_base = table[:, 1], table[:, 4], table[:, 5], table[:, 6]
+        first = np.cumsum(n) - n
+        spans = how == SPANS
+        grid = np.repeat(key_base, n)
+        grid[first[spans] + n[spans] - 1] += self.span or 0  # a spanning block's end
+        keyed = np.repeat(how != FLOAT_KEYS, n)
+        keyed[first[spans]] = keyed[first[spans] + n[spans] - 1] = False
+        grid[keyed] += offsets.astype(np.int64)
+        keys = grid / np.repeat(self.scales, n)
+        keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
+        cycles = np.repeat(cycle_base, n)
+        cycles[np.repeat(how >= ON_GRID, n)] += cycle_offsets.astype(np.int64)
+        if cycles.min(initial=0) < 0 or cycles.max(initial=0) > MAX_CYCLE:
+            raise ValueError("a cycle number out of range")
+        return keys, cycles.astype(np.uint32)
+
 
 class _Rotations:
     """A body's rotation fields: the frames sent absolute ("heads"), the turns from a
-    head, and for each frame of each block the row of ``[heads; turns]`` it takes."""
+    head, and per block its frames, heads, bits and turn shift (-1: no turns)."""
 
     def __init__(self) -> None:
-        self.head_index: list[int] = []
-        self.head_codes: list[int] = []
-        self.head_bits: list[int] = []  # per block, with its number of heads
-        self.head_counts: list[int] = []
-        self.turn_codes: list[int] = []
-        self.turn_bits: list[int] = []  # per turned block: bits, shift, head, turns
-        self.turn_shifts: list[int] = []
-        self.turn_heads: list[int] = []
-        self.turn_counts: list[int] = []
-        self.heads = self.turns = 0
-        self.rows: list[int] = []  # a turn's row as -1 - its number
+        self.index, self.codes, self.turns = _Runs(), _Runs(), _Runs()
+        self.kinds = (self.index, self.codes, self.turns)
+        self.blocks: list[int] = []  # frames, heads, bits, shift, block after block
 
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
-        """One block's values; its bits per component."""
-        bits = src.take(WIDTH_FIELD)
+        """One block's layout, its values stepped over; its bits per component."""
+        if constant:
+            bits, turns = src.take(WIDTH_FIELD), 0
+        else:  # the width and the turns bit in one take
+            bits, turns = divmod(src.take(WIDTH_FIELD + 1), 2)
         if bits < MIN_ROTATION_BITS:
             raise ValueError(f"{bits} bits a rotation component")
-        shift = None
-        if not constant and src.take(1):
+        shift = -1
+        if turns:
             shift = src.take(SHIFT_FIELD)
             if shift >= bits:
                 raise ValueError(f"a turn shifted {shift} of {bits} bits")
-        first = 1 if shift is not None or constant else n
-        head = self.heads
-        self.head_index.extend(src.read_ints(first, INDEX_BITS))
-        self.head_codes.extend(src.read_ints(first * 3, bits))
-        self.head_bits.append(bits)
-        self.head_counts.append(first)
-        self.heads += first
-        if shift is None:  # every frame absolute; a constant block's one frame repeated
-            self.rows.extend(range(head, head + n) if first == n else [head] * n)
-            return bits
-        turn = self.turns
-        self.turn_codes.extend(src.read_ints((n - 1) * 3, bits - shift))
-        self.turn_bits.append(bits)
-        self.turn_shifts.append(shift)
-        self.turn_heads.append(head)
-        self.turn_counts.append(n - 1)
-        self.turns += n - 1
-        self.rows.append(head)
-        self.rows.extend(range(-1 - turn, -n - turn, -1))
+        first = 1 if shift >= 0 or constant else n  # a constant block's one frame repeated
+        self.index.step_over(src, first, INDEX_BITS)
+        self.codes.step_over(src, first * 3, bits)
+        if shift >= 0:
+            self.turns.step_over(src, (n - 1) * 3, bits - shift)
+        self.blocks += (n, first, bits, shift)
         return bits
 
-    def values(self) -> np.ndarray:
+    def values(self, index: np.ndarray, codes: np.ndarray, turn_codes: np.ndarray) -> np.ndarray:
         """Every block's frames (n, 4) as VRML axis-angle, in block order."""
-        if not self.rows:
+        if not self.blocks:
             return np.zeros((0, 4))
-        index = np.array(self.head_index, dtype=np.uint64)
-        codes = np.array(self.head_codes, dtype=np.uint64).reshape(-1, 3)
-        heads = smallest_three_values(index, codes, _per_row(self.head_bits, self.head_counts))
+        n, first, bits, shift = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
+        heads = smallest_three_values(index, codes.reshape(-1, 3), np.repeat(bits, first))
+        head = np.cumsum(first) - first  # each block's first head
+        later = np.where(shift >= 0, n - 1, 0)  # its turns
         turns = np.zeros((0, 4))
-        if self.turn_bits:
-            widths = _per_row(self.turn_bits, self.turn_counts)
-            shifts = _per_row(self.turn_shifts, self.turn_counts)
-            turn_codes = np.array(self.turn_codes, dtype=np.uint64).reshape(-1, 3)
-            vector = turn_codes * steps(widths)[:, None] - radii(widths, shifts)[:, None]
+        if len(turn_codes):
+            widths, shifts = np.repeat(bits, later), np.repeat(shift, later)
+            vector = turn_codes.reshape(-1, 3) * steps(widths)[:, None]
+            vector -= radii(widths, shifts)[:, None]
             w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
             turn = np.concatenate([w[:, None], vector], axis=1)
-            turns = quaternion_multiply(heads[_per_row(self.turn_heads, self.turn_counts)], turn)
+            turns = quaternion_multiply(heads[np.repeat(head, later)], turn)
             turns /= np.linalg.norm(turns, axis=1, keepdims=True)
-        rows = np.array(self.rows, dtype=np.intp)
-        rows = np.where(rows < 0, len(heads) - 1 - rows, rows)
+        # each frame's row of [heads; turns]: a block's heads in turn (a constant block's
+        # one head repeated), or after its first frame its turns
+        frame = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # within its block
+        rows = np.repeat(head, n) + np.minimum(frame, np.repeat(first - 1, n))
+        turned = np.repeat(later > 0, n) & (frame > 0)
+        rows[turned] = len(heads) + np.arange(len(turns))
         return quaternion_to_axis_angle(np.concatenate([heads, turns])[rows])
 
 
-def _per_row(values: list[int], counts: list[int]) -> np.ndarray:
-    """Per-block ``values`` repeated for each of the block's ``counts`` rows."""
-    return np.repeat(np.array(values, dtype=np.int64), counts)
-
-
 class _Vectors:
-    """A body's vector fields, frame by frame: each code's offset, its component's
-    lowest code, and per block its step's exponent and its number of codes."""
+    """A body's vector fields: per block its frames, components, frames sent (one for a
+    constant block) and step exponent, per component its lowest code, and the offsets
+    column after column."""
 
     def __init__(self) -> None:
-        self.offsets: list[int] = []
+        self.offsets = _Runs()
         self.lows: list[int] = []
-        self.exponents: list[int] = []
+        self.blocks: list[int] = []  # frames, width, sent, exponent, block after block
         self.sizes: list[int] = []  # frames x width
 
     def read(self, src: FieldReader, n: int, constant: bool, width: int) -> int:
-        """One block's values; its step's exponent."""
+        """One block's layout, its offsets stepped over; its step's exponent."""
         exponent = src.take(EXPONENT_FIELD) - EXPONENT_BIAS
         lows, widths = [], []
         for _ in range(width):
-            lows.append(_unzigzag(src.read_int(src.take(LOW_FIELD))))
-            widths.append(src.take(WIDTH_FIELD))
-        if max(abs(v) for v in lows) >= 1 << (MAX_CODE_BITS + 1):
+            low_width = src.take(LOW_FIELD)  # then the lowest code and the offsets' width
+            low, offset_width = divmod(src.take(low_width + WIDTH_FIELD), 1 << WIDTH_FIELD)
+            lows.append(_unzigzag(low))
+            widths.append(offset_width)
+        if max(map(abs, lows)) >= 1 << (MAX_CODE_BITS + 1):
             raise ValueError("a vector code out of range")
-        columns = [src.read_ints(1 if constant else n, w) for w in widths]
-        frames = list(chain.from_iterable(zip(*columns, strict=True)))
-        self.offsets.extend(frames * n if constant else frames)
-        self.lows.extend(lows * n)
-        self.exponents.append(exponent)
+        sent = 1 if constant else n
+        for w in widths:
+            self.offsets.step_over(src, sent, w)
+        self.lows += lows
+        self.blocks += (n, width, sent, exponent)
         self.sizes.append(n * width)
         return exponent
 
-    def values(self) -> np.ndarray:
-        """Every block's codes times its step, one flat array in block order."""
-        if not self.offsets:
+    def values(self, offsets: np.ndarray) -> np.ndarray:
+        """Every block's codes times its step, frame after frame, one flat array in block
+        order."""
+        if not self.blocks:
             return np.zeros(0)
-        grid = np.array(self.offsets, dtype=np.int64) + np.array(self.lows, dtype=np.int64)
-        return np.ldexp(grid.astype(np.float64), np.repeat(self.exponents, self.sizes))
+        n, width, sent, exponent = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
+        size = n * width
+        block = np.repeat(np.arange(len(n)), size)
+        code = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
+        frame, component = np.divmod(code, width[block])
+        column = (np.cumsum(width) - width)[block] + component
+        sent_codes = sent * width
+        at = (np.cumsum(sent_codes) - sent_codes)[block] + component * sent[block]
+        at += np.minimum(frame, sent[block] - 1)  # a constant block's one frame repeated
+        grid = offsets[at].astype(np.int64) + np.array(self.lows, dtype=np.int64)[column]
+        return np.ldexp(grid.astype(np.float64), exponent[block])
