@@ -100,10 +100,11 @@ def split_scene(
 def strip(scene: Scene, nodes: set[int], routes: set[int]) -> None:
     """Remove the given nodes and ROUTEs (by id) wherever the scene holds them."""
     gone = nodes | routes
+    # each node entered once (unique): a USE'd subtree holds no PROTO the first visit missed
     lists: list[list[Statement]] = [scene.statements]
     lists.extend(
         s.body
-        for s in walk_statements(scene.statements, protos=True)
+        for s in walk_statements(scene.statements, protos=True, unique=True)
         if isinstance(s, ProtoDeclaration)
     )
     for statements in lists:
@@ -112,7 +113,7 @@ def strip(scene: Scene, nodes: set[int], routes: set[int]) -> None:
         if isinstance(statement, Node):
             _strip_node(statement, gone)
     _drop_names(scene.defs, nodes)
-    for s in walk_statements(scene.statements, protos=True):
+    for s in walk_statements(scene.statements, protos=True, unique=True):
         if isinstance(s, ProtoDeclaration):
             _drop_names(s.defs, nodes)
 
