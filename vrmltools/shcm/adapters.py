@@ -43,8 +43,14 @@ def vector_distance(diff: np.ndarray) -> np.ndarray:
     """The distance of value differences (..., width), by the rule in the module notes."""
     width = diff.shape[-1]
     if width % 3 == 0 and width > 3:
-        return np.linalg.norm(diff.reshape(*diff.shape[:-1], width // 3, 3), axis=-1).max(-1)
-    return np.linalg.norm(diff, axis=-1)
+        return _norms(diff.reshape(*diff.shape[:-1], width // 3, 3)).max(-1)
+    return _norms(diff)
+
+
+def _norms(x: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(x, axis=-1)`` of real ``x``, the same operations without its
+    argument checks (span sums ask for a few hundred small arrays per packet)."""
+    return np.sqrt(np.add.reduce(x * x, axis=-1))
 
 
 def _arcs(ab: np.ndarray) -> tuple[np.ndarray, ...]:
