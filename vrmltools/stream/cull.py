@@ -307,9 +307,13 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     (:mod:`vrmltools.shcm.refit`, to each channel's stream times; not when ``times`` is
     None) unless that would cost more bits than culling counted (a refitted rotation may
     turn further from its first frame than any original).  Every block of every packet
-    and level is refitted together: the sweeps cost per step, not per block."""
+    and level is refitted together: the sweeps cost per step, not per block; a block that
+    two levels cull to the same frames is refitted once (a block's fit depends on its
+    own frames only), and one of two frames has no interior to refit."""
     out: list[list[Frames]] = []
+    distinct: dict[tuple[int, int, tuple[int, ...]], int] = {}  # -> index in ``moved``
     moved: list[_Moved] = []
+    places: list[tuple[list[Frames], int, int]] = []  # (level's frames, at, which of moved)
     for c in culls:
         mine: list[Frames] = []
         for f in c.packet.frames:
@@ -318,12 +322,29 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
                 continue
             if len(kept) == len(f.keys):
                 mine.append(f)
-            elif c.times is None or (c.size.quantized and c.size.plans[f.channel].constant):
+            elif (
+                len(kept) <= 2
+                or c.times is None
+                or (c.size.quantized and c.size.plans[f.channel].constant)
+            ):
                 mine.append(culled_frames(f, kept))
             else:  # its place is filled once every block is refitted
-                moved.append(_Moved(mine, len(mine), c, f, kept))
+                key = (id(c.times), id(f), kept)
+                n = distinct.get(key)
+                if n is None:
+                    n = distinct[key] = len(moved)
+                    moved.append(_Moved(c, f, kept))
+                places.append((mine, len(mine), n))
                 mine.append(f)
         out.append(mine)
+    refitted = _refitted(moved)
+    for mine, at, n in places:
+        mine[at] = refitted[n]
+    return out
+
+
+def _refitted(moved: list[_Moved]) -> list[Frames]:
+    """Each block's kept frames with the values :func:`_level_frames` sends."""
     indices = _Kept([m.kept for m in moved])
     blocks = [_refit_block(m, k) for m, k in zip(moved, indices.each(), strict=True)]
     values = refit_blocks(blocks)
@@ -334,21 +355,20 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     within[spins] = _within_counted([values[n] for n in spins], [moved[n].plan() for n in spins])
     cycles = indices.take([m.frames.cycles for m in moved])
     keys = indices.take([m.frames.keys for m in moved])
+    out = []
     for m, b, fitted, ok, cycle, key in zip(
         moved, blocks, values, within.tolist(), cycles, keys, strict=True
     ):
         f = m.frames
         sent = fitted if ok else f.values[b.kept]
-        m.out[m.at] = Frames(f.channel, cycle, key, sent, f.edges, f.quantum)
+        out.append(Frames(f.channel, cycle, key, sent, f.edges, f.quantum))
     return out
 
 
 class _Moved(NamedTuple):
-    """A block to refit: ``out[at]`` of its level's frames will be ``frames`` at ``kept``
-    (a tuple: thousands are made, a dataclass costs more)."""
+    """A block to refit: ``frames`` of ``cull`` at ``kept`` (a tuple: thousands are made,
+    a dataclass costs more)."""
 
-    out: list[Frames]
-    at: int
     cull: _Culled
     frames: Frames
     kept: tuple[int, ...]
