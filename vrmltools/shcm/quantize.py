@@ -91,12 +91,18 @@ def uniform_bound(lo: Bound, hi: Bound, bits: int) -> np.ndarray:
 # --- smallest three --------------------------------------------------------------------------
 
 
-def smallest_three_codes(q: np.ndarray, bits: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(index (n,), codes (n, 3))`` of unit quaternions ``q`` (n, 4)."""
+def smallest_three_codes(q: np.ndarray, bits: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(index (n,), codes (n, 3))`` of unit quaternions ``q`` (n, 4); ``bits`` one width,
+    or one per row (a packet's blocks of any widths at once)."""
     q = np.asarray(q, dtype=np.float64)
     index = np.argmax(np.abs(q), axis=1)
     q = np.where(np.take_along_axis(q, index[:, None], axis=1) < 0, -q, q)
     rest = q[np.arange(len(q))[:, None], _others(index)]
+    if isinstance(bits, np.ndarray):  # uniform_codes row by row, the same arithmetic
+        top = ((1 << bits) - 1)[:, None]
+        span = _HALF_SQRT2 - -_HALF_SQRT2
+        scaled = np.rint((rest - -_HALF_SQRT2) / span * top)
+        return index.astype(np.uint64), np.clip(scaled, 0, top).astype(np.uint64)
     return index.astype(np.uint64), uniform_codes(rest, -_HALF_SQRT2, _HALF_SQRT2, bits)
 
 

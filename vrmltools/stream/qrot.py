@@ -66,18 +66,10 @@ def packet_rotations(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> Pa
     numpy passes."""
     starts = np.cumsum(sizes) - sizes
     block_bits = np.asarray(widths, dtype=np.int64)
-    row_bits = np.repeat(block_bits, sizes)
-    index = np.zeros(len(q), dtype=np.uint64)
-    codes = np.zeros((len(q), 3), dtype=np.uint64)
-    first = np.zeros((len(sizes), 4))
-    for bits in np.unique(block_bits).tolist():
-        rows = row_bits == bits
-        index[rows], codes[rows] = smallest_three_codes(q[rows], bits)
-        mine = block_bits == bits
-        at = starts[mine]
-        first[mine] = smallest_three_values(index[at], codes[at], bits)
+    index, codes = smallest_three_codes(q, np.repeat(block_bits, sizes))
     if not len(sizes):
         return PacketRotations(block_bits, block_bits, starts, sizes, index, codes, codes)
+    first = smallest_three_values(index[starts], codes[starts], block_bits)
     vector, shift, use = _turns(q, first, starts, sizes, block_bits)
     step_rows = np.repeat(steps(block_bits), sizes)
     radius_rows = np.repeat(radii(block_bits, np.maximum(shift, 0)), sizes)
@@ -92,13 +84,9 @@ def rotation_shifts(q: np.ndarray, sizes: np.ndarray, widths: np.ndarray) -> np.
     alone, coding only each block's first row."""
     starts = np.cumsum(sizes) - sizes
     block_bits = np.asarray(widths, dtype=np.int64)
-    first = np.zeros((len(sizes), 4))
-    for bits in np.unique(block_bits).tolist():
-        mine = block_bits == bits
-        index, codes = smallest_three_codes(q[starts[mine]], bits)
-        first[mine] = smallest_three_values(index, codes, bits)
     if not len(sizes):
         return block_bits
+    first = smallest_three_values(*smallest_three_codes(q[starts], block_bits), block_bits)
     _, shift, use = _turns(q, first, starts, sizes, block_bits)
     return np.where(use, shift, -1)
 

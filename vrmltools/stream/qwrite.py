@@ -16,6 +16,7 @@ import enum
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -47,9 +48,9 @@ from vrmltools.stream.qrot import (
 from vrmltools.stream.qrot import value_bits as rotation_value_bits
 
 
-@dataclass(frozen=True)
-class BlockPlan:
-    """How one channel's frames in one packet are coded (module notes)."""
+class BlockPlan(NamedTuple):
+    """How one channel's frames in one packet are coded (module notes; a tuple: culling
+    plans every block of the stream, a frozen dataclass costs four times more)."""
 
     count_width: int
     constant: bool
