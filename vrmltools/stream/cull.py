@@ -333,7 +333,8 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
                 n = distinct.get(key)
                 if n is None:
                     n = distinct[key] = len(moved)
-                    moved.append(_Moved(c, f, kept))
+                    spin = c.size.rows[f.channel].is_rotation
+                    moved.append(_Moved(c, f, kept, c.times[f.channel], spin))
                 places.append((mine, len(mine), n))
                 mine.append(f)
         out.append(mine)
@@ -346,11 +347,12 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
 def _refitted(moved: list[_Moved]) -> list[Frames]:
     """Each block's kept frames with the values :func:`_level_frames` sends."""
     indices = _Kept([m.kept for m in moved])
-    blocks = [_refit_block(m, k) for m, k in zip(moved, indices.each(), strict=True)]
-    values = refit_blocks(blocks)
-    spins = [
-        n for n, (m, b) in enumerate(zip(moved, blocks, strict=True)) if b.rotation and m.quantized
+    blocks = [
+        Block(m.times, m.frames.values, k, m.rotation)
+        for m, k in zip(moved, indices.each(), strict=True)
     ]
+    values = refit_blocks(blocks)
+    spins = [n for n, m in enumerate(moved) if m.rotation and m.cull.size.quantized]
     within = np.ones(len(moved), dtype=bool)
     within[spins] = _within_counted([values[n] for n in spins], [moved[n].plan() for n in spins])
     cycles = indices.take([m.frames.cycles for m in moved])
@@ -372,10 +374,8 @@ class _Moved(NamedTuple):
     cull: _Culled
     frames: Frames
     kept: tuple[int, ...]
-
-    @property
-    def quantized(self) -> bool:
-        return self.cull.size.quantized
+    times: np.ndarray  # the channel's stream times
+    rotation: bool
 
     def plan(self) -> BlockPlan:
         return self.cull.size.plans[self.frames.channel]
@@ -406,13 +406,6 @@ class _Kept:
         return [taken[a:b] for a, b in self.bounds]
 
 
-def _refit_block(moved: _Moved, kept: np.ndarray) -> Block:
-    times = moved.cull.times
-    assert times is not None
-    f = moved.frames
-    return Block(times[f.channel], f.values, kept, _spin(f, moved.cull.size))
-
-
 def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndarray:
     """Whether each refitted rotation block's values cost no more than culling counted by
     its ``plans`` (only the turn range can grow: every other field of the block depends on
@@ -426,10 +419,6 @@ def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndar
     fixed, per_frame = value_bits(bits, shift)
     counted_fixed, counted_frame = value_bits(bits, counted_shift)
     return fixed + sizes * per_frame <= counted_fixed + sizes * counted_frame
-
-
-def _spin(frames: Frames, size: PacketSize) -> bool:
-    return size.rows[frames.channel].is_rotation
 
 
 def _rate_error(

@@ -98,7 +98,7 @@ def _turns(
     the first rows), per block the largest shift that holds them and whether turns are
     used (they fit, and cost less than every frame absolute)."""
     owner = np.repeat(np.arange(len(sizes)), sizes)
-    turn = quaternion_multiply(quaternion_conjugate(first[owner]), q)
+    turn = quaternion_multiply(quaternion_conjugate(first)[owner], q)  # a sign flip: exact
     turn = np.where(turn[:, :1] < 0, -turn, turn)
     later = np.ones(len(q), dtype=bool)
     later[starts] = False

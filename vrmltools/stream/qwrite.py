@@ -291,7 +291,9 @@ class _Written:
         sizes = np.where(constant, np.minimum(counts, 2), counts)
         cycles = np.concatenate([f.cycles for f in blocks]) if blocks else np.zeros(0)
         keys = np.concatenate([f.keys for f in blocks]) if blocks else np.zeros(0)
-        values = [f.values[:1] if c else f.values for f, c in zip(blocks, constant, strict=True)]
+        values = [
+            f.values[:1] if c else f.values for f, c in zip(blocks, constant.tolist(), strict=True)
+        ]
         return cls(
             np.cumsum(sizes) - sizes,
             sizes,
@@ -312,12 +314,13 @@ class _Written:
 def _constant_blocks(blocks: Sequence[Frames]) -> np.ndarray:
     """Whether each block's values are all equal, blocks of one width compared together."""
     out = np.zeros(len(blocks), dtype=bool)
-    by_width: dict[int, list[int]] = {}
-    for i, f in enumerate(blocks):
-        by_width.setdefault(f.values.shape[1], []).append(i)
-    for members in by_width.values():
-        values = np.concatenate([blocks[i].values for i in members])
-        sizes = np.array([len(blocks[i].values) for i in members])
+    every = [f.values for f in blocks]
+    widths = np.array([v.shape[1] for v in every], dtype=np.int64)
+    for width in np.unique(widths).tolist():
+        members = np.flatnonzero(widths == width)
+        mine = [every[i] for i in members.tolist()]
+        values = np.concatenate(mine)
+        sizes = np.array([len(v) for v in mine])
         starts = np.cumsum(sizes) - sizes
         # each row equal to the one before (so to the first), a first row equal to itself
         same = np.empty(len(values), dtype=bool)
