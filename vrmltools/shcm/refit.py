@@ -200,17 +200,19 @@ def _thomas(
     out = np.zeros_like(rhs)
     d = diag.copy()
     r = rhs.copy()
-    for p in range(1, int(length.max(initial=0))):
-        live = length > p
-        i = begin[live] + p
+    # the systems longest first, so those still going at a step are a prefix
+    order = np.argsort(-length, kind="stable")
+    begin, length = begin[order], length[order]
+    live = np.searchsorted(-length, -np.arange(int(length.max(initial=0)) + 1), side="left")
+    for p in range(1, len(live) - 1):
+        i = begin[: live[p]] + p  # the systems longer than p
         w = off[i - 1] / d[i - 1]
         d[i] -= w * off[i - 1]
         r[i] -= w[:, None] * r[i - 1]
     top = begin + length - 1
     out[top] = r[top] / d[top, None]
-    for p in range(int(length.max(initial=0)) - 2, -1, -1):
-        live = length - 1 > p
-        i = begin[live] + p
+    for p in range(len(live) - 3, -1, -1):
+        i = begin[: live[p + 1]] + p  # the systems longer than p + 1
         out[i] = (r[i] - off[i, None] * out[i + 1]) / d[i, None]
     return out
 
