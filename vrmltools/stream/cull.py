@@ -307,9 +307,13 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     (:mod:`vrmltools.shcm.refit`, to each channel's stream times; not when ``times`` is
     None) unless that would cost more bits than culling counted (a refitted rotation may
     turn further from its first frame than any original).  Every block of every packet
-    and level is refitted together: the sweeps cost per step, not per block."""
+    and level is refitted together: the sweeps cost per step, not per block; a block that
+    two levels cull to the same frames is refitted once (a block's fit depends on its
+    own frames only), and one of two frames has no interior to refit."""
     out: list[list[Frames]] = []
+    distinct: dict[tuple[int, int, tuple[int, ...]], int] = {}  # -> index in ``moved``
     moved: list[_Moved] = []
+    places: list[tuple[list[Frames], int, int]] = []  # (level's frames, at, which of moved)
     for c in culls:
         mine: list[Frames] = []
         for f in c.packet.frames:
@@ -318,44 +322,60 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
                 continue
             if len(kept) == len(f.keys):
                 mine.append(f)
-            elif c.times is None or (c.size.quantized and c.size.plans[f.channel].constant):
+            elif (
+                len(kept) <= 2
+                or c.times is None
+                or (c.size.quantized and c.size.plans[f.channel].constant)
+            ):
                 mine.append(culled_frames(f, kept))
             else:  # its place is filled once every block is refitted
-                moved.append(_Moved(mine, len(mine), c, f, kept))
+                key = (id(c.times), id(f), kept)
+                n = distinct.get(key)
+                if n is None:
+                    n = distinct[key] = len(moved)
+                    spin = c.size.rows[f.channel].is_rotation
+                    moved.append(_Moved(c, f, kept, c.times[f.channel], spin))
+                places.append((mine, len(mine), n))
                 mine.append(f)
         out.append(mine)
+    refitted = _refitted(moved)
+    for mine, at, n in places:
+        mine[at] = refitted[n]
+    return out
+
+
+def _refitted(moved: list[_Moved]) -> list[Frames]:
+    """Each block's kept frames with the values :func:`_level_frames` sends."""
     indices = _Kept([m.kept for m in moved])
-    blocks = [_refit_block(m, k) for m, k in zip(moved, indices.each(), strict=True)]
-    values = refit_blocks(blocks)
-    spins = [
-        n for n, (m, b) in enumerate(zip(moved, blocks, strict=True)) if b.rotation and m.quantized
+    blocks = [
+        Block(m.times, m.frames.values, k, m.rotation)
+        for m, k in zip(moved, indices.each(), strict=True)
     ]
+    values = refit_blocks(blocks)
+    spins = [n for n, m in enumerate(moved) if m.rotation and m.cull.size.quantized]
     within = np.ones(len(moved), dtype=bool)
     within[spins] = _within_counted([values[n] for n in spins], [moved[n].plan() for n in spins])
     cycles = indices.take([m.frames.cycles for m in moved])
     keys = indices.take([m.frames.keys for m in moved])
+    out = []
     for m, b, fitted, ok, cycle, key in zip(
         moved, blocks, values, within.tolist(), cycles, keys, strict=True
     ):
         f = m.frames
         sent = fitted if ok else f.values[b.kept]
-        m.out[m.at] = Frames(f.channel, cycle, key, sent, f.edges, f.quantum)
+        out.append(Frames(f.channel, cycle, key, sent, f.edges, f.quantum))
     return out
 
 
 class _Moved(NamedTuple):
-    """A block to refit: ``out[at]`` of its level's frames will be ``frames`` at ``kept``
-    (a tuple: thousands are made, a dataclass costs more)."""
+    """A block to refit: ``frames`` of ``cull`` at ``kept`` (a tuple: thousands are made,
+    a dataclass costs more)."""
 
-    out: list[Frames]
-    at: int
     cull: _Culled
     frames: Frames
     kept: tuple[int, ...]
-
-    @property
-    def quantized(self) -> bool:
-        return self.cull.size.quantized
+    times: np.ndarray  # the channel's stream times
+    rotation: bool
 
     def plan(self) -> BlockPlan:
         return self.cull.size.plans[self.frames.channel]
@@ -386,13 +406,6 @@ class _Kept:
         return [taken[a:b] for a, b in self.bounds]
 
 
-def _refit_block(moved: _Moved, kept: np.ndarray) -> Block:
-    times = moved.cull.times
-    assert times is not None
-    f = moved.frames
-    return Block(times[f.channel], f.values, kept, _spin(f, moved.cull.size))
-
-
 def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndarray:
     """Whether each refitted rotation block's values cost no more than culling counted by
     its ``plans`` (only the turn range can grow: every other field of the block depends on
@@ -406,10 +419,6 @@ def _within_counted(blocks: list[np.ndarray], plans: list[BlockPlan]) -> np.ndar
     fixed, per_frame = value_bits(bits, shift)
     counted_fixed, counted_frame = value_bits(bits, counted_shift)
     return fixed + sizes * per_frame <= counted_fixed + sizes * counted_frame
-
-
-def _spin(frames: Frames, size: PacketSize) -> bool:
-    return size.rows[frames.channel].is_rotation
 
 
 def _rate_error(
