@@ -44,8 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
-from vrmltools.anim.diff import TRANSFORM_FIELDS, world_matrices
-from vrmltools.anim.interpolate import sample_channel
+from vrmltools.anim.diff import animated_fields, world_matrices
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.priority import parse_priority_rules
@@ -89,17 +88,6 @@ def parse_rate(text: str) -> float:
     return float(text[:-1] if scale != 1.0 else text) * scale
 
 
-def animated_fields(scene: Scene, channels: list[Channel], t: np.ndarray) -> dict:
-    out: dict[tuple[int, str], np.ndarray] = {}
-    for channel in channels:
-        target = scene.defs.get(channel.object)
-        if target is None or TRANSFORM_FIELDS.get(channel.field) != channel.width:
-            continue
-        if channel.keys.size:
-            out.setdefault((id(target), channel.field), sample_channel(channel, t))
-    return out
-
-
 def characters(scene: Scene) -> list[Node]:
     return [
         n for n in scene.nodes if n.type == "Humanoid" or (n.name and n.name.endswith("humanoid"))
@@ -107,7 +95,8 @@ def characters(scene: Scene) -> list[Node]:
 
 
 def character_poses(scene: Scene, channels: list[Channel], t: np.ndarray) -> dict[str, dict]:
-    animated = animated_fields(scene, channels, t)
+    keyed = [c for c in channels if c.keys.size]  # a level may have sent a channel no keys
+    animated = animated_fields(scene, keyed, t)
     return {str(root.name): world_matrices(root, animated, t.size) for root in characters(scene)}
 
 

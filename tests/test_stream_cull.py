@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from corpus import animated_files, ids
 from vrmltools.cli import main
-from vrmltools.stream.cull import PacketSize, RateError, RateOptions, channel_frames
+from vrmltools.stream.cull import PacketSize, RateError, RateOptions, packet_channels
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
 from vrmltools.stream.split import split_scene
@@ -185,8 +185,7 @@ def test_packet_size_by_count_is_the_size_of_any_subset_of_that_many_frames(text
     for packet in stream.packets:
         assert isinstance(packet, DataPacket)
         size = PacketSize(packet, rows, level)
-        for frames in packet.frames:
-            channel = channel_frames(frames, rows[frames.channel])
+        for channel in packet_channels(packet, rows):
             interior = list(range(1, channel.n - 1))
             chosen = data.draw(
                 st.lists(st.sampled_from(interior), unique=True) if interior else st.just([])

@@ -70,16 +70,28 @@ PLAIN = Coding(None, None, None, False)  # lossless: float64 everywhere
 # --- uniform quantization ------------------------------------------------------------------
 
 
-def uniform_codes(values: np.ndarray, lo: Bound, hi: Bound, bits: int) -> np.ndarray:
-    """Codes ``0 .. 2^bits - 1`` of ``values`` in ``[lo, hi]`` (nearest level)."""
-    top = (1 << bits) - 1
+Bits = int | np.ndarray  # one width, or one per row (a packet's blocks of any widths at once)
+
+
+def uniform_codes(values: np.ndarray, lo: Bound, hi: Bound, bits: Bits) -> np.ndarray:
+    """Codes ``0 .. 2^bits - 1`` of ``values`` in ``[lo, hi]`` (nearest level); ``bits``
+    one width, or one per row of ``values``."""
+    top = _top(bits, np.ndim(values))
     span = np.where(hi > lo, hi - lo, 1.0)
     return np.clip(np.rint((values - lo) / span * top), 0, top).astype(np.uint64)
 
 
-def uniform_values(codes: np.ndarray, lo: Bound, hi: Bound, bits: int) -> np.ndarray:
-    top = (1 << bits) - 1
+def uniform_values(codes: np.ndarray, lo: Bound, hi: Bound, bits: Bits) -> np.ndarray:
+    top = _top(bits, np.ndim(codes))
     return lo + codes.astype(np.float64) * ((hi - lo) / top)
+
+
+def _top(bits: Bits, ndim: int) -> int | np.ndarray:
+    """The largest code of ``bits``, per row shaped to broadcast over the row's values."""
+    if not isinstance(bits, np.ndarray):
+        return (1 << bits) - 1
+    top = (1 << bits.astype(np.int64)) - 1
+    return top.reshape(top.shape + (1,) * (ndim - top.ndim))
 
 
 def uniform_bound(lo: Bound, hi: Bound, bits: int) -> np.ndarray:
@@ -91,31 +103,20 @@ def uniform_bound(lo: Bound, hi: Bound, bits: int) -> np.ndarray:
 # --- smallest three --------------------------------------------------------------------------
 
 
-def smallest_three_codes(q: np.ndarray, bits: int | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def smallest_three_codes(q: np.ndarray, bits: Bits) -> tuple[np.ndarray, np.ndarray]:
     """``(index (n,), codes (n, 3))`` of unit quaternions ``q`` (n, 4); ``bits`` one width,
-    or one per row (a packet's blocks of any widths at once)."""
+    or one per row."""
     q = np.asarray(q, dtype=np.float64)
     index = np.argmax(np.abs(q), axis=1)
     q = np.where(np.take_along_axis(q, index[:, None], axis=1) < 0, -q, q)
     rest = q[np.arange(len(q))[:, None], _others(index)]
-    if isinstance(bits, np.ndarray):  # uniform_codes row by row, the same arithmetic
-        top = ((1 << bits) - 1)[:, None]
-        span = _HALF_SQRT2 - -_HALF_SQRT2
-        scaled = np.rint((rest - -_HALF_SQRT2) / span * top)
-        return index.astype(np.uint64), np.clip(scaled, 0, top).astype(np.uint64)
     return index.astype(np.uint64), uniform_codes(rest, -_HALF_SQRT2, _HALF_SQRT2, bits)
 
 
-def smallest_three_values(
-    index: np.ndarray, codes: np.ndarray, bits: int | np.ndarray
-) -> np.ndarray:
+def smallest_three_values(index: np.ndarray, codes: np.ndarray, bits: Bits) -> np.ndarray:
     """The unit quaternions (n, 4) of :func:`smallest_three_codes`; ``bits`` one width, or
-    one per row (a packet's blocks of any widths at once)."""
-    if isinstance(bits, np.ndarray):  # uniform_values row by row, the same arithmetic
-        step = (_HALF_SQRT2 - -_HALF_SQRT2) / ((1 << bits) - 1).astype(np.float64)
-        rest = -_HALF_SQRT2 + codes.astype(np.float64) * step[:, None]
-    else:
-        rest = uniform_values(codes, -_HALF_SQRT2, _HALF_SQRT2, bits)
+    one per row."""
+    rest = uniform_values(codes, -_HALF_SQRT2, _HALF_SQRT2, bits)
     largest = np.sqrt(np.maximum(0.0, 1.0 - np.sum(rest * rest, axis=1)))
     q = np.empty((len(rest), 4))
     rows = np.arange(len(rest))

@@ -96,15 +96,9 @@ def kind_of(row: Channel) -> Kind:
     return "scalar" if row.width == 1 else "vector"
 
 
-def channel_frames(frames: Frames, row: Channel) -> ChannelFrames:
-    """One block as the culling methods see it: stream times and values."""
-    interval = row.timing.cycle_interval
-    times = (frames.cycles.astype(np.float64) + frames.keys) * interval
-    return ChannelFrames(frames.channel, kind_of(row), times, frames.values)
-
-
 def packet_channels(packet: DataPacket, rows: dict[int, Channel]) -> list[ChannelFrames]:
-    """:func:`channel_frames` of every block of ``packet``, their times made at once."""
+    """Every block of ``packet`` as the culling methods see it (stream times and values),
+    their times made at once."""
     frames = packet.frames
     if not frames:
         return []
@@ -213,13 +207,6 @@ def _quantized(frames: Frames, quantum: int) -> Frames:
     of a block)."""
     f = frames
     return Frames(f.channel, f.cycles, f.keys, f.values, f.edges, quantum)
-
-
-def _with_values(frames: Frames, values: np.ndarray) -> Frames:
-    """``frames`` sending ``values`` instead (as :func:`_quantized`, cheaper than
-    ``dataclasses.replace``)."""
-    f = frames
-    return Frames(f.channel, f.cycles, f.keys, values, f.edges, f.quantum)
 
 
 def _settled(packet: DataPacket, size: PacketSize) -> DataPacket:
