@@ -43,10 +43,14 @@ MAX_SPAN = 1 << 16  # grid frames in one packet that a spanning block can descri
 
 
 def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, bool]:
-    scale = level.frame_rate * interval
+    return _grid_at(keys, interval, level.frame_rate)
+
+
+def _grid_at(keys: np.ndarray, interval: float, frame_rate: float) -> tuple[np.ndarray, bool]:
+    scale = frame_rate * interval
     k = np.rint(keys * scale)
     ok = bool(
-        (np.abs(k / scale - keys) * level.frame_rate * interval <= GRID_TOLERANCE).all()
+        (np.abs(k / scale - keys) * frame_rate * interval <= GRID_TOLERANCE).all()
         and k.min(initial=0) >= 0
         and k.max(initial=0) < 1 << MAX_WIDTH
     )
@@ -56,14 +60,20 @@ def _grid(keys: np.ndarray, interval: float, level: Level) -> tuple[np.ndarray, 
 def packet_start(row: Channel, time: float, level: Level) -> tuple[int, int | None]:
     """The TimeSensor's cycle at the packet start and its fraction on the key grid (or
     ``None`` off the grid): what an ``implied`` block's frames count from."""
-    return _packet_start(row.timing, time, level)
+    timing = row.timing
+    return _packet_start(timing.cycle_interval, timing.loop, time, level.frame_rate)
 
 
-@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
-def _packet_start(timing: Timing, time: float, level: Level) -> tuple[int, int | None]:
+# Channels of one TimeSensor share it, packet by packet; keyed by the plain values a
+# TimeSensor's position depends on (cycle_position), which hash far faster than a Timing.
+@functools.lru_cache(maxsize=4096)
+def _packet_start(
+    interval: float, loop: bool, time: float, frame_rate: float
+) -> tuple[int, int | None]:
+    timing = Timing(cycle_interval=interval, loop=loop)
     clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
     cycle, fraction = cycle_position(clock, np.array([time]))[0]
-    k, ok = _grid(np.array([fraction]), timing.cycle_interval, level)
+    k, ok = _grid_at(np.array([fraction]), interval, frame_rate)
     return int(cycle), (int(k[0]) if ok else None)
 
 

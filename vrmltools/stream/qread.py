@@ -158,7 +158,6 @@ class _Body:
         self.float_keys = _Runs()
         self.rotations = _Rotations()
         self.vectors = _Vectors()
-        self._starts: dict[tuple[float, bool], tuple[int, int | None]] = {}
 
     def read_block(self, row: Channel) -> None:
         """One block's fields (``docs/stream-format.md``); its first and last frames
@@ -171,22 +170,13 @@ class _Body:
             quantum = self.vectors.read(self.src, n, constant, row.width)
         self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base)
 
-    def _start(self, row: Channel) -> tuple[int, int | None]:
-        """:func:`packet_start`, once per TimeSensor timing in the body (what a TimeSensor's
-        position depends on: :func:`~vrmltools.anim.interpolate.cycle_position`)."""
-        timing = (row.timing.cycle_interval, row.timing.loop)  # hashed in C, not a dataclass
-        start = self._starts.get(timing)
-        if start is None:
-            start = self._starts[timing] = packet_start(row, self.at.time, self.level)
-        return start
-
     def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
         """A block's frame count, constant flag, how its times are sent, and the bases
         of its key offsets and cycles; its key and cycle fields noted."""
         src = self.src
         self.scales.append(self.level.frame_rate * row.timing.cycle_interval)
         if src.take(1):  # spans the packet: its ends are the packet's
-            start_cycle, start_key = self._start(row)
+            start_cycle, start_key = packet_start(row, self.at.time, self.level)
             if self.span is None or start_key is None:
                 raise ValueError("a spanning block in a packet whose ends are off the key grid")
             width = self.span.bit_length()  # at least 1
@@ -201,7 +191,7 @@ class _Body:
         if (constant and n > 2) or n > src.total - src.position or n < 1:
             raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
         if implied:  # every frame in the packet start's cycle (a TimeSensor state: in range)
-            start_cycle, start_key = self._start(row)
+            start_cycle, start_key = packet_start(row, self.at.time, self.level)
             if start_key is None:
                 raise ValueError("an implied block in a packet that starts off the key grid")
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))

@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, Timing
+from vrmltools.anim.channels import Channel
 from vrmltools.errors import StreamError
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.stream.packets import DataPacket, Frames, Level
@@ -370,7 +370,7 @@ class _Plans:
         frames = _Written.of(blocks)
         numbers = np.array([r.number for r in mine], dtype=np.int64)
         interval = np.array([r.timing.cycle_interval for r in mine], dtype=np.float64)
-        start = _packet_starts(mine, at, level)
+        start = [packet_start(r, a.time, level) for r, a in zip(mine, at, strict=True)]
         start_cycle = np.array([c for c, _ in start], dtype=np.int64)
         has_start = np.array([k is not None for _, k in start], dtype=bool)
         start_key = np.array([k or 0 for _, k in start], dtype=np.int64)
@@ -542,26 +542,6 @@ class _Plans:
             by_column = np.tile(codes.blocks[row_block], width)  # column after column
             column_widths = codes.widths[row_block].T
             out.add(by_column, codes.offsets.T, column_widths, _Slot.OFFSETS)
-
-
-def _packet_starts(
-    rows: Sequence[Channel], at: Sequence[PacketTime], level: Level
-) -> list[tuple[int, int | None]]:
-    """:func:`~vrmltools.stream.qcode.packet_start` of each block, once per TimeSensor and
-    packet (a packet's channels mostly share a few)."""
-    sensors: dict[int, int] = {}  # id of a row's timing -> which distinct timing
-    distinct: dict[Timing, int] = {}
-    found: dict[tuple[int, float], tuple[int, int | None]] = {}
-    out = []
-    for row, where in zip(rows, at, strict=True):
-        sensor = sensors.get(id(row.timing))
-        if sensor is None:
-            sensor = sensors[id(row.timing)] = distinct.setdefault(row.timing, len(distinct))
-        key = (sensor, where.time)
-        if key not in found:
-            found[key] = packet_start(row, where.time, level)
-        out.append(found[key])
-    return out
 
 
 def _spanning(
