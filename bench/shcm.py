@@ -15,7 +15,10 @@ capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory 
   distances; max and mean, cm);
 * encode (parse, split: extract, packetize, priorities, culling, pack) and decode (unpack
   and rebuild one level's Interpolators) speed as multiples of real time, the best of
-  ``--repeat`` runs, timed in a process of their own (``bench/shcm_timing.py``).
+  ``--repeat`` runs, timed in a process of their own (``bench/shcm_timing.py``), and the
+  reference measured in the same run: ``tovrmlx3d`` (Castle Game Engine) reading the same
+  scene file and writing it as X3D, when it is installed.  Machines here differ by 2x from
+  day to day; the encode's ratio to that conversion does not move with them.
 
 The methods are ``METHODS``: paper mode, rd (the default) and rd without one of its
 pieces each, and rd with the nearest character favoured by hand correction
@@ -35,11 +38,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
+from subprocess import DEVNULL
 
 import numpy as np
 
@@ -174,6 +180,23 @@ def run_method(
     return rows, encode_s, sum(decode_s) / len(rates)
 
 
+def reference_seconds(scene: Path, repeat: int) -> float | None:
+    """Best wall time of ``tovrmlx3d SCENE`` (read the VRML97 file, write it as X3D to
+    /dev/null) over ``repeat`` runs; None when it is not installed or fails."""
+    tool = shutil.which("tovrmlx3d")
+    if tool is None:
+        return None
+    best = None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        done = subprocess.run([tool, str(scene)], stdout=DEVNULL, stderr=DEVNULL, check=False)
+        took = time.perf_counter() - start
+        if done.returncode != 0:
+            return None
+        best = took if best is None else min(best, took)
+    return best
+
+
 def timings(
     name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int
 ) -> tuple[float, list[float]]:
@@ -264,15 +287,19 @@ def main(argv: list[str] | None = None) -> int:
         scene.write_text(text, encoding="utf-8")
         methods = args.methods.split(",")
         results = [run_method(m, scene, rates, t, reference, args.repeat) for m in methods]
+        tool_s = reference_seconds(scene, args.repeat)
     rows: list[Row] = []
     speeds = {}
+    if tool_s is not None:
+        print(f"reference: tovrmlx3d reads the scene and writes it as X3D in {tool_s:.2f} s")
     for method, (mine, encode_s, decode_s) in zip(methods, results, strict=True):
         rows += mine
         speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
+        versus = f", {encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
         print(
             f"\n{method}: encode {args.seconds / encode_s:.0f}x real time (all "
-            f"{len(rates)} levels, {encode_s:.2f} s), decode {args.seconds / decode_s:.0f}x "
-            f"real time per level ({decode_s * 1000:.0f} ms)"
+            f"{len(rates)} levels, {encode_s:.2f} s{versus}), decode "
+            f"{args.seconds / decode_s:.0f}x real time per level ({decode_s * 1000:.0f} ms)"
         )
         names = sorted(reference)
         print(
@@ -292,9 +319,8 @@ def main(argv: list[str] | None = None) -> int:
     if plot(rows, nearest, Path(args.plot)):
         print(f"\nrate-distortion curves: {args.plot}")
     if args.json:
-        Path(args.json).write_text(
-            json.dumps({"rows": [vars(r) for r in rows], "speeds": speeds}, indent=2)
-        )
+        found = {"rows": [vars(r) for r in rows], "speeds": speeds, "tovrmlx3d_s": tool_s}
+        Path(args.json).write_text(json.dumps(found, indent=2))
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import shutil
 import sys
 from pathlib import Path
 
@@ -43,3 +44,7 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     assert png.stat().st_size > 10_000
     printed = capsys.readouterr().out
     assert "budgets never exceeded: met" in printed and "encode" in printed
+    if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode
+        assert result["tovrmlx3d_s"] > 0 and printed.count("x tovrmlx3d's time") == 2
+    else:
+        assert result["tovrmlx3d_s"] is None
