@@ -20,8 +20,9 @@ capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory 
   scene file and writing it as X3D, when it is installed.  Machines here differ by 2x from
   day to day; the encode's ratio to that conversion does not move with them.
 
-The methods are ``METHODS``: paper mode, rd (the default) and rd without one of its
-pieces each, and rd with the nearest character favoured by hand correction
+The methods are ``METHODS``: paper mode, paper mode with dynamic priority (``split
+--dynamic``: each packet's motion folded into FP), rd (the default) and rd without one of
+its pieces each, and rd with the nearest character favoured by hand correction
 (``rd-nearest+2``, ``--priorities`` of ``a_* +2``: what meeting the 10 kbit/s targets for
 it costs the others).
 
@@ -69,6 +70,7 @@ TARGET_RATE = 10000.0
 PACKET_S = [1.0]  # seconds per packet (--packet)
 METHODS: dict[str, dict[str, object]] = {
     "paper": {"method": "paper"},
+    "paper-dynamic": {"method": "paper", "dynamic": True},
     "rd": {"method": "rd", "early_drops": True},
     "rd-no-early-drops": {"method": "rd", "early_drops": False},
     "rd-level-quantizer": {"method": "rd", "early_drops": True, "adaptive": False},

@@ -81,6 +81,8 @@ def test_decode_bandwidth_below_every_rate_is_a_usage_error(world, tmp_path, cap
         (["--rate", "18k,100"], "--rate 100: a 1 s packet may take 100 bits"),
         (["--rate", "fast"], "is not a bit rate"),
         (["--method", "paper"], "--method needs --rate"),
+        (["--dynamic"], "--dynamic needs --rate"),
+        (["--rate", "9k", "--dynamic"], "--dynamic is for --method paper"),
         (["--rate", "9k", "--viewpoint", "Nope"], "no Viewpoint of that name"),
     ],
 )
@@ -93,6 +95,41 @@ def test_split_refuses_bad_rate_options(world, tmp_path, capsys, extra, message)
     assert code == 2
     assert message in capsys.readouterr().err
     assert not (out / "small.vas").exists()
+
+
+# Two objects the same Final Priority apart from how far they move: paper mode culls the
+# lower channel number first, dynamic priority the one that hardly moves.
+_KEYS = " ".join(f"{k / 10:g}" for k in range(11))
+MOVING_AND_STILL = f"""#VRML V2.0 utf8
+DEF MOVING Transform {{ }}
+DEF STILL Transform {{ }}
+DEF C TimeSensor {{ cycleInterval 2 loop TRUE }}
+DEF PM PositionInterpolator {{ key [ {_KEYS} ]
+  keyValue [ {", ".join(f"{k % 3} {k % 2} 0" for k in range(11))} ] }}
+DEF PS PositionInterpolator {{ key [ {_KEYS} ]
+  keyValue [ {", ".join(f"{k % 3 * 1e-3:g} 0 0" for k in range(11))} ] }}
+ROUTE C.fraction_changed TO PM.set_fraction
+ROUTE PM.value_changed TO MOVING.set_translation
+ROUTE C.fraction_changed TO PS.set_fraction
+ROUTE PS.value_changed TO STILL.set_translation
+"""
+
+
+def test_split_dynamic_culls_the_channel_that_hardly_moves_first(tmp_path):
+    world = tmp_path / "two.wrl"
+    world.write_text(MOVING_AND_STILL)
+
+    def kept(*extra: str) -> dict[str, int]:
+        out = tmp_path / "-".join(["out", *extra])
+        args = ["split", str(world), "-o", str(out), "--rate", "500", "--method", "paper"]
+        assert main([*args, *extra]) == 0
+        stream = unpack((out / "two.vas").read_bytes())
+        first = stream.data_packets(0)[0]
+        return {stream.channels[f.channel].object: len(f.keys) for f in first.frames}
+
+    plain, dynamic = kept(), kept("--dynamic")
+    assert plain["MOVING"] < plain["STILL"] == 6  # channel 0 first, the paper's order
+    assert dynamic["STILL"] < dynamic["MOVING"]  # the still one first, by its motion
 
 
 def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path, capsys):

@@ -52,7 +52,16 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
         for name in ("method", "priorities", "viewpoint", "coding"):
             if getattr(args, name) is not None:
                 raise UsageError(f"--{name} needs --rate (the lossless stream is not culled)")
+        if args.dynamic:
+            raise UsageError("--dynamic needs --rate (the lossless stream is not culled)")
         return None
+    if args.dynamic and args.method != "paper":
+        # rd's early drops already cost a channel by how far it moves in the packet (the
+        # error of holding it), so the motion-weighted last-resort order is never reached
+        raise UsageError(
+            "--dynamic is for --method paper: rd already weighs how much each channel "
+            "moves in each packet"
+        )
     if len(args.rate) > 255:
         raise UsageError(f"{len(args.rate)} rates: a .vas holds at most 255 levels")
     return RateOptions(
@@ -60,6 +69,7 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
         method=args.method or "rd",
         coding=args.coding or "quantized",
         frame_rate=args.fps or 30.0,
+        dynamic=args.dynamic,
     )
 
 
@@ -223,6 +233,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     split.add_argument(
         "--method", choices=METHODS, help="culling: rd (default, ours) or paper (section 3.2)"
+    )
+    split.add_argument(
+        "--dynamic",
+        action="store_true",
+        help="paper mode: add ln(how far each channel moves in the packet) to its priority "
+        "(the paper's future work)",
     )
     split.add_argument(
         "--coding",
