@@ -76,11 +76,14 @@ def level_sizes(data: bytes) -> dict[tuple[int, float], int]:
     st.sampled_from([0.5, 1.0, 2.0]),
     st.sampled_from(["rd", "paper"]),
     st.sampled_from(["quantized", "float64"]),
+    st.booleans(),
 )
 def test_every_packet_of_every_level_fits_its_budget_in_real_bytes(
-    text, rates, packet, method, coding
+    text, rates, packet, method, coding, dynamic
 ):
-    options = RateOptions(tuple(float(r) for r in rates), method=method, coding=coding)
+    options = RateOptions(
+        tuple(float(r) for r in rates), method=method, coding=coding, dynamic=dynamic
+    )
     try:
         result = split_scene(parse(text), packet=packet, rates=options)
     except RateError:
