@@ -18,7 +18,14 @@ from vrmltools.shcm.bits import BitReader, BitWriter
 from vrmltools.shcm.quantize import smallest_three_bound
 from vrmltools.stream.packets import QUANTIZED, Frames, Level
 from vrmltools.stream.qcode import PacketTime, body_bits_bound
-from vrmltools.stream.qread import FieldReader, _read_runs, _Runs, decode_body
+from vrmltools.stream.qread import (
+    FieldReader,
+    _read_runs,
+    _Runs,
+    body_frames,
+    decode_body,
+    read_body,
+)
 from vrmltools.stream.qrot import packet_rotations, rotation_shifts
 from vrmltools.stream.qwrite import _packed, body_fields, encode_body, plan_block
 
@@ -164,7 +171,7 @@ def test_runs_noted_under_several_kinds_read_back_kind_by_kind_in_order(runs):
     for kind, width, items in runs:
         kinds[kind].step_over(src, len(items), width)
     assert src.take(1) == 1
-    for kind, got in enumerate(_read_runs(src, kinds)):
+    for kind, got in enumerate(_read_runs(src.data, [kinds])):
         want = [v % (1 << w) if w else 0 for k, w, items in runs if k == kind for v in items]
         assert got.dtype == np.uint64 and got.tolist() == want
 
@@ -241,6 +248,27 @@ def test_a_packet_of_many_blocks_decodes_each_as_it_would_alone(case):
         assert (back.edges, back.quantum) == (single.edges, single.quantum)
 
 
+@settings(max_examples=50, deadline=None)
+@given(st.lists(packets(), min_size=2, max_size=4))
+def test_bodies_decoded_together_decode_each_as_it_would_alone(cases):
+    """A level's bodies are decoded together: no packet's frames leak into another's,
+    whatever their start times (and so their spanning blocks and cycles)."""
+    bodies, alone = [], []
+    for start, blocks in cases:
+        at = PacketTime(start, 1.0)
+        rows = {n: replace(channel, number=n) for n, (channel, _, _) in enumerate(blocks)}
+        frames = [replace(block, channel=n) for n, (_, block, _) in enumerate(blocks)]
+        data = encode_body(frames, rows, LEVEL, at)
+        bodies.append(read_body(data, rows, LEVEL, at))
+        alone.append(decode_body(data, rows, LEVEL, at)[0])
+    for together, single in zip(body_frames(bodies), alone, strict=True):
+        assert [f.channel for f in together] == [f.channel for f in single]
+        for back, want in zip(together, single, strict=True):
+            for name in ("cycles", "keys", "values"):
+                assert np.array_equal(getattr(back, name), getattr(want, name))
+            assert (back.edges, back.quantum) == (want.edges, want.quantum)
+
+
 @settings(max_examples=200, deadline=None)
 @given(packets(), st.data())
 def test_a_damaged_body_decodes_or_is_refused_with_a_value_error(case, data):
@@ -255,9 +283,12 @@ def test_a_damaged_body_decodes_or_is_refused_with_a_value_error(case, data):
         body[data.draw(st.integers(0, len(body) - 1))] = data.draw(st.integers(0, 255))
     body = body[: data.draw(st.integers(0, len(body)))]
     try:
-        back, bits = decode_body(bytes(body), rows, LEVEL, at)
+        layout = read_body(bytes(body), rows, LEVEL, at)
     except (ValueError, IndexError):
         return
+    # what the first pass accepts the second decodes: a level's bodies are decoded
+    # together, so one body's fault found there would cost its neighbours theirs
+    (back,), bits = body_frames([layout]), layout.bits
     assert bits <= 8 * len(body)
     assert all(len(f.keys) == len(f.cycles) == len(f.values) >= 1 for f in back)
 

@@ -8,8 +8,9 @@ and a sequential scan otherwise.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -28,7 +29,7 @@ from vrmltools.stream.packets import (
     apply_changes,
 )
 from vrmltools.stream.qcode import PacketTime, padded_bytes, valid_quantized
-from vrmltools.stream.qread import decode_body
+from vrmltools.stream.qread import BodyLayout, body_frames, read_body
 from vrmltools.stream.qwrite import Body, encode_bodies, encode_body
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
@@ -407,6 +408,28 @@ def unpack_packet(
 ) -> tuple[Packet, int]:
     """The packet at ``offset`` and the offset after it; ``widths`` maps channel -> width.
     Packets of quantized levels need ``levels`` and the channel table in force (``rows``)."""
+    packet, end, pending = _read_packet(reader, offset, widths, rows, levels)
+    if pending is not None:
+        _fill([pending])
+    return packet, end
+
+
+class _Pending(NamedTuple):
+    """A quantized data packet whose body's layout is read, its frames not made yet."""
+
+    packet: DataPacket
+    body: BodyLayout
+
+
+def _read_packet(
+    reader: Reader,
+    offset: int,
+    widths: dict[int, int],
+    rows: dict[int, Channel] | None,
+    levels: dict[int, Level] | None,
+) -> tuple[Packet, int, _Pending | None]:
+    """:func:`unpack_packet`, but a quantized data packet comes back without its frames,
+    pending (:func:`_fill` makes the frames of many packets at once)."""
     start = offset
     head, offset = reader.record("packet", offset)
     length = int(head["body_length"])
@@ -425,11 +448,11 @@ def unpack_packet(
         if rows is None:
             raise ValueError("a quantized packet needs the channel table")
         when = PacketTime(time, float(head["duration"]))
-        frames = _quantized_frames(reader, start, offset, body_end, rows, level, when)
-        if len(frames) != count:
+        body = _quantized_body(reader, start, offset, body_end, rows, level, when)
+        if body.block_count != count:
             raise reader.fail("the packet's block count does not match its body", start)
-        packet = DataPacket(time, float(head["duration"]), frames, level.level)
-        return packet, body_end
+        packet = DataPacket(time, float(head["duration"]), [], level.level)
+        return packet, body_end, _Pending(packet, body)
     if kind == "data":
         frames = []
         for _ in range(count):
@@ -447,10 +470,10 @@ def unpack_packet(
         packet = DescriptionPacket(time, changes)
     if offset != body_end:
         raise reader.fail("the packet body's length does not match its contents", offset)
-    return packet, body_end
+    return packet, body_end, None
 
 
-def _quantized_frames(
+def _quantized_body(
     reader: Reader,
     start: int,
     offset: int,
@@ -458,14 +481,21 @@ def _quantized_frames(
     rows: dict[int, Channel],
     level: Level,
     at: PacketTime,
-) -> list[Frames]:
+) -> BodyLayout:
     try:
-        frames, bits = decode_body(reader.data[offset:end], rows, level, at)
+        body = read_body(reader.data[offset:end], rows, level, at)
     except (ValueError, IndexError) as failure:
         raise reader.fail(f"a quantized packet body does not decode: {failure}", start) from None
-    if padded_bytes(bits) != end - offset:
+    if padded_bytes(body.bits) != end - offset:
         raise reader.fail("the packet body's length does not match its contents", start)
-    return frames
+    return body
+
+
+def _fill(pending: Sequence[_Pending]) -> None:
+    """Give pending packets their frames, every body's second pass together (it never
+    fails: :func:`~vrmltools.stream.qread.read_body` has checked the bodies)."""
+    for p, frames in zip(pending, body_frames([p.body for p in pending]), strict=True):
+        p.packet.frames = frames
 
 
 def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Frames, int]:
@@ -522,6 +552,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
     levels = {lv.level: lv for lv in header.levels}
     packets: list[Packet] = []
     places: list[tuple[int, int, int]] = []
+    pending: list[_Pending] = []
     number, offset = 0, int(header.info["data_offset"])
     data_end = offset + int(header.info["data_length"])
     while (offset < data_end) if offsets is None else (number < len(offsets)):
@@ -533,7 +564,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         reader.packet = number
         start = offset
         try:
-            packet, offset = unpack_packet(
+            packet, offset, waiting = _read_packet(
                 reader, offset, {n: c.width for n, c in rows.items()}, rows, levels
             )
         except StreamError as error:
@@ -547,10 +578,13 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         elif level is not None and packet.level != level:
             number += 1
             continue
+        if waiting is not None:
+            pending.append(waiting)
         packets.append(packet)
         places.append((number, start, offset - start))
         number += 1
     reader.packet = None
+    _fill(pending)  # every quantized body's frames made together
     stream = Stream(
         header.channels,
         packets,

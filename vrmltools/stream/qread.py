@@ -1,14 +1,15 @@
 """Reading quantized packet bodies (the layout is in :mod:`vrmltools.stream.qcode`).
 
-A body is read in two passes.  The first walks it block by block in Python, as the writer
-laid it out, reading only the small fields that say how the rest is laid out (flags,
-counts, widths, quantizers); each run of bulk fields (key offsets, cycles, rotation
-codes and turns, vector offsets) it only notes as a :class:`_Runs` entry (where it
-starts, how many fields, how wide) and steps over.  The second reads every noted field
-of the packet from the body's bits in one numpy gather (:func:`_read_runs`) and makes the
-packet's arrays at once (the keys, the TimeSensor cycles, the rotations, the vectors),
-so a packet costs the same numpy calls whatever its block count; each block's
-:class:`Frames` are views of those arrays.
+A body is read in two passes.  The first (:func:`read_body`) walks it block by block in
+Python, as the writer laid it out, reading only the small fields that say how the rest is
+laid out (flags, counts, widths, quantizers) and making every check; each run of bulk
+fields (key offsets, cycles, rotation codes and turns, vector offsets) it only notes as a
+:class:`_Runs` entry (where it starts, how many fields, how wide) and steps over.  The
+second (:func:`body_frames`) reads every noted field of many bodies (a level's packets)
+from their bits in one numpy gather (:func:`_read_runs`) and makes their arrays at once
+(the keys, the TimeSensor cycles, the rotations, the vectors), so a level costs the same
+numpy calls whatever its packet and block counts; each block's :class:`Frames` are views
+of those arrays.
 """
 
 from __future__ import annotations
@@ -34,8 +35,6 @@ from vrmltools.stream.qcode import (
     packet_start,
 )
 from vrmltools.stream.qrot import INDEX_BITS, SHIFT_FIELD, radii, steps
-
-MAX_CYCLE = 0xFFFFFFFF  # TimeSensor cycles are uint32
 
 
 class FieldReader:
@@ -72,7 +71,7 @@ class FieldReader:
         """The next ``count`` fields of ``width`` (0 to 64) bits, uint64."""
         runs = _Runs()
         runs.step_over(self, count, width)
-        return _read_runs(self, [runs])[0]
+        return _read_runs(self.data, [[runs]])[0]
 
 
 def _truncated(end: int, total: int) -> ValueError:
@@ -97,15 +96,29 @@ class _Runs:
         self.runs += (start, count, width)
 
 
-def _read_runs(src: FieldReader, kinds: Sequence[_Runs]) -> list[np.ndarray]:
-    """The fields of every kind's runs (uint64), all of them gathered at once."""
-    runs = np.array([r for kind in kinds for r in kind.runs], dtype=np.int64).reshape(-1, 3)
-    starts, counts, widths = runs.T
+def _read_runs(
+    data: bytes, kinds: Sequence[Sequence[_Runs]], bases: Sequence[int] = (0,)
+) -> list[np.ndarray]:
+    """The fields (uint64) of every kind's runs, all of them gathered at once:
+    ``kinds[b][k]`` are body ``b``'s runs of kind ``k``, its bits from ``bases[b]`` of
+    ``data``; per kind, the fields of every body, body after body."""
+    flat: list[int] = []
+    shifts: list[int] = []
+    kind_runs = []  # runs of each kind, all bodies
+    for k in range(len(kinds[0])):
+        before = len(flat)
+        for body, base in zip(kinds, bases, strict=True):
+            mine = body[k].runs
+            flat += mine
+            shifts += [base] * (len(mine) // 3)
+        kind_runs.append((len(flat) - before) // 3)
+    starts, counts, widths = np.array(flat, dtype=np.int64).reshape(-1, 3).T
+    starts = starts + np.array(shifts, dtype=np.int64)
     width = np.repeat(widths, counts)  # per field
     first = np.cumsum(counts) - counts  # each run's first field
     starts = np.repeat(starts - first * widths, counts) + np.arange(len(width)) * width
-    values = _field_values(src.data, starts, width)
-    kind_ends = np.cumsum([len(kind.runs) // 3 for kind in kinds])  # in runs
+    values = _field_values(data, starts, width)
+    kind_ends = np.cumsum(kind_runs)  # in runs
     return np.split(values, np.append(first, len(width))[kind_ends[:-1]].tolist())
 
 
@@ -125,12 +138,44 @@ def decode_body(
     data: bytes, rows: dict[int, Channel], level: Level, at: PacketTime
 ) -> tuple[list[Frames], int]:
     """The frames of a quantized body and the number of bits it used."""
-    body = _Body(data, level, at)
+    body = read_body(data, rows, level, at)
+    return body_frames([body])[0], body.bits
+
+
+def read_body(data: bytes, rows: dict[int, Channel], level: Level, at: PacketTime) -> BodyLayout:
+    """The first pass over a quantized body: its layout read, its runs noted
+    (:func:`body_frames` makes the frames); raises ``ValueError`` on a bad layout.  Every
+    check is here: the second pass reads fields the first has bounded, and never fails."""
+    body = BodyLayout(data, level, at)
     numbers = sorted(rows)
     for number, present in zip(numbers, body.src.flags(len(numbers)), strict=True):
         if present == "1":
             body.read_block(rows[number])
-    return body.frames(), body.src.position
+    body.bits = body.src.position
+    return body
+
+
+def body_frames(bodies: Sequence[BodyLayout]) -> list[list[Frames]]:
+    """Each body's frames (:func:`read_body`'s second pass), every body's fields read and
+    arrays made together: a level's packets cost the same numpy calls as one packet."""
+    if not bodies:
+        return []
+    sizes = [len(b.src.data) for b in bodies]
+    bases = (8 * (np.cumsum(sizes) - sizes)).tolist()
+    fields = _read_runs(
+        b"".join(b.src.data for b in bodies),
+        [[b.keys, b.cycles, b.float_keys, *b.rotations.kinds, b.vectors.offsets] for b in bodies],
+        bases,
+    )
+    table = np.array([f for b in bodies for f in b.blocks], dtype=np.int64)
+    table = table.reshape(-1, _BLOCK_FIELDS)
+    scales = np.array([s for b in bodies for s in b.scales], dtype=np.float64)
+    keys, cycles = _keys_and_cycles(table, scales, *fields[:3])
+    rotations = _Rotations.merged([b.rotations for b in bodies]).values(*fields[3:6])
+    vectors = _Vectors.merged([b.vectors for b in bodies])
+    blocks = _block_frames(table, keys, cycles, rotations, vectors, vectors.values(fields[6]))
+    ends = np.cumsum([b.block_count for b in bodies]).tolist()
+    return [blocks[a:z] for a, z in zip([0, *ends[:-1]], ends, strict=True)]
 
 
 def _unzigzag(value: int) -> int:
@@ -140,10 +185,12 @@ def _unzigzag(value: int) -> int:
 
 # how a block's keys and cycles are sent (``docs/stream-format.md``)
 SPANS, IMPLIED, ON_GRID, FLOAT_KEYS = range(4)
-_BLOCK_FIELDS = 7  # per block: channel, frames, quantum, spins, how, key base, cycle base
+# per block: channel, frames, quantum, spins, how, key base, cycle base, and for a block
+# spanning the packet the packet's grid frames (its last key's offset from its first)
+_BLOCK_FIELDS = 8
 
 
-class _Body:
+class BodyLayout:
     """One body's blocks: their layout fields read and their runs noted block by block,
     then every run read and the arrays made together."""
 
@@ -152,12 +199,17 @@ class _Body:
         self.level, self.at = level, at
         self.span = packet_span(at.duration, level)
         self.blocks: list[int] = []  # _BLOCK_FIELDS a block
+        self.bits = 0  # what the body's fields take, once read (padding not included)
         self.scales: list[float] = []  # per block: key grid frames per cycle
         self.keys = _Runs()  # per frame, but a spanning block's ends and float64 keys
         self.cycles = _Runs()  # per frame of a block that is not implied
         self.float_keys = _Runs()
         self.rotations = _Rotations()
         self.vectors = _Vectors()
+
+    @property
+    def block_count(self) -> int:
+        return len(self.blocks) // _BLOCK_FIELDS
 
     def read_block(self, row: Channel) -> None:
         """One block's fields (``docs/stream-format.md``); its first and last frames
@@ -168,7 +220,8 @@ class _Body:
             quantum = self.rotations.read(self.src, n, constant)
         else:
             quantum = self.vectors.read(self.src, n, constant, row.width)
-        self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base)
+        span = (self.span or 0) if how == SPANS else 0
+        self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base, span)
 
     def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
         """A block's frame count, constant flag, how its times are sent, and the bases
@@ -204,51 +257,56 @@ class _Body:
         self.float_keys.step_over(src, n, FLOAT64_BITS)
         return n, constant, FLOAT_KEYS, 0, base
 
-    def frames(self) -> list[Frames]:
-        """Every block's :class:`Frames`, views of the packet's arrays."""
-        fields = _read_runs(
-            self.src,
-            [self.keys, self.cycles, self.float_keys, *self.rotations.kinds, self.vectors.offsets],
-        )
-        table = np.array(self.blocks, dtype=np.int64).reshape(-1, _BLOCK_FIELDS)
-        keys, cycles = self._keys_and_cycles(table, *fields[:3])
-        rotations = self.rotations.values(*fields[3:6])
-        vectors = self.vectors.values(fields[6])
-        out, frame, rotation, vector = [], 0, 0, 0
-        sizes = iter(self.vectors.sizes)
-        for number, n, quantum, spins in table[:, :4].tolist():
-            if spins:
-                values = rotations[rotation : rotation + n]
-                rotation += n
-            else:
-                size = next(sizes)
-                values = vectors[vector : vector + size].reshape(n, size // n)
-                vector += size
-            end = frame + n
-            edges = (LEAD | TRAIL) if n > 1 else LEAD
-            out.append(Frames(number, cycles[frame:end], keys[frame:end], values, edges, quantum))
-            frame = end
-        return out
 
-    def _keys_and_cycles(
-        self, table: np.ndarray, offsets: np.ndarray, cycle_offsets: np.ndarray, floats: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Every frame's key (a fraction of its cycle) and cycle (uint32)."""
-        n, how, key_base, cycle_base = table[:, 1], table[:, 4], table[:, 5], table[:, 6]
-        first = np.cumsum(n) - n
-        spans = how == SPANS
-        grid = np.repeat(key_base, n)
-        grid[first[spans] + n[spans] - 1] += self.span or 0  # a spanning block's end
-        keyed = np.repeat(how != FLOAT_KEYS, n)
-        keyed[first[spans]] = keyed[first[spans] + n[spans] - 1] = False
-        grid[keyed] += offsets.astype(np.int64)
-        keys = grid / np.repeat(self.scales, n)
-        keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
-        cycles = np.repeat(cycle_base, n)
-        cycles[np.repeat(how >= ON_GRID, n)] += cycle_offsets.astype(np.int64)
-        if cycles.min(initial=0) < 0 or cycles.max(initial=0) > MAX_CYCLE:
-            raise ValueError("a cycle number out of range")
-        return keys, cycles.astype(np.uint32)
+def _block_frames(
+    table: np.ndarray,
+    keys: np.ndarray,
+    cycles: np.ndarray,
+    rotations: np.ndarray,
+    vectors: _Vectors,
+    vector_values: np.ndarray,
+) -> list[Frames]:
+    """Every block's :class:`Frames`, views of the arrays of all its bodies' frames."""
+    out, frame, rotation, vector = [], 0, 0, 0
+    sizes = iter(vectors.sizes)
+    for number, n, quantum, spins, _, _, _, _ in table.tolist():
+        if spins:
+            values = rotations[rotation : rotation + n]
+            rotation += n
+        else:
+            size = next(sizes)
+            values = vector_values[vector : vector + size].reshape(n, size // n)
+            vector += size
+        end = frame + n
+        edges = (LEAD | TRAIL) if n > 1 else LEAD
+        out.append(Frames(number, cycles[frame:end], keys[frame:end], values, edges, quantum))
+        frame = end
+    return out
+
+
+def _keys_and_cycles(
+    table: np.ndarray,
+    scales: np.ndarray,
+    offsets: np.ndarray,
+    cycle_offsets: np.ndarray,
+    floats: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every frame's key (a fraction of its cycle) and cycle (uint32); ``scales`` are
+    the blocks' key grid frames per cycle."""
+    n, how, key_base, cycle_base = table[:, 1], table[:, 4], table[:, 5], table[:, 6]
+    first = np.cumsum(n) - n
+    spans = how == SPANS
+    grid = np.repeat(key_base, n)
+    grid[first[spans] + n[spans] - 1] += table[spans, 7]  # a spanning block's end
+    keyed = np.repeat(how != FLOAT_KEYS, n)
+    keyed[first[spans]] = keyed[first[spans] + n[spans] - 1] = False
+    grid[keyed] += offsets.astype(np.int64)
+    keys = grid / np.repeat(scales, n)
+    keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
+    cycles = np.repeat(cycle_base, n)
+    # a base and an offset of at most 31 bits each: every cycle fits a uint32
+    cycles[np.repeat(how >= ON_GRID, n)] += cycle_offsets.astype(np.int64)
+    return keys, cycles.astype(np.uint32)
 
 
 class _Rotations:
@@ -259,6 +317,15 @@ class _Rotations:
         self.index, self.codes, self.turns = _Runs(), _Runs(), _Runs()
         self.kinds = (self.index, self.codes, self.turns)
         self.blocks: list[int] = []  # frames, heads, bits, shift, block after block
+
+    @staticmethod
+    def merged(parts: Sequence[_Rotations]) -> _Rotations:
+        """The blocks of ``parts`` one after another (what :meth:`values` reads)."""
+        if len(parts) == 1:
+            return parts[0]
+        out = _Rotations()
+        out.blocks = [f for p in parts for f in p.blocks]
+        return out
 
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
         """One block's layout, its values stepped over; its bits per component."""
@@ -317,6 +384,17 @@ class _Vectors:
         self.lows: list[int] = []
         self.blocks: list[int] = []  # frames, width, sent, exponent, block after block
         self.sizes: list[int] = []  # frames x width
+
+    @staticmethod
+    def merged(parts: Sequence[_Vectors]) -> _Vectors:
+        """The blocks of ``parts`` one after another (what :meth:`values` reads)."""
+        if len(parts) == 1:
+            return parts[0]
+        out = _Vectors()
+        out.lows = [v for p in parts for v in p.lows]
+        out.blocks = [f for p in parts for f in p.blocks]
+        out.sizes = [v for p in parts for v in p.sizes]
+        return out
 
     def read(self, src: FieldReader, n: int, constant: bool, width: int) -> int:
         """One block's layout, its offsets stepped over; its step's exponent."""
