@@ -295,22 +295,17 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
 class _Stacked:
     """What the span entries of channels of one kind, frame count and width are computed
     from, stacked (local rows) and flat so that an entry's frames are gathered by one
-    index each: times, values and, for rotations, the Gram band of
-    :func:`_rotation_errors` (the same values)."""
+    index each: times, values and, for rotations, their quaternions."""
 
-    def __init__(self, kind: str, channels: Sequence[ChannelFrames], w: int) -> None:
+    def __init__(self, kind: str, channels: Sequence[ChannelFrames]) -> None:
         self.rotation = kind == "rotation"
         self.n = channels[0].n
         self.times = np.concatenate([c.times for c in channels])  # (rows * n,)
         self.values = np.concatenate([c.values for c in channels])  # (rows * n, width)
-        self.w1 = w + 1
         self.quaternions = np.zeros((0, 4))
-        self.gram = np.zeros(0)
         self._holds: np.ndarray | None = None
         if self.rotation:
             self.quaternions = quaternions(self.values)  # (rows * n, 4)
-            q = self.quaternions.reshape(len(channels), self.n, 4)
-            self.gram = _gram_band(q, w).ravel()  # (rows * n * (w + 1),)
 
     def holds(self) -> np.ndarray:
         """:func:`hold_errors` summed, per row (the same values, row by row)."""
@@ -328,8 +323,10 @@ class _Stacked:
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """:func:`_group_bands`' sums for pairs ``(a, a + d)``, ``d >= 2``, of local rows
         ``r``: the same element-wise operations on the same values (a pair's own terms
-        computed once per pair), each pair summed alone by ``reduceat`` (its sum depends
-        only on the pair's own errors)."""
+        computed once per pair, the Gram entries it reads made by :func:`_gram_dots`),
+        each pair summed alone by ``reduceat`` (its sum depends only on the pair's own
+        errors).  Rows of values are gathered by ``take``, several times faster than
+        indexing for rows this short."""
         lengths = d - 1
         starts = np.cumsum(lengths) - lengths
         pair = np.repeat(np.arange(len(r)), lengths)  # each frame's pair
@@ -345,23 +342,30 @@ class _Stacked:
             safe = np.where(span > 0, span, 1.0)
             u = np.where((span > 0)[pair], (times[ft] - ta[pair]) / safe[pair], 0.0)
         if self.rotation:
-            w = self.w1 - 1
-            at = (
-                first * self.w1
-            )  # flat Gram entry (a, 0); (a, k) is at + k, (t, b - t) at + d + k w
-            sign, cos, omega, inv_sin = _arcs(self.gram[at + d])
+            q = self.quaternions
+            qa, qb, qt = (q.take(f, axis=0) for f in (first, first + d, ft))
+            sign, cos, omega, inv_sin = _arcs(_gram_dots(qa, qb))
             along_b, along_a = sign * inv_sin, cos * inv_sin
             x = u * omega[pair]
-            g_at = self.gram[(at + 1 - starts)[pair] + step]
-            g_bt = self.gram[(at + d + (1 - starts) * w)[pair] + step * w]
+            g_at = _gram_dots(qa.take(pair, axis=0), qt)
+            g_bt = _gram_dots(qt, qb.take(pair, axis=0))
             along = along_b[pair] * g_bt - along_a[pair] * g_at
             errors = rotation_error(np.cos(x) * g_at + np.sin(x) * along)
         else:
             v = self.values
             fa = first[pair]
-            interp = v[fa] * (1 - u)[..., None] + v[fa + d[pair]] * u[..., None]
-            errors = vector_distance(interp - v[ft])
+            interp = (
+                v.take(fa, axis=0) * (1 - u)[..., None]
+                + v.take(fa + d[pair], axis=0) * u[..., None]
+            )
+            errors = vector_distance(interp - v.take(ft, axis=0))
         return np.add.reduceat(errors, starts)
+
+
+def _gram_dots(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``<x_i, y_i>`` of quaternions (m, 4): the Gram entries of :func:`_gram_band`, by its
+    einsum over the same contiguous 4 components (the same values), only where read."""
+    return np.einsum("ik,ik->i", x, y)
 
 
 class SpanStack:
@@ -411,10 +415,7 @@ class LazyBands:
                 mine = members.setdefault((c.n, c.kind, c.width), [])
                 self._row[packet, c.id] = ((c.n, c.kind, c.width), len(mine))
                 mine.append(c)
-        self._stacks = {
-            key: _Stacked(key[1], group, min(window, max(key[0] - 1, 2)))
-            for key, group in members.items()
-        }
+        self._stacks = {key: _Stacked(key[1], group) for key, group in members.items()}
 
     def hold_sums(self, packet: int, channels: Sequence[ChannelFrames]) -> np.ndarray:
         """:func:`hold_errors` summed, for ``channels`` of packet ``packet``."""
