@@ -271,7 +271,6 @@ class _Packet:
 
 
 _BATCH = 64  # most packets whose greedies run together (fewer, longer numpy passes)
-_BATCH_CELLS = 1 << 23  # and most Gram band entries they stack (bounds its memory, 64 MB)
 
 
 def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> list[list[_Group]]:
@@ -477,26 +476,16 @@ def rd_plans(
 ) -> Iterator[Plan]:
     """:func:`rd_plan` of each ``(channels, size_bits, weights)`` packet, in order; the
     same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
-    for batch in _batches(packets, window):
+    for batch in _batches(packets):
         for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
             _ranks(groups, early_drops)
             yield _plan(packet, groups, dynamic, early_drops)
 
 
-def _batches(packets: Sequence[RdInput], window: int) -> Iterator[list[_Packet]]:
-    """The packets in runs of at most ``_BATCH`` whose rotations' Gram bands take at most
-    ``_BATCH_CELLS`` entries together (or one packet, whatever it takes)."""
-    batch: list[_Packet] = []
-    cells = 0
-    for p in packets:
-        mine = sum(c.n * (min(window, max(c.n - 1, 2)) + 1) for c in p[0] if c.kind == "rotation")
-        if batch and (len(batch) == _BATCH or cells + mine > _BATCH_CELLS):
-            yield batch
-            batch, cells = [], 0
-        batch.append(_packet(*p))
-        cells += mine
-    if batch:
-        yield batch
+def _batches(packets: Sequence[RdInput]) -> Iterator[list[_Packet]]:
+    """The packets in runs of at most ``_BATCH``."""
+    for start in range(0, len(packets), _BATCH):
+        yield [_packet(*p) for p in packets[start : start + _BATCH]]
 
 
 def _packet(
