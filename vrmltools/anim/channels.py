@@ -157,7 +157,8 @@ def field_name(event_in: str, target: Node) -> str:
 def scopes(scene: Scene) -> Iterator[tuple[str, list[Statement], dict[str, Node]]]:
     """(scope name, statements, DEF names): the file, then each PROTO body."""
     yield "", scene.statements, scene.defs
-    for statement in walk_statements(scene.statements, protos=True):
+    # each node entered once: a USE'd subtree holds no PROTO the first visit missed
+    for statement in walk_statements(scene.statements, protos=True, unique=True):
         if isinstance(statement, ProtoDeclaration):
             yield statement.name, statement.body, statement.defs
 
@@ -209,7 +210,9 @@ def extract(scene: Scene) -> Extraction:
 
 
 def _extract_scope(scope: str, statements: list[Statement], result: Extraction) -> None:
-    routes = [s for s in walk_statements(statements, protos=False) if isinstance(s, Route)]
+    # each node entered once: a ROUTE in a USE'd node's body is one ROUTE, not one a USE
+    walked = list(walk_statements(statements, protos=False, unique=True))
+    routes = [s for s in walked if isinstance(s, Route)]
     occurrences = references(statements)
     parents = parent_names(statements)
     incoming: dict[int, list[Route]] = {}
@@ -219,8 +222,8 @@ def _extract_scope(scope: str, statements: list[Statement], result: Extraction) 
             incoming.setdefault(id(route.target_node), []).append(route)
         if route.source_node is not None:
             outgoing.setdefault(id(route.source_node), []).append(route)
-    for node in walk_nodes(statements, protos=False, unique=True):
-        if node.type not in KINDS:
+    for node in walked:
+        if not isinstance(node, Node) or node.type not in KINDS:
             continue
         ins, outs = incoming.get(id(node), []), outgoing.get(id(node), [])
         reason = _refusal(node, ins, outs, occurrences.get(id(node), 0))

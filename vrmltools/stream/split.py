@@ -18,7 +18,7 @@ from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
 from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.io import write_bytes, write_text
-from vrmltools.model.scene import Node, ProtoDeclaration, Scene, Statement, walk_statements
+from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
 from vrmltools.shcm.scene import scene_priorities
 from vrmltools.stream.cull import RateOptions, cull_stream
@@ -100,22 +100,18 @@ def split_scene(
 def strip(scene: Scene, nodes: set[int], routes: set[int]) -> None:
     """Remove the given nodes and ROUTEs (by id) wherever the scene holds them."""
     gone = nodes | routes
-    # each node entered once (unique): a USE'd subtree holds no PROTO the first visit missed
-    lists: list[list[Statement]] = [scene.statements]
-    lists.extend(
-        s.body
-        for s in walk_statements(scene.statements, protos=True, unique=True)
-        if isinstance(s, ProtoDeclaration)
-    )
-    for statements in lists:
+    # one walk, each node entered once (unique): a USE'd subtree holds no PROTO the first
+    # visit missed, and a removed node (held in one place) holds nothing to strip
+    walked = list(walk_statements(scene.statements, protos=True, unique=True))
+    protos = [s for s in walked if isinstance(s, ProtoDeclaration)]
+    for statements in [scene.statements, *(p.body for p in protos)]:
         statements[:] = [s for s in statements if id(s) not in gone]
-    for statement in walk_statements(scene.statements, protos=True, unique=True):
-        if isinstance(statement, Node):
+    for statement in walked:
+        if isinstance(statement, Node) and id(statement) not in gone:
             _strip_node(statement, gone)
     _drop_names(scene.defs, nodes)
-    for s in walk_statements(scene.statements, protos=True, unique=True):
-        if isinstance(s, ProtoDeclaration):
-            _drop_names(s.defs, nodes)
+    for p in protos:
+        _drop_names(p.defs, nodes)
 
 
 def _strip_node(node: Node, gone: set[int]) -> None:
