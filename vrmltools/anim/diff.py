@@ -249,7 +249,7 @@ def _transform_fields(
     for f, (name, default) in enumerate(_FIELD_DEFAULTS):
         rows = np.empty((len(given), n, len(default)))
         for k, (fields, mine) in enumerate(zip(given, values, strict=True)):
-            rows[k] = mine[name] if name in mine else np.broadcast_to(fields[f], rows.shape[1:])
+            rows[k] = mine[name] if name in mine else fields[f]  # (width,) fills every row
         out.append(rows)
     return out
 
