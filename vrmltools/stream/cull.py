@@ -11,6 +11,7 @@ the body, bit for bit (:class:`PacketSize`).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -143,6 +144,7 @@ class PacketSize:
             self.plans = {f.channel: plan for f, plan in zip(packet.frames, plans, strict=True)}
         self.widths = {n: r.width for n, r in rows.items()}
         self.empty = PACKET_HEAD_BITS + (body_bits_bound(len(rows)) if self.quantized else 0)
+        self.most_frames = max((len(f.keys) for f in packet.frames), default=0)
 
     def __call__(self, channels: Sequence[ChannelFrames]) -> int:
         return self.empty_bits() + sum(self.channel_bits(c) for c in channels)
@@ -156,14 +158,27 @@ class PacketSize:
         return BLOCK_HEAD_BITS + channel.n * 8 * (4 + 8 + 8 * self.widths[channel.id])
 
     def count_bits(self, channel: ChannelFrames, counts: np.ndarray) -> np.ndarray:
-        """``channel_bits`` with ``m`` frames kept for each ``m`` of ``counts`` (it depends
-        on the count only: a :class:`~vrmltools.shcm.types.CountedSize`)."""
+        """``channel_bits`` with ``m`` frames kept for each ``m`` of ``counts``, up to the
+        channel's frames in the packet (it depends on the count only: a
+        :class:`~vrmltools.shcm.types.CountedSize`)."""
         m = np.asarray(counts, dtype=np.int64)
         if self.quantized:
-            plan = self.plans[channel.id]
-            written = np.minimum(m, 2) if plan.constant else m
-            return plan.fixed_bits + np.maximum(0, written - plan.base_frames) * plan.frame_bits
+            return self._count_tables[channel.id][m]
         return BLOCK_HEAD_BITS + m * 8 * (4 + 8 + 8 * self.widths[channel.id])
+
+    @functools.cached_property
+    def _count_tables(self) -> dict[int, np.ndarray]:
+        """Each block's bits with 0 .. :attr:`most_frames` kept (``BlockPlan.bits``), every
+        block's in one numpy pass: rd asks for the table of every block of the stream."""
+        plans = list(self.plans.values())
+        m = np.arange(self.most_frames + 1, dtype=np.int64)
+        constant = np.array([p.constant for p in plans], dtype=bool)[:, None]
+        base = np.array([p.base_frames for p in plans], dtype=np.int64)[:, None]
+        fixed = np.array([p.fixed_bits for p in plans], dtype=np.int64)[:, None]
+        frame = np.array([p.frame_bits for p in plans], dtype=np.int64)[:, None]
+        written = np.where(constant, np.minimum(m, 2), m)
+        bits = fixed + np.maximum(0, written - base) * frame
+        return dict(zip(self.plans, bits, strict=True))
 
 
 def packet_sizes(
