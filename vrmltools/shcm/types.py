@@ -117,8 +117,10 @@ def channels_of(
     out = []
     for id, kind, a, b, v in zip(ids, kinds, starts.tolist(), ends.tolist(), values, strict=True):
         mine = object.__new__(ChannelFrames)
-        for name, value in (("id", id), ("kind", kind), ("times", times[a:b]), ("values", v)):
-            object.__setattr__(mine, name, value)
+        # the fields, and the cached ``n`` and ``width`` known already, in one update
+        mine.__dict__.update(
+            id=id, kind=kind, times=times[a:b], values=v, n=b - a, width=v.shape[1]
+        )
         out.append(mine)
     return out
 
