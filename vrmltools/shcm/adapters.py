@@ -33,10 +33,16 @@ _TINY_ANGLE = 1e-12
 def quaternions(rotations: np.ndarray) -> np.ndarray:
     """Unit quaternions ``(w, x, y, z)`` of SFRotations; a zero axis is the identity."""
     r = np.asarray(rotations, dtype=np.float64)
-    norm = np.linalg.norm(r[:, :3], axis=1, keepdims=True)
-    axis = np.where(norm > 0, r[:, :3] / np.where(norm > 0, norm, 1.0), 0.0)
-    angle = np.where(norm[:, 0] > 0, r[:, 3], 0.0)[:, None]
-    return np.concatenate([np.cos(angle / 2), np.sin(angle / 2) * axis], axis=1)
+    x, y, z = r[:, 0], r[:, 1], r[:, 2]
+    norm = np.sqrt(x * x + y * y + z * z)  # np.linalg.norm's sum, in its order
+    turned = norm > 0
+    half = np.where(turned, r[:, 3], 0.0) / 2
+    sin, divisor = np.sin(half), np.where(turned, norm, 1.0)
+    out = np.empty((r.shape[0], 4))
+    out[:, 0] = np.cos(half)
+    for k in range(3):  # a column at a time: (n,) passes, not (n, 3) ones and a concatenate
+        out[:, k + 1] = sin * np.where(turned, r[:, k] / divisor, 0.0)
+    return out
 
 
 def vector_distance(diff: np.ndarray) -> np.ndarray:
