@@ -100,11 +100,13 @@ def _turns(
     owner = np.repeat(np.arange(len(sizes)), sizes)
     turn = quaternion_multiply(quaternion_conjugate(first)[owner], q)  # a sign flip: exact
     turn = np.where(turn[:, :1] < 0, -turn, turn)
-    later = np.ones(len(q), dtype=bool)
-    later[starts] = False
-    vector = np.where(later[:, None], turn[:, 1:], 0.0)
-    largest = np.maximum.reduceat(np.abs(vector).max(axis=1), starts)
-    longest = np.maximum.reduceat(np.linalg.norm(vector, axis=1), starts)
+    vector = turn[:, 1:].copy()
+    vector[starts] = 0.0
+    # per row the largest component and the length, a column at a time: numpy's
+    # reductions along a 3-wide axis cost several times more (the same values)
+    x, y, z = vector[:, 0], vector[:, 1], vector[:, 2]
+    largest = np.maximum.reduceat(np.maximum(np.maximum(np.abs(x), np.abs(y)), np.abs(z)), starts)
+    longest = np.maximum.reduceat(np.sqrt(x * x + y * y + z * z), starts)
     shift = _shifts(largest, bits)
     absolute = INDEX_BITS + 3 * bits
     delta_cost = SHIFT_FIELD + absolute + (sizes - 1) * 3 * (bits - shift)
