@@ -12,7 +12,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
-from vrmltools.shcm.adapters import hold_errors
+import numpy as np
+
+from vrmltools.shcm.adapters import hold_errors, quaternions, rotation_error, vector_distance
 from vrmltools.shcm.types import ChannelFrames
 
 MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below any motion
@@ -24,7 +26,21 @@ def motion_amount(channel: ChannelFrames) -> float:
 
 
 def motion_amounts(channels: Sequence[ChannelFrames]) -> dict[int, float]:
-    return {c.id: motion_amount(c) for c in channels}
+    """:func:`motion_amount` of each channel; channels of one kind, frame count and width
+    are measured together (the same values: a packet has about a hundred channels)."""
+    groups: dict[tuple[str, int, int], list[ChannelFrames]] = {}
+    for c in channels:
+        groups.setdefault((c.kind, c.n, c.width), []).append(c)
+    found: dict[int, float] = {}
+    for (kind, n, _), group in groups.items():
+        values = np.stack([c.values for c in group])  # (C, n, width)
+        if kind == "rotation":
+            q = quaternions(values.reshape(-1, 4)).reshape(len(group), n, 4)
+            errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
+        else:
+            errors = vector_distance(values - values[:, :1])
+        found.update(zip([c.id for c in group], errors.max(axis=1).tolist(), strict=True))
+    return {c.id: found[c.id] for c in channels}
 
 
 def dynamic_priorities(
