@@ -64,6 +64,28 @@ ROUTE I.value_changed TO T.set_translation
     assert found.diagnostics[0].location.line == 5  # DEF I, located
 
 
+def test_a_route_inside_a_used_group_is_one_route_and_its_interpolator_streams():
+    # USE shares the group; the ROUTEs written in its body are still one ROUTE each
+    text = (
+        HEADER
+        + """
+DEF G Group {
+  children [
+    DEF T Transform { }
+    DEF Clock TimeSensor { cycleInterval 2 loop TRUE }
+    DEF Mover PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 1 0 0 ] }
+  ]
+  ROUTE Clock.fraction_changed TO Mover.set_fraction
+  ROUTE Mover.value_changed TO T.set_translation
+}
+Transform { translation 3 0 0 children USE G }
+"""
+    )
+    found = extract(vrmltools.parse(text))
+    assert [(c.object, c.field) for c in found.channels] == [("T", "translation")]
+    assert found.diagnostics == [] and len(found.routes) == 2
+
+
 def test_channels_inside_a_proto_body_carry_its_name_as_scope():
     text = (
         HEADER
