@@ -298,6 +298,22 @@ def hold_errors(channel: ChannelFrames) -> np.ndarray:
     return vector_distance(channel.values - channel.values[:1])
 
 
+def stacked_hold_errors(
+    values: np.ndarray, rotation: bool, rotations: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`hold_errors` of channels of one kind, frame count and width stacked,
+    ``values`` (C, n, width) to (C, n), the same values row by row; ``rotations`` their
+    quaternions (C, n, 4) when known."""
+    if rotation:
+        q = (
+            quaternions(values.reshape(-1, 4)).reshape(values.shape)
+            if rotations is None
+            else rotations
+        )
+        return rotation_error((q @ q[:, 0, :, None])[..., 0])
+    return vector_distance(values - values[:, :1])
+
+
 class _Stacked:
     """What the span entries of channels of one kind, frame count and width are computed
     from, stacked (local rows) and flat so that an entry's frames are gathered by one
@@ -317,13 +333,9 @@ class _Stacked:
         """:func:`hold_errors` summed, per row (the same values, row by row)."""
         if self._holds is None:
             rows = len(self.times) // self.n
-            if self.rotation:
-                q = self.quaternions.reshape(rows, self.n, 4)
-                errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
-            else:
-                values = self.values.reshape(rows, self.n, -1)
-                errors = vector_distance(values - values[:, :1])
-            self._holds = errors.sum(axis=1)
+            q = self.quaternions.reshape(rows, self.n, 4) if self.rotation else None
+            values = self.values.reshape(rows, self.n, -1)
+            self._holds = stacked_hold_errors(values, self.rotation, q).sum(axis=1)
         return self._holds
 
     def sums(self, r: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:

@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from vrmltools.shcm.adapters import hold_errors, quaternions, rotation_error, vector_distance
+from vrmltools.shcm.adapters import hold_errors, stacked_hold_errors
 from vrmltools.shcm.types import ChannelFrames
 
 MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below any motion
@@ -32,13 +32,8 @@ def motion_amounts(channels: Sequence[ChannelFrames]) -> dict[int, float]:
     for c in channels:
         groups.setdefault((c.kind, c.n, c.width), []).append(c)
     found: dict[int, float] = {}
-    for (kind, n, _), group in groups.items():
-        values = np.stack([c.values for c in group])  # (C, n, width)
-        if kind == "rotation":
-            q = quaternions(values.reshape(-1, 4)).reshape(len(group), n, 4)
-            errors = rotation_error((q @ q[:, 0, :, None])[..., 0])
-        else:
-            errors = vector_distance(values - values[:, :1])
+    for (kind, _, _), group in groups.items():
+        errors = stacked_hold_errors(np.stack([c.values for c in group]), kind == "rotation")
         found.update(zip([c.id for c in group], errors.max(axis=1).tolist(), strict=True))
     return {c.id: found[c.id] for c in channels}
 

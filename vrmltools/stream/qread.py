@@ -171,9 +171,11 @@ def body_frames(bodies: Sequence[BodyLayout]) -> list[list[Frames]]:
     table = table.reshape(-1, _BLOCK_FIELDS)
     scales = np.array([s for b in bodies for s in b.scales], dtype=np.float64)
     keys, cycles = _keys_and_cycles(table, scales, *fields[:3])
-    rotations = _Rotations.merged([b.rotations for b in bodies]).values(*fields[3:6])
-    vectors = _Vectors.merged([b.vectors for b in bodies])
-    blocks = _block_frames(table, keys, cycles, rotations, vectors, vectors.values(fields[6]))
+    rotations = _rotation_values([f for b in bodies for f in b.rotations.blocks], *fields[3:6])
+    vector_blocks = [f for b in bodies for f in b.vectors.blocks]
+    lows = [v for b in bodies for v in b.vectors.lows]
+    vectors = _vector_values(vector_blocks, lows, fields[6])
+    blocks = _block_frames(table, keys, cycles, rotations, vectors, vector_blocks[1::4])
     ends = np.cumsum([b.block_count for b in bodies]).tolist()
     return [blocks[a:z] for a, z in zip([0, *ends[:-1]], ends, strict=True)]
 
@@ -263,20 +265,21 @@ def _block_frames(
     keys: np.ndarray,
     cycles: np.ndarray,
     rotations: np.ndarray,
-    vectors: _Vectors,
-    vector_values: np.ndarray,
+    vectors: np.ndarray,
+    vector_widths: list[int],
 ) -> list[Frames]:
-    """Every block's :class:`Frames`, views of the arrays of all its bodies' frames."""
+    """Every block's :class:`Frames`, views of the arrays of all its bodies' frames
+    (``vector_widths``: each vector block's components, in block order)."""
     out, frame, rotation, vector = [], 0, 0, 0
-    sizes = iter(vectors.sizes)
+    widths = iter(vector_widths)
     for number, n, quantum, spins, _, _, _, _ in table.tolist():
         if spins:
             values = rotations[rotation : rotation + n]
             rotation += n
         else:
-            size = next(sizes)
-            values = vector_values[vector : vector + size].reshape(n, size // n)
-            vector += size
+            width = next(widths)
+            values = vectors[vector : vector + n * width].reshape(n, width)
+            vector += n * width
         end = frame + n
         edges = (LEAD | TRAIL) if n > 1 else LEAD
         out.append(Frames(number, cycles[frame:end], keys[frame:end], values, edges, quantum))
@@ -318,15 +321,6 @@ class _Rotations:
         self.kinds = (self.index, self.codes, self.turns)
         self.blocks: list[int] = []  # frames, heads, bits, shift, block after block
 
-    @staticmethod
-    def merged(parts: Sequence[_Rotations]) -> _Rotations:
-        """The blocks of ``parts`` one after another (what :meth:`values` reads)."""
-        if len(parts) == 1:
-            return parts[0]
-        out = _Rotations()
-        out.blocks = [f for p in parts for f in p.blocks]
-        return out
-
     def read(self, src: FieldReader, n: int, constant: bool) -> int:
         """One block's layout, its values stepped over; its bits per component."""
         if constant:
@@ -348,31 +342,6 @@ class _Rotations:
         self.blocks += (n, first, bits, shift)
         return bits
 
-    def values(self, index: np.ndarray, codes: np.ndarray, turn_codes: np.ndarray) -> np.ndarray:
-        """Every block's frames (n, 4) as VRML axis-angle, in block order."""
-        if not self.blocks:
-            return np.zeros((0, 4))
-        n, first, bits, shift = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
-        heads = smallest_three_values(index, codes.reshape(-1, 3), np.repeat(bits, first))
-        head = np.cumsum(first) - first  # each block's first head
-        later = np.where(shift >= 0, n - 1, 0)  # its turns
-        turns = np.zeros((0, 4))
-        if len(turn_codes):
-            widths, shifts = np.repeat(bits, later), np.repeat(shift, later)
-            vector = turn_codes.reshape(-1, 3) * steps(widths)[:, None]
-            vector -= radii(widths, shifts)[:, None]
-            w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
-            turn = np.concatenate([w[:, None], vector], axis=1)
-            turns = quaternion_multiply(heads[np.repeat(head, later)], turn)
-            turns /= np.linalg.norm(turns, axis=1, keepdims=True)
-        # each frame's row of [heads; turns]: a block's heads in turn (a constant block's
-        # one head repeated), or after its first frame its turns
-        frame = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # within its block
-        rows = np.repeat(head, n) + np.minimum(frame, np.repeat(first - 1, n))
-        turned = np.repeat(later > 0, n) & (frame > 0)
-        rows[turned] = len(heads) + np.arange(len(turns))
-        return quaternion_to_axis_angle(np.concatenate([heads, turns])[rows])
-
 
 class _Vectors:
     """A body's vector fields: per block its frames, components, frames sent (one for a
@@ -383,18 +352,6 @@ class _Vectors:
         self.offsets = _Runs()
         self.lows: list[int] = []
         self.blocks: list[int] = []  # frames, width, sent, exponent, block after block
-        self.sizes: list[int] = []  # frames x width
-
-    @staticmethod
-    def merged(parts: Sequence[_Vectors]) -> _Vectors:
-        """The blocks of ``parts`` one after another (what :meth:`values` reads)."""
-        if len(parts) == 1:
-            return parts[0]
-        out = _Vectors()
-        out.lows = [v for p in parts for v in p.lows]
-        out.blocks = [f for p in parts for f in p.blocks]
-        out.sizes = [v for p in parts for v in p.sizes]
-        return out
 
     def read(self, src: FieldReader, n: int, constant: bool, width: int) -> int:
         """One block's layout, its offsets stepped over; its step's exponent."""
@@ -412,22 +369,51 @@ class _Vectors:
             self.offsets.step_over(src, sent, w)
         self.lows += lows
         self.blocks += (n, width, sent, exponent)
-        self.sizes.append(n * width)
         return exponent
 
-    def values(self, offsets: np.ndarray) -> np.ndarray:
-        """Every block's codes times its step, frame after frame, one flat array in block
-        order."""
-        if not self.blocks:
-            return np.zeros(0)
-        n, width, sent, exponent = np.array(self.blocks, dtype=np.int64).reshape(-1, 4).T
-        size = n * width
-        block = np.repeat(np.arange(len(n)), size)
-        code = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
-        frame, component = np.divmod(code, width[block])
-        column = (np.cumsum(width) - width)[block] + component
-        sent_codes = sent * width
-        at = (np.cumsum(sent_codes) - sent_codes)[block] + component * sent[block]
-        at += np.minimum(frame, sent[block] - 1)  # a constant block's one frame repeated
-        grid = offsets[at].astype(np.int64) + np.array(self.lows, dtype=np.int64)[column]
-        return np.ldexp(grid.astype(np.float64), exponent[block])
+
+def _rotation_values(
+    blocks: list[int], index: np.ndarray, codes: np.ndarray, turn_codes: np.ndarray
+) -> np.ndarray:
+    """Every block's frames (n, 4) as VRML axis-angle, in block order (``blocks`` as
+    :attr:`_Rotations.blocks`, of one or more bodies)."""
+    if not blocks:
+        return np.zeros((0, 4))
+    n, first, bits, shift = np.array(blocks, dtype=np.int64).reshape(-1, 4).T
+    heads = smallest_three_values(index, codes.reshape(-1, 3), np.repeat(bits, first))
+    head = np.cumsum(first) - first  # each block's first head
+    later = np.where(shift >= 0, n - 1, 0)  # its turns
+    turns = np.zeros((0, 4))
+    if len(turn_codes):
+        widths, shifts = np.repeat(bits, later), np.repeat(shift, later)
+        vector = turn_codes.reshape(-1, 3) * steps(widths)[:, None]
+        vector -= radii(widths, shifts)[:, None]
+        w = np.sqrt(np.maximum(0.0, 1.0 - np.sum(vector * vector, axis=1)))
+        turn = np.concatenate([w[:, None], vector], axis=1)
+        turns = quaternion_multiply(heads[np.repeat(head, later)], turn)
+        turns /= np.linalg.norm(turns, axis=1, keepdims=True)
+    # each frame's row of [heads; turns]: a block's heads in turn (a constant block's
+    # one head repeated), or after its first frame its turns
+    frame = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)  # within its block
+    rows = np.repeat(head, n) + np.minimum(frame, np.repeat(first - 1, n))
+    turned = np.repeat(later > 0, n) & (frame > 0)
+    rows[turned] = len(heads) + np.arange(len(turns))
+    return quaternion_to_axis_angle(np.concatenate([heads, turns])[rows])
+
+
+def _vector_values(blocks: list[int], lows: list[int], offsets: np.ndarray) -> np.ndarray:
+    """Every block's codes times its step, frame after frame, one flat array in block
+    order (``blocks`` and ``lows`` as :class:`_Vectors` has them, of one or more bodies)."""
+    if not blocks:
+        return np.zeros(0)
+    n, width, sent, exponent = np.array(blocks, dtype=np.int64).reshape(-1, 4).T
+    size = n * width
+    block = np.repeat(np.arange(len(n)), size)
+    code = np.arange(size.sum()) - np.repeat(np.cumsum(size) - size, size)
+    frame, component = np.divmod(code, width[block])
+    column = (np.cumsum(width) - width)[block] + component
+    sent_codes = sent * width
+    at = (np.cumsum(sent_codes) - sent_codes)[block] + component * sent[block]
+    at += np.minimum(frame, sent[block] - 1)  # a constant block's one frame repeated
+    grid = offsets[at].astype(np.int64) + np.array(lows, dtype=np.int64)[column]
+    return np.ldexp(grid.astype(np.float64), exponent[block])
