@@ -549,6 +549,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         }
     )
     rows = {c.number: c for c in header.channels}
+    widths = {n: c.width for n, c in rows.items()}
     levels = {lv.level: lv for lv in header.levels}
     packets: list[Packet] = []
     places: list[tuple[int, int, int]] = []
@@ -564,9 +565,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         reader.packet = number
         start = offset
         try:
-            packet, offset, waiting = _read_packet(
-                reader, offset, {n: c.width for n, c in rows.items()}, rows, levels
-            )
+            packet, offset, waiting = _read_packet(reader, offset, widths, rows, levels)
         except StreamError as error:
             errors.append(error)
             if offsets is None:
@@ -575,6 +574,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
             continue
         if isinstance(packet, DescriptionPacket):
             apply_changes(rows, packet)
+            widths = {n: c.width for n, c in rows.items()}
         elif level is not None and packet.level != level:
             number += 1
             continue
