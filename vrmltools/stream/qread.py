@@ -36,11 +36,20 @@ from vrmltools.stream.qcode import (
 )
 from vrmltools.stream.qrot import INDEX_BITS, SHIFT_FIELD, radii, steps
 
+# Every bit string of up to _TABLE_BITS bits and its value: looking up a short field's
+# slice of the body's bits is about twice as fast as ``int(slice, 2)``.
+_TABLE_BITS = 8  # nearly every layout field; the table takes well under a millisecond
+_FIELD_VALUES = {"": 0} | {  # a zero-width field reads as 0
+    format(value, f"0{width}b"): value
+    for width in range(1, _TABLE_BITS + 1)
+    for value in range(1 << width)
+}
+
 
 class FieldReader:
     """Reads the bit fields a :class:`~vrmltools.shcm.bits.BitWriter` wrote: a body's many
-    small fields through one Python string of its bits (a slice and an ``int`` each, far
-    cheaper than a numpy call), long runs through numpy."""
+    small fields through one Python string of its bits (a slice and a table lookup each,
+    far cheaper than a numpy call), long runs through numpy."""
 
     def __init__(self, data: bytes) -> None:
         self.data = data
@@ -49,11 +58,13 @@ class FieldReader:
         self.position = 0
 
     def take(self, bits: int) -> int:
-        """The next field of ``bits`` (at least 1) bits."""
+        """The next field of ``bits`` bits (of none: 0)."""
         end = self.position + bits
         if end > self.total:
             raise _truncated(end, self.total)
         start, self.position = self.position, end
+        if bits <= _TABLE_BITS:
+            return _FIELD_VALUES[self.text[start:end]]
         return int(self.text[start:end], 2)
 
     def flags(self, count: int) -> str:
