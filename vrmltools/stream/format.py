@@ -163,8 +163,13 @@ def struct_of(name: str) -> struct.Struct:
 STRUCTS: dict[str, struct.Struct] = {name: struct_of(name) for name in LAYOUTS}
 
 
-def fields_of(name: str) -> list[str]:
-    return [f for f, _, _ in LAYOUTS[name]]
+FIELDS: dict[str, tuple[str, ...]] = {
+    name: tuple(f for f, _, _ in layout) for name, layout in LAYOUTS.items()
+}
+
+
+def fields_of(name: str) -> tuple[str, ...]:
+    return FIELDS[name]
 
 
 def pack_record(name: str, values: dict[str, Any]) -> bytes:

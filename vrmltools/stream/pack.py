@@ -288,8 +288,12 @@ class Reader:
         return fmt.unpack_record(layout, self.data, offset), offset + size
 
     def string(self, offset: int) -> tuple[str, int]:
-        head, offset = self.record("string", offset)
-        length = int(head["length"])
+        # its length field read alone, without a record's dict: a header has 10 names a
+        # channel, and they were half the time of reading it
+        field = fmt.STRUCTS["string"]
+        self.need(offset, field.size, "string")
+        (length,) = field.unpack_from(self.data, offset)
+        offset += field.size
         self.need(offset, length, "string")
         try:
             return self.data[offset : offset + length].decode("utf-8"), offset + length
