@@ -324,13 +324,18 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
 
 def _held(row: Channel, packet: DataPacket, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Frames of cycle 0 holding ``value`` over a packet the channel is missing from."""
-    keys = _held_keys(row.timing, packet.time, packet.duration)
+    timing = row.timing
+    keys = _held_keys(timing.cycle_interval, timing.loop, packet.time, packet.duration)
     return keys, np.repeat(value[None, :], len(keys), axis=0)
 
 
-@functools.lru_cache(maxsize=4096)  # channels of one TimeSensor share it, packet by packet
-def _held_keys(timing: Timing, time: float, duration: float) -> np.ndarray:
-    """The cycle-0 fractions of a packet's start and end on ``timing``'s TimeSensor."""
+# Channels of one TimeSensor share it, packet by packet; keyed by the plain values a
+# TimeSensor's position depends on (cycle_position), which hash far faster than a Timing.
+@functools.lru_cache(maxsize=4096)
+def _held_keys(interval: float, loop: bool, time: float, duration: float) -> np.ndarray:
+    """The cycle-0 fractions of a packet's start and end on a TimeSensor of ``interval``
+    and ``loop``."""
+    timing = Timing(cycle_interval=interval, loop=loop)
     clock = Channel(0, "", "", "", "", "", "", "", timing, np.zeros(0), np.zeros((0, 1)))
     start = cycle_position(clock, np.array([time]))
     end = cycle_position(clock, np.array([time + duration]), "left")
