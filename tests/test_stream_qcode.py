@@ -143,10 +143,12 @@ def test_the_fast_field_reader_agrees_with_the_core_bit_fields(fields):
     for width, items in fields:
         out.write(np.array([v % (1 << width) for v in items], dtype=np.uint64), width)
     data = out.to_bytes()
-    mine, core = FieldReader(data), BitReader(data)
+    mine, core, one_by_one = FieldReader(data), BitReader(data), FieldReader(data)
     for width, items in fields:
         assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))
         assert mine.position == core.position
+        # a field at a time: up to 8 bits by table lookup, wider ones by int()
+        assert [one_by_one.take(width) for _ in items] == [v % (1 << width) for v in items]
 
 
 @settings(max_examples=100, deadline=None)
