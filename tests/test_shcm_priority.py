@@ -60,6 +60,7 @@ def test_non_standard_joints_sit_below_their_parent():
 
 def test_global_priority_is_minus_ln_distance():
     assert global_priority(1.0) == 0.0
+    assert math.copysign(1.0, global_priority(1.0)) == 1.0  # the table shows 0.00, not -0.00
     assert global_priority(2.0) - global_priority(30.0) == pytest.approx(math.log(15))
     assert global_priority(0.0) == global_priority(0.1)  # the near floor
 

@@ -94,7 +94,7 @@ def local_priority(depth: int, max_depth: int = HANIM_MAX_DEPTH) -> float:
 
 def global_priority(distance: float) -> float:
     """GP of a channel whose object is ``distance`` scene units (metres) from the viewpoint."""
-    return -math.log(max(float(distance), NEAR_M) / REFERENCE_M)
+    return 0.0 - math.log(max(float(distance), NEAR_M) / REFERENCE_M)  # 0.0, not -0.0, at 1 m
 
 
 def packet_distance(viewpoint: np.ndarray, position: np.ndarray) -> float:
