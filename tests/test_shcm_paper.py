@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, SimpleSizeModel, paper_cull
+from vrmltools.shcm.adapters import hold_errors
+from vrmltools.shcm.dynamic import motion_amounts
 from vrmltools.shcm.levels import cull_levels
 from vrmltools.shcm.paper import evenly_spaced, last_round, staircase_counts
 
@@ -90,3 +92,25 @@ def test_dynamic_priority_puts_the_still_channel_first_in_the_staircase():
     assert counts(cull_levels([still, moving], [9], FRAMES, "paper", fp)[0]) == {1: 5, 2: 4}
     dynamic = cull_levels([still, moving], [9], FRAMES, "paper", fp, dynamic=True)[0]
     assert counts(dynamic) == {1: 4, 2: 5}
+
+
+def test_motion_amounts_measured_together_are_each_channels_own():
+    """Channels grouped by kind, frame count and width give each its own largest
+    distance from its first frame, keyed in the order given."""
+    rng = np.random.default_rng(5)
+
+    def rotation(n):
+        return np.concatenate([rng.normal(size=(n, 3)), rng.uniform(-3, 3, (n, 1))], axis=1)
+
+    channels = [
+        ChannelFrames(7, "rotation", np.arange(5.0), rotation(5)),
+        ChannelFrames(2, "vector", np.arange(5.0), rng.normal(size=(5, 3))),
+        ChannelFrames(9, "rotation", np.arange(7.0), rotation(7)),
+        ChannelFrames(4, "rotation", np.arange(5.0), rotation(5)),
+        ChannelFrames(3, "vector", np.arange(5.0), rng.normal(size=(5, 6))),
+    ]
+    amounts = motion_amounts(channels)
+    assert list(amounts) == [7, 2, 9, 4, 3]
+    for c in channels:
+        assert amounts[c.id] == pytest.approx(float(hold_errors(c).max()), rel=1e-12)
+        assert amounts[c.id] > 0

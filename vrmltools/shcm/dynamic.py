@@ -14,20 +14,16 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from vrmltools.shcm.adapters import hold_errors, stacked_hold_errors
+from vrmltools.shcm.adapters import stacked_hold_errors
 from vrmltools.shcm.types import ChannelFrames
 
 MOTION_FLOOR = 1e-6  # a still channel; its log term is ln(1e-6) = -13.8, below any motion
 
 
-def motion_amount(channel: ChannelFrames) -> float:
-    """The largest distance of a frame of ``channel`` from its first frame."""
-    return float(hold_errors(channel).max())
-
-
 def motion_amounts(channels: Sequence[ChannelFrames]) -> dict[int, float]:
-    """:func:`motion_amount` of each channel; channels of one kind, frame count and width
-    are measured together (the same values: a packet has about a hundred channels)."""
+    """Each channel's largest distance of a frame from its first frame (the maximum of
+    :func:`~vrmltools.shcm.adapters.hold_errors`); channels of one kind, frame count and
+    width are measured together (a packet has about a hundred channels)."""
     groups: dict[tuple[str, int, int], list[ChannelFrames]] = {}
     for c in channels:
         groups.setdefault((c.kind, c.n, c.width), []).append(c)
