@@ -147,8 +147,11 @@ def test_the_fast_field_reader_agrees_with_the_core_bit_fields(fields):
     for width, items in fields:
         assert np.array_equal(mine.read(len(items), width), core.read(len(items), width))
         assert mine.position == core.position
-        # a field at a time: up to 8 bits by table lookup, wider ones by int()
+        # a field at a time: up to 8 bits by table lookup, wider ones by int(); a
+        # zero-width field (a count or base sent in no bits) reads as 0 and moves nothing
         assert [one_by_one.take(width) for _ in items] == [v % (1 << width) for v in items]
+        at = one_by_one.position
+        assert one_by_one.take(0) == 0 and one_by_one.position == at
 
 
 @settings(max_examples=100, deadline=None)

@@ -75,9 +75,6 @@ class FieldReader:
         self.position = end
         return self.text[start:end]
 
-    def read_int(self, width: int) -> int:
-        return self.take(width) if width else 0
-
     def read(self, count: int, width: int) -> np.ndarray:
         """The next ``count`` fields of ``width`` (0 to 64) bits, uint64."""
         runs = _Runs()
@@ -252,7 +249,7 @@ class BodyLayout:
             if constant and n > 2:
                 raise ValueError("a constant block of more than two frames")
             return n, constant, SPANS, start_key, start_cycle
-        n = src.read_int(src.take(WIDTH_FIELD))
+        n = src.take(src.take(WIDTH_FIELD))
         constant, implied = bool(src.take(1)), bool(src.take(1))
         if (constant and n > 2) or n > src.total - src.position or n < 1:
             raise ValueError(f"a block of {n} frames does not fit the packet")  # hostile counts
@@ -262,7 +259,7 @@ class BodyLayout:
                 raise ValueError("an implied block in a packet that starts off the key grid")
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
             return n, constant, IMPLIED, start_key, start_cycle
-        base = src.read_int(src.take(WIDTH_FIELD))
+        base = src.take(src.take(WIDTH_FIELD))
         self.cycles.step_over(src, n, src.take(WIDTH_FIELD))
         if src.take(1):  # on the grid
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
