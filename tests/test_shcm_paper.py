@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shcm_strategies import packets
 
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, SimpleSizeModel, paper_cull
 from vrmltools.shcm.adapters import hold_errors
 from vrmltools.shcm.dynamic import motion_amounts
 from vrmltools.shcm.levels import cull_levels
-from vrmltools.shcm.paper import evenly_spaced, last_round, staircase_counts
+from vrmltools.shcm.paper import evenly_spaced, last_round, paper_plan, staircase_counts
+from vrmltools.shcm.schedule import Plan
 
 # one bit per frame, nothing else: a packet's size is its frame count
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
@@ -114,3 +118,17 @@ def test_motion_amounts_measured_together_are_each_channels_own():
     for c in channels:
         assert amounts[c.id] == pytest.approx(float(hold_errors(c).max()), rel=1e-12)
         assert amounts[c.id] > 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(channels=packets(max_channels=6, max_frames=12), head=st.integers(0, 64))
+def test_plan_sizes_by_count_are_the_measured_sizes_of_every_state(channels, head):
+    """The staircase's sizes, made at once from the count tables, are what measuring each
+    state's channels gives, drops included."""
+    model = SimpleSizeModel(packet_header_bits=head, channel_header_bits=head // 2)
+    plan = paper_plan(channels, {c.id: float(c.id % 3) for c in channels}, model)
+    assert plan.known_sizes is not None  # SimpleSizeModel is a CountedSize
+    measured = Plan(channels, plan.last, plan.state, model)
+    assert [plan.size(k) for k in range(plan.last + 1)] == [
+        measured.size(k) for k in range(plan.last + 1)
+    ]

@@ -20,10 +20,13 @@ from __future__ import annotations
 import functools
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+
 from vrmltools.shcm.schedule import Plan
 from vrmltools.shcm.types import (
     DROPPED,
     ChannelFrames,
+    CountedSize,
     CullResult,
     SizeBits,
     check_packet,
@@ -74,7 +77,27 @@ def paper_plan(
             result[i] = DROPPED
         return {c.id: result[c.id] for c in channels}
 
-    return Plan(channels, rounds + len(order), state, size_bits)
+    sizes = None
+    if isinstance(size_bits, CountedSize):
+        sizes = _state_sizes([by_id[i] for i in order], rounds, size_bits)
+    return Plan(channels, rounds + len(order), state, size_bits, sizes)
+
+
+def _state_sizes(
+    ordered: Sequence[ChannelFrames], rounds: int, size_bits: CountedSize
+) -> np.ndarray:
+    """The size of every state at once (``ordered``: lowest priority first).  Up to the
+    last round each channel's bits come from its count table at its staircase count;
+    each later state drops one more channel, lowest first, from the last round's packet."""
+    counts = np.array([c.n for c in ordered], dtype=np.int64)
+    tables = np.zeros((len(ordered), int(counts.max(initial=0)) + 1), dtype=np.int64)
+    for row, channel in zip(tables, ordered, strict=True):
+        row[: channel.n + 1] = size_bits.count_bits(channel, np.arange(channel.n + 1))
+    taken = np.maximum(0, np.arange(rounds + 1)[:, None] - np.arange(len(ordered)))
+    kept = np.where(counts <= 2, counts, np.maximum(2, counts - taken))
+    bits = tables[np.arange(len(ordered)), kept]  # (state, channel)
+    sizes = size_bits.empty_bits() + bits.sum(axis=1)
+    return np.concatenate([sizes, sizes[-1] - np.cumsum(bits[-1])])
 
 
 def paper_cull(
