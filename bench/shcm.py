@@ -24,7 +24,8 @@ The methods are ``METHODS``: paper mode, paper mode with dynamic priority (``spl
 --dynamic``: each packet's motion folded into FP), rd (the default) and rd without one of
 its pieces each, and rd with the nearest character favoured by hand correction
 (``rd-nearest+2``, ``--priorities`` of ``a_* +2``: what meeting the 10 kbit/s targets for
-it costs the others).
+it costs the others), and rd with the nearest character's worst second guarded
+(``rd-max-5cm``, ``split --max-error 5cm``).
 
 It draws the rate-distortion curves (nearest character's mean and max joint error against
 kbps, one line per method) to ``bench/out/shcm_rd.png`` (needs matplotlib, the ``plot``
@@ -76,7 +77,10 @@ METHODS: dict[str, dict[str, object]] = {
     "rd-level-quantizer": {"method": "rd", "early_drops": True, "adaptive": False},
     "rd-no-refit": {"method": "rd", "early_drops": True, "refit": False},
     "rd-nearest+2": {"method": "rd", "early_drops": True},
+    "rd-max-5cm": {"method": "rd", "early_drops": True, "max_error": 0.05},
 }
+# rd-max-5cm is ``split --max-error 5cm``: the nearest character's worst second held to
+# 5 cm by decoding, measuring and culling again (vrmltools.stream.guard).
 # Hand corrections (``--priorities``) of a method: the nearest character favoured by e^2 shows
 # what its error at 10 kbit/s costs the others.
 PRIORITIES: dict[str, str] = {"rd-nearest+2": "a_* +2"}
@@ -332,13 +336,15 @@ def report_targets(rows: list[Row], speeds: dict, nearest: str) -> None:
     print(f"\ntargets ({nearest} is the nearest character):")
     print(f"  budgets never exceeded: {'met' if over == 0 else f'NOT met ({over} levels over)'}")
     at = {r.method: r for r in rows if r.rate == TARGET_RATE}
-    if "rd" in at:
-        e = at["rd"].errors[nearest]
+    for method in ("rd", "rd-max-5cm"):
+        if method not in at:
+            continue
+        e = at[method].errors[nearest]
         ok = e["mean"] <= 1.0 and e["max"] <= 5.0
         print(
-            f"  rd at 10 kbps, nearest joint mean <= 1 cm and max <= 5 cm: mean {e['mean']:.2f}, "
-            f"max {e['max']:.2f}: {'met' if ok else 'NOT met'} (with the Sites: mean "
-            f"{e['all_mean']:.2f}, max {e['all_max']:.2f})"
+            f"  {method} at 10 kbps, nearest joint mean <= 1 cm and max <= 5 cm: mean "
+            f"{e['mean']:.2f}, max {e['max']:.2f}: {'met' if ok else 'NOT met'} (with the "
+            f"Sites: mean {e['all_mean']:.2f}, max {e['all_max']:.2f})"
         )
     if "rd" in at and "paper" in at:
         rd, paper = at["rd"].errors[nearest]["mean"], at["paper"].errors[nearest]["mean"]

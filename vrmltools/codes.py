@@ -141,6 +141,7 @@ _ROWS = [
         "stream too large (packets or frames past the limits)",
         "(split --packet 1e-9)",
     ),
+    ("S105", "warning", "split --max-error: a level stays over the limit in some packets", ""),
     ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
     ("S111", "error", "unsupported .vas version", ""),
     ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),

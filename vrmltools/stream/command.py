@@ -40,6 +40,21 @@ def rate(text: str) -> float:
     return value
 
 
+LENGTH_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}
+
+
+def length(text: str) -> float:
+    """A length in metres, the scene's unit: ``5cm``, ``50mm``, ``0.05m`` or ``0.05``."""
+    unit = next((u for u in LENGTH_UNITS if text.lower().endswith(u)), "")
+    try:
+        value = float(text[: len(text) - len(unit)]) * LENGTH_UNITS.get(unit, 1.0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a length (e.g. 5cm)") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a positive length")
+    return value
+
+
 def rate_list(text: str) -> tuple[float, ...]:
     """``--rate 18k,14k,10k``: the levels, in the order given."""
     return tuple(rate(part.strip()) for part in text.split(","))
@@ -49,9 +64,10 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
     from vrmltools.stream.cull import RateOptions
 
     if args.rate is None:
-        for name in ("method", "priorities", "viewpoint", "coding"):
+        for name in ("method", "priorities", "viewpoint", "coding", "max_error", "guard"):
             if getattr(args, name) is not None:
-                raise UsageError(f"--{name} needs --rate (the lossless stream is not culled)")
+                flag = name.replace("_", "-")
+                raise UsageError(f"--{flag} needs --rate (the lossless stream is not culled)")
         if args.dynamic:
             raise UsageError("--dynamic needs --rate (the lossless stream is not culled)")
         return None
@@ -64,12 +80,18 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
         )
     if len(args.rate) > 255:
         raise UsageError(f"{len(args.rate)} rates: a .vas holds at most 255 levels")
+    if args.method == "paper" and args.max_error is not None:
+        raise UsageError("--max-error is for --method rd: paper mode is section 3.2 as written")
+    if args.guard is not None and args.max_error is None:
+        raise UsageError("--guard names the Humanoid --max-error holds: give --max-error too")
     return RateOptions(
         args.rate,
         method=args.method or "rd",
         coding=args.coding or "quantized",
         frame_rate=args.fps or 30.0,
         dynamic=args.dynamic,
+        max_error=args.max_error,
+        guard=args.guard,
     )
 
 
@@ -77,6 +99,7 @@ def cmd_split(args: argparse.Namespace) -> int:
     from vrmltools.shcm.priority import read_priority_rules
     from vrmltools.shcm.scene import ViewpointError
     from vrmltools.stream.cull import RateError
+    from vrmltools.stream.guard import GuardError
     from vrmltools.stream.split import split_file, stem
 
     made = _output_folder(args.output)
@@ -97,7 +120,7 @@ def cmd_split(args: argparse.Namespace) -> int:
                 rules=rules,
                 viewpoint=args.viewpoint,
             )
-        except (RateError, ViewpointError) as mistake:
+        except (RateError, ViewpointError, GuardError) as mistake:
             raise UsageError(str(mistake)) from None
     except BaseException:
         if made and not os.listdir(args.output):
@@ -247,6 +270,16 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     split.add_argument(
         "--priorities", metavar="FILE", help="hand corrections of Final Priorities (PATTERN =N)"
+    )
+    split.add_argument(
+        "--max-error",
+        type=length,
+        metavar="LENGTH",
+        help="rd: hold the nearest Humanoid's Joint error under LENGTH (e.g. 5cm) in every "
+        "packet it can, by decoding, measuring and culling again",
+    )
+    split.add_argument(
+        "--guard", metavar="DEF", help="the Humanoid --max-error holds (default: the nearest)"
     )
     split.add_argument(
         "--viewpoint", metavar="DEF", help="the Viewpoint priorities are seen from (default: first)"

@@ -50,6 +50,8 @@ class RateOptions:
     dynamic: bool = False
     adaptive: bool = True  # quantized: each block's quantizer from its channel's weight
     refit: bool = True  # kept interior frames take least-squares values (shcm.refit)
+    max_error: float | None = None  # rd: the guarded Humanoid's Joints, metres (stream.guard)
+    guard: str | None = None  # its DEF name; None: the Humanoid nearest the viewpoint
 
     def levels(self) -> list[Level]:
         quantized = self.coding == QUANTIZED

@@ -22,6 +22,7 @@ from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
 from vrmltools.shcm.scene import scene_priorities
 from vrmltools.stream.cull import RateOptions, cull_stream
+from vrmltools.stream.guard import guarded_cull
 from vrmltools.stream.pack import pack
 from vrmltools.stream.packets import MAX_FRAMES, Stream, packetize, stream_duration, table_row
 from vrmltools.syntax.reader import load
@@ -91,7 +92,12 @@ def split_scene(
         importance = ranks.priorities if rates.method == "paper" else ranks.weights
         rows = {c.number: c for c in stream.channels}
         precision = ranks.weights if rates.adaptive else None
-        stream.packets = list(cull_stream(packets, rows, rates, importance, precision))
+        if rates.max_error is None:
+            stream.packets = list(cull_stream(packets, rows, rates, importance, precision))
+        else:
+            culled, missed = guarded_cull(scene, channels, stream, rates, ranks, precision)
+            stream.packets = list(culled)
+            diagnostics.extend(missed)
         stream.levels = rates.levels()
     strip(scene, {id(n) for n in found.streamed}, {id(r) for r in found.routes})
     return SplitResult(scene, stream, diagnostics)

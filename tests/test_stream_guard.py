@@ -1,0 +1,161 @@
+"""``split --rate ... --max-error``: the guarded Humanoid's Joints stay under the limit in
+every packet the budget allows, measured here on the decoded files; budgets still hold,
+levels already within keep their culls, and what cannot be reached is said."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vrmltools.anim.channels import extract
+from vrmltools.anim.diff import animated_fields, world_positions
+from vrmltools.cli import main
+from vrmltools.mocap.paper_scene import paper_scene
+from vrmltools.model.scene import Scene
+from vrmltools.stream.command import length
+from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.decode import decode_scene
+from vrmltools.stream.guard import GuardError
+from vrmltools.stream.pack import pack, pack_packets
+from vrmltools.stream.packets import DataPacket, Stream
+from vrmltools.stream.split import split_scene
+from vrmltools.syntax.reader import parse
+from vrmltools.writers.vrml97 import dump
+
+MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
+pytestmark = pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not present")
+SECONDS = 6
+T = np.arange(SECONDS * 30 + 1) / 30.0
+
+
+@pytest.fixture(scope="module")
+def text() -> str:
+    return dump(paper_scene(MOCAP, duration=SECONDS))
+
+
+def joint_positions(scene: Scene, humanoid: str) -> np.ndarray:
+    """(frames, joints, 3): the Humanoid's H-Anim Joints at every frame, as a player
+    poses them from the scene's Interpolators."""
+    animated = animated_fields(scene, extract(scene).channels, T)
+    where = world_positions(scene.defs[humanoid], animated, T.size)
+    joints = sorted(n for n in where if scene.defs[n].type == "Joint")
+    return np.stack([where[j] for j in joints], axis=1)
+
+
+def worst_per_packet(text: str, options: RateOptions, humanoid: str) -> tuple[np.ndarray, list]:
+    """Per level, each 1 s packet's largest Joint error (m) of the decoded file; and the
+    split's diagnostics.  Checks every packet's budget on the way."""
+    result = split_scene(parse(text), rates=options)
+    for size, packet in zip(pack_packets(result.stream), result.stream.packets, strict=True):
+        assert isinstance(packet, DataPacket)
+        assert len(size) * 8 <= options.rates[packet.level] * packet.duration
+    data, structure = pack(result.stream), dump(result.structure)
+    reference = joint_positions(parse(text), humanoid)
+    out = []
+    for k in range(len(options.rates)):
+        decoded = decode_scene(parse(structure), data, level=k).scene
+        error = np.linalg.norm(joint_positions(decoded, humanoid) - reference, axis=2).max(1)
+        out.append([error[30 * s : 30 * s + 31].max() for s in range(SECONDS)])
+    return np.array(out), result.diagnostics
+
+
+def test_the_nearest_humanoid_is_held_under_the_limit(text):
+    plain, _ = worst_per_packet(text, RateOptions((10000.0,)), "a_hanim_humanoid")
+    limit = 0.7 * plain.max()  # below what rd alone gives, so the guard has work to do
+    guarded, said = worst_per_packet(
+        text, RateOptions((10000.0,), max_error=limit), "a_hanim_humanoid"
+    )
+    assert guarded.max() <= limit < plain.max()
+    assert not [d for d in said if d.code == "S105"]
+
+
+def level_bytes(stream: Stream, level: int) -> list[bytes]:
+    return [
+        b for b, p in zip(pack_packets(stream), stream.packets, strict=True) if p.level == level
+    ]
+
+
+def test_a_level_already_within_keeps_its_packets(text):
+    rates = (18000.0, 10000.0)
+    worst, _ = worst_per_packet(text, RateOptions(rates), "a_hanim_humanoid")
+    limit = float(worst[0].max()) * 1.01  # 18k is within everywhere, 10k is not
+    assert worst[1].max() > limit
+    plain = split_scene(parse(text), rates=RateOptions(rates)).stream
+    guarded = split_scene(parse(text), rates=RateOptions(rates, max_error=limit)).stream
+    assert level_bytes(plain, 0) == level_bytes(guarded, 0)  # byte for byte
+    assert level_bytes(plain, 1) != level_bytes(guarded, 1)
+
+
+def test_another_humanoid_can_be_guarded(text):
+    plain, _ = worst_per_packet(text, RateOptions((10000.0,)), "b_hanim_humanoid")
+    limit = 0.7 * plain.max()
+    options = RateOptions((10000.0,), max_error=limit, guard="b_hanim_humanoid")
+    guarded, _ = worst_per_packet(text, options, "b_hanim_humanoid")
+    assert guarded.max() <= limit < plain.max()
+
+
+def test_a_limit_out_of_reach_is_said_and_the_stream_still_written(tmp_path, text, capsys):
+    source = tmp_path / "scene.wrl"
+    source.write_text(text)
+    out = tmp_path / "out"
+    args = ["split", str(source), "-o", str(out), "--rate", "10k", "--max-error", "1mm"]
+    assert main(args) == 0
+    err = capsys.readouterr().err
+    assert "a_hanim_humanoid's Joints stay over it at 10000 bit/s (level 0)" in err
+    assert "[S105]" in err
+    assert (out / "scene.vas").stat().st_size > 0 and (out / "scene.wrl").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        (["--max-error", "5cm"], "--max-error needs --rate"),
+        (["--rate", "10k", "--method", "paper", "--max-error", "5cm"], "is for --method rd"),
+        (["--rate", "10k", "--guard", "a_hanim_humanoid"], "give --max-error too"),
+        (["--rate", "10k", "--max-error", "5cm", "--guard", "nobody"], "no Humanoid of that"),
+        (["--rate", "10k", "--max-error", "5 parsecs"], "is not a length"),
+        (["--rate", "10k", "--max-error=-5cm"], "must be a positive length"),
+    ],
+)
+def test_usage_mistakes_are_refused(tmp_path, text, capsys, options, message):
+    source = tmp_path / "scene.wrl"
+    source.write_text(text)
+    try:
+        code = main(["split", str(source), "-o", str(tmp_path / "o"), *options])
+    except SystemExit as exit_:  # argparse's own refusals
+        code = int(str(exit_.code))
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_library_refuses_a_guard_in_paper_mode(text):
+    with pytest.raises(GuardError, match="for --method rd"):
+        split_scene(parse(text), rates=RateOptions((10000.0,), method="paper", max_error=0.05))
+
+
+def test_a_scene_without_humanoids_is_refused(tmp_path, capsys):
+    source = tmp_path / "ball.wrl"
+    source.write_text(
+        "#VRML V2.0 utf8\nDEF B Transform {}\nDEF T TimeSensor { loop TRUE }\n"
+        "DEF P PositionInterpolator { key [0 1] keyValue [0 0 0, 1 0 0] }\n"
+        "ROUTE T.fraction_changed TO P.set_fraction\nROUTE P.value_changed TO B.translation\n"
+    )
+    args = ["split", str(source), "-o", str(tmp_path / "o"), "--rate", "10k"]
+    assert main([*args, "--max-error", "5cm"]) == 2
+    assert "has no animated H-Anim Joints to guard" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("given", "metres"), [("5cm", 0.05), ("50mm", 0.05), ("0.05m", 0.05), ("0.05", 0.05)]
+)
+def test_lengths_read_in_metres(given, metres):
+    assert length(given) == pytest.approx(metres)
+
+
+def test_a_bad_length_is_an_argument_error():
+    with pytest.raises(argparse.ArgumentTypeError):
+        length("cm")
