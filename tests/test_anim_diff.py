@@ -11,7 +11,7 @@ import pytest
 from streamcases import SMALL
 
 import vrmltools
-from vrmltools.anim.diff import diff_scenes, rotation_error_degrees
+from vrmltools.anim.diff import diff_scenes, format_diff, rotation_error_degrees
 from vrmltools.cli import main
 
 # Arm turns about y at the origin, its child Hand sits 2 units out along x.
@@ -79,9 +79,20 @@ def test_cli_json_has_the_documented_shape(tmp_path, capsys):
         "unit",
     }
     assert report["channels"][0]["object"] == "Arm"
-    assert report["missing"] == [
-        {"object": "Body", "field": "translation", "interpolator": "Lift", "only_in": "A"}
-    ]
+    (missing,) = report["missing"]  # B holds Body where it is: 0 0 0 against a lift of 1
+    assert (
+        missing.items()
+        >= {
+            "object": "Body",
+            "field": "translation",
+            "interpolator": "Lift",
+            "only_in": "A",
+            "unit": "scene units",
+            "passed": False,
+        }.items()
+    )
+    assert missing["max_error"] == pytest.approx(1.0, abs=2e-3)
+    assert missing["mean_error"] == pytest.approx(0.5, abs=2e-3)
     assert set(report["joints"][0]) >= {"max", "mean", "p99"}
     assert set(report["summary"]) == {
         "max_rotation_error_deg",
@@ -91,6 +102,27 @@ def test_cli_json_has_the_documented_shape(tmp_path, capsys):
     }
     assert report["summary"]["passed"] is False
     assert report["summary"]["max_rotation_error_deg"] == pytest.approx(math.degrees(0.5))
+
+
+def test_a_channel_the_other_world_lacks_is_measured_against_the_value_it_holds():
+    """A decoded level that dropped a channel in every packet shows its field's own value:
+    diff measures that, and a held value within tolerance passes."""
+    still = ARM.replace("keyValue [ 0 0 0, 0 1 0 ]", "keyValue [ 0 0 0, 0 0 0 ]")
+    unrouted = still.replace("ROUTE Lift.value_changed TO Body.set_translation\n", "")
+    report = diff_scenes(
+        vrmltools.parse(still.replace("ANGLE", "1")),
+        vrmltools.parse(unrouted.replace("ANGLE", "1")),
+    )
+    (missing,) = report.missing
+    assert missing["max_error"] == 0.0 and missing["passed"] is True
+    assert report.passed
+    moved = unrouted.replace("DEF Body Transform {", "DEF Body Transform { translation 0 0 0.5")
+    report = diff_scenes(
+        vrmltools.parse(still.replace("ANGLE", "1")), vrmltools.parse(moved.replace("ANGLE", "1"))
+    )
+    assert report.missing[0]["max_error"] == pytest.approx(0.5) and not report.passed
+    text = format_diff(report)
+    assert "missing in B: Body.translation (Lift): B holds the field's value, max 0.5" in text
 
 
 def test_cli_tolerances_decide_the_exit_code(tmp_path, capsys):

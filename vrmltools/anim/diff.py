@@ -86,7 +86,8 @@ class JointError:
 class DiffReport:
     channels: list[ChannelError]
     joints: list[JointError]
-    missing: list[dict[str, str]] = field(default_factory=list)
+    # channels of one file only; where the other holds the field: its error there too
+    missing: list[dict[str, Any]] = field(default_factory=list)
     tolerance: float = 1e-4
 
     @property
@@ -100,7 +101,7 @@ class DiffReport:
             "max_value_error": max(values, default=0.0),
             "max_joint_error": max_joint,
             "passed": all(c.passed for c in self.channels)
-            and not self.missing
+            and all(m.get("passed", False) for m in self.missing)  # held within tolerance
             and max_joint <= self.tolerance,
         }
 
@@ -143,7 +144,36 @@ def compare_channels(
     a: Channel, b: Channel, tolerance: float, angle_tolerance: float
 ) -> ChannelError:
     t = sample_grid(a, b)
-    va, vb = sample_channel(a, t), sample_channel(b, t)
+    return _compared(a, t, sample_channel(a, t), sample_channel(b, t), tolerance, angle_tolerance)
+
+
+def held_error(
+    a: Channel, other: Scene, tolerance: float, angle_tolerance: float
+) -> ChannelError | None:
+    """``a`` against the value its field keeps in ``other``, where no channel drives it
+    (a level that dropped the channel in every packet shows that value); None when
+    ``other`` has no such node and field, or it is not a value of ``a``'s width."""
+    node = other.defs.get(a.object) if not a.scope else None
+    value = node.get(a.field) if node is not None else None
+    try:
+        held = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        return None
+    if held.size != a.values.shape[1]:
+        return None
+    t = sample_grid(a, a)
+    va = sample_channel(a, t)
+    return _compared(a, t, va, np.broadcast_to(held, va.shape), tolerance, angle_tolerance)
+
+
+def _compared(
+    a: Channel,
+    t: np.ndarray,
+    va: np.ndarray,
+    vb: np.ndarray,
+    tolerance: float,
+    angle_tolerance: float,
+) -> ChannelError:
     if a.is_rotation:
         return ChannelError(a, t, rotation_error_degrees(va, vb), "degrees", angle_tolerance)
     components = 1 if a.kind == "ScalarInterpolator" else 3
@@ -191,11 +221,19 @@ def diff_scenes(
         joint_errors(a, ca, b, cb),
         tolerance=tolerance,
     )
-    for side, channels in (("A", only_a), ("B", only_b)):
-        report.missing.extend(
-            {"object": c.object, "field": c.field, "interpolator": c.interpolator, "only_in": side}
-            for c in channels
-        )
+    for side, channels, other in (("A", only_a, b), ("B", only_b, a)):
+        for c in channels:
+            entry: dict[str, Any] = {
+                "object": c.object,
+                "field": c.field,
+                "interpolator": c.interpolator,
+                "only_in": side,
+            }
+            held = held_error(c, other, tolerance, angle_tolerance)
+            if held is not None:  # what the other file shows there: its field's own value
+                entry |= {"max_error": held.max_error, "mean_error": held.mean_error}
+                entry |= {"unit": held.unit, "passed": held.passed}
+            report.missing.append(entry)
     return report
 
 
@@ -466,10 +504,14 @@ def format_diff(report: DiffReport) -> str:
             f"p99 {d['p99']:.3g} scene units"
         )
     for m in report.missing:
-        lines.append(
-            f"missing in {'B' if m['only_in'] == 'A' else 'A'}: "
-            f"{m['object']}.{m['field']} ({m['interpolator']})"
-        )
+        other = "B" if m["only_in"] == "A" else "A"
+        held = ""
+        if "max_error" in m:
+            held = (
+                f": {other} holds the field's value, max {m['max_error']:.3g} mean "
+                f"{m['mean_error']:.3g} {m['unit']}"
+            )
+        lines.append(f"missing in {other}: {m['object']}.{m['field']} ({m['interpolator']}){held}")
     s = report.summary
     lines.append(
         f"{len(report.channels)} channels: "
