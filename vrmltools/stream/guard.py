@@ -51,7 +51,9 @@ class Guarded:
 
     @property
     def name(self) -> str:
-        return self.node.name or self.node.type
+        """Its DEF name, else its H-Anim ``name`` (Nancy's Humanoid has only that)."""
+        name = self.node.get("name", "")
+        return self.node.name or (name if name and isinstance(name, str) else self.node.type)
 
 
 def guarded_humanoid(
