@@ -18,6 +18,7 @@ from vrmltools.model.scene import Scene
 from vrmltools.stream.command import length
 from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.decode import decode_scene
+from vrmltools.stream.format import STRUCTS
 from vrmltools.stream.guard import GuardError
 from vrmltools.stream.pack import pack, pack_packets
 from vrmltools.stream.packets import DataPacket, Stream
@@ -87,6 +88,18 @@ def test_a_level_already_within_keeps_its_packets(text):
     guarded = split_scene(parse(text), rates=RateOptions(rates, max_error=limit)).stream
     assert level_bytes(plain, 0) == level_bytes(guarded, 0)  # byte for byte
     assert level_bytes(plain, 1) != level_bytes(guarded, 1)
+
+
+def test_each_level_is_guarded_on_its_own(text):
+    """A level's corrections come from its own errors: asking for other rates besides
+    changes none of its packets."""
+    limit = 0.03
+    alone = split_scene(parse(text), rates=RateOptions((10000.0,), max_error=limit)).stream
+    among = split_scene(
+        parse(text), rates=RateOptions((14000.0, 10000.0, 6000.0), max_error=limit)
+    ).stream
+    head = STRUCTS["packet"].size  # the bodies: a packet's header holds its level number
+    assert [b[head:] for b in level_bytes(alone, 0)] == [b[head:] for b in level_bytes(among, 1)]
 
 
 def test_another_humanoid_can_be_guarded(text):

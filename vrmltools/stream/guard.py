@@ -3,21 +3,25 @@
 rd spends a packet's bits where the summed visual error is least, so the character nearest
 the viewpoint can still have a bad second: shoulder, elbow and wrist each a little off at
 once.  The maximum builds along the chain, and per-channel costs cannot see that
-(``docs/shcm.md``).  The guard closes the loop instead.  It culls the stream, then decodes
-every level from the packets as written, quantized, as a player would.  It measures the
-guarded Humanoid's Joints by forward kinematics at every frame, and finds each packet that
-is over the limit at some level.  In each such packet it multiplies that character's rd
-weights by ``e^0.5`` (a ``+0.5`` hand correction of their Final Priority) and culls the packet
-again, at most :data:`ROUNDS` times.  Every packet still fits its budget (the same
-culling).  The packets still over after the last round are named in a warning.
+(``docs/shcm.md``).  The guard closes the loop instead.  It culls the stream as usual, then
+for each level in turn:
 
-One plan serves every level of a packet, so the packet is culled again for all of them,
-but only the levels that were over take the new cull: a level within the limit keeps
-the one it had, and the other characters lose nothing there.
+1. it decodes the level from its packets as written (quantized, as a player would) and
+   poses the guarded Humanoid's Joints by forward kinematics at every frame;
+2. in each packet where some Joints are over the limit, it multiplies the rd weights of the
+   chains that move them (each such Joint and every Joint above it) by ``e^0.5``, a
+   ``+0.5`` hand correction of their Final Priority, and culls that packet again at that
+   level alone;
+3. it repeats, at most :data:`ROUNDS` times, and names in a warning the packets still over.
+
+Each level is guarded on its own: its corrections come from its own errors, so a level
+within the limit keeps its packets and the other rates asked for change nothing in it.
+Every packet still fits its budget, since this is the same culling with other weights.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
@@ -26,14 +30,14 @@ import numpy as np
 from vrmltools.anim.channels import Channel
 from vrmltools.anim.diff import animated_fields, world_positions
 from vrmltools.errors import Diagnostic
-from vrmltools.hanim.discovery import collect_humanoid, role_of
+from vrmltools.hanim.discovery import Part, collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
 from vrmltools.stream.cull import Importance, RateOptions, cull_stream
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Packet, Stream, channels_from_packets
 
-ROUNDS = 8  # the paper scene: 3 hold the nearest one to 5 cm at 10 kbit/s, 8 not all at 6k
+ROUNDS = 8  # the paper scene: 5 hold the nearest one to 5 cm at 10 kbit/s, 8 not all at 6k
 STEP = 0.5  # each round's correction of Final Priority: weights times e^0.5
 
 
@@ -43,11 +47,13 @@ class GuardError(ValueError):
 
 @dataclass(frozen=True, eq=False)
 class Guarded:
-    """The guarded Humanoid: its node, its Joints' DEF names and its channels' numbers."""
+    """The guarded Humanoid: its node, its Joints' DEF names, its channels' numbers and,
+    per Joint, the channels of the chain from the root down to it (what moves it)."""
 
     node: Node
     joints: tuple[str, ...]
     channels: frozenset[int]
+    chains: dict[str, frozenset[int]]
 
     @property
     def name(self) -> str:
@@ -65,21 +71,42 @@ def guarded_humanoid(
     for node in scene.walk(unique=True):
         if role_of(node.spec) != "Humanoid":
             continue
-        parts = [p for p in collect_humanoid(node).parts if p.role == "Joint"]
+        parts = [p for p in collect_humanoid(node).parts if p.role == "Joint" and p.node.name]
         roots = {p.node.name for p in parts if p.parent_joint is None}
         mine = [i for i, seat in enumerate(ranks.seats) if seat.anchor in roots]
-        joints = tuple(p.node.name for p in parts if p.node.name)
-        found.append((node, joints, mine))
+        found.append((node, parts, mine))
     if name is not None:
         found = [f for f in found if f[0].name == name]
         if not found:
             raise GuardError(f"--guard {name}: the scene has no Humanoid of that name")
-    found = [f for f in found if f[2] and f[1]]
+    found = [f for f in found if f[1] and f[2]]
     if not found:
         where = f"Humanoid {name}" if name else "scene"
         raise GuardError(f"--max-error: the {where} has no animated H-Anim Joints to guard")
-    node, joints, mine = min(found, key=lambda f: ranks.distances[0, f[2]].min())
-    return Guarded(node, joints, frozenset(channels[i].number for i in mine))
+    node, parts, mine = min(found, key=lambda f: ranks.distances[0, f[2]].min())
+    own = [channels[i] for i in mine]
+    return Guarded(
+        node,
+        tuple(str(p.node.name) for p in parts),
+        frozenset(c.number for c in own),
+        _chains(parts, own),
+    )
+
+
+def _chains(parts: Sequence[Part], channels: Sequence[Channel]) -> dict[str, frozenset[int]]:
+    """Each Joint's DEF name to the channels of it and of every Joint above it."""
+    own: dict[str, set[int]] = {}
+    for c in channels:
+        own.setdefault(c.object, set()).add(c.number)
+    out = {}
+    for part in parts:
+        chain: set[int] = set()
+        above: Part | None = part
+        while above is not None:
+            chain |= own.get(str(above.node.name), set())
+            above = above.parent_joint
+        out[str(part.node.name)] = frozenset(chain)
+    return out
 
 
 def guarded_cull(
@@ -93,61 +120,73 @@ def guarded_cull(
     """:func:`~vrmltools.stream.cull.cull_stream` of ``stream``'s packets with the guard of
     ``options.max_error`` (the module notes); ``scene`` is the world before stripping,
     ``channels`` its channels as extracted, and ``ranks`` their priorities."""
-    assert options.max_error is not None
     if options.method != "rd":
         raise GuardError("--max-error is for --method rd: paper mode is section 3.2 as written")
     packets = [p for p in stream.packets if isinstance(p, DataPacket)]
-    rows = {c.number: c for c in stream.channels}
     target = guarded_humanoid(scene, channels, ranks, options.guard)
-    corrections = np.zeros(len(packets))
-
-    def weights(i: int) -> dict[int, float]:
-        out = ranks.weights(i)
-        if corrections[i]:
-            scale = float(np.exp(corrections[i]))
-            out = {n: w * scale if n in target.channels else w for n, w in out.items()}
-        return out
-
     errors = _PacketErrors(scene, channels, stream, target, options)
-    culled = cull_stream(packets, rows, options, weights, precision)
-    over = errors.over(culled, options.max_error, range(len(options.rates)))
-    for _ in range(ROUNDS):
-        again = np.flatnonzero(over.any(axis=0))
-        if again.size == 0:
-            break
-        corrections[again] += STEP
-        redone = _cull_some(packets, again, rows, options, weights, precision)
-        levels = len(options.rates)
-        for n, i in enumerate(again.tolist()):
-            for k in np.flatnonzero(over[:, i]).tolist():  # a level within keeps its cull
-                culled[i * levels + k] = redone[n * levels + k]
-        over = errors.over(culled, options.max_error, np.flatnonzero(over.any(axis=1)).tolist())
-    return culled, _warnings(over, target, options, packets)
+    rows = {c.number: c for c in stream.channels}
+    culled = cull_stream(packets, rows, options, ranks.weights, precision)
+    missed: list[Diagnostic] = []
+    for level in options.levels():
+        guard = _LevelGuard(packets, rows, options, level.level, ranks, precision)
+        over = errors.over(culled, level.level)
+        for _ in range(ROUNDS):
+            if not over:
+                break
+            guard.favour(over, target)
+            for i, packet in zip(over, guard.cull(list(over)), strict=True):
+                culled[i * len(options.rates) + level.level] = packet
+            over = errors.over(culled, level.level)
+        missed.extend(_warning(over, target, options, level.level, packets))
+    return culled, missed
 
 
-def _cull_some(
-    packets: list[DataPacket],
-    which: np.ndarray,
-    rows: dict[int, Channel],
-    options: RateOptions,
-    weights: Importance,
-    precision: Importance | None,
-) -> list[DataPacket]:
-    """:func:`~vrmltools.stream.cull.cull_stream` of the packets ``which`` only (each packet
-    is culled on its own), their importances looked up by their places in ``packets``."""
-    places = which.tolist()
-    return cull_stream(
-        [packets[i] for i in places],
-        rows,
-        options,
-        lambda j: weights(places[j]),
-        None if precision is None else (lambda j: precision(places[j])),
-    )
+class _LevelGuard:
+    """One level's corrections, per packet and channel, and its culls with them."""
+
+    def __init__(
+        self,
+        packets: list[DataPacket],
+        rows: dict[int, Channel],
+        options: RateOptions,
+        level: int,
+        ranks: ScenePriorities,
+        precision: Importance | None,
+    ) -> None:
+        self.packets, self.rows, self.ranks, self.precision = packets, rows, ranks, precision
+        self.options = replace(options, rates=(options.rates[level],))
+        self.level = options.levels()[level]
+        self.corrections: list[dict[int, float]] = [{} for _ in packets]
+
+    def favour(self, over: dict[int, list[str]], target: Guarded) -> None:
+        """Raise the chains above each packet's Joints that are over by :data:`STEP`."""
+        for i, joints in over.items():
+            mine = self.corrections[i]
+            for n in frozenset().union(*(target.chains[j] for j in joints)):
+                mine[n] = mine.get(n, 0.0) + STEP
+
+    def weights(self, i: int) -> dict[int, float]:
+        out = self.ranks.weights(i)
+        return {n: w * math.exp(self.corrections[i].get(n, 0.0)) for n, w in out.items()}
+
+    def cull(self, which: list[int]) -> list[DataPacket]:
+        """The packets ``which``, each culled at this level alone with its corrections."""
+        precision = self.precision
+        return cull_stream(
+            [self.packets[i] for i in which],
+            self.rows,
+            self.options,
+            lambda j: self.weights(which[j]),
+            None if precision is None else (lambda j: precision(which[j])),
+            levels=[self.level],
+        )
 
 
 class _PacketErrors:
-    """The guarded Humanoid's largest Joint error in each packet of each level, against the
-    original channels, at every frame of ``options.frame_rate``."""
+    """The guarded Humanoid's Joints that are over the limit in each packet of a level,
+    against the original channels, at every frame of ``options.frame_rate`` and at each
+    packet's start."""
 
     def __init__(
         self,
@@ -157,7 +196,9 @@ class _PacketErrors:
         target: Guarded,
         options: RateOptions,
     ) -> None:
+        assert options.max_error is not None
         self.scene, self.stream, self.target = scene, stream, target
+        self.limit = options.max_error
         packets = [p for p in stream.packets if isinstance(p, DataPacket)]
         frames = max(1, round(stream.duration * options.frame_rate))
         starts = np.array([p.time for p in packets])
@@ -165,42 +206,45 @@ class _PacketErrors:
         self.starts = np.searchsorted(self.t, starts)  # each packet's first sample, its start
         self.levels = options.levels()
         self.reference = self._positions([c for c in channels if c.number in target.channels])
-        self.found = np.zeros((len(self.levels), len(packets)), dtype=bool)
 
     def _positions(self, channels: list[Channel]) -> np.ndarray:
         animated = animated_fields(self.scene, channels, self.t)
         where = world_positions(self.target.node, animated, self.t.size)
-        return np.stack([where[j] for j in self.target.joints if j in where], axis=1)
+        return np.stack([where[j] for j in self.target.joints], axis=1)
 
-    def over(self, culled: Sequence[DataPacket], limit: float, levels: Sequence[int]) -> np.ndarray:
-        """(levels, packets): whether the packet's largest error at the level is over the
-        limit, measured again at ``levels`` (the others' packets have not changed)."""
-        mine = [p for p in culled if p.level in levels]
+    def over(self, culled: Sequence[DataPacket], level: int) -> dict[int, list[str]]:
+        """Packet index to the names of its Joints over the limit, at ``level``, as a player
+        decodes the level's packets."""
+        mine = [p for p in culled if p.level == level]
         data = pack(replace(self.stream, packets=list[Packet](mine), levels=self.levels))
-        for k in levels:
-            decoded = channels_from_packets(unpack_lenient(data, level=k).stream, k)
-            own = [c for c in decoded if c.number in self.target.channels and c.keys.size]
-            error = np.linalg.norm(self._positions(own) - self.reference, axis=2).max(axis=1)
-            self.found[k] = np.maximum.reduceat(error, self.starts) > limit
-        return self.found.copy()
+        decoded = channels_from_packets(unpack_lenient(data, level=level).stream, level)
+        own = [c for c in decoded if c.number in self.target.channels and c.keys.size]
+        error = np.linalg.norm(self._positions(own) - self.reference, axis=2)
+        worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
+        return {
+            int(i): [self.target.joints[j] for j in np.flatnonzero(worst[i])]
+            for i in np.flatnonzero(worst.any(axis=1))
+        }
 
 
-def _warnings(
-    over: np.ndarray, target: Guarded, options: RateOptions, packets: list[DataPacket]
+def _warning(
+    over: dict[int, list[str]],
+    target: Guarded,
+    options: RateOptions,
+    level: int,
+    packets: list[DataPacket],
 ) -> list[Diagnostic]:
-    out = []
+    if not over:
+        return []
     assert options.max_error is not None
-    for k, rate in enumerate(options.rates):
-        bad = np.flatnonzero(over[k])
-        if bad.size:
-            times = ", ".join(f"{packets[i].time:g}" for i in bad[:5].tolist())
-            more = f" and {bad.size - 5} more" if bad.size > 5 else ""
-            out.append(
-                Diagnostic(
-                    "S105",
-                    f"--max-error {options.max_error * 100:g} cm: {target.name}'s Joints stay "
-                    f"over it at {rate:g} bit/s (level {k}) in {bad.size} packet(s), at "
-                    f"{times} s{more}",
-                )
-            )
-    return out
+    bad = sorted(over)
+    times = ", ".join(f"{packets[i].time:g}" for i in bad[:5])
+    more = f" and {len(bad) - 5} more" if len(bad) > 5 else ""
+    return [
+        Diagnostic(
+            "S105",
+            f"--max-error {options.max_error * 100:g} cm: {target.name}'s Joints stay over it "
+            f"at {options.rates[level]:g} bit/s (level {level}) in {len(bad)} packet(s), at "
+            f"{times} s{more}",
+        )
+    ]
