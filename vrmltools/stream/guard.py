@@ -205,12 +205,19 @@ class _PacketErrors:
         self.t = np.union1d(np.linspace(0.0, stream.duration, frames + 1), starts)
         self.starts = np.searchsorted(self.t, starts)  # each packet's first sample, its start
         self.levels = options.levels()
-        self.reference = self._positions([c for c in channels if c.number in target.channels])
+        where = self._where([c for c in channels if c.number in target.channels])
+        self.joints = [j for j in target.joints if j in where]  # the ones FK places
+        if not self.joints:
+            raise GuardError(f"--max-error: {target.name} has no Joint that FK can place")
+        self.reference = np.stack([where[j] for j in self.joints], axis=1)
+
+    def _where(self, channels: list[Channel]) -> dict[str, np.ndarray]:
+        animated = animated_fields(self.scene, channels, self.t)
+        return world_positions(self.target.node, animated, self.t.size)
 
     def _positions(self, channels: list[Channel]) -> np.ndarray:
-        animated = animated_fields(self.scene, channels, self.t)
-        where = world_positions(self.target.node, animated, self.t.size)
-        return np.stack([where[j] for j in self.target.joints], axis=1)
+        where = self._where(channels)
+        return np.stack([where[j] for j in self.joints], axis=1)
 
     def over(self, culled: Sequence[DataPacket], level: int) -> dict[int, list[str]]:
         """Packet index to the names of its Joints over the limit, at ``level``, as a player
@@ -222,7 +229,7 @@ class _PacketErrors:
         error = np.linalg.norm(self._positions(own) - self.reference, axis=2)
         worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
         return {
-            int(i): [self.target.joints[j] for j in np.flatnonzero(worst[i])]
+            int(i): [self.joints[j] for j in np.flatnonzero(worst[i])]
             for i in np.flatnonzero(worst.any(axis=1))
         }
 
