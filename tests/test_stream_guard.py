@@ -162,6 +162,30 @@ def test_a_scene_without_humanoids_is_refused(tmp_path, capsys):
     assert "has no animated H-Anim Joints to guard" in capsys.readouterr().err
 
 
+# A Joint PROTO without translation: H-Anim by interface, but no place for forward kinematics
+ODD_JOINT = """#VRML V2.0 utf8
+PROTO Joint [ exposedField MFNode children [] exposedField SFRotation rotation 0 0 1 0
+  exposedField MFFloat llimit [] exposedField SFString name "" ] { Group { children IS children } }
+PROTO Humanoid [ exposedField MFNode humanoidBody [] exposedField MFNode joints []
+  exposedField SFString name "" ] { Group { children IS humanoidBody } }
+DEF H Humanoid { name "odd" humanoidBody [ DEF R Joint { name "HumanoidRoot" } ] joints [ USE R ] }
+DEF T TimeSensor { loop TRUE cycleInterval 2 }
+DEF O OrientationInterpolator { key [0 0.5 1] keyValue [0 1 0 0, 0 1 0 1, 0 1 0 0] }
+ROUTE T.fraction_changed TO O.set_fraction
+ROUTE O.value_changed TO R.set_rotation
+"""
+
+
+def test_a_humanoid_whose_joints_fk_cannot_place_is_refused(tmp_path, capsys):
+    source = tmp_path / "odd.wrl"
+    source.write_text(ODD_JOINT)
+    args = ["split", str(source), "-o", str(tmp_path / "o"), "--rate", "10k"]
+    assert main([*args, "--max-error", "5cm"]) == 2
+    assert "H has no Joint that FK can place" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+    assert main(args) == 0  # without the guard it splits
+
+
 @pytest.mark.parametrize(
     ("given", "metres"), [("5cm", 0.05), ("50mm", 0.05), ("0.05m", 0.05), ("0.05", 0.05)]
 )
