@@ -135,6 +135,36 @@ def test_script_may_hold_itself_and_its_interface_types_fields():
     assert script.interface[0].value is script and script.interface[1].value == 1.5
 
 
+@pytest.mark.parametrize(
+    "text",
+    [
+        "Box { sizes 1 . 2 }",
+        "Foo { bar [ 1, 2. . ] }",
+        "IndexedFaceSet { coordIndex [ 0, 1, 2 # a comment\n 3 . 4 ] }",
+        "Coordinate { point [ 0 0 0, # a comment\n 1 . 1 ] }",
+    ],
+)
+def test_a_bad_number_is_a_located_error_wherever_it_is(text):
+    """Found by the fuzzers: a deleted '#' turned a comment into an unknown field holding a
+    lone '.' (a bare ValueTypeError), and a '#' written into a list split it into runs, one
+    of them bad (an AttributeError)."""
+    with pytest.raises(VrmlError) as caught:
+        vrmltools.parse(H + text, "bad.wrl")
+    (diagnostic,) = [d for d in caught.value.diagnostics if d.code == "V303"]
+    assert "bad number '.'" in diagnostic.message and diagnostic.location is not None
+    assert str(caught.value).startswith("bad.wrl:")
+
+
+def test_a_field_of_an_unknown_declared_type_is_kept_as_written():
+    """Found by the byte-flip fuzzer: a PROTO field typed SFFlo$t, given a value in an
+    instance, raised a KeyError; the declaration is warned of and the value kept."""
+    scene = vrmltools.parse(
+        H + "PROTO P [ exposedField SFFlo$t f 1 ] { Transform { } }\nP { f [ 2 3 ] }\n"
+    )
+    assert [d.code for d in scene.diagnostics] == ["V309"]
+    assert "f [ 2 3 ]" in vrmltools.dump(scene)
+
+
 def test_unknown_nodes_and_fields_are_kept_as_written():
     text = H + "CoThing { keyTypes [ HERMITE, LINEAR ] n 3 child Group { } }\nBox { sizes 1 2 3 }\n"
     scene = vrmltools.parse(text)

@@ -279,6 +279,9 @@ class Resolver:
 
     def untyped_item(self, raw: Any, scope: Scope) -> Any:
         if isinstance(raw, Numbers):
+            if raw.error is not None:  # a value kept as written must still be numbers
+                self.report("V303", f"a value kept as written: {raw.error}", error_place(raw))
+                return _BAD
             return ints_of(raw) if raw.integral or raw.values is None else raw.values
         if isinstance(raw, (RawNode, UseRef)):
             node = self.node(raw, scope)
@@ -330,6 +333,9 @@ class Resolver:
                 node.fields[raw.name] = self.untyped(raw.value, scope)
             else:
                 self.salvage(raw.value, scope)
+            return
+        if item.type not in FIELD_TYPES:  # the PROTO's declaration was reported (V309)
+            node.fields[raw.name] = self.untyped(raw.value, scope)
             return
         if raw.name in node.fields:
             self.report(

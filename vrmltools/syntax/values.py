@@ -99,6 +99,9 @@ def _flatten_numbers(raw: Any, ftype: FieldType) -> Numbers | None:
     if len(raw) == 1:
         only: Numbers = raw[0]
         return only
+    bad = next((item for item in raw if item.error is not None), None)
+    if bad is not None:  # its reader raises with its message (error_place finds it)
+        return bad
     if any(item.values is None for item in raw):
         text = " ".join(item.text or " ".join(map(repr, item.values.tolist())) for item in raw)
         return Numbers(None, text, all(i.integral for i in raw), raw[0].line, raw[0].column)
