@@ -135,7 +135,8 @@ def guarded_cull(
             if not over:
                 break
             guard.favour(over, target)
-            for i, packet in zip(over, guard.cull(list(over)), strict=True):
+            redone = guard.cull(list(over))
+            for i, packet in zip(over, redone, strict=True):  # a time's levels side by side
                 culled[i * len(options.rates) + level.level] = packet
             over = errors.over(culled, level.level)
         missed.extend(_warning(over, target, options, level.level, packets))
