@@ -101,3 +101,16 @@ def test_a_channel_added_mid_stream_is_rebuilt_from_its_packets():
     back = {c.number: c for c in channels_from_packets(stream)}
     assert set(back) == {0, 1} and back[1].object == "Other"
     assert np.all(back[1].keys >= 0.4)  # only the keys from 1 s on were sent
+
+
+def test_a_key_a_hair_after_a_cycle_start_stays_in_the_packet_it_starts():
+    """Found by the property above: a key at 1.2e-38 after three at 0 has the time of the
+    cycle's start, which rounds to a hair before the packet that starts there (6 x 0.15 <
+    0.9); slotted by time it went to the packet before, and the jump to 1 was lost."""
+    keys = np.array([0.0, 0.0, 0.0, 0.0, 1.17549435e-38])
+    values = np.array([[0.0, 0.0, 0.0]] * 4 + [[0.0, 0.0, 1.0]])
+    channel = replace(TEMPLATE, keys=keys, values=values, timing=Timing(0.15, True))
+    rows = {channel.number: channel}
+    for p in packetize([channel], 1.0, 0.1):
+        t = np.linspace(p.time, p.time + p.duration, 6)[:-1]
+        assert np.allclose(sample_packet(p, rows, t)[channel.number], sample_channel(channel, t))

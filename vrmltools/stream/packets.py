@@ -185,6 +185,26 @@ def channel_frames(channel: Channel, bounds: np.ndarray) -> list[Frames]:
     return _group_frames([channel], bounds)[0]
 
 
+def _settled_slots(
+    slot: np.ndarray, cycles: np.ndarray, keys: np.ndarray, lead_at: np.ndarray
+) -> np.ndarray:
+    """``slot`` (each frame's packet, by its time) with the frames that lie strictly on the
+    other side of a packet's start in the TimeSensor's own terms (cycle, then key) moved
+    across it: a key a hair after a cycle's start (1e-38) has the same time as the start
+    and may round to before the packet, which would lose it there."""
+    if slot.size == 0:
+        return slot
+    after = np.minimum(slot + 1, len(lead_at) - 1)  # the next packet's start
+    cycle, key = lead_at[after, 0], lead_at[after, 1]
+    late = (slot + 1 < len(lead_at)) & ((cycles > cycle) | ((cycles == cycle) & (keys > key)))
+    cycle, key = lead_at[slot, 0], lead_at[slot, 1]
+    early = (slot > 0) & ((cycles < cycle) | ((cycles == cycle) & (keys < key)))
+    if not (late.any() or early.any()):
+        return slot
+    moved = slot + late - early
+    return np.maximum.accumulate(moved)  # frames stay in order
+
+
 def _group_frames(group: list[Channel], bounds: np.ndarray) -> list[list[Frames]]:
     """:func:`channel_frames` of channels that sample alike
     (:func:`~vrmltools.anim.interpolate.sharing_keys`), made together: each channel's
@@ -196,11 +216,12 @@ def _group_frames(group: list[Channel], bounds: np.ndarray) -> list[list[Frames]
     interval = channel.timing.cycle_interval
     times = cycles * interval + keys * interval
     slot = np.minimum(np.searchsorted(bounds, times, side="right") - 1, count - 1)
-    starts = np.searchsorted(slot, np.arange(count + 1), side="left")
-    inner = np.diff(starts)
     # edge frames at every boundary, sampled at once: the value after it and the one before,
     # each with the TimeSensor's state there (cycle, fraction)
     lead_at = cycle_position(channel, bounds[:-1])
+    slot = _settled_slots(slot, cycles, keys, lead_at)
+    starts = np.searchsorted(slot, np.arange(count + 1), side="left")
+    inner = np.diff(starts)
     trail_at = cycle_position(channel, bounds[1:], "left")
     lead = sample_channels(group, bounds[:-1]).transpose(1, 0, 2)
     trail = sample_channels(group, bounds[1:], "left").transpose(1, 0, 2)
