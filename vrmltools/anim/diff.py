@@ -231,8 +231,12 @@ def diff_scenes(
             }
             held = held_error(c, other, tolerance, angle_tolerance)
             if held is not None:  # what the other file shows there: its field's own value
-                entry |= {"max_error": held.max_error, "mean_error": held.mean_error}
-                entry |= {"unit": held.unit, "passed": held.passed}
+                entry |= {
+                    "max_error": held.max_error,
+                    "mean_error": held.mean_error,
+                    "unit": held.unit,
+                    "passed": held.passed,
+                }
             report.missing.append(entry)
     return report
 

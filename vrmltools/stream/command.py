@@ -80,8 +80,6 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
         )
     if len(args.rate) > 255:
         raise UsageError(f"{len(args.rate)} rates: a .vas holds at most 255 levels")
-    if args.method == "paper" and args.max_error is not None:
-        raise UsageError("--max-error is for --method rd: paper mode is section 3.2 as written")
     if args.guard is not None and args.max_error is None:
         raise UsageError("--guard names the Humanoid --max-error holds: give --max-error too")
     return RateOptions(

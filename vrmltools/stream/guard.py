@@ -57,7 +57,7 @@ class Guarded:
 
     @property
     def name(self) -> str:
-        """Its DEF name, else its H-Anim ``name`` (Nancy's Humanoid has only that)."""
+        """How warnings name it: its DEF name, else its H-Anim ``name``, else its type."""
         name = self.node.get("name", "")
         return self.node.name or (name if name and isinstance(name, str) else self.node.type)
 
