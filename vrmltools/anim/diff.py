@@ -249,27 +249,13 @@ def _is_transform(node: Node) -> bool:
 
 
 def _matrices(rotations: np.ndarray) -> np.ndarray:
-    """Homogeneous rotation matrices (..., 4, 4) of SFRotations (..., 4)."""
-    out = np.broadcast_to(np.eye(4), (*rotations.shape[:-1], 4, 4)).copy()
-    out[..., :3, :3] = quaternion_to_matrix(rotations_to_quaternions(rotations))
-    return out
+    """Rotation matrices (..., 3, 3) of SFRotations (..., 4)."""
+    return quaternion_to_matrix(rotations_to_quaternions(rotations))
 
 
-def _translations(vectors: np.ndarray) -> np.ndarray:
-    """Translation matrices (..., 4, 4) of vectors (..., 3)."""
-    out = np.broadcast_to(np.eye(4), (*vectors.shape[:-1], 4, 4)).copy()
-    out[..., :3, 3] = vectors
-    return out
-
-
-def _scales(vectors: np.ndarray) -> np.ndarray:
-    out = np.broadcast_to(np.eye(4), (*vectors.shape[:-1], 4, 4)).copy()
-    out[..., 0, 0], out[..., 1, 1], out[..., 2, 2] = (
-        vectors[..., 0],
-        vectors[..., 1],
-        vectors[..., 2],
-    )
-    return out
+def _apply(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``m @ v`` for stacks of 3 x 3 matrices (..., 3, 3) and vectors (..., 3)."""
+    return np.einsum("...ij,...j->...i", m, v)
 
 
 _FIELD_DEFAULTS = (
@@ -306,20 +292,15 @@ def _given(node: Node) -> list[np.ndarray]:
     return out
 
 
-def _composed(
-    t: np.ndarray, c: np.ndarray, r: np.ndarray, s: np.ndarray, sr: np.ndarray
-) -> np.ndarray:
-    """``T C R SR S -SR -C`` (..., 4, 4) from the translation, centre and scale vectors
-    and the rotation and scale orientation matrices."""
-    return (
-        _translations(t)
-        @ _translations(c)
-        @ r
-        @ sr
-        @ _scales(s)
-        @ np.swapaxes(sr, -1, -2)
-        @ _translations(-c)
-    )
+def _local(fields: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """The local transform ``T C R SR S -SR -C`` of Transform-like nodes as its linear part
+    (..., 3, 3) and its translation (..., 3), from their ``_FIELD_DEFAULTS`` fields."""
+    t, c, r, s, so = fields
+    linear = _matrices(r)
+    if not np.all(s == 1.0):  # a scale: R SR S SR^-1 (S scales the rows of SR^-1)
+        sr = _matrices(so)
+        linear = linear @ sr @ (s[..., :, None] * np.swapaxes(sr, -1, -2))
+    return linear, t + c - _apply(linear, c)
 
 
 def joint_frames(
@@ -363,33 +344,34 @@ def joint_frames(
             for g, mine in zip(given, values, strict=True)
         ]
     )
-    local = np.empty((len(nodes), n, 4, 4))
+    linear = np.empty((len(nodes), n, 3, 3))
+    shift = np.empty((len(nodes), n, 3))
     for members, samples in ((np.flatnonzero(fixed), 1), (np.flatnonzero(~fixed), n)):
         if members.size:
             at = members.tolist()
             fields = _transform_fields([given[k] for k in at], [values[k] for k in at], samples)
-            t, c, r, s, so = fields
-            rotations = _matrices(np.concatenate([r, so]))
-            local[members] = _composed(t, c, rotations[: len(at)], s, rotations[len(at) :])
+            linear[members], shift[members] = _local(fields)
     parents = [p for _, p in found]
     depth: list[int] = []
     for p in parents:
         depth.append(0 if p < 0 else depth[p] + 1)
-    top = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-    worlds = np.empty_like(local)
     by_depth: dict[int, list[int]] = {}
     for k, d in enumerate(depth):
         by_depth.setdefault(d, []).append(k)
     for d, level in sorted(by_depth.items()):
-        above = top if d == 0 else worlds[[parents[k] for k in level]]
-        worlds[level] = above @ local[level]
+        if d:  # each node's world transform is its parent's times its own
+            above = [parents[k] for k in level]
+            shift[level] = _apply(linear[above], shift[level]) + shift[above]
+            linear[level] = linear[above] @ linear[level]
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
         if node.name and node.name not in out:
             center = mine.get("center")
             if center is None:
                 center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
-            out[node.name] = (worlds[k], center)
+            world = np.zeros((n, 4, 4))
+            world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = linear[k], shift[k], 1.0
+            out[node.name] = (world, center)
     return out
 
 
