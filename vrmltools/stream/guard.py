@@ -38,6 +38,8 @@ from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Packet, Stream, channels_from_packets
 
 ROUNDS = 8  # the paper scene: 5 hold the nearest one to 5 cm at 10 kbit/s, 8 not all at 6k
+Fields = dict[tuple[int, str], np.ndarray]  # (node id, field) -> values at each sample
+
 STEP = 0.5  # each round's correction of Final Priority: weights times e^0.5
 
 
@@ -187,7 +189,11 @@ class _LevelGuard:
 class _PacketErrors:
     """The guarded Humanoid's Joints that are over the limit in each packet of a level,
     against the original channels, at every frame of ``options.frame_rate`` and at each
-    packet's start."""
+    packet's start.
+
+    A round changes few packets, so the checks keep what they can: each culled packet is
+    written and read back once, and the Joints are posed again only at the samples where
+    some animated field of the decoded level changed since that level's last check."""
 
     def __init__(
         self,
@@ -206,33 +212,69 @@ class _PacketErrors:
         self.t = np.union1d(np.linspace(0.0, stream.duration, frames + 1), starts)
         self.starts = np.searchsorted(self.t, starts)  # each packet's first sample, its start
         self.levels = options.levels()
-        where = self._where([c for c in channels if c.number in target.channels])
+        fields = self._fields([c for c in channels if c.number in target.channels])
+        where = world_positions(target.node, fields, self.t.size)
         self.joints = [j for j in target.joints if j in where]  # the ones FK places
         if not self.joints:
             raise GuardError(f"--max-error: {target.name} has no Joint that FK can place")
         self.reference = np.stack([where[j] for j in self.joints], axis=1)
+        self.read: dict[int, tuple[DataPacket, DataPacket]] = {}  # id -> (culled, as read)
+        self.checked: dict[int, tuple[Fields, np.ndarray]] = {}  # level -> (fields, errors)
 
-    def _where(self, channels: list[Channel]) -> dict[str, np.ndarray]:
-        animated = animated_fields(self.scene, channels, self.t)
-        return world_positions(self.target.node, animated, self.t.size)
-
-    def _positions(self, channels: list[Channel]) -> np.ndarray:
-        where = self._where(channels)
-        return np.stack([where[j] for j in self.joints], axis=1)
+    def _fields(self, channels: list[Channel]) -> Fields:
+        return animated_fields(self.scene, channels, self.t)
 
     def over(self, culled: Sequence[DataPacket], level: int) -> dict[int, list[str]]:
         """Packet index to the names of its Joints over the limit, at ``level``, as a player
         decodes the level's packets."""
-        mine = [p for p in culled if p.level == level]
-        data = pack(replace(self.stream, packets=list[Packet](mine), levels=self.levels))
-        decoded = channels_from_packets(unpack_lenient(data, level=level).stream, level)
-        own = [c for c in decoded if c.number in self.target.channels and c.keys.size]
-        error = np.linalg.norm(self._positions(own) - self.reference, axis=2)
+        mine = self._as_read([p for p in culled if p.level == level])
+        decoded = [c for c in channels_from_packets(mine, level) if c.keys.size]
+        error = self._errors(level, self._fields(decoded))
         worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
         return {
             int(i): [self.joints[j] for j in np.flatnonzero(worst[i])]
             for i in np.flatnonzero(worst.any(axis=1))
         }
+
+    def _as_read(self, packets: list[DataPacket]) -> Stream:
+        """The level's packets, with the guarded Humanoid's channels only, as a player reads
+        them from the file (the new ones written and read back together)."""
+        new = [p for p in packets if id(p) not in self.read]
+        if new:
+            data = pack(replace(self.stream, packets=list[Packet](new), levels=self.levels))
+            read = unpack_lenient(data, level=new[0].level).stream
+            for packet, back in zip(new, read.packets, strict=True):
+                assert isinstance(back, DataPacket)
+                own = [f for f in back.frames if f.channel in self.target.channels]
+                self.read[id(packet)] = (packet, replace(back, frames=own))
+        return replace(
+            self.stream,
+            channels=[c for c in self.stream.channels if c.number in self.target.channels],
+            packets=[self.read[id(p)][1] for p in packets],
+            levels=self.levels,
+        )
+
+    def _errors(self, level: int, fields: Fields) -> np.ndarray:
+        """Each Joint's distance from where it belongs (samples, joints), posed again only
+        where the fields differ from the level's last check (each sample's pose depends on
+        its own field values alone)."""
+        last = self.checked.get(level)
+        if last is None or last[0].keys() != fields.keys():
+            changed = np.ones(self.t.size, dtype=bool)
+            error = np.empty(self.reference.shape[:2])
+        else:
+            changed = np.zeros(self.t.size, dtype=bool)
+            for key, values in fields.items():
+                changed |= (values != last[0][key]).any(axis=1)
+            error = last[1].copy()
+        at = np.flatnonzero(changed)
+        if at.size:
+            mine = {key: values[at] for key, values in fields.items()}
+            where = world_positions(self.target.node, mine, at.size)
+            posed = np.stack([where[j] for j in self.joints], axis=1)
+            error[at] = np.linalg.norm(posed - self.reference[at], axis=2)
+        self.checked[level] = (fields, error)
+        return error
 
 
 def _warning(
