@@ -15,6 +15,7 @@ from vrmltools.anim.diff import animated_fields, world_positions
 from vrmltools.cli import main
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Scene
+from vrmltools.stream import guard
 from vrmltools.stream.command import length
 from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.decode import decode_scene
@@ -196,3 +197,24 @@ def test_lengths_read_in_metres(given, metres):
 def test_a_bad_length_is_an_argument_error():
     with pytest.raises(argparse.ArgumentTypeError):
         length("cm")
+
+
+def test_each_check_finds_what_a_check_from_scratch_finds(text, monkeypatch):
+    """Checks keep the packets read back and the poses of earlier rounds; each must find
+    the same errors as one that kept nothing."""
+    original = guard._PacketErrors.over
+    rounds = []
+
+    def compared(self, culled, level):
+        found = original(self, culled, level)
+        kept, self.read, self.checked = (self.read, self.checked), {}, {}
+        error = kept[1][level][1]
+        assert original(self, culled, level) == found
+        np.testing.assert_array_equal(self.checked[level][1], error)
+        self.read, self.checked = kept
+        rounds.append(len(found))
+        return found
+
+    monkeypatch.setattr(guard._PacketErrors, "over", compared)
+    split_scene(parse(text), rates=RateOptions((10000.0, 14000.0), max_error=0.03))
+    assert len(rounds) >= 4 and rounds[0] > 0  # rounds after the first ran from the caches
