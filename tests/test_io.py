@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import errno
 import gzip
+import os
+import tempfile
 
 import pytest
 
 import vrmltools
-from vrmltools.errors import InputError
-from vrmltools.io import write_text
+from vrmltools.errors import InputError, OutputError
+from vrmltools.io import write_files, write_text
 
 WORLD = b'#VRML V2.0 utf8\nWorldInfo { title "caf\xc3\xa9" }\n'
 
@@ -75,3 +78,44 @@ def test_atomic_write_leaves_no_temporary_file(tmp_path):
     write_text(target, "a")
     write_text(target, "b")
     assert target.read_text() == "b" and [p.name for p in tmp_path.iterdir()] == ["out.wrl"]
+
+
+def _full_disk(fail_at: int):
+    """An ``os.fsync`` that fails as a full disk does from its ``fail_at``-th call on."""
+    calls = []
+    real = os.fsync
+
+    def fsync(fd: int) -> None:
+        calls.append(fd)
+        if len(calls) >= fail_at:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(fd)
+
+    return fsync
+
+
+def test_a_set_of_files_is_written_whole_or_not_at_all(tmp_path, monkeypatch):
+    """The second file of a pair cannot be written: the first is not written either, and
+    what was there stays; no temporary file is left."""
+    first, second = tmp_path / "a.wrl", tmp_path / "a.vas"
+    first.write_text("old")
+    monkeypatch.setattr(os, "fsync", _full_disk(fail_at=2))
+    with pytest.raises(OutputError) as caught:
+        write_files([(first, b"new"), (second, b"stream")])
+    assert str(caught.value).startswith(f"{second}: error: cannot write file: No space left")
+    assert caught.value.first.code == "V107"
+    assert first.read_text() == "old" and not second.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.wrl"]
+
+
+def test_an_output_that_cannot_be_made_is_a_located_error(tmp_path, monkeypatch):
+    def read_only(*args, **kwargs):
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+
+    monkeypatch.setattr(tempfile, "mkstemp", read_only)
+    with pytest.raises(OutputError, match="cannot write file: Read-only file system"):
+        write_text(tmp_path / "x.wrl", "a")
+    monkeypatch.undo()
+    (tmp_path / "d").mkdir()
+    with pytest.raises(OutputError, match="it is a folder"):
+        write_text(tmp_path / "d", "a")

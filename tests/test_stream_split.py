@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import errno
+import os
 from collections import Counter
 
 import numpy as np
@@ -226,3 +228,43 @@ def test_a_failed_split_leaves_no_output_folder(tmp_path, extra):
     out = tmp_path / "out"
     assert main(["split", str(world), "-o", str(out), *extra]) in (1, 2)
     assert not out.exists()
+
+
+def test_a_split_that_cannot_write_its_stream_leaves_the_old_pair(tmp_path, capsys, monkeypatch):
+    """A full disk while writing the .vas: a located error, and the structure and stream
+    of the last split stay as they were, a matching pair."""
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    out = tmp_path / "out"
+    assert main(["split", str(source), "-o", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = []
+    real = os.fsync
+
+    def fsync(fd: int) -> None:  # the second file of the pair finds the disk full
+        calls.append(fd)
+        if len(calls) == 2:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(fd)
+
+    monkeypatch.setattr(os, "fsync", fsync)
+    capsys.readouterr()
+    assert main(["split", str(source), "-o", str(out), "--packet", "0.5", "--force"]) == 1
+    err = capsys.readouterr().err
+    assert f"{out / 'small.vas'}: error: cannot write file: No space left" in err
+    assert "Traceback" not in err and "[V107]" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_outputs_that_are_folders_or_empty_are_usage_errors(tmp_path, capsys):
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    (tmp_path / "out" / "small.vas").mkdir(parents=True)
+    assert main(["split", str(source), "-o", str(tmp_path / "out"), "--force"]) == 2
+    assert "small.vas is a folder, not a file" in capsys.readouterr().err
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["small.vas"]
+    assert main(["split", str(source), "-o", str(tmp_path / "ok")]) == 0
+    made = [str(tmp_path / "ok" / name) for name in ("small.wrl", "small.vas")]
+    capsys.readouterr()
+    assert main(["decode", *made, "-o", ""]) == 2
+    assert "the output path is empty" in capsys.readouterr().err

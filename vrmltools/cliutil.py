@@ -27,9 +27,13 @@ def emit(diagnostics: Sequence[Diagnostic]) -> None:
 
 
 def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
-    """Refuse to overwrite an input ever, or an existing file without --force."""
+    """Refuse to overwrite an input ever, a folder, or an existing file without --force."""
+    if not out:
+        raise UsageError("the output path is empty")
     if not os.path.exists(out):
         return
+    if os.path.isdir(out):
+        raise UsageError(f"{out} is a folder, not a file")
     if any(os.path.exists(i) and os.path.samefile(i, out) for i in inputs):
         raise UsageError(f"{out} is the input; inputs are never overwritten")
     if not force:

@@ -169,6 +169,12 @@ class InputError(VrmlError):
     default_code = "V101"
 
 
+class OutputError(VrmlError):
+    """An output could not be written: a read-only or full disk, a folder in the way."""
+
+    default_code = "V107"
+
+
 class UnsupportedFormatError(VrmlError):
     """The input is another dialect (VRML 1.0, Open Inventor, X3D classic...)."""
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 import os
 import tempfile
 import zlib
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from vrmltools.errors import Diagnostic, InputError, Location
+from vrmltools.errors import Diagnostic, InputError, Location, OutputError
 
 GZIP_MAGIC = b"\x1f\x8b"
 UTF8_BOM = b"\xef\xbb\xbf"
@@ -100,16 +100,49 @@ def first_non_utf8(data: bytes, chunk: int = 1 << 20) -> int | None:
     return None
 
 
+Data = bytes | Iterable[bytes]
+
+
 def write_text(path: str | os.PathLike[str], text: str | Iterable[str]) -> None:
     """Write UTF-8 text atomically; ``text`` may come in pieces (written as they come)."""
     pieces = [text] if isinstance(text, str) else text
     write_bytes(path, (piece.encode("utf-8") for piece in pieces))
 
 
-def write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[bytes]) -> None:
-    """Write atomically: a temporary file beside the target, then a rename."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+def write_bytes(path: str | os.PathLike[str], data: Data) -> None:
+    """Write atomically: a temporary file beside the target, then a rename; raises
+    :class:`OutputError` when it cannot (and leaves nothing behind)."""
+    write_files([(path, data)])
+
+
+def write_files(files: Sequence[tuple[str | os.PathLike[str], Data]]) -> None:
+    """Write files that belong together (a structure and its stream) as a set: each to
+    a temporary file beside it, and only when all are written, all renamed, so a failed
+    write leaves none of them new or replaced."""
+    for path, _ in files:
+        if Path(path).is_dir():
+            raise OutputError("cannot write file: it is a folder", Location(os.fspath(path)))
+    written: list[tuple[str, Path]] = []
+    try:
+        for path, data in files:
+            written.append((_temporary(Path(path), data), Path(path)))
+        for tmp, target in written:
+            try:
+                os.replace(tmp, target)
+            except OSError as error:
+                raise _cannot_write(target, error) from None
+    finally:
+        for tmp, _ in written:
+            Path(tmp).unlink(missing_ok=True)
+
+
+def _temporary(target: Path, data: Data) -> str:
+    """``data`` in a new temporary file beside ``target``, on disk, with the mode a new
+    file gets; its name."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+    except OSError as error:
+        raise _cannot_write(target, error) from None
     try:
         with os.fdopen(fd, "wb") as handle:
             for chunk in [data] if isinstance(data, bytes | bytearray) else data:
@@ -117,10 +150,17 @@ def write_bytes(path: str | os.PathLike[str], data: bytes | Iterable[bytes]) -> 
             handle.flush()
             os.fsync(handle.fileno())
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, target)
-    except BaseException:
+    except BaseException as error:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(error, OSError):
+            raise _cannot_write(target, error) from None
         raise
+    return tmp
+
+
+def _cannot_write(target: Path, error: OSError) -> OutputError:
+    reason = error.strerror or str(error)
+    return OutputError(f"cannot write file: {reason}", Location(str(target)))
 
 
 def _umask() -> int:

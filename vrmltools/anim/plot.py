@@ -8,11 +8,11 @@ field); the rest are drawn in grey.
 
 from __future__ import annotations
 
-import os
-import tempfile
+import io
 from typing import Any
 
 from vrmltools.anim.diff import ChannelError, DiffReport
+from vrmltools.io import write_bytes
 
 NAMED = 8  # channels named in a panel's legend; the others are grey
 
@@ -52,12 +52,9 @@ def _channels(axes: Any, channels: list[ChannelError]) -> None:
 
 
 def _save(figure: Any, path: str, pyplot: Any) -> None:
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=os.path.dirname(os.path.abspath(path)))
-    os.close(fd)
+    png = io.BytesIO()
     try:
-        figure.savefig(tmp, dpi=100)
-        os.replace(tmp, path)  # atomic, as every output
+        figure.savefig(png, format="png", dpi=100)
     finally:
         pyplot.close(figure)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    write_bytes(path, png.getvalue())  # atomic, as every output

@@ -17,7 +17,7 @@ import numpy as np
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
 from vrmltools.errors import Diagnostic, StreamError
-from vrmltools.io import write_bytes, write_text
+from vrmltools.io import write_files
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
 from vrmltools.shcm.scene import scene_priorities
@@ -143,7 +143,8 @@ def split_file(
     rules: Sequence[PriorityRule] = (),
     viewpoint: str | None = None,
 ) -> tuple[str, str, list[Diagnostic]]:
-    """Read ``path``, write ``OUTDIR/<stem>.wrl`` and ``OUTDIR/<stem>.vas`` (atomically)."""
+    """Read ``path``, write ``OUTDIR/<stem>.wrl`` and ``OUTDIR/<stem>.vas`` (atomically, as a
+    pair: a failure leaves neither new)."""
     scene = load(path)
     result = split_scene(
         scene,
@@ -156,6 +157,5 @@ def split_file(
     )
     base = os.path.join(outdir, stem(path))
     data = pack(result.stream)
-    write_text(base + ".wrl", dump(result.structure))
-    write_bytes(base + ".vas", data)
+    write_files([(base + ".wrl", dump(result.structure).encode("utf-8")), (base + ".vas", data)])
     return base + ".wrl", base + ".vas", scene.diagnostics + result.diagnostics
