@@ -13,6 +13,7 @@ from vrmltools.shcm.priority import (
     BODY_EXTENT_M,
     HANIM_MAX_DEPTH,
     LEAF_EXTENT_M,
+    MAX_PRIORITY,
     ChannelPlace,
     apply_priority_rules,
     chain_lengths,
@@ -118,6 +119,17 @@ def test_rules_set_then_offset_in_file_order():
     assert rules[1].location.line == 3 and rules[1].op == "+" and rules[1].value == -2.5
 
 
+def test_a_set_priority_may_be_negative_as_final_priorities_are():
+    rules = parse_priority_rules("Slipper* =-6\nKettle* = +2\n*wrist* = -1.5\n", "p.txt")
+    assert [(r.op, r.value) for r in rules] == [("=", -6.0), ("=", 2.0), ("=", -1.5)]
+
+
+def test_final_priority_stays_within_bounds_whatever_the_rules_add():
+    rules = parse_priority_rules("a +100\n" * 9, "p.txt")
+    out, _ = apply_priority_rules({1: 3.0}, {1: ["a"]}, rules)
+    assert out == {1: MAX_PRIORITY}
+
+
 def test_a_rule_matching_nothing_is_a_located_warning():
     rules = parse_priority_rules("\n  nothing_here +1\n", "p.txt")
     _, warnings = apply_priority_rules({1: 0.0}, {1: ["a"]}, rules)
@@ -133,6 +145,9 @@ def test_a_rule_matching_nothing_is_a_located_warning():
         ("ok =1\n  hanim_* x5\n", "S151", "p.txt:2:11"),
         ("a =\n", "S151", "p.txt:1:3"),
         ("a +1e3x\n", "S151", "p.txt:1:3"),
+        ("a =710\n", "S151", "p.txt:1:3"),  # e^710 overflows a float
+        ("a +1e400\n", "S151", "p.txt:1:3"),
+        ("a -inf\n", "S151", "p.txt:1:3"),
     ],
 )
 def test_malformed_rules_are_located_errors(text, code, where):

@@ -157,7 +157,10 @@ class PriorityRule:
     location: Location
 
 
-_VALUE = re.compile(r"([=+-])\s*((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\Z")
+_VALUE = re.compile(r"(=\s*[+-]?|[+-])\s*((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\Z")
+# FP is a log scale (a correction of +x multiplies rd's weight by e^x): a hand correction,
+# and FP after the rules, stay within this either way, so every weight stays finite.
+MAX_PRIORITY = 100.0
 
 
 def parse_priority_rules(text: str, filename: str | None = None) -> list[PriorityRule]:
@@ -190,7 +193,16 @@ def parse_priority_rules(text: str, filename: str | None = None) -> list[Priorit
                 source_line=line,
             )
         sign, amount = match.groups()
-        op, number_value = ("=", float(amount)) if sign == "=" else ("+", float(sign + amount))
+        number_value = float(("-" if sign.endswith("-") else "") + amount)
+        if not abs(number_value) <= MAX_PRIORITY:
+            at = Location(filename, number, line.index(value, column - 1 + len(pattern)) + 1)
+            raise VrmlError(
+                f"priority value {value!r} is out of range (at most {MAX_PRIORITY:g} either way)",
+                at,
+                code="S151",
+                source_line=line,
+            )
+        op = "=" if sign.startswith("=") else "+"
         rules.append(PriorityRule(pattern, op, number_value, where))
     return rules
 
@@ -213,8 +225,9 @@ def apply_priority_rules(
     rules: Sequence[PriorityRule],
 ) -> tuple[dict[K, float], list[Diagnostic]]:
     """FP after the rules, in file order, for channels known by ``names`` (each channel's
-    names, e.g. object, ``Humanoid/object``, ``object.field``).  A rule that matches no
-    channel is a warning (S152), so a typo does not pass silently."""
+    names, e.g. object, ``Humanoid/object``, ``object.field``), each held within
+    :data:`MAX_PRIORITY` either way.  A rule that matches no channel is a warning (S152),
+    so a typo does not pass silently."""
     out = dict(priorities)
     warnings = []
     for rule in rules:
@@ -224,7 +237,8 @@ def apply_priority_rules(
                 Diagnostic("S152", f"rule {rule.pattern!r} matches no channel", rule.location)
             )
         for k in hit:
-            out[k] = rule.value if rule.op == "=" else out[k] + rule.value
+            value = rule.value if rule.op == "=" else out[k] + rule.value
+            out[k] = min(MAX_PRIORITY, max(-MAX_PRIORITY, value))
     return out, warnings
 
 
