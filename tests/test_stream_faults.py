@@ -3,6 +3,9 @@ and packet), intact packets still decode; a structure that does not match is rep
 
 from __future__ import annotations
 
+import json
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -12,7 +15,17 @@ from streamcases import SMALL
 import vrmltools
 from vrmltools.cli import main
 from vrmltools.errors import StreamError
-from vrmltools.stream.pack import pack, unpack, unpack_lenient
+from vrmltools.stream import format as fmt
+from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.pack import (
+    PACKET_CRC_AT,
+    PACKET_HEAD,
+    Reader,
+    pack,
+    unpack,
+    unpack_header,
+    unpack_lenient,
+)
 from vrmltools.stream.split import split_scene
 
 STREAM = split_scene(vrmltools.parse(SMALL), packet=0.5).stream
@@ -140,7 +153,8 @@ def test_a_structure_that_does_not_match_is_reported_and_the_rest_decodes(tmp_pa
     out = tmp_path / "out.wrl"
     assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
     err = capsys.readouterr().err
-    assert "object 'Light' is not in the structure [S103]" in err
+    assert "error: channel" in err and "object 'Light' is not in the structure [S103]" in err
+    assert "warning:" not in err  # exit 1: what is not decoded is an error, not a warning
     assert "Arm's parent is 'Root2', the stream says 'Root'" in err
     decoded = vrmltools.load(out)
     assert {"Tint", "Morph"} <= set(decoded.defs)
@@ -176,6 +190,95 @@ def test_stream_info_lists_the_corrupt_packet_and_exits_1(tmp_path, capsys):
     vas = tmp_path / "s.vas"
     vas.write_bytes(flip(DATA, 8 * (offset + size // 2)))
     assert main(["stream-info", str(vas)]) == 1
-    out = capsys.readouterr().out
-    assert f"error: {vas}:@{offset}: packet 1: corrupt packet at offset {offset}" in out
-    assert f"packets ({len(PLACES) - 1}):" in out
+    out, err = capsys.readouterr()
+    assert err.startswith(f"{vas}:@{offset}: error: packet 1: corrupt packet at offset {offset}")
+    assert f"packets ({len(PLACES) - 1}):" in out and "faults: 1 (on stderr)" in out
+
+
+QUANTIZED = pack(split_scene(vrmltools.parse(SMALL), rates=RateOptions((8000.0,))).stream)
+
+
+def with_packet_field(data: bytes, number: int, name: str, value: float) -> bytes:
+    """The bytes with one field of packet ``number``'s header changed and its CRC made
+    right again (a crafted file, not a damaged one)."""
+    _, offset, _ = unpack_lenient(data).places[number]
+    head = fmt.unpack_record("packet", data, offset)
+    head[name] = value
+    end = offset + PACKET_HEAD + int(head["body_length"])
+    head["crc32"] = fmt.crc32(
+        fmt.pack_record("packet", head)[:PACKET_CRC_AT], data[offset + PACKET_HEAD : end]
+    )
+    return data[:offset] + fmt.pack_record("packet", head) + data[offset + PACKET_HEAD :]
+
+
+@pytest.mark.parametrize("time", [1e20, 1e300, math.inf, math.nan, -1.0])
+@pytest.mark.parametrize("data", [DATA, QUANTIZED], ids=["lossless", "quantized"])
+def test_a_packet_time_outside_the_stream_is_a_located_fault(data, time, recwarn):
+    result = unpack_lenient(with_packet_field(data, 0, "time", time))
+    (error,) = result.errors
+    assert error.first.code == "S114" and "outside the stream's" in str(error)
+    assert error.location.offset == unpack_lenient(data).places[0][1]
+    assert len(result.stream.packets) == len(unpack_lenient(data).stream.packets) - 1
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("cycle_interval", 0.0, "has cycleInterval 0.0"),
+        ("cycle_interval", -0.0, "has cycleInterval -0.0"),
+        ("cycle_interval", math.inf, "has cycleInterval inf"),
+        ("start_time", math.nan, "no finite startTime"),
+        ("value_width", 0, "values of width 0"),
+    ],
+)
+def test_an_impossible_channel_record_is_a_located_header_fault(field, value, message):
+    header = unpack_header(Reader(QUANTIZED))
+    at = header_channel_offset(QUANTIZED)
+    record = fmt.unpack_record("channel", QUANTIZED, at)
+    record[field] = value
+    crafted = (
+        QUANTIZED[:at]
+        + fmt.pack_record("channel", record)
+        + QUANTIZED[at + fmt.STRUCTS["channel"].size :]
+    )
+    with pytest.raises(StreamError) as caught:
+        unpack_lenient(with_header_crc(crafted))
+    assert message in str(caught.value) and caught.value.location.offset == at
+    assert header.channels  # the file as written reads
+
+
+def header_channel_offset(data: bytes) -> int:
+    """Where the header's first channel record starts."""
+    offset = fmt.STRUCTS["preamble"].size + fmt.STRUCTS["stream_info"].size
+    levels = fmt.unpack_record("stream_info", data, fmt.STRUCTS["preamble"].size)["level_count"]
+    return offset + levels * fmt.STRUCTS["level"].size + fmt.STRUCTS["channel_table"].size
+
+
+def test_crafted_packets_give_located_errors_from_the_cli(tmp_path, capsys):
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(with_packet_field(QUANTIZED, 0, "time", 1e20))
+    structure = tmp_path / "s.wrl"
+    structure.write_text(SMALL)
+    assert main(["stream-info", str(vas)]) == 1
+    assert main(["decode", str(structure), str(vas), "-o", str(tmp_path / "o.wrl")]) == 1
+    err = capsys.readouterr().err
+    assert f"{vas}:@" in err and "outside the stream's" in err and "Traceback" not in err
+
+
+def test_json_output_is_strict_json_even_for_an_infinite_time(tmp_path, capsys):
+    """A stopTime past the largest double reads as infinity (with a warning); JSON cannot
+    hold that, so --json writes null there rather than the non-standard 'Infinity'."""
+    world = tmp_path / "w.wrl"
+    world.write_text(
+        SMALL.replace("DEF Clock TimeSensor {", "DEF Clock TimeSensor { stopTime 1e400")
+    )
+    assert main(["split", str(world), "-o", str(tmp_path / "o")]) == 0
+    capsys.readouterr()
+    assert main(["stream-info", str(tmp_path / "o" / "w.vas"), "--json"]) == 0
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"not JSON: {constant}")
+
+    info = json.loads(capsys.readouterr().out, parse_constant=refuse)
+    assert None in {c["stop_time"] for c in info["channels"]}

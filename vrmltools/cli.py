@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import os
 import signal
 import sys
@@ -17,7 +16,15 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from vrmltools import __version__
-from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, EXIT_USAGE, UsageError, check_output, emit
+from vrmltools.cliutil import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    EXIT_USAGE,
+    UsageError,
+    check_output,
+    emit,
+    print_json,
+)
 from vrmltools.errors import VrmlError
 from vrmltools.info import format_info, scene_info
 from vrmltools.io import write_text
@@ -83,7 +90,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             "warnings": warnings,
             "passed": failed == 0,
         }
-        print(json.dumps(report, indent=2))
+        print_json(report)
     else:
         for _, diagnostics in results:
             for diagnostic in diagnostics:
@@ -114,7 +121,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     scene = load(args.input)
     info = scene_info(scene)
     if args.json:
-        print(json.dumps(info, indent=2))
+        print_json(info)
     else:
         emit(scene.diagnostics)
         print(format_info(info))

@@ -7,9 +7,12 @@ Each feature package keeps its subcommands in its own ``command.py`` with an
 from __future__ import annotations
 
 import argparse
+import json
+import math
 import os
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from vrmltools.errors import Diagnostic
 
@@ -40,6 +43,17 @@ def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
         raise UsageError(f"{out} exists; use --force to overwrite it")
 
 
+def non_negative(text: str) -> float:
+    """An argparse type: a finite number at or above 0 (tolerances)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"{text} must be a finite number at or above 0")
+    return value
+
+
 def positive(text: str) -> float:
     """An argparse type: a finite number above 0 (rates, durations, scales)."""
     try:
@@ -48,4 +62,19 @@ def positive(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text} must be a positive number")
+    return value
+
+
+def print_json(value: Any) -> None:
+    """``value`` as strict JSON on stdout: a number JSON cannot hold (inf, NaN) is null."""
+    print(json.dumps(_strict(value), indent=2, allow_nan=False))
+
+
+def _strict(value: Any) -> Any:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_strict(v) for v in value]
     return value

@@ -135,7 +135,7 @@ _ROWS = [
     # stream: animation channels and the .vas file (issue 3)
     ("S101", "warning", "interpolator stays in the structure (not streamable as is)", ""),
     ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
-    ("S103", "warning", "channel does not match the structure (not decoded)", ""),
+    ("S103", "error", "channel does not match the structure (not decoded)", ""),
     (
         "S104",
         "error",

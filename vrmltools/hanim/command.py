@@ -7,11 +7,10 @@ Exit 0 when every humanoid conforms (warnings allowed; ``--strict`` fails on the
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError
+from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, print_json
 from vrmltools.errors import Diagnostic
 
 if TYPE_CHECKING:
@@ -75,7 +74,7 @@ def cmd_hanim(args: argparse.Namespace) -> int:
     warnings = sum(not d.is_error for r in results for d in r.diagnostics)
     passed = errors + (warnings if args.strict else 0) == 0
     if args.json:
-        print(json.dumps(as_json(results, errors, warnings, passed), indent=2))
+        print_json(as_json(results, errors, warnings, passed))
     else:
         for result in results:
             print(format_result(result))

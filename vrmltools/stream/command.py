@@ -3,14 +3,22 @@
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, check_output, emit, positive
+from vrmltools.cliutil import (
+    EXIT_ERRORS,
+    EXIT_OK,
+    UsageError,
+    check_output,
+    emit,
+    non_negative,
+    positive,
+    print_json,
+)
 from vrmltools.io import read_bytes, write_text
 from vrmltools.stream.options import CODINGS, METHODS
 
@@ -158,7 +166,8 @@ def cmd_decode(args: argparse.Namespace) -> int:
         print(fault.report(), file=sys.stderr)
     emit(decoded.diagnostics)
     write_text(args.output, dump(decoded.scene))
-    return EXIT_ERRORS if decoded.errors or decoded.diagnostics else EXIT_OK
+    failed = decoded.errors or any(d.is_error for d in decoded.diagnostics)
+    return EXIT_ERRORS if failed else EXIT_OK
 
 
 def cmd_priorities(args: argparse.Namespace) -> int:
@@ -176,7 +185,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
     rows, warnings = priority_table(ranks.places, rules)
     emit(scene.diagnostics + warnings)
     if args.json:
-        print(json.dumps([r.as_dict() for r in rows], indent=2))
+        print_json([r.as_dict() for r in rows])
     elif rows:
         print(format_priority_table(rows), end="")
     else:
@@ -185,7 +194,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
 
 
 def cmd_stream_info(args: argparse.Namespace) -> int:
-    from vrmltools.stream.info import annotate, format_stream_info, stream_info
+    from vrmltools.stream.info import annotate, fault_lines, format_stream_info, stream_info
 
     data = read_bytes(args.stream)
     if args.hex:
@@ -193,9 +202,11 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
         return EXIT_OK
     info = stream_info(data, args.stream)
     if args.json:
-        print(json.dumps(info, indent=2))
+        print_json(info)
     else:
         print(format_stream_info(info), end="")
+    for line in fault_lines(info):
+        print(line, file=sys.stderr)
     return EXIT_ERRORS if info["errors"] else EXIT_OK
 
 
@@ -218,7 +229,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
         plot_errors(report, args.plot)
     if args.json:
-        print(json.dumps(report.as_dict(), indent=2))
+        print_json(report.as_dict())
     else:
         print(format_diff(report), end="")
     return EXIT_OK if report.passed else EXIT_ERRORS
@@ -328,8 +339,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 
     info = sub.add_parser("stream-info", help="header, channel table and packets of a .vas")
     info.add_argument("stream", metavar="STREAM.vas")
-    info.add_argument("--json", action="store_true")
-    info.add_argument("--hex", action="store_true", help="annotated hex dump, field by field")
+    form = info.add_mutually_exclusive_group()
+    form.add_argument("--json", action="store_true")
+    form.add_argument("--hex", action="store_true", help="annotated hex dump, field by field")
     info.set_defaults(run=cmd_stream_info)
 
     diff = sub.add_parser("diff", help="compare the animation of two worlds")
@@ -338,14 +350,14 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     diff.add_argument("--json", action="store_true")
     diff.add_argument(
         "--tolerance",
-        type=float,
+        type=non_negative,
         default=1e-4,
         metavar="T",
         help="value error allowed, scene units (default 1e-4)",
     )
     diff.add_argument(
         "--angle-tolerance",
-        type=float,
+        type=non_negative,
         default=0.01,
         metavar="D",
         help="rotation error allowed, degrees (default 0.01)",

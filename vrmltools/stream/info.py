@@ -133,11 +133,18 @@ def format_stream_info(info: dict[str, Any]) -> str:
                 f"{c['op']} {c['channel']}" for c in p["changes"]
             )
         lines.append(f"  {p['packet']:>4} @{p['offset']} {p['size']} bytes: {what}")
-    for error in info["errors"]:
-        lines.append(
-            f"error: {error['file']}:@{error['offset']}: {error['message']} [{error['code']}]"
-        )
+    if info["errors"]:
+        lines.append(f"faults: {len(info['errors'])} (on stderr)")
     return "\n".join(lines) + "\n"
+
+
+def fault_lines(info: dict[str, Any]) -> list[str]:
+    """Each fault of :func:`stream_info` as every command reports one:
+    ``FILE:@OFFSET: error: MESSAGE [CODE]``."""
+    return [
+        f"{e['file']}:@{e['offset']}: {e['severity']}: {e['message']} [{e['code']}]"
+        for e in info["errors"]
+    ]
 
 
 # --- annotated hex ---------------------------------------------------------------------

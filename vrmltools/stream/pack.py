@@ -8,6 +8,7 @@ and a sequential scan otherwise.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -259,14 +260,20 @@ def pack(stream: Stream) -> bytes:
 
 # --- unpack ----------------------------------------------------------------------------
 
+# Longer than any stream split writes (20 million frames), short enough that every frame
+# number a reader computes from a time stays an exact integer.
+MAX_STREAM_S = 1e12
+
 
 @dataclass
 class Reader:
-    """Bounds-checked reads from the file's bytes; faults name the byte offset and packet."""
+    """Bounds-checked reads from the file's bytes; faults name the byte offset and packet
+    (and ``duration``, once the header is read, bounds every packet's time)."""
 
     data: bytes
     name: str | None = None
     packet: int | None = None
+    duration: float = MAX_STREAM_S
 
     def fail(self, message: str, offset: int, code: str = "S114") -> StreamError:
         return StreamError(
@@ -324,6 +331,16 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
     for name in fmt.NAME_FIELDS:
         names[name], offset = reader.string(offset)
     width = int(rec["value_width"])
+    if width < 1:
+        raise reader.fail(f"channel {rec['number']} has values of width {width}", at)
+    if not (math.isfinite(rec["cycle_interval"]) and rec["cycle_interval"] > 0):
+        raise reader.fail(
+            f"channel {rec['number']}'s TimeSensor has cycleInterval {rec['cycle_interval']}"
+            " (it must be a finite number above 0)",
+            at,
+        )
+    if not (math.isfinite(rec["start_time"]) and not math.isnan(rec["stop_time"])):
+        raise reader.fail(f"channel {rec['number']}'s TimeSensor has no finite startTime", at)
     channel = Channel(
         number=int(rec["number"]),
         type=_code(fmt.CHANNEL_TYPES, rec["type"], "channel type", reader, at),
@@ -375,6 +392,9 @@ def unpack_header(reader: Reader) -> Header:
     if stored != fmt.crc32(reader.data[:crc_at]):
         raise reader.fail("the header is corrupt (CRC mismatch)", crc_at, "S113")
     info, offset = reader.record("stream_info", offset)
+    for name in ("duration", "packet_duration"):
+        if not 0 <= info[name] <= MAX_STREAM_S:  # NaN fails too
+            raise reader.fail(f"the stream's {name} is {info[name]}", offset, "S113")
     levels = []
     for _ in range(int(info["level_count"])):
         at = offset
@@ -446,6 +466,12 @@ def _read_packet(
     kind = _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start)
     count = int(head["count"])
     time = float(head["time"])
+    if not _within(time, float(head["duration"]), reader.duration):
+        raise reader.fail(
+            f"a packet at {time:g} s lasting {float(head['duration']):g} s lies outside the "
+            f"stream's {reader.duration:g} s",
+            start,
+        )
     packet: Packet
     level = (levels or {}).get(int(head["level"]))
     if kind == "data" and level is not None and level.coding == QUANTIZED:
@@ -475,6 +501,13 @@ def _read_packet(
     if offset != body_end:
         raise reader.fail("the packet body's length does not match its contents", offset)
     return packet, body_end, None
+
+
+def _within(time: float, duration: float, stream: float) -> bool:
+    """Whether a packet's ``[time, time + duration]`` lies in a stream of ``stream``
+    seconds (to a rounding of its own times)."""
+    slack = 1e-9 * max(1.0, stream)
+    return time >= 0 and duration >= 0 and time + duration <= stream + slack
 
 
 def _quantized_body(
@@ -540,6 +573,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
     description packet); a bad header still raises (nothing can be read without it)."""
     reader = Reader(data, name)
     header = unpack_header(reader)
+    reader.duration = float(header.info["duration"])
     errors: list[StreamError] = []
     entries = _index_entries(reader, header, errors)
     offsets = None if entries is None else [int(e["offset"]) for e in entries]

@@ -133,7 +133,7 @@ def packet_count(duration: float, packet: float) -> int:
     count = max(1, math.ceil(duration / packet - 1e-9))
     if count > MAX_PACKETS:
         raise StreamError(
-            f"{duration:g} s in packets of {packet:g} s makes {count} packets "
+            f"{duration:g} s in packets of {packet:g} s makes {count:.3g} packets "
             f"(at most {MAX_PACKETS}); choose longer packets",
             code="S104",
         )
