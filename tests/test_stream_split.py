@@ -206,7 +206,7 @@ def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, messag
     source.write_text(SMALL)
     assert main(["split", str(source), "-o", str(tmp_path / "o"), *options]) == 1
     err = capsys.readouterr().err
-    assert message in err and "[S104]" in err
+    assert message in err and "[S104]" in err and err.startswith(f"{source}: error: ")
     assert not (tmp_path / "o").exists()  # nothing half-written, not even the folder
 
 

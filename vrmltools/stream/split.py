@@ -16,7 +16,7 @@ import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
-from vrmltools.errors import Diagnostic, StreamError
+from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.io import write_files
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
@@ -146,15 +146,21 @@ def split_file(
     """Read ``path``, write ``OUTDIR/<stem>.wrl`` and ``OUTDIR/<stem>.vas`` (atomically, as a
     pair: a failure leaves neither new)."""
     scene = load(path)
-    result = split_scene(
-        scene,
-        packet=packet,
-        fps=fps,
-        duration=duration,
-        rates=rates,
-        rules=rules,
-        viewpoint=viewpoint,
-    )
+    try:
+        result = split_scene(
+            scene,
+            packet=packet,
+            fps=fps,
+            duration=duration,
+            rates=rates,
+            rules=rules,
+            viewpoint=viewpoint,
+        )
+    except StreamError as error:
+        if error.location is not None:
+            raise
+        first = error.first  # a limit of the whole stream: said of the input file
+        raise StreamError(first.message, Location(path), code=first.code) from None
     base = os.path.join(outdir, stem(path))
     data = pack(result.stream)
     write_files([(base + ".wrl", dump(result.structure).encode("utf-8")), (base + ".vas", data)])
