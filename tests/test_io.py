@@ -5,13 +5,15 @@ from __future__ import annotations
 import errno
 import gzip
 import os
+import subprocess
+import sys
 import tempfile
 
 import pytest
 
 import vrmltools
 from vrmltools.errors import InputError, OutputError
-from vrmltools.io import write_files, write_text
+from vrmltools.io import read_bytes, write_files, write_text
 
 WORLD = b'#VRML V2.0 utf8\nWorldInfo { title "caf\xc3\xa9" }\n'
 
@@ -119,3 +121,37 @@ def test_an_output_that_cannot_be_made_is_a_located_error(tmp_path, monkeypatch)
     (tmp_path / "d").mkdir()
     with pytest.raises(OutputError, match="it is a folder"):
         write_text(tmp_path / "d", "a")
+
+
+def test_an_output_that_is_a_device_is_written_into_not_replaced(tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)  # so the writer's open returns
+    try:
+        write_text(fifo, "hello")
+        assert os.read(reader, 100) == b"hello"
+    finally:
+        os.close(reader)
+    assert fifo.is_fifo() and not fifo.is_file()  # still the FIFO, no file renamed over it
+
+
+def test_an_input_past_the_size_limit_is_refused_not_read_whole(tmp_path):
+    big = tmp_path / "big.wrl"
+    big.write_bytes(b"#VRML V2.0 utf8\n" + b" " * 100)
+    with pytest.raises(InputError, match="larger than 50 bytes"):
+        read_bytes(big, max_bytes=50)
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full here")
+def test_standard_output_that_cannot_be_written_is_an_error_not_a_traceback(tmp_path):
+    world = tmp_path / "w.wrl"
+    world.write_bytes(WORLD)
+    with open("/dev/full", "w") as full:
+        done = subprocess.run(
+            [sys.executable, "-m", "vrmltools", "fmt", str(world)],
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+    assert done.returncode == 1 and "Traceback" not in done.stderr
+    assert "vrmltools fmt: error: cannot write: No space left on device" in done.stderr

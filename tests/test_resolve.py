@@ -187,3 +187,17 @@ def test_multiple_is_on_one_field_are_kept():
     )
     body = scene.statements[0].body[0]
     assert body.is_maps == [("enabled", "a"), ("enabled", "b")]
+
+
+def test_hex_beside_a_fraction_in_a_value_kept_as_written_is_kept_as_numbers():
+    scene = vrmltools.parse("#VRML V2.0 utf8\nFoo { bar 0x10 1.5 }\n")
+    assert np.asarray(scene.nodes[0].fields["bar"].items[0]).tolist() == [16.0, 1.5]
+
+
+def test_an_integer_past_64_bits_is_an_error_not_a_flipped_sign():
+    text = "#VRML V2.0 utf8\nShape { geometry IndexedFaceSet { coordIndex [ 9223372036854775808 ] } }\n"
+    with pytest.raises(VrmlError) as caught:
+        vrmltools.parse(text)
+    assert caught.value.first.code == "V303" and "too large for 64 bits" in str(caught.value)
+    kept = vrmltools.parse("#VRML V2.0 utf8\nFoo { bar 99999999999999999999 }\n")
+    assert np.asarray(kept.nodes[0].fields["bar"].items[0]).tolist() == [1e20]

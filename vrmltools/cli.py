@@ -195,8 +195,12 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_ERRORS
     except KeyboardInterrupt:
         return 130
-    except BrokenPipeError:
-        return EXIT_OK
+    except BrokenPipeError:  # the reader went away (| head): the output is not all there
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error
+        return 128 + signal.SIGPIPE
+    except OSError as error:  # standard output could not be written (a full disk)
+        print(f"vrmltools {args.command}: error: cannot write: {error.strerror}", file=sys.stderr)
+        return EXIT_ERRORS
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -19,9 +19,12 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
     """The file's bytes, gunzipped when they start with the gzip magic, whatever the name."""
     name = os.fspath(path)
     try:
-        data = Path(name).read_bytes()
+        with open(name, "rb") as handle:
+            data = handle.read(max_bytes + 1)  # bounded: /dev/zero has no end
     except OSError as error:
         raise InputError(f"cannot read file: {error.strerror}", Location(name)) from None
+    if len(data) > max_bytes:
+        raise InputError(f"the input is larger than {max_bytes} bytes", Location(name), code="V103")
     return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
 
 
@@ -122,6 +125,10 @@ def write_files(files: Sequence[tuple[str | os.PathLike[str], Data]]) -> None:
     for path, _ in files:
         if Path(path).is_dir():
             raise OutputError("cannot write file: it is a folder", Location(os.fspath(path)))
+    devices = [(Path(p), d) for p, d in files if _is_device(Path(p))]
+    for target, data in devices:  # /dev/null, a FIFO: written into, never replaced
+        _write_into(target, data)
+    files = [(p, d) for p, d in files if not _is_device(Path(p))]
     written: list[tuple[str, Path]] = []
     try:
         for path, data in files:
@@ -156,6 +163,20 @@ def _temporary(target: Path, data: Data) -> str:
             raise _cannot_write(target, error) from None
         raise
     return tmp
+
+
+def _is_device(path: Path) -> bool:
+    """An existing output that is neither a regular file nor a folder (a device, a FIFO)."""
+    return path.exists() and not path.is_file() and not path.is_dir()
+
+
+def _write_into(target: Path, data: Data) -> None:
+    try:
+        with open(target, "wb") as handle:
+            for chunk in [data] if isinstance(data, bytes | bytearray) else data:
+                handle.write(chunk)
+    except OSError as error:
+        raise _cannot_write(target, error) from None
 
 
 def _cannot_write(target: Path, error: OSError) -> OutputError:

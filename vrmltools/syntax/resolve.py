@@ -40,7 +40,7 @@ from vrmltools.syntax.transform import (
     char_column,
 )
 from vrmltools.syntax.transform import Word as RawWord
-from vrmltools.syntax.values import ValueTypeError, ints_of, read_typed
+from vrmltools.syntax.values import ValueTypeError, ints_of, mixed_numbers, read_typed
 
 RESERVED = frozenset(
     [
@@ -282,7 +282,16 @@ class Resolver:
             if raw.error is not None:  # a value kept as written must still be numbers
                 self.report("V303", f"a value kept as written: {raw.error}", error_place(raw))
                 return _BAD
-            return ints_of(raw) if raw.integral or raw.values is None else raw.values
+            if not (raw.integral or raw.values is None):
+                return raw.values
+            try:
+                return ints_of(raw)
+            except ValueTypeError as error:  # hex beside a fraction, or past 64 bits
+                kept = mixed_numbers(raw) if raw.text is not None else raw.values
+                if kept is None:
+                    self.report("V303", f"a value kept as written: {error}", error_place(raw))
+                    return _BAD
+                return kept
         if isinstance(raw, (RawNode, UseRef)):
             node = self.node(raw, scope)
             return _BAD if node is None else node

@@ -63,7 +63,23 @@ def ints_of(raw: Numbers) -> np.ndarray:
     if not raw.integral:
         raise ValueTypeError("expected integers, found a number with a fraction or exponent")
     assert raw.values is not None
+    if raw.values.size and not np.all(np.abs(raw.values) < 2.0**63):
+        raise ValueTypeError("expected integers, found one too large for 64 bits")
     return raw.values.astype(np.int64)
+
+
+def mixed_numbers(raw: Numbers) -> np.ndarray | None:
+    """A run of hex and decimal numbers together (in a value kept as written) as doubles,
+    or None if a number is malformed."""
+    try:
+        return np.array(
+            [
+                float(int(t, 16)) if "x" in t or "X" in t else float(t)
+                for t in (raw.text or "").split()
+            ]
+        )
+    except ValueError:
+        return None
 
 
 def run_ints(text: str) -> np.ndarray | None:
