@@ -257,7 +257,8 @@ INVALID = [
     ),
     ("no-motion", "MOTION", "MOTON", "MOTON", "B101", "expected 'MOTION'"),
     ("bad-frame-count", "Frames: 2", "Frames: two", "two", "B101", "bad frame count"),
-    ("zero-frame-time", "Time: 0.0333333", "Time: 0", "0\n1 2", "B101", "must be positive"),
+    ("zero-frame-time", "Time: 0.0333333", "Time: 0", "0\n1 2", "B101", "must be above 0"),
+    ("huge-frame-time", "Time: 0.0333333", "Time: 1e300", "1e300\n1 2", "B101", "at most 3600 s"),
     (
         "short-motion-line",
         "7 8 9\n",
@@ -276,6 +277,7 @@ INVALID = [
     ),
     ("bad-motion-number", "1e1", "1e1x", "1e1x", "B101", "bad number '1e1x' in the motion"),
     ("nan-in-motion", "-2.5E-1", "nan", "nan", "B101", "bad number 'nan'"),
+    ("huge-motion-number", "1e1", "1e400", "1e400", "B101", "too large for a double"),
     ("underscore-number", " 5. ", " 5_0 ", "5_0", "B101", "bad number '5_0'"),
     ("double-point", " 5. ", " 5.0.1 ", "5.0.1", "B101", "bad number '5.0.1'"),
     ("non-ascii-motion", " 5. ", " 5é ", "5é", "B101", "bad number '5é'"),

@@ -333,3 +333,10 @@ def test_existing_output_needs_force(tmp_path: Path) -> None:
     assert main(["bvh", str(source), "-o", str(out)]) == 2
     assert main(["bvh", str(source), "-o", str(source), "--force"]) == 2
     assert out.read_text() == "keep me"
+
+
+def test_a_frame_rate_past_what_a_stream_holds_is_a_usage_error(tmp_path: Path, capsys) -> None:
+    source, out = tmp_path / "in.bvh", tmp_path / "out.wrl"
+    source.write_text(FOREIGN)
+    assert main(["bvh", str(source), "-o", str(out), "--fps", "1e300"]) == 2
+    assert "frames of a" in capsys.readouterr().err and not out.exists()

@@ -29,6 +29,7 @@ Numbers are decimal floats with optional exponent (``-2.47945e-15``, ``-0``, ``.
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
@@ -46,6 +47,7 @@ CHANNEL_NAMES = POSITION_CHANNELS + ROTATION_CHANNELS
 _TOKEN = re.compile(r"[{}]|[^\s{}]+")
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 _INTEGER = re.compile(r"\d+\Z")
+MAX_FRAME_TIME = 3600.0  # seconds a frame; real clips take 1/120 to 1/24
 # Bytes that may appear in the MOTION block: whitespace (<= 32), digits, sign, point, exponent.
 _MOTION_BYTES = np.zeros(256, dtype=bool)
 _MOTION_BYTES[:33] = True
@@ -360,8 +362,12 @@ def _parse_motion_header(cursor: _Cursor) -> tuple[_Token, int, float]:
     cursor.expect("Frame")
     cursor.expect("Time:")
     frame_time = cursor.number("Frame Time")
-    if frame_time <= 0:
-        raise cursor.error(f"Frame Time must be positive, found {cursor.last.text}", cursor.last)
+    if not 0 < frame_time <= MAX_FRAME_TIME:
+        raise cursor.error(
+            f"Frame Time must be above 0 and at most {MAX_FRAME_TIME:g} s, found "
+            f"{cursor.last.text}",
+            cursor.last,
+        )
     return count, int(count.text), frame_time
 
 
@@ -447,9 +453,12 @@ def _wrong_count(
 def _bad_number(cursor: _Cursor, body: str, start: int, at: int | None = None) -> BvhError:
     """B101 at the first value of the motion block that is not a decimal number."""
     for match in re.finditer(r"\S+", body):
-        if not _NUMBER.match(match.group()) or (at is not None and match.end() > at):
+        word = match.group()
+        huge = bool(_NUMBER.match(word)) and not math.isfinite(float(word))
+        if not _NUMBER.match(word) or huge or (at is not None and match.end() > at):
+            why = " (too large for a double)" if huge else ""
             return cursor.error_at(
-                f"bad number {match.group()!r} in the motion block", start + match.start()
+                f"bad number {word!r} in the motion block{why}", start + match.start()
             )
     raise AssertionError("no bad number found")  # pragma: no cover
 
