@@ -74,10 +74,16 @@ def test_values_beyond_the_limits_are_refused_clearly():
     assert codes(huge + b'"/></Shape></Scene></X3D>') == ["X112"]
 
 
-@pytest.mark.parametrize("depth", [230, 300])  # past our bound; past libxml2's
+@pytest.mark.parametrize("depth", [101, 199, 300])  # past our bound (the VRML reader's); libxml2's
 def test_nesting_is_bounded(depth):
     deep = b"<X3D><Scene>" + b"<Group>" * depth + b"</Group>" * depth + b"</Scene></X3D>"
     assert codes(deep) == ["X112"]
+
+
+def test_a_world_as_deep_as_the_bound_writes_out_and_reads_back():
+    deep = b"<X3D><Scene>" + b"<Group>" * 100 + b"</Group>" * 100 + b"</Scene></X3D>"
+    text = vrmltools.dump(read_x3d(deep))
+    assert text.count("Group {") == 100 and not vrmltools.parse(text).diagnostics
 
 
 @pytest.mark.parametrize(

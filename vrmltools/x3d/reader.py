@@ -30,6 +30,7 @@ from vrmltools.model.scene import (
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
+from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
 from vrmltools.x3d.encoding import DecodeError, decode
 from vrmltools.x3d.ids import decode_id
 from vrmltools.x3d.tables import (
@@ -42,7 +43,9 @@ from vrmltools.x3d.tables import (
 )
 from vrmltools.x3d.writer import COMMENT_META, HEADER_META, WORLDINFO_SCHEME
 
-MAX_DEPTH = 200  # element nesting (libxml2 stops at 256 without huge_tree)
+# node nesting: as deep as the VRML97 reader takes (libxml2 stops at 256 elements), so every
+# world read here can be written out and read back
+MAX_DEPTH = VRML_MAX_DEPTH
 NOT_FIELDS = frozenset({"DEF", "USE", "containerField", "class"})
 STATEMENTS = frozenset({"ROUTE", "ProtoDeclare", "ExternProtoDeclare", "IMPORT", "EXPORT"})
 
@@ -253,7 +256,7 @@ class X3dReader:
     def node(self, element: etree._Element, scope: Scope, depth: int) -> Node | None:
         if depth > MAX_DEPTH:
             raise X3dReadError(
-                f"elements nested deeper than {MAX_DEPTH} levels", self.loc(element), code="X112"
+                f"nodes nested deeper than {MAX_DEPTH} levels", self.loc(element), code="X112"
             )
         use = element.get("USE")
         if use is not None:
