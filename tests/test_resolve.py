@@ -201,3 +201,22 @@ def test_an_integer_past_64_bits_is_an_error_not_a_flipped_sign():
     assert caught.value.first.code == "V303" and "too large for 64 bits" in str(caught.value)
     kept = vrmltools.parse("#VRML V2.0 utf8\nFoo { bar 99999999999999999999 }\n")
     assert np.asarray(kept.nodes[0].fields["bar"].items[0]).tolist() == [1e20]
+
+
+def test_a_cycle_through_a_proto_instance_s_children_is_found():
+    text = (
+        "#VRML V2.0 utf8\nPROTO P [ exposedField MFNode kids [ ] ] { Group { children IS kids } }\n"
+        "DEF A P { kids [ USE A ] }\n"
+    )
+    with pytest.raises(VrmlError) as caught:
+        vrmltools.parse(text)
+    assert caught.value.first.code == "V401" and caught.value.location.line == 3
+
+
+def test_a_proto_instance_may_still_name_itself_in_a_field_that_is_no_child():
+    text = (
+        "#VRML V2.0 utf8\nPROTO S [ field SFNode me NULL ] { Script { field SFNode me IS me } }\n"
+        "DEF A S { me USE A }\n"
+    )
+    scene = vrmltools.parse(text)
+    assert scene.nodes[0].fields["me"] is scene.nodes[0]

@@ -241,3 +241,8 @@ def test_any_x3d_structure_reads_or_gives_located_errors(body):
         return
     vrmltools.dump(scene)  # what was read can be written as VRML97, and as X3D again
     etree.fromstring(dump_x3d(scene)[0])
+
+
+def test_a_use_inside_the_node_it_names_is_a_cycle():
+    looped = b'<X3D><Scene><Group DEF="A"><Group USE="A"/></Group></Scene></X3D>'
+    assert codes(looped) == ["V401"]

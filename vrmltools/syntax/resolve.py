@@ -24,6 +24,7 @@ from vrmltools.model.scene import (
     Statement,
     Untyped,
     Word,
+    walk_statements,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
@@ -74,6 +75,23 @@ _BAD = object()  # a value that could not be typed (already reported)
 # Nodes nested deeper than this are refused: the typed tree is walked recursively, and real
 # worlds stay far below it (H-Anim humanoids reach about 30 levels).
 MAX_DEPTH = 100
+CHILD_FIELDS = frozenset({"children", "level", "choice"})  # fields whose nodes are children
+
+
+def child_interfaces(spec: NodeType, depth: int = 0) -> frozenset[str]:
+    """The fields of a PROTO that its body maps (``IS``) to a field holding children,
+    directly or through another PROTO: a node given in one is a child of the instance."""
+    declaration = spec.declaration
+    if not isinstance(declaration, ProtoDeclaration) or depth > MAX_DEPTH:
+        return frozenset()  # an EXTERNPROTO's body is elsewhere
+    out = set()
+    for node in walk_statements(declaration.body, protos=False, unique=True):
+        if not isinstance(node, Node):
+            continue
+        inner = node.spec
+        nested = child_interfaces(inner, depth + 1) if inner and not inner.builtin else set()
+        out |= {i for body_field, i in node.is_maps if body_field in CHILD_FIELDS | nested}
+    return frozenset(out)
 
 
 @dataclass
@@ -119,6 +137,7 @@ class Resolver:
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
         self.depth = 0
+        self.children_of: dict[int, frozenset[str]] = {}  # PROTO NodeType id -> its fields
         self._line_starts: np.ndarray | None = None
 
     # diagnostics ---------------------------------------------------------------------------
@@ -211,13 +230,24 @@ class Resolver:
             if raw.type == "Script" and spec.builtin:
                 spec = self.script_type(raw, spec)
             node.spec = spec
-            indirect = not spec.builtin and raw.type != "Script"  # a PROTO instance
-            scope.indirect += indirect
+            instance = not spec.builtin and raw.type != "Script"
+            children = self.child_fields(spec) if instance else frozenset()
             for element in raw.elements:
+                # a PROTO instance's field may hold any node, itself too (a Script's
+                # reference), unless its body makes what the field holds children
+                held = instance and not (isinstance(element, RawField) and element.name in children)
+                scope.indirect += held
                 self.element(node, element, spec, scope)
-            scope.indirect -= indirect
+                scope.indirect -= held
         scope.open_nodes.discard(id(node))
         return node
+
+    def child_fields(self, spec: NodeType) -> frozenset[str]:
+        """:func:`child_interfaces`, once per PROTO (a humanoid has hundreds of Joints)."""
+        found = self.children_of.get(id(spec))
+        if found is None:
+            found = self.children_of[id(spec)] = child_interfaces(spec)
+        return found
 
     def use(self, raw: UseRef, scope: Scope) -> Node | None:
         node = scope.defs.get(raw.name)

@@ -31,6 +31,7 @@ from vrmltools.model.scene import (
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
 from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
+from vrmltools.syntax.resolve import child_interfaces
 from vrmltools.x3d.encoding import DecodeError, decode
 from vrmltools.x3d.ids import decode_id
 from vrmltools.x3d.tables import (
@@ -90,6 +91,7 @@ class X3dReader:
         self.defined: set[str] = set()
         self.diagnostics: list[Diagnostic] = []
         self.routes: list[tuple[Route, etree._Element]] = []
+        self.open: set[int] = set()  # ids of nodes whose children are being read
 
     def loc(self, element: etree._Element) -> Location:
         return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
@@ -263,6 +265,9 @@ class X3dReader:
             found = self.by_id.get(use)
             if found is None:
                 self.report("X116", f"USE {use} names no DEF before it", element)
+            elif id(found) in self.open:
+                self.report("V401", f"USE {use} inside the node it names makes a cycle", element)
+                return None
             return found
         instance = element.tag == "ProtoInstance"
         type_name = self.name(element.get("name", "")) if instance else str(element.tag)
@@ -272,7 +277,10 @@ class X3dReader:
         if instance:
             self.instance(node, element, scope, depth)
         else:
+            holds_children = type_name != "Script"  # a Script's fields may name itself
+            self.open |= {id(node)} if holds_children else set()
             self.typed_node(node, element, scope, depth)
+            self.open.discard(id(node))
         return node
 
     def define(self, node: Node, x3d_id: str, scope: Scope) -> None:
@@ -293,7 +301,10 @@ class X3dReader:
                 if item is None and spec is not None:
                     self.report("X117", f"{node.type} declares no field {name}", child)
                 type_name = item.type if item is not None else ""
+                children = spec is not None and name in child_interfaces(spec)
+                self.open |= {id(node)} if children else set()
                 node.fields[name] = self.field_value(child, type_name, scope, depth)
+                self.open.discard(id(node))
             elif child.tag == "IS":
                 self.connects(node, child)
             elif child.tag in STATEMENTS:
