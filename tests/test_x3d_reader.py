@@ -246,3 +246,16 @@ def test_any_x3d_structure_reads_or_gives_located_errors(body):
 def test_a_use_inside_the_node_it_names_is_a_cycle():
     looped = b'<X3D><Scene><Group DEF="A"><Group USE="A"/></Group></Scene></X3D>'
     assert codes(looped) == ["V401"]
+
+
+@pytest.mark.parametrize(
+    ("body", "code"),
+    [
+        (b'<Group DEF="A"/><Group USE="A"><Shape/></Group>', "X119"),  # its children are lost
+        (b'<Group DEF="A"/><Group USE="A" DEF="B"/>', "X119"),  # so is its DEF
+        (b'<Group DEF="A"/><Group DEF="A"/>', "V406"),
+        (b'<WorldInfo info=\'"a" "b\'/>', "X118"),  # an unclosed quote would drop "b"
+    ],
+)
+def test_what_would_be_lost_is_said(body, code):
+    assert code in codes(b"<X3D><Scene>" + body + b"</Scene></X3D>")

@@ -257,6 +257,12 @@ _ROWS = [
     ("X116", "error", "USE, ROUTE or ProtoInstance naming nothing declared", "(<Group USE='A'/>)"),
     ("X117", "warning", "child node or fieldValue in no field of its parent", ""),
     ("X118", "error", "attribute value does not fit the field's type", "(<Box size='1 1'/>)"),
+    (
+        "X119",
+        "warning",
+        "USE element with a DEF or children of its own (ignored)",
+        "(<Group USE='A'><Shape/></Group>)",
+    ),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

@@ -185,6 +185,9 @@ def decode_string(text: str, ftype: FieldType) -> Any:
     items = [_UNESCAPE.sub(r"\1", m.group(1)) for m in _QUOTED.finditer(text)]
     if not items:  # a single unquoted string, as some writers leave it
         return [text]
+    rest = _QUOTED.sub(" ", text).replace(",", " ").strip()
+    if rest:  # an unclosed quote, or words between strings: they would be lost
+        raise DecodeError(f"text outside the quoted strings: {rest[:40]!r}")
     return items
 
 

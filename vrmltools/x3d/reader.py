@@ -92,6 +92,8 @@ class X3dReader:
         self.diagnostics: list[Diagnostic] = []
         self.routes: list[tuple[Route, etree._Element]] = []
         self.open: set[int] = set()  # ids of nodes whose children are being read
+        self.indirect = 0  # inside fields that may name any node (a Script's, a PROTO's)
+        self.children_of: dict[int, frozenset[str]] = {}  # PROTO NodeType id -> its fields
 
     def loc(self, element: etree._Element) -> Location:
         return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
@@ -265,23 +267,39 @@ class X3dReader:
             found = self.by_id.get(use)
             if found is None:
                 self.report("X116", f"USE {use} names no DEF before it", element)
-            elif id(found) in self.open:
+            elif id(found) in self.open and not self.indirect:
                 self.report("V401", f"USE {use} inside the node it names makes a cycle", element)
                 return None
+            if element.get("DEF") is not None or len(_elements(element)):
+                self.report(
+                    "X119", f"USE {use} has a DEF or children of its own (ignored)", element
+                )
             return found
         instance = element.tag == "ProtoInstance"
         type_name = self.name(element.get("name", "")) if instance else str(element.tag)
         node = Node(type_name, location=self.loc(element))
         if element.get("DEF") is not None:
+            if element.get("DEF", "") in self.defined:
+                self.report(
+                    "V406", f"DEF {element.get('DEF')} again: later USEs mean the new node", element
+                )
             self.define(node, element.get("DEF", ""), scope)
         if instance:
             self.instance(node, element, scope, depth)
         else:
-            holds_children = type_name != "Script"  # a Script's fields may name itself
-            self.open |= {id(node)} if holds_children else set()
+            script = type_name == "Script"  # its fields may name any node, itself too
+            self.open.add(id(node))
+            self.indirect += script
             self.typed_node(node, element, scope, depth)
+            self.indirect -= script
             self.open.discard(id(node))
         return node
+
+    def child_fields(self, spec: NodeType) -> frozenset[str]:
+        found = self.children_of.get(id(spec))
+        if found is None:
+            found = self.children_of[id(spec)] = child_interfaces(spec)
+        return found
 
     def define(self, node: Node, x3d_id: str, scope: Scope) -> None:
         node.name = self.name(x3d_id)
@@ -301,9 +319,11 @@ class X3dReader:
                 if item is None and spec is not None:
                     self.report("X117", f"{node.type} declares no field {name}", child)
                 type_name = item.type if item is not None else ""
-                children = spec is not None and name in child_interfaces(spec)
-                self.open |= {id(node)} if children else set()
+                held = not (spec is not None and name in self.child_fields(spec))
+                self.open.add(id(node))
+                self.indirect += held
                 node.fields[name] = self.field_value(child, type_name, scope, depth)
+                self.indirect -= held
                 self.open.discard(id(node))
             elif child.tag == "IS":
                 self.connects(node, child)
