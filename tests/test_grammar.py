@@ -43,6 +43,8 @@ def test_every_float_form(text, expected):
 
 def test_hex_integers_only_for_ints():
     assert one("Switch { whichChoice 0x1F }")["whichChoice"] == 31
+    assert one("Switch { whichChoice -0x1 }")["whichChoice"] == -1  # signed, as 5.7 allows
+    assert one("Switch { whichChoice +0x10 }")["whichChoice"] == 16
     with pytest.raises(vrmltools.VrmlError, match="hexadecimal"):
         one("Sphere { radius 0x1F }")
 
@@ -94,7 +96,7 @@ def test_mixed_and_signed_pixels_read_as_one_at_a_time():
 
 # The NUMBERS terminal without its _HEXES loop: the general tail the loop must agree with.
 _GENERAL_TAIL = re.compile(
-    r"(?:0[xX][0-9a-fA-F]+|[+\-.0-9](?:[0-9.+\-eE \t\r\n,]*[0-9.])?(?![xX]))"
+    r"(?:[+-]?0[xX][0-9a-fA-F]+|[+\-.0-9](?:[0-9.+\-eE \t\r\n,]*[0-9.])?(?![xX]))"
     r"(?:(?:[ \t\r\n,]|#[^\n\r]*(?![^\n\r]))+"
     r"[+-]?(?:0[xX][0-9a-fA-F]+|(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?))*"
 )
