@@ -220,3 +220,10 @@ def test_a_proto_instance_may_still_name_itself_in_a_field_that_is_no_child():
     )
     scene = vrmltools.parse(text)
     assert scene.nodes[0].fields["me"] is scene.nodes[0]
+
+
+def test_a_word_among_numbers_is_located_at_the_word_not_the_bracket():
+    text = "#VRML V2.0 utf8\nShape { geometry PointSet { coord Coordinate { point [ 1 2 3,\n 4 foo 5 6 ] } } }\n"
+    with pytest.raises(VrmlError) as caught:
+        vrmltools.parse(text, filename="w.wrl")
+    assert str(caught.value.location) == "w.wrl:3:4"

@@ -696,7 +696,12 @@ def error_place(raw: Any) -> Location | None:
         if isinstance(raw, RawList)
         else []
     )
-    bad = next((r for r in runs if r.error is not None), runs[0] if runs else None)
+    bad = next((r for r in runs if r.error is not None), None)
+    if bad is None and isinstance(raw, RawList):  # a word among the numbers: point at it
+        word = next((r for r in raw if isinstance(r, RawWord)), None)
+        if word is not None:
+            return word.location
+    bad = bad or (runs[0] if runs else None)
     return None if bad is None else RawPlace(None, bad.line, bad.column)
 
 
