@@ -359,3 +359,14 @@ def test_frame_count_mismatch_warns(declared: int, found: int) -> None:
     assert (warning.code, warning.severity) == ("B103", "warning")
     assert f"'Frames: {declared}' but the motion block has {found} frames" in warning.message
     assert str(warning.location) == "x.bvh:26:9"
+
+
+def test_a_gzipped_clip_and_a_byte_order_mark_read_like_the_plain_text(tmp_path: Path) -> None:
+    import gzip
+
+    zipped, marked = tmp_path / "clip.bvh.gz", tmp_path / "bom.bvh"
+    zipped.write_bytes(gzip.compress(VALID.encode()))
+    marked.write_bytes(b"\xef\xbb\xbf" + VALID.encode())
+    plain = parse_bvh(VALID)
+    for path in (zipped, marked):
+        assert np.array_equal(read_bvh(path).frames, plain.frames)

@@ -340,3 +340,9 @@ def test_a_frame_rate_past_what_a_stream_holds_is_a_usage_error(tmp_path: Path, 
     source.write_text(FOREIGN)
     assert main(["bvh", str(source), "-o", str(out), "--fps", "1e300"]) == 2
     assert "frames of a" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_joint_table_saved_with_a_byte_order_mark_reads(tmp_path: Path) -> None:
+    table = tmp_path / "map.tsv"
+    table.write_bytes(b"\xef\xbb\xbf" + SMALL_MAP.encode())
+    assert read_mapping(str(table))["Hips"] == "HumanoidRoot"

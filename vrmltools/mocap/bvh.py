@@ -34,11 +34,11 @@ import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field, replace
 from os import PathLike
-from pathlib import Path
 
 import numpy as np
 
-from vrmltools.errors import BvhError, Diagnostic, InputError, Location
+from vrmltools.errors import BvhError, Diagnostic, Location
+from vrmltools.io import UTF8_BOM, read_bytes
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
@@ -163,10 +163,9 @@ class Bvh:
 def read_bvh(path: str | PathLike[str]) -> Bvh:
     """Read a BVH file (UTF-8, falling back to Latin-1); see :func:`parse_bvh`."""
     name = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as exc:
-        raise InputError(f"cannot read {name}: {exc.strerror}", Location(name)) from exc
+    data = read_bytes(name)  # gzip too, as every reader here; bounded in size
+    if data.startswith(UTF8_BOM):
+        data = data[len(UTF8_BOM) :]
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:

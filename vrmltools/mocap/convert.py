@@ -148,7 +148,7 @@ def read_mapping(path: str) -> dict[str, str]:
     """
     where = Location(path)
     try:
-        with open(path, encoding="utf-8", newline="") as handle:
+        with open(path, encoding="utf-8-sig", newline="") as handle:  # a BOM is no header
             lines = [(n, line) for n, line in enumerate(handle, 1) if not line.startswith("#")]
     except (OSError, UnicodeDecodeError) as error:
         raise BvhError(f"cannot read the joint table {path}: {error}", where, code="B106") from None
