@@ -319,7 +319,9 @@ def test_no_frames_left_after_the_lead_in() -> None:
     assert convert_bvh(short, Options(keep_lead_in=True)).skeleton.n_frames == 1
 
 
-@pytest.mark.parametrize("args", [["--fps", "0"], ["--fps", "x"], ["--scale", "-1"]])
+@pytest.mark.parametrize(
+    "args", [["--fps", "0"], ["--fps", "x"], ["--scale", "-1"], ["--scale", "1e300"]]
+)
 def test_bad_options_are_usage_errors(tmp_path: Path, args: list[str]) -> None:
     with pytest.raises(SystemExit) as caught:
         main(["bvh", str(tmp_path / "in.bvh"), "-o", str(tmp_path / "out.wrl"), *args])

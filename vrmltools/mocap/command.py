@@ -28,7 +28,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         help="output frame rate (default 30; an exact decimation where it divides the source)",
     )
     bvh.add_argument(
-        "--scale", type=positive, metavar="S", help="metres per BVH unit (default: the family's)"
+        "--scale", type=scale, metavar="S", help="metres per BVH unit (default: the family's)"
     )
     bvh.add_argument(
         "--map",
@@ -40,6 +40,17 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     bvh.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     bvh.set_defaults(run=cmd_bvh)
+
+
+MAX_SCALE = 1e6  # metres per BVH unit: past this every figure is a planet, and sums overflow
+
+
+def scale(text: str) -> float:
+    """An argparse type: metres per BVH unit, above 0 and at most :data:`MAX_SCALE`."""
+    value = positive(text)
+    if value > MAX_SCALE:
+        raise argparse.ArgumentTypeError(f"{text} metres per unit is past {MAX_SCALE:g}")
+    return value
 
 
 def cmd_bvh(args: argparse.Namespace) -> int:
