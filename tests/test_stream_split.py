@@ -268,3 +268,5 @@ def test_outputs_that_are_folders_or_empty_are_usage_errors(tmp_path, capsys):
     capsys.readouterr()
     assert main(["decode", *made, "-o", ""]) == 2
     assert "the output path is empty" in capsys.readouterr().err
+    assert main(["fmt", str(source), "-o", ""]) == 2  # not standard output, as no -o is
+    assert "the output path is empty" in capsys.readouterr().err

@@ -106,11 +106,11 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_fmt(args: argparse.Namespace) -> int:
-    if args.output:
+    if args.output is not None:  # "-o ''" is a mistake, not standard output
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
     emit(scene.diagnostics)
-    if args.output:
+    if args.output is not None:
         write_text(args.output, iter_dump(scene))
     else:
         sys.stdout.writelines(iter_dump(scene))
