@@ -348,3 +348,14 @@ def test_a_joint_table_saved_with_a_byte_order_mark_reads(tmp_path: Path) -> Non
     table = tmp_path / "map.tsv"
     table.write_bytes(b"\xef\xbb\xbf" + SMALL_MAP.encode())
     assert read_mapping(str(table))["Hips"] == "HumanoidRoot"
+
+
+def test_a_table_row_for_a_joint_the_clip_lacks_is_a_warning(tmp_path: Path, capsys) -> None:
+    source, table, out = tmp_path / "in.bvh", tmp_path / "rig.tsv", tmp_path / "out.wrl"
+    source.write_text(FOREIGN)
+    table.write_text("bvh_joint\thanim_joint\nPelvis\tHumanoidRoot\nPelvsi\tl_hip\n")
+    assert main(["bvh", str(source), "-o", str(out), "--map", str(table), "--scale", "1"]) == 0
+    assert (
+        "warning: the joint table names joints the clip lacks: Pelvsi [B108]"
+        in capsys.readouterr().err
+    )

@@ -130,6 +130,7 @@ _ROWS = [
     ("B105", "error", "BVH skeleton not recognised (no mapping or unit for it)", ""),
     ("B106", "error", "joint mapping does not fit the skeleton", ""),
     ("B107", "error", "no motion frames to convert", ""),
+    ("B108", "warning", "joint table row naming no joint of the clip (ignored)", ""),
     # stream files
     ("S100", "error", "stream error", ""),
     # stream: animation channels and the .vas file (issue 3)

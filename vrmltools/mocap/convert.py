@@ -86,9 +86,20 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
     figure = Figure(skeleton, name=name, placement=start_placement(skeleton), info=_info(name))
     height = rest_height(skeleton)
     diagnostics = [] if _plausible(height) else [_height_warning(height, where)]
+    diagnostics += _unused_rows(bvh, options.mapping, where)
     comments = [f" {name}: BVH motion capture as an H-Anim 1.1 humanoid, made by vrmltools bvh"]
     scene = humanoid_scene(figure, comments)
     return Conversion(scene, skeleton, figure, lead_in, height, diagnostics)
+
+
+def _unused_rows(bvh: Bvh, mapping: Mapping[str, str] | None, where: Location) -> list[Diagnostic]:
+    """B108 for rows of a user's joint table that name no joint of the clip (a typo)."""
+    missing = sorted(set(mapping or {}) - {j.name for j in bvh.joints})
+    if not missing:
+        return []
+    more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
+    names = ", ".join(missing[:5]) + more
+    return [Diagnostic("B108", f"the joint table names joints the clip lacks: {names}", where)]
 
 
 def _family(bvh: Bvh, options: Options, where: Location) -> str | None:
