@@ -259,3 +259,11 @@ def test_a_use_inside_the_node_it_names_is_a_cycle():
 )
 def test_what_would_be_lost_is_said(body, code):
     assert code in codes(b"<X3D><Scene>" + body + b"</Scene></X3D>")
+
+
+@pytest.mark.parametrize("encoding", ["utf-16", "utf-16-be"])
+def test_a_utf16_document_with_its_byte_order_mark_reads_as_x3d(tmp_path, encoding):
+    text = '<?xml version="1.0" encoding="UTF-16"?>\n<X3D><Scene><WorldInfo title="café"/></Scene></X3D>\n'
+    path = tmp_path / "u16.x3d"
+    path.write_bytes((b"\xfe\xff" if encoding == "utf-16-be" else b"") + text.encode(encoding))
+    assert vrmltools.load(path).nodes[0]["title"] == "café"
