@@ -154,4 +154,4 @@ def test_standard_output_that_cannot_be_written_is_an_error_not_a_traceback(tmp_
             text=True,
         )
     assert done.returncode == 1 and "Traceback" not in done.stderr
-    assert "vrmltools fmt: error: cannot write: No space left on device" in done.stderr
+    assert "vrmltools fmt: error: No space left on device" in done.stderr

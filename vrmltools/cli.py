@@ -180,7 +180,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     finally:
-        if own:
+        if own and before is not None:  # None: a handler Python did not install
             signal.signal(signal.SIGTERM, before)
 
 
@@ -198,8 +198,9 @@ def _run(args: argparse.Namespace) -> int:
     except BrokenPipeError:  # the reader went away (| head): the output is not all there
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error
         return 128 + signal.SIGPIPE
-    except OSError as error:  # standard output could not be written (a full disk)
-        print(f"vrmltools {args.command}: error: cannot write: {error.strerror}", file=sys.stderr)
+    except OSError as error:  # one no reader or writer here locates: standard output, say
+        where = f" ({error.filename})" if error.filename else ""
+        print(f"vrmltools {args.command}: error: {error.strerror or error}{where}", file=sys.stderr)
         return EXIT_ERRORS
 
 
