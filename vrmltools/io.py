@@ -7,6 +7,7 @@ import tempfile
 import zlib
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import BinaryIO
 
 from vrmltools.errors import Diagnostic, InputError, Location, OutputError
 
@@ -20,12 +21,26 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
     name = os.fspath(path)
     try:
         with open(name, "rb") as handle:
-            data = handle.read(max_bytes + 1)  # bounded: /dev/zero has no end
+            data = _bounded_read(handle, max_bytes)
     except OSError as error:
         raise InputError(f"cannot read file: {error.strerror}", Location(name)) from None
-    if len(data) > max_bytes:
+    if data is None:
         raise InputError(f"the input is larger than {max_bytes} bytes", Location(name), code="V103")
     return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
+
+
+def _bounded_read(handle: BinaryIO, max_bytes: int) -> bytes | None:
+    """The file's bytes, or None past ``max_bytes``: a file whole, a device or a pipe
+    (/dev/zero has no end) a chunk at a time."""
+    if os.path.isfile(handle.name):
+        return handle.read() if os.fstat(handle.fileno()).st_size <= max_bytes else None
+    chunks, total = [], 0
+    while chunk := handle.read(1 << 20):
+        total += len(chunk)
+        if total > max_bytes:
+            return None
+        chunks.append(chunk)
+    return b"".join(chunks)
 
 
 def gunzip(data: bytes, name: str | None, max_bytes: int = MAX_BYTES) -> bytes:
