@@ -338,10 +338,13 @@ def test_existing_output_needs_force(tmp_path: Path) -> None:
 
 
 def test_a_frame_rate_past_what_a_stream_holds_is_a_usage_error(tmp_path: Path, capsys) -> None:
-    source, out = tmp_path / "in.bvh", tmp_path / "out.wrl"
+    source, table, out = tmp_path / "in.bvh", tmp_path / "rig.tsv", tmp_path / "out.wrl"
     source.write_text(FOREIGN)
-    assert main(["bvh", str(source), "-o", str(out), "--fps", "1e300"]) == 2
-    assert "frames of a" in capsys.readouterr().err and not out.exists()
+    table.write_text("bvh_joint\thanim_joint\nPelvis\tHumanoidRoot\n")
+    rig = ["--map", str(table), "--scale", "1"]
+    assert main(["bvh", str(source), "-o", str(out), *rig, "--fps", "1e300"]) == 2
+    assert "--fps: 1e+300 frames/s makes" in capsys.readouterr().err and not out.exists()
+    assert main(["bvh", str(source), "-o", str(out), *rig]) == 0  # the same clip converts
 
 
 def test_a_joint_table_saved_with_a_byte_order_mark_reads(tmp_path: Path) -> None:

@@ -228,7 +228,8 @@ def test_a_packet_time_outside_the_stream_is_a_located_fault(data, time, recwarn
         ("cycle_interval", 0.0, "has cycleInterval 0.0"),
         ("cycle_interval", -0.0, "has cycleInterval -0.0"),
         ("cycle_interval", math.inf, "has cycleInterval inf"),
-        ("start_time", math.nan, "no finite startTime"),
+        ("start_time", math.nan, "has startTime nan"),
+        ("stop_time", math.nan, "stopTime nan"),
         ("value_width", 0, "values of width 0"),
     ],
 )

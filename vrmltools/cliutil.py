@@ -43,24 +43,25 @@ def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
         raise UsageError(f"{out} exists; use --force to overwrite it")
 
 
-def non_negative(text: str) -> float:
-    """An argparse type: a finite number at or above 0 (tolerances)."""
+def _number(text: str) -> float:
     try:
-        value = float(text)
+        return float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0 <= value < float("inf"):
+
+
+def non_negative(text: str) -> float:
+    """An argparse type: a finite number at or above 0 (tolerances)."""
+    value = _number(text)
+    if not 0 <= value < math.inf:
         raise argparse.ArgumentTypeError(f"{text} must be a finite number at or above 0")
     return value
 
 
 def positive(text: str) -> float:
     """An argparse type: a finite number above 0 (rates, durations, scales)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
+    value = _number(text)
+    if not 0 < value < math.inf:
         raise argparse.ArgumentTypeError(f"{text} must be a positive number")
     return value
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 import zlib
 from collections.abc import Iterable, Sequence
@@ -32,8 +33,9 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
 def _bounded_read(handle: BinaryIO, max_bytes: int) -> bytes | None:
     """The file's bytes, or None past ``max_bytes``: a file whole, a device or a pipe
     (/dev/zero has no end) a chunk at a time."""
-    if os.path.isfile(handle.name):
-        return handle.read() if os.fstat(handle.fileno()).st_size <= max_bytes else None
+    info = os.fstat(handle.fileno())
+    if stat.S_ISREG(info.st_mode):
+        return handle.read() if info.st_size <= max_bytes else None
     chunks, total = [], 0
     while chunk := handle.read(1 << 20):
         total += len(chunk)
@@ -137,17 +139,20 @@ def write_files(files: Sequence[tuple[str | os.PathLike[str], Data]]) -> None:
     """Write files that belong together (a structure and its stream) as a set: each to
     a temporary file beside it, and only when all are written, all renamed, so a failed
     write leaves none of them new or replaced."""
-    for path, _ in files:
-        if Path(path).is_dir():
-            raise OutputError("cannot write file: it is a folder", Location(os.fspath(path)))
-    devices = [(Path(p), d) for p, d in files if _is_device(Path(p))]
-    for target, data in devices:  # /dev/null, a FIFO: written into, never replaced
-        _write_into(target, data)
-    files = [(p, d) for p, d in files if not _is_device(Path(p))]
+    targets = [(Path(path), data) for path, data in files]
+    for target, _ in targets:
+        if target.is_dir():
+            raise OutputError("cannot write file: it is a folder", Location(str(target)))
+    regular = []
+    for target, data in targets:
+        if _is_device(target):  # /dev/null, a FIFO: written into, never replaced
+            _write_into(target, data)
+        else:
+            regular.append((target, data))
     written: list[tuple[str, Path]] = []
     try:
-        for path, data in files:
-            written.append((_temporary(Path(path), data), Path(path)))
+        for target, data in regular:
+            written.append((_temporary(target, data), target))
         for tmp, target in written:
             try:
                 os.replace(tmp, target)
@@ -167,7 +172,7 @@ def _temporary(target: Path, data: Data) -> str:
         raise _cannot_write(target, error) from None
     try:
         with os.fdopen(fd, "wb") as handle:
-            for chunk in [data] if isinstance(data, bytes | bytearray) else data:
+            for chunk in _chunks(data):
                 handle.write(chunk)
             handle.flush()
             os.fsync(handle.fileno())
@@ -188,10 +193,14 @@ def _is_device(path: Path) -> bool:
 def _write_into(target: Path, data: Data) -> None:
     try:
         with open(target, "wb") as handle:
-            for chunk in [data] if isinstance(data, bytes | bytearray) else data:
+            for chunk in _chunks(data):
                 handle.write(chunk)
     except OSError as error:
         raise _cannot_write(target, error) from None
+
+
+def _chunks(data: Data) -> Iterable[bytes]:
+    return [data] if isinstance(data, bytes | bytearray) else data
 
 
 def _cannot_write(target: Path, error: OSError) -> OutputError:

@@ -58,20 +58,17 @@ def cmd_bvh(args: argparse.Namespace) -> int:
     from vrmltools.mocap.bvh import read_bvh
     from vrmltools.mocap.convert import Options, convert_bvh, read_mapping
     from vrmltools.mocap.humanoid import channel_count
-    from vrmltools.stream.packets import MAX_FRAMES
+    from vrmltools.mocap.resample import FrameRateError
     from vrmltools.writers.vrml97 import dump
 
     check_output(args.output, [args.input], args.force)
     clip = read_bvh(args.input)
-    seconds = len(clip.frames) * clip.frame_time
-    if seconds * args.fps > MAX_FRAMES:  # what split can stream, and a bound on memory
-        raise UsageError(
-            f"--fps {args.fps:g} makes {seconds * args.fps:.3g} frames of a {seconds:g} s clip "
-            f"(at most {MAX_FRAMES})"
-        )
     mapping = read_mapping(args.map) if args.map else None
     options = Options(args.fps, args.scale, mapping, args.keep_lead_in)
-    result = convert_bvh(clip, options, filename=args.input)
+    try:
+        result = convert_bvh(clip, options, filename=args.input)
+    except FrameRateError as mistake:
+        raise UsageError(f"--fps: {mistake}") from None
     emit([*clip.diagnostics, *result.diagnostics])
     write_text(args.output, dump(result.scene))
     skeleton = result.skeleton

@@ -16,8 +16,13 @@ import numpy as np
 
 from vrmltools.mocap.kinematics import quaternion_continuous, quaternion_normalize
 from vrmltools.mocap.skeletons import HanimSkeleton
+from vrmltools.stream.packets import MAX_FRAMES  # a clip split can stream
 
 DECIMATION_TOLERANCE = 1e-3  # relative: how far source/target may be from a whole number
+
+
+class FrameRateError(ValueError):
+    """The frame rate asked for cannot be made (not above 0, or too many frames)."""
 
 
 def decimation_step(frame_time: float, fps: float) -> int | None:
@@ -31,8 +36,14 @@ def decimation_step(frame_time: float, fps: float) -> int | None:
 
 def resample(skeleton: HanimSkeleton, fps: float) -> HanimSkeleton:
     """The clip at ``fps`` frames per second (see the module notes)."""
-    if fps <= 0:
-        raise ValueError(f"the frame rate must be positive, not {fps}")
+    if not fps > 0:
+        raise FrameRateError(f"the frame rate must be positive, not {fps}")
+    seconds = skeleton.n_frames * skeleton.frame_time
+    if seconds * fps > MAX_FRAMES:  # a bound on memory too
+        raise FrameRateError(
+            f"{fps:g} frames/s makes {seconds * fps:.3g} frames of a {seconds:g} s clip "
+            f"(at most {MAX_FRAMES})"
+        )
     step = decimation_step(skeleton.frame_time, fps)
     if step is not None:
         return replace(

@@ -184,27 +184,23 @@ def parse_priority_rules(text: str, filename: str | None = None) -> list[Priorit
             )
         value = rest.strip()
         match = _VALUE.match(value)
-        if match is None:
-            at = Location(filename, number, line.index(value, column - 1 + len(pattern)) + 1)
+        amount = _signed(*match.groups()) if match else math.nan
+        if not abs(amount) <= MAX_PRIORITY:  # NaN: not a value at all
+            why = "is not =N, +N or -N" if match is None else "is out of range"
             raise VrmlError(
-                f"priority value {value!r} is not =N, +N or -N",
-                at,
+                f"priority value {value!r} {why} (N at most {MAX_PRIORITY:g} either way)",
+                Location(filename, number, line.index(value, column - 1 + len(pattern)) + 1),
                 code="S151",
                 source_line=line,
             )
-        sign, amount = match.groups()
-        number_value = float(("-" if sign.endswith("-") else "") + amount)
-        if not abs(number_value) <= MAX_PRIORITY:
-            at = Location(filename, number, line.index(value, column - 1 + len(pattern)) + 1)
-            raise VrmlError(
-                f"priority value {value!r} is out of range (at most {MAX_PRIORITY:g} either way)",
-                at,
-                code="S151",
-                source_line=line,
-            )
-        op = "=" if sign.startswith("=") else "+"
-        rules.append(PriorityRule(pattern, op, number_value, where))
+        op = "=" if value.startswith("=") else "+"
+        rules.append(PriorityRule(pattern, op, amount, where))
     return rules
+
+
+def _signed(sign: str, digits: str) -> float:
+    """The number of a ``=N``, ``=-N``, ``+N`` or ``-N`` value."""
+    return float(("-" if sign.endswith("-") else "") + digits)
 
 
 def read_priority_rules(path: str) -> list[PriorityRule]:

@@ -339,8 +339,12 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
             " (it must be a finite number above 0)",
             at,
         )
-    if not (math.isfinite(rec["start_time"]) and not math.isnan(rec["stop_time"])):
-        raise reader.fail(f"channel {rec['number']}'s TimeSensor has no finite startTime", at)
+    if not math.isfinite(rec["start_time"]) or math.isnan(rec["stop_time"]):
+        raise reader.fail(
+            f"channel {rec['number']}'s TimeSensor has startTime {rec['start_time']} and "
+            f"stopTime {rec['stop_time']} (a finite startTime, a stopTime that is a number)",
+            at,
+        )
     channel = Channel(
         number=int(rec["number"]),
         type=_code(fmt.CHANNEL_TYPES, rec["type"], "channel type", reader, at),

@@ -78,9 +78,16 @@ MAX_DEPTH = 100
 CHILD_FIELDS = frozenset({"children", "level", "choice"})  # fields whose nodes are children
 
 
-def child_interfaces(spec: NodeType, depth: int = 0) -> frozenset[str]:
+Known = dict[int, frozenset[str]]  # id of a PROTO's NodeType -> its child_interfaces
+
+
+def child_interfaces(spec: NodeType, known: Known, depth: int = 0) -> frozenset[str]:
     """The fields of a PROTO that its body maps (``IS``) to a field holding children,
-    directly or through another PROTO: a node given in one is a child of the instance."""
+    directly or through another PROTO: a node given in one is a child of the instance.
+    Worked out once per PROTO into ``known`` (a humanoid has hundreds of Joints)."""
+    found = known.get(id(spec))
+    if found is not None:
+        return found
     declaration = spec.declaration
     if not isinstance(declaration, ProtoDeclaration) or depth > MAX_DEPTH:
         return frozenset()  # an EXTERNPROTO's body is elsewhere
@@ -89,9 +96,10 @@ def child_interfaces(spec: NodeType, depth: int = 0) -> frozenset[str]:
         if not isinstance(node, Node):
             continue
         inner = node.spec
-        nested = child_interfaces(inner, depth + 1) if inner and not inner.builtin else set()
+        nested = child_interfaces(inner, known, depth + 1) if inner and not inner.builtin else set()
         out |= {i for body_field, i in node.is_maps if body_field in CHILD_FIELDS | nested}
-    return frozenset(out)
+    known[id(spec)] = frozenset(out)
+    return known[id(spec)]
 
 
 @dataclass
@@ -137,7 +145,7 @@ class Resolver:
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
         self.depth = 0
-        self.children_of: dict[int, frozenset[str]] = {}  # PROTO NodeType id -> its fields
+        self.known: Known = {}  # child_interfaces of each PROTO met
         self._line_starts: np.ndarray | None = None
 
     # diagnostics ---------------------------------------------------------------------------
@@ -231,7 +239,7 @@ class Resolver:
                 spec = self.script_type(raw, spec)
             node.spec = spec
             instance = not spec.builtin and raw.type != "Script"
-            children = self.child_fields(spec) if instance else frozenset()
+            children = child_interfaces(spec, self.known) if instance else frozenset()
             for element in raw.elements:
                 # a PROTO instance's field may hold any node, itself too (a Script's
                 # reference), unless its body makes what the field holds children
@@ -241,13 +249,6 @@ class Resolver:
                 scope.indirect -= held
         scope.open_nodes.discard(id(node))
         return node
-
-    def child_fields(self, spec: NodeType) -> frozenset[str]:
-        """:func:`child_interfaces`, once per PROTO (a humanoid has hundreds of Joints)."""
-        found = self.children_of.get(id(spec))
-        if found is None:
-            found = self.children_of[id(spec)] = child_interfaces(spec)
-        return found
 
     def use(self, raw: UseRef, scope: Scope) -> Node | None:
         node = scope.defs.get(raw.name)

@@ -31,7 +31,7 @@ from vrmltools.model.scene import (
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
 from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
-from vrmltools.syntax.resolve import child_interfaces
+from vrmltools.syntax.resolve import Known, child_interfaces
 from vrmltools.x3d.encoding import DecodeError, decode
 from vrmltools.x3d.ids import decode_id
 from vrmltools.x3d.tables import (
@@ -93,7 +93,7 @@ class X3dReader:
         self.routes: list[tuple[Route, etree._Element]] = []
         self.open: set[int] = set()  # ids of nodes whose children are being read
         self.indirect = 0  # inside fields that may name any node (a Script's, a PROTO's)
-        self.children_of: dict[int, frozenset[str]] = {}  # PROTO NodeType id -> its fields
+        self.known: Known = {}  # child_interfaces of each PROTO met
 
     def loc(self, element: etree._Element) -> Location:
         return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
@@ -271,19 +271,13 @@ class X3dReader:
                 self.report("V401", f"USE {use} inside the node it names makes a cycle", element)
                 return None
             if element.get("DEF") is not None or len(_elements(element)):
-                self.report(
-                    "X119", f"USE {use} has a DEF or children of its own (ignored)", element
-                )
+                self.report("X119", f"USE {use} has a DEF or children of its own", element)
             return found
         instance = element.tag == "ProtoInstance"
         type_name = self.name(element.get("name", "")) if instance else str(element.tag)
         node = Node(type_name, location=self.loc(element))
         if element.get("DEF") is not None:
-            if element.get("DEF", "") in self.defined:
-                self.report(
-                    "V406", f"DEF {element.get('DEF')} again: later USEs mean the new node", element
-                )
-            self.define(node, element.get("DEF", ""), scope)
+            self.define(node, element, scope)
         if instance:
             self.instance(node, element, scope, depth)
         else:
@@ -295,13 +289,10 @@ class X3dReader:
             self.open.discard(id(node))
         return node
 
-    def child_fields(self, spec: NodeType) -> frozenset[str]:
-        found = self.children_of.get(id(spec))
-        if found is None:
-            found = self.children_of[id(spec)] = child_interfaces(spec)
-        return found
-
-    def define(self, node: Node, x3d_id: str, scope: Scope) -> None:
+    def define(self, node: Node, element: etree._Element, scope: Scope) -> None:
+        x3d_id = element.get("DEF", "")
+        if x3d_id in self.defined:
+            self.report("V406", f"DEF {x3d_id} again: later USEs mean the new node", element)
         node.name = self.name(x3d_id)
         self.defined.add(x3d_id)
         self.by_id[x3d_id] = node
@@ -319,7 +310,7 @@ class X3dReader:
                 if item is None and spec is not None:
                     self.report("X117", f"{node.type} declares no field {name}", child)
                 type_name = item.type if item is not None else ""
-                held = not (spec is not None and name in self.child_fields(spec))
+                held = not (spec is not None and name in child_interfaces(spec, self.known))
                 self.open.add(id(node))
                 self.indirect += held
                 node.fields[name] = self.field_value(child, type_name, scope, depth)
