@@ -5,6 +5,7 @@ levels already within keep their culls, and what cannot be reached is said."""
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.decode import decode_scene
 from vrmltools.stream.format import STRUCTS
 from vrmltools.stream.guard import GuardError
-from vrmltools.stream.pack import pack, pack_packets
+from vrmltools.stream.pack import pack, pack_packets, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Stream
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
@@ -218,3 +219,32 @@ def test_each_check_finds_what_a_check_from_scratch_finds(text, monkeypatch):
     monkeypatch.setattr(guard._PacketErrors, "over", compared)
     split_scene(parse(text), rates=RateOptions((10000.0, 14000.0), max_error=0.03))
     assert len(rounds) >= 4 and rounds[0] > 0  # rounds after the first ran from the caches
+
+
+def test_a_humanoids_blocks_read_back_alone_as_in_the_whole_stream(text):
+    """The guard writes and reads back only the guarded Humanoid's blocks, under a table
+    of its channels: each must decode to what the whole stream decodes it to."""
+    result = split_scene(parse(text), rates=RateOptions((10000.0, 18000.0)))
+    stream = result.stream
+    mine = {c.number for c in stream.channels if c.object.startswith("a_")}
+    alone = replace(
+        stream,
+        channels=[c for c in stream.channels if c.number in mine],
+        packets=[
+            replace(p, frames=[f for f in p.frames if f.channel in mine])
+            for p in stream.packets
+            if isinstance(p, DataPacket)
+        ],
+    )
+    for level in (0, 1):
+        whole = unpack_lenient(pack(stream), level=level).stream.packets
+        part = unpack_lenient(pack(alone), level=level).stream.packets
+        assert len(whole) == len(part) == SECONDS
+        for w, p in zip(whole, part, strict=True):
+            assert isinstance(w, DataPacket) and isinstance(p, DataPacket)
+            own = [f for f in w.frames if f.channel in mine]
+            assert [f.channel for f in own] == [f.channel for f in p.frames] != []
+            for a, b in zip(own, p.frames, strict=True):
+                np.testing.assert_array_equal(a.keys, b.keys)
+                np.testing.assert_array_equal(a.cycles, b.cycles)
+                np.testing.assert_array_equal(a.values, b.values)

@@ -239,20 +239,20 @@ class _PacketErrors:
     def _as_read(self, packets: list[DataPacket]) -> Stream:
         """The level's packets, with the guarded Humanoid's channels only, as a player reads
         them from the file (the new ones written and read back together)."""
+        mine = self.target.channels
+        rows = [c for c in self.stream.channels if c.number in mine]
+        own = replace(self.stream, channels=rows, levels=self.levels)
         new = [p for p in packets if id(p) not in self.read]
         if new:
-            data = pack(replace(self.stream, packets=list[Packet](new), levels=self.levels))
-            read = unpack_lenient(data, level=new[0].level).stream
-            for packet, back in zip(new, read.packets, strict=True):
+            # A block is coded from its own frames alone, so the others need not be written.
+            kept = [replace(p, frames=[f for f in p.frames if f.channel in mine]) for p in new]
+            read = unpack_lenient(
+                pack(replace(own, packets=list[Packet](kept))), level=new[0].level
+            )
+            for packet, back in zip(new, read.stream.packets, strict=True):
                 assert isinstance(back, DataPacket)
-                own = [f for f in back.frames if f.channel in self.target.channels]
-                self.read[id(packet)] = (packet, replace(back, frames=own))
-        return replace(
-            self.stream,
-            channels=[c for c in self.stream.channels if c.number in self.target.channels],
-            packets=[self.read[id(p)][1] for p in packets],
-            levels=self.levels,
-        )
+                self.read[id(packet)] = (packet, back)
+        return replace(own, packets=[self.read[id(p)][1] for p in packets])
 
     def _errors(self, level: int, fields: Fields) -> np.ndarray:
         """Each Joint's distance from where it belongs (samples, joints), posed again only
