@@ -281,8 +281,14 @@ SMALL_MAP = "bvh_joint\thanim_joint\nHips\tHumanoidRoot\nLeftUpLeg\tl_hip\n"
             "B106",
             "must map to HumanoidRoot",
         ),
-        (FOREIGN, "joint\thanim\n", ["--scale", "1"], "B106", "rig.tsv:1:"),
-        (FOREIGN, "bvh_joint\thanim_joint\nPelvis\n", ["--scale", "1"], "B106", "rig.tsv:2:"),
+        (FOREIGN, "joint\thanim\n", ["--scale", "1"], "B106", "rig.tsv:1:1: error"),
+        (
+            FOREIGN,
+            "bvh_joint\thanim_joint\nPelvis\n",
+            ["--scale", "1"],
+            "B106",
+            "rig.tsv:2:1: error",
+        ),
         (FOREIGN, "bvh_joint\thanim_joint\nA\tB\nA\tB\n", ["--scale", "1"], "B106", "listed twice"),
         (SMALL_RIG, None, [], "B105", "its 2 joint names match"),
         (SMALL_RIG, SMALL_MAP, ["--scale", "1"], "B106", "position channels on the non-root"),
@@ -358,7 +364,8 @@ def test_a_table_row_for_a_joint_the_clip_lacks_is_a_warning(tmp_path: Path, cap
     source.write_text(FOREIGN)
     table.write_text("bvh_joint\thanim_joint\nPelvis\tHumanoidRoot\nPelvsi\tl_hip\n")
     assert main(["bvh", str(source), "-o", str(out), "--map", str(table), "--scale", "1"]) == 0
+    said = capsys.readouterr().err
     assert (
-        "warning: the joint table names joints the clip lacks: Pelvsi [B108]"
-        in capsys.readouterr().err
+        f"{table}:3:1: warning: the joint table names joints the clip lacks: Pelvsi [B108]" in said
     )
+    assert "    Pelvsi l_hip\n    ^" in said  # the row, as written

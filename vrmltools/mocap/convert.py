@@ -93,13 +93,18 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
 
 
 def _unused_rows(bvh: Bvh, mapping: Mapping[str, str] | None, where: Location) -> list[Diagnostic]:
-    """B108 for rows of a user's joint table that name no joint of the clip (a typo)."""
+    """B108 for rows of a user's joint table that name no joint of the clip (a typo), at
+    the first such row when the table says where its rows are (:class:`JointTable`)."""
     missing = sorted(set(mapping or {}) - {j.name for j in bvh.joints})
     if not missing:
         return []
     more = f" and {len(missing) - 5} more" if len(missing) > 5 else ""
     names = ", ".join(missing[:5]) + more
-    return [Diagnostic("B108", f"the joint table names joints the clip lacks: {names}", where)]
+    message = f"the joint table names joints the clip lacks: {names}"
+    if isinstance(mapping, JointTable):
+        row = min((mapping.rows[name] for name in missing), key=lambda r: r[0].line)
+        return [Diagnostic("B108", message, row[0], source_line=row[1])]
+    return [Diagnostic("B108", message, where)]
 
 
 def _family(bvh: Bvh, options: Options, where: Location) -> str | None:
@@ -151,7 +156,16 @@ def _info(name: str) -> list[str]:
 # --- user joint tables (--map) ------------------------------------------------------------
 
 
-def read_mapping(path: str) -> dict[str, str]:
+class JointTable(dict[str, str]):
+    """A joint table as read (BVH joint -> H-Anim joint), with where each row is: its
+    location and text, for messages about it."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.rows: dict[str, tuple[Location, str]] = {}
+
+
+def read_mapping(path: str) -> JointTable:
     """A joint table: TAB-separated ``bvh_joint hanim_joint [note]`` with that header line.
 
     An empty ``hanim_joint`` merges the joint into its parent, unless the note starts with
@@ -165,23 +179,35 @@ def read_mapping(path: str) -> dict[str, str]:
         raise BvhError(f"cannot read the joint table {path}: {error}", where, code="B106") from None
     rows = list(csv.reader((line for _, line in lines), delimiter="\t"))
     if not rows or tuple(c.strip() for c in rows[0][:2]) != MAP_COLUMNS:
+        line, text = lines[0] if lines else (1, None)
         raise BvhError(
             "a joint table starts with the header line 'bvh_joint<TAB>hanim_joint'",
-            replace(where, line=lines[0][0] if lines else 1),
+            replace(where, line=line, column=1),
             code="B106",
+            source_line=text,
         )
-    table: dict[str, str] = {}
-    for (number, _), row in zip(lines[1:], rows[1:], strict=True):
-        _add_row(table, [c.strip() for c in row], replace(where, line=number))
+    table = JointTable()
+    for (number, text_of_row), row in zip(lines[1:], rows[1:], strict=True):
+        _add_row(
+            table, [c.strip() for c in row], replace(where, line=number, column=1), text_of_row
+        )
     return table
 
 
-def _add_row(table: dict[str, str], row: list[str], where: Location) -> None:
+def _add_row(table: JointTable, row: list[str], where: Location, line: str) -> None:
     if not any(row):
         return
     if len(row) < 2 or not row[0]:
-        raise BvhError("a joint table row needs a BVH joint name and a TAB", where, code="B106")
+        raise BvhError(
+            "a joint table row needs a BVH joint name and a TAB",
+            where,
+            code="B106",
+            source_line=line,
+        )
     if row[0] in table:
-        raise BvhError(f"BVH joint {row[0]!r} is listed twice", where, code="B106")
+        raise BvhError(
+            f"BVH joint {row[0]!r} is listed twice", where, code="B106", source_line=line
+        )
     keep = not row[1] and len(row) > 2 and row[2].startswith(KEEP)
     table[row[0]] = row[0] if keep else row[1]
+    table.rows[row[0]] = (where, line)
