@@ -72,6 +72,15 @@ def test_fmt_of_bad_file_writes_nothing(tmp_path, capsys):
     assert capsys.readouterr().err.startswith(f"{bad}:2:25: error:")
 
 
+def test_info_json_keeps_the_warnings_on_stderr(tmp_path, capsys):
+    warn = tmp_path / "warn.wrl"
+    warn.write_text("Group { }\n")  # no header: a warning
+    assert main(["info", "--json", str(warn)]) == 0
+    said = capsys.readouterr()
+    assert json.loads(said.out)["node_types"] == {"Group": 1}
+    assert f"{warn}:1:1: warning:" in said.err
+
+
 def test_info_json_counts(capsys):
     assert main(["info", "--json", str(EXAMPLE)]) == 0
     info = json.loads(capsys.readouterr().out)

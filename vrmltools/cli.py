@@ -120,10 +120,10 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 def cmd_info(args: argparse.Namespace) -> int:
     scene = load(args.input)
     info = scene_info(scene)
+    emit(scene.diagnostics)  # on stderr either way: JSON on stdout stays clean
     if args.json:
         print_json(info)
     else:
-        emit(scene.diagnostics)
         print(format_info(info))
     return EXIT_OK
 
