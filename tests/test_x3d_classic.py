@@ -25,7 +25,8 @@ def test_classic_text_uses_x3d_keywords_and_names():
     assert "PROTO P [" in lines and "initializeOnly SFFloat f 1" in lines
     assert "inputOnly SFBool go" in lines
     assert "initializeOnly SFFloat g IS f" in lines  # IS on the declaration
-    assert "DEF a:b LOD {" in lines and "children [" in lines  # names are VRML97's again
+    # names are VRML97's again, but for a ":" (a token of its own in the classic encoding)
+    assert "DEF a_x003A_b LOD {" in lines and "children [" in lines
     assert "enabled FALSE" in lines
     assert "ROUTE T.isOver TO C.set_enabled" in lines
     assert found == []
@@ -38,3 +39,21 @@ def test_command_writes_classic_on_request(tmp_path):
     assert vrmltools.cli.main(["x3d", str(source), "-o", str(out), "--encoding", "classic"]) == 0
     assert out.read_text(encoding="utf-8").startswith("#X3D V3.3 utf8\n")
     assert vrmltools.cli.main(["x3d", str(source), "-o", str(out)]) == 2  # exists: no --force
+
+
+def test_routes_in_a_node_body_come_after_the_nodes_they_name():
+    """A ROUTE may sit in a node's body; it must follow the DEFs it names, which are in the
+    same body's children."""
+    world = """#VRML V2.0 utf8
+Transform {
+  children [ DEF T TimeSensor { loop TRUE } DEF X Transform { }
+             DEF P PositionInterpolator { key [0 1] keyValue [0 0 0, 1 1 1] } ]
+  ROUTE T.fraction_changed TO P.set_fraction
+  ROUTE P.value_changed TO X.set_translation
+}
+"""
+    text, _ = dump_x3dv(vrmltools.parse(world))
+    lines = [line.strip() for line in text.splitlines()]
+    defs = [n for n, line in enumerate(lines) if line.startswith("DEF ")]
+    routes = [n for n, line in enumerate(lines) if line.startswith("ROUTE ")]
+    assert len(defs) == 3 and len(routes) == 2 and max(defs) < min(routes)

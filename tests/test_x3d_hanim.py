@@ -58,6 +58,24 @@ def test_humanoid_becomes_x3d_hanim_nodes():
     assert root.find("Scene/ROUTE").get("toField") == "set_rotation"
 
 
+def test_routes_and_is_name_the_x3d_humanoid_field():
+    """humanoidBody is HAnimHumanoid's skeleton in ROUTEs and IS connections too."""
+    world = (
+        PROTOS
+        + """PROTO Robot [ exposedField MFNode body [ ] ] { Humanoid { humanoidBody IS body } }
+Robot { }
+DEF H Humanoid { }
+DEF G Group { }
+ROUTE G.children_changed TO H.set_humanoidBody
+"""
+    )
+    root, _ = to_x3d(vrmltools.parse(world), hanim="x3d")
+    connect = root.find(".//ProtoBody/HAnimHumanoid/IS/connect")
+    assert connect is not None and connect.get("nodeField") == "skeleton"
+    route = root.find("Scene/ROUTE")
+    assert route is not None and route.get("toField") == "set_skeleton"
+
+
 def test_by_default_humanoids_stay_proto_instances():
     root, _ = to_x3d(vrmltools.parse(WORLD))
     assert root.find("Scene/ProtoInstance").get("name") == "Humanoid"

@@ -109,6 +109,19 @@ def test_load_sniffs_x3d_xml_plain_and_gzip(tmp_path):
         assert list(vrmltools.load(tmp_path / name).defs) == ["G"]
 
 
+def test_defaults_x3d_changed_are_read_as_x3d_means_them():
+    scene = read_x3d(
+        b"<X3D><Scene><NavigationInfo/><SpotLight cutOffAngle='1'/>"
+        b"<Shape><ElevationGrid/></Shape></Scene></X3D>"
+    )
+    navigation, light, shape = scene.statements
+    assert navigation.fields["type"] == ["EXAMINE", "ANY"]
+    assert (light.fields["beamWidth"], light.fields["cutOffAngle"]) == (0.7854, 1.0)
+    grid = shape.fields["geometry"]
+    assert (grid.fields["xDimension"], grid.fields["zDimension"]) == (2, 2)
+    assert list(grid.fields["height"]) == [0, 0, 0, 0]
+
+
 def test_fmt_writes_vrml97_from_x3d(tmp_path):
     source = tmp_path / "w.x3d"
     source.write_bytes(

@@ -3,12 +3,18 @@ value ranges; and every corpus world written as X3D validates against the X3D 3.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from lxml import etree
 from x3d_schema import dangling_references, load_schema, shorten, validation_errors
 
 import vrmltools
 from corpus import entries, ids, vrml97_files
+from vrmltools.spec.fieldtypes import FIELD_TYPES
+from vrmltools.spec.nodes import BUILTIN_NODES
+from vrmltools.syntax.reader import read_value
+from vrmltools.x3d.encoding import decode
+from vrmltools.x3d.tables import CHANGED_DEFAULTS, x3d_fields
 from vrmltools.x3d.writer import choose_profile, dump_x3d, to_x3d
 
 FILES = vrml97_files()
@@ -125,6 +131,44 @@ def test_routes_use_x3d_ids_and_names():
         "toNode": "S",
         "toField": "set_children",
     }
+
+
+def test_defaults_x3d_changed_are_written_as_vrml97_means_them():
+    scene = scene_of(
+        "NavigationInfo { headlight FALSE } SpotLight { beamWidth 0.5 }"
+        " Shape { geometry ElevationGrid { } }"
+    )
+    assert scene.find("NavigationInfo").get("type") == '"WALK" "ANY"'
+    light = scene.find("SpotLight")
+    assert (light.get("beamWidth"), light.get("cutOffAngle")) == ("0.5", "0.785398")
+    grid = scene.find("Shape/ElevationGrid")
+    assert (grid.get("xDimension"), grid.get("zDimension"), grid.get("height")) == ("0", "0", "")
+
+
+def test_no_default_is_added_to_a_field_an_is_sets():
+    root, _ = x3d("PROTO P [ exposedField MFString t [ ] ] { NavigationInfo { type IS t } } P { }")
+    assert root.find(".//ProtoBody/NavigationInfo").get("type") is None
+
+
+def test_the_changed_defaults_are_the_ones_the_tables_disagree_on():
+    """``CHANGED_DEFAULTS`` against the VRML97 and X3D 3.3 field tables (values within 0.1%
+    are the same default written to other precisions: Viewpoint's pi/4 as 0.7854)."""
+    found = {}
+    for name, spec in BUILTIN_NODES.items():
+        for field, item in spec.fields.items():
+            theirs = x3d_fields().get(name, {}).get(field)
+            if theirs is None or item.is_event or item.type in ("SFNode", "MFNode"):
+                continue
+            ours = spec.default(field, read_value)
+            x3d_default = decode(theirs.default, FIELD_TYPES[item.type])
+            if FIELD_TYPES[item.type].kind in ("string", "bool", "image"):
+                same = ours == x3d_default
+            else:
+                a, b = np.asarray(ours, dtype=float), np.asarray(x3d_default, dtype=float)
+                same = a.shape == b.shape and np.allclose(a, b, rtol=1e-3, atol=0)
+            if not same:
+                found.setdefault(name, []).append(field)
+    assert {k: tuple(sorted(v)) for k, v in found.items()} == CHANGED_DEFAULTS
 
 
 def test_out_of_range_values_are_clamped_with_a_located_warning():

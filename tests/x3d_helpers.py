@@ -1,5 +1,5 @@
 """What X3D round-trip tests compare: a scene less what the writer reported dropping or
-clamping, and a form that ignores what X3D cannot keep (field order; how untyped values were
+clamping, with the VRML97 defaults X3D changed made explicit, and a form that ignores what X3D cannot keep (field order; how untyped values were
 written)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 from vrmltools.model.scene import Node, ProtoDeclaration, Route, Scene, Untyped, walk_statements
 from vrmltools.syntax.reader import read_value
 from vrmltools.writers.vrml97 import Writer
-from vrmltools.x3d.tables import EVENT_RENAMES_BACK, FIELD_RENAMES_BACK
+from vrmltools.x3d.tables import CHANGED_DEFAULTS, EVENT_RENAMES_BACK, FIELD_RENAMES_BACK
 from vrmltools.x3d.writer import X3dWriter
 
 
@@ -38,10 +38,23 @@ def as_written(scene: Scene, writer: X3dWriter) -> Scene:
     for node, field in writer.dropped_fields:
         del memo[id(node)].fields[field]
     _vrml97_names(copy)
+    _changed_defaults(copy)
     dropped = {id(memo[id(r)]) for r in _dropped_routes(scene, writer)}
     if dropped:
         _remove_routes(copy, dropped)
     return copy
+
+
+def _changed_defaults(scene: Scene) -> None:
+    """A built-in node's fields whose default X3D changed, when it leaves them out (and gets
+    them from no IS), set to the VRML97 default: the writer writes them so."""
+    for node in scene.walk(protos=True, unique=True):
+        mapped = {f for f, _ in node.is_maps}
+        if node.spec is None or not node.spec.builtin:
+            continue
+        for name in CHANGED_DEFAULTS.get(node.type, ()):
+            if name not in node.fields and name not in mapped:
+                node.fields[name] = node.get(name)
 
 
 def _vrml97_names(scene: Scene) -> None:

@@ -5,7 +5,8 @@ dropped); this module only re-encodes its tree, as 19776-2 maps one encoding ont
 elements become ``Type { ... }``, attributes become fields in classic syntax (typed through the
 node tables and the PROTO interfaces met so far), ``containerField`` groups child nodes into
 fields, ``field`` declarations keep their X3D access names, ``IS``/``connect`` become
-``field IS item``.  Names are the VRML97 ones again (classic names are not XML IDs).
+``field IS item``.  Names are the VRML97 ones again (classic names are not XML IDs), but
+for a ``:``, which the classic grammar makes a token of its own.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from lxml import etree
 from vrmltools.errors import Diagnostic
 from vrmltools.model.scene import Scene
 from vrmltools.x3d.encoding import quote
-from vrmltools.x3d.ids import decode_id
+from vrmltools.x3d.ids import decode_id, escape
 from vrmltools.x3d.tables import CLASSIC_HEADER, x3d_fields, x3d_nodes
 from vrmltools.x3d.writer import to_x3d
 
@@ -30,7 +31,7 @@ class ClassicWriter:
         self.defined: set[str] = set()
 
     def name(self, x3d_id: str) -> str:
-        return decode_id(x3d_id, self.defined)
+        return classic_id(x3d_id, self.defined)
 
     def document(self, root: etree._Element) -> str:
         lines = [CLASSIC_HEADER, f"PROFILE {root.get('profile', 'Immersive')}"]
@@ -61,13 +62,13 @@ class ClassicWriter:
         return self.node(element, indent)
 
     def end(self, route: etree._Element, node: str, field: str) -> str:
-        return f"{self.name(route.get(node, ''))}.{decode_id(route.get(field, ''))}"
+        return f"{self.name(route.get(node, ''))}.{classic_id(route.get(field, ''))}"
 
     def proto(self, element: etree._Element, indent: str) -> str:
-        name = decode_id(element.get("name", ""))
+        name = classic_id(element.get("name", ""))
         interface = element.find("ProtoInterface")
         fields = [] if interface is None else list(interface.iterfind("field"))
-        self.protos[name] = {decode_id(f.get("name", "")): f.get("type", "") for f in fields}
+        self.protos[name] = {classic_id(f.get("name", "")): f.get("type", "") for f in fields}
         inner = indent + INDENT
         decls = [inner + self.declaration(f, inner) for f in fields]
         body_element = element.find("ProtoBody")
@@ -81,9 +82,9 @@ class ClassicWriter:
         return head + f"\n{indent}{{\n" + "\n".join(lines) + f"\n{indent}}}"
 
     def externproto(self, element: etree._Element, indent: str) -> str:
-        name = decode_id(element.get("name", ""))
+        name = classic_id(element.get("name", ""))
         fields = list(element.iterfind("field"))
-        self.protos[name] = {decode_id(f.get("name", "")): f.get("type", "") for f in fields}
+        self.protos[name] = {classic_id(f.get("name", "")): f.get("type", "") for f in fields}
         inner = indent + INDENT
         decls = [inner + self.declaration(f, inner, values=False) for f in fields]
         head = (
@@ -98,7 +99,7 @@ class ClassicWriter:
     ) -> str:
         """``access type name [value | IS item]`` (no value in an EXTERNPROTO)."""
         type_name = element.get("type", "")
-        head = f"{element.get('accessType')} {type_name} {decode_id(element.get('name', ''))}"
+        head = f"{element.get('accessType')} {type_name} {classic_id(element.get('name', ''))}"
         if is_ref:
             return f"{head} IS {is_ref}"
         if not values or element.get("accessType") in ("inputOnly", "outputOnly"):
@@ -113,7 +114,7 @@ class ClassicWriter:
 
     def node(self, element: etree._Element, indent: str) -> str:
         instance = element.tag == "ProtoInstance"
-        type_name = decode_id(element.get("name", "")) if instance else str(element.tag)
+        type_name = classic_id(element.get("name", "")) if instance else str(element.tag)
         if element.get("USE") is not None:
             return f"USE {self.name(element.get('USE', ''))}"
         head = f"{type_name} {{"
@@ -131,17 +132,20 @@ class ClassicWriter:
     ) -> list[str]:
         types = self.protos.get(type_name, {}) if instance else _attribute_types(type_name)
         lines: list[str] = []
+        routes: list[str] = []  # after the child nodes, whose DEFs they name
         children: dict[str, list[etree._Element]] = {}
         connects = [
-            (decode_id(c.get("nodeField", "")), decode_id(c.get("protoField", "")))
+            (classic_id(c.get("nodeField", "")), classic_id(c.get("protoField", "")))
             for c in element.iterfind("IS/connect")
         ]
         for child in _elements(element):
             tag = child.tag
-            if tag in ("ROUTE", "ProtoDeclare", "ExternProtoDeclare"):
+            if tag == "ROUTE":
+                routes.append(inner + self.statement(child, inner))
+            elif tag in ("ProtoDeclare", "ExternProtoDeclare"):
                 lines.append(inner + self.statement(child, inner))
             elif tag == "field":  # a Script declaration: its IS goes on it (19776-2)
-                name = decode_id(child.get("name", ""))
+                name = classic_id(child.get("name", ""))
                 pair = next((p for p in connects if p[0] == name), None)
                 if pair is not None:
                     connects.remove(pair)
@@ -150,7 +154,7 @@ class ClassicWriter:
             elif tag == "IS":
                 continue
             elif tag == "fieldValue":
-                name = decode_id(child.get("name", ""))
+                name = classic_id(child.get("name", ""))
                 ftype = types.get(name, "")
                 if child.get("value") is not None:
                     lines.append(f"{inner}{name} {value_text(child.get('value', ''), ftype)}")
@@ -171,7 +175,7 @@ class ClassicWriter:
             lines.append(
                 f"{inner}{container} {self.nodes(nodes, 'MFNode' if multi else 'SFNode', inner)}"
             )
-        return lines
+        return lines + routes
 
     def nodes(self, elements: list[etree._Element], type_name: str, indent: str) -> str:
         if type_name == "SFNode":
@@ -180,6 +184,13 @@ class ClassicWriter:
             return "[ ]"
         inner = indent + INDENT
         return "[\n" + "\n".join(inner + self.node(e, inner) for e in elements) + f"\n{indent}]"
+
+
+def classic_id(x3d_id: str, defined: set[str] | frozenset[str] = frozenset()) -> str:
+    """The name an X3D ID stands for, as the classic encoding can write it: the VRML97 one,
+    with a ``:`` (a token of its own there, as in ``COMPONENT name:level``) escaped as XML IDs
+    escape it."""
+    return decode_id(x3d_id, defined).replace(":", escape(":"))
 
 
 def value_text(text: str, type_name: str) -> str:

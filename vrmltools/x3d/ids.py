@@ -18,7 +18,7 @@ _SUFFIX = re.compile(r"\.[1-9][0-9]*\Z")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 
 
-def _escape(char: str) -> str:
+def escape(char: str) -> str:
     code = ord(char)
     return f"_x{code:04X}_" if code <= 0xFFFF else f"_x{code:08X}_"
 
@@ -34,7 +34,7 @@ def encode_name(name: str) -> str:
             plain = False
         if char == "_" and _ESCAPE.match(name, index):
             plain = False  # a literal "_x0041_" must not read back as "A"
-        out.append(char if plain else _escape(char))
+        out.append(char if plain else escape(char))
     return "".join(out)
 
 

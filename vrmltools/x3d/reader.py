@@ -36,6 +36,7 @@ from vrmltools.x3d.encoding import DecodeError, decode
 from vrmltools.x3d.ids import decode_id
 from vrmltools.x3d.tables import (
     ACCESS_BACK,
+    CHANGED_DEFAULTS,
     EVENT_RENAMES_BACK,
     FIELD_RENAMES_BACK,
     X3D_FIELD_TYPES,
@@ -350,11 +351,23 @@ class X3dReader:
                 xfield = x3d_table.get(attribute)
                 ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
                 node.fields[name] = untyped_text(text, ftype)
+        if spec is not None:
+            self.changed_defaults(node, element, spec)
         self.child_elements(node, element, spec, scope, depth)
         if node.type == "Script" and "url" not in node.fields:
             code = _own_text(element)
             if code.strip():
                 node.fields["url"] = [code]
+
+    def changed_defaults(self, node: Node, element: etree._Element, spec: NodeType) -> None:
+        """X3D's defaults, where VRML97's mean something else (``CHANGED_DEFAULTS``), for
+        the fields the element leaves out (and gets from no IS)."""
+        connected = {c.get("nodeField") for c in element.iterfind("IS/connect")}
+        table = x3d_fields()[node.type]
+        for name in CHANGED_DEFAULTS.get(node.type, ()):
+            if name not in element.attrib and name not in connected:
+                ftype = FIELD_TYPES[spec.fields[name].type]
+                node.fields[name] = self.decoded(table[name].default, ftype, element, name)
 
     def child_elements(
         self,

@@ -97,6 +97,17 @@ def _event_names(renames: dict[tuple[str, str], str]) -> dict[tuple[str, str], s
 EVENT_RENAMES = _event_names(FIELD_RENAMES)
 EVENT_RENAMES_BACK = _event_names(FIELD_RENAMES_BACK)
 
+# Fields whose default means something else in X3D 3.3 than in VRML97: a VRML97 SpotLight's
+# beam is twice as wide, an ElevationGrid left without dimensions is empty (X3D's is 2 x 2),
+# and a NavigationInfo without type walks (X3D's examines).  The writer writes the VRML97
+# default when a VRML97 node leaves one of these out, and the reader sets X3D's when an X3D
+# element does, so neither encoding changes what the other meant.
+CHANGED_DEFAULTS: dict[str, tuple[str, ...]] = {
+    "ElevationGrid": ("height", "xDimension", "zDimension"),
+    "NavigationInfo": ("type",),
+    "SpotLight": ("beamWidth", "cutOffAngle"),
+}
+
 ACCESS: dict[str, str] = {
     "field": "initializeOnly",
     "exposedField": "inputOutput",
@@ -164,6 +175,7 @@ HANIM_NODES: dict[str, str] = {
     "Displacer": "HAnimDisplacer",
 }
 HANIM_FIELD_RENAMES: dict[tuple[str, str], str] = {("Humanoid", "humanoidBody"): "skeleton"}
+HANIM_EVENT_RENAMES = _event_names(HANIM_FIELD_RENAMES)
 # X3D 3.3 admits HAnimHumanoid version "1.0" (ISO 19774:2006, which is H-Anim 1.1 as approved)
 # and "2.0" (19774:2019); H-Anim 1.1 ("1.1", or anything else) is written as "1.0".
 HANIM_VERSIONS: dict[str, str] = {"1.0": "1.0", "2.0": "2.0"}

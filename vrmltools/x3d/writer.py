@@ -38,10 +38,12 @@ from vrmltools.x3d.encoding import encode, quote
 from vrmltools.x3d.ids import IdTable, encode_name
 from vrmltools.x3d.tables import (
     ACCESS,
+    CHANGED_DEFAULTS,
     DOCTYPE,
     EVENT_RENAMES,
     FIELD_RENAMES,
     HANIM_DEFAULT_VERSION,
+    HANIM_EVENT_RENAMES,
     HANIM_FIELD_RENAMES,
     HANIM_NODES,
     HANIM_VERSIONS,
@@ -125,13 +127,9 @@ class X3dWriter:
             parent,
             "ROUTE",
             fromNode=self.ids.id_of(id(source), source.name),
-            fromField=encode_name(
-                EVENT_RENAMES.get((source.type, route.source_field), route.source_field)
-            ),
+            fromField=encode_name(self.event_name(source, route.source_field)),
             toNode=self.ids.id_of(id(target), target.name),
-            toField=encode_name(
-                EVENT_RENAMES.get((target.type, route.target_field), route.target_field)
-            ),
+            toField=encode_name(self.event_name(target, route.target_field)),
         )
         self.routes.append((element, route))
 
@@ -179,7 +177,7 @@ class X3dWriter:
     def node(self, node: Node, container: str | None) -> etree._Element | None:
         """The element of a node placed in the parent's field ``container`` (None: no field)."""
         proto = node.spec is not None and node.spec.declaration is not None
-        if proto and self.hanim and node.type in HANIM_NODES:
+        if self.as_hanim(node):
             return self.hanim_node(node, container)
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
@@ -215,6 +213,16 @@ class X3dWriter:
         self.node_content(element, node, proto)
         self.owner = outer
         return element
+
+    def as_hanim(self, node: Node) -> bool:
+        """Whether ``node`` is written as an X3D H-Anim node (``--hanim x3d``)."""
+        proto = node.spec is not None and node.spec.declaration is not None
+        return proto and self.hanim and node.type in HANIM_NODES
+
+    def event_name(self, node: Node, name: str) -> str:
+        """The X3D name of a field or event of ``node``, as ROUTEs and IS name it."""
+        renames = HANIM_EVENT_RENAMES if self.as_hanim(node) else EVENT_RENAMES
+        return renames.get((node.type, name), name)
 
     def hanim_node(self, node: Node, container: str | None) -> etree._Element:
         """An H-Anim 1.1 PROTO instance as the X3D H-Anim node of the same name."""
@@ -290,7 +298,7 @@ class X3dWriter:
             self.statements(element, statements, routes=True)
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
-        pairs = [(self.x3d_name(node, f), p) for f, p in node.is_maps]
+        pairs = [(self.event_name(node, f), p) for f, p in node.is_maps]
         pairs.extend((d.name, d.is_ref) for d in node.interface if d.is_ref is not None)
         if not pairs:
             return
@@ -298,10 +306,6 @@ class X3dWriter:
         is_element = etree.SubElement(element, "IS")  # after field / fieldValue children
         for node_field, proto_field in pairs:
             etree.SubElement(is_element, "connect", nodeField=node_field, protoField=proto_field)
-
-    @staticmethod
-    def x3d_name(node: Node, name: str) -> str:
-        return EVENT_RENAMES.get((node.type, name), name)
 
     def fields(self, element: etree._Element, node: Node) -> None:
         table = x3d_fields().get(node.type, {})
@@ -322,6 +326,17 @@ class X3dWriter:
             if not isinstance(value, Untyped):
                 value = self.clamped(node, name, value, FIELD_TYPES[type_name], xfield)
             self.value_into(element, x3d_name, value, type_name, x3d_name, node.location)
+        self.changed_defaults(element, node)
+
+    def changed_defaults(self, element: etree._Element, node: Node) -> None:
+        """The VRML97 defaults X3D would read otherwise (``CHANGED_DEFAULTS``), for the
+        fields ``node`` leaves out (and gets from no IS)."""
+        spec = BUILTIN_NODES.get(node.type)
+        mapped = {f for f, _ in node.is_maps}
+        for name in CHANGED_DEFAULTS.get(node.type, ()):
+            if spec is not None and name not in node.fields and name not in mapped:
+                default, type_name = node.get(name), spec.fields[name].type
+                self.value_into(element, name, default, type_name, name, node.location)
 
     def instance_fields(self, element: etree._Element, node: Node) -> None:
         assert node.spec is not None
