@@ -53,9 +53,19 @@ def test_humanoid_becomes_x3d_hanim_nodes():
     assert joint.find("HAnimSegment").get("name") == "sacrum"
     use = humanoid.findall("HAnimJoint")[1]
     assert (use.get("USE"), use.get("containerField")) == ("R", "joints")
-    assert humanoid.find("Viewpoint") is None and [d.code for d in found] == ["X107"]
+    site = humanoid.find("HAnimSite")  # X3D takes a humanoid's viewpoints in Sites
+    assert site.get("containerField") == "viewpoints" and site.find("Viewpoint") is not None
+    assert humanoid.find("Viewpoint") is None and found == []
     assert root.find("head/component").attrib == {"name": "H-Anim", "level": "1"}
     assert root.find("Scene/ROUTE").get("toField") == "set_rotation"
+
+
+def test_a_viewpoint_keeps_its_def_in_a_site_and_other_nodes_there_are_dropped():
+    world = PROTOS + "DEF H Humanoid { viewpoints [ DEF Front Viewpoint { } Group { } ] }"
+    root, found = to_x3d(vrmltools.parse(world), hanim="x3d")
+    (site,) = root.findall("Scene/HAnimHumanoid/HAnimSite")
+    assert site.get("name") == "Front_view" and site.find("Viewpoint").get("DEF") == "Front"
+    assert [d.code for d in found] == ["X107"]  # the Group: X3D has no place for it
 
 
 def test_routes_and_is_name_the_x3d_humanoid_field():
@@ -98,4 +108,6 @@ def test_tovrmlx3d_counts_the_hanim_nodes(entry, tmp_path):
     theirs = oracle(out)
     mine = ours(as_written(scene, writer), unknown_to_tovrmlx3d(theirs))
     mine.node_counts = Counter({HANIM_NODES.get(k, k): v for k, v in mine.node_counts.items()})
+    mine.node_counts["HAnimSite"] += len(writer.site_viewpoints)  # each in a Site of its own
+    mine.node_counts = +mine.node_counts  # no zero counts
     compare(theirs, mine)

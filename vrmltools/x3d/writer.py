@@ -84,6 +84,7 @@ class X3dWriter:
         self.owner: Any = None  # the node (or statement list) whose values are being written
         self.clamps: list[tuple[Node, str, Any]] = []  # (node, field, value written)
         self.dropped_fields: list[tuple[Node, str]] = []
+        self.site_viewpoints: list[Node] = []  # humanoid viewpoints written in an HAnimSite
 
     # bookkeeping -------------------------------------------------------------------------
 
@@ -183,6 +184,8 @@ class X3dWriter:
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
             return None
+        if self.hanim_viewpoint(node, container):
+            return self.viewpoint_site(node)
         if self.misplaced(node, container):
             where = f"in {container}" if container else "at the top level"
             self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
@@ -260,6 +263,26 @@ class X3dWriter:
             if x3d_name == "version" and isinstance(value, str):
                 value = HANIM_VERSIONS.get(value, HANIM_DEFAULT_VERSION)
             self.value_into(element, x3d_name, value, item.type, x3d_name, node.location)
+
+    def hanim_viewpoint(self, node: Node, container: str | None) -> bool:
+        """A Viewpoint in an X3D humanoid's ``viewpoints`` (H-Anim 1.1 puts them there)."""
+        owner = self.owner
+        if not isinstance(owner, Node) or container != "viewpoints" or not self.as_hanim(owner):
+            return False
+        return owner.type == "Humanoid" and node.type == "Viewpoint"
+
+    def viewpoint_site(self, viewpoint: Node) -> etree._Element | None:
+        """An H-Anim 1.1 viewpoint as X3D takes one: in an HAnimSite of its own, named
+        ``..._view`` after its DEF as ISO 19774 names viewpoint Sites."""
+        site = etree.Element("HAnimSite", containerField="viewpoints")
+        if viewpoint.name is not None:
+            site.set("name", f"{viewpoint.name}_view")
+        inner = self.node(viewpoint, "children")
+        if inner is None:
+            return None
+        site.append(inner)
+        self.site_viewpoints.append(viewpoint)
+        return site
 
     def misplaced(self, node: Node, container: str | None) -> bool:
         """Metadata nodes only in metadata fields and field values; only they in a
