@@ -168,6 +168,22 @@ def test_duration_unrolls_loops(tmp_path):
     assert [c.keys.tolist() for c in back if c.interpolator == "Dim"] == [[0.0, 1.0]]
 
 
+def test_a_cut_on_a_key_decodes_to_the_keys_up_to_the_cut():
+    """``--duration`` shorter than a cycle, ending on a key: that key is the channel's last,
+    with no trailing edge frame of an earlier packet after it."""
+    world = """#VRML V2.0 utf8
+DEF T Transform { }
+DEF TS TimeSensor { cycleInterval 4 loop TRUE }
+DEF PI PositionInterpolator { key [0 0.1 0.5 1] keyValue [0 0 0, 1 0 0, 1 1 0, 0 0 0] }
+ROUTE TS.fraction_changed TO PI.set_fraction
+ROUTE PI.value_changed TO T.set_translation
+"""
+    for cut, keys in [(2.0, [0, 0.1, 0.5]), (3.0, [0, 0.1, 0.5, 0.75])]:
+        stream = unpack(pack(split_scene(vrmltools.parse(world), duration=cut).stream))
+        (channel,) = channels_from_packets(stream)
+        assert channel.keys.tolist() == keys
+
+
 def test_split_never_overwrites_without_force(tmp_path, capsys):
     source = tmp_path / "small.wrl"
     source.write_text(SMALL)

@@ -284,6 +284,9 @@ def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
             found.setdefault(frames.channel, []).append(
                 (frames.keys[first][cycle0], frames.values[first][cycle0])
             )
+            # the channel's trailing edge frame, in its last packet only (where the stream
+            # ends: a key there is a key frame, and no edge is added)
+            tails.pop(frames.channel, None)
             if frames.edges & TRAIL and frames.cycles[-1] == 0:
                 tails[frames.channel] = (frames.keys[-1:], frames.values[-1:])
     out = []
