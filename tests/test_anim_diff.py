@@ -102,6 +102,8 @@ def test_cli_json_has_the_documented_shape(tmp_path, capsys):
     }
     assert report["summary"]["passed"] is False
     assert report["summary"]["max_rotation_error_deg"] == pytest.approx(math.degrees(0.5))
+    # the summary's maxima count the missing channel's held error too
+    assert report["summary"]["max_value_error"] == pytest.approx(1.0, abs=2e-3)
 
 
 def test_a_channel_the_other_world_lacks_is_measured_against_the_value_it_holds():

@@ -9,7 +9,9 @@ from streamcases import HEADER, SMALL
 
 import vrmltools
 from vrmltools.anim.channels import extract
+from vrmltools.anim.diff import diff_scenes
 from vrmltools.cli import main
+from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.decode import decode_scene
 from vrmltools.stream.pack import pack
 from vrmltools.stream.split import split_scene
@@ -149,3 +151,30 @@ def test_decode_into_a_missing_folder_is_a_usage_error(tmp_path, capsys):
         ["decode", str(tmp_path / "o" / "w.wrl"), str(tmp_path / "o" / "w.vas"), "-o", str(out)]
     )
     assert code == 2 and "does not exist" in capsys.readouterr().err
+
+
+def test_a_level_that_culls_one_target_of_a_shared_interpolator_keeps_the_other():
+    """One Interpolator routed to a far and a near Transform is two channels; a rate that
+    drops the far one must still animate the near one (they part into two Interpolators)."""
+    world = (
+        HEADER
+        + """Viewpoint { position 0 0 10 }
+Transform { translation 0 0 -200 children DEF Far Transform { } }
+DEF Near Transform { }
+DEF Clock TimeSensor { cycleInterval 4 loop TRUE }
+DEF Path PositionInterpolator { key [0 0.1 0.2 0.3 0.4 0.5 0.6 0.7 0.8 0.9 1]
+  keyValue [0 0 0, 1 0 0, 1 1 0, 0 0 0, 2 3 1, 0 1 0, 3 2 1, 0 0 0, 1 2 3, 2 1 0, 0 0 0] }
+ROUTE Clock.fraction_changed TO Path.set_fraction
+ROUTE Path.value_changed TO Far.set_translation
+ROUTE Path.value_changed TO Near.set_translation
+"""
+    )
+    original = vrmltools.parse(world)
+    stripped = vrmltools.parse(world)
+    stream = split_scene(stripped, packet=4.0, rates=RateOptions((250.0,))).stream
+    decoded = decode_scene(vrmltools.parse(vrmltools.dump(stripped)), pack(stream)).scene
+    report = diff_scenes(original, decoded)
+    (near,) = [c for c in report.channels if c.channel.object == "Near"]
+    assert near.max_error < 0.01  # every key kept, to the quantizer's step
+    assert [m["object"] for m in report.missing] == ["Far"]  # dropped in the only packet
+    assert report.summary["max_value_error"] == pytest.approx(3.74, abs=0.01)  # Far, held

@@ -92,8 +92,11 @@ class DiffReport:
 
     @property
     def summary(self) -> dict[str, Any]:
-        rotations = [c.max_error for c in self.channels if c.unit == "degrees"]
-        values = [c.max_error for c in self.channels if c.unit != "degrees"]
+        # a channel one file lacks counts with the error of what the other shows there
+        held = [(m["max_error"], m["unit"]) for m in self.missing if "max_error" in m]
+        errors = [(c.max_error, c.unit) for c in self.channels] + held
+        rotations = [e for e, unit in errors if unit == "degrees"]
+        values = [e for e, unit in errors if unit != "degrees"]
         joints = [j.as_dict()["max"] for j in self.joints]
         max_joint = max(joints, default=0.0)
         return {

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from vrmltools.anim.channels import Channel, parent_names, scopes
 from vrmltools.errors import Diagnostic, StreamError
 from vrmltools.model.scene import Node, Route, Scene, Statement
@@ -43,7 +45,7 @@ def merge(scene: Scene, channels: list[Channel]) -> list[Diagnostic]:
     """Add the channels' Interpolators, TimeSensors and ROUTEs to ``scene`` (in place)."""
     found = {name: _Scope(st, defs, parent_names(st)) for name, st, defs in scopes(scene)}
     diagnostics: list[Diagnostic] = []
-    built: dict[tuple[str, str], Node] = {}
+    built: dict[tuple[str, str], list[Node]] = {}  # an Interpolator's rebuilt nodes
     for channel in channels:
         scope = found.get(channel.scope)
         reason = (
@@ -66,14 +68,24 @@ def merge(scene: Scene, channels: list[Channel]) -> list[Diagnostic]:
                 )
             )
             continue
-        if key not in built:
-            built[key] = _interpolator(channel, scope)
-        _route(scope, built[key], channel)
+        # The channels of one Interpolator routed to several targets share it while their
+        # keys agree (always, losslessly); a rate level may cull them apart.
+        mine = built.setdefault(key, [])
+        node = next((n for n in mine if _same_keys(n, channel)), None)
+        if node is None:
+            node = _interpolator(channel, scope)
+            mine.append(node)
+        _route(scope, node, channel)
     for scope in found.values():
         nodes = [s for s in scope.added if isinstance(s, Node)]
         routes = [s for s in scope.added if isinstance(s, Route)]
         scope.statements.extend([*nodes, *routes])
     return diagnostics
+
+
+def _same_keys(node: Node, channel: Channel) -> bool:
+    key, value = node.fields["key"], np.asarray(node.fields["keyValue"])
+    return np.array_equal(key, channel.keys) and np.array_equal(value, channel.key_value)
 
 
 def _unique(name: str, defs: dict[str, Node]) -> str:
