@@ -286,3 +286,44 @@ def test_outputs_that_are_folders_or_empty_are_usage_errors(tmp_path, capsys):
     assert "the output path is empty" in capsys.readouterr().err
     assert main(["fmt", str(source), "-o", ""]) == 2  # not standard output, as no -o is
     assert "the output path is empty" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "world",
+    [
+        # in a Switch's choice: stripping it would shift whichChoice to the next child
+        """DEF T Transform { } DEF TS TimeSensor { loop TRUE }
+DEF SW Switch { whichChoice 1 choice [
+  DEF PI PositionInterpolator { key [0 1] keyValue [0 0 0, 2 0 0] } Shape { geometry Sphere { } } ] }
+ROUTE TS.fraction_changed TO PI.set_fraction ROUTE PI.value_changed TO T.set_translation""",
+        # in an LOD's level: the far level would become the near one
+        """DEF T Transform { } DEF TS TimeSensor { loop TRUE }
+LOD { range [ 10 ] level [
+  DEF PI PositionInterpolator { key [0 1] keyValue [0 0 0, 2 0 0] } Shape { geometry Sphere { } } ] }
+ROUTE TS.fraction_changed TO PI.set_fraction ROUTE PI.value_changed TO T.set_translation""",
+        # a PROTO body's first node: it is the PROTO's type
+        """PROTO Mover [ ] {
+  DEF PI PositionInterpolator { key [0 1] keyValue [0 0 0, 2 0 0] }
+  DEF T Transform { children Shape { geometry Box { } } } DEF TS TimeSensor { loop TRUE }
+  ROUTE TS.fraction_changed TO PI.set_fraction ROUTE PI.value_changed TO T.set_translation }
+Group { children [ Mover { } ] }""",
+        # a name DEFined again: decode's ROUTE at the end would reach the later X
+        """DEF X Transform { } DEF TS TimeSensor { loop TRUE }
+DEF PI PositionInterpolator { key [0 1] keyValue [0 0 0, 2 0 0] }
+ROUTE TS.fraction_changed TO PI.set_fraction ROUTE PI.value_changed TO X.set_translation
+DEF X Transform { translation 0 3 0 }""",
+    ],
+    ids=["switch", "lod", "proto-first", "redefined"],
+)
+def test_an_interpolator_whose_removal_would_change_the_world_stays(world, tmp_path):
+    source = tmp_path / "w.wrl"
+    source.write_text("#VRML V2.0 utf8\n" + world, encoding="utf-8")
+    result = split_scene(vrmltools.load(source))
+    assert result.stream.channels == []
+    assert [d.code for d in result.diagnostics if d.code == "S101"] == ["S101"]
+    assert vrmltools.dump(result.structure) == vrmltools.dump(vrmltools.load(source))
+    # and diff still compares it: the world against itself, decoded
+    _, _, decoded, code = split_decode(tmp_path, str(source))
+    assert code == 0
+    report = diff_scenes(vrmltools.load(source), vrmltools.load(decoded))
+    assert len(report.channels) == 1 and report.passed

@@ -11,6 +11,7 @@ them, IS-connected keys, keys out of order...) stay in the structure and are rep
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -199,22 +200,27 @@ def references(statements: list[Statement]) -> dict[int, int]:
     return out
 
 
-def extract(scene: Scene) -> Extraction:
-    """Every streamable channel of the scene, numbered from 0 in document order."""
+def extract(scene: Scene, *, strippable: bool = True) -> Extraction:
+    """Every streamable channel of the scene, numbered from 0 in document order.  With
+    ``strippable`` (a split) not those whose Interpolator cannot leave the structure
+    without changing it (:class:`_Places`); without (a diff), every one that is animated."""
     result = Extraction([], [], [], [])
     for scope, statements, _defs in scopes(scene):
-        _extract_scope(scope, statements, result)
+        _extract_scope(scope, statements, result, strippable)
     for number, channel in enumerate(result.channels):
         channel.number = number
     return result
 
 
-def _extract_scope(scope: str, statements: list[Statement], result: Extraction) -> None:
+def _extract_scope(
+    scope: str, statements: list[Statement], result: Extraction, strippable: bool
+) -> None:
     # each node entered once: a ROUTE in a USE'd node's body is one ROUTE, not one a USE
     walked = list(walk_statements(statements, protos=False, unique=True))
     routes = [s for s in walked if isinstance(s, Route)]
     occurrences = references(statements)
     parents = parent_names(statements)
+    places = _Places.of(scope, statements, walked) if strippable else None
     incoming: dict[int, list[Route]] = {}
     outgoing: dict[int, list[Route]] = {}
     for route in routes:
@@ -227,6 +233,8 @@ def _extract_scope(scope: str, statements: list[Statement], result: Extraction) 
             continue
         ins, outs = incoming.get(id(node), []), outgoing.get(id(node), [])
         reason = _refusal(node, ins, outs, occurrences.get(id(node), 0))
+        if reason is None and places is not None:
+            reason = _place_refusal(node, [*ins, *outs], places)
         if reason is not None:
             if outs or ins:
                 result.diagnostics.append(
@@ -278,6 +286,46 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
     timing = timing_of(ins[0].source_node)
     if not timing.cycle_interval > 0:
         return "its TimeSensor's cycleInterval is not positive"
+    return None
+
+
+@dataclass(frozen=True)
+class _Places:
+    """What stripping must not touch in a scope: nodes whose place in a list means something
+    (a Switch's choice, an LOD's level, the first node of a PROTO body, which is the PROTO's
+    type), and DEF names given twice (decode adds its ROUTEs at the end of the scope, where
+    such a name means its last node)."""
+
+    positional: frozenset[int]
+    redefined: frozenset[str]
+
+    @staticmethod
+    def of(scope: str, statements: list[Statement], walked: list[Statement]) -> _Places:
+        nodes = [n for n in walked if isinstance(n, Node)]
+        positional = {
+            id(item)
+            for n in nodes
+            for name in _POSITIONAL.get(n.type, ())
+            for item in (n.fields.get(name) or [])
+        }
+        first = next((s for s in statements if isinstance(s, Node)), None)
+        if scope and first is not None:
+            positional.add(id(first))
+        names = Counter(n.name for n in nodes if n.name is not None)
+        return _Places(frozenset(positional), frozenset(k for k, v in names.items() if v > 1))
+
+
+_POSITIONAL = {"Switch": ("choice",), "LOD": ("level",)}  # lists whose order means something
+
+
+def _place_refusal(node: Node, routes: list[Route], places: _Places) -> str | None:
+    """Why stripping this interpolator would change the world, or None."""
+    if id(node) in places.positional:
+        return "its place in its parent's list counts (Switch, LOD, a PROTO's first node)"
+    names = {node.name, *(r.source for r in routes), *(r.target for r in routes)}
+    again = sorted(n for n in names if n in places.redefined)
+    if again:
+        return f"{again[0]} is DEFined again in the file, so a ROUTE to it could not be restored"
     return None
 
 

@@ -217,7 +217,7 @@ def match(
 def diff_scenes(
     a: Scene, b: Scene, *, tolerance: float = 1e-4, angle_tolerance: float = 0.01
 ) -> DiffReport:
-    ca, cb = extract(a).channels, extract(b).channels
+    ca, cb = extract(a, strippable=False).channels, extract(b, strippable=False).channels
     pairs, only_a, only_b = match(ca, cb)
     report = DiffReport(
         [compare_channels(x, y, tolerance, angle_tolerance) for x, y in pairs],
@@ -443,14 +443,17 @@ def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> li
         return []
     t = np.linspace(0.0, length, JOINT_GRID + 1)
     anim_a, anim_b = animated_fields(a, ca, t), animated_fields(b, cb, t)
-    roots_b = {r.name: r for r in b.nodes if r.name}
+    roots_b: dict[str, list[Node]] = {}  # a name DEFined twice pairs in order of appearance
+    for r in b.nodes:
+        if r.name:
+            roots_b.setdefault(r.name, []).append(r)
     out = []
     for index, root in enumerate(a.nodes):
-        other = (
-            roots_b.get(root.name)
-            if root.name
-            else (b.nodes[index] if index < len(b.nodes) else None)
-        )
+        if root.name:
+            same_name = roots_b.get(root.name, [])
+            other = same_name.pop(0) if same_name else None
+        else:
+            other = b.nodes[index] if index < len(b.nodes) else None
         if other is None:
             continue
         pa = world_positions(root, anim_a, t.size)
