@@ -100,6 +100,13 @@ def test_proto_interface_gives_typed_instance_fields():
             "Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0 ] } coordIndex [ 0 1 -1 ] } }",
             "V604",
         ),
+        (
+            "Shape { geometry ElevationGrid { xDimension 3 zDimension 3 height [ 0 0 0 0 ] } }",
+            "V604",
+        ),
+        ("PROTO Q [ field SFFloat TO 1 ] { Group { } }", "V314"),
+        ('Script { eventIn SFBool TRUE url "javascript:" }', "V314"),
+        ("Script { field SFInt32 a 1 field SFInt32 a 2 }", "V505"),
         ("PROTO Box [ ] { Group { } }", "V511"),
         ("Foo { bar 1 }", "V301"),
         ("Box { sizes 1 1 1 }", "V302"),
@@ -109,6 +116,26 @@ def test_proto_interface_gives_typed_instance_fields():
 )
 def test_each_rule_has_its_code(text, code):
     assert code in codes_of(text), codes_of(text)
+
+
+@pytest.mark.parametrize(
+    "body",
+    [
+        "Shape { geometry IndexedFaceSet { coord Coordinate { point IS p } coordIndex [ 0 1 2 -1 ] } }",
+        "Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0 ] } coordIndex IS i } }",
+        "PositionInterpolator { key [ 0 1 ] keyValue IS v }",
+        "Shape { geometry ElevationGrid { xDimension 2 zDimension 2 height IS h } }",
+    ],
+)
+def test_counts_are_not_checked_against_a_field_an_is_sets(body):
+    """In a PROTO body an IS-connected field holds the instance's value, not the one
+    written there (4.8.3): the counts it would be checked against are unknown."""
+    interface = (
+        "exposedField MFVec3f p [ ] exposedField MFInt32 i [ ] exposedField MFVec3f v [ ]"
+        " field MFFloat h [ ]"
+    )
+    codes = codes_of(f"PROTO P [ {interface} ] {{ {body} }} P {{ }}")
+    assert "V604" not in codes and "V605" not in codes, codes
 
 
 def test_errors_and_warnings_follow_the_code_table():
@@ -227,3 +254,14 @@ def test_a_word_among_numbers_is_located_at_the_word_not_the_bracket():
     with pytest.raises(VrmlError) as caught:
         vrmltools.parse(text, filename="w.wrl")
     assert str(caught.value.location) == "w.wrl:3:4"
+
+
+def test_findings_point_at_what_is_wrong():
+    """A META is located at its keyword, and a ROUTE to no eventIn at its destination."""
+    scene = vrmltools.parse(
+        H + '\nMETA "title" "x"\nDEF T TimeSensor { } DEF P PositionInterpolator { }\n'
+        "ROUTE T.fraction_changed TO P.value_changed\n"
+    )
+    found = {d.code: (d.location.line, d.location.column) for d in scene.diagnostics}
+    assert found["V114"] == (3, 1)
+    assert found["V404"] == (5, 29)

@@ -118,7 +118,12 @@ _ROWS = [
         "interpolator keys not non-decreasing",
         "ScalarInterpolator { key [ 1 0 ] keyValue [ 0 1 ] }",
     ),
-    ("V604", "warning", "geometry index out of range or not matching coordIndex", ""),
+    (
+        "V604",
+        "warning",
+        "geometry index out of range, not matching coordIndex, or a count that does not fit",
+        "",
+    ),
     ("V605", "warning", "interpolator keyValue count does not match key", ""),
     # BVH
     ("B100", "error", "BVH error", ""),

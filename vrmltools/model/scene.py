@@ -174,9 +174,10 @@ class Route:
     source_field: str
     target: str
     target_field: str
-    location: Location | None = None
+    location: Location | None = None  # at its source node's name
     source_node: Node | None = None
     target_node: Node | None = None
+    target_location: Location | None = None  # at its destination node's name
 
     def __repr__(self) -> str:
         return f"<ROUTE {self.source}.{self.source_field} TO {self.target}.{self.target_field}>"

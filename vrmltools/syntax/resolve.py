@@ -274,6 +274,11 @@ class Resolver:
             return None
         return node
 
+    def check_name(self, name: str, owner: str, location: Location | None) -> None:
+        """An interface item's name may not be a keyword (Annex A: an Id is no keyword)."""
+        if name in RESERVED:
+            self.report("V314", f"{owner}: the name {name!r} is a reserved word", location)
+
     def define(self, node: Node, raw: RawNode, scope: Scope) -> None:
         assert raw.name is not None
         if raw.name in RESERVED:
@@ -340,17 +345,23 @@ class Resolver:
     def script_type(self, raw: RawNode, spec: NodeType) -> NodeType:
         """A Script's interface: the built-in fields plus its own declarations."""
         items = dict(spec.fields)
+        declared: dict[str, FieldDecl] = {}
         for element in raw.elements:
             if not isinstance(element, FieldDecl):
                 continue
-            known = items.get(element.name)
+            self.check_name(element.name, "Script", element.location)
+            known, first = items.get(element.name), declared.get(element.name)
             if known is None:
                 items[element.name] = FieldSpec(element.access, element.type, element.name)
-            elif (known.access, known.type) != (
-                element.access,
-                element.type,
-            ) or known in spec.fields.values():
-                # (a repeated identical declaration is the idiom for several IS on one item)
+                declared[element.name] = element
+            elif (
+                (known.access, known.type) != (element.access, element.type)
+                or known in spec.fields.values()
+                # a repeated identical declaration is the idiom for several IS on one item
+                # (Titania adds the value in one more); two without any IS are a mistake
+                or first is None
+                or (first.is_ref is None and element.is_ref is None)
+            ):
                 self.report("V505", f"Script declares {element.name} twice", element.location)
         return node_type_from_items("Script", items.values(), builtin=False)
 
@@ -555,6 +566,7 @@ class Resolver:
                     decl.value = self.untyped(decl.value, scope)
                 out.append(decl)
                 continue
+            self.check_name(decl.name, owner, decl.location)
             if decl.name in seen:
                 self.report("V505", f"{owner} declares {decl.name} twice", decl.location)
                 continue
@@ -617,6 +629,7 @@ class Resolver:
     # ROUTEs --------------------------------------------------------------------------------
     def route(self, route: Route, scope: Scope) -> Route:
         route.location = self.loc(route.location)
+        route.target_location = self.loc(route.target_location)
         source, target = scope.defs.get(route.source), scope.defs.get(route.target)
         if source is None or target is None:
             scope.pending_routes.append(route)
@@ -658,7 +671,7 @@ class Resolver:
             self.report(
                 "V404",
                 f"{route.target} ({target.type}) has no eventIn {route.target_field}",
-                route.location,
+                route.target_location or route.location,
                 self.event_hint(target.spec, route.target_field, out=False),
             )
         if out is not None and inn is not None and out.type != inn.type:

@@ -98,6 +98,8 @@ class RuleChecker:
 
     # geometry ------------------------------------------------------------------------------
     def check_geometry(self, node: Node) -> None:
+        if node.type == "ElevationGrid" and _builtin(node):
+            self.check_grid(node)
         if node.type not in ("IndexedFaceSet", "IndexedLineSet", "PointSet") or not _builtin(node):
             return
         points = _array(node.get("coord"), "Coordinate", "point")
@@ -110,14 +112,14 @@ class RuleChecker:
                     node.location,
                 )
             return
-        coord_index = node.get("coordIndex")
+        coord_index = None if _mapped(node, "coordIndex") else node.get("coordIndex")
         if points is not None and coord_index is not None:
             self.check_range(node, "coordIndex", coord_index, len(points), "points")
         for field, (prop, array, per_vertex_flag) in INDEX_FIELDS.items():
             if field not in node.spec.fields:  # type: ignore[union-attr]
                 continue
             data = _array(node.get(prop), None, array)
-            if data is None:
+            if data is None or _mapped(node, field, prop):
                 continue
             index = node.get(field)
             per_vertex = True if per_vertex_flag is None else node.get(per_vertex_flag)
@@ -128,6 +130,19 @@ class RuleChecker:
                 self.check_range(
                     node, field if len(index) else "coordIndex", used, len(data), f"{prop} values"
                 )
+
+    def check_grid(self, node: Node) -> None:
+        """An ElevationGrid holds xDimension x zDimension heights (ISO/IEC 14772-1, 6.17)."""
+        if _mapped(node, "height", "xDimension", "zDimension"):
+            return
+        height, x, z = node.get("height"), node.get("xDimension"), node.get("zDimension")
+        if isinstance(height, np.ndarray) and len(height) != x * z:
+            self.report(
+                "V604",
+                f"ElevationGrid has {len(height)} heights, but xDimension {x} x zDimension "
+                f"{z} needs {x * z}",
+                node.location,
+            )
 
     def check_range(self, node: Node, field: str, index: np.ndarray, count: int, what: str) -> None:
         if not len(index):
@@ -160,6 +175,8 @@ class RuleChecker:
     def check_interpolator(self, node: Node) -> None:
         if not node.type.endswith("Interpolator") or not _builtin(node):
             return
+        if _mapped(node, "key", "keyValue"):  # the PROTO instance's values decide
+            return
         key, values = node.get("key"), node.get("keyValue")
         if not isinstance(key, np.ndarray) or not isinstance(values, np.ndarray):
             return
@@ -182,8 +199,14 @@ def _builtin(node: Node) -> bool:
     return node.spec is not None and node.spec.builtin
 
 
+def _mapped(node: Node, *fields: str) -> bool:
+    """Whether any of ``fields`` is IS-connected: in a PROTO body its value is the
+    instance's, not the one written there (ISO/IEC 14772-1, 4.8.3)."""
+    return any(field in fields for field, _ in node.is_maps)
+
+
 def _array(holder: Any, type_name: str | None, field: str) -> np.ndarray | None:
-    if not isinstance(holder, Node) or not _builtin(holder):
+    if not isinstance(holder, Node) or not _builtin(holder) or _mapped(holder, field):
         return None
     if type_name is not None and holder.type != type_name:
         return None

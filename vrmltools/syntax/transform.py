@@ -184,8 +184,8 @@ class Builder(Transformer[Token, Any]):
         return Word(_s(token), self._loc(token))
 
     @v_args(inline=True)
-    def meta(self, name: str, content: str) -> Meta:
-        return Meta(name, content, RawPlace(None))
+    def meta(self, keyword: Token, name: str, content: str) -> Meta:
+        return Meta(name, content, self._loc(keyword))
 
     # nodes -------------------------------------------------------------------------------
     def node(self, children: list[Any]) -> RawNode:
@@ -239,7 +239,9 @@ class Builder(Transformer[Token, Any]):
 
     @v_args(inline=True)
     def route(self, src: Token, src_field: Token, dst: Token, dst_field: Token) -> Route:
-        return Route(_s(src), _s(src_field), _s(dst), _s(dst_field), self._loc(src))
+        route = Route(_s(src), _s(src_field), _s(dst), _s(dst_field), self._loc(src))
+        route.target_location = self._loc(dst)
+        return route
 
     def start(self, children: list[Any]) -> list[Any]:
         return children
