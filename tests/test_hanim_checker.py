@@ -13,8 +13,9 @@ import pytest
 import vrmltools
 from corpus import CORPUS, entries
 from vrmltools.hanim import check_humanoids
+from vrmltools.hanim.examples import apply
 from vrmltools.hanim.figure import figure_text
-from vrmltools.model.scene import ExternProtoDeclaration, Node, Scene
+from vrmltools.model.scene import ExternProtoDeclaration, Node, ProtoDeclaration, Scene
 
 VERDICTS = Path(__file__).parent / "fixtures" / "hanim_verdicts.tsv"
 NANCY = "hanim/freewrl/H-Anim/nancy_h-anim.wrl"
@@ -261,3 +262,28 @@ def test_skipping_joints_the_figure_omits_is_allowed():
     assert "H130" not in report.codes
     shoulder = next(p for p in report.humanoids[0].humanoid.parts if p.name == "l_shoulder")
     assert shoulder.parent_joint is not None and shoulder.parent_joint.name == "vl5"
+
+
+def test_a_joint_in_a_site_in_a_segment_is_still_inside_the_segment():
+    hand = 'Segment { name "l_hand" }'
+    inside = 'Segment { name "l_hand" children Site { name "l_dactylion" children Joint { name "l_thumb1" } } }'
+    report = check_humanoids(vrmltools.parse(apply(figure_text(1), [(hand, inside)])))
+    assert "H132" in [d.code for d in report.diagnostics]
+
+
+def test_an_externproto_humanoid_that_leaves_version_out_is_not_said_to_be_wrong():
+    """An EXTERNPROTO's defaults are in its own file: a version the instance does not
+    give is unknown here, not wrong (the figure's PROTOs declared as EXTERNPROTOs)."""
+    text = figure_text(1)
+    body = text[text.index("DEF hanim_synthetic Humanoid") :].replace('  version "1.1"\n', "")
+    protos = [s for s in vrmltools.parse(text).statements if isinstance(s, ProtoDeclaration)]
+    heads = [
+        f"EXTERNPROTO {p.name} [ "
+        + " ".join(f"{d.access} {d.type} {d.name}" for d in p.interface)
+        + f' ] "hanim.wrl#{p.name}"'
+        for p in protos
+    ]
+    scene = vrmltools.parse("#VRML V2.0 utf8\n" + "\n".join(heads) + "\n" + body)
+    report = check_humanoids(scene)
+    assert [h.loa for h in report.humanoids] == [1]  # found, its Joints in place
+    assert "H110" not in [d.code for d in report.diagnostics]

@@ -33,7 +33,21 @@ def test_near_miss_suggests_the_standard_name(name, role, standard):
     assert miss is not None and miss[0] == standard
 
 
-@pytest.mark.parametrize("name", ["tail", "WAIST", "LLEG_HIP_R", "antenna", "Camera", ""])
+@pytest.mark.parametrize(
+    "name",
+    [
+        "tail",
+        "WAIST",
+        "LLEG_HIP_R",
+        "antenna",
+        "Camera",
+        "",
+        "l_index4",
+        "vt13",
+        "l_hip2",
+        "r_thumb0",
+    ],
+)
 def test_additions_are_not_near_misses(name):
     assert near_miss(name, "Joint") is None
 

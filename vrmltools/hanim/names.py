@@ -4,12 +4,14 @@ A near miss is a name that is not standard but reads as a standard one: another 
 a ``hanim_`` prefix (the DEF convention leaking into ``name``), a 2.0 name
 (``humanoid_root``, ``l_talocrural``), a segment's name used for its joint, or a typo
 (:mod:`difflib` similarity at least :data:`TYPO_CUTOFF`, compared in lower case).  A standard
-joint or segment name with a suffix of its own (``l_middistal_tip``) is an addition, not a typo.
+joint or segment name with a suffix of its own (``l_middistal_tip``), or numbered on
+(``l_index4``, ``vt13``, ``l_hip2``), is an addition, not a typo.
 """
 
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Mapping
 from functools import cache
 
@@ -52,9 +54,12 @@ def near_miss(name: str, role: str) -> tuple[str, str] | None:
     if _built_on_standard(name):
         return None  # "l_middistal_tip": an addition named after its segment, not a typo
     close = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=TYPO_CUTOFF)
-    if close:
+    if close and _DIGITS.sub("", name.lower()) != _DIGITS.sub("", close[0]):
         return lower[close[0]], "a typo?"
-    return None
+    return None  # no standard name near, or a numbered one more (l_index4, vt13): an addition
+
+
+_DIGITS = re.compile(r"[0-9]+")
 
 
 def _built_on_standard(name: str) -> bool:

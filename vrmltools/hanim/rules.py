@@ -43,6 +43,8 @@ def humanoid_label(humanoid: Humanoid) -> str:
 
 def check_version(humanoid: Humanoid) -> Iterator[Diagnostic]:
     version = humanoid.node.get("version", "")
+    if version is None:  # an EXTERNPROTO's default, which its own file holds: unknown here
+        return
     if version != "1.1":
         yield Diagnostic(
             "H110",
@@ -175,16 +177,27 @@ def check_root(humanoid: Humanoid) -> Iterator[Diagnostic]:
             )
 
 
+def _segment_around(part: Part) -> Part | None:
+    """The Segment a Joint sits in, below its parent Joint (through Sites, Displacers)."""
+    above = part.parent
+    while above is not None and above.role != "Joint":
+        if above.role == "Segment":
+            return above
+        above = above.parent
+    return None
+
+
 def check_hierarchy(humanoid: Humanoid) -> Iterator[Diagnostic]:
     """A joint's nearest standard Joint above it must be its nearest standard ancestor
     that the figure has: omitted joints may be skipped, present ones may not."""
     tree = hanim.parents()
     present = {p.name for p in humanoid.of_role("Joint")}
     for part in humanoid.of_role("Joint"):
-        if part.parent is not None and part.parent.role == "Segment":
+        segment = _segment_around(part)
+        if segment is not None:
             yield Diagnostic(
                 "H132",
-                f"Joint {part.label} is inside Segment {part.parent.label}",
+                f"Joint {part.label} is inside Segment {segment.label}",
                 where(part.node),
                 hint="a Joint is a child of another Joint, never of a Segment; "
                 "make it a sibling of the Segment",
