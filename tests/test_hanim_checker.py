@@ -287,3 +287,18 @@ def test_an_externproto_humanoid_that_leaves_version_out_is_not_said_to_be_wrong
     report = check_humanoids(scene)
     assert [h.loa for h in report.humanoids] == [1]  # found, its Joints in place
     assert "H110" not in [d.code for d in report.diagnostics]
+
+
+def test_a_joint_proto_without_its_optional_items_is_still_a_joint():
+    """llimit, ulimit, limitOrientation and stiffness mark a Joint's interface, but they
+    are optional: a PROTO called Joint without them is a Joint missing them (H105), not a
+    Site."""
+    optional = [
+        "  exposedField MFFloat llimit [ ]\n",
+        "  exposedField SFRotation limitOrientation 0 0 1 0\n",
+        "  exposedField MFFloat stiffness [ 0 0 0 ]\n",
+        "  exposedField MFFloat ulimit [ ]\n",
+    ]
+    report = check_humanoids(vrmltools.parse(apply(figure_text(1), [(o, "") for o in optional])))
+    assert [h.loa for h in report.humanoids] == [1]
+    assert {d.code for d in report.diagnostics} == {"H105"}

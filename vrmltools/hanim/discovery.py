@@ -5,8 +5,10 @@ A node type plays an H-Anim role when its interface looks like that role's (H-An
 (``humanoidBody``, or the 200x ``skeleton``); a Joint has ``children`` and joint limits
 or skinning fields; a Segment has ``children`` and mass properties; a Displacer has
 ``coordIndex`` and ``displacements``; a Site is a named Transform-like interface made of
-Site items only.  Names are looked at, never types, so a PROTO whose field types are
-wrong is still found (and then reported).
+Site items only.  A PROTO called ``Joint`` or ``Segment`` (or ``HAnimJoint``...) whose
+interface has none of the marks is still that, not a Site: the marks are optional items.
+Field names are looked at, never types, so a PROTO whose field types are wrong is still
+found (and then reported).
 """
 
 from __future__ import annotations
@@ -39,9 +41,16 @@ def role_of(spec: NodeType | None) -> str | None:
         return "Joint"
     if "children" in names and names & _SEGMENT_MARKS:
         return "Segment"
+    # A Joint or Segment without its optional items looks like a Site: its name decides.
+    named = _NAMED_ROLES.get(spec.name.removeprefix("HAnim"))
+    if named is not None and "children" in names:
+        return named
     if "name" in names and names <= _SITE_ITEMS and names & {"children", "translation"}:
         return "Site"
     return None
+
+
+_NAMED_ROLES = {"Joint": "Joint", "Segment": "Segment"}
 
 
 @dataclass(eq=False)
