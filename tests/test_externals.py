@@ -55,6 +55,19 @@ def test_local_externproto_resolves_on_request(tmp_path: Path) -> None:
     assert dump(scene) == dump(load(path))  # resolving never changes what is written
 
 
+def test_a_url_without_a_name_means_the_files_first_proto(tmp_path: Path) -> None:
+    """ISO/IEC 14772-1, 4.9.3: without ``#name`` the first PROTO of the file is used,
+    whatever the EXTERNPROTO is called."""
+    path = world(tmp_path, "lib.wrl")
+    (path.parent / "lib.wrl").write_text(
+        LIBRARY.replace("PROTO Ball", "PROTO Sphere2") + "PROTO Ball [ ] { Group { } }\n"
+    )
+    scene = load(path, resolve=True)
+    resolved = externproto(scene).resolved
+    assert resolved is not None and resolved.name == "Sphere2"
+    assert not [c for c in codes(scene) if c.startswith("V5")]
+
+
 def test_missing_files_are_warnings_and_the_declarations_stay(tmp_path: Path) -> None:
     scene = load(world(tmp_path, "missing.wrl#Ball", inline="nowhere.wrl"), resolve=True)
     assert sorted(codes(scene)) == ["V507", "V510"]  # the EXTERNPROTO, the Inline

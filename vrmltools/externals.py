@@ -128,7 +128,7 @@ def resolve_externals(
             if target is None:
                 continue
             loaded = open_scene(target[0], extern.location)
-            proto = _find_proto(loaded, target[1] or extern.name) if loaded else None
+            proto = _find_proto(loaded, target[1]) if loaded else None
             if proto is not None:
                 _check_interface(extern, proto, result)
                 extern.resolved = proto
@@ -176,12 +176,14 @@ def _externprotos(scene: Scene) -> Iterator[ExternProtoDeclaration]:
             yield statement
 
 
-def _find_proto(scene: Scene, name: str) -> ProtoDeclaration | None:
+def _find_proto(scene: Scene, name: str | None) -> ProtoDeclaration | None:
+    """The PROTO a URL's ``#name`` names, or without one the file's first (ISO/IEC
+    14772-1, 4.9.3: the EXTERNPROTO's own name plays no part)."""
     for statement in scene.statements:
-        if isinstance(statement, ProtoDeclaration) and statement.name == name:
-            return statement
-        if isinstance(statement, ExternProtoDeclaration) and statement.name == name:
-            return statement.resolved
+        if not isinstance(statement, (ProtoDeclaration, ExternProtoDeclaration)):
+            continue
+        if not name or statement.name == name:
+            return statement if isinstance(statement, ProtoDeclaration) else statement.resolved
     return None
 
 
