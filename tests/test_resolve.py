@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -265,3 +267,42 @@ def test_findings_point_at_what_is_wrong():
     found = {d.code: (d.location.line, d.location.column) for d in scene.diagnostics}
     assert found["V114"] == (3, 1)
     assert found["V404"] == (5, 29)
+
+
+@pytest.mark.parametrize(
+    ("body", "outside"),
+    [
+        ("Shape { appearance Appearance { material Material { shininess 2 } } }", True),
+        ("Shape { geometry Sphere { radius 0 } }", True),  # (0, inf): 0 is out
+        ("Shape { geometry Box { size 1 -1 1 } }", True),
+        ("Shape { appearance Appearance { material Material { diffuseColor 1 1.5 0 } } }", True),
+        ("SpotLight { cutOffAngle 1.5708 }", False),  # pi/2 as files write it
+        ("Switch { whichChoice -2 }", False),  # VRML97: any negative chooses nothing
+        ("Shape { geometry Sphere { radius 0.5 } }", False),
+        (
+            "PROTO P [ field SFFloat r 1 ] { Sphere { radius IS r } } Shape { geometry P { } }",
+            False,
+        ),
+    ],
+)
+def test_values_outside_their_fields_range_are_warned(body, outside):
+    assert ("V606" in codes_of(body)) == outside
+
+
+def test_the_ranges_taken_from_x3d_are_the_x3d_schemas():
+    """The rows of vrml97_ranges.tsv that come from X3D 3.3's schema still say what it says."""
+    from vrmltools.spec.ranges import field_ranges
+    from vrmltools.x3d.tables import FIELD_RENAMES, x3d_fields
+
+    table, checked = x3d_fields(), 0
+    for (node, field), bounds in field_ranges().items():
+        theirs = table[node].get(FIELD_RENAMES.get((node, field), field))
+        if bounds.low_open:  # 14772-1's positive sizes, which the schema does not bound
+            continue
+        assert theirs is not None, (node, field)
+        assert (theirs.low, theirs.high) == (
+            None if bounds.low == -math.inf else bounds.low,
+            None if bounds.high == math.inf else bounds.high,
+        ), (node, field)
+        checked += 1
+    assert checked >= 25

@@ -125,6 +125,12 @@ _ROWS = [
         "",
     ),
     ("V605", "warning", "interpolator keyValue count does not match key", ""),
+    (
+        "V606",
+        "warning",
+        "value outside its field's range (browsers clamp it)",
+        "Material { shininess 2 }",
+    ),
     # BVH
     ("B100", "error", "BVH error", ""),
     ("B101", "error", "BVH syntax error", "(HIERARCHY ROOT Hips { OFFSET 0 0 })"),

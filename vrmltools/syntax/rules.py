@@ -1,5 +1,6 @@
-"""Rules over the typed scene that types alone do not catch: where each node may go, and
-whether geometry indices and interpolator keys agree with the data they index.
+"""Rules over the typed scene that types alone do not catch: where each node may go,
+whether values are in their field's range, and whether geometry indices and interpolator
+keys agree with the data they index.
 
 All are warnings: browsers go on (they skip the node or the face), and so do we.
 """
@@ -19,6 +20,7 @@ from vrmltools.model.scene import (
     walk_statements,
 )
 from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
+from vrmltools.spec.ranges import COLOR, field_ranges
 
 Report = Callable[[str, str, "Location | None"], None]
 
@@ -89,12 +91,34 @@ class RuleChecker:
         return self.proto_slots[id(decl)]
 
     def check_fields(self, node: Node) -> None:
+        if _builtin(node):
+            self.check_ranges(node)
         for name, value in node.fields.items():
             cls = self.slot_class(node, name)
             if cls is None:
                 continue
             for child in _nodes(value):
                 self.check_class(child, cls, f"{node.type}.{name}")
+
+    def check_ranges(self, node: Node) -> None:
+        """Values outside the range 14772-1 gives their field (browsers clamp them)."""
+        assert node.spec is not None
+        ranges = field_ranges()
+        for name, value in node.fields.items():
+            spec = node.spec.fields.get(name)
+            if spec is None or _mapped(node, name):
+                continue
+            bounds = COLOR if spec.type in ("SFColor", "MFColor") else ranges.get((node.type, name))
+            if bounds is None or isinstance(value, (str, bool)) or value is None:
+                continue
+            values = np.asarray(value, dtype=np.float64).ravel()
+            outside = [v for v in values.tolist() if not bounds.holds(v)]
+            if outside:
+                self.report(
+                    "V606",
+                    f"{node.type}.{name}: {_count(outside)} outside {bounds}",
+                    node.location,
+                )
 
     # geometry ------------------------------------------------------------------------------
     def check_geometry(self, node: Node) -> None:
@@ -193,6 +217,12 @@ class RuleChecker:
                 f"{node.type} has {len(key)} keys but {len(values)} keyValues",
                 node.location,
             )
+
+
+def _count(outside: list[float]) -> str:
+    if len(outside) == 1:
+        return f"{outside[0]:g} is"
+    return f"{len(outside)} values (first {outside[0]:g}) are"
 
 
 def _builtin(node: Node) -> bool:
