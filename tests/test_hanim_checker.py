@@ -193,6 +193,8 @@ MUTANTS: dict[str, tuple[Callable[[Scene], None], str]] = {
     "joint left out of joints": (leave_out_of_joints, "H140"),
     "left joint moved to the right": (move_left_to_right, "H161"),
 }
+# Real 1.1 files often leave the lists incomplete: the facts sheet says warn, do not fail.
+WARNED_MUTANTS = {"joint left out of joints"}
 PROTO_TYPE = re.compile(r"(exposedField\s+)MFFloat(\s+stiffness\s+)\[ 0 0 0 \]")
 
 
@@ -225,9 +227,10 @@ def test_mutant_is_caught_with_its_code(source, mutant):
     scene = vrmltools.parse(source[1]())
     mutate(scene)
     report = check_humanoids(scene)
-    assert not report.conformant
+    fails = mutant not in WARNED_MUTANTS
+    assert report.conformant is not fails
     caught = [d for d in report.diagnostics if d.code == code]
-    assert len(caught) == 1 and caught[0].is_error and caught[0].location
+    assert len(caught) == 1 and caught[0].is_error is fails and caught[0].location
 
 
 @pytest.mark.parametrize("source", SOURCES, ids=[s for s, _ in SOURCES])

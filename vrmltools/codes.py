@@ -229,7 +229,7 @@ _ROWS = [
     ("H136", "warning", "part appears twice in the tree", "(USE of a Joint inside another Joint)"),
     (
         "H140",
-        "error",
+        "warning",
         "Joint in the tree missing from joints",
         "(joints [ ] with Joints in humanoidBody)",
     ),
