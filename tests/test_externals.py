@@ -114,3 +114,14 @@ def test_inlines_load_on_request(tmp_path: Path) -> None:
 def test_an_inline_of_its_own_file_is_reported(tmp_path: Path) -> None:
     path = world(tmp_path, "lib.wrl#Ball", inline="main.wrl")
     assert "V512" in codes(load(path))
+
+
+def test_a_finding_of_the_resolution_shows_its_line(tmp_path: Path) -> None:
+    path = world(tmp_path, "lib.wrl#Ball")
+    path.write_text(path.read_text().replace("field SFFloat radius ]", "field SFInt32 radius ]"))
+    (path.parent / "lib.wrl").write_text(LIBRARY)
+    with pytest.raises(VrmlError) as caught:
+        load(path, resolve=True)
+    (mismatch,) = [d for d in caught.value.diagnostics if d.code == "V508"]
+    assert mismatch.source_line is not None and "EXTERNPROTO Ball" in mismatch.source_line
+    assert "^" in str(mismatch)

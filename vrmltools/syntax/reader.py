@@ -7,6 +7,7 @@ the scene (or ``None``) with every diagnostic, and never raises for bad input.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import re
 from typing import Any
@@ -224,6 +225,7 @@ def load(
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
     raw = read_bytes(name)
+    data = b""
     if looks_like_x3d_xml(raw):  # X3D XML reads into the same scene model
         from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
 
@@ -233,10 +235,29 @@ def load(
         scene = read_data(data, name, diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
+        found = _with_source_lines(found, name, data)
         scene.diagnostics.extend(found)
         if any(d.is_error for d in found):
             raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
+
+
+def _with_source_lines(found: list[Diagnostic], name: str, data: bytes) -> list[Diagnostic]:
+    """Findings made after the read (EXTERNPROTO and Inline files), with the line of this
+    file they point at, as the reader's own findings have it."""
+    lines = data.decode("utf-8", "replace").splitlines()
+    out = []
+    for d in found:
+        at = d.location
+        if (
+            d.source_line is None
+            and at is not None
+            and at.file == name
+            and 0 < at.line <= len(lines)
+        ):
+            d = dataclasses.replace(d, source_line=lines[at.line - 1])
+        out.append(d)
+    return out
 
 
 def read(
