@@ -305,3 +305,11 @@ def test_a_joint_proto_without_its_optional_items_is_still_a_joint():
     report = check_humanoids(vrmltools.parse(apply(figure_text(1), [(o, "") for o in optional])))
     assert [h.loa for h in report.humanoids] == [1]
     assert {d.code for d in report.diagnostics} == {"H105"}
+
+
+@pytest.mark.parametrize(("written", "differs"), [("0 1 0 0", False), ("0 1 0 0.5", True)])
+def test_a_rotation_default_is_compared_as_a_rotation(written, differs):
+    """limitOrientation's default is no turn, ``0 0 1 0``; ``0 1 0 0`` is that too."""
+    edit = ("limitOrientation 0 0 1 0", f"limitOrientation {written}")
+    report = check_humanoids(vrmltools.parse(apply(figure_text(1), [edit])))
+    assert ("H103" in report.codes) == differs

@@ -8,6 +8,7 @@ jointType, jointAxis...): warnings.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Iterator
 from typing import Any
 
@@ -70,7 +71,8 @@ def check_interface(role: str, spec: NodeType) -> Iterator[Diagnostic]:
                 hint=f"declare it as {item.access} {item.type} {name}",
             )
         given = has_defaults and item.default and decl.access in ("field", "exposedField")
-        if given and not _same(decl.value, read_value(item.default, item.type)):
+        same = _same_rotation if item.type == "SFRotation" else _same
+        if given and not same(decl.value, read_value(item.default, item.type)):
             yield Diagnostic(
                 "H103",
                 f"{kind}: the default of {name} differs from H-Anim 1.1 ({item.default})",
@@ -121,6 +123,18 @@ def _location(spec: NodeType) -> Location | None:
     declaration = spec.declaration
     loc = getattr(declaration, "location", None)
     return loc if isinstance(loc, Location) else None
+
+
+def _same_rotation(a: Any, b: Any) -> bool:
+    """The same rotation, however written: ``0 1 0 0`` is ``0 0 1 0`` (no turn)."""
+    try:
+        angle_a, angle_b = float(a[3]), float(b[3])
+    except (TypeError, ValueError, IndexError):
+        return _same(a, b)
+    still_a, still_b = math.sin(angle_a / 2) == 0, math.sin(angle_b / 2) == 0
+    if still_a or still_b:
+        return still_a and still_b
+    return _same(a, b)
 
 
 def _same(a: Any, b: Any) -> bool:
