@@ -40,6 +40,13 @@ def test_header_with_extra_spaces_is_read_with_a_warning():
     assert vrmltools.dump(scene).startswith("#VRML V2.0 utf8\n")
 
 
+@pytest.mark.parametrize(
+    ("header", "codes"), [("#VRML V2.0 utf8x", ["V106"]), ("#VRML V2.0 utf8\tx", [])]
+)
+def test_an_encoding_name_that_only_starts_with_utf8_is_warned(header, codes):
+    assert [d.code for d in vrmltools.parse(f"{header}\nGroup {{ }}\n").diagnostics] == codes
+
+
 def test_header_tail_is_kept():
     scene = vrmltools.parse("#VRML V2.0 utf8 CosmoWorlds V1.0\nGroup { }\n")
     assert vrmltools.dump(scene).splitlines()[0] == "#VRML V2.0 utf8 CosmoWorlds V1.0"

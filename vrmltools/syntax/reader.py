@@ -84,7 +84,8 @@ def check_header(data: bytes, filename: str | None) -> tuple[str | None, list[Di
         if pattern.match(first):
             raise UnsupportedFormatError(message, where, code=code, source_line=first, hint=hint)
     if _HEADER.match(first):
-        if first.startswith(VRML97_HEADER):
+        rest = first.removeprefix(VRML97_HEADER)
+        if rest != first and (not rest or rest[0] in " \t"):  # "utf8x" is another encoding
             return first, []
         warn = Diagnostic("V106", f"header should be '{VRML97_HEADER}'", where, source_line=first)
         return first, [warn]
