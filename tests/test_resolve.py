@@ -259,14 +259,16 @@ def test_a_word_among_numbers_is_located_at_the_word_not_the_bracket():
 
 
 def test_findings_point_at_what_is_wrong():
-    """A META is located at its keyword, and a ROUTE to no eventIn at its destination."""
+    """A META is located at its keyword, a ROUTE to no eventIn at its destination, and an
+    unknown node type at the type, after a DEF too."""
     scene = vrmltools.parse(
         H + '\nMETA "title" "x"\nDEF T TimeSensor { } DEF P PositionInterpolator { }\n'
-        "ROUTE T.fraction_changed TO P.value_changed\n"
+        "ROUTE T.fraction_changed TO P.value_changed\nDEF A Foo { }\n"
     )
     found = {d.code: (d.location.line, d.location.column) for d in scene.diagnostics}
     assert found["V114"] == (3, 1)
     assert found["V404"] == (5, 29)
+    assert found["V301"] == (6, 7)
 
 
 @pytest.mark.parametrize(

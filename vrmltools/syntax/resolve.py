@@ -292,7 +292,8 @@ class Resolver:
         names = list(BUILTIN_NODES) + list(scope.protos)
         close = close_matches(raw.type, names)
         hint = f"did you mean {close[0]}?" if close else "declare it with PROTO or EXTERNPROTO"
-        self.report("V301", f"unknown node type {raw.type}; kept as written", raw.location, hint)
+        at = self.loc(raw.type_location) if raw.type_location is not None else raw.location
+        self.report("V301", f"unknown node type {raw.type}; kept as written", at, hint)
         for element in raw.elements:
             if isinstance(element, RawField):
                 node.fields[element.name] = self.untyped(element.value, scope)

@@ -86,9 +86,10 @@ class RawNode:
     """A node as written: type, DEF name, body elements in order."""
 
     type: str
-    location: Location
+    location: Location  # at the DEF name when there is one, else at the type
     elements: list[Any]  # RawField, RawIs, FieldDecl, Route, PROTO declarations
     name: str | None = None
+    type_location: Location | None = None  # at the type, DEF or not
 
 
 @dataclass(eq=False)
@@ -190,7 +191,8 @@ class Builder(Transformer[Token, Any]):
     # nodes -------------------------------------------------------------------------------
     def node(self, children: list[Any]) -> RawNode:
         type_token = children[0]
-        return RawNode(_s(type_token), self._loc(type_token), children[1:])
+        at = self._loc(type_token)
+        return RawNode(_s(type_token), at, children[1:], type_location=at)
 
     @v_args(inline=True)
     def def_node(self, name: Token, node: RawNode) -> RawNode:
