@@ -124,7 +124,8 @@ def test_each_rule_has_its_code(text, code):
     "body",
     [
         "Shape { geometry IndexedFaceSet { coord Coordinate { point IS p } coordIndex [ 0 1 2 -1 ] } }",
-        "Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0 ] } coordIndex IS i } }",
+        "Shape { geometry IndexedFaceSet { coord Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] }"
+        " coordIndex [ 0 1 2 -1 ] color Color { color IS c } } }",
         "PositionInterpolator { key [ 0 1 ] keyValue IS v }",
         "Shape { geometry ElevationGrid { xDimension 2 zDimension 2 height IS h } }",
     ],
@@ -133,7 +134,7 @@ def test_counts_are_not_checked_against_a_field_an_is_sets(body):
     """In a PROTO body an IS-connected field holds the instance's value, not the one
     written there (4.8.3): the counts it would be checked against are unknown."""
     interface = (
-        "exposedField MFVec3f p [ ] exposedField MFInt32 i [ ] exposedField MFVec3f v [ ]"
+        "exposedField MFVec3f p [ ] exposedField MFColor c [ ] exposedField MFVec3f v [ ]"
         " field MFFloat h [ ]"
     )
     codes = codes_of(f"PROTO P [ {interface} ] {{ {body} }} P {{ }}")

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from functools import cache
 from importlib.resources import files
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Range:
@@ -21,11 +23,12 @@ class Range:
     high: float
     low_open: bool
 
-    def holds(self, value: float) -> bool:
-        """Within the range, to the few digits files write (pi/2 as 1.5708 is in (0, pi/2])."""
+    def outside(self, values: np.ndarray) -> np.ndarray:
+        """The values outside the range, to the few digits files write (pi/2 written
+        1.5708 is in (0, pi/2]); NaN is outside."""
         low, high = self.low - _slack(self.low), self.high + _slack(self.high)
-        above = value > self.low if self.low_open else value >= low
-        return above and value <= high
+        above = values > self.low if self.low_open else values >= low
+        return values[~(above & (values <= high))]
 
     def __str__(self) -> str:
         opening = "(" if self.low_open or math.isinf(self.low) else "["

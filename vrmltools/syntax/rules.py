@@ -111,8 +111,7 @@ class RuleChecker:
             bounds = COLOR if spec.type in ("SFColor", "MFColor") else ranges.get((node.type, name))
             if bounds is None or isinstance(value, (str, bool)) or value is None:
                 continue
-            values = np.asarray(value, dtype=np.float64).ravel()
-            outside = [v for v in values.tolist() if not bounds.holds(v)]
+            outside = bounds.outside(np.asarray(value, dtype=np.float64).ravel()).tolist()
             if outside:
                 self.report(
                     "V606",

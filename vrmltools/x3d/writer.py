@@ -184,8 +184,8 @@ class X3dWriter:
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
             return None
-        if self.hanim_viewpoint(node, container):
-            return self.viewpoint_site(node)
+        if self.in_humanoid_viewpoints(container) and node.type == "Viewpoint":
+            return self.viewpoint_site(node)  # H-Anim 1.1 lists Viewpoints there
         if self.misplaced(node, container):
             where = f"in {container}" if container else "at the top level"
             self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
@@ -264,12 +264,11 @@ class X3dWriter:
                 value = HANIM_VERSIONS.get(value, HANIM_DEFAULT_VERSION)
             self.value_into(element, x3d_name, value, item.type, x3d_name, node.location)
 
-    def hanim_viewpoint(self, node: Node, container: str | None) -> bool:
-        """A Viewpoint in an X3D humanoid's ``viewpoints`` (H-Anim 1.1 puts them there)."""
+    def in_humanoid_viewpoints(self, container: str | None) -> bool:
+        """Whether the node being placed goes in an X3D humanoid's ``viewpoints``."""
         owner = self.owner
-        if not isinstance(owner, Node) or container != "viewpoints" or not self.as_hanim(owner):
-            return False
-        return owner.type == "Humanoid" and node.type == "Viewpoint"
+        in_humanoid = isinstance(owner, Node) and self.as_hanim(owner) and owner.type == "Humanoid"
+        return in_humanoid and container == "viewpoints"
 
     def viewpoint_site(self, viewpoint: Node) -> etree._Element | None:
         """An H-Anim 1.1 viewpoint as X3D takes one: in an HAnimSite of its own, named
@@ -287,14 +286,9 @@ class X3dWriter:
     def misplaced(self, node: Node, container: str | None) -> bool:
         """Metadata nodes only in metadata fields and field values; only they in a
         Metadata node's ``value``; only Sites in an X3D humanoid's ``viewpoints``."""
-        owner = self.owner if isinstance(self.owner, Node) else None
-        if (
-            self.hanim
-            and owner is not None
-            and owner.type == "Humanoid"
-            and container == "viewpoints"
-        ):
+        if self.in_humanoid_viewpoints(container):
             return node.type != "Site"  # X3D takes HAnimSite viewpoints only
+        owner = self.owner if isinstance(self.owner, Node) else None
         in_metadata = owner is not None and owner.type.startswith("Metadata")
         if node.type.startswith("Metadata"):
             return container not in METADATA_PLACES and not in_metadata
