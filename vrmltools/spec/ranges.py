@@ -16,6 +16,8 @@ from importlib.resources import files
 
 import numpy as np
 
+from vrmltools.spec.nodes import BUILTIN_NODES
+
 
 @dataclass(frozen=True)
 class Range:
@@ -41,6 +43,7 @@ def _slack(bound: float) -> float:
 
 
 COLOR = Range(0.0, 1.0, False)
+_COLOR_TYPES = ("SFColor", "MFColor")
 
 
 @cache
@@ -56,3 +59,12 @@ def field_ranges() -> dict[tuple[str, str], Range]:
         )
         for r in rows
     }
+
+
+@cache
+def node_ranges(node_type: str) -> dict[str, Range]:
+    """The bounded fields of a built-in node type, colours included (most have none)."""
+    spec = BUILTIN_NODES.get(node_type)
+    colors = [] if spec is None else [n for n, f in spec.fields.items() if f.type in _COLOR_TYPES]
+    own = {field: r for (node, field), r in field_ranges().items() if node == node_type}
+    return {**dict.fromkeys(colors, COLOR), **own}

@@ -20,7 +20,7 @@ from vrmltools.model.scene import (
     walk_statements,
 )
 from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
-from vrmltools.spec.ranges import COLOR, field_ranges
+from vrmltools.spec.ranges import node_ranges
 
 Report = Callable[[str, str, "Location | None"], None]
 
@@ -102,14 +102,9 @@ class RuleChecker:
 
     def check_ranges(self, node: Node) -> None:
         """Values outside the range 14772-1 gives their field (browsers clamp them)."""
-        assert node.spec is not None
-        ranges = field_ranges()
-        for name, value in node.fields.items():
-            spec = node.spec.fields.get(name)
-            if spec is None or _mapped(node, name):
-                continue
-            bounds = COLOR if spec.type in ("SFColor", "MFColor") else ranges.get((node.type, name))
-            if bounds is None or isinstance(value, (str, bool)) or value is None:
+        for name, bounds in node_ranges(node.type).items():
+            value = node.fields.get(name)
+            if value is None or isinstance(value, (str, bool)) or _mapped(node, name):
                 continue
             outside = bounds.outside(np.asarray(value, dtype=np.float64).ravel()).tolist()
             if outside:
