@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 from functools import cache
 from importlib.resources import files
+from typing import Any
 
 import numpy as np
 
@@ -25,12 +26,21 @@ class Range:
     high: float
     low_open: bool
 
-    def outside(self, values: np.ndarray) -> np.ndarray:
-        """The values outside the range, to the few digits files write (pi/2 written
-        1.5708 is in (0, pi/2]); NaN is outside."""
+    def outside(self, value: Any) -> list[float]:
+        """The numbers of a field value outside the range (NaN too): an array's in one
+        numpy pass, a number's or a tuple's in Python (a Material's are a few each)."""
+        if isinstance(value, np.ndarray):
+            flat = value.ravel().astype(np.float64, copy=False)
+            return flat[~self._inside(flat)].tolist()
+        items = value if isinstance(value, tuple) else (value,)
+        return [float(v) for v in items if not self._inside(v)]
+
+    def _inside(self, value: Any) -> Any:
+        """Within the range, to the few digits files write (pi/2 written 1.5708 is in
+        (0, pi/2]): a bool, or bools for an array."""
         low, high = self.low - _slack(self.low), self.high + _slack(self.high)
-        above = values > self.low if self.low_open else values >= low
-        return values[~(above & (values <= high))]
+        above = value > self.low if self.low_open else value >= low
+        return above & (value <= high)
 
     def __str__(self) -> str:
         opening = "(" if self.low_open or math.isinf(self.low) else "["

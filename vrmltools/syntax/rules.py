@@ -106,7 +106,7 @@ class RuleChecker:
             value = node.fields.get(name)
             if value is None or isinstance(value, (str, bool)) or _mapped(node, name):
                 continue
-            outside = bounds.outside(np.asarray(value, dtype=np.float64).ravel()).tolist()
+            outside = bounds.outside(value)
             if outside:
                 self.report(
                     "V606",
