@@ -17,9 +17,11 @@ from vrmltools.anim.interpolate import (
     cycle_position,
     resample,
     rotations_to_quaternions,
+    sample_apart,
     sample_channel,
     sample_channels,
     sample_keys,
+    sampling_alike,
     sharing_keys,
     slerp,
 )
@@ -132,6 +134,34 @@ def test_channels_sampled_together_are_each_sampled_alone(count, keys, rotation,
     for k, channel in enumerate(channels):
         assert together[:, k].tobytes() == sample_channel(channel, t, side).tobytes()
     assert sharing_keys(channels) == [list(range(count))]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.integers(1, 8), min_size=1, max_size=4),
+    st.booleans(),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
+def test_channels_with_their_own_keys_sampled_together_are_each_sampled_alone(
+    counts, rotation, loop, seed
+):
+    """What the guard of ``split --max-error`` and ``diff`` rely on: a decoded level's
+    channels each keep their own keys, and sampling them together gives each one's bits."""
+    rng = np.random.default_rng(seed)
+    width = 4 if rotation else 3
+    kind = "OrientationInterpolator" if rotation else "PositionInterpolator"
+    channels = []
+    for n, keys in enumerate(counts):
+        times = np.sort(rng.choice([0.0, 0.25, 0.25, 0.5, 0.75, 1.0], size=keys))
+        values = rng.normal(size=(keys, width))
+        channels.append(
+            Channel(n, "t", kind, "", "", "f", "", "", Timing(2.0, loop), times, values)
+        )
+    t = np.linspace(-1.0, 5.0, 25 + seed % 7)
+    for channel, got in zip(channels, sample_apart(channels, t), strict=True):
+        assert got.tobytes() == sample_channel(channel, t).tobytes()
+    assert sampling_alike(channels) == [list(range(len(counts)))]
 
 
 def test_channels_sample_alike_only_with_the_same_keys_timing_and_kind():

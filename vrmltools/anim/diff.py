@@ -17,9 +17,9 @@ import numpy as np
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import (
     rotations_to_quaternions,
+    sample_apart,
     sample_channel,
-    sample_channels,
-    sharing_keys,
+    sampling_alike,
 )
 from vrmltools.mocap.kinematics import quaternion_to_matrix
 from vrmltools.model.scene import Node, Scene
@@ -418,10 +418,10 @@ def animated_fields(
     where = list(first)
     mine = list(first.values())
     out: dict[tuple[int, str], np.ndarray] = {}
-    for group in sharing_keys(mine):
-        values = sample_channels([mine[i] for i in group], t)
-        for k, i in enumerate(group):
-            out[where[i]] = np.ascontiguousarray(values[:, k])
+    for group in sampling_alike(mine):
+        sampled = sample_apart([mine[i] for i in group], t)
+        for i, values in zip(group, sampled, strict=True):
+            out[where[i]] = values
     return {key: out[key] for key in where}
 
 

@@ -79,9 +79,11 @@ def sample_keys_many(
     a, b = values[i], values[i + 1]
     if rotation:
         n, count = a.shape[:2]
+        # each key converted once when there are fewer keys than samples (the same values)
+        keys = rotations_to_quaternions(values) if len(values) < 2 * n else None
         q = slerp(
-            rotations_to_quaternions(a).reshape(-1, 4),
-            rotations_to_quaternions(b).reshape(-1, 4),
+            (rotations_to_quaternions(a) if keys is None else keys[i]).reshape(-1, 4),
+            (rotations_to_quaternions(b) if keys is None else keys[i + 1]).reshape(-1, 4),
             np.repeat(s, count),
         )
         out = quaternion_to_axis_angle(q).reshape(n, count, 4)
@@ -139,6 +141,51 @@ def sample_channels(channels: Sequence[Channel], t: np.ndarray, side: Side = "ri
                 channel.keys, values, channel.is_rotation, fraction[ended], "right"
             )
     return out
+
+
+def sample_apart(channels: Sequence[Channel], t: np.ndarray) -> list[np.ndarray]:
+    """:func:`sample_channel` (from the right) of channels sharing their timing, kind and
+    width (:func:`sampling_alike`) but not their keys, each (n, width): the key intervals
+    found per channel, the interpolation done for all of them at once (the same values:
+    every step is element-wise)."""
+    channel = channels[0]
+    fraction = cycle_position(channel, np.asarray(t, dtype=np.float64))[:, 1]
+    index, share = [], []
+    for c in channels:
+        i, s = segments(c.keys, fraction, "right")
+        index.append(i)
+        share.append(s)
+    i, s = np.concatenate(index), np.concatenate(share)
+    # rows of every channel's values end to end: channel k's key j is row start[k] + j
+    counts = np.array([len(c.keys) for c in channels])
+    start = np.repeat(np.cumsum(counts) - counts, fraction.size)
+    last = np.repeat(counts - 1, fraction.size)
+    values = np.concatenate([c.values for c in channels])
+    a = values[start + i]
+    b = values[start + np.minimum(i + 1, last)]
+    if channel.is_rotation:
+        keys = rotations_to_quaternions(values) if len(values) < 2 * len(a) else None
+        qa = rotations_to_quaternions(a) if keys is None else keys[start + i]
+        qb = rotations_to_quaternions(b) if keys is None else keys[start + np.minimum(i + 1, last)]
+        out = quaternion_to_axis_angle(slerp(qa, qb, s))
+    else:
+        out = a * (1.0 - s[:, None]) + b * s[:, None]
+    single = last == 0  # one key: held
+    exact = (s == 0) | single
+    out[exact] = a[exact]
+    ends = (s == 1) & ~single
+    out[ends] = b[ends]
+    return np.split(out, len(channels))
+
+
+def sampling_alike(channels: Sequence[Channel]) -> list[list[int]]:
+    """Indices of ``channels`` in groups that :func:`sample_apart` takes together: the
+    same TimeSensor timing, kind and value width; groups in order of their first."""
+    groups: dict[tuple[object, ...], list[int]] = {}
+    for i, c in enumerate(channels):
+        key = (c.timing, c.is_rotation, c.values.shape[1:], c.values.dtype.str, c.keys.dtype.str)
+        groups.setdefault(key, []).append(i)
+    return list(groups.values())
 
 
 def sharing_keys(channels: Sequence[Channel]) -> list[list[int]]:
