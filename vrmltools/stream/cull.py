@@ -253,7 +253,21 @@ def cull_stream(
     culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
-    sized = _sized(packets, rows, levels[0], precision)
+    return cull_sized(
+        sized_packets(packets, rows, levels[0], precision), options, importance, levels
+    )
+
+
+Sized = list[tuple[DataPacket, "PacketSize"]]
+
+
+def cull_sized(
+    sized: Sized,
+    options: RateOptions,
+    importance: Importance,
+    levels: Sequence[Level],
+) -> list[DataPacket]:
+    """:func:`cull_stream` of packets already sized (:func:`sized_packets`)."""
     jobs = [_job(p, size, options, importance(i)) for i, (p, size) in enumerate(sized)]
     results = cull_packets(
         jobs,
@@ -278,12 +292,12 @@ def cull_stream(
     ]
 
 
-def _sized(
+def sized_packets(
     packets: Sequence[DataPacket],
     rows: dict[int, Channel],
     level: Level,
     precision: Importance | None,
-) -> list[tuple[DataPacket, PacketSize]]:
+) -> Sized:
     """Each packet with its blocks' quantizers (from ``precision``, else the level's, as
     its plans settled them) and its size model."""
     if any(not p.duration > 0 for p in packets):

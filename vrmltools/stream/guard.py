@@ -33,7 +33,7 @@ from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import Part, collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
-from vrmltools.stream.cull import Importance, RateOptions, cull_stream
+from vrmltools.stream.cull import Importance, RateOptions, Sized, cull_sized, sized_packets
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Packet, Stream, channels_from_packets
 
@@ -128,10 +128,12 @@ def guarded_cull(
     target = guarded_humanoid(scene, channels, ranks, options.guard)
     errors = _PacketErrors(scene, channels, stream, target, options)
     rows = {c.number: c for c in stream.channels}
-    culled = cull_stream(packets, rows, options, ranks.weights, precision)
+    levels = options.levels()
+    sized = sized_packets(packets, rows, levels[0], precision)  # every level's, as in split
+    culled = cull_sized(sized, options, ranks.weights, levels)
     missed: list[Diagnostic] = []
-    for level in options.levels():
-        guard = _LevelGuard(packets, rows, options, level.level, ranks, precision)
+    for level in levels:
+        guard = _LevelGuard(sized, options, level.level, ranks)
         over = errors.over(culled, level.level)
         for _ in range(ROUNDS):
             if not over:
@@ -148,19 +150,11 @@ def guarded_cull(
 class _LevelGuard:
     """One level's corrections, per packet and channel, and its culls with them."""
 
-    def __init__(
-        self,
-        packets: list[DataPacket],
-        rows: dict[int, Channel],
-        options: RateOptions,
-        level: int,
-        ranks: ScenePriorities,
-        precision: Importance | None,
-    ) -> None:
-        self.packets, self.rows, self.ranks, self.precision = packets, rows, ranks, precision
+    def __init__(self, sized: Sized, options: RateOptions, level: int, ranks: ScenePriorities):
+        self.sized, self.ranks = sized, ranks
         self.options = replace(options, rates=(options.rates[level],))
         self.level = options.levels()[level]
-        self.corrections: list[dict[int, float]] = [{} for _ in packets]
+        self.corrections: list[dict[int, float]] = [{} for _ in sized]
 
     def favour(self, over: dict[int, list[str]], target: Guarded) -> None:
         """Raise the chains above each packet's Joints that are over by :data:`STEP`."""
@@ -174,15 +168,14 @@ class _LevelGuard:
         return {n: w * math.exp(self.corrections[i].get(n, 0.0)) for n, w in out.items()}
 
     def cull(self, which: list[int]) -> list[DataPacket]:
-        """The packets ``which``, each culled at this level alone with its corrections."""
-        precision = self.precision
-        return cull_stream(
-            [self.packets[i] for i in which],
-            self.rows,
+        """The packets ``which``, each culled at this level alone with its corrections
+        (their quantizers and size models as in the first cull: they do not depend on
+        the weights the guard corrects)."""
+        return cull_sized(
+            [self.sized[i] for i in which],
             self.options,
             lambda j: self.weights(which[j]),
-            None if precision is None else (lambda j: precision(which[j])),
-            levels=[self.level],
+            [self.level],
         )
 
 
