@@ -77,6 +77,23 @@ def test_strings_escape_only_quote_and_backslash():
     assert node["info"] == ["x", "multi\nline"]
 
 
+def test_a_backslash_that_escapes_nothing_is_kept_and_warned_where_it_is():
+    scene = vrmltools.parse(H + 'WorldInfo { info [ "ok \\\\", "caf\u00e9\n  x\\qy\\w" ] }')
+    (node,) = scene.nodes
+    assert node["info"] == ["ok \\", "caf\u00e9\n  x\\qy\\w"]
+    assert all(type(s) is str for s in node["info"])  # no parser type leaks into the model
+    (found,) = scene.diagnostics  # the first one of the string only
+    assert (found.code, found.severity) == ("V205", "warning")
+    assert (found.location.line, found.location.column) == (3, 4)
+    assert '"\\q"' in found.message
+
+
+def test_inline_script_code_keeps_its_own_backslashes_without_a_warning():
+    scene = vrmltools.parse(H + "Script { url \"javascript: function f() { s = '\\n'; }\" }")
+    assert scene.diagnostics == []
+    assert "'\\n'" in scene.nodes[0]["url"][0]
+
+
 def test_single_mf_value_without_brackets():
     node = one('WorldInfo { info "only" } ')
     assert node["info"] == ["only"]

@@ -39,6 +39,12 @@ _ROWS = [
     ("V202", "error", "unexpected end of file", "Group { children ["),
     ("V203", "error", "unterminated string", 'WorldInfo { title "abc }'),
     ("V204", "error", "nodes nested too deeply", ""),
+    (
+        "V205",
+        "warning",
+        'backslash before a character other than " or \\ in a string (kept as written)',
+        'WorldInfo { title "a\\qb" }',
+    ),
     # node and field typing
     ("V300", "error", "semantic error", ""),
     ("V301", "warning", "unknown node type (kept as written)", "Foo { }"),

@@ -8,6 +8,7 @@ still be understood is kept, so one run reports every problem of a file.
 
 from __future__ import annotations
 
+import re
 from collections import ChainMap
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,7 @@ from vrmltools.syntax.rules import check_rules
 from vrmltools.syntax.transform import (
     Meta,
     Numbers,
+    OddString,
     RawField,
     RawIs,
     RawList,
@@ -497,8 +499,23 @@ class Resolver:
             where = error_place(raw) or loc
             self.report("V303", f"{what} ({type_name}): {error}", where)
             return _BAD
+        if ftype.kind == "string":
+            return self.plain_strings(value, what)
         self.check_numbers(value, ftype, raw, loc, what)
         return value
+
+    def plain_strings(self, value: str | list[str], what: str) -> str | list[str]:
+        """``value`` as plain ``str``, each :class:`OddString` reported (V205) but inline
+        script code, where a backslash is the script language's (``'\\n'``)."""
+        for item in [value] if isinstance(value, str) else value:
+            if isinstance(item, OddString) and not _INLINE_SCRIPT.match(item):
+                self.report(
+                    "V205",
+                    f'{what}: "{item.escape}" is no escape in VRML97 (only \\" and \\\\); '
+                    "kept as written",
+                    item.place,
+                )
+        return str(value) if isinstance(value, str) else [str(v) for v in value]
 
     def word_value(self, raw: RawWord, ftype: FieldType, what: str) -> Any:
         if ftype.name == "SFBool" and raw.text.lower() in ("true", "false"):
@@ -700,6 +717,9 @@ def close_matches(name: str, names: list[str]) -> list[str]:
     import difflib
 
     return difflib.get_close_matches(name, names, n=1)
+
+
+_INLINE_SCRIPT = re.compile(r"\s*(?:java|ecma|vrml)script:", re.IGNORECASE)
 
 
 def error_place(raw: Any) -> Location | None:

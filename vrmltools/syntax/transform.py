@@ -137,6 +137,42 @@ def bad_number(source: str, line: int, column: int) -> Numbers:
     return Numbers(None, None, False, line, column, "bad number")
 
 
+class OddString(str):
+    """A string with a backslash before a character other than ``"`` or ``\\``: no escape
+    in VRML97 (5.9, SFString), so it is kept as written (a Script's ``"\\n"`` stays for
+    JavaScript to read); ``place`` is where the first such backslash is, ``escape`` the two
+    characters.  The resolver warns (V205) and keeps a plain ``str``."""
+
+    place: RawPlace
+    escape: str
+
+
+_BYTE_ESCAPE = re.compile(rb"\\(.)", re.DOTALL)
+
+
+def string_token(token: bytes, line: int, column: int) -> str:
+    """The contents of a string token (:func:`decode_string`), an :class:`OddString` when
+    a backslash escapes nothing."""
+    text = decode_string(token)
+    if b"\\" not in token:
+        return text
+    odd = next(
+        (m for m in _BYTE_ESCAPE.finditer(token, 1, len(token) - 1) if m[1] not in b'"\\'), None
+    )
+    if odd is None:
+        return text
+    start = odd.start()
+    newline = token.rfind(b"\n", 0, start)
+    out = OddString(text)
+    out.place = RawPlace(
+        None,
+        line + token.count(b"\n", 0, start),
+        column + start if newline < 0 else start - newline,
+    )
+    out.escape = odd[0].decode("utf-8", "replace")
+    return out
+
+
 def decode_string(token: bytes) -> str:
     """The contents of a string token: only ``\\"`` and ``\\\\`` are escapes."""
     body = token[1:-1].decode("utf-8")
@@ -161,7 +197,7 @@ class Builder(Transformer[Token, Any]):
         return numbers_from_text(utf8(token), token.line or 0, token.column or 0)
 
     def STRING(self, token: Token) -> str:
-        return decode_string(utf8(token))
+        return string_token(utf8(token), token.line or 0, token.column or 0)
 
     def TRUE(self, token: Token) -> bool:
         return True
