@@ -309,3 +309,18 @@ def test_the_ranges_taken_from_x3d_are_the_x3d_schemas():
         ), (node, field)
         checked += 1
     assert checked >= 25
+
+
+def test_each_null_dropped_from_a_node_list_is_pointed_at():
+    scene = vrmltools.parse(H + "Group { children [ Shape { }\n  NULL Group { } NULL ] }")
+    assert [len(n["children"]) for n in scene.nodes] == [2]
+    places = [(d.code, d.location.line, d.location.column) for d in scene.diagnostics]
+    assert places == [("V315", 3, 3), ("V315", 3, 18)]
+
+
+def test_null_stays_a_value_where_a_node_may_be_null():
+    scene = vrmltools.parse(
+        H + "Shape { appearance NULL } PROTO P [ field SFNode n NULL ] { Group { } } P { }"
+    )
+    assert scene.nodes[0]["appearance"] is None
+    assert scene.diagnostics == []

@@ -556,9 +556,11 @@ class Resolver:
             self.report("V303", f"{what} (MFNode): expected nodes", loc)
             return _BAD
         nodes: list[Node] = []
+        nulls = iter(raw.nulls)
         for item in raw:
             if item is None:
-                self.report("V315", f"{what}: NULL in an MFNode list is dropped", loc)
+                at = next(nulls, loc)
+                self.report("V315", f"{what}: NULL in an MFNode list is dropped", at)
             elif isinstance(item, (RawNode, UseRef)):
                 node = self.node(item, scope)
                 if node is not None:

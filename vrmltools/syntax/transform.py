@@ -61,7 +61,21 @@ class UseRef:
 
 
 class RawList(list[Any]):
-    """The items of a ``[ ... ]`` value, before typing."""
+    """The items of a ``[ ... ]`` value, before typing; ``nulls`` are where its NULL items
+    (None) are, in order."""
+
+    nulls: tuple[RawPlace, ...] = ()
+
+
+@dataclass(frozen=True)
+class _Null:
+    """NULL as the parser meets it, with its place; a value holds None (:func:`_value`)."""
+
+    location: RawPlace
+
+
+def _value(raw: Any) -> Any:
+    return None if isinstance(raw, _Null) else raw
 
 
 @dataclass(eq=False)
@@ -205,16 +219,18 @@ class Builder(Transformer[Token, Any]):
     def FALSE(self, token: Token) -> bool:
         return False
 
-    def NULL(self, token: Token) -> None:
-        return None
+    def NULL(self, token: Token) -> _Null:
+        return _Null(self._loc(token))
 
     # values ------------------------------------------------------------------------------
     def mfvalue(self, items: list[Any]) -> RawList:
-        return RawList(items)
+        out = RawList(_value(item) for item in items)
+        out.nulls = tuple(item.location for item in items if isinstance(item, _Null))
+        return out
 
     @v_args(inline=True)
     def value_start(self, value: Any) -> Any:
-        return value
+        return _value(value)
 
     @v_args(inline=True)
     def word(self, token: Token) -> Word:
@@ -242,7 +258,7 @@ class Builder(Transformer[Token, Any]):
 
     @v_args(inline=True)
     def field(self, name: Token, value: Any) -> RawField:
-        return RawField(_s(name), value, self._loc(name))
+        return RawField(_s(name), _value(value), self._loc(name))
 
     @v_args(inline=True)
     def is_field(self, name: Token, interface_name: Token) -> RawIs:
@@ -259,7 +275,7 @@ class Builder(Transformer[Token, Any]):
         kind, ftype, name, rest = children
         if isinstance(rest, Token) and rest.type == "ID":  # `field T n IS x`
             return FieldDecl(_s(kind), _s(ftype), _s(name), None, _s(rest), self._loc(kind))
-        return FieldDecl(_s(kind), _s(ftype), _s(name), rest, None, self._loc(kind))
+        return FieldDecl(_s(kind), _s(ftype), _s(name), _value(rest), None, self._loc(kind))
 
     @v_args(inline=True)
     def extern_decl(self, kind: Token, ftype: Token, name: Token) -> FieldDecl:
@@ -272,8 +288,8 @@ class Builder(Transformer[Token, Any]):
         return ProtoDeclaration(_s(name), interface, body, self._loc(name))
 
     def externproto(self, children: list[Any]) -> ExternProtoDeclaration:
-        name, *decls, urls = children
-        return ExternProtoDeclaration(_s(name), decls, urls, self._loc(name))  # urls typed later
+        name, *decls, urls = children  # the urls are typed later
+        return ExternProtoDeclaration(_s(name), decls, _value(urls), self._loc(name))
 
     @v_args(inline=True)
     def route(self, src: Token, src_field: Token, dst: Token, dst_field: Token) -> Route:
