@@ -64,14 +64,14 @@ class RawList(list[Any]):
     """The items of a ``[ ... ]`` value, before typing; ``nulls`` are where its NULL items
     (None) are, in order."""
 
-    nulls: tuple[RawPlace, ...] = ()
+    nulls: tuple[Location, ...] = ()
 
 
 @dataclass(frozen=True)
 class _Null:
     """NULL as the parser meets it, with its place; a value holds None (:func:`_value`)."""
 
-    location: RawPlace
+    location: Location
 
 
 def _value(raw: Any) -> Any:
