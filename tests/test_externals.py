@@ -125,3 +125,25 @@ def test_a_finding_of_the_resolution_shows_its_line(tmp_path: Path) -> None:
     (mismatch,) = [d for d in caught.value.diagnostics if d.code == "V508"]
     assert mismatch.source_line is not None and "EXTERNPROTO Ball" in mismatch.source_line
     assert "^" in str(mismatch)
+
+
+def test_a_loaded_externproto_of_the_wrong_class_for_its_place_is_v305(tmp_path: Path) -> None:
+    (tmp_path / "lib.wrl").write_text(
+        HEADER
+        + "PROTO Mat [ exposedField SFColor c 1 0 0 ] { Material { diffuseColor IS c } }\n"
+        + "PROTO Holder [ exposedField SFNode g NULL ] { Shape { geometry IS g } }\n"
+    )
+    path = tmp_path / "main.wrl"
+    path.write_text(
+        HEADER
+        + 'EXTERNPROTO Mat [ exposedField SFColor c ] "lib.wrl#Mat"\n'
+        + 'EXTERNPROTO Holder [ exposedField SFNode g ] "lib.wrl#Holder"\n'
+        + "Shape { geometry Mat { } }\n"  # a Material where geometry goes
+        + "Holder { g Material { } }\n"  # the loaded body puts g in Shape.geometry
+        + "Shape { appearance Appearance { material Mat { } } geometry Holder { } }\n"
+    )  # last: Mat is a right material; Holder loads as a Shape, which is no geometry
+    assert load(path).diagnostics == []  # unresolved, the classes are not known
+    found = load(path, resolve=True).diagnostics
+    places = [(d.code, d.location.line, d.location.column) for d in found]
+    assert places == [("V305", 4, 18), ("V305", 5, 12), ("V305", 6, 61)]
+    assert found[0].source_line == "Shape { geometry Mat { } }"

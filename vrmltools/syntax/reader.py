@@ -28,6 +28,7 @@ from vrmltools.io import read_bytes, to_utf8
 from vrmltools.model.scene import Scene
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
+from vrmltools.syntax.rules import check_extern_classes
 from vrmltools.syntax.transform import char_column, utf8
 from vrmltools.x3d.sniff import looks_like_x3d_xml
 
@@ -236,6 +237,9 @@ def load(
         scene = read_data(data, name, diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
+        check_extern_classes(
+            scene.statements, lambda code, message, at: found.append(Diagnostic(code, message, at))
+        )
         found = _with_source_lines(found, name, data)
         scene.diagnostics.extend(found)
         if any(d.is_error for d in found):

@@ -14,6 +14,7 @@ import numpy as np
 
 from vrmltools.errors import Location
 from vrmltools.model.scene import (
+    ExternProtoDeclaration,
     Node,
     ProtoDeclaration,
     Statement,
@@ -31,35 +32,47 @@ INDEX_FIELDS = {  # index field -> (property node field, its array field, per-ve
 }
 
 
-def effective_type(node: Node, depth: int = 0) -> str | None:
-    """The built-in type a node acts as: its own, or its PROTO's first body node's."""
+def effective_type(node: Node, depth: int = 0, externs: bool = False) -> str | None:
+    """The built-in type a node acts as: its own, or its PROTO's first body node's (with
+    ``externs``, a resolved EXTERNPROTO's too)."""
     if node.spec is None or depth > 16:
         return None
     if node.spec.builtin or node.type == "Script":
         return node.type
-    decl = node.spec.declaration
-    root = decl.root if isinstance(decl, ProtoDeclaration) else None
-    return None if root is None else effective_type(root, depth + 1)
+    decl = _declaration(node, externs)
+    root = decl.root if decl is not None else None
+    return None if root is None else effective_type(root, depth + 1, externs)
+
+
+def _declaration(node: Node, externs: bool) -> ProtoDeclaration | None:
+    decl = node.spec.declaration if node.spec is not None else None
+    if externs and isinstance(decl, ExternProtoDeclaration):
+        return decl.resolved
+    return decl if isinstance(decl, ProtoDeclaration) else None
 
 
 class RuleChecker:
-    def __init__(self, report: Report) -> None:
+    """``externs``: follow resolved EXTERNPROTOs to the PROTOs they load."""
+
+    def __init__(self, report: Report, externs: bool = False) -> None:
         self.report = report
+        self.externs = externs
         self.proto_slots: dict[int, dict[str, str]] = {}
 
-    def run(self, statements: list[Statement]) -> None:
+    def run(self, statements: list[Statement], classes_only: bool = False) -> None:
         for statement in statements:
             if isinstance(statement, Node):
                 self.check_class(statement, "child", "the top level")
         for item in walk_statements(statements, protos=True, unique=True):
             if isinstance(item, Node):
-                self.check_fields(item)
-                self.check_geometry(item)
-                self.check_interpolator(item)
+                self.check_fields(item, classes_only)
+                if not classes_only:
+                    self.check_geometry(item)
+                    self.check_interpolator(item)
 
     # where nodes go ------------------------------------------------------------------------
     def check_class(self, node: Node, cls: str, where: str) -> None:
-        actual = effective_type(node)
+        actual = effective_type(node, externs=self.externs)
         if actual is not None and actual not in CLASSES[cls]:
             self.report(
                 "V305",
@@ -72,10 +85,8 @@ class RuleChecker:
             return None
         if node.spec.builtin:
             return FIELD_CLASS.get((node.type, name))
-        decl = node.spec.declaration
-        if isinstance(decl, ProtoDeclaration):
-            return self.proto_classes(decl).get(name)
-        return None
+        decl = _declaration(node, self.externs)
+        return None if decl is None else self.proto_classes(decl).get(name)
 
     def proto_classes(self, decl: ProtoDeclaration) -> dict[str, str]:
         """The class each SFNode/MFNode interface item must have, from the body's IS."""
@@ -90,8 +101,8 @@ class RuleChecker:
                             slots.setdefault(interface_name, cls)
         return self.proto_slots[id(decl)]
 
-    def check_fields(self, node: Node) -> None:
-        if _builtin(node):
+    def check_fields(self, node: Node, classes_only: bool = False) -> None:
+        if _builtin(node) and not classes_only:
             self.check_ranges(node)
         for name, value in node.fields.items():
             cls = self.slot_class(node, name)
@@ -247,3 +258,21 @@ def _nodes(value: Any) -> Iterator[Node]:
 
 def check_rules(statements: list[Statement], report: Report) -> None:
     RuleChecker(report).run(statements)
+
+
+def check_extern_classes(statements: list[Statement], report: Report) -> None:
+    """V305 as only resolved EXTERNPROTOs tell (``--resolve``): an instance whose loaded
+    PROTO is the wrong class for its place, or a node in an instance's field the loaded
+    body puts where that class does not go; what the file alone gave is not repeated."""
+    Finding = tuple[str, str, "Location | None"]
+
+    def collect(into: list[Finding]) -> Report:
+        return lambda code, message, location: into.append((code, message, location))
+
+    plain: list[Finding] = []
+    loaded: list[Finding] = []
+    RuleChecker(collect(plain)).run(statements, classes_only=True)
+    RuleChecker(collect(loaded), externs=True).run(statements, classes_only=True)
+    for finding in loaded:
+        if finding not in plain:
+            report(*finding)
