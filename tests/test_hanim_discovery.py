@@ -6,7 +6,7 @@ import pytest
 
 import vrmltools
 from corpus import CORPUS
-from vrmltools.hanim import find_humanoids
+from vrmltools.hanim import check_humanoids, find_humanoids
 from vrmltools.hanim.discovery import role_of
 from vrmltools.hanim.examples import EXAMPLES, apply
 from vrmltools.hanim.figure import figure_text
@@ -56,3 +56,37 @@ def test_robot_sensors_are_not_taken_for_parts():
     (humanoid,) = find_humanoids(vrmltools.load(ROBOT))
     assert {p.node.type for p in humanoid.parts} == {"Joint", "Segment"}
     assert len(humanoid.of_role("Joint")) == 30
+
+
+def test_a_humanoid_in_a_wrapper_protos_body_is_found_with_its_routes():
+    text = figure_text(1)
+    at = text.index("DEF hanim_synthetic Humanoid")
+    route = (
+        "DEF Clock TimeSensor { loop TRUE }\n"
+        "DEF Swing OrientationInterpolator { key [ 0 1 ] keyValue [ 1 0 0 0, 1 0 0 1 ] }\n"
+        "ROUTE Clock.fraction_changed TO Swing.set_fraction\n"
+        "ROUTE Swing.value_changed TO hanim_l_elbow.set_rotation\n"
+    )
+    wrapped = text[:at] + "PROTO Avatar [ ] { Group { children [\n" + text[at:] + "] }\n"
+    wrapped += route + "}\nAvatar { } Avatar { }\n"
+    (humanoid,) = find_humanoids(vrmltools.parse(wrapped))  # once, though instanced twice
+    assert humanoid.proto == "Avatar" and humanoid.label == "humanoid 'synthetic' in PROTO Avatar"
+    assert len(humanoid.of_role("Joint")) == 18
+    assert [(c.joint, c.source) for c in humanoid.channels] == [("l_elbow", "Swing")]
+    (report,) = check_humanoids(vrmltools.parse(wrapped)).humanoids
+    assert report.conformant and report.as_dict()["in_proto"] == "Avatar"
+
+
+def test_a_site_proto_with_an_item_of_its_own_is_still_a_site():
+    text = (
+        "#VRML V2.0 utf8\n"
+        'PROTO Site [ exposedField SFString name "" exposedField SFVec3f translation 0 0 0\n'
+        "  exposedField MFNode children [ ] exposedField SFFloat markerSize 1 ]\n"
+        "  { Transform { translation IS translation children IS children } }\n"
+        'PROTO Marker [ exposedField SFString name "" exposedField SFVec3f translation 0 0 0\n'
+        "  exposedField SFFloat markerSize 1 ] { Transform { translation IS translation } }\n"
+        "Site { } Marker { }\n"
+    )
+    site, marker = vrmltools.parse(text).nodes
+    assert role_of(site.spec) == "Site"
+    assert role_of(marker.spec) is None  # a PROTO of another name is judged by its items

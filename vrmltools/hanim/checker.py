@@ -65,6 +65,7 @@ class HumanoidReport:
             "name": self.name,
             "def": node.name,
             "proto": node.type,
+            "in_proto": self.humanoid.proto,
             "location": str(node.location) if node.location else None,
             "version": self.version,
             "interface": self.interface,

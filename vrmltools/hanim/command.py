@@ -125,9 +125,11 @@ def summary_lines(report: HumanoidReport) -> list[str]:
         loa += ", ..." if len(missing) > 8 else ""
     animated = report.animated
     verdict = "conformant" if report.conformant else "NOT conformant"
+    wrapper = report.humanoid.proto
+    inside = "" if wrapper is None else f", in the body of PROTO {wrapper}"
     lines = [
-        f"{node.location}: humanoid {report.name!r} (DEF {node.name}, PROTO {node.type}): "
-        f"{verdict}",
+        f"{node.location}: humanoid {report.name!r} (DEF {node.name}, PROTO {node.type}"
+        f"{inside}): {verdict}",
         f"    version {report.version!r}; interfaces look like H-Anim {report.interface}",
         f"    joints: {len(joints)}, Level of Articulation {loa}",
         f"    segments: {len(report.labels('Segment'))}, sites: {len(report.labels('Site'))}, "

@@ -6,7 +6,8 @@ A node type plays an H-Anim role when its interface looks like that role's (H-An
 or skinning fields; a Segment has ``children`` and mass properties; a Displacer has
 ``coordIndex`` and ``displacements``; a Site is a named Transform-like interface made of
 Site items only.  A PROTO called ``Joint`` or ``Segment`` (or ``HAnimJoint``...) whose
-interface has none of the marks is still that, not a Site: the marks are optional items.
+interface has none of the marks is still that, not a Site: the marks are optional items;
+and one called ``Site`` with items of its own is still a Site.
 Field names are looked at, never types, so a PROTO whose field types are wrong is still
 found (and then reported).
 """
@@ -17,7 +18,15 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from vrmltools.model.scene import Node, Route, Scene
+from vrmltools.model.scene import (
+    Node,
+    ProtoDeclaration,
+    Route,
+    Scene,
+    Statement,
+    walk_nodes,
+    walk_statements,
+)
 from vrmltools.spec import hanim
 from vrmltools.spec.nodes import NodeType
 
@@ -41,16 +50,19 @@ def role_of(spec: NodeType | None) -> str | None:
         return "Joint"
     if "children" in names and names & _SEGMENT_MARKS:
         return "Segment"
-    # A Joint or Segment without its optional items looks like a Site: its name decides.
+    # A Joint or Segment without its optional items looks like a Site, and a Site with an
+    # item of its own like nothing: the PROTO's name decides.
     named = _NAMED_ROLES.get(spec.name.removeprefix("HAnim"))
-    if named is not None and "children" in names:
+    if named is not None and names & (
+        {"children", "translation"} if named == "Site" else {"children"}
+    ):
         return named
     if "name" in names and names <= _SITE_ITEMS and names & {"children", "translation"}:
         return "Site"
     return None
 
 
-_NAMED_ROLES = {"Joint": "Joint", "Segment": "Segment"}
+_NAMED_ROLES = {"Joint": "Joint", "Segment": "Segment", "Site": "Site"}
 
 
 @dataclass(eq=False)
@@ -100,14 +112,16 @@ class Humanoid:
     repeated: list[Part] = field(default_factory=list)  # a part met again in the tree (USE)
     top: list[Node] = field(default_factory=list)  # the nodes of its body field
     channels: list[Channel] = field(default_factory=list)
+    proto: str | None = None  # the PROTO whose body holds it, if one does
 
     @property
     def label(self) -> str:
         """How messages name it: ``humanoid 'nancy'``, else by DEF name or PROTO."""
         name = self.node.get("name", "")
+        inside = f" in PROTO {self.proto}" if self.proto is not None else ""
         if name and isinstance(name, str):
-            return f"humanoid {name!r}"
-        return f"humanoid {self.node.name or self.node.type}"
+            return f"humanoid {name!r}{inside}"
+        return f"humanoid {self.node.name or self.node.type}{inside}"
 
     @property
     def body_field(self) -> str | None:
@@ -123,15 +137,27 @@ class Humanoid:
 
 
 def find_humanoids(scene: Scene) -> list[Humanoid]:
-    """Every humanoid instance of the scene graph, with its parts and animation ROUTEs."""
-    found = [
-        collect_humanoid(node)
-        for node in scene.walk(unique=True)
-        if role_of(node.spec) == "Humanoid"
-    ]
-    for humanoid in found:
-        humanoid.channels = list(_channels(humanoid, scene.routes))
+    """Every humanoid of the scene graph, then every one in a PROTO body (a wrapper such as
+    ``PROTO Avatar [ ] { Humanoid { ... } }``: checked once, as written there), each with
+    its parts and the animation ROUTEs of its own scope."""
+    found = []
+    for statements, proto in _scopes(scene):
+        routes = [s for s in walk_statements(statements, protos=False) if isinstance(s, Route)]
+        for node in walk_nodes(statements, protos=False, unique=True):
+            if role_of(node.spec) == "Humanoid":
+                humanoid = collect_humanoid(node)
+                humanoid.proto = proto
+                humanoid.channels = list(_channels(humanoid, routes))
+                found.append(humanoid)
     return found
+
+
+def _scopes(scene: Scene) -> Iterator[tuple[list[Statement], str | None]]:
+    """The file's statements, then each PROTO body's (nested ones too), with its name."""
+    yield scene.statements, None
+    for statement in walk_statements(scene.statements, protos=True, unique=True):
+        if isinstance(statement, ProtoDeclaration):
+            yield statement.body, statement.name
 
 
 def collect_humanoid(node: Node) -> Humanoid:
