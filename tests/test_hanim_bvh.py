@@ -16,8 +16,10 @@ from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.writers.vrml97 import dump
 
 CLIPS = sorted(MOCAP.glob("*.bvh")) if MOCAP.is_dir() else []
-# what the writer leaves out on purpose: extra Sites at End Sites (H128), no viewpoints (H144)
+# what the writer leaves out on purpose: extra Sites at the eyes' End Sites (H128), no
+# viewpoints (H144)
 EXPECTED_WARNINGS = {"H128", "H144"}
+EXTRA_SITES = {"l_eyeball_tip", "r_eyeball_tip"}  # no H-Anim 1.1 tip stands for them
 
 
 @pytest.mark.parametrize("clip", CLIPS, ids=[c.name for c in CLIPS])
@@ -27,6 +29,8 @@ def test_converted_clip_is_a_conformant_humanoid(clip: Path) -> None:
     assert len(report.humanoids) == 1
     assert report.conformant, [str(d) for d in report.diagnostics if d.is_error]
     assert report.codes <= EXPECTED_WARNINGS
+    extra = {d.message.split("'")[1] for d in report.diagnostics if d.code == "H128"}
+    assert extra <= EXTRA_SITES  # every other End Site is the standard tip of its chain
     humanoid = report.humanoids[0]
     assert humanoid.version == "1.1" and humanoid.animated
 

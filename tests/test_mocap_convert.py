@@ -150,7 +150,7 @@ def test_figure_stands_in_metres_facing_plus_z(name: str, converted: dict[str, P
     sites = {n["name"]: np.array(n["translation"]) for n in scene if n.type == "Site"}
     assert centers["l_hip"][0] > 0.05 > -0.05 > centers["r_hip"][0]
     assert centers["skullbase"][1] > centers["HumanoidRoot"][1] > centers["l_knee"][1]
-    toe = next(v for k, v in sites.items() if k in ("l_middistal_tip", "l_hindfoot_tip"))
+    toe = sites["l_forefoot_tip"]  # the End Site of the toe, or of the foot (cmu_daz)
     assert toe[2] > centers["l_ankle"][2]
     points = np.vstack([*centers.values(), *sites.values()])
     assert points[:, 1].min() == pytest.approx(0.0, abs=1e-6)

@@ -117,7 +117,7 @@ def test_joint_tree_lists_and_names() -> None:
         "l_calf",
         "l_hindfoot",
     ]
-    assert [s["name"] for s in humanoid["sites"]] == ["l_hindfoot_tip"]
+    assert [s["name"] for s in humanoid["sites"]] == ["l_forefoot_tip"]  # the chain ends here
     knee = scene.defs["hanim_l_knee"]
     assert knee["children"][0].type == "Segment"  # the segment first, then the child joints
     assert [c["name"] for c in knee["children"][1:]] == ["l_ankle"]

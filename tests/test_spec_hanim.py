@@ -76,3 +76,21 @@ def test_every_site_sits_on_a_standard_segment():
 def test_later_fields_never_clash_with_1_1_items():
     for role, later in hanim.later_fields().items():
         assert not set(later) & set(hanim.interfaces()[role])
+
+
+@pytest.mark.parametrize(
+    ("joint", "tip"),
+    [
+        ("l_midtarsal", "l_forefoot_tip"),  # CMU's toe
+        ("r_ankle", "r_forefoot_tip"),  # a foot with no toe joint
+        ("l_middle1", "l_middle_distal_tip"),  # CMU's one finger
+        ("r_index2", "r_index_distal_tip"),  # a hand that stops at the middle phalanx
+        ("l_thumb1", "l_thumb_distal_tip"),
+        ("skullbase", "skull_tip"),
+        ("l_wrist", None),  # five fingers: no one tip
+        ("l_eyeball_joint", None),  # no tip below it
+        ("HumanoidRoot", None),
+    ],
+)
+def test_the_standard_tip_at_the_end_of_a_chain(joint, tip):
+    assert hanim.chain_tip(joint) == tip

@@ -7,8 +7,9 @@
 * one ``Humanoid`` (``version "1.1"``) whose ``humanoidBody`` is the Joint tree, each Joint
   ``DEF <prefix><name>`` (prefix ``hanim_``) holding its Segment first, then its child Joints;
   each Segment carries a cylinder per bone (to each child joint and End Site) and a ``Site``
-  named ``<segment>_tip`` at each End Site; ``joints``, ``segments`` and ``sites`` list them
-  all (USE);
+  at each End Site, named after the standard tip when it ends its chain (``l_forefoot_tip``
+  at a toe, ``l_middle_distal_tip`` at CMU's one finger: ``spec.hanim.chain_tip``), else
+  ``<segment>_tip``; ``joints``, ``segments`` and ``sites`` list them all (USE);
 * one ``TimeSensor`` (``loop TRUE``, the clip's length), one ``OrientationInterpolator`` per
   animated joint and a ``PositionInterpolator`` on HumanoidRoot's ``translation``, with a key
   for every frame (keys ``i / (n - 1)``), and the ROUTEs between them.
@@ -29,6 +30,7 @@ import numpy as np
 
 from vrmltools.mocap.skeletons import HanimSkeleton, segment_names
 from vrmltools.model.scene import Node, ProtoDeclaration, Route, Scene, Statement
+from vrmltools.spec import hanim
 from vrmltools.syntax.reader import parse
 
 HANIM_PREFIX = "hanim_"
@@ -170,6 +172,7 @@ class _TreeBuilder:
         self.joints: list[Node] = []
         self.segments: list[Node] = []
         self.sites: list[Node] = []
+        self.site_names: set[str] = set()
 
     def joint(self, j: int) -> Node:
         hj = self.skeleton.joints[j]
@@ -189,8 +192,12 @@ class _TreeBuilder:
     def segment(self, j: int) -> Node:
         hj = self.skeleton.joints[j]
         name = self.segment_of.get(hj.name, hj.name + "_segment")
-        sites = [self.site(name, k, point) for k, point in enumerate(hj.end_sites)]
-        ends = [c.center for c in self.skeleton.joints if c.parent == j] + list(hj.end_sites)
+        below = [c.center for c in self.skeleton.joints if c.parent == j]
+        sites = [
+            self.site(self.site_name(hj.name, name, k, leaf=not below), point)
+            for k, point in enumerate(hj.end_sites)
+        ]
+        ends = below + list(hj.end_sites)
         shapes = [self.bone(hj.center, end) for end in ends]
         if hj.name == "skullbase":
             shapes.append(self.head(hj.center))
@@ -199,8 +206,17 @@ class _TreeBuilder:
         self.segments.append(node)
         return node
 
-    def site(self, segment: str, k: int, point: np.ndarray) -> Node:
-        name = f"{segment}_tip" + (f"_{k + 1}" if k else "")
+    def site_name(self, joint: str, segment: str, k: int, leaf: bool) -> str:
+        """The one End Site of a joint that ends its chain is the chain's standard tip
+        (``chain_tip``: a hand that stops at the middle phalanx ends in the finger tip);
+        any other is ``<segment>_tip`` (``_2``, ``_3`` for a second and third)."""
+        tip = hanim.chain_tip(joint) if leaf and k == 0 else None
+        if tip is not None and tip not in self.site_names:
+            return tip
+        return f"{segment}_tip" + (f"_{k + 1}" if k else "")
+
+    def site(self, name: str, point: np.ndarray) -> Node:
+        self.site_names.add(name)
         node = Node("Site", {"name": name, "translation": self.vector(point)})
         node.name = self.figure.prefix + name
         self.sites.append(node)

@@ -131,6 +131,31 @@ def sites() -> dict[str, str]:
     return {r["name"]: r["segment"] for r in _rows("hanim_1_1_sites.tsv")}
 
 
+@cache
+def chain_tip(joint: str) -> str | None:
+    """The standard end-effector Site (``..._tip``) at the end of the chain below ``joint``
+    in the H-Anim tree, when there is exactly one: ``l_midtarsal`` and ``l_ankle`` ->
+    ``l_forefoot_tip``, ``l_index2`` -> ``l_index_distal_tip``; None for ``l_wrist`` (five
+    fingers) or ``l_eyeball_joint`` (none).  A figure whose chain ends early has its end
+    there (a motion-capture hand that stops at the middle phalanx)."""
+    owner = segments()
+    tips = [
+        name
+        for name, segment in sites().items()
+        if name.endswith("_tip") and _at_or_below(owner.get(segment, ""), joint)
+    ]
+    return tips[0] if len(tips) == 1 else None
+
+
+def _at_or_below(name: str, joint: str) -> bool:
+    tree = parents()
+    while name:
+        if name == joint:
+            return True
+        name = tree.get(name, "")
+    return False
+
+
 def loa_joints(level: int) -> frozenset[str]:
     """The joints a figure needs for Level of Articulation ``level`` (cumulative, §3)."""
     needed = {j.name for j in joints().values() if j.loa <= level}
