@@ -164,6 +164,24 @@ def test_channels_with_their_own_keys_sampled_together_are_each_sampled_alone(
     assert sampling_alike(channels) == [list(range(len(counts)))]
 
 
+@pytest.mark.parametrize("jump", [0.0, 0.45, 0.5, 1.0])
+def test_resample_keeps_a_jump_a_jump(jump):
+    """``split --fps``: a key written twice is a step, not a one-frame ramp."""
+    keys = np.unique([0.0, jump, 1.0])
+    keys = np.sort(np.append(keys, jump))
+    values = np.cumsum(np.ones((len(keys), 3)), axis=0) * [1.0, 0.0, 0.0]
+    step = Channel(
+        0, "t", "PositionInterpolator", "", "", "f", "", "", Timing(2.0, True), keys, values
+    )
+    frames = resample(step, 3)
+    t = jump * 2.0 + np.array([-1e-3, 0.0, 1e-3])
+    for side in ("left", "right"):
+        np.testing.assert_allclose(
+            sample_channel(frames, t, side), sample_channel(step, t, side), atol=0.01
+        )
+    assert np.count_nonzero(frames.keys == jump) == 2
+
+
 def test_channels_sample_alike_only_with_the_same_keys_timing_and_kind():
     channels = {c.interpolator: c for c in extract(vrmltools.parse(SMALL)).channels}
     mine = list(channels.values())

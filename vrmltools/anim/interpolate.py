@@ -200,9 +200,18 @@ def sharing_keys(channels: Sequence[Channel]) -> list[list[int]]:
 
 
 def resample(channel: Channel, fps: float) -> Channel:
-    """The channel as full frames: ``fps`` frames a second over one cycle, plus its end."""
+    """The channel as full frames: ``fps`` frames a second over one cycle, plus its end,
+    and a jump (a key written twice) kept as one: both its values at its time."""
     interval = channel.timing.cycle_interval
     count = max(int(np.ceil(interval * fps - 1e-9)), 1)
-    keys = np.append(np.arange(count) / (interval * fps), 1.0)
-    values = sample_keys(channel.keys, channel.values, channel.is_rotation, keys)
-    return replace(channel, keys=keys, values=values)
+    grid = np.append(np.arange(count) / (interval * fps), 1.0)
+    old, rotation = channel.keys, channel.is_rotation
+    twice = (old[1:] == old[:-1]) & np.any(channel.values[1:] != channel.values[:-1], axis=1)
+    jumps = np.unique(old[1:][twice])
+    keys = np.union1d(grid, jumps)
+    values = sample_keys(old, channel.values, rotation, keys)  # from the right
+    at = np.searchsorted(keys, jumps)
+    before = sample_keys(old, channel.values, rotation, jumps, "left")
+    return replace(
+        channel, keys=np.insert(keys, at, jumps), values=np.insert(values, at, before, axis=0)
+    )
