@@ -7,6 +7,8 @@ import math
 import numpy as np
 import pytest
 
+import vrmltools
+from vrmltools.anim.channels import extract
 from vrmltools.errors import VrmlError
 from vrmltools.mocap.skeletons import hanim_parents
 from vrmltools.shcm.priority import (
@@ -29,6 +31,7 @@ from vrmltools.shcm.priority import (
     rd_weight,
     read_priority_rules,
 )
+from vrmltools.shcm.scene import scene_priorities
 
 
 def lp_of(joint: str) -> float:
@@ -186,3 +189,28 @@ def test_priority_table_orders_by_final_priority_and_marks_corrections():
         "FP",
     ]
     assert text.splitlines()[1].endswith("*") and "Near/hanim_l_wrist" in text
+
+
+WALKERS = """#VRML V2.0 utf8
+PROTO Walker [ ] {
+  DEF Body Transform { children Shape { geometry Box { } } }
+  DEF Clock TimeSensor { loop TRUE cycleInterval 2 }
+  DEF Move PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 0 1 0 ] }
+  ROUTE Clock.fraction_changed TO Move.set_fraction
+  ROUTE Move.value_changed TO Body.set_translation
+}
+Viewpoint { position 0 0 0 }
+DEF Body Transform { translation 0 0 -100 }
+Transform { translation 0 0 -20 children Walker { } }
+Transform { translation 3 0 -4 children Walker { } }
+"""
+
+
+def test_a_channel_in_a_proto_body_ranks_at_its_nearest_instance():
+    """Every instance plays the body's one channel; its errors show most at the nearest
+    (5 m here), not at 1 m, nor at a DEF of the same name outside the PROTO (100 m)."""
+    scene = vrmltools.parse(WALKERS)
+    (channel,) = extract(scene).channels
+    ranks = scene_priorities(scene, [channel], np.array([0.0, 1.0, 2.0]))
+    assert channel.scope == "Walker"
+    np.testing.assert_allclose(ranks.distances[:, 0], [5.0, 5.0])

@@ -306,16 +306,58 @@ def _local(fields: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     return linear, t + c - _apply(linear, c)
 
 
+@dataclass(frozen=True, eq=False)
+class _Tree:
+    """The Transform-like nodes under a root in visit order with their world transforms
+    over the samples, linear part ``linear`` (nodes, n, 3, 3) and translation ``shift``
+    (nodes, n, 3), their animated fields, and for every node met (by id) the index of the
+    nearest Transform-like node at or above it (-1: none)."""
+
+    nodes: list[Node]
+    linear: np.ndarray
+    shift: np.ndarray
+    values: list[dict[str, np.ndarray]]
+    owner: dict[int, int]
+
+
 def joint_frames(
     root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
     under ``root``, over ``n`` samples of the animated fields."""
+    tree = _tree(root, animated, n)
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for k, (node, mine) in enumerate(zip(tree.nodes, tree.values, strict=True)):
+        if node.name and node.name not in out:
+            center = mine.get("center")
+            if center is None:
+                center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
+            world = np.zeros((n, 4, 4))
+            world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = tree.linear[k], tree.shift[k], 1.0
+            out[node.name] = (world, center)
+    return out
+
+
+def node_origins(
+    root: Node, animated: dict[tuple[int, str], np.ndarray], n: int, wanted: set[int]
+) -> dict[int, np.ndarray]:
+    """For the nodes under ``root`` whose ids are ``wanted``: where the origin of the space
+    they are in (their own, for a Transform-like node) is in the world (n, 3)."""
+    tree = _tree(root, animated, n)
+    return {
+        key: np.zeros((n, 3)) if k < 0 else tree.shift[k]
+        for key, k in tree.owner.items()
+        if key in wanted
+    }
+
+
+def _tree(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> _Tree:
     # Transform-like nodes in visit order, each with the index of its nearest such ancestor
     # (-1: none), so that all their matrices are made in a few numpy calls on stacks, and
     # their world matrices a level of the tree at a time (every product is the same
     # 4 x 4 product as node by node, so the same values).
     found: list[tuple[Node, int]] = []
+    owner: dict[int, int] = {}
 
     def visit(node: Node, parent: int, seen: frozenset[int]) -> None:
         if id(node) in seen:
@@ -324,6 +366,7 @@ def joint_frames(
         if _is_transform(node):
             found.append((node, parent))
             parent = len(found) - 1
+        owner.setdefault(id(node), parent)
         for name in CHILD_FIELDS:
             value = node.fields.get(name)
             for child in value if isinstance(value, list) else [value]:
@@ -332,7 +375,7 @@ def joint_frames(
 
     visit(root, -1, frozenset())
     if not found:
-        return {}
+        return _Tree([], np.zeros((0, n, 3, 3)), np.zeros((0, n, 3)), [], owner)
     nodes = [node for node, _ in found]
     values = [
         {f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated}
@@ -366,16 +409,7 @@ def joint_frames(
             above = [parents[k] for k in level]
             shift[level] = _apply(linear[above], shift[level]) + shift[above]
             linear[level] = linear[above] @ linear[level]
-    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for k, (node, mine) in enumerate(zip(nodes, values, strict=True)):
-        if node.name and node.name not in out:
-            center = mine.get("center")
-            if center is None:
-                center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
-            world = np.zeros((n, 4, 4))
-            world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = linear[k], shift[k], 1.0
-            out[node.name] = (world, center)
-    return out
+    return _Tree(nodes, linear, shift, values, owner)
 
 
 def world_positions(

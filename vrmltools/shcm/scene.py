@@ -6,6 +6,8 @@ Where each channel sits (``docs/shcm.md``, "Priorities of a scene"):
 * a channel on an H-Anim Joint belongs to its Humanoid: depth from the joint's ``name``
   (:func:`~vrmltools.shcm.priority.joint_depths`), chain length from the rest-pose joint
   centres, distance from the viewpoint to the Humanoid's root joint;
+* a channel in a PROTO body is at depth 0, at the distance of the PROTO's nearest
+  instance (every instance plays it), else 1 m;
 * any other channel is at depth 0 of its own hierarchy, at the distance of its object
   (a Transform-like node), else of its nearest named ancestor, else 1 m;
 * the viewpoint is ``--viewpoint DEF`` or the first Viewpoint of the file (the bound one
@@ -25,11 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.anim.diff import animated_fields, world_positions
+from vrmltools.anim.diff import animated_fields, node_origins, world_positions
 from vrmltools.anim.interpolate import sample_channel
 from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import collect_humanoid, role_of
-from vrmltools.model.scene import Node, Scene
+from vrmltools.model.scene import Node, ProtoDeclaration, Scene
 from vrmltools.shcm.priority import (
     ChannelPlace,
     PriorityRule,
@@ -61,6 +63,7 @@ class _Seat:
     depth: int
     chain: float | None
     anchor: str | None  # DEF name whose world position is the channel's
+    proto: str | None = None  # or: the PROTO whose body holds it, placed at its instances
 
 
 @dataclass
@@ -139,13 +142,20 @@ def scene_priorities(
             positions.setdefault(name, at)
     eye = _eye(scene, channels, t, viewpoint)
     seats = _seats(scene, channels, positions)
+    instances = _instance_origins(scene, {s.proto for s in seats if s.proto}, animated, t.size)
     distances = np.empty((bounds.size - 1, len(channels)))
-    shared: dict[str | None, np.ndarray] = {}  # a Humanoid's joints share its root's
+    shared: dict[tuple[str | None, str | None], np.ndarray] = {}  # a Humanoid's joints
+    # share its root's, a PROTO body's channels its instances'
     for i, seat in enumerate(seats):
-        if seat.anchor not in shared:
-            where = positions.get(seat.anchor) if seat.anchor else None
-            shared[seat.anchor] = _packet_distances(eye, where, bounds.size - 1)
-        distances[:, i] = shared[seat.anchor]
+        key = (seat.anchor, seat.proto)
+        if key not in shared:
+            if seat.proto in instances:
+                near = [_packet_distances(eye, at, bounds.size - 1) for at in instances[seat.proto]]
+                shared[key] = np.min(near, axis=0)
+            else:
+                where = positions.get(seat.anchor) if seat.anchor else None
+                shared[key] = _packet_distances(eye, where, bounds.size - 1)
+        distances[:, i] = shared[key]
     numbers = [c.number for c in channels]
     places = [
         ChannelPlace(n, s.names, s.depth, float(distances[0, i]) if len(bounds) > 1 else 1.0)
@@ -157,6 +167,27 @@ def scene_priorities(
     kinds = ["rotation" if c.is_rotation else "vector" for c in channels]
     types = [c.type for c in channels]
     return ScenePriorities(numbers, places, distances, kinds, types, seats, rules, warnings)
+
+
+def _instance_origins(
+    scene: Scene, protos: set[str], animated: dict[tuple[int, str], np.ndarray], n: int
+) -> dict[str, list[np.ndarray]]:
+    """PROTO name -> where each of its instances in the scene graph puts its body, (n, 3)
+    each (:func:`~vrmltools.anim.diff.node_origins`); PROTOs without one are left out."""
+    if not protos:
+        return {}
+    mine = {
+        id(node): node.type
+        for node in scene.walk(unique=True)
+        if node.type in protos
+        and node.spec is not None
+        and isinstance(node.spec.declaration, ProtoDeclaration)
+    }
+    out: dict[str, list[np.ndarray]] = {}
+    for root in scene.nodes:
+        for key, at in node_origins(root, animated, n, set(mine)).items():
+            out.setdefault(mine[key], []).append(at)
+    return out
 
 
 def _packet_distances(eye: np.ndarray, where: np.ndarray | None, packets: int) -> np.ndarray:
@@ -238,6 +269,9 @@ def _seats(
             joint, depth, chain, root = facts
             names.append(joint)
             out.append(_Seat(tuple(names), depth, chain if channel.is_rotation else None, root))
+            continue
+        if channel.scope:  # in a PROTO body: every instance shares it
+            out.append(_Seat(tuple(names), 0, None, None, channel.scope))
             continue
         anchor = next((n for n in (channel.object, channel.parent) if n in positions), None)
         out.append(_Seat(tuple(names), 0, None, anchor))
