@@ -14,7 +14,9 @@ NCNAME = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
 _REST = st.characters(
     blacklist_characters="\"#',.[\\]{}", blacklist_categories=("Cc", "Cs", "Zs", "Zl", "Zp")
 )
-NAMES = st.text(_REST, min_size=1, max_size=12).filter(lambda n: not n[0].isdigit())
+NAMES = st.text(_REST, min_size=1, max_size=12).filter(
+    lambda n: not n[0].isdigit() and n[0] not in "+-"
+)
 
 
 @given(NAMES)

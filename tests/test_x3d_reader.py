@@ -41,19 +41,21 @@ def test_a_small_world_reads_into_the_scene_model():
         b'<?xml version="1.0" encoding="UTF-8"?><X3D profile="Interchange" version="3.3">'
         b'<Scene><Transform DEF="T" translation="1 2 3"><Shape><Box size="1 1 1"/></Shape>'
         b'</Transform><LOD><Group USE="T" containerField="children"/></LOD>'
-        b'<TimeSensor DEF="C" loop="true"/>'
-        b'<ROUTE fromNode="C" fromField="fraction_changed" toNode="T" toField="set_scale"/>'
+        b'<PositionInterpolator DEF="C" key="0 1" keyValue="1 1 1, 2 2 2"/>'
+        b'<ROUTE fromNode="C" fromField="value_changed" toNode="T" toField="set_scale"/>'
         b"</Scene></X3D>"
     )
     transform, lod, clock, route = scene.statements
     assert transform.name == "T" and transform["translation"] == (1.0, 2.0, 3.0)
     assert transform["children"][0]["geometry"]["size"] == (1.0, 1.0, 1.0)
     assert lod.fields["level"] == [transform]  # X3D LOD.children is VRML97 LOD.level
-    assert clock["loop"] is True
+    assert clock["keyValue"].tolist() == [[1, 1, 1], [2, 2, 2]]
     assert (route.source_node, route.target_node) == (clock, transform)
 
 
-def test_entities_are_not_expanded_and_no_dtd_is_loaded(tmp_path):
+def test_no_external_entity_nor_dtd_is_loaded(tmp_path):
+    """Internal entities are expanded (within libxml2's amplification limit); a file's or
+    the network's never are."""
     secret = tmp_path / "secret.txt"
     secret.write_text("TOP SECRET", encoding="utf-8")
     hostile = (
@@ -280,3 +282,156 @@ def test_a_utf16_document_with_its_byte_order_mark_reads_as_x3d(tmp_path, encodi
     path = tmp_path / "u16.x3d"
     path.write_bytes((b"\xfe\xff" if encoding == "utf-16-be" else b"") + text.encode(encoding))
     assert vrmltools.load(path).nodes[0]["title"] == "café"
+
+
+def scene_of(body: bytes, *, head: bytes = b"") -> vrmltools.Scene:
+    return read_x3d(b"<X3D>" + head + b"<Scene>" + body + b"</Scene></X3D>")
+
+
+@pytest.mark.parametrize(
+    ("body", "code"),
+    [  # what the VRML97 reader says of the same world, said of its X3D
+        (
+            b'<TimeSensor DEF="T"/><Transform DEF="X"/>'
+            b'<ROUTE fromNode="T" fromField="fraction_changd" toNode="X" toField="set_scale"/>',
+            "V403",
+        ),
+        (
+            b'<TimeSensor DEF="T"/><Transform DEF="X"/>'
+            b'<ROUTE fromNode="T" fromField="isActive" toNode="X" toField="set_scale"/>',
+            "V405",
+        ),
+        (
+            b'<PositionInterpolator DEF="P"/><Transform DEF="X"/>'
+            b'<ROUTE fromNode="X" fromField="translation_changed" toNode="P" toField="value_changed"/>',
+            "V404",
+        ),
+        (
+            b'<ProtoDeclare name="P"><ProtoInterface><field name="s" type="SFFloat" '
+            b'accessType="inputOutput" value="1"/></ProtoInterface><ProtoBody><Transform><IS>'
+            b'<connect nodeField="translation" protoField="s"/></IS></Transform></ProtoBody>'
+            b"</ProtoDeclare>",
+            "V502",
+        ),
+        (
+            b'<ProtoDeclare name="P"><ProtoBody><Transform><IS><connect nodeField="translation" '
+            b'protoField="none"/></IS></Transform></ProtoBody></ProtoDeclare>',
+            "V501",
+        ),
+        (b'<Transform translaton="1 2 3"/>', "V302"),
+        (b'<Transform><Material containerField="children"/></Transform>', "V305"),
+        (b"<Shape><Box/><Sphere/></Shape>", "V306"),
+        (
+            b'<Shape><IndexedFaceSet coordIndex="0 1 7 -1"><Coordinate point="0 0 0, 1 0 0, 0 1 0"/>'
+            b"</IndexedFaceSet></Shape>",
+            "V604",
+        ),
+        (b'<Switch whichChoice="3000000000"/>', "V303"),
+        (b'<IndexedLineSet coordIndex="0 3000000000"/>', "V312"),
+        (b'<Transform rotation="0 1 0 nan"/>', "X118"),
+        (b'<Transform translation="inf 0 0"/>', "X118"),
+        (b'<Transform translation="1_000 0 0"/>', "X118"),
+        (b"<WorldInfo info='\"C:\\new\"'/>", "V205"),
+        (b'<Viewpoint centerOfRotation="0 1 0"/>', "X121"),
+        (b'<Group DEF="a"/><Group DEF="a.3"/><Group USE="a"/>', None),  # kept apart: a, a_3
+        (
+            b'<ProtoDeclare name="P"><ProtoBody><Group/></ProtoBody></ProtoDeclare>'
+            b'<ProtoInstance name="P"><MetadataString/></ProtoInstance>',
+            "X117",
+        ),
+    ],
+)
+def test_x3d_input_is_checked_as_vrml97_input_is(body, code):
+    found = codes(b"<X3D><Scene>" + body + b"</Scene></X3D>")
+    assert (code in found) if code else not found, found
+
+
+def test_mfbool_values_are_kept():
+    scene = scene_of(
+        b'<BooleanSequencer key="0 1" keyValue="true false"/>'
+        b'<Script><field name="f" type="MFBool" accessType="initializeOnly" value="true true"/>'
+        b"</Script>"
+    )
+    again, _ = dump_x3d(scene)
+    assert b'keyValue="true false"' in again and b'value="true true"' in again
+    text = vrmltools.writers.vrml97.dump(scene)
+    assert "keyValue [ TRUE FALSE ]" in text and "field MFBool f [ TRUE TRUE ]" in text
+
+
+def test_a_protos_names_stay_in_its_body():
+    body = (
+        b'<ProtoDeclare name="P"><ProtoBody><TouchSensor DEF="TS"/></ProtoBody></ProtoDeclare>'
+        b'<ProtoInstance name="P"/><Group DEF="G"/>'
+        b'<ROUTE fromNode="TS" fromField="isActive" toNode="G" toField="set_bboxCenter"/>'
+    )
+    assert "X116" in codes(b"<X3D><Scene>" + body + b"</Scene></X3D>")
+
+
+def test_names_that_vrml97_cannot_hold_stay_as_written_and_clashes_are_renamed():
+    scene = scene_of(
+        b'<Group DEF="a_x0020_b"/><Group DEF="ok_x003A_1"/><Group DEF="Box.001"/>'
+        b'<Group DEF="Box_001"/><Group DEF="M"/><Group DEF="M.2"/><Group USE="M"/>'
+    )
+    assert list(scene.defs) == ["a_x0020_b", "ok:1", "Box_001", "Box_001_2", "M", "M_2"]
+    assert [d.code for d in scene.diagnostics] == ["X120"]
+
+
+def test_a_nested_scripts_fields_are_not_the_protos():
+    scene = scene_of(
+        b'<ProtoDeclare name="P"><ProtoInterface><field name="n" type="SFNode" '
+        b'accessType="initializeOnly"><Script><field name="hidden" type="SFInt32" '
+        b'accessType="initializeOnly" value="7"/></Script></field></ProtoInterface>'
+        b"<ProtoBody><Group/></ProtoBody></ProtoDeclare>"
+    )
+    (proto,) = scene.statements
+    assert [d.name for d in proto.interface] == ["n"]
+
+
+def test_script_code_and_urls_are_all_kept_and_entities_expanded():
+    scene = read_x3d(
+        b'<?xml version="1.0"?><!DOCTYPE X3D [<!ENTITY body "function f() {}">]>'
+        b'<X3D><Scene><Script url=\'"s.js"\'>\n  <field name="a" type="SFInt32" '
+        b'accessType="initializeOnly" value="1"/>\n  <![CDATA[ecmascript: &body;]]>'
+        b"\n</Script><Script>ecmascript: &body;</Script></Scene></X3D>"
+    )
+    first, second = scene.statements
+    assert first["url"] == ["s.js", "ecmascript: &body;"]  # CDATA holds no entity
+    assert second["url"] == ["ecmascript: function f() {}"]
+
+
+def test_xml_that_is_not_x3d_is_refused_as_such(tmp_path):
+    for name, data, code in [
+        ("c.x3d", b"<!-- a comment first --><X3D><Scene><Group DEF='G'/></Scene></X3D>", None),
+        (
+            "n.x3d",
+            b'<X3D xmlns="http://www.web3d.org/specifications/x3d-namespace">'
+            b"<Scene><Group DEF='G'/></Scene></X3D>",
+            None,
+        ),
+        ("h.wrl", b"<html><body/></html>", "X111"),
+        ("e.x3d", b"", "X110"),
+    ]:
+        path = tmp_path / name
+        path.write_bytes(data)
+        try:
+            names = list(vrmltools.load(path).defs)
+        except VrmlError as error:
+            assert error.first.code == code, (name, str(error))
+        else:
+            assert code is None and names == ["G"], name
+
+
+def test_units_are_said_to_be_dropped():
+    scene = scene_of(
+        b"<Group/>", head=b"<head><unit category='length' conversionFactor='0.01'/></head>"
+    )
+    assert [d.code for d in scene.diagnostics] == ["X113"]
+
+
+def test_a_geometry_proto_instance_goes_in_the_shapes_geometry():
+    scene = scene_of(
+        b'<ProtoDeclare name="Geo"><ProtoBody><Box/></ProtoBody></ProtoDeclare>'
+        b'<Shape><ProtoInstance name="Geo"/></Shape>'
+    )
+    shape = scene.statements[1]
+    assert shape["geometry"].type == "Geo" and not scene.diagnostics

@@ -25,7 +25,7 @@ from vrmltools.cliutil import (
     emit,
     print_json,
 )
-from vrmltools.errors import VrmlError
+from vrmltools.errors import Diagnostic, Location, VrmlError
 from vrmltools.info import format_info, scene_info
 from vrmltools.io import write_text
 from vrmltools.syntax.reader import load, read
@@ -110,6 +110,9 @@ def cmd_fmt(args: argparse.Namespace) -> int:
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
     emit(scene.diagnostics)
+    if scene.meta:  # an X3D file's <meta>, or a VRML97 file's META kept from its read
+        warn = f"writing {len(scene.meta)} META statement(s): X3D's, which VRML97 browsers refuse"
+        emit([Diagnostic("V114", warn, Location(args.input))])
     if args.output is not None:
         write_text(args.output, iter_dump(scene))
     else:

@@ -228,7 +228,7 @@ def load(
     name = os.fspath(path)
     raw = read_bytes(name)
     data = b""
-    if looks_like_x3d_xml(raw):  # X3D XML reads into the same scene model
+    if looks_like_x3d_xml(raw, name):  # X3D XML reads into the same scene model
         from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
 
         scene = read_x3d(raw, name)

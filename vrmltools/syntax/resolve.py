@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import ChainMap
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -438,26 +439,10 @@ class Resolver:
     def check_is(
         self, interface_name: str, body_type: str, body_access: str, scope: Scope, loc: Location
     ) -> bool:
-        if scope.proto is None:
-            self.report("V500", f"IS {interface_name} outside a PROTO body", loc)
-            return False
-        item = scope.interface_item(interface_name)
-        if item is None:
-            self.report(
-                "V501", f"PROTO {scope.proto.name} has no interface item {interface_name}", loc
-            )
-            return False
-        if item.type != body_type:
-            self.report("V502", f"IS {interface_name} connects {body_type} to {item.type}", loc)
-            return False
-        if body_access not in IS_ALLOWED[item.access]:
-            self.report(
-                "V503",
-                f"IS {interface_name}: a PROTO {item.access} cannot connect to a {body_access}",
-                loc,
-            )
-            return False
-        return True
+        found = is_finding(scope.proto, interface_name, body_type, body_access)
+        if found is not None:
+            self.report(*found, loc)
+        return found is None
 
     def script_decl(self, node: Node, decl: FieldDecl, scope: Scope) -> None:
         decl.location = self.loc(decl.location)
@@ -676,41 +661,73 @@ class Resolver:
         if key in scope.route_keys:
             self.report("V408", "this ROUTE is given twice", route.location)
         scope.route_keys.add(key)
-        if source.spec is None or target.spec is None:
-            return  # the unknown node type is reported already
-        out = source.spec.event_out(route.source_field)
-        if out is None:
-            self.report(
-                "V403",
-                f"{route.source} ({source.type}) has no eventOut {route.source_field}",
-                route.location,
-                self.event_hint(source.spec, route.source_field, out=True),
-            )
-        inn = target.spec.event_in(route.target_field)
-        if inn is None:
-            self.report(
-                "V404",
-                f"{route.target} ({target.type}) has no eventIn {route.target_field}",
-                route.target_location or route.location,
-                self.event_hint(target.spec, route.target_field, out=False),
-            )
-        if out is not None and inn is not None and out.type != inn.type:
-            self.report(
-                "V405",
-                f"ROUTE connects {out.type} {route.source_field} "
-                f"to {inn.type} {route.target_field}",
-                route.location,
-            )
+        for code, message, where, hint in route_findings(route):
+            self.report(code, message, where, hint)
 
-    @staticmethod
-    def event_hint(spec: NodeType, name: str, *, out: bool) -> str | None:
-        names = [
-            n
-            for n, f in spec.fields.items()
-            if f.access in (("eventOut", "exposedField") if out else ("eventIn", "exposedField"))
-        ]
-        close = close_matches(name, names)
-        return f"did you mean {close[0]}?" if close else None
+
+def is_finding(
+    proto: ProtoDeclaration | None, interface_name: str, body_type: str, body_access: str
+) -> tuple[str, str] | None:
+    """What is wrong (code, message) with ``IS interface_name`` on a body item of
+    ``body_type`` and ``body_access`` in ``proto``'s body, or None."""
+    if proto is None:
+        return "V500", f"IS {interface_name} outside a PROTO body"
+    item = next((d for d in proto.interface if d.name == interface_name), None)
+    if item is None:
+        return "V501", f"PROTO {proto.name} has no interface item {interface_name}"
+    if item.type != body_type:
+        return "V502", f"IS {interface_name} connects {body_type} to {item.type}"
+    if body_access not in IS_ALLOWED[item.access]:
+        return (
+            "V503",
+            f"IS {interface_name}: a PROTO {item.access} cannot connect to a {body_access}",
+        )
+    return None
+
+
+Finding = tuple[str, str, "Location | None", "str | None"]  # code, message, where, hint
+
+
+def route_findings(route: Route) -> Iterator[Finding]:
+    """What is wrong with a ROUTE between its two nodes (``source_node``/``target_node``):
+    an eventOut or eventIn their types lack (V403/V404, with the nearest name as a hint),
+    or events of two types (V405).  Nodes of an unknown type are reported already."""
+    source, target = route.source_node, route.target_node
+    if source is None or target is None or source.spec is None or target.spec is None:
+        return
+    out = source.spec.event_out(route.source_field)
+    if out is None:
+        yield (
+            "V403",
+            f"{route.source} ({source.type}) has no eventOut {route.source_field}",
+            route.location,
+            _event_hint(source.spec, route.source_field, out=True),
+        )
+    inn = target.spec.event_in(route.target_field)
+    if inn is None:
+        yield (
+            "V404",
+            f"{route.target} ({target.type}) has no eventIn {route.target_field}",
+            route.target_location or route.location,
+            _event_hint(target.spec, route.target_field, out=False),
+        )
+    if out is not None and inn is not None and out.type != inn.type:
+        yield (
+            "V405",
+            f"ROUTE connects {out.type} {route.source_field} to {inn.type} {route.target_field}",
+            route.location,
+            None,
+        )
+
+
+def _event_hint(spec: NodeType, name: str, *, out: bool) -> str | None:
+    names = [
+        n
+        for n, f in spec.fields.items()
+        if f.access in (("eventOut", "exposedField") if out else ("eventIn", "exposedField"))
+    ]
+    close = close_matches(name, names)
+    return f"did you mean {close[0]}?" if close else None
 
 
 def close_matches(name: str, names: list[str]) -> list[str]:

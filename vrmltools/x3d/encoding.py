@@ -122,7 +122,20 @@ def encode(value: Any, ftype: FieldType) -> str:
 # decoding ------------------------------------------------------------------------------
 
 
+# what an X3D number may be made of: Python's float() also takes nan, inf, "1_000" and
+# digits of other scripts, which X3D's number syntax (and VRML97's) does not
+_NOT_NUMBER = re.compile(r"[^0-9eE+\-.,\s]")
+
+
 def _numbers(text: str, dtype: type) -> np.ndarray:
+    odd = _NOT_NUMBER.search(text)
+    if odd is not None:
+        words = text.replace(",", " ")
+        start = max(
+            words.rfind(" ", 0, odd.start()), *(words.rfind(c, 0, odd.start()) for c in "\t\r\n")
+        )
+        word = words[start + 1 :].split(maxsplit=1)[0]
+        raise DecodeError(f"{word[:20]!r} is not a number")
     try:
         return np.array(text.replace(",", " ").split(), dtype=np.float64).astype(dtype)
     except ValueError:
@@ -141,7 +154,12 @@ def decode_bool(text: str, ftype: FieldType) -> Any:
     raise DecodeError(f"expected true or false, found {word[:20]!r}")
 
 
+_INTEGER = re.compile(r"[+-]?(?:0[xX][0-9a-fA-F]+|[0-9]+(?:\.0*)?(?:[eE]\+?[0-9]+)?)\Z")
+
+
 def _int(token: str) -> int:
+    if not _INTEGER.match(token):
+        raise ValueError(token)
     if "x" in token or "X" in token:
         return int(token, 16)
     try:
@@ -182,13 +200,28 @@ def decode_string(text: str, ftype: FieldType) -> Any:
         return text
     if not text.strip():
         return []
-    items = [_UNESCAPE.sub(r"\1", m.group(1)) for m in _QUOTED.finditer(text)]
+    items = [_UNESCAPE.sub(_escaped, m.group(1)) for m in _QUOTED.finditer(text)]
     if not items:  # a single unquoted string, as some writers leave it
         return [text]
     rest = _QUOTED.sub(" ", text).replace(",", " ").strip()
     if rest:  # an unclosed quote, or words between strings: they would be lost
         raise DecodeError(f"text outside the quoted strings: {rest[:40]!r}")
     return items
+
+
+def _escaped(match: re.Match[str]) -> str:
+    """``\\"`` and ``\\\\`` are the escapes; a backslash before anything else stays."""
+    char = match.group(1)
+    return char if char in '"\\' else match.group(0)
+
+
+def odd_escape(text: str) -> str | None:
+    """The first backslash pair in an MFString's quoted strings that escapes nothing."""
+    for quoted in _QUOTED.finditer(text):
+        for escape in _UNESCAPE.finditer(quoted.group(1)):
+            if escape.group(1) not in '"\\':
+                return escape.group(0)
+    return None
 
 
 def decode_image(text: str, ftype: FieldType) -> Any:

@@ -38,16 +38,36 @@ def encode_name(name: str) -> str:
     return "".join(out)
 
 
+# what a VRML97 name may hold (the grammar's ID): an escape that would give anything else
+# (a space, a brace, a surrogate, NUL) is not one of ours and stays as written
+_NAME_CHAR = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f\ud800-\udfff]")
+_FIRST_CHAR = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f\ud800-\udfff0-9+\-]")
+
+
 def decode_id(value: str, defined: set[str] | frozenset[str] = frozenset()) -> str:
     """The VRML97 name an X3D ID stands for.  ``defined`` holds the IDs met so far: a ``.N``
     suffix is ours only on a name already DEFined (Blender's ``Box.001`` is left alone); a
-    remaining ``.`` (not allowed in VRML97 names) becomes ``_``."""
+    remaining ``.`` (not allowed in VRML97 names) becomes ``_``; an escape is undone only
+    where its character may stand in a VRML97 name."""
     base = _SUFFIX.sub("", value)
     if base != value and base in defined:
         value = base
     if "_x" in value:
-        value = _ESCAPE.sub(lambda m: chr(int(m.group(1), 16)), value)
+        value = _ESCAPE.sub(_unescaped, value)
     return value.replace(".", "_")
+
+
+def numbered_base(x3d_id: str) -> str | None:
+    """``Name`` of an ID ``Name.N`` (the writer's way of DEFining ``Name`` again), else None."""
+    base = _SUFFIX.sub("", x3d_id)
+    return base if base != x3d_id else None
+
+
+def _unescaped(match: re.Match[str]) -> str:
+    code = int(match.group(1), 16)
+    char = chr(code) if code <= 0x10FFFF else ""
+    rule = _FIRST_CHAR if match.start() == 0 else _NAME_CHAR
+    return char if char and rule.match(char) else match.group(0)
 
 
 class IdTable:

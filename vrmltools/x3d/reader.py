@@ -29,11 +29,13 @@ from vrmltools.model.scene import (
     Untyped,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
 from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
-from vrmltools.syntax.resolve import Known, child_interfaces
-from vrmltools.x3d.encoding import DecodeError, decode
-from vrmltools.x3d.ids import decode_id
+from vrmltools.syntax.resolve import Known, Resolver, child_interfaces, is_finding, route_findings
+from vrmltools.syntax.rules import check_rules, effective_type
+from vrmltools.x3d.encoding import DecodeError, decode, odd_escape
+from vrmltools.x3d.ids import decode_id, numbered_base
 from vrmltools.x3d.tables import (
     ACCESS_BACK,
     CHANGED_DEFAULTS,
@@ -48,7 +50,9 @@ from vrmltools.x3d.writer import COMMENT_META, HEADER_META, WORLDINFO_SCHEME
 # node nesting: as deep as the VRML97 reader takes (libxml2 stops at 256 elements), so every
 # world read here can be written out and read back
 MAX_DEPTH = VRML_MAX_DEPTH
-NOT_FIELDS = frozenset({"DEF", "USE", "containerField", "class"})
+NOT_FIELDS = frozenset({"DEF", "USE", "containerField"})
+DOCUMENT_ATTRIBUTES = frozenset({"class", "id", "style"})  # X3D's and X3D 4's, unless a
+# field of the node has the name (FontStyle.style)
 STATEMENTS = frozenset({"ROUTE", "ProtoDeclare", "ExternProtoDeclare", "IMPORT", "EXPORT"})
 
 
@@ -61,7 +65,7 @@ class X3dReadError(VrmlError):
 def xml_parser() -> etree.XMLParser:
     """A parser safe on hostile input: no entities expanded, no DTD, no network, limits kept."""
     return etree.XMLParser(
-        resolve_entities=False,
+        resolve_entities="internal",  # never an external one (a file, the network)
         no_network=True,
         load_dtd=False,
         dtd_validation=False,
@@ -78,20 +82,22 @@ class Scope:
     protos: ChainMap[str, NodeType]
     proto: ProtoDeclaration | None = None
     defs: dict[str, Node] = field(default_factory=dict)
+    ids: dict[str, Node] = field(default_factory=dict)  # the node of each ID DEFined here
+    routes: list[tuple[Route, etree._Element]] = field(default_factory=list)
 
     def node_type(self, name: str) -> NodeType | None:
         return self.protos.get(name)
 
 
 class X3dReader:
-    """One document: the node of each ID, the IDs met so far, the diagnostics found."""
+    """One document: the IDs met so far, the diagnostics found (each scope, the file's or a
+    ProtoBody's, has its own IDs: VRML97's DEF names, which X3D scopes the same way)."""
 
     def __init__(self, filename: str | None) -> None:
         self.filename = filename
-        self.by_id: dict[str, Node] = {}
         self.defined: set[str] = set()
+        self.redefinitions: frozenset[str] = frozenset()  # see redefinitions()
         self.diagnostics: list[Diagnostic] = []
-        self.routes: list[tuple[Route, etree._Element]] = []
         self.open: set[int] = set()  # ids of nodes whose children are being read
         self.indirect = 0  # inside fields that may name any node (a Script's, a PROTO's)
         self.known: Known = {}  # child_interfaces of each PROTO met
@@ -102,12 +108,17 @@ class X3dReader:
     def report(self, code: str, message: str, element: etree._Element) -> None:
         self.diagnostics.append(Diagnostic(code, message, self.loc(element)))
 
+    def rule_report(self, code: str, message: str, location: Location | None) -> None:
+        self.diagnostics.append(Diagnostic(code, message, location))
+
     def name(self, value: str) -> str:
         return decode_id(value, self.defined)
 
     # the document ------------------------------------------------------------------------
 
     def scene(self, root: etree._Element) -> Scene:
+        if isinstance(root.tag, str) and root.tag.startswith("{"):
+            _without_namespace(root)  # <X3D xmlns="http://www.web3d.org/..."> is X3D too
         if root.tag != "X3D":
             raise X3dReadError(
                 f"the root element is <{root.tag}>, not <X3D>", self.loc(root), code="X111"
@@ -116,17 +127,27 @@ class X3dReader:
         if body is None:
             raise X3dReadError("<X3D> has no <Scene>", self.loc(root), code="X111")
         scene = Scene(filename=self.filename)
+        self.redefinitions = redefinitions(root)
         head = root.find("head")
         if head is not None:
             self.head(head, scene)
         scope = Scope(ChainMap())
         scene.statements = self.statements(body, scope, 1)
-        self.finish_routes()
+        self.finish_routes(scope)
+        check_rules(scene.statements, self.rule_report)  # what VRML97's reader checks too
         scene.defs = scope.defs
         scene.diagnostics = self.diagnostics
         return scene
 
     def head(self, head: etree._Element, scene: Scene) -> None:
+        for unit in head.iter("unit"):
+            self.report(
+                "X113",
+                f"<unit category={unit.get('category', '')!r} conversionFactor="
+                f"{unit.get('conversionFactor', '')!r}>: VRML97 has no units, so values are "
+                "read as written (lengths in metres, angles in radians)",
+                unit,
+            )
         for meta in head.iter("meta"):
             name, content = meta.get("name", ""), meta.get("content", "")
             if meta.get("scheme") == WORLDINFO_SCHEME:
@@ -173,13 +194,14 @@ class X3dReader:
             self.name(element.get("toField", "")),
             self.loc(element),
         )
-        self.routes.append((route, element))
+        scope.routes.append((route, element))
         return route
 
-    def finish_routes(self) -> None:
-        for route, element in self.routes:
-            source = self.by_id.get(element.get("fromNode", ""))
-            target = self.by_id.get(element.get("toNode", ""))
+    def finish_routes(self, scope: Scope) -> None:
+        seen: set[tuple[int, str, int, str]] = set()
+        for route, element in scope.routes:
+            source = scope.ids.get(element.get("fromNode", ""))
+            target = scope.ids.get(element.get("toNode", ""))
             for node, attr in ((source, "fromNode"), (target, "toNode")):
                 if node is None:
                     self.report("X116", f"ROUTE {attr} {element.get(attr)} names no DEF", element)
@@ -195,13 +217,27 @@ class X3dReader:
                 route.target_field = EVENT_RENAMES_BACK.get(
                     (target.type, route.target_field), route.target_field
                 )
+                key = (id(source), route.source_field, id(target), route.target_field)
+                if key in seen:
+                    self.report("V408", "this ROUTE is given twice", element)
+                seen.add(key)
+                for code, message, _, hint in route_findings(route):
+                    self.diagnostics.append(Diagnostic(code, message, self.loc(element), hint=hint))
+
+    def drop_documentation(self, element: etree._Element) -> None:
+        for attribute in ("appinfo", "documentation"):
+            if element.get(attribute):
+                self.report(
+                    "X113", f"{element.tag} {attribute} has no VRML97 place; dropped", element
+                )
 
     def proto(self, element: etree._Element, scope: Scope, depth: int) -> ProtoDeclaration:
+        self.drop_documentation(element)
         name = self.name(element.get("name", ""))
         interface_element = element.find("ProtoInterface")
         interface = [
             self.declaration(f, scope, depth, values=True)
-            for f in ([] if interface_element is None else interface_element.iter("field"))
+            for f in ([] if interface_element is None else interface_element.iterfind("field"))
         ]
         proto = ProtoDeclaration(name, interface, [], self.loc(element))
         self.declare(proto, scope)
@@ -209,10 +245,12 @@ class X3dReader:
         body = element.find("ProtoBody")
         if body is not None:
             proto.body = self.statements(body, body_scope, depth + 1)
+        self.finish_routes(body_scope)
         proto.defs = body_scope.defs
         return proto
 
     def externproto(self, element: etree._Element, scope: Scope) -> ExternProtoDeclaration:
+        self.drop_documentation(element)
         interface = [self.declaration(f, scope, 0, values=False) for f in element.iterfind("field")]
         urls = self.decoded(element.get("url", ""), FIELD_TYPES["MFString"], element, "url")
         proto = ExternProtoDeclaration(
@@ -265,7 +303,7 @@ class X3dReader:
             )
         use = element.get("USE")
         if use is not None:
-            found = self.by_id.get(use)
+            found = scope.ids.get(use)
             if found is None:
                 self.report("X116", f"USE {use} names no DEF before it", element)
             elif id(found) in self.open and not self.indirect:
@@ -294,9 +332,22 @@ class X3dReader:
         x3d_id = element.get("DEF", "")
         if x3d_id in self.defined:
             self.report("V406", f"DEF {x3d_id} again: later USEs mean the new node", element)
-        node.name = self.name(x3d_id)
+        # Name.2 is the writer's Name in another scope, or DEFined again in this one if
+        # nothing names Name after it
+        base = numbered_base(x3d_id)
+        redefined = (
+            base is not None
+            and base in self.defined
+            and (decode_id(base) not in scope.defs or x3d_id in self.redefinitions)
+        )
+        name = decode_id(x3d_id, self.defined if redefined else frozenset())
+        taken = scope.defs.get(name)
+        if taken is not None and not redefined and scope.ids.get(x3d_id) is not taken:
+            name = _free(name, scope.defs)
+            self.report("X120", f"DEF {x3d_id} is written {name}: its name is taken", element)
+        node.name = name
         self.defined.add(x3d_id)
-        self.by_id[x3d_id] = node
+        scope.ids[x3d_id] = node
         scope.defs[node.name] = node
 
     def instance(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
@@ -318,11 +369,15 @@ class X3dReader:
                 self.indirect -= held
                 self.open.discard(id(node))
             elif child.tag == "IS":
-                self.connects(node, child)
+                self.connects(node, child, scope)
             elif child.tag in STATEMENTS:
                 statement = self.statement(child, scope, depth + 1)
                 if statement is not None:
                     node.statements.append(statement)
+            else:  # a node outside any fieldValue (X3D's metadata): in no field it has
+                self.report(
+                    "X117", f"<{child.tag}> in {node.type} outside a fieldValue; dropped", child
+                )
 
     def typed_node(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
         """A built-in node: attributes and child elements to fields through the tables."""
@@ -341,23 +396,33 @@ class X3dReader:
         node.spec = spec
         x3d_table = x3d_fields().get(node.type, {})
         for attribute, text in element.attrib.items():
-            if attribute in NOT_FIELDS:
+            if attribute in NOT_FIELDS or attribute.startswith("{"):  # xml:base and the like
                 continue
             name = FIELD_RENAMES_BACK.get((node.type, attribute), attribute)
             item = spec.field(name) if spec is not None else None
+            if attribute in DOCUMENT_ATTRIBUTES and item is None and attribute not in x3d_table:
+                continue
             if item is not None:
                 node.fields[name] = self.decoded(text, FIELD_TYPES[item.type], element, name)
             else:
                 xfield = x3d_table.get(attribute)
+                if xfield is None and x3d_table:  # a node X3D knows, a field it does not
+                    self.report(
+                        "V302", f"{node.type} has no field {attribute}; kept as written", element
+                    )
+                elif xfield is not None and spec is not None:  # X3D's, not VRML97's
+                    self.report(
+                        "X121", f"{node.type}.{attribute} is X3D's, not VRML97's; kept", element
+                    )
                 ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
                 node.fields[name] = untyped_text(text, ftype)
         if spec is not None:
             self.changed_defaults(node, element, spec)
         self.child_elements(node, element, spec, scope, depth)
-        if node.type == "Script" and "url" not in node.fields:
-            code = _own_text(element)
-            if code.strip():
-                node.fields["url"] = [code]
+        code = _own_text(element).strip() if node.type == "Script" else ""
+        if code:  # the CDATA's code: after any url given, as browsers try them in turn
+            urls = node.fields.get("url")
+            node.fields["url"] = [*(urls if isinstance(urls, list) else []), code]
 
     def changed_defaults(self, node: Node, element: etree._Element, spec: NodeType) -> None:
         """X3D's defaults, where VRML97's mean something else (``CHANGED_DEFAULTS``), for
@@ -381,7 +446,7 @@ class X3dReader:
         for child in _elements(element):
             tag = child.tag
             if tag == "IS":
-                self.connects(node, child)
+                self.connects(node, child, scope)
                 continue
             if tag == "field":
                 continue  # Script declarations, read above
@@ -393,11 +458,15 @@ class X3dReader:
             child_node = self.node(child, scope, depth + 1)
             if child_node is None:
                 continue
-            container = child.get("containerField") or _default_container(child)
+            container = child.get("containerField") or _default_container(child, node, child_node)
             name = FIELD_RENAMES_BACK.get((node.type, container), container)
             item = spec.field(name) if spec is not None else None
             if item is not None and item.type in ("SFNode", "MFNode"):
                 if item.type == "SFNode":
+                    if isinstance(node.fields.get(name), Node):
+                        self.report(
+                            "V306", f"{node.type}.{name} given twice; the last is kept", child
+                        )
                     node.fields[name] = child_node
                     continue
                 nodes = node.fields.get(name)
@@ -407,11 +476,13 @@ class X3dReader:
                 continue
             if spec is not None and container not in x3d_table:
                 self.report("X117", f"{node.type} has no field {container}", child)
+            elif spec is not None and not isinstance(node.fields.get(name), Untyped):
+                self.report("X121", f"{node.type}.{container} is X3D's, not VRML97's; kept", child)
             kept = node.fields.setdefault(name, Untyped([], _is_multi(x3d_table, container)))
             if isinstance(kept, Untyped):
                 kept.items.append(child_node)
 
-    def connects(self, node: Node, element: etree._Element) -> None:
+    def connects(self, node: Node, element: etree._Element, scope: Scope) -> None:
         for connect in element.iterfind("connect"):
             node_field = self.name(connect.get("nodeField", ""))
             proto_field = self.name(connect.get("protoField", ""))
@@ -421,20 +492,103 @@ class X3dReader:
             )
             if decl is not None:
                 decl.is_ref = proto_field
-            else:
-                node_field = EVENT_RENAMES_BACK.get((node.type, node_field), node_field)
-                node.is_maps.append((node_field, proto_field))
+                self.check_connect(scope, proto_field, decl.type, decl.access, connect)
+                continue
+            node_field = EVENT_RENAMES_BACK.get((node.type, node_field), node_field)
+            node.is_maps.append((node_field, proto_field))
+            if node.spec is None:
+                continue  # a node of no known type: reported already
+            access = Resolver.body_access(node.spec, node_field)
+            item = node.spec.field(node_field)
+            if access is None or item is None:
+                self.report("V302", f"{node.type} has no field {node_field} to connect", connect)
+                continue
+            self.check_connect(scope, proto_field, item.type, access, connect)
+
+    def check_connect(
+        self, scope: Scope, proto_field: str, body_type: str, access: str, where: etree._Element
+    ) -> None:
+        found = is_finding(scope.proto, proto_field, body_type, access)
+        if found is not None:
+            self.report(*found, where)
 
     # values ------------------------------------------------------------------------------
 
     def decoded(self, text: str, ftype: FieldType, element: etree._Element, what: str) -> Any:
         try:
-            return decode(text, ftype)
+            value = decode(text, ftype)
         except DecodeError as error:
             self.diagnostics.append(
                 Diagnostic("X118", f"{what}: {error} for {ftype.name}", self.loc(element), "error")
             )
             return None
+        if ftype.kind == "string" and ftype.multi and "\\" in text:
+            odd = odd_escape(text)
+            if odd is not None:
+                self.report(
+                    "V205",
+                    f'{what}: "{odd}" is no escape (only \\" and \\\\); kept as written',
+                    element,
+                )
+        if ftype.kind == "int" and not _in_int32(value):
+            if not ftype.multi:
+                self.diagnostics.append(
+                    Diagnostic(
+                        "V303", f"{what}: {value} is outside the 32-bit range", self.loc(element)
+                    )
+                )
+                return None
+            self.report("V312", f"{what}: a number is outside the 32-bit range", element)
+        return value
+
+
+def _without_namespace(root: etree._Element) -> None:
+    """Every element's tag without its namespace (the X3D schema's, or a stray one)."""
+    for element in root.iter():
+        if isinstance(element.tag, str) and element.tag.startswith("{"):
+            element.tag = etree.QName(element).localname
+
+
+def redefinitions(root: etree._Element) -> frozenset[str]:
+    """The IDs ``Name.N`` that stand for ``Name`` DEFined again (how the writer keeps IDs
+    unique when a VRML97 name is): ``Name`` is DEFined before, and no USE or ROUTE names
+    ``Name`` after (a VRML97 name means its latest DEF, so such a reference would then mean
+    the new node)."""
+    first_def: dict[str, int] = {}
+    last_ref: dict[str, int] = {}
+    suffixed: list[tuple[str, str, int]] = []
+    for at, element in enumerate(root.iter()):
+        if not isinstance(element.tag, str):
+            continue
+        x3d_id = element.get("DEF")
+        if x3d_id is not None:
+            first_def.setdefault(x3d_id, at)
+            base = numbered_base(x3d_id)
+            if base is not None:
+                suffixed.append((x3d_id, base, at))
+        for attribute in ("USE", "fromNode", "toNode"):
+            named = element.get(attribute)
+            if named is not None:
+                last_ref[named] = at
+    return frozenset(
+        x3d_id
+        for x3d_id, base, at in suffixed
+        if first_def.get(base, at) < at and last_ref.get(base, -1) < at
+    )
+
+
+def _free(name: str, taken: dict[str, Node]) -> str:
+    """``name_2``, ``name_3`` ...: the first not in ``taken``."""
+    count = 2
+    while f"{name}_{count}" in taken:
+        count += 1
+    return f"{name}_{count}"
+
+
+def _in_int32(value: Any) -> bool:
+    if isinstance(value, np.ndarray):
+        return value.size == 0 or (value.min() >= -(2**31) and value.max() < 2**31)
+    return -(2**31) <= value < 2**31
 
 
 def _elements(element: etree._Element) -> list[etree._Element]:
@@ -442,17 +596,30 @@ def _elements(element: etree._Element) -> list[etree._Element]:
 
 
 def _own_text(element: etree._Element) -> str:
-    """The element's own character data (a Script's CDATA), without its children's."""
+    """The element's own character data (a Script's CDATA), without its children's and
+    without the runs of white space that only lay out its children (``<field>``, ``<IS>``;
+    the caller strips the rest: the writer puts code in CDATA only when it has none)."""
     parts = [element.text or ""]
     parts.extend(child.tail or "" for child in element)
-    return "".join(parts)
+    return "".join(part for part in parts if part.strip())
 
 
-def _default_container(element: etree._Element) -> str:
-    if element.tag == "ProtoInstance":
+def _default_container(element: etree._Element, parent: Node, node: Node) -> str:
+    """The field a child element without ``containerField`` goes in: its node type's
+    default; for a ProtoInstance ``children``, unless the parent has none and one field of
+    it takes the class the PROTO's first node is (a geometry PROTO in a Shape)."""
+    if element.tag != "ProtoInstance":
+        info = x3d_nodes().get(str(element.tag))
+        return info.container if info is not None else "children"
+    if parent.spec is None or "children" in parent.spec.fields:
         return "children"
-    info = x3d_nodes().get(str(element.tag))
-    return info.container if info is not None else "children"
+    acts_as = effective_type(node)
+    fits = [
+        name
+        for name in parent.spec.fields
+        if acts_as in CLASSES.get(FIELD_CLASS.get((parent.type, name), ""), ())
+    ]
+    return fits[0] if len(fits) == 1 else "children"
 
 
 def _is_multi(table: dict[str, Any], name: str) -> bool:
@@ -473,7 +640,7 @@ def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
     if ftype.kind == "string":
         return Untyped(list(value), True)
     if ftype.kind == "bool":
-        return Untyped([value], False)
+        return Untyped(list(value) if ftype.multi else [value], ftype.multi)
     if ftype.kind in ("int", "float"):
         array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
         return Untyped([array.ravel()], ftype.multi)

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 
-def looks_like_x3d_xml(data: bytes) -> bool:
-    """An XML document (``<?xml``) or an ``<X3D`` element at the start, after a BOM/space."""
+def looks_like_x3d_xml(data: bytes, name: str | None = None) -> bool:
+    """XML: a ``<`` first, after a BOM and white space (a comment, a declaration, an element:
+    VRML97 never starts so; the X3D reader then says whether it is X3D).  A file named
+    ``.x3d`` with nothing in it is empty XML too, not an empty VRML97 world."""
     head = data[:256].removeprefix(b"\xef\xbb\xbf")
     if head.startswith((b"\xff\xfe", b"\xfe\xff")):  # UTF-16, as XML allows (its BOM says which)
         head = head.decode("utf-16", "ignore").encode("utf-8")
-    return head.lstrip().startswith((b"<?xml", b"<X3D", b"<!DOCTYPE X3D"))
+    if not data.strip() and name is not None:
+        return name.lower().endswith(".x3d")
+    return head.lstrip().startswith(b"<")

@@ -367,11 +367,14 @@ class X3dWriter:
 
     def script_code(self, element: etree._Element, urls: Any) -> bool:
         """Inline script code goes in CDATA (when it is the only url and CDATA can hold it:
-        XML turns a CR into LF there, so code with CRs stays in the url attribute)."""
+        XML turns a CR into LF there, so code with CRs stays in the url attribute, and the
+        reader strips white space around CDATA code, so code with some stays there too)."""
         if not isinstance(urls, list) or len(urls) != 1:
             return False
         code = urls[0]
-        if not code.lstrip().startswith(SCRIPT_SCHEMES) or "]]>" in code or "\r" in code:
+        if not code.startswith(SCRIPT_SCHEMES) or "]]>" in code or "\r" in code:
+            return False
+        if code != code.strip():
             return False
         if _NOT_XML.search(code) or _C1.search(code):
             return False
