@@ -184,6 +184,17 @@ def test_nodes_x3d_lacks_are_dropped_with_a_warning():
     assert found == ["<string>:2:20: X103"]
 
 
+def test_a_node_of_the_wrong_class_for_its_place_is_dropped_and_its_def_moves_to_a_use(schema):
+    text = (
+        "Transform { children DEF M Material { } }\n"
+        "Shape { appearance Appearance { material USE M } geometry Shape { } }\nSphere { }"
+    )
+    root, found = x3d(text)
+    assert found == ["<string>:2:26: X107", "<string>:3:59: X107", "<string>:4:1: X107"]
+    assert root.find("Scene/Shape/Appearance/Material").get("DEF") == "M"
+    assert not validation_errors(schema, root)
+
+
 def test_head_keeps_comments_and_world_info():
     root, _ = to_x3d(vrmltools.parse('#VRML V2.0 utf8\n# made by hand\nWorldInfo { title "T" }'))
     metas = [(m.get("name"), m.get("content")) for m in root.iter("meta")]

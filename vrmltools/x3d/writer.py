@@ -33,7 +33,9 @@ from vrmltools.model.scene import (
     canonical_header,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
+from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
 from vrmltools.spec.nodes import BUILTIN_NODES
+from vrmltools.syntax.rules import effective_type
 from vrmltools.x3d.encoding import encode, quote
 from vrmltools.x3d.ids import IdTable, encode_name
 from vrmltools.x3d.tables import (
@@ -42,6 +44,7 @@ from vrmltools.x3d.tables import (
     DOCTYPE,
     EVENT_RENAMES,
     FIELD_RENAMES,
+    FIELD_RENAMES_BACK,
     HANIM_DEFAULT_VERSION,
     HANIM_EVENT_RENAMES,
     HANIM_FIELD_RENAMES,
@@ -82,6 +85,7 @@ class X3dWriter:
         # nodes left out, with their place: (owning node or statement list, field, node)
         self.dropped: list[tuple[Any, str | None, Node]] = []
         self.owner: Any = None  # the node (or statement list) whose values are being written
+        self.scene_statements: list[Statement] | None = None  # the Scene's, not a ProtoBody's
         self.clamps: list[tuple[Node, str, Any]] = []  # (node, field, value written)
         self.dropped_fields: list[tuple[Node, str]] = []
         self.site_viewpoints: list[Node] = []  # humanoid viewpoints written in an HAnimSite
@@ -285,10 +289,21 @@ class X3dWriter:
 
     def misplaced(self, node: Node, container: str | None) -> bool:
         """Metadata nodes only in metadata fields and field values; only they in a
-        Metadata node's ``value``; only Sites in an X3D humanoid's ``viewpoints``."""
+        Metadata node's ``value``; only Sites in an X3D humanoid's ``viewpoints``; in a
+        VRML97 node's field, only the class it takes (a Material is no child: V305 said so
+        when it was read)."""
         if self.in_humanoid_viewpoints(container):
             return node.type != "Site"  # X3D takes HAnimSite viewpoints only
         owner = self.owner if isinstance(self.owner, Node) else None
+        cls = None
+        if owner is not None and owner.spec is not None and owner.spec.builtin and container:
+            name = FIELD_RENAMES_BACK.get((owner.type, container), container)
+            cls = FIELD_CLASS.get((owner.type, name))
+        elif container == TOP and self.owner is self.scene_statements:  # not a ProtoBody
+            cls = "child"
+        acts_as = effective_type(node)
+        if cls is not None and acts_as is not None and acts_as not in CLASSES[cls]:
+            return True
         in_metadata = owner is not None and owner.type.startswith("Metadata")
         if node.type.startswith("Metadata"):
             return container not in METADATA_PLACES and not in_metadata
@@ -504,6 +519,7 @@ class X3dWriter:
     def document(self, scene: Scene) -> etree._Element:
         root = etree.Element("X3D", nsmap={"xsd": XSI})
         body = etree.Element("Scene")
+        self.scene_statements = scene.statements
         self.statements(body, scene.statements)
         self.drop_dangling_routes()
         head = self.head(scene)
