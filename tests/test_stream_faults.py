@@ -283,3 +283,84 @@ def test_json_output_is_strict_json_even_for_an_infinite_time(tmp_path, capsys):
 
     info = json.loads(capsys.readouterr().out, parse_constant=refuse)
     assert None in {c["stop_time"] for c in info["channels"]}
+
+
+def with_channel_field(data: bytes, field: str, value: object) -> bytes:
+    at = header_channel_offset(data)
+    record = fmt.unpack_record("channel", data, at)
+    record[field] = value
+    size = fmt.STRUCTS["channel"].size
+    return with_header_crc(data[:at] + fmt.pack_record("channel", record) + data[at + size :])
+
+
+def first_error(data: bytes) -> StreamError:
+    try:
+        result = unpack_lenient(data)
+    except StreamError as error:
+        return error
+    assert result.errors, "the crafted file read without a fault"
+    return result.errors[0]
+
+
+def test_a_channel_record_that_contradicts_itself_is_a_located_fault():
+    channel = unpack_header(Reader(QUANTIZED)).channels[0]
+    other = "ScalarInterpolator" if channel.kind != "ScalarInterpolator" else "PositionInterpolator"
+    crafted = with_channel_field(QUANTIZED, "kind", fmt.INTERPOLATOR_KINDS.index(other))
+    assert f"({other}) has values of width {channel.width}" in str(first_error(crafted))
+    tiny = with_channel_field(QUANTIZED, "cycle_interval", 5e-324)
+    assert "at least 1e-06 s" in str(first_error(tiny))
+
+
+def test_a_name_that_is_no_vrml_name_is_refused_not_written_into_the_world():
+    name = unpack_header(Reader(DATA)).channels[0].interpolator.encode()
+    at = DATA.index(name)
+    crafted = (
+        DATA[:at] + b"} Group { #"[: len(name)].ljust(len(name), b"x") + DATA[at + len(name) :]
+    )
+    error = first_error(with_header_crc(crafted))
+    assert error.first.code == "S114" and "is no VRML name" in str(error)
+
+
+def test_a_header_size_smaller_than_the_header_is_located():
+    crafted = DATA[:12] + (1).to_bytes(4, "little") + DATA[16:]
+    error = first_error(crafted)
+    assert error.first.code == "S113" and error.location.offset == 12
+
+
+def test_an_index_that_disagrees_with_the_header_is_a_fault():
+    at = fmt.STRUCTS["preamble"].size
+    info = fmt.unpack_record("stream_info", DATA, at)
+    info["packet_count"] = 0
+    size = fmt.STRUCTS["stream_info"].size
+    crafted = with_header_crc(DATA[:at] + fmt.pack_record("stream_info", info) + DATA[at + size :])
+    error = first_error(crafted)
+    assert error.first.code == "S113" and "the index lists" in str(error)
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, 7.0])
+def test_lossless_frames_that_are_no_numbers_or_keys_out_of_order_are_faults(value):
+    packet = next(p for p in GOOD.stream.packets if p.frames)
+    block = packet.frames[0]
+    stream = unpack_lenient(DATA).stream
+    target = next(p for p in stream.packets if p.time == packet.time and p.frames)
+    if value == 7.0:
+        target.frames[0].keys[-1] = value  # a key past the cycle's end
+    else:
+        target.frames[0].values[0, 0] = value
+    error = first_error(pack(stream))
+    assert error.first.code == "S114" and f"channel {block.channel}" in str(error)
+
+
+def test_a_quantized_block_of_more_frames_than_its_key_grid_holds_is_refused():
+    """A few bits a frame could otherwise claim millions of frames from a small file."""
+    stream = unpack_lenient(QUANTIZED).stream
+    packet = next(p for p in stream.packets if p.frames)
+    block = packet.frames[0]
+    n = 2000
+    keys = np.concatenate([np.full(n - 1, block.keys[0]), block.keys[-1:]])
+    values = block.values[:1] + np.linspace(0, 1, n)[:, None]
+    packet.frames[0] = type(block)(
+        block.channel, np.full(n, block.cycles[0]), keys, values, block.edges, block.quantum
+    )
+    error = first_error(pack(stream))
+    assert error.first.code == "S114" and "a block of 2000 frames" in str(error)

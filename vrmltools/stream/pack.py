@@ -9,13 +9,14 @@ and a sequential scan otherwise.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, RouteNames, Timing
+from vrmltools.anim.channels import KINDS, MULTI_POINT, Channel, RouteNames, Timing
 from vrmltools.errors import Location, StreamError
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import (
@@ -322,6 +323,12 @@ def _code(table: tuple[str, ...], value: int, what: str, reader: Reader, at: int
     return table[index]
 
 
+# what a name in a channel record may be: a VRML97 name (the grammar's ID), written into
+# the decoded world as it is
+VRML_NAME = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f0-9+\-][^\x00-\x20\"#',.\[\\\]{}\x7f]*")
+MIN_CYCLE_S = 1e-6  # a shorter cycleInterval is no animation a player can show
+
+
 def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
     at = offset
     rec, offset = reader.record("channel", offset)
@@ -331,12 +338,17 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
     for name in fmt.NAME_FIELDS:
         names[name], offset = reader.string(offset)
     width = int(rec["value_width"])
-    if width < 1:
-        raise reader.fail(f"channel {rec['number']} has values of width {width}", at)
-    if not (math.isfinite(rec["cycle_interval"]) and rec["cycle_interval"] > 0):
+    kind = _code(fmt.INTERPOLATOR_KINDS, rec["kind"], "interpolator kind", reader, at)
+    per_point = KINDS[kind]
+    if width < 1 or width % per_point or (kind not in MULTI_POINT and width != per_point):
+        raise reader.fail(f"channel {rec['number']} ({kind}) has values of width {width}", at)
+    for name, text in names.items():
+        if text and not VRML_NAME.fullmatch(text):
+            raise reader.fail(f"channel {rec['number']}'s {name} {text!r} is no VRML name", at)
+    if not (math.isfinite(rec["cycle_interval"]) and rec["cycle_interval"] >= MIN_CYCLE_S):
         raise reader.fail(
             f"channel {rec['number']}'s TimeSensor has cycleInterval {rec['cycle_interval']}"
-            " (it must be a finite number above 0)",
+            f" (it must be a finite number of at least {MIN_CYCLE_S:g} s)",
             at,
         )
     if not math.isfinite(rec["start_time"]) or math.isnan(rec["stop_time"]):
@@ -348,7 +360,7 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
     channel = Channel(
         number=int(rec["number"]),
         type=_code(fmt.CHANNEL_TYPES, rec["type"], "channel type", reader, at),
-        kind=_code(fmt.INTERPOLATOR_KINDS, rec["kind"], "interpolator kind", reader, at),
+        kind=kind,
         object=names["object"],
         parent=names["parent"],
         field=names["field"],
@@ -390,6 +402,8 @@ def unpack_header(reader: Reader) -> Header:
     if pre["version"] != fmt.VERSION:
         raise reader.fail(f"unsupported .vas version {pre['version']}", 8, "S111")
     size = int(pre["header_size"])
+    if size < offset + fmt.STRUCTS["header_crc"].size:
+        raise reader.fail(f"the header's size {size} is smaller than the header", 12, "S113")
     reader.need(0, size, "the header")
     crc_at = size - fmt.STRUCTS["header_crc"].size
     (stored,) = fmt.STRUCTS["header_crc"].unpack_from(reader.data, crc_at)
@@ -549,6 +563,10 @@ def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[
     cycles, offset = reader.array(fmt.CYCLE_DTYPE, n, offset)
     keys, offset = reader.array(fmt.KEY_DTYPE, n, offset)
     values, offset = reader.array(fmt.VALUE_DTYPE, n * widths[channel], offset)
+    if not (np.isfinite(values).all() and np.isfinite(keys).all()):
+        raise reader.fail(f"frames of channel {channel} hold a value that is no number", at)
+    if n and (keys.min() < 0 or keys.max() > 1 or np.any(np.diff(cycles + keys) < 0)):
+        raise reader.fail(f"frames of channel {channel} whose keys do not rise in [0, 1]", at)
     return Frames(
         channel, cycles, keys, values.reshape(n, widths[channel]), int(block["edges"])
     ), offset
@@ -608,6 +626,8 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         start = offset
         try:
             packet, offset, waiting = _read_packet(reader, offset, widths, rows, levels)
+            if entries is not None:
+                _check_entry(reader, entries[number], packet, start, offset)
         except StreamError as error:
             errors.append(error)
             if offsets is None:
@@ -637,6 +657,21 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
     return Unpacked(stream, errors, header, places)
 
 
+def _check_entry(
+    reader: Reader, entry: dict[str, Any], packet: Packet, start: int, end: int
+) -> None:
+    """A packet as its index entry describes it: size, time, kind and level."""
+    kind = "data" if isinstance(packet, DataPacket) else "description"
+    level = packet.level if isinstance(packet, DataPacket) else entry["level"]
+    if (
+        int(entry["size"]) != end - start
+        or float(entry["time"]) != packet.time
+        or fmt.PACKET_KINDS[int(entry["kind"])] != kind
+        or int(entry["level"]) != level
+    ):
+        raise reader.fail("the packet is not the one its index entry describes", start)
+
+
 def _index_entries(
     reader: Reader, header: Header, errors: list[StreamError]
 ) -> list[dict[str, Any]] | None:
@@ -658,8 +693,21 @@ def unpack_index(reader: Reader, header: Header) -> list[dict[str, Any]]:
     if stored != fmt.crc32(reader.data[at:crc_at]):
         raise reader.fail("the packet index is corrupt (CRC mismatch)", crc_at, "S113")
     head, offset = reader.record("index", at)
+    if int(head["entry_count"]) != int(header.info["packet_count"]):
+        raise reader.fail(
+            f"the index lists {head['entry_count']} packets, the header "
+            f"{header.info['packet_count']}",
+            at,
+            "S113",
+        )
     entries = []
     for _ in range(int(head["entry_count"])):
         entry, offset = reader.record("index_entry", offset)
         entries.append(entry)
+    start = int(header.info["data_offset"])
+    end = start + int(header.info["data_length"])
+    for entry in entries:  # in file order, each in the Data Part, none over the next
+        if not start <= int(entry["offset"]) <= end - int(entry["size"]):
+            raise reader.fail("the packet index does not match the Data Part", at, "S113")
+        start = int(entry["offset"]) + int(entry["size"])
     return entries

@@ -109,6 +109,8 @@ def valid_quantized(level: Level) -> bool:
     return (
         MIN_ROTATION_BITS <= level.rotation_bits <= MAX_WIDTH
         and 1 <= level.vector_bits <= 32
-        and math.isfinite(level.frame_rate)
-        and level.frame_rate > 0
+        and 0 < level.frame_rate <= MAX_FRAME_RATE  # NaN fails too
     )
+
+
+MAX_FRAME_RATE = 100_000.0  # frames a second: any more and no key grid is meant

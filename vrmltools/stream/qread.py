@@ -14,6 +14,7 @@ of those arrays.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -233,6 +234,19 @@ class BodyLayout:
         span = (self.span or 0) if how == SPANS else 0
         self.blocks += (row.number, n, quantum, spins, how, key_base, cycle_base, span)
 
+    def on_grid(self, n: int, row: Channel) -> None:
+        """Refuse more frames than the key grid has times in the packet, each met at most
+        three times (a jump's two values and an edge): keys of a few bits each could
+        otherwise claim millions of frames from a small file."""
+        duration = self.at.duration
+        grid = math.ceil(duration * self.level.frame_rate) + 2
+        most = 3 * grid * (math.ceil(duration / row.timing.cycle_interval) + 1)
+        if n > most:
+            raise ValueError(
+                f"a block of {n} frames, where a {duration:g} s packet on a grid of "
+                f"{self.level.frame_rate:g} frames a second has at most {most}"
+            )
+
     def _read_times(self, row: Channel) -> tuple[int, bool, int, int, int]:
         """A block's frame count, constant flag, how its times are sent, and the bases
         of its key offsets and cycles; its key and cycle fields noted."""
@@ -257,11 +271,13 @@ class BodyLayout:
             start_cycle, start_key = packet_start(row, self.at.time, self.level)
             if start_key is None:
                 raise ValueError("an implied block in a packet that starts off the key grid")
+            self.on_grid(n, row)
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
             return n, constant, IMPLIED, start_key, start_cycle
         base = src.take(src.take(WIDTH_FIELD))
         self.cycles.step_over(src, n, src.take(WIDTH_FIELD))
         if src.take(1):  # on the grid
+            self.on_grid(n, row)
             self.keys.step_over(src, n, src.take(WIDTH_FIELD))
             return n, constant, ON_GRID, 0, base
         self.float_keys.step_over(src, n, FLOAT64_BITS)
