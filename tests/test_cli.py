@@ -119,3 +119,26 @@ def test_building_the_parser_loads_no_feature_implementation():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_split_findings_about_the_whole_stream_name_the_file(tmp_path, capsys):
+    world = tmp_path / "ball.wrl"
+    world.write_text(EXAMPLE.read_text())
+    assert main(["split", str(world), "-o", str(tmp_path / "out"), "--duration", "1"]) == 0
+    err = capsys.readouterr().err
+    assert err and all(line.startswith(f"{world}: warning:") for line in err.splitlines())
+
+
+def test_v402_points_at_the_name_not_defined(tmp_path, capsys):
+    path = tmp_path / "r.wrl"
+    path.write_text(
+        "#VRML V2.0 utf8\nDEF T TimeSensor { }\nROUTE T.fraction_changed TO X.set_fraction\n"
+    )
+    assert main(["check", str(path)]) == 1
+    assert f"{path}:3:29: error: ROUTE names X" in capsys.readouterr().out
+
+
+def test_outputs_to_a_device_need_no_force_and_allow_outside_needs_resolve(capsys):
+    assert main(["fmt", str(EXAMPLE), "-o", "/dev/null"]) == 0
+    assert main(["check", "--allow-outside", str(EXAMPLE.parent)]) == 2
+    assert "--allow-outside is for --resolve" in capsys.readouterr().err

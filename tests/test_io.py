@@ -155,3 +155,14 @@ def test_standard_output_that_cannot_be_written_is_an_error_not_a_traceback(tmp_
         )
     assert done.returncode == 1 and "Traceback" not in done.stderr
     assert "vrmltools fmt: error: No space left on device" in done.stderr
+
+
+def test_replacing_a_file_keeps_its_mode_and_writes_through_a_symlink(tmp_path):
+    target = tmp_path / "private.wrl"
+    target.write_text("old")
+    target.chmod(0o600)
+    link = tmp_path / "link.wrl"
+    link.symlink_to(target.name)
+    write_text(link, "new")
+    assert link.is_symlink() and target.read_text() == "new"
+    assert target.stat().st_mode & 0o777 == 0o600  # --force keeps a private file private

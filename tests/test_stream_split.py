@@ -199,6 +199,17 @@ def test_split_never_overwrites_without_force(tmp_path, capsys):
 
 def test_stem_drops_every_vrml_suffix():
     assert [stem(n) for n in ("a/b.wrl", "c.wrl.gz", "d.wrz", "e.WRL", "f.gz")] == list("bcdef")
+    assert [stem(n) for n in ("g.x3d", "h.x3dz", "i.vrml")] == list("ghi")  # X3D input too
+
+
+def test_a_default_stream_of_more_than_ten_minutes_is_said():
+    text = SMALL.replace("cycleInterval 2.5", "cycleInterval 700")
+    assert "cycleInterval 700" in text
+    codes = [d.code for d in split_scene(vrmltools.parse(text)).diagnostics]
+    assert "S106" in codes
+    assert "S106" not in [
+        d.code for d in split_scene(vrmltools.parse(text), duration=60).diagnostics
+    ]
 
 
 def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):

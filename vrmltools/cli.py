@@ -70,6 +70,8 @@ class Progress:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    if args.allow_outside and not args.resolve:
+        raise UsageError("--allow-outside is for --resolve: without it nothing is loaded")
     files = list(vrml_files(args.paths))
     if not files:
         raise UsageError("no VRML files found")

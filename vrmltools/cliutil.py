@@ -7,6 +7,7 @@ Each feature package keeps its subcommands in its own ``command.py`` with an
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import os
@@ -14,7 +15,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from vrmltools.errors import Diagnostic
+from vrmltools.errors import Diagnostic, Location
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
@@ -23,9 +24,12 @@ class UsageError(Exception):
     """A command-line mistake: reported in one line, exit 2."""
 
 
-def emit(diagnostics: Sequence[Diagnostic]) -> None:
-    """Print diagnostics to stderr, one compiler-style block each."""
+def emit(diagnostics: Sequence[Diagnostic], about: str | None = None) -> None:
+    """Print diagnostics to stderr, one compiler-style block each; one with no place of
+    its own (a finding about a whole stream or channel) is given the file ``about``."""
     for diagnostic in diagnostics:
+        if diagnostic.location is None and about is not None:
+            diagnostic = dataclasses.replace(diagnostic, location=Location(about))
         print(diagnostic, file=sys.stderr)
 
 
@@ -37,6 +41,8 @@ def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
         return
     if os.path.isdir(out):
         raise UsageError(f"{out} is a folder, not a file")
+    if not os.path.isfile(out):
+        return  # a device or a FIFO (/dev/null, /dev/stdout): written into, never replaced
     if any(os.path.exists(i) and os.path.samefile(i, out) for i in inputs):
         raise UsageError(f"{out} is the input; inputs are never overwritten")
     if not force:

@@ -161,6 +161,12 @@ _ROWS = [
         "(split --packet 1e-9)",
     ),
     ("S105", "warning", "split --max-error: a level stays over the limit in some packets", ""),
+    (
+        "S106",
+        "warning",
+        "stream of more than 10 minutes by default (its longest cycle); --duration cuts it",
+        "",
+    ),
     ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
     ("S111", "error", "unsupported .vas version", ""),
     ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),

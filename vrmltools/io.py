@@ -139,7 +139,8 @@ def write_files(files: Sequence[tuple[str | os.PathLike[str], Data]]) -> None:
     """Write files that belong together (a structure and its stream) as a set: each to
     a temporary file beside it, and only when all are written, all renamed, so a failed
     write leaves none of them new or replaced."""
-    targets = [(Path(path), data) for path, data in files]
+    # through a symlink to its file (the link stays a link)
+    targets = [(Path(os.path.realpath(path)), data) for path, data in files]
     for target, _ in targets:
         if target.is_dir():
             raise OutputError("cannot write file: it is a folder", Location(str(target)))
@@ -176,13 +177,22 @@ def _temporary(target: Path, data: Data) -> str:
                 handle.write(chunk)
             handle.flush()
             os.fsync(handle.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; give the usual mode
+        os.chmod(tmp, _mode_for(target))  # mkstemp makes 0600
     except BaseException as error:
         Path(tmp).unlink(missing_ok=True)
         if isinstance(error, OSError):
             raise _cannot_write(target, error) from None
         raise
     return tmp
+
+
+def _mode_for(target: Path) -> int:
+    """The mode of the file replaced (--force keeps a private file private), else the
+    usual mode of a new file."""
+    try:
+        return stat.S_IMODE(target.stat().st_mode)
+    except OSError:
+        return 0o666 & ~_umask()
 
 
 def _is_device(path: Path) -> bool:

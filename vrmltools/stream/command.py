@@ -132,7 +132,7 @@ def cmd_split(args: argparse.Namespace) -> int:
         if made and not os.listdir(args.output):
             os.rmdir(args.output)  # a failed split leaves nothing behind
         raise
-    emit(diagnostics)
+    emit(diagnostics, args.input)
     print(f"{structure}\n{stream}")
     return EXIT_OK
 
@@ -164,7 +164,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
         raise UsageError(str(mistake)) from None
     for fault in decoded.errors:
         print(fault.report(), file=sys.stderr)
-    emit(decoded.diagnostics)
+    emit(decoded.diagnostics, args.stream)
     write_text(args.output, dump(decoded.scene))
     failed = decoded.errors or any(d.is_error for d in decoded.diagnostics)
     return EXIT_ERRORS if failed else EXIT_OK

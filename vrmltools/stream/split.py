@@ -8,6 +8,7 @@ touches files.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ from vrmltools.stream.packets import MAX_FRAMES, Stream, packetize, stream_durat
 from vrmltools.syntax.reader import load
 from vrmltools.writers.vrml97 import dump
 
-SUFFIXES = (".gz", ".wrz", ".wrl", ".vrml")
+SUFFIXES = (".gz", ".wrz", ".wrl", ".vrml", ".x3d", ".x3dz")  # stripped in this order
 
 
 @dataclass
@@ -39,12 +40,15 @@ class SplitResult:
 
 
 def stem(path: str) -> str:
-    """The input's name without ``.wrl``, ``.wrz`` or ``.gz`` (``a.wrl.gz`` -> ``a``)."""
+    """The input's name without its ``SUFFIXES`` (``a.wrl.gz`` -> ``a``, ``b.x3d`` -> ``b``)."""
     name = os.path.basename(path)
     for suffix in SUFFIXES:
         if name.lower().endswith(suffix) and len(name) > len(suffix):
             name = name[: -len(suffix)]
     return name
+
+
+LONG_STREAM_S = 600.0  # a longer default stream is said: it takes long, and is rarely meant
 
 
 def split_scene(
@@ -74,6 +78,16 @@ def split_scene(
         channels = [resample(c, fps) for c in channels]
     length = stream_duration(channels) if duration is None else duration
     diagnostics = list(found.diagnostics)
+    if duration is None and length > LONG_STREAM_S:
+        longest = max(channels, key=lambda c: c.timing.cycle_interval)
+        diagnostics.append(
+            Diagnostic(
+                "S106",
+                f"the stream lasts {length:g} s, the cycle of channel {longest.number} "
+                f"({longest.interpolator}): {math.ceil(length / packet)} packets; "
+                "--duration S streams less",
+            )
+        )
     for channel in channels:
         if channel.timing.cycle_interval > length:
             diagnostics.append(

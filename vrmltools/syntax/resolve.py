@@ -647,9 +647,8 @@ class Resolver:
         for route in scope.pending_routes:
             missing = [n for n in (route.source, route.target) if n not in scope.defs]
             if missing:
-                self.report(
-                    "V402", f"ROUTE names {missing[0]}, which is not DEFined", route.location
-                )
+                where = route.location if missing[0] == route.source else route.target_location
+                self.report("V402", f"ROUTE names {missing[0]}, which is not DEFined", where)
                 continue
             self.report("V409", "ROUTE comes before the DEF of a node it names", route.location)
             self.connect(route, scope.defs[route.source], scope.defs[route.target], scope)

@@ -49,7 +49,7 @@ def cmd_x3d(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    x3d = sub.add_parser("x3d", help="convert a VRML97 world to X3D XML")
+    x3d = sub.add_parser("x3d", help="write a world as X3D (XML or classic encoding)")
     x3d.add_argument("input", metavar="IN")
     x3d.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
     x3d.add_argument(

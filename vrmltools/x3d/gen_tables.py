@@ -130,4 +130,6 @@ def write_tables(schema_path: str, outdir: str) -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
+    if len(sys.argv) != 3 or not Path(sys.argv[1]).is_file() or not Path(sys.argv[2]).is_dir():
+        sys.exit("usage: python -m vrmltools.x3d.gen_tables SCHEMA.xsd OUTDIR (an existing folder)")
     write_tables(sys.argv[1], sys.argv[2])
