@@ -125,6 +125,7 @@ def test_a_channel_the_other_world_lacks_is_measured_against_the_value_it_holds(
     assert report.missing[0]["max_error"] == pytest.approx(0.5) and not report.passed
     text = format_diff(report)
     assert "missing in B: Body.translation (Lift): B holds the field's value, max 0.5" in text
+    assert f"{len(report.channels)} channels in both and 1 in one file only: " in text
 
 
 def test_cli_tolerances_decide_the_exit_code(tmp_path, capsys):

@@ -142,3 +142,11 @@ def test_outputs_to_a_device_need_no_force_and_allow_outside_needs_resolve(capsy
     assert main(["fmt", str(EXAMPLE), "-o", "/dev/null"]) == 0
     assert main(["check", "--allow-outside", str(EXAMPLE.parent)]) == 2
     assert "--allow-outside is for --resolve" in capsys.readouterr().err
+
+
+def test_info_json_gives_one_object_even_for_a_file_with_errors(tmp_path, capsys):
+    path = tmp_path / "bad.wrl"
+    path.write_text("#VRML V2.0 utf8\nGroup { children [\n")
+    assert main(["info", "--json", str(path)]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert report["errors"] == 1 and report["diagnostics"][0]["code"] == "V202"

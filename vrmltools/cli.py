@@ -123,7 +123,13 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    scene = load(args.input)
+    try:
+        scene = load(args.input)
+    except VrmlError as failure:
+        if args.json:  # scripts get one JSON object whatever the input: here its errors
+            found = [d.as_dict() for d in failure.diagnostics]
+            print_json({"file": args.input, "errors": len(found), "diagnostics": found})
+        raise
     info = scene_info(scene)
     emit(scene.diagnostics)  # on stderr either way: JSON on stdout stays clean
     if args.json:

@@ -539,8 +539,9 @@ def format_diff(report: DiffReport) -> str:
             )
         lines.append(f"missing in {other}: {m['object']}.{m['field']} ({m['interpolator']}){held}")
     s = report.summary
+    one_side = f" and {len(report.missing)} in one file only" if report.missing else ""
     lines.append(
-        f"{len(report.channels)} channels: "
+        f"{len(report.channels)} channels in both{one_side}: "
         f"max rotation error {s['max_rotation_error_deg']:.3g} deg, "
         f"max value error {s['max_value_error']:.3g}, max joint error {s['max_joint_error']:.3g}: "
         + ("passed" if s["passed"] else "FAILED")
