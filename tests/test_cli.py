@@ -150,3 +150,14 @@ def test_info_json_gives_one_object_even_for_a_file_with_errors(tmp_path, capsys
     assert main(["info", "--json", str(path)]) == 1
     report = json.loads(capsys.readouterr().out)
     assert report["errors"] == 1 and report["diagnostics"][0]["code"] == "V202"
+
+
+def test_diff_says_why_a_channel_of_one_file_is_not_compared(tmp_path, capsys):
+    good = EXAMPLE.read_text()
+    assert "key [ 0, 0.5, 1 ]" in good
+    bad = tmp_path / "bad.wrl"
+    bad.write_text(good.replace("key [ 0, 0.5, 1 ]", "key [ 0, 1, 0.5 ]", 1))
+    main(["diff", str(EXAMPLE), str(bad)])
+    captured = capsys.readouterr()
+    assert f"{bad}:" in captured.err and "[S101]" in captured.err
+    assert "in one file only" in captured.out

@@ -364,3 +364,14 @@ def test_a_quantized_block_of_more_frames_than_its_key_grid_holds_is_refused():
     )
     error = first_error(pack(stream))
     assert error.first.code == "S114" and "a block of 2000 frames" in str(error)
+
+
+def test_a_stream_given_where_a_world_goes_is_named_for_what_it_is(tmp_path, capsys):
+    from vrmltools.stream.format import MAGIC
+    from vrmltools.syntax.reader import VAS_MAGIC
+
+    assert VAS_MAGIC == MAGIC
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(DATA)
+    assert main(["info", str(vas)]) == 1
+    assert "this is a .vas stream, not a VRML97 world [V113]" in capsys.readouterr().err

@@ -21,6 +21,7 @@ from vrmltools.anim.interpolate import (
     sample_channel,
     sampling_alike,
 )
+from vrmltools.errors import Diagnostic
 from vrmltools.mocap.kinematics import quaternion_to_matrix
 from vrmltools.model.scene import Node, Scene
 
@@ -89,6 +90,8 @@ class DiffReport:
     # channels of one file only; where the other holds the field: its error there too
     missing: list[dict[str, Any]] = field(default_factory=list)
     tolerance: float = 1e-4
+    # why some Interpolators of A and of B are no channels (S101...): what diff cannot compare
+    not_compared: tuple[list[Diagnostic], list[Diagnostic]] = ([], [])
 
     @property
     def summary(self) -> dict[str, Any]:
@@ -217,12 +220,14 @@ def match(
 def diff_scenes(
     a: Scene, b: Scene, *, tolerance: float = 1e-4, angle_tolerance: float = 0.01
 ) -> DiffReport:
-    ca, cb = extract(a, strippable=False).channels, extract(b, strippable=False).channels
+    found_a, found_b = extract(a, strippable=False), extract(b, strippable=False)
+    ca, cb = found_a.channels, found_b.channels
     pairs, only_a, only_b = match(ca, cb)
     report = DiffReport(
         [compare_channels(x, y, tolerance, angle_tolerance) for x, y in pairs],
         joint_errors(a, ca, b, cb),
         tolerance=tolerance,
+        not_compared=(list(found_a.diagnostics), list(found_b.diagnostics)),
     )
     for side, channels, other in (("A", only_a, b), ("B", only_b, a)):
         for c in channels:

@@ -224,6 +224,11 @@ def cmd_diff(args: argparse.Namespace) -> int:
             ) from None
     a, b = load(args.a), load(args.b)
     report = diff_scenes(a, b, tolerance=args.tolerance, angle_tolerance=args.angle_tolerance)
+    for path, scene, notes in (
+        (args.a, a, report.not_compared[0]),
+        (args.b, b, report.not_compared[1]),
+    ):
+        emit(scene.diagnostics + notes, path)  # why a channel is missing, among them
     if args.plot is not None:
         from vrmltools.anim.plot import plot_errors
 

@@ -48,6 +48,8 @@ _DIALECTS = [
     (re.compile(r"<\?xml|<X3D"), "V112", "this is an X3D XML file, not VRML97", None),
 ]
 
+VAS_MAGIC = b"\x89VAS\r\n\x1a\n"  # a stream file's first bytes (vrmltools.stream.format.MAGIC)
+
 # Human names for the grammar's terminals, for syntax errors.
 _TERMINALS = {
     "ID": "a name",
@@ -227,6 +229,13 @@ def load(
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
     raw = read_bytes(name)
+    if raw.startswith(VAS_MAGIC):
+        raise UnsupportedFormatError(
+            "this is a .vas stream, not a VRML97 world",
+            Location(name, 1, 1),
+            code="V113",
+            hint="vrmltools decode STRUCT.wrl STREAM.vas rebuilds its world; stream-info shows it",
+        )
     data = b""
     if looks_like_x3d_xml(raw, name):  # X3D XML reads into the same scene model
         from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
