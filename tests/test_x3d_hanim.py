@@ -111,3 +111,45 @@ def test_tovrmlx3d_counts_the_hanim_nodes(entry, tmp_path):
     mine.node_counts["HAnimSite"] += len(writer.site_viewpoints)  # each in a Site of its own
     mine.node_counts = +mine.node_counts  # no zero counts
     compare(theirs, mine)
+
+
+def test_x3d_hanim_nodes_read_back_as_the_humanoid_they_were():
+    """``x3d --hanim x3d`` and back: the H-Anim 1.1 PROTO instances again, the same joints,
+    names and animation, and a humanoid the checker finds (X3D "1.0" is H-Anim 1.1)."""
+    from vrmltools.anim.diff import diff_scenes
+    from vrmltools.hanim import check_humanoids
+    from vrmltools.hanim.figure import figure_text
+    from vrmltools.x3d.reader import read_x3d
+    from vrmltools.x3d.writer import dump_x3d
+
+    animation = (
+        "DEF Clock TimeSensor { loop TRUE }\n"
+        "DEF Swing OrientationInterpolator { key [ 0 1 ] keyValue [ 1 0 0 0, 1 0 0 1 ] }\n"
+        "ROUTE Clock.fraction_changed TO Swing.set_fraction\n"
+        "ROUTE Swing.value_changed TO hanim_l_elbow.set_rotation\n"
+    )
+    original = vrmltools.parse(figure_text(1) + animation)
+    data, _ = dump_x3d(original, hanim="x3d")
+    assert b"<HAnimJoint" in data and b"<ProtoInstance" not in data
+    again = read_x3d(data)
+    (report,) = check_humanoids(again).humanoids
+    assert report.conformant and report.version == "1.1" and report.animated
+    humanoid = again.defs["hanim_synthetic"]
+    assert humanoid.type == "Humanoid" and humanoid["humanoidBody"][0]["name"] == "HumanoidRoot"
+    assert diff_scenes(original, again).passed
+
+
+def test_an_x3d_humanoid_without_protos_gets_the_h_anim_1_1_ones():
+    from vrmltools.hanim import check_humanoids
+    from vrmltools.x3d.reader import read_x3d
+
+    scene = read_x3d(
+        b'<X3D><Scene><HAnimHumanoid DEF="H" name="h" version="2.0">'
+        b'<HAnimJoint DEF="R" name="HumanoidRoot" containerField="skeleton" center="0 1 0"/>'
+        b'<HAnimJoint USE="R" containerField="joints"/></HAnimHumanoid></Scene></X3D>'
+    )
+    assert [s.name for s in scene.protos] == ["Humanoid", "Joint"]
+    assert scene.defs["H"]["version"] == "2.0"  # 19774:2019 stays what it is
+    assert scene.defs["H"]["humanoidBody"] == [scene.defs["R"]]
+    (humanoid,) = check_humanoids(scene).humanoids
+    assert [p.name for p in humanoid.humanoid.of_role("Joint")] == ["HumanoidRoot"]

@@ -108,11 +108,12 @@ Library: `vrmltools.hanim.check_humanoids(scene) -> HanimReport`.
   reversed or crossed branches, or skipping a joint the figure has, may not). Joint
   centres are rest positions in the humanoid's frame (+Y up, facing +Z, left toward +X),
   as H-Anim 1.1 defines them; figures whose centres are all equal are not judged.
-- **Not done**: Inline'd humanoids are not followed; X3D's own H-Anim nodes
-  (`HAnimHumanoid`, `HAnimJoint`..., as `x3d --hanim x3d` writes them) are read as X3D nodes
-  VRML97 lacks, not as humanoids, so an X3D file is checked only when it declares the
-  H-Anim 1.1 PROTOs; Displacer names (`_feature`, `_action`, `_config`) and Site-to-Segment
-  pairing are not checked (the facts sheet marks both unverified for 1.1).
+- **X3D input**: X3D's own H-Anim nodes (`HAnimHumanoid`, `HAnimJoint`..., as `x3d --hanim
+  x3d` writes them) are read as instances of the H-Anim 1.1 PROTOs (`docs/x3d.md`) and
+  checked as such; a 19774:2019 humanoid (version `"2.0"`) gets H110.
+- **Not done**: Inline'd humanoids are not followed; Displacer names (`_feature`,
+  `_action`, `_config`) and Site-to-Segment pairing are not checked (the facts sheet marks
+  both unverified for 1.1).
 - **Exit codes**: 0 every humanoid conforms (warnings allowed), 1 an error (or, with
   `--strict`, a warning) or an unreadable file, 2 usage. `--json` prints one object.
 

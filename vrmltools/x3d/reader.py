@@ -17,6 +17,7 @@ import numpy as np
 from lxml import etree
 
 from vrmltools.errors import Diagnostic, Location, VrmlError, VrmlSemanticError
+from vrmltools.hanim.discovery import role_of
 from vrmltools.model.scene import (
     VRML97_HEADER,
     ExternProtoDeclaration,
@@ -41,6 +42,10 @@ from vrmltools.x3d.tables import (
     CHANGED_DEFAULTS,
     EVENT_RENAMES_BACK,
     FIELD_RENAMES_BACK,
+    HANIM_EVENT_RENAMES_BACK,
+    HANIM_FIELD_RENAMES_BACK,
+    HANIM_NODES_BACK,
+    HANIM_VERSIONS_BACK,
     X3D_FIELD_TYPES,
     x3d_fields,
     x3d_nodes,
@@ -97,6 +102,8 @@ class X3dReader:
         self.filename = filename
         self.defined: set[str] = set()
         self.redefinitions: frozenset[str] = frozenset()  # see redefinitions()
+        self.library: dict[str, ProtoDeclaration] = {}  # the H-Anim 1.1 PROTOs, when needed
+        self.declared: list[ProtoDeclaration] = []  # those an X3D H-Anim node needed
         self.diagnostics: list[Diagnostic] = []
         self.open: set[int] = set()  # ids of nodes whose children are being read
         self.indirect = 0  # inside fields that may name any node (a Script's, a PROTO's)
@@ -133,6 +140,7 @@ class X3dReader:
             self.head(head, scene)
         scope = Scope(ChainMap())
         scene.statements = self.statements(body, scope, 1)
+        scene.statements[:0] = self.declared  # the H-Anim PROTOs X3D's nodes stand for
         self.finish_routes(scope)
         check_rules(scene.statements, self.rule_report)  # what VRML97's reader checks too
         scene.defs = scope.defs
@@ -211,12 +219,8 @@ class X3dReader:
                     target.name or route.target,
                 )
                 route.source_node, route.target_node = source, target
-                route.source_field = EVENT_RENAMES_BACK.get(
-                    (source.type, route.source_field), route.source_field
-                )
-                route.target_field = EVENT_RENAMES_BACK.get(
-                    (target.type, route.target_field), route.target_field
-                )
+                route.source_field = _event_back(source, route.source_field)
+                route.target_field = _event_back(target, route.target_field)
                 key = (id(source), route.source_field, id(target), route.target_field)
                 if key in seen:
                     self.report("V408", "this ROUTE is given twice", element)
@@ -313,12 +317,15 @@ class X3dReader:
                 self.report("X119", f"USE {use} has a DEF or children of its own", element)
             return found
         instance = element.tag == "ProtoInstance"
-        type_name = self.name(element.get("name", "")) if instance else str(element.tag)
+        hanim = HANIM_NODES_BACK.get(str(element.tag))
+        type_name = self.name(element.get("name", "")) if instance else (hanim or str(element.tag))
         node = Node(type_name, location=self.loc(element))
         if element.get("DEF") is not None:
             self.define(node, element, scope)
         if instance:
             self.instance(node, element, scope, depth)
+        elif hanim is not None and (spec := self.hanim_spec(hanim, scope)) is not None:
+            self.hanim_node(node, element, spec, scope, depth)
         else:
             script = type_name == "Script"  # its fields may name any node, itself too
             self.open.add(id(node))
@@ -349,6 +356,52 @@ class X3dReader:
         self.defined.add(x3d_id)
         scope.ids[x3d_id] = node
         scope.defs[node.name] = node
+
+    def hanim_spec(self, role: str, scope: Scope) -> NodeType | None:
+        """The H-Anim 1.1 PROTO an X3D H-Anim node stands for: the document's own (the
+        writer's ``--hanim x3d`` keeps them), else the library's, declared at the top."""
+        spec = scope.node_type(role)
+        if spec is not None and role_of(spec) == role:
+            return spec
+        if not self.library:
+            from vrmltools.mocap.humanoid import hanim_protos  # only for H-Anim input
+
+            self.library = {p.name: p for p in hanim_protos()}
+        decl = self.library.get(role)
+        if decl is None:
+            return None  # (no Displacer PROTO in the library: kept as an X3D node)
+        root = scope.protos.maps[-1]  # the file's: visible in every ProtoBody too
+        if role not in root:
+            self.declare(decl, Scope(ChainMap(root)))
+            self.declared.append(decl)
+        return root[role]
+
+    def hanim_node(
+        self, node: Node, element: etree._Element, spec: NodeType, scope: Scope, depth: int
+    ) -> None:
+        """An X3D H-Anim node as an instance of the 1.1 PROTO: its attributes and child
+        elements to the PROTO's fields (``skeleton`` is ``humanoidBody``); what 1.1 lacks
+        kept as written (X121)."""
+        node.spec = spec
+        x3d_type = str(element.tag)
+        table = x3d_fields().get(x3d_type, {})
+        for attribute, text in element.attrib.items():
+            if attribute in NOT_FIELDS or attribute.startswith("{"):
+                continue
+            item = spec.field(attribute)
+            if item is not None:
+                value = self.decoded(text, FIELD_TYPES[item.type], element, attribute)
+                if attribute == "version" and isinstance(value, str):
+                    value = HANIM_VERSIONS_BACK.get(value, value)
+                node.fields[attribute] = value
+            elif attribute not in DOCUMENT_ATTRIBUTES:
+                self.report("X121", f"{x3d_type}.{attribute} is not H-Anim 1.1's; kept", element)
+                xfield = table.get(attribute)
+                ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
+                node.fields[attribute] = untyped_text(text, ftype)
+        self.open.add(id(node))
+        self.child_elements(node, element, spec, scope, depth)
+        self.open.discard(id(node))
 
     def instance(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
         spec = scope.node_type(node.type)
@@ -459,7 +512,10 @@ class X3dReader:
             if child_node is None:
                 continue
             container = child.get("containerField") or _default_container(child, node, child_node)
-            name = FIELD_RENAMES_BACK.get((node.type, container), container)
+            renames = (
+                FIELD_RENAMES_BACK if spec is None or spec.builtin else HANIM_FIELD_RENAMES_BACK
+            )
+            name = renames.get((node.type, container), container)
             item = spec.field(name) if spec is not None else None
             if item is not None and item.type in ("SFNode", "MFNode"):
                 if item.type == "SFNode":
@@ -494,12 +550,13 @@ class X3dReader:
                 decl.is_ref = proto_field
                 self.check_connect(scope, proto_field, decl.type, decl.access, connect)
                 continue
-            node_field = EVENT_RENAMES_BACK.get((node.type, node_field), node_field)
+            node_field = _event_back(node, node_field)
             node.is_maps.append((node_field, proto_field))
             if node.spec is None:
                 continue  # a node of no known type: reported already
             access = Resolver.body_access(node.spec, node_field)
-            item = node.spec.field(node_field)
+            spec = node.spec
+            item = spec.field(node_field) or spec.event_in(node_field) or spec.event_out(node_field)
             if access is None or item is None:
                 self.report("V302", f"{node.type} has no field {node_field} to connect", connect)
                 continue
@@ -540,6 +597,13 @@ class X3dReader:
                 return None
             self.report("V312", f"{what}: a number is outside the 32-bit range", element)
         return value
+
+
+def _event_back(node: Node, name: str) -> str:
+    """The VRML97 name of an X3D field or event of ``node`` (H-Anim's ``skeleton`` too)."""
+    if node.spec is not None and not node.spec.builtin:
+        return HANIM_EVENT_RENAMES_BACK.get((node.type, name), name)
+    return EVENT_RENAMES_BACK.get((node.type, name), name)
 
 
 def _without_namespace(root: etree._Element) -> None:

@@ -180,6 +180,13 @@ HANIM_EVENT_RENAMES = _event_names(HANIM_FIELD_RENAMES)
 # and "2.0" (19774:2019); H-Anim 1.1 ("1.1", or anything else) is written as "1.0".
 HANIM_VERSIONS: dict[str, str] = {"1.0": "1.0", "2.0": "2.0"}
 HANIM_DEFAULT_VERSION = "1.0"
+# Reading X3D: its H-Anim nodes back as the 1.1 PROTO nodes, "1.0" as the 1.1 it stands for.
+HANIM_NODES_BACK: dict[str, str] = {x3d: vrml for vrml, x3d in HANIM_NODES.items()}
+HANIM_FIELD_RENAMES_BACK: dict[tuple[str, str], str] = {
+    (node, x3d): vrml for (node, vrml), x3d in HANIM_FIELD_RENAMES.items()
+}
+HANIM_EVENT_RENAMES_BACK = _event_names(HANIM_FIELD_RENAMES_BACK)
+HANIM_VERSIONS_BACK: dict[str, str] = {"1.0": "1.1"}
 
 # The field types X3D added to VRML97's (19775-1 clause 5), read and written like VRML97's of
 # the same kind; the scene model keeps their values untyped.
