@@ -369,3 +369,20 @@ def test_a_table_row_for_a_joint_the_clip_lacks_is_a_warning(tmp_path: Path, cap
         f"{table}:3:1: warning: the joint table names joints the clip lacks: Pelvsi [B108]" in said
     )
     assert "    Pelvsi l_hip\n    ^" in said  # the row, as written
+
+
+def test_a_map_file_that_is_missing_or_not_text_is_reported_as_other_inputs_are(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    source = tmp_path / "in.bvh"
+    source.write_text(FOREIGN)
+    out = tmp_path / "out.wrl"
+    table = tmp_path / "rig.tsv"
+    table.write_bytes(b"bvh_joint\thanim_joint\nPel\xffvis\tHumanoidRoot\n")
+    for path, expected in (
+        (table, f"{table}:2:4: error: the joint table is not UTF-8"),
+        (tmp_path / "none.tsv", "cannot read file: No such file"),
+    ):
+        assert main(["bvh", str(source), "-o", str(out), "--scale", "1", "--map", str(path)]) == 1
+        err = capsys.readouterr().err
+        assert expected in err and "Traceback" not in err and "codec" not in err

@@ -214,3 +214,11 @@ def test_a_channel_in_a_proto_body_ranks_at_its_nearest_instance():
     ranks = scene_priorities(scene, [channel], np.array([0.0, 1.0, 2.0]))
     assert channel.scope == "Walker"
     np.testing.assert_allclose(ranks.distances[:, 0], [5.0, 5.0])
+
+
+def test_a_priorities_file_that_is_not_utf8_is_located_by_line_and_column(tmp_path):
+    path = tmp_path / "p.txt"
+    path.write_bytes("*pinky* -1\nca\u00e9\n".encode("cp1252"))
+    with pytest.raises(VrmlError) as error:
+        read_priority_rules(str(path))
+    assert str(error.value.location) == f"{path}:2:3" and error.value.first.code == "S150"

@@ -30,6 +30,14 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
     return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
 
 
+def byte_place(data: bytes, offset: int, name: str | None) -> Location:
+    """Line and column (1-based, in characters of the valid text before it) of a byte
+    offset into a text file: where a decoding error points."""
+    line_start = data.rfind(b"\n", 0, offset) + 1
+    head = data[line_start:offset].decode("utf-8", "replace")
+    return Location(name, data.count(b"\n", 0, offset) + 1, len(head) + 1)
+
+
 def _bounded_read(handle: BinaryIO, max_bytes: int) -> bytes | None:
     """The file's bytes, or None past ``max_bytes``: a file whole, a device or a pipe
     (/dev/zero has no end) a chunk at a time."""

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vrmltools.errors import BvhError, Diagnostic, Location
+from vrmltools.io import byte_place, read_bytes
 from vrmltools.mocap import DEFAULT_FPS
 from vrmltools.mocap.bvh import Bvh
 from vrmltools.mocap.humanoid import Figure, humanoid_scene
@@ -172,19 +173,28 @@ def read_mapping(path: str) -> JointTable:
     ``keep own name`` (as in the package's ``hanim_map.tsv``).  ``#`` starts a comment line.
     """
     where = Location(path)
+    data = read_bytes(path)  # a missing or unreadable file: V101, as for any input
     try:
-        with open(path, encoding="utf-8-sig", newline="") as handle:  # a BOM is no header
-            lines = [(n, line) for n, line in enumerate(handle, 1) if not line.startswith("#")]
-    except (OSError, UnicodeDecodeError) as error:
-        raise BvhError(f"cannot read the joint table {path}: {error}", where, code="B106") from None
+        text = data.decode("utf-8-sig")  # a BOM is no header
+    except UnicodeDecodeError as error:
+        raise BvhError(
+            f"the joint table is not UTF-8 (byte 0x{data[error.start]:02X})",
+            byte_place(data, error.start, path),
+            code="B106",
+        ) from None
+    lines = [
+        (n, line)
+        for n, line in enumerate(text.splitlines(keepends=True), 1)
+        if not line.startswith("#")
+    ]
     rows = list(csv.reader((line for _, line in lines), delimiter="\t"))
     if not rows or tuple(c.strip() for c in rows[0][:2]) != MAP_COLUMNS:
-        line, text = lines[0] if lines else (1, None)
+        line, first = lines[0] if lines else (1, None)
         raise BvhError(
             "a joint table starts with the header line 'bvh_joint<TAB>hanim_joint'",
             replace(where, line=line, column=1),
             code="B106",
-            source_line=text,
+            source_line=first,
         )
     table = JointTable()
     for (number, text_of_row), row in zip(lines[1:], rows[1:], strict=True):

@@ -33,7 +33,7 @@ from typing import TypeVar
 import numpy as np
 
 from vrmltools.errors import Diagnostic, Location, VrmlError
-from vrmltools.io import read_bytes
+from vrmltools.io import byte_place, read_bytes
 
 BODY_EXTENT_M = 1.8  # a standing adult: what HumanoidRoot's channels move
 LEAF_EXTENT_M = 0.02  # a distal finger phalanx: what the deepest joints move
@@ -210,7 +210,9 @@ def read_priority_rules(path: str) -> list[PriorityRule]:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as error:
         raise VrmlError(
-            "priorities file is not UTF-8", Location(path, offset=error.start), code="S150"
+            f"priorities file is not UTF-8 (byte 0x{data[error.start]:02X})",
+            byte_place(data, error.start, path),
+            code="S150",
         ) from None
     return parse_priority_rules(text, path)
 
