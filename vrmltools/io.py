@@ -6,7 +6,7 @@ import os
 import stat
 import tempfile
 import zlib
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import BinaryIO
 
@@ -28,6 +28,16 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
     if data is None:
         raise InputError(f"the input is larger than {max_bytes} bytes", Location(name), code="V103")
     return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
+
+
+def utf8_text(data: bytes, name: str, fail: Callable[[str, Location], Exception]) -> str:
+    """``data`` as UTF-8 text (a BOM dropped); else ``fail(message, place)`` is raised, at
+    the line and column of the first byte that is not UTF-8."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        bad = f"not UTF-8 (byte 0x{data[error.start]:02X})"
+        raise fail(bad, byte_place(data, error.start, name)) from None
 
 
 def byte_place(data: bytes, offset: int, name: str | None) -> Location:

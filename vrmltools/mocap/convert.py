@@ -24,7 +24,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from vrmltools.errors import BvhError, Diagnostic, Location
-from vrmltools.io import byte_place, read_bytes
+from vrmltools.io import read_bytes, utf8_text
 from vrmltools.mocap import DEFAULT_FPS
 from vrmltools.mocap.bvh import Bvh
 from vrmltools.mocap.humanoid import Figure, humanoid_scene
@@ -173,15 +173,11 @@ def read_mapping(path: str) -> JointTable:
     ``keep own name`` (as in the package's ``hanim_map.tsv``).  ``#`` starts a comment line.
     """
     where = Location(path)
-    data = read_bytes(path)  # a missing or unreadable file: V101, as for any input
-    try:
-        text = data.decode("utf-8-sig")  # a BOM is no header
-    except UnicodeDecodeError as error:
-        raise BvhError(
-            f"the joint table is not UTF-8 (byte 0x{data[error.start]:02X})",
-            byte_place(data, error.start, path),
-            code="B106",
-        ) from None
+    text = utf8_text(  # a missing or unreadable file: V101, as for any input
+        read_bytes(path),
+        path,
+        lambda bad, at: BvhError(f"the joint table is {bad}", at, code="B106"),
+    )
     lines = [
         (n, line)
         for n, line in enumerate(text.splitlines(keepends=True), 1)

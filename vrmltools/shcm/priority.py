@@ -33,7 +33,7 @@ from typing import TypeVar
 import numpy as np
 
 from vrmltools.errors import Diagnostic, Location, VrmlError
-from vrmltools.io import byte_place, read_bytes
+from vrmltools.io import read_bytes, utf8_text
 
 BODY_EXTENT_M = 1.8  # a standing adult: what HumanoidRoot's channels move
 LEAF_EXTENT_M = 0.02  # a distal finger phalanx: what the deepest joints move
@@ -205,15 +205,11 @@ def _signed(sign: str, digits: str) -> float:
 
 def read_priority_rules(path: str) -> list[PriorityRule]:
     """The rules of the priorities file at ``path`` (UTF-8)."""
-    data = read_bytes(path)
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as error:
-        raise VrmlError(
-            f"priorities file is not UTF-8 (byte 0x{data[error.start]:02X})",
-            byte_place(data, error.start, path),
-            code="S150",
-        ) from None
+    text = utf8_text(
+        read_bytes(path),
+        path,
+        lambda bad, at: VrmlError(f"priorities file is {bad}", at, code="S150"),
+    )
     return parse_priority_rules(text, path)
 
 
