@@ -161,3 +161,27 @@ def test_diff_says_why_a_channel_of_one_file_is_not_compared(tmp_path, capsys):
     captured = capsys.readouterr()
     assert f"{bad}:" in captured.err and "[S101]" in captured.err
     assert "in one file only" in captured.out
+
+
+def test_ctrl_c_while_the_cli_loads_ends_quietly(monkeypatch):
+    """Python takes a few tenths of a second to load the parser and numpy; a Ctrl-C then
+    exits 130 like one later, not with a traceback."""
+    import vrmltools.entry
+
+    class Interrupt:
+        @staticmethod
+        def find_spec(name, path=None, target=None):
+            if name == "vrmltools.cli":
+                raise KeyboardInterrupt
+            return None
+
+    monkeypatch.delitem(sys.modules, "vrmltools.cli")
+    monkeypatch.setattr(sys, "meta_path", [Interrupt(), *sys.meta_path])
+    assert vrmltools.entry.main(["--version"]) == 130
+
+
+def test_the_package_exports_what_it_lists():
+    import vrmltools
+
+    assert sorted(vrmltools.__all__) == sorted(vrmltools._HOMES)
+    assert all(callable(getattr(vrmltools, name)) for name in vrmltools.__all__)

@@ -2,6 +2,6 @@
 
 import sys
 
-from vrmltools.cli import main
+from vrmltools.entry import main
 
 sys.exit(main())
