@@ -122,24 +122,31 @@ def encode(value: Any, ftype: FieldType) -> str:
 # decoding ------------------------------------------------------------------------------
 
 
-# what an X3D number may be made of: Python's float() also takes nan, inf, "1_000" and
-# digits of other scripts, which X3D's number syntax (and VRML97's) does not
+# what an X3D number may not be made of: Python's float() also takes "1_000" and digits of
+# other scripts (and nan, inf: not finite), which X3D's number syntax (and VRML97's) does not
 _NOT_NUMBER = re.compile(r"[^0-9eE+\-.,\s]")
 
 
 def _numbers(text: str, dtype: type) -> np.ndarray:
-    odd = _NOT_NUMBER.search(text)
-    if odd is not None:
-        words = text.replace(",", " ")
-        start = max(
-            words.rfind(" ", 0, odd.start()), *(words.rfind(c, 0, odd.start()) for c in "\t\r\n")
-        )
-        word = words[start + 1 :].split(maxsplit=1)[0]
-        raise DecodeError(f"{word[:20]!r} is not a number")
+    words = text.replace(",", " ").split()
+    if "_" in text or not text.isascii():  # two C scans; the regex finds the word
+        raise DecodeError(f"{_word_at(text, _NOT_NUMBER.search(text))!r} is not a number")
     try:
-        return np.array(text.replace(",", " ").split(), dtype=np.float64).astype(dtype)
+        values = np.array(words, dtype=np.float64)
     except ValueError:
         raise DecodeError("expected numbers") from None
+    finite = np.isfinite(values)
+    if not finite.all():
+        raise DecodeError(f"{words[int(np.argmin(finite))][:20]!r} is not a number")
+    return values.astype(dtype)
+
+
+def _word_at(text: str, found: re.Match[str] | None) -> str:
+    """The word (between spaces or commas) holding ``found``."""
+    at = 0 if found is None else found.start()
+    words = text.replace(",", " ")
+    start = max(words.rfind(c, 0, at) for c in " \t\r\n")
+    return words[start + 1 :].split(maxsplit=1)[0][:20]
 
 
 def decode_bool(text: str, ftype: FieldType) -> Any:

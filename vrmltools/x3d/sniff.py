@@ -10,6 +10,6 @@ def looks_like_x3d_xml(data: bytes, name: str | None = None) -> bool:
     head = data[:256].removeprefix(b"\xef\xbb\xbf")
     if head.startswith((b"\xff\xfe", b"\xfe\xff")):  # UTF-16, as XML allows (its BOM says which)
         head = head.decode("utf-16", "ignore").encode("utf-8")
-    if not data.strip() and name is not None:
+    if name is not None and len(data) < 4096 and not data.strip():
         return name.lower().endswith(".x3d")
     return head.lstrip().startswith(b"<")
