@@ -563,10 +563,6 @@ def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[
     cycles, offset = reader.array(fmt.CYCLE_DTYPE, n, offset)
     keys, offset = reader.array(fmt.KEY_DTYPE, n, offset)
     values, offset = reader.array(fmt.VALUE_DTYPE, n * widths[channel], offset)
-    if not (np.isfinite(values).all() and np.isfinite(keys).all()):
-        raise reader.fail(f"frames of channel {channel} hold a value that is no number", at)
-    if n and (keys.min() < 0 or keys.max() > 1 or np.any(np.diff(cycles + keys) < 0)):
-        raise reader.fail(f"frames of channel {channel} whose keys do not rise in [0, 1]", at)
     return Frames(
         channel, cycles, keys, values.reshape(n, widths[channel]), int(block["edges"])
     ), offset
@@ -647,6 +643,7 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         number += 1
     reader.packet = None
     _fill(pending)  # every quantized body's frames made together
+    packets, places = _without_bad_frames(reader, packets, places, errors)
     stream = Stream(
         header.channels,
         packets,
@@ -655,6 +652,54 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         header.levels,
     )
     return Unpacked(stream, errors, header, places)
+
+
+def _without_bad_frames(
+    reader: Reader,
+    packets: list[Packet],
+    places: list[tuple[int, int, int]],
+    errors: list[StreamError],
+) -> tuple[list[Packet], list[tuple[int, int, int]]]:
+    """The packets without those whose lossless frames hold a value that is no number, or
+    keys that leave [0, 1] or go back (a crafted file: the CRCs cannot tell); each such
+    packet a fault at its offset.  One numpy pass over every block of the stream."""
+    blocks = [
+        (k, f)
+        for k, p in enumerate(packets)
+        if isinstance(p, DataPacket) and p.frames and p.frames[0].quantum is None
+        for f in p.frames
+    ]
+    if not blocks:
+        return packets, places
+    keys = np.concatenate([f.keys for _, f in blocks])
+    time = np.concatenate([f.cycles for _, f in blocks]) + keys
+    sizes = np.array([len(f.keys) for _, f in blocks])
+    first = np.cumsum(sizes) - sizes  # each block's first frame
+    back = np.zeros(len(keys), dtype=bool)
+    back[1:] = time[1:] < time[:-1]
+    back[first] = False  # a block starts afresh
+    bad_key = ~np.isfinite(keys) | (keys < 0) | (keys > 1) | back
+    values = np.concatenate([f.values.ravel() for _, f in blocks])
+    widths = np.array([f.values.shape[1] for _, f in blocks])
+    bad_value = ~np.isfinite(values)
+    if not (bad_key.any() or bad_value.any()):
+        return packets, places
+    frame_block = np.repeat(np.arange(len(blocks)), sizes)
+    value_block = np.repeat(np.arange(len(blocks)), sizes * widths)
+    faults: dict[int, str] = {}
+    for block in np.unique(value_block[bad_value]).tolist():
+        k, f = blocks[block]
+        faults.setdefault(k, f"frames of channel {f.channel} hold a value that is no number")
+    for block in np.unique(frame_block[bad_key]).tolist():
+        k, f = blocks[block]
+        faults.setdefault(k, f"frames of channel {f.channel} whose keys do not rise in [0, 1]")
+    for k, message in sorted(faults.items()):
+        number, start, _ = places[k]
+        reader.packet = number
+        errors.append(reader.fail(message, start))
+    reader.packet = None
+    keep = [k for k in range(len(packets)) if k not in faults]
+    return [packets[k] for k in keep], [places[k] for k in keep]
 
 
 def _check_entry(
