@@ -48,3 +48,14 @@ def test_x3d_input_converts_too(tmp_path, capsys):
     source.write_bytes(b"<X3D><Scene><Group DEF='G'/></Scene></X3D>")
     code, out, _ = run(["x3d", str(source), "--encoding", "classic"], capsys)
     assert code == 0 and "DEF G Group { }" in out
+
+
+def test_an_empty_output_path_is_refused_not_standard_output(capsys):
+    from pathlib import Path
+
+    from vrmltools.cli import main
+
+    example = Path(__file__).resolve().parents[1] / "corpus" / "examples" / "bouncing_ball.wrl"
+    assert main(["x3d", str(example), "-o", ""]) == 2
+    captured = capsys.readouterr()
+    assert "the output path is empty" in captured.err and not captured.out

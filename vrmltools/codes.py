@@ -311,13 +311,13 @@ def markdown_table() -> str:
         "",
         "Generated from `vrmltools/codes.py` (`markdown_table()`); do not edit.",
         "Examples in parentheses describe an input; the others are VRML97 text that gives the",
-        "code (after a `#VRML V2.0 utf8` header).",
+        "code (after a `#VRML V2.0 utf8` header); `⏎` stands for a line break.",
         "",
         "| code | severity | meaning | example |",
         "| --- | --- | --- | --- |",
     ]
     for c in CODES.values():
-        example = c.example.replace("|", "\\|").replace("\n", " ")
+        example = c.example.replace("|", "\\|").replace("\n", " ⏎ ")
         lines.append(
             f"| {c.code} | {c.severity} | {c.title} | {f'`{example}`' if example else ''} |"
         )

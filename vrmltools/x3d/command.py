@@ -36,12 +36,12 @@ def cmd_x3d(args: argparse.Namespace) -> int:
     from vrmltools.io import write_bytes
     from vrmltools.syntax.reader import load
 
-    if args.output:
+    if args.output is not None:  # "-o ''" is a mistake, not standard output (as for fmt)
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
     data, diagnostics = ENCODERS[args.encoding](scene, args.hanim)
     emit([*scene.diagnostics, *diagnostics])
-    if args.output:
+    if args.output is not None:
         write_bytes(args.output, data)
     else:
         sys.stdout.buffer.write(data)
