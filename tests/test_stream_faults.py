@@ -375,3 +375,18 @@ def test_a_stream_given_where_a_world_goes_is_named_for_what_it_is(tmp_path, cap
     vas.write_bytes(DATA)
     assert main(["info", str(vas)]) == 1
     assert "this is a .vas stream, not a VRML97 world [V113]" in capsys.readouterr().err
+
+
+def test_a_file_without_the_magic_is_read_no_further_than_its_first_bytes(tmp_path):
+    """A device, or gzip of gigabytes of zeros, given as a stream: refused at once."""
+    import gzip as gz
+
+    from vrmltools.io import read_magic
+
+    zeros = tmp_path / "zeros.vas"
+    zeros.write_bytes(gz.compress(bytes(50 << 20), compresslevel=1))
+    assert len(read_magic(str(zeros), fmt.MAGIC)) <= len(fmt.MAGIC)
+    packed = tmp_path / "good.vas.gz"
+    packed.write_bytes(gz.compress(DATA))
+    assert read_magic(str(packed), fmt.MAGIC) == DATA
+    assert main(["stream-info", str(zeros)]) == 1

@@ -40,6 +40,28 @@ def utf8_text(data: bytes, name: str, fail: Callable[[str, Location], Exception]
         raise fail(bad, byte_place(data, error.start, name)) from None
 
 
+def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
+    """:func:`read_bytes` of a binary format that starts with ``magic``: a file that does
+    not (after gunzip) is read no further than its first bytes, which the format's reader
+    then refuses; so a device, or gzip of gigabytes of zeros, costs nothing."""
+    try:
+        with open(path, "rb") as handle:
+            head = handle.read(max(len(magic), 2))
+    except OSError as error:
+        raise InputError(f"cannot read file: {error.strerror}", Location(path)) from None
+    if head[:2] == GZIP_MAGIC:
+        try:
+            with open(path, "rb") as handle:
+                inflated = zlib.decompressobj(wbits=31).decompress(handle.read(1 << 16), len(magic))
+        except (OSError, zlib.error):
+            inflated = magic  # read_bytes says what is wrong
+        if not inflated.startswith(magic):
+            return inflated
+    elif not head.startswith(magic):
+        return head
+    return read_bytes(path, max_bytes)
+
+
 def byte_place(data: bytes, offset: int, name: str | None) -> Location:
     """Line and column (1-based, in characters of the valid text before it) of a byte
     offset into a text file: where a decoding error points."""

@@ -19,7 +19,8 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
-from vrmltools.io import read_bytes, write_text
+from vrmltools.io import read_magic, write_text
+from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
 
 if TYPE_CHECKING:
@@ -158,7 +159,7 @@ def cmd_decode(args: argparse.Namespace) -> int:
     scene = load(args.structure)
     try:
         decoded = decode_scene(
-            scene, read_bytes(args.stream), args.stream, args.level, args.bandwidth
+            scene, read_magic(args.stream, MAGIC), args.stream, args.level, args.bandwidth
         )
     except LevelError as mistake:
         raise UsageError(str(mistake)) from None
@@ -196,7 +197,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
 def cmd_stream_info(args: argparse.Namespace) -> int:
     from vrmltools.stream.info import annotate, fault_lines, format_stream_info, stream_info
 
-    data = read_bytes(args.stream)
+    data = read_magic(args.stream, MAGIC)
     if args.hex:
         print(annotate(data, args.stream), end="")
         return EXIT_OK
