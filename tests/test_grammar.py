@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -69,6 +70,18 @@ def test_identifier_characters(name):
 def test_identifiers_cannot_start_with_digit_sign_or_hold_a_dot(bad):
     with pytest.raises(VrmlSyntaxError):
         vrmltools.parse(H + bad)
+
+
+def test_the_name_pattern_outside_the_parser_is_the_grammars_id():
+    """X3D IDs read back and stream channel records are held to model.names.NAME: the
+    names the parser itself takes, character for character (below U+0800 and a few more)."""
+    from vrmltools.model.names import NAME
+
+    grammar = (Path(__file__).resolve().parents[1] / "grammars" / "vrml97.lark").read_text()
+    identifier = re.compile(re.search(r"^ID: /(.*)/$", grammar, re.M).group(1))
+    for code in [*range(0x800), 0x2028, 0x3000, 0xFEFF, 0x1F600]:
+        for text in (chr(code), "a" + chr(code)):
+            assert bool(NAME.fullmatch(text)) == bool(identifier.fullmatch(text)), repr(text)
 
 
 def test_strings_escape_only_quote_and_backslash():

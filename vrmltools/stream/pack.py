@@ -9,7 +9,6 @@ and a sequential scan otherwise.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -18,6 +17,7 @@ import numpy as np
 
 from vrmltools.anim.channels import KINDS, MULTI_POINT, Channel, RouteNames, Timing
 from vrmltools.errors import Location, StreamError
+from vrmltools.model.names import NAME
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import (
     QUANTIZED,
@@ -323,9 +323,6 @@ def _code(table: tuple[str, ...], value: int, what: str, reader: Reader, at: int
     return table[index]
 
 
-# what a name in a channel record may be: a VRML97 name (the grammar's ID), written into
-# the decoded world as it is
-VRML_NAME = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f0-9+\-][^\x00-\x20\"#',.\[\\\]{}\x7f]*")
 MIN_CYCLE_S = 1e-6  # a shorter cycleInterval is no animation a player can show
 
 
@@ -342,8 +339,8 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
     per_point = KINDS[kind]
     if width < 1 or width % per_point or (kind not in MULTI_POINT and width != per_point):
         raise reader.fail(f"channel {rec['number']} ({kind}) has values of width {width}", at)
-    for name, text in names.items():
-        if text and not VRML_NAME.fullmatch(text):
+    for name, text in names.items():  # written into the decoded world as they are
+        if text and not NAME.fullmatch(text):
             raise reader.fail(f"channel {rec['number']}'s {name} {text!r} is no VRML name", at)
     if not (math.isfinite(rec["cycle_interval"]) and rec["cycle_interval"] >= MIN_CYCLE_S):
         raise reader.fail(

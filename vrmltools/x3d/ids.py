@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import re
 
+from vrmltools.model.names import FIRST_CHAR, NAME_CHAR
+
 _ESCAPE = re.compile(r"_x([0-9A-F]{8}|[0-9A-F]{4})_")
 _SUFFIX = re.compile(r"\.[1-9][0-9]*\Z")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
@@ -38,19 +40,13 @@ def encode_name(name: str) -> str:
     return "".join(out)
 
 
-# what a VRML97 name may hold (the grammar's ID): an escape that would give anything else
-# (a space, a brace, a surrogate, NUL) is not one of ours and stays as written
-_NAME_CHAR = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f\ud800-\udfff]")
-_FIRST_CHAR = re.compile(r"[^\x00-\x20\"#',.\[\\\]{}\x7f\ud800-\udfff0-9+\-]")
-
-
 def decode_id(value: str, defined: set[str] | frozenset[str] = frozenset()) -> str:
     """The VRML97 name an X3D ID stands for.  ``defined`` holds the IDs met so far: a ``.N``
     suffix is ours only on a name already DEFined (Blender's ``Box.001`` is left alone); a
     remaining ``.`` (not allowed in VRML97 names) becomes ``_``; an escape is undone only
     where its character may stand in a VRML97 name."""
-    base = _SUFFIX.sub("", value)
-    if base != value and base in defined:
+    base = numbered_base(value)
+    if base is not None and base in defined:
         value = base
     if "_x" in value:
         value = _ESCAPE.sub(_unescaped, value)
@@ -64,9 +60,11 @@ def numbered_base(x3d_id: str) -> str | None:
 
 
 def _unescaped(match: re.Match[str]) -> str:
+    """The character of an escape, where a VRML97 name may hold it; else the escape as
+    written (a space, a brace, a surrogate, NUL: not one of ours)."""
     code = int(match.group(1), 16)
     char = chr(code) if code <= 0x10FFFF else ""
-    rule = _FIRST_CHAR if match.start() == 0 else _NAME_CHAR
+    rule = FIRST_CHAR if match.start() == 0 else NAME_CHAR
     return char if char and rule.match(char) else match.group(0)
 
 
