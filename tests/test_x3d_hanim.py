@@ -153,3 +153,22 @@ def test_an_x3d_humanoid_without_protos_gets_the_h_anim_1_1_ones():
     assert scene.defs["H"]["humanoidBody"] == [scene.defs["R"]]
     (humanoid,) = check_humanoids(scene).humanoids
     assert [p.name for p in humanoid.humanoid.of_role("Joint")] == ["HumanoidRoot"]
+
+
+def test_a_200x_humanoid_proto_keeps_its_own_skeleton_field():
+    """Only the H-Anim 1.1 node's humanoidBody is X3D's skeleton: a PROTO that has a field
+    skeleton itself (the 200x interface) keeps it, in ROUTEs too."""
+    from vrmltools.x3d.reader import read_x3d
+
+    scene = read_x3d(
+        b'<X3D><Scene><ProtoDeclare name="Humanoid"><ProtoInterface>'
+        b'<field name="skeleton" type="MFNode" accessType="inputOutput"/>'
+        b'<field name="joints" type="MFNode" accessType="inputOutput"/></ProtoInterface>'
+        b"<ProtoBody><Group><IS><connect nodeField='children' protoField='skeleton'/></IS>"
+        b"</Group></ProtoBody></ProtoDeclare>"
+        b'<ProtoInstance name="Humanoid" DEF="H"/><Group DEF="G"/>'
+        b'<ROUTE fromNode="G" fromField="children_changed" toNode="H" toField="set_skeleton"/>'
+        b"</Scene></X3D>"
+    )
+    (route,) = scene.routes
+    assert route.target_field == "set_skeleton" and not scene.diagnostics

@@ -10,6 +10,7 @@ reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand 
 from __future__ import annotations
 
 from collections import ChainMap
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,6 +36,7 @@ from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_f
 from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
 from vrmltools.syntax.resolve import Known, Resolver, child_interfaces, is_finding, route_findings
 from vrmltools.syntax.rules import check_rules, effective_type
+from vrmltools.syntax.values import INT32_MAX, INT32_MIN
 from vrmltools.x3d.encoding import DecodeError, decode, odd_escape
 from vrmltools.x3d.ids import decode_id, numbered_base
 from vrmltools.x3d.tables import (
@@ -219,8 +221,8 @@ class X3dReader:
                     target.name or route.target,
                 )
                 route.source_node, route.target_node = source, target
-                route.source_field = _event_back(source, route.source_field)
-                route.target_field = _event_back(target, route.target_field)
+                route.source_field = vrml97_name(source, route.source_field, EVENTS_BACK)
+                route.target_field = vrml97_name(target, route.target_field, EVENTS_BACK)
                 key = (id(source), route.source_field, id(target), route.target_field)
                 if key in seen:
                     self.report("V408", "this ROUTE is given twice", element)
@@ -244,7 +246,7 @@ class X3dReader:
             for f in ([] if interface_element is None else interface_element.iterfind("field"))
         ]
         proto = ProtoDeclaration(name, interface, [], self.loc(element))
-        self.declare(proto, scope)
+        self.declare(proto, scope.protos)
         body_scope = Scope(scope.protos.new_child(), proto)
         body = element.find("ProtoBody")
         if body is not None:
@@ -260,13 +262,15 @@ class X3dReader:
         proto = ExternProtoDeclaration(
             self.name(element.get("name", "")), interface, urls or [], self.loc(element)
         )
-        self.declare(proto, scope)
+        self.declare(proto, scope.protos)
         return proto
 
     @staticmethod
-    def declare(proto: ProtoDeclaration | ExternProtoDeclaration, scope: Scope) -> None:
+    def declare(
+        proto: ProtoDeclaration | ExternProtoDeclaration, protos: MutableMapping[str, NodeType]
+    ) -> None:
         items = [FieldSpec(d.access, d.type, d.name, None, d.value) for d in proto.interface]
-        scope.protos[proto.name] = node_type_from_items(proto.name, items, declaration=proto)
+        protos[proto.name] = node_type_from_items(proto.name, items, declaration=proto)
 
     def declaration(
         self, element: etree._Element, scope: Scope, depth: int, *, values: bool
@@ -372,7 +376,7 @@ class X3dReader:
             return None  # (no Displacer PROTO in the library: kept as an X3D node)
         root = scope.protos.maps[-1]  # the file's: visible in every ProtoBody too
         if role not in root:
-            self.declare(decl, Scope(ChainMap(root)))
+            self.declare(decl, root)
             self.declared.append(decl)
         return root[role]
 
@@ -383,22 +387,10 @@ class X3dReader:
         elements to the PROTO's fields (``skeleton`` is ``humanoidBody``); what 1.1 lacks
         kept as written (X121)."""
         node.spec = spec
-        x3d_type = str(element.tag)
-        table = x3d_fields().get(x3d_type, {})
-        for attribute, text in element.attrib.items():
-            if attribute in NOT_FIELDS or attribute.startswith("{"):
-                continue
-            item = spec.field(attribute)
-            if item is not None:
-                value = self.decoded(text, FIELD_TYPES[item.type], element, attribute)
-                if attribute == "version" and isinstance(value, str):
-                    value = HANIM_VERSIONS_BACK.get(value, value)
-                node.fields[attribute] = value
-            elif attribute not in DOCUMENT_ATTRIBUTES:
-                self.report("X121", f"{x3d_type}.{attribute} is not H-Anim 1.1's; kept", element)
-                xfield = table.get(attribute)
-                ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
-                node.fields[attribute] = untyped_text(text, ftype)
+        self.attributes(node, element, spec, x3d_fields().get(str(element.tag), {}), "H-Anim 1.1")
+        version = node.fields.get("version")
+        if isinstance(version, str):
+            node.fields["version"] = HANIM_VERSIONS_BACK.get(version, version)
         self.open.add(id(node))
         self.child_elements(node, element, spec, scope, depth)
         self.open.discard(id(node))
@@ -447,28 +439,7 @@ class X3dReader:
             items.update({d.name: FieldSpec(d.access, d.type, d.name) for d in node.interface})
             spec = node_type_from_items("Script", items.values(), builtin=False)
         node.spec = spec
-        x3d_table = x3d_fields().get(node.type, {})
-        for attribute, text in element.attrib.items():
-            if attribute in NOT_FIELDS or attribute.startswith("{"):  # xml:base and the like
-                continue
-            name = FIELD_RENAMES_BACK.get((node.type, attribute), attribute)
-            item = spec.field(name) if spec is not None else None
-            if attribute in DOCUMENT_ATTRIBUTES and item is None and attribute not in x3d_table:
-                continue
-            if item is not None:
-                node.fields[name] = self.decoded(text, FIELD_TYPES[item.type], element, name)
-            else:
-                xfield = x3d_table.get(attribute)
-                if xfield is None and x3d_table:  # a node X3D knows, a field it does not
-                    self.report(
-                        "V302", f"{node.type} has no field {attribute}; kept as written", element
-                    )
-                elif xfield is not None and spec is not None:  # X3D's, not VRML97's
-                    self.report(
-                        "X121", f"{node.type}.{attribute} is X3D's, not VRML97's; kept", element
-                    )
-                ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
-                node.fields[name] = untyped_text(text, ftype)
+        self.attributes(node, element, spec, x3d_fields().get(node.type, {}), "VRML97")
         if spec is not None:
             self.changed_defaults(node, element, spec)
         self.child_elements(node, element, spec, scope, depth)
@@ -476,6 +447,38 @@ class X3dReader:
         if code:  # the CDATA's code: after any url given, as browsers try them in turn
             urls = node.fields.get("url")
             node.fields["url"] = [*(urls if isinstance(urls, list) else []), code]
+
+    def attributes(
+        self,
+        node: Node,
+        element: etree._Element,
+        spec: NodeType | None,
+        x3d_table: dict[str, Any],
+        standard: str,
+    ) -> None:
+        """The element's attributes as ``spec``'s fields (X3D names mapped back); one X3D
+        has but ``standard`` lacks is kept as written (X121), one neither has too (V302)."""
+        for attribute, text in element.attrib.items():
+            if attribute in NOT_FIELDS or attribute.startswith("{"):  # xml:base and the like
+                continue
+            name = vrml97_name(node, attribute, FIELDS_BACK)
+            item = spec.field(name) if spec is not None else None
+            if item is not None:
+                node.fields[name] = self.decoded(text, FIELD_TYPES[item.type], element, name)
+                continue
+            xfield = x3d_table.get(attribute)
+            if attribute in DOCUMENT_ATTRIBUTES and xfield is None:
+                continue
+            if xfield is None and x3d_table:  # a node X3D knows, a field it does not
+                self.report(
+                    "V302", f"{element.tag} has no field {attribute}; kept as written", element
+                )
+            elif xfield is not None and spec is not None:
+                self.report(
+                    "X121", f"{element.tag}.{attribute} is X3D's, not {standard}'s; kept", element
+                )
+            ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
+            node.fields[name] = untyped_text(text, ftype)
 
     def changed_defaults(self, node: Node, element: etree._Element, spec: NodeType) -> None:
         """X3D's defaults, where VRML97's mean something else (``CHANGED_DEFAULTS``), for
@@ -512,10 +515,7 @@ class X3dReader:
             if child_node is None:
                 continue
             container = child.get("containerField") or _default_container(child, node, child_node)
-            renames = (
-                FIELD_RENAMES_BACK if spec is None or spec.builtin else HANIM_FIELD_RENAMES_BACK
-            )
-            name = renames.get((node.type, container), container)
+            name = vrml97_name(node, container, FIELDS_BACK)
             item = spec.field(name) if spec is not None else None
             if item is not None and item.type in ("SFNode", "MFNode"):
                 if item.type == "SFNode":
@@ -550,7 +550,7 @@ class X3dReader:
                 decl.is_ref = proto_field
                 self.check_connect(scope, proto_field, decl.type, decl.access, connect)
                 continue
-            node_field = _event_back(node, node_field)
+            node_field = vrml97_name(node, node_field, EVENTS_BACK)
             node.is_maps.append((node_field, proto_field))
             if node.spec is None:
                 continue  # a node of no known type: reported already
@@ -587,23 +587,38 @@ class X3dReader:
                     f'{what}: "{odd}" is no escape (only \\" and \\\\); kept as written',
                     element,
                 )
-        if ftype.kind == "int" and not _in_int32(value):
-            if not ftype.multi:
-                self.diagnostics.append(
-                    Diagnostic(
-                        "V303", f"{what}: {value} is outside the 32-bit range", self.loc(element)
-                    )
+        if ftype.kind != "int":
+            return value
+        if ftype.multi:
+            if value.dtype == np.int64:  # decode_int's way of saying it needs more bits
+                self.report("V312", f"{what}: a number is outside the 32-bit range", element)
+        elif not INT32_MIN <= value <= INT32_MAX:
+            self.diagnostics.append(
+                Diagnostic(
+                    "V303", f"{what}: {value} is outside the 32-bit range", self.loc(element)
                 )
-                return None
-            self.report("V312", f"{what}: a number is outside the 32-bit range", element)
+            )
+            return None
         return value
 
 
-def _event_back(node: Node, name: str) -> str:
-    """The VRML97 name of an X3D field or event of ``node`` (H-Anim's ``skeleton`` too)."""
-    if node.spec is not None and not node.spec.builtin:
-        return HANIM_EVENT_RENAMES_BACK.get((node.type, name), name)
-    return EVENT_RENAMES_BACK.get((node.type, name), name)
+# X3D's names of fields and events, back to VRML97's (LOD.children is level) and H-Anim
+# 1.1's (HAnimHumanoid.skeleton is humanoidBody): keyed by node type, they never clash
+FIELDS_BACK = FIELD_RENAMES_BACK | HANIM_FIELD_RENAMES_BACK
+EVENTS_BACK = EVENT_RENAMES_BACK | HANIM_EVENT_RENAMES_BACK
+
+
+def vrml97_name(node: Node, name: str, renames: dict[tuple[str, str], str]) -> str:
+    """The VRML97 name of the X3D field or event ``name`` of ``node``: renamed unless the
+    node's type has that name itself (a 200x Humanoid PROTO keeps its ``skeleton``)."""
+    renamed = renames.get((node.type, name))
+    if renamed is None:
+        return name
+    spec = node.spec
+    own = spec is not None and (
+        name in spec.fields or spec.event_in(name) is not None or spec.event_out(name) is not None
+    )
+    return name if own else renamed
 
 
 def _without_namespace(root: etree._Element) -> None:
@@ -647,12 +662,6 @@ def _free(name: str, taken: dict[str, Node]) -> str:
     while f"{name}_{count}" in taken:
         count += 1
     return f"{name}_{count}"
-
-
-def _in_int32(value: Any) -> bool:
-    if isinstance(value, np.ndarray):
-        return value.size == 0 or (value.min() >= -(2**31) and value.max() < 2**31)
-    return -(2**31) <= value < 2**31
 
 
 def _elements(element: etree._Element) -> list[etree._Element]:
