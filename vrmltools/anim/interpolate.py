@@ -76,20 +76,29 @@ def sample_keys_many(
     if times.size == 1:
         return np.repeat(values, t.size, axis=0)
     i, s = segments(times, t, side)
-    a, b = values[i], values[i + 1]
+    count, width = values.shape[1:]
+    rows = (i[:, None] * count + np.arange(count)).ravel()  # key i, channel c: i * C + c
+    flat = values.reshape(-1, width)
+    out = _between(flat, rows, rows + count, np.repeat(s, count), rotation)
+    return out.reshape(len(i), count, width)
+
+
+def _between(
+    values: np.ndarray, lo: np.ndarray, hi: np.ndarray, s: np.ndarray, rotation: bool
+) -> np.ndarray:
+    """Rows ``lo`` and ``hi`` of key values (rows, width) interpolated at fractions ``s``
+    (one per row taken): slerp or linear; at a key (``s`` 0 or 1) its own value, bit for
+    bit.  A rotation's keys are converted to quaternions once when there are fewer keys
+    than samples."""
+    a, b = values[lo], values[hi]
     if rotation:
-        n, count = a.shape[:2]
-        # each key converted once when there are fewer keys than samples (the same values)
-        keys = rotations_to_quaternions(values) if len(values) < 2 * n else None
-        q = slerp(
-            (rotations_to_quaternions(a) if keys is None else keys[i]).reshape(-1, 4),
-            (rotations_to_quaternions(b) if keys is None else keys[i + 1]).reshape(-1, 4),
-            np.repeat(s, count),
-        )
-        out = quaternion_to_axis_angle(q).reshape(n, count, 4)
+        keys = rotations_to_quaternions(values) if len(values) < 2 * len(lo) else None
+        qa = rotations_to_quaternions(a) if keys is None else keys[lo]
+        qb = rotations_to_quaternions(b) if keys is None else keys[hi]
+        out = quaternion_to_axis_angle(slerp(qa, qb, s))
     else:
-        out = a * (1.0 - s[:, None, None]) + b * s[:, None, None]
-    exact = s == 0  # at a key, give the key's own value back, bit for bit
+        out = a * (1.0 - s[:, None]) + b * s[:, None]
+    exact = s == 0
     out[exact] = a[exact]
     ends = s == 1
     out[ends] = b[ends]
@@ -159,22 +168,9 @@ def sample_apart(channels: Sequence[Channel], t: np.ndarray) -> list[np.ndarray]
     # rows of every channel's values end to end: channel k's key j is row start[k] + j
     counts = np.array([len(c.keys) for c in channels])
     start = np.repeat(np.cumsum(counts) - counts, fraction.size)
-    last = np.repeat(counts - 1, fraction.size)
+    last = np.repeat(counts - 1, fraction.size)  # a single key (s 0): itself twice
     values = np.concatenate([c.values for c in channels])
-    a = values[start + i]
-    b = values[start + np.minimum(i + 1, last)]
-    if channel.is_rotation:
-        keys = rotations_to_quaternions(values) if len(values) < 2 * len(a) else None
-        qa = rotations_to_quaternions(a) if keys is None else keys[start + i]
-        qb = rotations_to_quaternions(b) if keys is None else keys[start + np.minimum(i + 1, last)]
-        out = quaternion_to_axis_angle(slerp(qa, qb, s))
-    else:
-        out = a * (1.0 - s[:, None]) + b * s[:, None]
-    single = last == 0  # one key: held
-    exact = (s == 0) | single
-    out[exact] = a[exact]
-    ends = (s == 1) & ~single
-    out[ends] = b[ends]
+    out = _between(values, start + i, start + np.minimum(i + 1, last), s, channel.is_rotation)
     return np.split(out, len(channels))
 
 
