@@ -181,7 +181,16 @@ def test_ctrl_c_while_the_cli_loads_ends_quietly(monkeypatch):
 
 
 def test_the_package_exports_what_it_lists():
+    """Each name comes from its module when first used, and the names the type checkers
+    are shown (the TYPE_CHECKING imports) are the same, from the same modules."""
+    import ast
+    import importlib
+
     import vrmltools
 
-    assert sorted(vrmltools.__all__) == sorted(vrmltools._HOMES)
-    assert all(callable(getattr(vrmltools, name)) for name in vrmltools.__all__)
+    for name, home in vrmltools._HOMES.items():
+        assert getattr(vrmltools, name) is getattr(importlib.import_module(home), name)
+    tree = ast.parse(Path(vrmltools.__file__).read_text())
+    (block,) = [n for n in tree.body if isinstance(n, ast.If)]
+    shown = {a.name: i.module for i in block.body if isinstance(i, ast.ImportFrom) for a in i.names}
+    assert shown == vrmltools._HOMES

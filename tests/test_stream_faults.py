@@ -367,10 +367,6 @@ def test_a_quantized_block_of_more_frames_than_its_key_grid_holds_is_refused():
 
 
 def test_a_stream_given_where_a_world_goes_is_named_for_what_it_is(tmp_path, capsys):
-    from vrmltools.stream.format import MAGIC
-    from vrmltools.syntax.reader import VAS_MAGIC
-
-    assert VAS_MAGIC == MAGIC
     vas = tmp_path / "s.vas"
     vas.write_bytes(DATA)
     assert main(["info", str(vas)]) == 1

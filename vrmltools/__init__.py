@@ -35,37 +35,24 @@ _HOMES = {  # name -> the module it comes from
     "read_value": "vrmltools.syntax.reader",
     "dump": "vrmltools.writers.vrml97",
 }
-__all__ = [  # the names of _HOMES (a literal, for the tools that read it)
-    "Diagnostic",
-    "ExternProtoDeclaration",
-    "FieldDecl",
-    "Image",
-    "Location",
-    "Node",
-    "ProtoDeclaration",
-    "Route",
-    "Scene",
-    "VrmlError",
-    "dump",
-    "load",
-    "parse",
-    "read",
-    "read_value",
-]
+__all__ = sorted(_HOMES)
 
-if TYPE_CHECKING:
-    from vrmltools.errors import Diagnostic, Location, VrmlError
-    from vrmltools.model.scene import (
-        ExternProtoDeclaration,
-        FieldDecl,
-        Image,
-        Node,
-        ProtoDeclaration,
-        Route,
-        Scene,
-    )
-    from vrmltools.syntax.reader import load, parse, read, read_value
-    from vrmltools.writers.vrml97 import dump
+if TYPE_CHECKING:  # the same names, for type checkers (re-exported: "X as X")
+    from vrmltools.errors import Diagnostic as Diagnostic
+    from vrmltools.errors import Location as Location
+    from vrmltools.errors import VrmlError as VrmlError
+    from vrmltools.model.scene import ExternProtoDeclaration as ExternProtoDeclaration
+    from vrmltools.model.scene import FieldDecl as FieldDecl
+    from vrmltools.model.scene import Image as Image
+    from vrmltools.model.scene import Node as Node
+    from vrmltools.model.scene import ProtoDeclaration as ProtoDeclaration
+    from vrmltools.model.scene import Route as Route
+    from vrmltools.model.scene import Scene as Scene
+    from vrmltools.syntax.reader import load as load
+    from vrmltools.syntax.reader import parse as parse
+    from vrmltools.syntax.reader import read as read
+    from vrmltools.syntax.reader import read_value as read_value
+    from vrmltools.writers.vrml97 import dump as dump
 
 
 def __getattr__(name: str) -> Any:

@@ -282,10 +282,10 @@ _ROWS = [
     ("X117", "warning", "child node or fieldValue in no field of its parent", ""),
     ("X118", "error", "attribute value does not fit the field's type", "(<Box size='1 1'/>)"),
     (
-        "X121",
+        "X119",
         "warning",
-        "X3D field that VRML97 lacks (kept as written)",
-        "(<Viewpoint centerOfRotation='0 0 0'/>)",
+        "USE element with a DEF or children of its own (ignored)",
+        "(<Group USE='A'><Shape/></Group>)",
     ),
     (
         "X120",
@@ -294,10 +294,10 @@ _ROWS = [
         "(<Group DEF='Mat'/><Group DEF='Mat.2'/> with a USE of Mat after both)",
     ),
     (
-        "X119",
+        "X121",
         "warning",
-        "USE element with a DEF or children of its own (ignored)",
-        "(<Group USE='A'><Shape/></Group>)",
+        "X3D field that VRML97 lacks (kept as written)",
+        "(<Viewpoint centerOfRotation='0 0 0'/>)",
     ),
 ]
 

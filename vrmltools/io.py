@@ -46,19 +46,16 @@ def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
     then refuses; so a device, or gzip of gigabytes of zeros, costs nothing."""
     try:
         with open(path, "rb") as handle:
-            head = handle.read(max(len(magic), 2))
+            head = handle.read(1 << 16)
     except OSError as error:
         raise InputError(f"cannot read file: {error.strerror}", Location(path)) from None
     if head[:2] == GZIP_MAGIC:
         try:
-            with open(path, "rb") as handle:
-                inflated = zlib.decompressobj(wbits=31).decompress(handle.read(1 << 16), len(magic))
-        except (OSError, zlib.error):
-            inflated = magic  # read_bytes says what is wrong
-        if not inflated.startswith(magic):
-            return inflated
-    elif not head.startswith(magic):
-        return head
+            head = zlib.decompressobj(wbits=31).decompress(head, len(magic))
+        except zlib.error:
+            head = magic  # read_bytes says what is wrong with it
+    if not head.startswith(magic):
+        return head[: len(magic)]
     return read_bytes(path, max_bytes)
 
 

@@ -172,7 +172,6 @@ class _TreeBuilder:
         self.joints: list[Node] = []
         self.segments: list[Node] = []
         self.sites: list[Node] = []
-        self.site_names: set[str] = set()
 
     def joint(self, j: int) -> Node:
         hj = self.skeleton.joints[j]
@@ -211,12 +210,11 @@ class _TreeBuilder:
         (``chain_tip``: a hand that stops at the middle phalanx ends in the finger tip);
         any other is ``<segment>_tip`` (``_2``, ``_3`` for a second and third)."""
         tip = hanim.chain_tip(joint) if leaf and k == 0 else None
-        if tip is not None and tip not in self.site_names:
+        if tip is not None and all(site["name"] != tip for site in self.sites):
             return tip
         return f"{segment}_tip" + (f"_{k + 1}" if k else "")
 
     def site(self, name: str, point: np.ndarray) -> Node:
-        self.site_names.add(name)
         node = Node("Site", {"name": name, "translation": self.vector(point)})
         node.name = self.figure.prefix + name
         self.sites.append(node)

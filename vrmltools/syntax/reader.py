@@ -26,6 +26,7 @@ from vrmltools.errors import (
 from vrmltools.externals import resolve_externals, self_inclusions
 from vrmltools.io import read_bytes, to_utf8
 from vrmltools.model.scene import Scene
+from vrmltools.stream.format import MAGIC as VAS_MAGIC
 from vrmltools.syntax.grammar import vrml97_parser
 from vrmltools.syntax.resolve import resolve_scene, resolve_value
 from vrmltools.syntax.rules import check_extern_classes
@@ -47,8 +48,6 @@ _DIALECTS = [
     (re.compile(r"#X3D"), "V112", "X3D classic encoding (#X3D header) is not VRML97", None),
     (re.compile(r"<\?xml|<X3D"), "V112", "this is an X3D XML file, not VRML97", None),
 ]
-
-VAS_MAGIC = b"\x89VAS\r\n\x1a\n"  # a stream file's first bytes (vrmltools.stream.format.MAGIC)
 
 # Human names for the grammar's terminals, for syntax errors.
 _TERMINALS = {
@@ -229,7 +228,7 @@ def load(
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
     raw = read_bytes(name)
-    if raw.startswith(VAS_MAGIC):
+    if raw.startswith(VAS_MAGIC):  # a stream file given for a world
         raise UnsupportedFormatError(
             "this is a .vas stream, not a VRML97 world",
             Location(name, 1, 1),

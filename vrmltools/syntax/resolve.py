@@ -123,11 +123,6 @@ class Scope:
     def node_type(self, name: str) -> NodeType | None:
         return self.protos.get(name) or BUILTIN_NODES.get(name)
 
-    def interface_item(self, name: str) -> FieldDecl | None:
-        if self.proto is None:
-            return None
-        return next((d for d in self.proto.interface if d.name == name), None)
-
 
 def line_starts(data: bytes, chunk: int = 1 << 20) -> np.ndarray:
     """Byte offsets of every line's start: 8 bytes a line (a list of ints takes ~36)."""

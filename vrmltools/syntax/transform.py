@@ -167,9 +167,9 @@ _BYTE_ESCAPE = re.compile(rb"\\(.)", re.DOTALL)
 def string_token(token: bytes, line: int, column: int) -> str:
     """The contents of a string token (:func:`decode_string`), an :class:`OddString` when
     a backslash escapes nothing."""
+    if b"\\" not in token:  # the usual string: one scan, no escapes to undo
+        return token[1:-1].decode("utf-8")
     text = decode_string(token)
-    if b"\\" not in token:
-        return text
     odd = next(
         (m for m in _BYTE_ESCAPE.finditer(token, 1, len(token) - 1) if m[1] not in b'"\\'), None
     )
