@@ -13,7 +13,7 @@ from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, apply_cull, 
 from vrmltools.shcm.adapters import frame_errors, span_error_bands, span_error_sums
 from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.quantize import CodedSizeModel, Coding
-from vrmltools.shcm.rd import bits_per_frame, rd_plan, removal_ranks
+from vrmltools.shcm.rd import bits_per_frame, rd_greedies, rd_plan, removal_ranks
 from vrmltools.shcm.schedule import Plan
 
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
@@ -178,3 +178,32 @@ def test_plan_sizes_by_count_are_the_measured_sizes_of_every_state(channels, ear
     assert [plan.size(k) for k in range(plan.last + 1)] == [
         measured.size(k) for k in range(plan.last + 1)
     ]
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    channels=packets(max_channels=5, max_frames=10),
+    early=st.booleans(),
+    raised=st.lists(st.integers(0, 4), min_size=5, max_size=5),
+)
+def test_greedies_planned_under_scaled_weights_are_the_plan_of_those_weights(
+    channels, early, raised
+):
+    # the guard's rounds: each channel's weight times e^(0.5 k), a zero weight staying zero
+    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+    weights = {c.id: float(c.id % 3) for c in channels}
+    scaled = {c.id: weights[c.id] * np.exp(0.5 * raised[i]) for i, c in enumerate(channels)}
+    (kept,) = rd_greedies([(channels, model, weights)], early_drops=early)
+    again = kept.plan(scaled)
+    fresh = rd_plan(channels, model, scaled, early_drops=early)
+    assert again.last == fresh.last
+    assert [again.state(k) for k in range(again.last + 1)] == [
+        fresh.state(k) for k in range(fresh.last + 1)
+    ]
+
+
+def test_greedies_refuse_to_scale_a_zero_weight():
+    channels = [wiggle(1), wiggle(2)]
+    (kept,) = rd_greedies([(channels, FRAMES, {1: 0.0, 2: 1.0})])
+    with pytest.raises(ValueError, match="weight 0"):
+        kept.plan({1: 1.0, 2: 1.0})

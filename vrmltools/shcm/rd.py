@@ -28,7 +28,7 @@ that does, so they are taken only if nothing else is left before dropping channe
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from itertools import compress
 
 import numpy as np
@@ -249,6 +249,17 @@ class _Group:
         """Weight per bit of each row (0 when a frame saves no bits)."""
         saves = self.bits > 0
         return np.where(saves, self.weights / np.where(saves, self.bits, 1), 0.0)
+
+    def reweighted(self, weights: Mapping[int, float]) -> _Group:
+        """The group with the rows' weights from ``weights``, each row's greedy as it was,
+        its costs scaled by the ratio of the weights (a zero weight must stay zero)."""
+        new = np.array([weights[int(cid)] for cid in self.ids], dtype=np.float64)
+        if ((self.weights == 0) & (new != 0)).any():
+            raise ValueError("a channel of weight 0 has no greedy to scale")
+        ratio = np.where(self.weights > 0, new / np.where(self.weights > 0, self.weights, 1), 0.0)
+        drops = None if self.drops is None else replace(self.drops, weight=new)
+        costs = self.costs * ratio[:, None]
+        return replace(self, weights=new, drops=drops, costs=costs, rank=_unset(), dropped=_unset())
 
     def take(self, steps: tuple[np.ndarray, ...]) -> None:
         """Keep the rows' greedies (:func:`_lockstep`'s frames, costs, increments, flags)."""
@@ -476,10 +487,38 @@ def rd_plans(
 ) -> Iterator[Plan]:
     """:func:`rd_plan` of each ``(channels, size_bits, weights)`` packet, in order; the
     same plans, the channels' greedies of a few packets run together (:func:`_greedies`)."""
+    for greedies in rd_greedies(packets, early_drops, window):
+        yield greedies.plan(greedies.packet.weights, dynamic)
+
+
+@dataclass(frozen=True, eq=False)
+class Greedies:
+    """One packet's channels' own greedies, kept to plan the packet under other weights
+    (the guard's rounds): a channel's weight times ``c > 0`` makes every cost it offers,
+    a frame's or its drop's, ``c`` times as large, so its own order stays and only the
+    merge across channels is done again."""
+
+    packet: _Packet
+    groups: list[_Group]
+    early_drops: bool
+
+    def plan(self, weights: Mapping[int, float], dynamic: bool = False) -> Plan:
+        """The packet's :class:`Plan` under ``weights`` (channel id -> weight; a weight
+        of 0 in the packet's own stays 0)."""
+        groups = [g.reweighted(weights) for g in self.groups]
+        _ranks(groups, self.early_drops)
+        packet = replace(self.packet, weights=dict(weights))
+        return _plan(packet, groups, dynamic, self.early_drops)
+
+
+def rd_greedies(
+    packets: Sequence[RdInput], early_drops: bool = False, window: int = WINDOW
+) -> Iterator[Greedies]:
+    """Each packet's :class:`Greedies` under its own weights, in order, the greedies of a
+    few packets run together (:func:`_greedies`)."""
     for batch in _batches(packets):
         for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
-            _ranks(groups, early_drops)
-            yield _plan(packet, groups, dynamic, early_drops)
+            yield Greedies(packet, groups, early_drops)
 
 
 def _batches(packets: Sequence[RdInput]) -> Iterator[list[_Packet]]:

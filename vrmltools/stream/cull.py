@@ -14,8 +14,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -24,6 +24,7 @@ from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
+from vrmltools.shcm.rd import Greedies, rd_greedies
 from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kind, channels_of
 from vrmltools.stream import format as fmt
@@ -275,6 +276,55 @@ def cull_sized(
         dynamic=options.dynamic,
         early_drops=options.early_drops and options.method == "rd",
     )
+    return _level_packets(sized, jobs, results, options, levels)
+
+
+class Reculls:
+    """rd culls of the same sized packets again under other weights (the rounds of
+    ``split --max-error``): the same packets as :func:`cull_sized` gives, each packet's
+    channels and greedies (:class:`~vrmltools.shcm.rd.Greedies`) made the first time it is
+    culled and kept for the next."""
+
+    def __init__(self, sized: Sized, options: RateOptions) -> None:
+        if options.method != "rd":
+            raise ValueError("only rd's greedies can be kept across weights")
+        self.sized, self.options = sized, options
+        self._channels: dict[int, list[ChannelFrames]] = {}
+        self._greedies: dict[int, Greedies] = {}
+
+    def cull(
+        self, which: Sequence[int], importance: Importance, levels: Sequence[Level]
+    ) -> list[DataPacket]:
+        """The packets ``which`` (indices of the sized packets) at ``levels``, a time's
+        levels side by side, packet ``i`` under the weights ``importance(i)``."""
+        options = replace(self.options, rates=tuple(level.parameter for level in levels))
+        jobs = [self._job(i, options, importance(i)) for i in which]
+        new = [(i, job) for i, job in zip(which, jobs, strict=True) if i not in self._greedies]
+        inputs = [(job.channels, job.size_bits, job.weights) for _, job in new]
+        found = rd_greedies(inputs, options.early_drops)
+        for (i, _), greedies in zip(new, found, strict=True):
+            self._greedies[i] = greedies
+        results = (
+            [self._greedies[i].plan(job.weights or {}, options.dynamic).fit(b) for b in job.budgets]
+            for i, job in zip(which, jobs, strict=True)
+        )
+        return _level_packets([self.sized[i] for i in which], jobs, results, options, levels)
+
+    def _job(self, i: int, options: RateOptions, weights: dict[int, float]) -> PacketCull:
+        packet, size = self.sized[i]
+        if i not in self._channels:
+            self._channels[i] = packet_channels(packet, size.rows)
+        return _job(packet, size, options, weights, self._channels[i])
+
+
+def _level_packets(
+    sized: Sized,
+    jobs: Sequence[PacketCull],
+    results: Iterator[list[CullResult]],
+    options: RateOptions,
+    levels: Sequence[Level],
+) -> list[DataPacket]:
+    """Each packet at each level as its cull ``results`` keep it (levels side by side)."""
     culled: list[_Culled] = []
     for (packet, size), job in zip(sized, jobs, strict=True):
         try:
@@ -450,12 +500,17 @@ def _rate_error(
 
 
 def _job(
-    packet: DataPacket, size: PacketSize, options: RateOptions, importance: dict[int, float]
+    packet: DataPacket,
+    size: PacketSize,
+    options: RateOptions,
+    importance: dict[int, float],
+    channels: list[ChannelFrames] | None = None,
 ) -> PacketCull:
-    """What culling ``packet`` takes: its frames as the methods see them, its budgets and
-    size model, and its channels' priorities (paper) or weights (rd)."""
+    """What culling ``packet`` takes: its frames as the methods see them (``channels``
+    when made already), its budgets and size model, and its channels' priorities (paper)
+    or weights (rd)."""
     return PacketCull(
-        packet_channels(packet, size.rows),
+        packet_channels(packet, size.rows) if channels is None else channels,
         [budget_bits(rate, packet.duration) for rate in options.rates],
         size,
         priorities=importance if options.method == "paper" else None,

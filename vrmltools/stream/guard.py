@@ -33,9 +33,9 @@ from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import Part, collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
-from vrmltools.stream.cull import Importance, RateOptions, Sized, cull_sized, sized_packets
+from vrmltools.stream.cull import Importance, RateOptions, Reculls, sized_packets
 from vrmltools.stream.pack import pack, unpack_lenient
-from vrmltools.stream.packets import DataPacket, Packet, Stream, channels_from_packets
+from vrmltools.stream.packets import DataPacket, Level, Packet, Stream, channels_from_packets
 
 ROUNDS = 8  # the paper scene: 5 hold the nearest one to 5 cm at 10 kbit/s, 8 not all at 6k
 Fields = dict[tuple[int, str], np.ndarray]  # (node id, field) -> values at each sample
@@ -130,10 +130,11 @@ def guarded_cull(
     rows = {c.number: c for c in stream.channels}
     levels = options.levels()
     sized = sized_packets(packets, rows, levels[0], precision)  # every level's, as in split
-    culled = cull_sized(sized, options, ranks.weights, levels)
+    reculls = Reculls(sized, options)
+    culled = reculls.cull(range(len(sized)), ranks.weights, levels)
     missed: list[Diagnostic] = []
     for level in levels:
-        guard = _LevelGuard(sized, options, level.level, ranks)
+        guard = _LevelGuard(reculls, level, ranks)
         over = errors.over(culled, level.level)
         for _ in range(ROUNDS):
             if not over:
@@ -150,11 +151,9 @@ def guarded_cull(
 class _LevelGuard:
     """One level's corrections, per packet and channel, and its culls with them."""
 
-    def __init__(self, sized: Sized, options: RateOptions, level: int, ranks: ScenePriorities):
-        self.sized, self.ranks = sized, ranks
-        self.options = replace(options, rates=(options.rates[level],))
-        self.level = options.levels()[level]
-        self.corrections: list[dict[int, float]] = [{} for _ in sized]
+    def __init__(self, reculls: Reculls, level: Level, ranks: ScenePriorities):
+        self.reculls, self.level, self.ranks = reculls, level, ranks
+        self.corrections: list[dict[int, float]] = [{} for _ in reculls.sized]
 
     def favour(self, over: dict[int, list[str]], target: Guarded) -> None:
         """Raise the chains above each packet's Joints that are over by :data:`STEP`."""
@@ -169,14 +168,9 @@ class _LevelGuard:
 
     def cull(self, which: list[int]) -> list[DataPacket]:
         """The packets ``which``, each culled at this level alone with its corrections
-        (their quantizers and size models as in the first cull: they do not depend on
-        the weights the guard corrects)."""
-        return cull_sized(
-            [self.sized[i] for i in which],
-            self.options,
-            lambda j: self.weights(which[j]),
-            [self.level],
-        )
+        (their quantizers, size models and each channel's own greedy as in the first
+        cull: none of them depends on the weights the guard scales)."""
+        return self.reculls.cull(which, self.weights, [self.level])
 
 
 class _PacketErrors:
