@@ -93,11 +93,12 @@ def test_cli_json_has_the_documented_shape(tmp_path, capsys):
     )
     assert missing["max_error"] == pytest.approx(1.0, abs=2e-3)
     assert missing["mean_error"] == pytest.approx(0.5, abs=2e-3)
-    assert set(report["joints"][0]) >= {"max", "mean", "p99"}
+    assert set(report["joints"][0]) >= {"kind", "max", "mean", "p99"}
     assert set(report["summary"]) == {
         "max_rotation_error_deg",
         "max_value_error",
         "max_joint_error",
+        "max_site_error",
         "passed",
     }
     assert report["summary"]["passed"] is False
@@ -148,3 +149,42 @@ def test_plot_needs_matplotlib(tmp_path, capsys):
         assert "--plot needs matplotlib" in capsys.readouterr().err
     else:
         assert code == 0 and png.read_bytes().startswith(b"\x89PNG")
+
+
+def humanoid_arm(angle: float) -> vrmltools.Scene:
+    """An H-Anim arm: the shoulder turns about y, the elbow 1 m out along x, a fingertip
+    Site 1 m beyond it."""
+    from importlib.resources import files
+
+    protos = files("vrmltools.mocap").joinpath("hanim_protos.wrl").read_text(encoding="utf-8")
+    body = """
+DEF Hum Humanoid { name "arm" humanoidBody [
+  DEF hanim_l_shoulder Joint { name "l_shoulder" children [
+    DEF hanim_l_elbow Joint { name "l_elbow" center 1 0 0 children [
+      DEF hanim_l_middle_distal_tip Site { name "l_middle_distal_tip" translation 2 0 0 }
+    ] }
+  ] }
+] }
+DEF Clock TimeSensor { cycleInterval 4 loop TRUE }
+DEF Swing OrientationInterpolator { key [ 0 0.5 1 ] keyValue [ 0 1 0 0, 0 1 0 ANGLE, 0 1 0 0 ] }
+ROUTE Clock.fraction_changed TO Swing.set_fraction
+ROUTE Swing.value_changed TO hanim_l_shoulder.set_rotation
+"""
+    return vrmltools.parse(protos + body.replace("ANGLE", repr(angle)))
+
+
+def test_a_humanoids_sites_are_reported_apart_from_its_joints():
+    report = diff_scenes(humanoid_arm(1.0), humanoid_arm(1.5))
+    joints, sites = report.joints
+    # the named Transform-like points: the Humanoid itself and its two Joints
+    assert (joints.hierarchy, joints.kind, joints.joints) == ("Hum", "joints", 3)
+    assert (sites.hierarchy, sites.kind, sites.joints) == ("Hum", "sites", 1)
+    # half a radian at the shoulder: the elbow 1 m out, the fingertip 2 m out
+    chord = 2 * math.sin(0.25)
+    assert joints.as_dict()["max"] == pytest.approx(chord, rel=1e-3)
+    assert sites.as_dict()["max"] == pytest.approx(2 * chord, rel=1e-3)
+    assert report.summary["max_joint_error"] == pytest.approx(chord, rel=1e-3)
+    assert report.summary["max_site_error"] == pytest.approx(2 * chord, rel=1e-3)
+    text = format_diff(report)
+    assert "\njoints Hum (3): max 0.495" in text and "\nsites Hum (1): max 0.99" in text
+    assert "max joint error 0.495, max site error 0.99: FAILED" in text

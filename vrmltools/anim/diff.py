@@ -22,6 +22,7 @@ from vrmltools.anim.interpolate import (
     sampling_alike,
 )
 from vrmltools.errors import Diagnostic
+from vrmltools.hanim.discovery import role_of
 from vrmltools.mocap.kinematics import quaternion_to_matrix
 from vrmltools.model.scene import Node, Scene
 
@@ -68,14 +69,16 @@ class ChannelError:
 @dataclass
 class JointError:
     hierarchy: str
-    joints: int
+    joints: int  # how many named points: the Joints (or Transforms), or the Sites
     errors: np.ndarray  # (samples, joints), scene units
     times: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (samples,) seconds
+    kind: str = "joints"  # or "sites": an H-Anim humanoid's Sites, apart from its Joints
 
     def as_dict(self) -> dict[str, Any]:
         e = self.errors
         return {
             "hierarchy": self.hierarchy,
+            "kind": self.kind,
             "joints": self.joints,
             "max": float(e.max(initial=0.0)),
             "mean": float(e.mean()) if e.size else 0.0,
@@ -100,15 +103,18 @@ class DiffReport:
         errors = [(c.max_error, c.unit) for c in self.channels] + held
         rotations = [e for e, unit in errors if unit == "degrees"]
         values = [e for e, unit in errors if unit != "degrees"]
-        joints = [j.as_dict()["max"] for j in self.joints]
-        max_joint = max(joints, default=0.0)
+        worst = {
+            kind: max((j.as_dict()["max"] for j in self.joints if j.kind == kind), default=0.0)
+            for kind in ("joints", "sites")
+        }
         return {
             "max_rotation_error_deg": max(rotations, default=0.0),
             "max_value_error": max(values, default=0.0),
-            "max_joint_error": max_joint,
+            "max_joint_error": worst["joints"],
+            "max_site_error": worst["sites"],
             "passed": all(c.passed for c in self.channels)
             and all(m.get("passed", False) for m in self.missing)  # held within tolerance
-            and max_joint <= self.tolerance,
+            and max(worst.values()) <= self.tolerance,
         }
 
     @property
@@ -502,7 +508,26 @@ def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> li
         if not names or not (_holds_any(root, moving) or _holds_any(other, moving)):
             continue
         errors = np.stack([np.linalg.norm(pa[k] - pb[k], axis=1) for k in names], axis=1)
-        out.append(JointError(_hierarchy_name(root, index), len(names), errors, t))
+        sites = _site_names(root)
+        site = np.array([k in sites for k in names], dtype=bool)
+        hierarchy = _hierarchy_name(root, index)
+        for kind, mine in (("joints", ~site), ("sites", site)):
+            if mine.any():
+                out.append(JointError(hierarchy, int(mine.sum()), errors[:, mine], t, kind))
+    return out
+
+
+def _site_names(root: Node) -> set[str]:
+    """The DEF names of the H-Anim Sites under ``root`` (fingertips and the like: their
+    errors are reported apart from the Joints')."""
+    out, stack, seen = set(), [root], set()
+    while stack:
+        node = stack.pop()
+        if id(node) not in seen:
+            seen.add(id(node))
+            if node.name and role_of(node.spec) == "Site":
+                out.add(node.name)
+            stack.extend(node.child_nodes())
     return out
 
 
@@ -531,8 +556,8 @@ def format_diff(report: DiffReport) -> str:
     for j in report.joints:
         d = j.as_dict()
         lines.append(
-            f"joints {d['hierarchy']} ({d['joints']}): max {d['max']:.3g} mean {d['mean']:.3g} "
-            f"p99 {d['p99']:.3g} scene units"
+            f"{d['kind']} {d['hierarchy']} ({d['joints']}): max {d['max']:.3g} "
+            f"mean {d['mean']:.3g} p99 {d['p99']:.3g} scene units"
         )
     for m in report.missing:
         other = "B" if m["only_in"] == "A" else "A"
@@ -548,7 +573,9 @@ def format_diff(report: DiffReport) -> str:
     lines.append(
         f"{len(report.channels)} channels in both{one_side}: "
         f"max rotation error {s['max_rotation_error_deg']:.3g} deg, "
-        f"max value error {s['max_value_error']:.3g}, max joint error {s['max_joint_error']:.3g}: "
+        f"max value error {s['max_value_error']:.3g}, max joint error {s['max_joint_error']:.3g}"
+        + (f", max site error {s['max_site_error']:.3g}" if s["max_site_error"] else "")
+        + ": "
         + ("passed" if s["passed"] else "FAILED")
     )
     return "\n".join(lines) + "\n"

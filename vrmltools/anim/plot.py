@@ -26,7 +26,7 @@ def plot_errors(report: DiffReport, path: str) -> None:
     figure, (joints, rotations, values) = pyplot.subplots(3, 1, figsize=(10, 9), sharex=True)
     for j in report.joints:
         if j.times.size and j.errors.size:
-            joints.plot(j.times, j.errors.max(axis=1), label=f"{j.hierarchy} ({j.joints} joints)")
+            joints.plot(j.times, j.errors.max(axis=1), label=f"{j.hierarchy} ({j.joints} {j.kind})")
     _channels(rotations, [c for c in report.channels if c.unit == "degrees"])
     _channels(values, [c for c in report.channels if c.unit != "degrees"])
     joints.set_ylabel("worst joint error\n(scene units)")
