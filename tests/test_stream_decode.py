@@ -66,8 +66,13 @@ def test_decoding_into_the_unstripped_world_is_reported_not_doubled(tmp_path, ca
     world.write_text(SMALL)
     assert main(["split", str(world), "-o", str(tmp_path / "out")]) == 0
     out = tmp_path / "d.wrl"
-    assert main(["decode", str(world), str(tmp_path / "out" / "w.vas"), "-o", str(out)]) == 1
-    assert "the structure already has a node Move" in capsys.readouterr().err
+    vas = str(tmp_path / "out" / "w.vas")
+    assert main(["decode", str(world), vas, "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "the structure already has a node Move" in err
+    assert f"{out}: not written, as the stream did not decode whole (--partial" in err
+    assert not out.exists()
+    assert main(["decode", str(world), vas, "-o", str(out), "--partial"]) == 1
     assert len(vrmltools.load(out).routes) == len(vrmltools.parse(SMALL).routes)
 
 

@@ -115,7 +115,7 @@ def test_any_bit_flip_is_found_and_intact_packets_still_equal(bit):
         assert packet_bytes(result, p) == packet_bytes(GOOD, p)
 
 
-def test_decode_cli_reports_a_corrupt_packet_and_writes_the_rest(tmp_path, capsys):
+def test_decode_cli_reports_a_corrupt_packet_and_writes_the_rest_with_partial(tmp_path, capsys):
     structure = tmp_path / "s.wrl"
     vas = tmp_path / "s.vas"
     out = tmp_path / "out.wrl"
@@ -127,6 +127,8 @@ def test_decode_cli_reports_a_corrupt_packet_and_writes_the_rest(tmp_path, capsy
     assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert f"{vas}:@{offset}: error: packet 1: corrupt packet" in err and "[S114]" in err
+    assert not out.exists()  # a world short of a packet's animation only when asked
+    assert main(["decode", str(structure), str(vas), "-o", str(out), "--partial"]) == 1
     decoded = vrmltools.load(out)
     assert {"Move", "Turn", "Dim", "Tint", "Morph"} <= set(decoded.defs)
 
@@ -151,7 +153,7 @@ def test_a_structure_that_does_not_match_is_reported_and_the_rest_decodes(tmp_pa
     vas = tmp_path / "s.vas"
     vas.write_bytes(pack(split_scene(vrmltools.parse(SMALL)).stream))
     out = tmp_path / "out.wrl"
-    assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 1
+    assert main(["decode", str(structure), str(vas), "-o", str(out), "--partial"]) == 1
     err = capsys.readouterr().err
     assert "error: channel" in err and "object 'Light' is not in the structure [S103]" in err
     assert "warning:" not in err  # exit 1: what is not decoded is an error, not a warning

@@ -166,8 +166,16 @@ def cmd_decode(args: argparse.Namespace) -> int:
     for fault in decoded.errors:
         print(fault.report(), file=sys.stderr)
     emit(decoded.diagnostics, args.stream)
-    write_text(args.output, dump(decoded.scene))
     failed = decoded.errors or any(d.is_error for d in decoded.diagnostics)
+    if failed and not args.partial:
+        # what decodes is a world without some of its animation: written only when asked
+        print(
+            f"{args.output}: not written, as the stream did not decode whole "
+            "(--partial writes what does)",
+            file=sys.stderr,
+        )
+        return EXIT_ERRORS
+    write_text(args.output, dump(decoded.scene))
     return EXIT_ERRORS if failed else EXIT_OK
 
 
@@ -339,6 +347,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         type=rate,
         metavar="B",
         help="decode the level of the highest rate not above B bits a second (e.g. 15k)",
+    )
+    decode.add_argument(
+        "--partial",
+        action="store_true",
+        help="when packets are corrupt or channels do not match the structure, still write "
+        "the world of what decodes (exit 1); without it nothing is written",
     )
     decode.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     decode.set_defaults(run=cmd_decode)
