@@ -17,6 +17,7 @@ from vrmltools.cli import main
 from vrmltools.errors import StreamError
 from vrmltools.stream import format as fmt
 from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.info import parse_hex
 from vrmltools.stream.pack import (
     PACKET_CRC_AT,
     PACKET_HEAD,
@@ -388,3 +389,28 @@ def test_a_file_without_the_magic_is_read_no_further_than_its_first_bytes(tmp_pa
     packed.write_bytes(gz.compress(DATA))
     assert read_magic(str(packed), fmt.MAGIC) == DATA
     assert main(["stream-info", str(zeros)]) == 1
+
+
+def test_bytes_after_the_index_are_a_warning_and_the_stream_reads_whole(tmp_path, capsys):
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(DATA + DATA[:10])  # another file's start joined to this one
+    assert main(["stream-info", str(vas)]) == 0
+    captured = capsys.readouterr()
+    assert (
+        f"{vas}:@{len(DATA)}: warning: 10 bytes after the end of the stream (its index ends at "
+        f"byte {len(DATA)}): ignored [S115]"
+    ) in captured.err
+    assert "warnings: 1 (on stderr)" in captured.out
+    assert main(["stream-info", "--hex", str(vas)]) == 0
+    dump = capsys.readouterr().out
+    assert "# After the stream (not part of it)" in dump and "# 10 bytes, ignored" in dump
+    assert parse_hex(dump) == DATA + DATA[:10]  # every byte of the file is shown
+    structure = tmp_path / "s.wrl"
+    scene = vrmltools.parse(SMALL)
+    split_scene(scene, packet=0.5)
+    structure.write_text(vrmltools.dump(scene))
+    out = tmp_path / "out.wrl"
+    assert main(["decode", str(structure), str(vas), "-o", str(out)]) == 0
+    assert "[S115]" in capsys.readouterr().err
+    assert {"Move", "Turn", "Dim", "Tint", "Morph"} <= set(vrmltools.load(out).defs)
+    assert pack(unpack(DATA + b"x")) == DATA  # the stream as it was, the byte left

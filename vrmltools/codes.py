@@ -177,6 +177,12 @@ _ROWS = [
         "corrupt .vas packet (CRC mismatch or bad layout)",
         "(one bit flipped in a packet)",
     ),
+    (
+        "S115",
+        "warning",
+        "bytes after the end of a .vas stream (ignored)",
+        "(two .vas files joined)",
+    ),
     # SHCM priorities files (--priorities), S150-S199
     ("S150", "error", "priorities file: malformed rule", "(a line 'hanim_l_wrist' with no value)"),
     ("S151", "error", "priorities file: value is not =N, +N or -N", "(a line 'hanim_* x5')"),

@@ -199,5 +199,5 @@ def decode_scene(
     if level not in levels:
         raise LevelError(f"the stream has no level {level} (it has {sorted(levels)})")
     channels = channels_from_packets(unpacked.stream, level)
-    diagnostics = merge(structure, channels)
+    diagnostics = unpacked.warnings + merge(structure, channels)
     return Decoded(structure, diagnostics, unpacked.errors)

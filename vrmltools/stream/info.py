@@ -85,6 +85,7 @@ def stream_info(data: bytes, name: str | None = None) -> dict[str, Any]:
         "channels": [channel_info(c) for c in unpacked.stream.channels],
         "packets": packets,
         "errors": [d.as_dict() for e in unpacked.errors for d in e.diagnostics],
+        "warnings": [d.as_dict() for d in unpacked.warnings],
     }
 
 
@@ -135,15 +136,17 @@ def format_stream_info(info: dict[str, Any]) -> str:
         lines.append(f"  {p['packet']:>4} @{p['offset']} {p['size']} bytes: {what}")
     if info["errors"]:
         lines.append(f"faults: {len(info['errors'])} (on stderr)")
+    if info["warnings"]:
+        lines.append(f"warnings: {len(info['warnings'])} (on stderr)")
     return "\n".join(lines) + "\n"
 
 
 def fault_lines(info: dict[str, Any]) -> list[str]:
-    """Each fault of :func:`stream_info` as every command reports one:
+    """Each fault and warning of :func:`stream_info` as every command reports one:
     ``FILE:@OFFSET: error: MESSAGE [CODE]``."""
     return [
         f"{e['file']}:@{e['offset']}: {e['severity']}: {e['message']} [{e['code']}]"
-        for e in info["errors"]
+        for e in info["errors"] + info["warnings"]
     ]
 
 
@@ -228,6 +231,9 @@ def annotate(data: bytes, name: str | None = None) -> str:
     for e in range(index["entry_count"]):
         a.record("index_entry", f"entry[{e}] ")
     a.record("index_crc")
+    if a.offset < len(data):  # S115: shown, as every byte of the file is
+        a.lines.append("# After the stream (not part of it)")
+        a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes, ignored")
     return "\n".join(a.lines) + "\n"
 
 

@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vrmltools.anim.channels import KINDS, MULTI_POINT, Channel, RouteNames, Timing
-from vrmltools.errors import Location, StreamError
+from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.model.names import NAME
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import (
@@ -573,6 +573,7 @@ class Unpacked:
     errors: list[StreamError] = field(default_factory=list)
     header: Header | None = None
     places: list[tuple[int, int, int]] = field(default_factory=list)  # (packet, offset, size)
+    warnings: list[Diagnostic] = field(default_factory=list)  # the stream reads, but is off
 
 
 def unpack(data: bytes, name: str | None = None) -> Stream:
@@ -648,7 +649,27 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         float(header.info["packet_duration"]),
         header.levels,
     )
-    return Unpacked(stream, errors, header, places)
+    return Unpacked(stream, errors, header, places, _past_the_end(reader, header))
+
+
+def _past_the_end(reader: Reader, header: Header) -> list[Diagnostic]:
+    """S115 for bytes after the Data Part and the index: no part of the stream says what
+    they are (another file joined to this one, a write that went on), so they are left."""
+    info = header.info
+    end = max(
+        int(info["data_offset"]) + int(info["data_length"]),
+        int(info["index_offset"]) + int(info["index_length"]),
+    )
+    extra = len(reader.data) - end
+    if extra <= 0:
+        return []
+    return [
+        Diagnostic(
+            "S115",
+            f"{extra} bytes after the end of the stream (its index ends at byte {end}): ignored",
+            Location(reader.name, offset=end),
+        )
+    ]
 
 
 def _without_bad_frames(
