@@ -194,3 +194,19 @@ def test_the_package_exports_what_it_lists():
     (block,) = [n for n in tree.body if isinstance(n, ast.If)]
     shown = {a.name: i.module for i in block.body if isinstance(i, ast.ImportFrom) for a in i.names}
     assert shown == vrmltools._HOMES
+
+
+def test_reports_go_to_stdout_and_other_commands_diagnostics_to_stderr(tmp_path, capsys):
+    """check and hanim print findings as their report; the rest keep stdout for results,
+    so `vrmltools fmt IN > OUT` never writes a warning into the world."""
+    odd = tmp_path / "odd.wrl"
+    odd.write_text("#VRML V2.0 utf8\nTransform { foo 1 }\n")
+    warning = f"{odd}:2:13: warning: Transform has no field foo; kept as written [V302]"
+    for command in (["check"], ["hanim"]):
+        assert main([*command, str(odd)]) == 0
+        out, err = capsys.readouterr()
+        assert warning in out and err == ""
+    for command in (["info"], ["fmt"], ["x3d"]):
+        assert main([*command, str(odd)]) == 0
+        out, err = capsys.readouterr()
+        assert warning in err and "V302" not in out
