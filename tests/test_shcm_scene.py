@@ -31,7 +31,7 @@ def text() -> str:
 
 def nearest_mean(original: str, decoded: str) -> float:
     report = diff_scenes(parse(original), parse(decoded))
-    (near,) = [j for j in report.joints if j.hierarchy.startswith("a_")]
+    (near,) = [j for j in report.joints if j.hierarchy.startswith("a_") and j.kind == "joints"]
     return float(near.errors.mean())
 
 
