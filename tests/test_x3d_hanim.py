@@ -137,6 +137,9 @@ def test_x3d_hanim_nodes_read_back_as_the_humanoid_they_were():
     humanoid = again.defs["hanim_synthetic"]
     assert humanoid.type == "Humanoid" and humanoid["humanoidBody"][0]["name"] == "HumanoidRoot"
     assert diff_scenes(original, again).passed
+    # the Viewpoint the writer wrapped in a Site (X3D takes Sites there) is unwrapped
+    assert [(v.type, v.name) for v in humanoid["viewpoints"]] == [("Viewpoint", "Front")]
+    assert check_humanoids(again).diagnostics == check_humanoids(original).diagnostics == []
 
 
 def test_an_x3d_humanoid_without_protos_gets_the_h_anim_1_1_ones():

@@ -394,6 +394,9 @@ class X3dReader:
         self.open.add(id(node))
         self.child_elements(node, element, spec, scope, depth)
         self.open.discard(id(node))
+        views = node.fields.get("viewpoints")
+        if role_of(spec) == "Humanoid" and isinstance(views, list):
+            node.fields["viewpoints"] = [_viewpoint_of(v) for v in views]
 
     def instance(self, node: Node, element: etree._Element, scope: Scope, depth: int) -> None:
         spec = scope.node_type(node.type)
@@ -603,6 +606,20 @@ class X3dReader:
 
 
 # X3D's names of fields and events, back to VRML97's (LOD.children is level) and H-Anim
+def _viewpoint_of(item: Any) -> Any:
+    """A humanoid's ``viewpoints`` item as H-Anim 1.1 has it: X3D takes only HAnimSites
+    there, so a Viewpoint comes wrapped in a Site of its own (``--hanim x3d`` writes it so);
+    such a Site, with no DEF and nothing but its name and the Viewpoint, is unwrapped."""
+    if not (isinstance(item, Node) and role_of(item.spec) == "Site" and item.name is None):
+        return item
+    inner = item.fields.get("children")
+    if set(item.fields) <= {"name", "children"} and isinstance(inner, list) and len(inner) == 1:
+        (viewpoint,) = inner
+        if isinstance(viewpoint, Node) and viewpoint.type == "Viewpoint":
+            return viewpoint
+    return item
+
+
 # 1.1's (HAnimHumanoid.skeleton is humanoidBody): keyed by node type, they never clash
 FIELDS_BACK = FIELD_RENAMES_BACK | HANIM_FIELD_RENAMES_BACK
 EVENTS_BACK = EVENT_RENAMES_BACK | HANIM_EVENT_RENAMES_BACK
