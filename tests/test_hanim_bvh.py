@@ -16,9 +16,8 @@ from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.writers.vrml97 import dump
 
 CLIPS = sorted(MOCAP.glob("*.bvh")) if MOCAP.is_dir() else []
-# what the writer leaves out on purpose: extra Sites at the eyes' End Sites (H128), no
-# viewpoints (H144)
-EXPECTED_WARNINGS = {"H128", "H144"}
+# what the writer leaves out on purpose: extra Sites at the eyes' End Sites (H128)
+EXPECTED_WARNINGS = {"H128"}
 EXTRA_SITES = {"l_eyeball_tip", "r_eyeball_tip"}  # no H-Anim 1.1 tip stands for them
 
 

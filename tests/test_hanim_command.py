@@ -19,7 +19,7 @@ def figures(tmp_path):
     good = tmp_path / "good.wrl"
     good.write_text(figure_text(1))
     warned = tmp_path / "warned.wrl"
-    warned.write_text(apply(figure_text(1), EXAMPLES["H144"]))
+    warned.write_text(apply(figure_text(1), EXAMPLES["H128"]))
     bad = tmp_path / "bad.wrl"
     bad.write_text(apply(figure_text(1), EXAMPLES["H161"]))
     return good, warned, bad
@@ -81,3 +81,11 @@ def test_nancy_lists_her_animated_joints(capsys):
     out = capsys.readouterr().out
     assert "animated joints: 17" in out
     assert "HumanoidRoot: 8 ROUTEs (rotation by OrientationInterpolator; translation by " in out
+
+
+def test_a_humanoid_without_a_def_name_is_summarised_without_one(tmp_path, capsys):
+    plain = tmp_path / "plain.wrl"
+    plain.write_text(figure_text(1).replace("DEF hanim_synthetic Humanoid", "Humanoid"))
+    assert main(["hanim", str(plain)]) == 0
+    out = capsys.readouterr().out
+    assert "humanoid 'synthetic' (PROTO Humanoid): conformant" in out and "DEF None" not in out

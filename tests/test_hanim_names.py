@@ -57,6 +57,11 @@ def test_sites_named_after_their_segment_are_additions_not_typos(name):
     assert near_miss(name, "Site") is None  # l_middistal_tip is close to l_middle_distal_tip
 
 
+@pytest.mark.parametrize("name", ["l_dactylion_view", "sellion_view"])
+def test_a_200x_viewpoint_site_is_an_addition_not_its_feature_point(name):
+    assert near_miss(name, "Site") is None  # 1.1 has no Site that carries a viewpoint
+
+
 @given(st.sampled_from(sorted(hanim.joints())))
 def test_standard_names_are_never_near_misses(name):
     assert near_miss(name, "Joint") is None

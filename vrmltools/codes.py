@@ -246,6 +246,12 @@ _ROWS = [
     ),
     ("H136", "warning", "part appears twice in the tree", "(USE of a Joint inside another Joint)"),
     (
+        "H137",
+        "warning",
+        "Joint or Segment inside another node in its Joint",
+        "(Joint { children Transform { children Joint { } } })",
+    ),
+    (
         "H140",
         "warning",
         "Joint in the tree missing from joints",
@@ -259,7 +265,12 @@ _ROWS = [
     ),
     ("H142", "warning", "Site in the tree missing from sites", "(a Site not USEd in sites)"),
     ("H143", "warning", "list entry not in the humanoid's tree", "(joints [ USE SomeTransform ])"),
-    ("H144", "warning", "empty optional list", "(Humanoid { viewpoints [ ] })"),
+    (
+        "H144",
+        "warning",
+        "empty optional list (retired: no longer reported)",
+        "(an empty list of a figure without such parts is complete, H-Anim 1.1 rule 7)",
+    ),
     ("H145", "warning", "node listed twice", "(joints [ USE hanim_l_hip USE hanim_l_hip ])"),
     (
         "H150",

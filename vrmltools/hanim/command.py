@@ -127,9 +127,9 @@ def summary_lines(report: HumanoidReport) -> list[str]:
     verdict = "conformant" if report.conformant else "NOT conformant"
     wrapper = report.humanoid.proto
     inside = "" if wrapper is None else f", in the body of PROTO {wrapper}"
+    named = f"DEF {node.name}, " if node.name else ""
     lines = [
-        f"{node.location}: humanoid {report.name!r} (DEF {node.name}, PROTO {node.type}"
-        f"{inside}): {verdict}",
+        f"{node.location}: humanoid {report.name!r} ({named}PROTO {node.type}{inside}): {verdict}",
         f"    version {report.version!r}; interfaces look like H-Anim {report.interface}",
         f"    joints: {len(joints)}, Level of Articulation {loa}",
         f"    segments: {len(report.labels('Segment'))}, sites: {len(report.labels('Site'))}, "

@@ -73,6 +73,7 @@ class Part:
     role: str
     parent: Part | None  # the nearest enclosing part
     via: str  # the field of the enclosing node that holds it ("children", "displacers"...)
+    wrapper: Node | None = None  # the node that holds it when that is no part (a Transform)
 
     @property
     def name(self) -> str:
@@ -170,13 +171,20 @@ def collect_humanoid(node: Node) -> Humanoid:
     humanoid.top = [n for n in top if isinstance(n, Node)] if isinstance(top, list) else []
     seen: set[int] = set()
     for child in humanoid.top:
-        _visit(child, None, body or "", humanoid, seen)
+        _visit(child, None, body or "", humanoid, seen, None)
     return humanoid
 
 
-def _visit(node: Node, parent: Part | None, via: str, humanoid: Humanoid, seen: set[int]) -> None:
+def _visit(
+    node: Node,
+    parent: Part | None,
+    via: str,
+    humanoid: Humanoid,
+    seen: set[int],
+    holder: Node | None,
+) -> None:
     role = role_of(node.spec)
-    part = Part(node, role, parent, via) if role and role != "Humanoid" else None
+    part = Part(node, role, parent, via, holder) if role and role != "Humanoid" else None
     if id(node) in seen:
         if part is not None:
             humanoid.repeated.append(part)
@@ -186,7 +194,8 @@ def _visit(node: Node, parent: Part | None, via: str, humanoid: Humanoid, seen: 
         humanoid.parts.append(part)
     for name, value in node.fields.items():
         for child in _nodes(value):
-            _visit(child, part or parent, name if part else via, humanoid, seen)
+            holder = None if part is not None else node
+            _visit(child, part or parent, name if part else via, humanoid, seen, holder)
 
 
 def _nodes(value: Any) -> Iterator[Node]:

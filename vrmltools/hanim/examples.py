@@ -15,7 +15,6 @@ Edit = tuple[str, str]
 _ULIMIT = "exposedField MFFloat ulimit [ ]"
 _JOINTS_ITEM = "exposedField MFNode joints [ ]"
 _HAND = 'Segment { name "l_hand" }'
-_VIEWPOINT = 'DEF Front Viewpoint { position 0 1 3 description "front" }'
 
 EXAMPLES: dict[str, list[Edit]] = {
     "H100": [],
@@ -48,11 +47,12 @@ EXAMPLES: dict[str, list[Edit]] = {
     "H134": [(_HAND, f'{_HAND} Site {{ name "l_dactylion" }}')],
     "H135": [(_HAND, f'{_HAND} Displacer {{ name "l_hand_feature" }}')],
     "H136": [(_HAND, f"{_HAND} USE hanim_l_ankle")],
+    "H137": [(_HAND, f"Transform {{ children {_HAND} }}")],
     "H140": [("joints [ USE hanim_HumanoidRoot ", "joints [ ")],
     "H141": [("segments [ USE hanim_sacrum ", "segments [ ")],
     "H142": [("sites [ USE hanim_crotch ]", "sites [ ]")],
     "H143": [("  joints [ USE", "  joints [ USE hanim_sacrum USE")],
-    "H144": [(f"viewpoints [ {_VIEWPOINT} ]", "viewpoints [ ]")],
+    "H144": [],
     "H145": [("  joints [ USE", "  joints [ USE hanim_HumanoidRoot USE")],
     "H150": [("DEF hanim_l_elbow ", "DEF L_ELBOW "), ("USE hanim_l_elbow ", "USE L_ELBOW ")],
     "H160": [('name "l_elbow" center 0.29 1.4 0', 'name "l_elbow" center 0.29 1e999 0')],

@@ -19,7 +19,9 @@ from vrmltools.spec import hanim
 
 TYPO_CUTOFF = 0.85
 PREFIX = "hanim_"
-LATER_SITE_SUFFIXES = ("_pt", "_view")  # 200x feature-point and viewpoint Sites (§4)
+# 200x feature-point Sites (§4): sellion_pt is 1.1's sellion.  (A 200x "_view" Site carries
+# a viewpoint, which 1.1 has no Site for: it is an extra Site, not a near miss.)
+LATER_SITE_SUFFIXES = ("_pt",)
 
 
 def standard_names(role: str) -> Mapping[str, str]:

@@ -236,6 +236,24 @@ def _chain(name: str) -> list[str]:
     return out
 
 
+def check_direct(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    """A Joint is a child of its Joint (HumanoidRoot of humanoidBody), and a Segment of
+    its Joint, with no other node between (rules 2 and 3)."""
+    for part in humanoid.parts:
+        if part.role not in ("Joint", "Segment") or part.wrapper is None:
+            continue
+        above = part.parent_joint
+        place = f"Joint {above.label}" if above else humanoid.body_field or "the humanoid"
+        yield Diagnostic(
+            "H137",
+            f"{part.role} {part.label} is in a {part.wrapper.type} in {place}, not directly in it",
+            where(part.node),
+            hint=f"H-Anim 1.1 puts a {part.role} directly in "
+            + ("its parent Joint's children" if above else "humanoidBody")
+            + f"; tools that walk the joint tree do not look inside the {part.wrapper.type}",
+        )
+
+
 def check_placement(humanoid: Humanoid) -> Iterator[Diagnostic]:
     owners = hanim.segments()
     for part in humanoid.parts:
@@ -282,8 +300,6 @@ def check_lists(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 where(node),
                 hint="viewpoints holds the humanoid's Viewpoint nodes only",
             )
-    if not humanoid.listed("viewpoints"):
-        yield _empty(humanoid, "viewpoints")
 
 
 def _list_agreement(
@@ -302,9 +318,7 @@ def _list_agreement(
             where(humanoid.node),
             hint=f"list every {role} in {list_field} [ USE ... ]; players find them there",
         )
-    elif not listed and role != "Joint":
-        yield _empty(humanoid, list_field)
-    else:
+    else:  # an empty list of a figure without such parts is complete (rule 7)
         for part in missing:
             yield Diagnostic(
                 code,
@@ -330,15 +344,6 @@ def _list_agreement(
                 where(node),
                 hint="list each node once",
             )
-
-
-def _empty(humanoid: Humanoid, list_field: str) -> Diagnostic:
-    return Diagnostic(
-        "H144",
-        f"{humanoid_label(humanoid)}: {list_field} is empty",
-        where(humanoid.node),
-        hint=f"optional, but applications look for the humanoid's {list_field} there",
-    )
 
 
 # DEF names --------------------------------------------------------------------------------
@@ -373,6 +378,7 @@ RULES: tuple[Rule, ...] = (
     check_names,
     check_duplicates,
     check_hierarchy,
+    check_direct,
     check_placement,
     check_lists,
     check_def_names,
