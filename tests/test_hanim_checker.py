@@ -247,6 +247,15 @@ def test_near_miss_message_suggests_the_standard_name():
     assert "did you mean 'l_elbow'" in miss.message and 'name "l_elbow"' in (miss.hint or "")
 
 
+@pytest.mark.parametrize("name", ["l_elobw", "hanim_l_elbow", ""])
+def test_a_misnamed_joint_is_one_finding_not_a_cascade(name):
+    """The Joint's name is what is wrong: its Segment is where it belongs (no H133), and
+    its DEF name is the right one (no H150 asking to rename it after the typo)."""
+    text = figure_text(1).replace('name "l_elbow"', f'name "{name}"' if name else "")
+    report = check_humanoids(vrmltools.parse(text))
+    assert report.codes == ({"H121"} if name else {"H123"})
+
+
 def test_skipping_a_joint_the_figure_has_is_caught():
     scene = vrmltools.parse(figure_text(1))
     wrist = _joint(scene, "l_wrist")

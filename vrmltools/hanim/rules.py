@@ -260,6 +260,8 @@ def check_placement(humanoid: Humanoid) -> Iterator[Diagnostic]:
         holder = part.parent_joint
         if part.role == "Segment" and part.name in owners:
             owner = owners[part.name]
+            if holder is not None and _misnamed(holder, owner):
+                continue  # the Joint's own name is what is wrong, and is said (H121/H123)
             if holder is None or holder.name != owner:
                 at = f"under {holder.label}" if holder else "outside every Joint"
                 yield Diagnostic(
@@ -284,6 +286,12 @@ def check_placement(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 where(part.node),
                 hint="put it in the displacers list of the Segment whose coord it moves",
             )
+
+
+def _misnamed(joint: Part, standard: str) -> bool:
+    """Whether ``joint`` has no name or a near miss of ``standard`` (reported as such)."""
+    miss = near_miss(joint.name, "Joint")
+    return not joint.name or (miss is not None and miss[0] == standard)
 
 
 # the humanoid's lists ---------------------------------------------------------------------
@@ -354,6 +362,8 @@ def check_def_names(humanoid: Humanoid) -> Iterator[Diagnostic]:
     for part in humanoid.parts:
         if part.role == "Displacer" or not part.name or not part.node.name:
             continue
+        if part.role in _NAME_CODES and near_miss(part.name, part.role) is not None:
+            continue  # its name is a near miss (H121...): the DEF name may be the right one
         if part.node.name != prefix + part.name:
             yield Diagnostic(
                 "H150",
