@@ -322,3 +322,21 @@ def test_a_rotation_default_is_compared_as_a_rotation(written, differs):
     edit = ("limitOrientation 0 0 1 0", f"limitOrientation {written}")
     report = check_humanoids(vrmltools.parse(apply(figure_text(1), [edit])))
     assert ("H103" in report.codes) == differs
+
+
+@pytest.mark.parametrize(
+    ("proto", "item"), [("Humanoid", "joints"), ("Joint", "children"), ("Segment", "children")]
+)
+def test_a_part_proto_lacking_a_required_item_is_still_that_part(proto, item):
+    """A PROTO named Humanoid, Joint or Segment that leaves out an item H-Anim 1.1 requires
+    is taken for that part, and the missing item is the finding (H104), not "no humanoid"."""
+    lines = figure_text(1).splitlines(keepends=True)
+    start = lines.index(f"PROTO {proto} [\n")
+    end = next(i for i in range(start + 1, len(lines)) if lines[i].startswith("PROTO "))
+    at = next(i for i in range(start, end) if f"MFNode {item} [ ]" in lines[i])
+    body = [line.replace(f"{item} IS {item}", "") for line in lines[at + 1 : end]]
+    report = check_humanoids(vrmltools.parse("".join(lines[:at] + body + lines[end:])))
+    assert len(report.humanoids) == 1
+    (missing,) = [d for d in report.diagnostics if d.code == "H104"]
+    assert f"{proto} PROTO {proto} lacks {item}, which H-Anim 1.1 requires" in missing.message
+    assert "H100" not in report.codes and "H108" not in report.codes

@@ -140,7 +140,7 @@ def _check_one(humanoid: Humanoid, checked: dict[int, list[Diagnostic]]) -> Huma
             checked[id(spec)] = list(check_interface(role, spec))
         diagnostics.extend(checked[id(spec)])
     gen = generation(specs)
-    if humanoid.body_field != "humanoidBody":
+    if humanoid.body_field not in ("humanoidBody", None):  # None: H104 says it lacks it
         diagnostics.insert(0, _later_humanoid(humanoid, gen))
     for rule in RULES:
         diagnostics.extend(rule(humanoid))

@@ -53,16 +53,21 @@ def role_of(spec: NodeType | None) -> str | None:
     # A Joint or Segment without its optional items looks like a Site, and a Site with an
     # item of its own like nothing: the PROTO's name decides.
     named = _NAMED_ROLES.get(spec.name.removeprefix("HAnim"))
-    if named is not None and names & (
-        {"children", "translation"} if named == "Site" else {"children"}
-    ):
-        return named
+    if named is not None and names & _NAMED_NEEDS[named]:
+        return named  # what it lacks of its interface is H104
     if "name" in names and names <= _SITE_ITEMS and names & {"children", "translation"}:
         return "Site"
     return None
 
 
-_NAMED_ROLES = {"Joint": "Joint", "Segment": "Segment", "Site": "Site"}
+_NAMED_ROLES = {"Humanoid": "Humanoid", "Joint": "Joint", "Segment": "Segment", "Site": "Site"}
+# the items a PROTO of one of those names needs to be taken for that part
+_NAMED_NEEDS = {
+    "Humanoid": frozenset({*BODY_FIELDS, "joints", "name", "version"}),
+    "Joint": frozenset({"children", "name"}),
+    "Segment": frozenset({"children", "name"}),
+    "Site": frozenset({"children", "translation"}),
+}
 
 
 @dataclass(eq=False)
