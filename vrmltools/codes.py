@@ -222,6 +222,12 @@ _ROWS = [
         "humanoid uses a later H-Anim interface, not 1.1",
         "(Humanoid PROTO with skeleton instead of humanoidBody)",
     ),
+    (
+        "H109",
+        "warning",
+        "PROTO name is not the H-Anim 1.1 node type name",
+        "(PROTO HAnimJoint with the Joint interface)",
+    ),
     ("H110", "warning", "version field is not 1.1", '(Humanoid { version "1.0" })'),
     ("H111", "warning", "info field empty or not key=value", "(Humanoid { info [ ] })"),
     ("H120", "error", "no HumanoidRoot joint", "(a humanoid whose top Joint is named WAIST)"),

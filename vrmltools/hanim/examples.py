@@ -29,6 +29,7 @@ EXAMPLES: dict[str, list[Edit]] = {
     "H106": [(_ULIMIT, f'{_ULIMIT}\n  exposedField SFString jointType ""')],
     "H107": [(_ULIMIT, f"{_ULIMIT}\n  exposedField MFInt32 skinCoordIndex [ ]")],
     "H108": [("humanoidBody", "skeleton")],
+    "H109": [("PROTO Site [", "PROTO Marker ["), ("Site {", "Marker {")],
     "H110": [('  version "1.1"\n', '  version "1.0"\n')],
     "H111": [('info [ "authorName=vrmltools tests" "copyright=none" ]', 'info [ "by hand" ]')],
     "H120": [('name "HumanoidRoot"', 'name "Root"')],

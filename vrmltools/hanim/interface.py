@@ -48,6 +48,15 @@ def check_interface(role: str, spec: NodeType) -> Iterator[Diagnostic]:
     declared = declared_items(spec)
     has_defaults = isinstance(spec.declaration, ProtoDeclaration)  # EXTERNPROTOs have none
     kind = f"{role} PROTO {spec.name}"
+    if spec.name != role:
+        later = spec.name == f"HAnim{role}"
+        yield Diagnostic(
+            "H109",
+            f"{kind}: H-Anim 1.1 names this PROTO {role}"
+            + (" (HAnim" + role + " is the 2.0 binding's name)" if later else ""),
+            where,
+            hint=f"rename the PROTO {role}: applications find H-Anim 1.1 parts by type name",
+        )
     for name, item in standard.items():
         decl = declared.get(name)
         if decl is None:
