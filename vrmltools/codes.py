@@ -287,6 +287,12 @@ _ROWS = [
     ("H160", "error", "joint centre not finite", "(Joint { center 0 1e999 0 })"),
     ("H161", "error", "left and right swapped", "(l_hip at x = -0.1, r_hip at x = 0.1)"),
     ("H162", "warning", "legs not below the hips", "(l_knee above l_hip)"),
+    (
+        "H163",
+        "warning",
+        "field value not laid out as H-Anim 1.1 means",
+        "(Joint { stiffness [ 5 ] })",
+    ),
     # X3D (vrmltools.x3d): writing
     ("X101", "warning", "value outside X3D 3.3's range (clamped)", "PointLight { intensity 2 }"),
     ("X103", "warning", "node type with no X3D 3.3 equivalent (dropped)", "Foo { }"),

@@ -59,6 +59,7 @@ EXAMPLES: dict[str, list[Edit]] = {
     "H160": [('name "l_elbow" center 0.29 1.4 0', 'name "l_elbow" center 0.29 1e999 0')],
     "H161": [('name "l_hip" center 0.1 0.9 0', 'name "l_hip" center -0.2 0.9 0')],
     "H162": [('name "l_knee" center 0.1 0.78 0', 'name "l_knee" center 0.1 1.2 0')],
+    "H163": [('name "l_knee" center', 'name "l_knee" stiffness [ 5 ] center')],
 }
 
 

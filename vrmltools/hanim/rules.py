@@ -13,6 +13,7 @@ from vrmltools.errors import Diagnostic, Location
 from vrmltools.hanim.discovery import Humanoid, Part
 from vrmltools.hanim.geometry import check_geometry
 from vrmltools.hanim.names import PREFIX, near_miss
+from vrmltools.hanim.values import check_values
 from vrmltools.model.scene import Node
 from vrmltools.spec import hanim
 from vrmltools.spec.hanim import is_hanim_ancestor
@@ -393,4 +394,5 @@ RULES: tuple[Rule, ...] = (
     check_lists,
     check_def_names,
     check_geometry,
+    check_values,
 )
