@@ -340,3 +340,26 @@ def test_a_part_proto_lacking_a_required_item_is_still_that_part(proto, item):
     (missing,) = [d for d in report.diagnostics if d.code == "H104"]
     assert f"{proto} PROTO {proto} lacks {item}, which H-Anim 1.1 requires" in missing.message
     assert "H100" not in report.codes and "H108" not in report.codes
+
+
+@pytest.mark.parametrize(
+    ("segment", "message"),
+    [
+        (
+            'Segment { name "l_hand" momentsOfInertia [ 1 0 0 ] }',
+            "Segment l_hand: momentsOfInertia holds 3 values; H-Anim 1.1 means 9 (a 3x3 matrix)",
+        ),
+        (
+            'Segment { name "l_hand" displacers Displacer { name "l_hand_feature" '
+            "coordIndex [ 0 1 2 ] displacements [ 0 0 0.01 ] } }",
+            "Displacer l_hand_feature: 1 displacements for 3 coordIndex entries",
+        ),
+        ('Segment { name "l_hand" momentsOfInertia [ 1 0 0 0 1 0 0 0 1 ] }', None),
+    ],
+)
+def test_values_h_anim_lays_out_are_checked(segment, message):
+    text = figure_text(1).replace('Segment { name "l_hand" }', segment)
+    found = [d.message for d in check_humanoids(vrmltools.parse(text)).diagnostics]
+    assert [m for m in found if message and m.startswith(message)] or (
+        message is None and not found
+    )
