@@ -363,3 +363,28 @@ def test_values_h_anim_lays_out_are_checked(segment, message):
     assert [m for m in found if message and m.startswith(message)] or (
         message is None and not found
     )
+
+
+def test_a_joint_above_humanoid_root_is_told_to_let_the_root_be_the_top():
+    scene = vrmltools.parse(figure_text(1))
+    humanoid = scene.defs["hanim_synthetic"]
+    root = _joint(scene, "HumanoidRoot")
+    world = Node("Joint", {"name": "world", "children": [root]}, name="hanim_world")
+    world.spec = root.spec
+    humanoid.fields["humanoidBody"] = [world]
+    (outside,) = [d for d in check_humanoids(scene).diagnostics if d.code == "H131"]
+    assert outside.message.startswith("Joint world is outside HumanoidRoot")
+    assert (
+        outside.hint
+        == "HumanoidRoot is the top Joint: put it directly in humanoidBody, not in world"
+    )
+
+
+def test_a_part_missing_from_its_list_without_a_def_is_told_to_get_one():
+    scene = vrmltools.parse(figure_text(1))
+    hand = next(n for n in scene.walk() if n.type == "Segment" and n.get("name") == "l_hand")
+    hand.name = None
+    humanoid = scene.defs["hanim_synthetic"]
+    humanoid.fields["segments"] = [s for s in humanoid["segments"] if s is not hand]
+    (missing,) = [d for d in check_humanoids(scene).diagnostics if d.code == "H141"]
+    assert missing.hint == "give it a DEF name and add a USE of it to segments"

@@ -173,9 +173,28 @@ def check_root(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 "H131",
                 f"Joint {part.label} is outside HumanoidRoot (at the top of the body)",
                 where(part.node),
-                hint="only HumanoidRoot sits directly in humanoidBody; move it under its "
-                "standard parent",
+                hint=_outside_root_hint(humanoid, part),
             )
+
+
+def _outside_root_hint(humanoid: Humanoid, part: Part) -> str:
+    """How to fix a top Joint other than HumanoidRoot: lift HumanoidRoot out of it, or
+    move it under its standard parent (or the Joint it hangs from)."""
+    holds_root = any(j.name == hanim.ROOT and _above(part, j) for j in humanoid.of_role("Joint"))
+    if holds_root:
+        return (
+            f"HumanoidRoot is the top Joint: put it directly in humanoidBody, not in {part.label}"
+        )
+    parent = hanim.parents().get(part.name)
+    where = repr(parent) if parent else "the Joint it hangs from"
+    return f"only HumanoidRoot sits directly in humanoidBody; move it under {where}"
+
+
+def _above(top: Part, part: Part) -> bool:
+    above = part.parent
+    while above is not None and above is not top:
+        above = above.parent
+    return above is top
 
 
 def _segment_around(part: Part) -> Part | None:
@@ -333,7 +352,11 @@ def _list_agreement(
                 code,
                 f"{role} {part.label} is in the tree but not in {list_field}",
                 where(part.node),
-                hint=f"add USE {part.node.name or '<its DEF name>'} to {list_field}",
+                hint=(
+                    f"add USE {part.node.name} to {list_field}"
+                    if part.node.name
+                    else f"give it a DEF name and add a USE of it to {list_field}"
+                ),
             )
     for node in listed:
         if id(node) not in tree_ids:
