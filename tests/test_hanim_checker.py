@@ -13,7 +13,7 @@ import pytest
 import vrmltools
 from corpus import CORPUS, entries
 from vrmltools.hanim import check_humanoids
-from vrmltools.hanim.examples import apply
+from vrmltools.hanim.examples import EXAMPLES, apply
 from vrmltools.hanim.figure import figure_text
 from vrmltools.model.scene import ExternProtoDeclaration, Node, ProtoDeclaration, Scene
 
@@ -388,3 +388,9 @@ def test_a_part_missing_from_its_list_without_a_def_is_told_to_get_one():
     humanoid.fields["segments"] = [s for s in humanoid["segments"] if s is not hand]
     (missing,) = [d for d in check_humanoids(scene).diagnostics if d.code == "H141"]
     assert missing.hint == "give it a DEF name and add a USE of it to segments"
+
+
+def test_a_part_used_again_in_the_tree_is_said_where():
+    text = apply(figure_text(1), EXAMPLES["H136"])  # USE hanim_l_ankle beside the l_hand
+    (again,) = [d for d in check_humanoids(vrmltools.parse(text)).diagnostics if d.code == "H136"]
+    assert again.message == "Joint l_ankle appears twice in the tree: a USE of it in Joint l_wrist"

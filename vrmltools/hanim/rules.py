@@ -141,10 +141,11 @@ def check_duplicates(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 hint="every Joint, Segment and Site name must be unique in its humanoid",
             )
     for part in humanoid.repeated:
+        again = f"Joint {part.parent_joint.label}" if part.parent_joint else "humanoidBody"
         yield Diagnostic(
             "H136",
-            f"{part.role} {part.label} appears twice in the tree (USE)",
-            where(part.node),
+            f"{part.role} {part.label} appears twice in the tree: a USE of it in {again}",
+            where(part.node),  # at its DEF: the model keeps no place for a USE
             hint="a part has one place in the body; USE it only in the humanoid's lists",
         )
 
