@@ -201,24 +201,31 @@ def test_a_bad_length_is_an_argument_error():
 
 
 def test_each_check_finds_what_a_check_from_scratch_finds(text, monkeypatch):
-    """Checks keep the packets read back and the poses of earlier rounds; each must find
-    the same errors as one that kept nothing."""
+    """Checks keep the packets read back and the poses of earlier rounds, and look only
+    where the changed channels of new packets reach (through the packets that lack them:
+    at 10 kbit/s some of the Humanoid's channels are dropped in some packets); each must
+    find the same errors as one that kept nothing."""
     original = guard._PacketErrors.over
     rounds = []
 
     def compared(self, culled, level):
         found = original(self, culled, level)
         kept, self.read, self.checked = (self.read, self.checked), {}, {}
-        error = kept[1][level][1]
+        error = kept[1][level].error
         assert original(self, culled, level) == found
-        np.testing.assert_array_equal(self.checked[level][1], error)
+        np.testing.assert_array_equal(self.checked[level].error, error)
         self.read, self.checked = kept
         rounds.append(len(found))
+        mine = [p for p in culled if p.level == level]
+        present = [{f.channel for f in p.frames} & self.target.channels for p in mine]
+        holds.append(min(map(len, present)) < len(set().union(*present)))
         return found
 
+    holds: list[bool] = []
     monkeypatch.setattr(guard._PacketErrors, "over", compared)
     split_scene(parse(text), rates=RateOptions((10000.0, 14000.0), max_error=0.03))
     assert len(rounds) >= 4 and rounds[0] > 0  # rounds after the first ran from the caches
+    assert any(holds)  # some packet lacks some of the Humanoid's channels
 
 
 def test_a_humanoids_blocks_read_back_alone_as_in_the_whole_stream(text):

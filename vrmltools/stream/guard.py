@@ -179,8 +179,9 @@ class _PacketErrors:
     packet's start.
 
     A round changes few packets, so the checks keep what they can: each culled packet is
-    written and read back once, and the Joints are posed again only at the samples where
-    some animated field of the decoded level changed since that level's last check."""
+    written and read back once, the decoded level is sampled again only where the new
+    packets reach, and the Joints are posed again only at the samples where some animated
+    field changed since that level's last check."""
 
     def __init__(
         self,
@@ -206,17 +207,19 @@ class _PacketErrors:
             raise GuardError(f"--max-error: {target.name} has no Joint that FK can place")
         self.reference = np.stack([where[j] for j in self.joints], axis=1)
         self.read: dict[int, tuple[DataPacket, DataPacket]] = {}  # id -> (culled, as read)
-        self.checked: dict[int, tuple[Fields, np.ndarray]] = {}  # level -> (fields, errors)
+        self.checked: dict[int, _Checked] = {}  # level -> its last check
 
-    def _fields(self, channels: list[Channel]) -> Fields:
-        return animated_fields(self.scene, channels, self.t)
+    def _fields(self, channels: list[Channel], at: np.ndarray | None = None) -> Fields:
+        """The channels' fields at every sample, or at the samples ``at``."""
+        return animated_fields(self.scene, channels, self.t if at is None else self.t[at])
 
     def over(self, culled: Sequence[DataPacket], level: int) -> dict[int, list[str]]:
         """Packet index to the names of its Joints over the limit, at ``level``, as a player
         decodes the level's packets."""
         mine = self._as_read([p for p in culled if p.level == level])
         decoded = [c for c in channels_from_packets(mine, level) if c.keys.size]
-        error = self._errors(level, self._fields(decoded))
+        read = [p for p in mine.packets if isinstance(p, DataPacket)]
+        error = self._errors(level, read, decoded)
         worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
         return {
             int(i): [self.joints[j] for j in np.flatnonzero(worst[i])]
@@ -241,27 +244,93 @@ class _PacketErrors:
                 self.read[id(packet)] = (packet, back)
         return replace(own, packets=[self.read[id(p)][1] for p in packets])
 
-    def _errors(self, level: int, fields: Fields) -> np.ndarray:
+    def _errors(self, level: int, read: list[DataPacket], decoded: list[Channel]) -> np.ndarray:
         """Each Joint's distance from where it belongs (samples, joints), posed again only
         where the fields differ from the level's last check (each sample's pose depends on
-        its own field values alone)."""
+        its own field values alone), looked for only at the samples the packets changed
+        since then can reach (:meth:`_reach`)."""
         last = self.checked.get(level)
-        if last is None or last[0].keys() != fields.keys():
-            changed = np.ones(self.t.size, dtype=bool)
+        every = np.arange(self.t.size)
+        at = every if last is None else self._reach(last.packets, read)
+        fields = self._fields(decoded, at)
+        if last is None or last.fields.keys() != fields.keys():  # every sample posed afresh
+            if at.size != every.size:
+                at, fields = every, self._fields(decoded, every)
+            full, changed = fields, np.ones(at.size, dtype=bool)
             error = np.empty(self.reference.shape[:2])
         else:
-            changed = np.zeros(self.t.size, dtype=bool)
+            changed = np.zeros(at.size, dtype=bool)
             for key, values in fields.items():
-                changed |= (values != last[0][key]).any(axis=1)
-            error = last[1].copy()
-        at = np.flatnonzero(changed)
-        if at.size:
-            mine = {key: values[at] for key, values in fields.items()}
-            where = world_positions(self.target.node, mine, at.size)
+                changed |= (values != last.fields[key][at]).any(axis=1)
+            full = {key: values.copy() for key, values in last.fields.items()}
+            for key, values in fields.items():
+                full[key][at] = values
+            error = last.error.copy()
+        posed_at = at[changed]
+        if posed_at.size:
+            mine = {key: values[posed_at] for key, values in full.items()}
+            where = world_positions(self.target.node, mine, posed_at.size)
             posed = np.stack([where[j] for j in self.joints], axis=1)
-            error[at] = np.linalg.norm(posed - self.reference[at], axis=2)
-        self.checked[level] = (fields, error)
+            error[posed_at] = np.linalg.norm(posed - self.reference[posed_at], axis=2)
+        self.checked[level] = _Checked(read, full, error)
         return error
+
+    def _reach(self, before: list[DataPacket], packets: list[DataPacket]) -> np.ndarray:
+        """The samples whose decoded values can differ from the last check's, whose packets
+        were ``before``.  A channel's frames in a packet give its values over the packet's
+        span, ends included; a channel missing from a packet holds the value it showed last
+        (before its first packet, its first), so a change to a channel reaches on through
+        the packets on either side that lack it; and a looping channel whose cycle ends
+        with the stream shows its first frame again at the last sample.  That holds while
+        every frame is in cycle 0; a looping channel shorter than the stream reuses its
+        first cycle's frames later on, so then every sample is reached."""
+        mine = self.target.channels
+        if any(f.cycles.size and f.cycles[-1] != 0 for p in packets for f in p.frames):
+            return np.arange(self.t.size)
+        present = [{f.channel for f in p.frames if f.channel in mine} for p in packets]
+        bounds = np.append(self.starts, self.t.size - 1)  # packet k spans bounds[k]..[k + 1]
+        reach = np.zeros(self.t.size, dtype=bool)
+        for i, (old, new) in enumerate(zip(before, packets, strict=True)):
+            if old is new:
+                continue
+            for c in _changed(old, new, mine):
+                first, last = i, i
+                while first > 0 and c not in present[first - 1]:
+                    first -= 1
+                while last + 1 < len(packets) and c not in present[last + 1]:
+                    last += 1
+                reach[bounds[first] : bounds[last + 1] + 1] = True
+                if first == 0:  # a loop's cycle ending with the stream starts again there
+                    reach[-1] = True
+        return np.flatnonzero(reach)
+
+
+def _changed(old: DataPacket, new: DataPacket, mine: frozenset[int]) -> set[int]:
+    """The channels of ``mine`` whose frames differ between two cuts of one packet (one
+    missing from either counts)."""
+    a = {f.channel: f for f in old.frames if f.channel in mine}
+    b = {f.channel: f for f in new.frames if f.channel in mine}
+    return {
+        c
+        for c in a.keys() | b.keys()
+        if c not in a
+        or c not in b
+        or not (
+            np.array_equal(a[c].keys, b[c].keys)
+            and np.array_equal(a[c].cycles, b[c].cycles)
+            and np.array_equal(a[c].values, b[c].values)
+        )
+    }
+
+
+@dataclass(frozen=True, eq=False)
+class _Checked:
+    """A level's last check: its packets as read, the decoded fields at every sample and
+    each Joint's error there."""
+
+    packets: list[DataPacket]
+    fields: Fields
+    error: np.ndarray
 
 
 def _warning(
