@@ -168,8 +168,18 @@ def test_valid_structure() -> None:
         lambda t: t.replace("10 20 30", "1.0e1 2.0E+01 30.000"),
         lambda t: t + "\n\n",
         lambda t: t.rstrip("\n"),
+        lambda t: t.replace("\n", "\r"),  # old Mac line ends
     ],
-    ids=["crlf", "tabs", "tab-after-colon", "mixed-endings", "exponents", "blank-lines", "no-eol"],
+    ids=[
+        "crlf",
+        "tabs",
+        "tab-after-colon",
+        "mixed-endings",
+        "exponents",
+        "blank-lines",
+        "no-eol",
+        "cr-only",
+    ],
 )
 def test_equivalent_spellings(change: Callable[[str], str]) -> None:
     reference = parse_bvh(VALID)
@@ -177,6 +187,31 @@ def test_equivalent_spellings(change: Callable[[str], str]) -> None:
     assert other.names == reference.names
     np.testing.assert_array_equal(other.frames, reference.frames)
     assert other.diagnostics == []
+
+
+@pytest.mark.parametrize(
+    ("change", "notes"),
+    [
+        (lambda t: t.replace("HIERARCHY", "hierarchy"), ["'hierarchy' read as 'HIERARCHY'"]),
+        (
+            lambda t: t.replace("End Site", "End site"),  # both End Sites: one warning
+            ["'site' read as 'Site'"],
+        ),
+        (
+            lambda t: t.replace("Frames: 2", "Frames:2").replace("Time: ", "time:"),
+            ["'Frames:2' read as 'Frames:' then '2'", "'time:0.0333333' read as 'Time:' then"],
+        ),
+    ],
+    ids=["lower-hierarchy", "end-site-case", "no-space-after-colon"],
+)
+def test_legacy_spellings_of_keywords_are_read_with_a_warning(change, notes) -> None:
+    reference = parse_bvh(VALID)
+    other = parse_bvh(change(VALID))
+    assert other.names == reference.names and other.frame_time == reference.frame_time
+    np.testing.assert_array_equal(other.frames, reference.frames)
+    assert [d.code for d in other.diagnostics] == ["B111"] * len(notes)
+    for diagnostic, note in zip(other.diagnostics, notes, strict=True):
+        assert diagnostic.message.startswith(note)
 
 
 def test_missing_file() -> None:
@@ -256,9 +291,12 @@ INVALID = [
         "a second End Site in joint 'Chest'",
     ),
     ("no-motion", "MOTION", "MOTON", "MOTON", "B101", "expected 'MOTION'"),
+    ("huge-offset", "OFFSET 0 10 0", "OFFSET 0 1e309 0", "1e309", "B101", "too large for a double"),
+    ("control-in-name", "JOINT Leg", "JOINT Le\x01g", "Le\x01g", "B101", "a control character"),
     ("bad-frame-count", "Frames: 2", "Frames: two", "two", "B101", "bad frame count"),
-    ("zero-frame-time", "Time: 0.0333333", "Time: 0", "0\n1 2", "B101", "must be above 0"),
-    ("huge-frame-time", "Time: 0.0333333", "Time: 1e300", "1e300\n1 2", "B101", "at most 3600 s"),
+    ("zero-frame-time", "Time: 0.0333333", "Time: 0", "0\n1 2", "B101", "from 1e-05 to 3600 s"),
+    ("tiny-frame-time", "Time: 0.0333333", "Time: 1e-320", "1e-320\n1 2", "B101", "found 1e-320"),
+    ("huge-frame-time", "Time: 0.0333333", "Time: 1e300", "1e300\n1 2", "B101", "to 3600 s"),
     (
         "short-motion-line",
         "7 8 9\n",
@@ -370,3 +408,30 @@ def test_a_gzipped_clip_and_a_byte_order_mark_read_like_the_plain_text(tmp_path:
     plain = parse_bvh(VALID)
     for path in (zipped, marked):
         assert np.array_equal(read_bvh(path).frames, plain.frames)
+
+
+def _chain(depth: int) -> str:
+    """A BVH clip whose joints hang one under the other, ``depth`` of them."""
+    lines = [
+        "HIERARCHY",
+        "ROOT j0",
+        "{",
+        "OFFSET 0 0 0",
+        "CHANNELS 3 Zrotation Xrotation Yrotation",
+    ]
+    for i in range(1, depth):
+        lines += [f"JOINT j{i}", "{", "OFFSET 0 1 0", "CHANNELS 1 Zrotation"]
+    lines += ["}"] * depth + ["MOTION", "Frames: 1", "Frame Time: 0.04"]
+    return "\n".join([*lines, " ".join(["0"] * (depth + 2))]) + "\n"
+
+
+def test_a_hierarchy_deeper_than_any_skeleton_is_refused_where_it_goes_too_deep() -> None:
+    assert len(parse_bvh(_chain(90)).joints) == 90
+    with pytest.raises(BvhError) as error:
+        parse_bvh(_chain(1000))  # once a RecursionError in the converter
+    (found,) = error.value.diagnostics
+    assert (
+        found.code == "B101"
+        and "joints nested deeper than 90 levels (under 'j89')" in found.message
+    )
+    assert found.location is not None and found.source_line == "JOINT j90"

@@ -10,6 +10,7 @@ the horizontal start is moved to the origin).
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -386,3 +387,53 @@ def test_a_map_file_that_is_missing_or_not_text_is_reported_as_other_inputs_are(
         assert main(["bvh", str(source), "-o", str(out), "--scale", "1", "--map", str(path)]) == 1
         err = capsys.readouterr().err
         assert expected in err and "Traceback" not in err and "codec" not in err
+
+
+@needs_clips
+@pytest.mark.parametrize(
+    ("edit", "args", "exit_code", "words"),
+    [
+        ((r"Frame Time:.*", "Frame Time: 3600"), [], 1, "the clip is too long to convert"),
+        ((None, None), ["--fps", "100000"], 2, "--fps: 100000 frames/s makes"),
+        ((r"OFFSET 0 20.6881 -0.73152", "OFFSET 0 1e308 -0.73152"), [], 1, "past 1e+09 m"),
+    ],
+    ids=["frame-time-of-an-hour", "fps-too-high", "overflowing-offsets"],
+)
+def test_a_clip_too_long_or_too_large_is_refused_before_it_is_made(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], edit, args, exit_code, words
+) -> None:
+    """B109 (an hour a frame: 18 million frames to write) and B110 are the file's; a clip
+    made too long by --fps is the option's (exit 2)."""
+    text = (MOCAP / "02_01.bvh").read_text()
+    old, new = edit
+    source = tmp_path / "in.bvh"
+    source.write_text(text if old is None else re.sub(old, new, text, count=1))
+    out = tmp_path / "out.wrl"
+    assert main(["bvh", str(source), "-o", str(out), *args]) == exit_code
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err and "RuntimeWarning" not in err
+    assert not out.exists()
+
+
+@needs_clips
+def test_a_joint_name_no_vrml_name_can_hold_is_written_as_one(tmp_path: Path) -> None:
+    """A Daz clip's leftEye (kept under its own name) called left.Eye: its DEF name must
+    still be a VRML97 name, its Joint name stays as the clip has it."""
+    source = tmp_path / "in.bvh"
+    source.write_text((MOCAP / "02_03.bvh").read_text().replace("leftEye", "left.Eye"))
+    out = tmp_path / "out.wrl"
+    assert main(["bvh", str(source), "-o", str(out)]) == 0
+    scene = vrmltools.load(out)  # raises on a bad DEF name
+    (eye,) = [
+        n for n in scene.walk(unique=True) if n.type == "Joint" and n.get("name") == "left.Eye"
+    ]
+    assert eye.name == "hanim_left_Eye"
+
+
+def test_the_joint_table_is_an_input_never_overwritten(tmp_path: Path) -> None:
+    table = tmp_path / "rig.tsv"
+    table.write_text(SMALL_MAP)
+    source = tmp_path / "in.bvh"
+    source.write_text(SMALL_RIG)
+    assert main(["bvh", str(source), "-o", str(table), "--force", "--map", str(table)]) == 2
+    assert table.read_text() == SMALL_MAP

@@ -148,6 +148,19 @@ _ROWS = [
     ("B106", "error", "joint mapping does not fit the skeleton", ""),
     ("B107", "error", "no motion frames to convert", ""),
     ("B108", "warning", "joint table row naming no joint of the clip (ignored)", ""),
+    (
+        "B109",
+        "error",
+        "BVH clip too long to convert (more than 100,000 frames written)",
+        "(Frames: 300 with Frame Time: 3600)",
+    ),
+    ("B110", "error", "BVH joint positions too large (past 1e9 m once added up)", ""),
+    (
+        "B111",
+        "warning",
+        "BVH keyword in another case or without its space (read as meant)",
+        "(hierarchy, End site, Frames:174)",
+    ),
     # stream files
     ("S100", "error", "stream error", ""),
     # stream: animation channels and the .vas file (issue 3)

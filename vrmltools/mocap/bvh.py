@@ -47,7 +47,10 @@ CHANNEL_NAMES = POSITION_CHANNELS + ROTATION_CHANNELS
 _TOKEN = re.compile(r"[{}]|[^\s{}]+")
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 _INTEGER = re.compile(r"\d+\Z")
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 MAX_FRAME_TIME = 3600.0  # seconds a frame; real clips take 1/120 to 1/24
+MIN_FRAME_TIME = 1e-5  # 100,000 frames a second, past any capture system
+MAX_JOINT_DEPTH = 90  # H-Anim's deepest chain is about 30; a written Joint nests one level
 # Bytes that may appear in the MOTION block: whitespace (<= 32), digits, sign, point, exponent.
 _MOTION_BYTES = np.zeros(256, dtype=bool)
 _MOTION_BYTES[:33] = True
@@ -175,6 +178,8 @@ def read_bvh(path: str | PathLike[str]) -> Bvh:
 
 def parse_bvh(text: str, filename: str | None = None) -> Bvh:
     """Parse BVH text into a :class:`Bvh`; raises :class:`BvhError` (B101/B102) when malformed."""
+    if "\r" in text and "\n" not in text:  # old Mac line ends: lines end at CR
+        text = text.replace("\r", "\n")
     cursor = _Cursor(text, filename)
     cursor.expect("HIERARCHY")
     joints = _parse_hierarchy(cursor)
@@ -183,7 +188,7 @@ def parse_bvh(text: str, filename: str | None = None) -> Bvh:
         raise cursor.error("the hierarchy declares no channels", cursor.last, code="B102")
     frames_token, declared, frame_time = _parse_motion_header(cursor)
     frames = _parse_frames(cursor, n_channels, frames_token)
-    diagnostics = []
+    diagnostics = list(cursor.notes.values())
     if frames.shape[0] != declared:
         diagnostics.append(_frame_count_warning(cursor, frames_token, declared, frames.shape[0]))
     return Bvh(tuple(joints), frame_time, frames, diagnostics)
@@ -206,26 +211,59 @@ class _Cursor:
         self.filename = filename
         self._tokens: Iterator[re.Match[str]] = _TOKEN.finditer(text)
         self.last = _Token("", 0)
+        self.pending: _Token | None = None  # the rest of a token split after a keyword
+        self.notes: dict[str, Diagnostic] = {}  # B111, once per spelling
 
     def next(self, wanted: str) -> _Token:
         """The next token; at the end of the text, an error saying ``wanted`` was expected."""
+        if self.pending is not None:
+            self.last, self.pending = self.pending, None
+            return self.last
         match = next(self._tokens, None)
         if match is None:
             raise self.error(f"unexpected end of file, expected {wanted}", self.end_token())
         self.last = _Token(match.group(), match.start())
         return self.last
 
+    def matches(self, token: _Token, word: str) -> bool:
+        """Whether ``token`` is the keyword ``word``, in any case (B111 when not as BVH
+        writes it: legacy exporters wrote 'hierarchy' and 'End site')."""
+        if token.text == word:
+            return True
+        if token.text.lower() != word.lower():
+            return False
+        self._note(token, f"{token.text!r} read as {word!r}")
+        return True
+
     def expect(self, word: str) -> _Token:
         token = self.next(repr(word))
-        if token.text != word:
-            raise self.error(f"expected {word!r}, found {token.text!r}", token)
-        return token
+        if self.matches(token, word):
+            return token
+        if word.endswith(":") and token.text.lower().startswith(word.lower()):  # Frames:174
+            rest = token.text[len(word) :]
+            self.pending = _Token(rest, token.offset + len(word))
+            self._note(token, f"{token.text!r} read as {word!r} then {rest!r}")
+            return _Token(token.text[: len(word)], token.offset)
+        raise self.error(f"expected {word!r}, found {token.text!r}", token)
+
+    def _note(self, token: _Token, what: str) -> None:
+        if token.text not in self.notes:
+            location, line_text = self.location(token.offset)
+            self.notes[token.text] = Diagnostic(
+                "B111",
+                what,
+                location,
+                source_line=line_text,
+            )
 
     def number(self, what: str) -> float:
         token = self.next(what)
         if not _NUMBER.match(token.text):
             raise self.error(f"bad number {token.text!r} in {what}", token)
-        return float(token.text)
+        value = float(token.text)
+        if not math.isfinite(value):
+            raise self.error(f"{token.text} in {what} is too large for a double", token)
+        return value
 
     def end_token(self) -> _Token:
         return _Token("", len(self.text))
@@ -276,10 +314,17 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
     stack = [0]
     while stack:
         token = cursor.next(f"'}}' closing {builders[stack[-1]].name!r}")
-        if token.text == "JOINT":
+        if cursor.matches(token, "JOINT"):
+            if len(stack) >= MAX_JOINT_DEPTH:
+                raise cursor.error(
+                    f"joints nested deeper than {MAX_JOINT_DEPTH} levels (under "
+                    f"{builders[stack[-1]].name!r}): no skeleton is that deep, and the world "
+                    "would nest past the 100 levels VRML readers take",
+                    token,
+                )
             builders.append(_open_joint(cursor, "JOINT", parent=stack[-1]))
             stack.append(len(builders) - 1)
-        elif token.text == "End":
+        elif cursor.matches(token, "End"):
             _read_end_site(cursor, builders[stack[-1]], token)
         elif token.text == "}":
             stack.pop()
@@ -301,6 +346,8 @@ def _open_joint(cursor: _Cursor, keyword: str, parent: int) -> _Builder:
     name = cursor.next(f"a joint name after {keyword}")
     if name.text in "{}":
         raise cursor.error(f"expected a joint name after {keyword}, found {name.text!r}", name)
+    if _CONTROL.search(name.text):
+        raise cursor.error(f"joint name {name.text!r} holds a control character", name)
     brace = cursor.expect("{")
     joint = _Builder(name.text, parent, brace)
     cursor.expect("OFFSET")
@@ -350,9 +397,9 @@ def _read_end_site(cursor: _Cursor, joint: _Builder, end: _Token) -> None:
 def _parse_motion_header(cursor: _Cursor) -> tuple[_Token, int, float]:
     """``MOTION Frames: n Frame Time: t``; returns the count token, the count and the time."""
     token = cursor.next("'MOTION'")
-    if token.text == "ROOT":
+    if cursor.matches(token, "ROOT"):
         raise cursor.error("a second ROOT is not supported", token)
-    if token.text != "MOTION":
+    if not cursor.matches(token, "MOTION"):
         raise cursor.error(f"expected 'MOTION' after the hierarchy, found {token.text!r}", token)
     cursor.expect("Frames:")
     count = cursor.next("the number of frames")
@@ -361,9 +408,9 @@ def _parse_motion_header(cursor: _Cursor) -> tuple[_Token, int, float]:
     cursor.expect("Frame")
     cursor.expect("Time:")
     frame_time = cursor.number("Frame Time")
-    if not 0 < frame_time <= MAX_FRAME_TIME:
+    if not MIN_FRAME_TIME <= frame_time <= MAX_FRAME_TIME:
         raise cursor.error(
-            f"Frame Time must be above 0 and at most {MAX_FRAME_TIME:g} s, found "
+            f"Frame Time must be from {MIN_FRAME_TIME:g} to {MAX_FRAME_TIME:g} s, found "
             f"{cursor.last.text}",
             cursor.last,
         )

@@ -54,19 +54,29 @@ def scale(text: str) -> float:
 
 
 def cmd_bvh(args: argparse.Namespace) -> int:
+    from vrmltools.errors import BvhError, Location
     from vrmltools.io import write_text
     from vrmltools.mocap.bvh import read_bvh
     from vrmltools.mocap.convert import Options, convert_bvh, read_mapping
     from vrmltools.mocap.humanoid import channel_count
-    from vrmltools.mocap.resample import FrameRateError
+    from vrmltools.mocap.resample import ClipLengthError, FrameRateError
     from vrmltools.writers.vrml97 import dump
 
-    check_output(args.output, [args.input], args.force)
+    check_output(args.output, [args.input, *([args.map] if args.map else [])], args.force)
     clip = read_bvh(args.input)
     mapping = read_mapping(args.map) if args.map else None
     options = Options(args.fps, args.scale, mapping, args.keep_lead_in)
     try:
         result = convert_bvh(clip, options, filename=args.input)
+    except ClipLengthError as long:
+        if args.fps != DEFAULT_FPS:
+            raise UsageError(f"--fps: {long}") from None
+        raise BvhError(
+            f"the clip is too long to convert: {long}",
+            Location(args.input),
+            code="B109",
+            hint="is its Frame Time right? (real clips take 1/120 to 1/24 s a frame)",
+        ) from None
     except FrameRateError as mistake:
         raise UsageError(f"--fps: {mistake}") from None
     emit([*clip.diagnostics, *result.diagnostics])

@@ -16,7 +16,6 @@ centimetres or millimetres read as metres differ by 2.54x or more) and is warnin
 
 from __future__ import annotations
 
-import csv
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -78,11 +77,20 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
             code="B107",
             hint="--keep-lead-in keeps them",
         )
-    try:
-        mapped = map_to_hanim(bvh.slice_frames(lead_in), family, options.mapping, options.scale)
-    except ValueError as error:
-        raise BvhError(str(error), where, code="B106") from None
-    skeleton = resample(mapped, options.fps)
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is checked below
+        try:
+            mapped = map_to_hanim(bvh.slice_frames(lead_in), family, options.mapping, options.scale)
+        except ValueError as error:
+            raise BvhError(str(error), where, code="B106") from None
+        skeleton = resample(mapped, options.fps)
+    if not _finite(skeleton):
+        raise BvhError(
+            f"the figure's joint positions are past {FARTHEST_M:g} m (or not numbers): "
+            "its OFFSETs or positions, added up and scaled, are too large",
+            where,
+            code="B110",
+            hint="check the file's numbers and --scale",
+        )
     name = os.path.splitext(os.path.basename(filename or "clip"))[0]
     figure = Figure(skeleton, name=name, placement=start_placement(skeleton), info=_info(name))
     height = rest_height(skeleton)
@@ -91,6 +99,19 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
     comments = [f" {name}: BVH motion capture as an H-Anim 1.1 humanoid, made by vrmltools bvh"]
     scene = humanoid_scene(figure, comments)
     return Conversion(scene, skeleton, figure, lead_in, height, diagnostics)
+
+
+FARTHEST_M = 1e9  # joint positions past this (a million km) are no figure; their squares
+# and sums, as the geometry takes them, then stay far from overflowing a double
+
+
+def _finite(skeleton: HanimSkeleton) -> bool:
+    """Whether every rotation is finite and every centre, End Site and root translation is
+    within :data:`FARTHEST_M`."""
+    places = [skeleton.translation, *(a for j in skeleton.joints for a in (j.center, j.end_sites))]
+    return bool(np.isfinite(skeleton.rotations).all()) and all(
+        bool((np.abs(a) <= FARTHEST_M).all()) for a in places
+    )
 
 
 def _unused_rows(bvh: Bvh, mapping: Mapping[str, str] | None, where: Location) -> list[Diagnostic]:
@@ -183,7 +204,8 @@ def read_mapping(path: str) -> JointTable:
         for n, line in enumerate(text.splitlines(keepends=True), 1)
         if not line.startswith("#")
     ]
-    rows = list(csv.reader((line for _, line in lines), delimiter="\t"))
+    # TAB-separated, one row a line: no quoting, so a quote or a long name is just text
+    rows = [line.rstrip("\r\n").split("\t") for _, line in lines]
     if not rows or tuple(c.strip() for c in rows[0][:2]) != MAP_COLUMNS:
         line, first = lines[0] if lines else (1, None)
         raise BvhError(

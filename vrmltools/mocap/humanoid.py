@@ -29,6 +29,7 @@ from importlib.resources import files
 import numpy as np
 
 from vrmltools.mocap.skeletons import HanimSkeleton, segment_names
+from vrmltools.model.names import as_name
 from vrmltools.model.scene import Node, ProtoDeclaration, Route, Scene, Statement
 from vrmltools.spec import hanim
 from vrmltools.syntax.reader import parse
@@ -64,7 +65,7 @@ class Figure:
         return self.tag + HANIM_PREFIX
 
     def anim_name(self, what: str) -> str:
-        return f"{self.tag}anim_{what}"
+        return as_name(f"{self.tag}anim_{what}")
 
 
 @dataclass
@@ -176,7 +177,7 @@ class _TreeBuilder:
     def joint(self, j: int) -> Node:
         hj = self.skeleton.joints[j]
         node = Node("Joint", {"name": hj.name, "center": self.vector(hj.center)})
-        node.name = self.figure.prefix + hj.name
+        node.name = as_name(self.figure.prefix + hj.name)
         first = tuple(float(v) for v in self.rotations[0, j])
         if j not in self.animated and first != (0.0, 0.0, 1.0, 0.0):
             node.fields["rotation"] = first
@@ -201,7 +202,7 @@ class _TreeBuilder:
         if hj.name == "skullbase":
             shapes.append(self.head(hj.center))
         node = Node("Segment", {"name": name, "children": [*filter(None, shapes), *sites]})
-        node.name = self.figure.prefix + name
+        node.name = as_name(self.figure.prefix + name)
         self.segments.append(node)
         return node
 
@@ -216,7 +217,7 @@ class _TreeBuilder:
 
     def site(self, name: str, point: np.ndarray) -> Node:
         node = Node("Site", {"name": name, "translation": self.vector(point)})
-        node.name = self.figure.prefix + name
+        node.name = as_name(self.figure.prefix + name)
         self.sites.append(node)
         return node
 

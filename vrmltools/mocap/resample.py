@@ -16,13 +16,19 @@ import numpy as np
 
 from vrmltools.mocap.kinematics import quaternion_continuous, quaternion_normalize
 from vrmltools.mocap.skeletons import HanimSkeleton
-from vrmltools.stream.packets import MAX_FRAMES  # a clip split can stream
 
 DECIMATION_TOLERANCE = 1e-3  # relative: how far source/target may be from a whole number
 
 
+MAX_CLIP_FRAMES = 100_000  # frames written per clip: 55 min at 30 frames/s, ~1 GB to make
+
+
 class FrameRateError(ValueError):
     """The frame rate asked for cannot be made (not above 0, or too many frames)."""
+
+
+class ClipLengthError(FrameRateError):
+    """The clip at that frame rate has more than :data:`MAX_CLIP_FRAMES` frames."""
 
 
 def decimation_step(frame_time: float, fps: float) -> int | None:
@@ -39,10 +45,11 @@ def resample(skeleton: HanimSkeleton, fps: float) -> HanimSkeleton:
     if not fps > 0:
         raise FrameRateError(f"the frame rate must be positive, not {fps}")
     seconds = skeleton.n_frames * skeleton.frame_time
-    if seconds * fps > MAX_FRAMES:  # a bound on memory too
-        raise FrameRateError(
+    if seconds * fps > MAX_CLIP_FRAMES:  # a bound on memory and on the world written
+        raise ClipLengthError(
             f"{fps:g} frames/s makes {seconds * fps:.3g} frames of a {seconds:g} s clip "
-            f"(at most {MAX_FRAMES})"
+            f"({skeleton.n_frames} frames of {skeleton.frame_time:g} s; at most "
+            f"{MAX_CLIP_FRAMES:,})"
         )
     step = decimation_step(skeleton.frame_time, fps)
     if step is not None:

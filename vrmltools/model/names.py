@@ -12,3 +12,10 @@ _NOT_IN_NAME = r"\x00-\x20\"#',.\[\\\]{}\x7f\ud800-\udfff"
 NAME = re.compile(rf"[^{_NOT_IN_NAME}0-9+\-][^{_NOT_IN_NAME}]*")  # fullmatch a whole name
 FIRST_CHAR = re.compile(rf"[^{_NOT_IN_NAME}0-9+\-]")  # no digit or sign first
 NAME_CHAR = re.compile(rf"[^{_NOT_IN_NAME}]")
+
+
+def as_name(text: str) -> str:
+    """``text`` as a VRML97 name: each character a name cannot hold becomes ``_``, and a
+    ``_`` goes before a first character that cannot start one (a digit, a sign)."""
+    out = "".join(c if NAME_CHAR.fullmatch(c) else "_" for c in text)
+    return out if FIRST_CHAR.match(out) else "_" + out
