@@ -435,3 +435,18 @@ def test_a_hierarchy_deeper_than_any_skeleton_is_refused_where_it_goes_too_deep(
         and "joints nested deeper than 90 levels (under 'j89')" in found.message
     )
     assert found.location is not None and found.source_line == "JOINT j90"
+
+
+def test_a_gzip_clip_inflating_past_the_bvh_cap_is_refused(tmp_path: Path, monkeypatch) -> None:
+    """A clip is bounded well below the 2 GiB of other inputs: a 900 kB gzip bomb took
+    15 s and 5.4 GB to refuse; at the cap it stops once it inflates past it."""
+    import gzip
+
+    from vrmltools.mocap import bvh
+
+    monkeypatch.setattr(bvh, "MAX_BVH_BYTES", 1000)
+    bomb = tmp_path / "bomb.bvh"
+    bomb.write_bytes(gzip.compress(VALID.encode() + b" " * 5000))
+    with pytest.raises(InputError) as error:
+        read_bvh(bomb)
+    assert "inflates past 1000 bytes" in str(error.value)

@@ -50,6 +50,7 @@ _INTEGER = re.compile(r"\d+\Z")
 _CONTROL = re.compile(r"[\x00-\x1f\x7f]")
 MAX_FRAME_TIME = 3600.0  # seconds a frame; real clips take 1/120 to 1/24
 MIN_FRAME_TIME = 1e-5  # 100,000 frames a second, past any capture system
+MAX_BVH_BYTES = 256 * 1024**2  # a clip of 400,000 frames at 120 fps is about 120 MB
 MAX_JOINT_DEPTH = 90  # H-Anim's deepest chain is about 30; a written Joint nests one level
 # Bytes that may appear in the MOTION block: whitespace (<= 32), digits, sign, point, exponent.
 _MOTION_BYTES = np.zeros(256, dtype=bool)
@@ -166,7 +167,7 @@ class Bvh:
 def read_bvh(path: str | PathLike[str]) -> Bvh:
     """Read a BVH file (UTF-8, falling back to Latin-1); see :func:`parse_bvh`."""
     name = str(path)
-    data = read_bytes(name)  # gzip too, as every reader here; bounded in size
+    data = read_bytes(name, MAX_BVH_BYTES)  # gzip too, as every reader here
     if data.startswith(UTF8_BOM):
         data = data[len(UTF8_BOM) :]
     try:
