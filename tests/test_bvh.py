@@ -450,3 +450,11 @@ def test_a_gzip_clip_inflating_past_the_bvh_cap_is_refused(tmp_path: Path, monke
     with pytest.raises(InputError) as error:
         read_bvh(bomb)
     assert "inflates past 1000 bytes" in str(error.value)
+
+
+def test_a_utf16_clip_is_said_to_be_utf16(tmp_path: Path) -> None:
+    clip = tmp_path / "wide.bvh"
+    clip.write_bytes(VALID.encode("utf-16"))  # with its byte order mark, as editors write it
+    with pytest.raises(BvhError) as error:
+        read_bvh(clip)
+    assert "UTF-16" in str(error.value) and error.value.diagnostics[0].code == "B101"

@@ -168,6 +168,13 @@ def read_bvh(path: str | PathLike[str]) -> Bvh:
     """Read a BVH file (UTF-8, falling back to Latin-1); see :func:`parse_bvh`."""
     name = str(path)
     data = read_bytes(name, MAX_BVH_BYTES)  # gzip too, as every reader here
+    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise BvhError(
+            "the clip is UTF-16 text, which BVH readers do not take",
+            Location(name, 1, 1),
+            code="B101",
+            hint="save it as UTF-8 or ASCII",
+        )
     if data.startswith(UTF8_BOM):
         data = data[len(UTF8_BOM) :]
     try:
