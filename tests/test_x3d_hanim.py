@@ -175,3 +175,18 @@ def test_a_200x_humanoid_proto_keeps_its_own_skeleton_field():
     )
     (route,) = scene.routes
     assert route.target_field == "set_skeleton" and not scene.diagnostics
+
+
+def test_an_x3d_joints_skin_fields_are_said_to_be_a_later_version():
+    """X3D HAnimJoint's skinCoordIndex has no place in the 1.1 Joint it is read as: kept
+    (X121), and the checker says it is a 200x field (H107), once however many joints."""
+    from vrmltools.hanim import check_humanoids
+    from vrmltools.hanim.figure import figure_text
+    from vrmltools.x3d.reader import read_x3d
+    from vrmltools.x3d.writer import dump_x3d
+
+    data, _ = dump_x3d(vrmltools.parse(figure_text(1)), hanim="x3d")
+    skinned = data.replace(b"<HAnimJoint DEF=", b'<HAnimJoint skinCoordIndex="0 1" DEF=')
+    report = check_humanoids(read_x3d(skinned))
+    (later,) = [d for d in report.diagnostics if d.code == "H107"]
+    assert "skinCoordIndex is an H-Anim 200x field (skinning), set here" in later.message

@@ -10,12 +10,13 @@ animated by which ROUTEs.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
 from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import Humanoid, find_humanoids, role_of
-from vrmltools.hanim.interface import check_interface, generation
+from vrmltools.hanim.interface import GENERATIONS, check_interface, generation
 from vrmltools.hanim.rules import RULES, humanoid_label, where
 from vrmltools.model.scene import Node, Scene
 from vrmltools.spec import hanim
@@ -142,6 +143,7 @@ def _check_one(humanoid: Humanoid, checked: dict[int, list[Diagnostic]]) -> Huma
     gen = generation(specs)
     if humanoid.body_field not in ("humanoidBody", None):  # None: H104 says it lacks it
         diagnostics.insert(0, _later_humanoid(humanoid, gen))
+    diagnostics.extend(_later_fields_set(humanoid))
     for rule in RULES:
         diagnostics.extend(rule(humanoid))
     names = {p.name for p in humanoid.of_role("Joint")}
@@ -153,6 +155,27 @@ def _check_one(humanoid: Humanoid, checked: dict[int, list[Diagnostic]]) -> Huma
         hanim.loa_reached(names),
         diagnostics,
     )
+
+
+def _later_fields_set(humanoid: Humanoid) -> Iterator[Diagnostic]:
+    """H107 for a later version's field set on a part whose interface lacks it (X3D input:
+    an HAnimJoint's skinCoordIndex is kept as written on the 1.1 Joint), once a field."""
+    said: set[tuple[str, str]] = set()
+    parts = [(humanoid.node, "Humanoid"), *((p.node, p.role) for p in humanoid.parts)]
+    for node, role in parts:
+        declared = node.spec.fields if node.spec is not None else {}
+        for name in sorted(node.fields.keys() - declared.keys()):
+            later = hanim.later_fields()[role].get(name)
+            if later is None or later.version not in GENERATIONS or (role, name) in said:
+                continue
+            said.add((role, name))
+            yield Diagnostic(
+                "H107",
+                f"{role} {node.name or node.type}: {name} is an H-Anim {later.version} field "
+                f"({later.note}), set here but not part of 1.1",
+                node.location,
+                hint="remove it for a 1.1 humanoid, or declare the humanoid's later version",
+            )
 
 
 def _role_specs(humanoid: Humanoid) -> list[tuple[str, NodeType]]:
