@@ -23,6 +23,7 @@ from vrmltools.spec import hanim
         ("l_sholder", "Joint", "l_shoulder"),
         ("lThumb1", "Joint", "l_thumb1"),
         ("L_Thigh", "Segment", "l_thigh"),
+        ("l_elbow", "Segment", "l_forearm"),
         ("hanim_skull", "Segment", "skull"),
         ("sellion_pt", "Site", "sellion"),
         ("Skull_Tip", "Site", "skull_tip"),

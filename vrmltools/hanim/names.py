@@ -53,6 +53,10 @@ def near_miss(name: str, role: str) -> tuple[str, str] | None:
         return later, "that is the H-Anim 2.0 name; 1.1 calls it otherwise"
     if role == "Joint" and name in hanim.segments():
         return hanim.segments()[name], f"{name!r} is the segment; its joint is named otherwise"
+    if role == "Segment" and name in hanim.joints():
+        return hanim.joints()[
+            name
+        ].segment, f"{name!r} is the joint; its segment is named otherwise"
     if _built_on_standard(name):
         return None  # "l_middistal_tip": an addition named after its segment, not a typo
     close = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=TYPO_CUTOFF)
