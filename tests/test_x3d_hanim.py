@@ -190,3 +190,21 @@ def test_an_x3d_joints_skin_fields_are_said_to_be_a_later_version():
     report = check_humanoids(read_x3d(skinned))
     (later,) = [d for d in report.diagnostics if d.code == "H107"]
     assert "skinCoordIndex is an H-Anim 200x field (skinning), set here" in later.message
+
+
+@pytest.mark.parametrize(("document", "version"), [("3.3", "1.1"), ("4.0", "2.0")])
+def test_an_x3d_humanoid_without_a_version_has_its_schemas_default(document, version):
+    """X3D 3's schema gives HAnimHumanoid version "1.0" (ISO 19774:2006, H-Anim 1.1 here),
+    X3D 4's "2.0"; not the 1.1 PROTO's default."""
+    from vrmltools.hanim import check_humanoids
+    from vrmltools.x3d.reader import read_x3d
+
+    data = (
+        f'<X3D profile="Immersive" version="{document}"><Scene>'
+        '<HAnimHumanoid DEF="H" name="h"><HAnimJoint DEF="R" name="HumanoidRoot" '
+        'containerField="skeleton"/><HAnimJoint USE="R" containerField="joints"/>'
+        "</HAnimHumanoid></Scene></X3D>"
+    ).encode()
+    (report,) = check_humanoids(read_x3d(data)).humanoids
+    assert report.version == version
+    assert ("H110" in {d.code for d in report.diagnostics}) is (version != "1.1")

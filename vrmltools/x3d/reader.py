@@ -102,6 +102,7 @@ class X3dReader:
 
     def __init__(self, filename: str | None) -> None:
         self.filename = filename
+        self.hanim_default = "1.0"  # set from the document's version (scene)
         self.defined: set[str] = set()
         self.redefinitions: frozenset[str] = frozenset()  # see redefinitions()
         self.library: dict[str, ProtoDeclaration] = {}  # the H-Anim 1.1 PROTOs, when needed
@@ -137,6 +138,8 @@ class X3dReader:
             raise X3dReadError("<X3D> has no <Scene>", self.loc(root), code="X111")
         scene = Scene(filename=self.filename)
         self.redefinitions = redefinitions(root)
+        # an HAnimHumanoid's version when it gives none: X3D 3's schema has "1.0", 4's "2.0"
+        self.hanim_default = "2.0" if root.get("version", "").startswith("4") else "1.0"
         head = root.find("head")
         if head is not None:
             self.head(head, scene)
@@ -389,6 +392,8 @@ class X3dReader:
         node.spec = spec
         self.attributes(node, element, spec, x3d_fields().get(str(element.tag), {}), "H-Anim 1.1")
         version = node.fields.get("version")
+        if version is None and role_of(spec) == "Humanoid":
+            version = self.hanim_default  # the X3D default, not the 1.1 PROTO's
         if isinstance(version, str):
             node.fields["version"] = HANIM_VERSIONS_BACK.get(version, version)
         self.open.add(id(node))
