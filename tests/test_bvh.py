@@ -291,6 +291,7 @@ INVALID = [
         "a second End Site in joint 'Chest'",
     ),
     ("no-motion", "MOTION", "MOTON", "MOTON", "B101", "expected 'MOTION'"),
+    ("twin-joint", "JOINT Leg", "JOINT Chest", "Chest\n  {\n    OFFSET 2", "B101", "given twice"),
     ("huge-offset", "OFFSET 0 10 0", "OFFSET 0 1e309 0", "1e309", "B101", "too large for a double"),
     ("control-in-name", "JOINT Leg", "JOINT Le\x01g", "Le\x01g", "B101", "a control character"),
     ("bad-frame-count", "Frames: 2", "Frames: two", "two", "B101", "bad frame count"),

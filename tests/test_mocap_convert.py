@@ -437,3 +437,17 @@ def test_the_joint_table_is_an_input_never_overwritten(tmp_path: Path) -> None:
     source.write_text(SMALL_RIG)
     assert main(["bvh", str(source), "-o", str(table), "--force", "--map", str(table)]) == 2
     assert table.read_text() == SMALL_MAP
+
+
+def test_a_mapping_error_about_one_joint_is_located_at_that_joint(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    source, table = tmp_path / "in.bvh", tmp_path / "rig.tsv"
+    source.write_text(SMALL_RIG)
+    table.write_text(SMALL_MAP)
+    args = ["bvh", str(source), "-o", str(tmp_path / "out.wrl"), "--map", str(table)]
+    assert main([*args, "--scale", "1"]) == 1
+    line = SMALL_RIG.splitlines().index("  JOINT LeftUpLeg") + 1
+    err = capsys.readouterr().err
+    assert f"in.bvh:{line}:9: error: position channels on the non-root joint 'LeftUpLeg'" in err
+    assert "  JOINT LeftUpLeg\n" in err and "[B106]" in err

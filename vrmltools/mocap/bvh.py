@@ -71,6 +71,7 @@ class Joint:
     offset: np.ndarray
     channels: tuple[str, ...]
     end_site: np.ndarray | None = None
+    place: tuple[Location, str] | None = None  # where its name is, and that line's text
 
     @property
     def rotation_order(self) -> str:
@@ -306,19 +307,23 @@ class _Builder:
     name: str
     parent: int
     brace: _Token
+    at: int  # the offset of its name
+    place: tuple[Location, str]
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     channels: tuple[str, ...] = ()
     end_site: np.ndarray | None = None
 
     def freeze(self) -> Joint:
         end_site = None if self.end_site is None else _frozen(self.end_site)
-        return Joint(self.name, self.parent, _frozen(self.offset), self.channels, end_site)
+        offset = _frozen(self.offset)
+        return Joint(self.name, self.parent, offset, self.channels, end_site, self.place)
 
 
 def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
     """``ROOT name { ... }`` with nested JOINT and End Site blocks, read without recursion."""
     cursor.expect("ROOT")
     builders = [_open_joint(cursor, "ROOT", parent=-1)]
+    named = {builders[0].name: 0}
     stack = [0]
     while stack:
         token = cursor.next(f"'}}' closing {builders[stack[-1]].name!r}")
@@ -330,7 +335,15 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
                     "would nest past the 100 levels VRML readers take",
                     token,
                 )
-            builders.append(_open_joint(cursor, "JOINT", parent=stack[-1]))
+            joint = _open_joint(cursor, "JOINT", parent=stack[-1])
+            twin = named.setdefault(joint.name, len(builders))
+            if twin != len(builders):  # joints are mapped and DEF'd by their names
+                raise cursor.error_at(
+                    f"joint name {joint.name!r} given twice (first on line "
+                    f"{builders[twin].place[0].line})",
+                    joint.at,
+                )
+            builders.append(joint)
             stack.append(len(builders) - 1)
         elif cursor.matches(token, "End"):
             _read_end_site(cursor, builders[stack[-1]], token)
@@ -357,7 +370,7 @@ def _open_joint(cursor: _Cursor, keyword: str, parent: int) -> _Builder:
     if _CONTROL.search(name.text):
         raise cursor.error(f"joint name {name.text!r} holds a control character", name)
     brace = cursor.expect("{")
-    joint = _Builder(name.text, parent, brace)
+    joint = _Builder(name.text, parent, brace, name.offset, cursor.location(name.offset))
     cursor.expect("OFFSET")
     joint.offset = _read_vector(cursor, f"the OFFSET of {name.text!r}")
     cursor.expect("CHANNELS")

@@ -31,6 +31,7 @@ from vrmltools.mocap.resample import resample
 from vrmltools.mocap.skeletons import (
     KEEP,
     HanimSkeleton,
+    MappingError,
     detect_family,
     load_families,
     map_to_hanim,
@@ -81,7 +82,13 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
         try:
             mapped = map_to_hanim(bvh.slice_frames(lead_in), family, options.mapping, options.scale)
         except ValueError as error:
-            raise BvhError(str(error), where, code="B106") from None
+            place = _place_of(bvh, error)
+            raise BvhError(
+                str(error),
+                where if place is None else place[0],
+                code="B106",
+                source_line=None if place is None else place[1],
+            ) from None
         skeleton = resample(mapped, options.fps)
     if not _finite(skeleton):
         raise BvhError(
@@ -99,6 +106,12 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
     comments = [f" {name}: BVH motion capture as an H-Anim 1.1 humanoid, made by vrmltools bvh"]
     scene = humanoid_scene(figure, comments)
     return Conversion(scene, skeleton, figure, lead_in, height, diagnostics)
+
+
+def _place_of(bvh: Bvh, error: ValueError) -> tuple[Location, str] | None:
+    """Where the BVH joint a mapping error is about is named in the file, if it is one."""
+    joint = error.joint if isinstance(error, MappingError) else None
+    return None if joint is None else bvh.joints[joint].place
 
 
 FARTHEST_M = 1e9  # joint positions past this (a million km) are no figure; their squares

@@ -267,12 +267,21 @@ def _local_quaternions(bvh: Bvh) -> np.ndarray:
     )
 
 
+class MappingError(ValueError):
+    """The clip does not map to H-Anim 1.1; ``joint`` is the BVH joint at fault, if one is."""
+
+    def __init__(self, message: str, joint: int | None = None) -> None:
+        super().__init__(message)
+        self.joint = joint
+
+
 def _check_translations(bvh: Bvh) -> None:
-    for joint in bvh.joints[1:]:
+    for j, joint in enumerate(bvh.joints[1:], 1):
         if joint.position_axes:
-            raise ValueError(
+            raise MappingError(
                 f"position channels on the non-root joint {joint.name!r} are not "
-                "supported by the H-Anim mapping"
+                "supported by the H-Anim mapping",
+                j,
             )
 
 
@@ -322,21 +331,28 @@ def _check_names(bvh: Bvh, targets: list[str], parents: list[int]) -> None:
     tree = hanim_parents()
     if targets[0] != ROOT:
         raise ValueError(f"the root {bvh.joints[0].name!r} must map to {ROOT}")
-    used = [t for t in targets if t]
-    if len(used) != len(set(used)):
-        raise ValueError(
-            f"H-Anim names used twice: {sorted({t for t in used if used.count(t) > 1})}"
-        )
+    first: dict[str, int] = {}
+    for i, target in enumerate(targets):
+        if target and target in first:  # at the second joint that takes the name
+            raise MappingError(
+                f"H-Anim name {target!r} used twice: by {bvh.joints[first[target]].name!r} "
+                f"and {bvh.joints[i].name!r}",
+                i,
+            )
+        first.setdefault(target, i)
     for i, target in enumerate(targets):
         if not target or i == 0:
             continue
         if target not in tree and target != bvh.joints[i].name:
-            raise ValueError(f"{bvh.joints[i].name!r} maps to {target!r}, not an H-Anim 1.1 joint")
+            raise MappingError(
+                f"{bvh.joints[i].name!r} maps to {target!r}, not an H-Anim 1.1 joint", i
+            )
         above = _standard_ancestor(targets, parents, i, tree)
         if target in tree and not is_hanim_ancestor(above, target, tree):
-            raise ValueError(
+            raise MappingError(
                 f"{bvh.joints[i].name!r} -> {target!r} sits below {above!r}, "
-                "which is not its ancestor in H-Anim 1.1"
+                "which is not its ancestor in H-Anim 1.1",
+                i,
             )
 
 
