@@ -169,6 +169,7 @@ def test_valid_structure() -> None:
         lambda t: t + "\n\n",
         lambda t: t.rstrip("\n"),
         lambda t: t.replace("\n", "\r"),  # old Mac line ends
+        lambda t: t.replace("\n", "\r") + "\n",  # ... and an LF an editor added
     ],
     ids=[
         "crlf",
@@ -179,6 +180,7 @@ def test_valid_structure() -> None:
         "blank-lines",
         "no-eol",
         "cr-only",
+        "cr-then-lf",
     ],
 )
 def test_equivalent_spellings(change: Callable[[str], str]) -> None:
@@ -459,3 +461,14 @@ def test_a_utf16_clip_is_said_to_be_utf16(tmp_path: Path) -> None:
     with pytest.raises(BvhError) as error:
         read_bvh(clip)
     assert "UTF-16" in str(error.value) and error.value.diagnostics[0].code == "B101"
+
+
+def test_joint_names_that_make_one_vrml_name_are_refused_at_the_second() -> None:
+    text = VALID.replace("JOINT Chest", "JOINT left.Eye").replace("JOINT Leg", "JOINT left_Eye")
+    with pytest.raises(BvhError) as error:
+        parse_bvh(text)
+    (found,) = error.value.diagnostics
+    assert found.message == (
+        "joint names 'left.Eye' (line 6) and 'left_Eye' make one VRML name, 'left_Eye'"
+    )
+    assert found.source_line == "  JOINT left_Eye"

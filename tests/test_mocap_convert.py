@@ -395,9 +395,10 @@ def test_a_map_file_that_is_missing_or_not_text_is_reported_as_other_inputs_are(
     [
         ((r"Frame Time:.*", "Frame Time: 3600"), [], 1, "the clip is too long to convert"),
         ((None, None), ["--fps", "100000"], 2, "--fps: 100000 frames/s makes"),
+        ((r"Frame Time:.*", "Frame Time: 3600"), ["--fps", "1"], 1, "too long to convert"),
         ((r"OFFSET 0 20.6881 -0.73152", "OFFSET 0 1e308 -0.73152"), [], 1, "past 1e+09 m"),
     ],
-    ids=["frame-time-of-an-hour", "fps-too-high", "overflowing-offsets"],
+    ids=["frame-time-of-an-hour", "fps-too-high", "hour-frames-at-1-fps", "overflowing-offsets"],
 )
 def test_a_clip_too_long_or_too_large_is_refused_before_it_is_made(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], edit, args, exit_code, words

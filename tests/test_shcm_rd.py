@@ -207,3 +207,23 @@ def test_greedies_refuse_to_scale_a_zero_weight():
     (kept,) = rd_greedies([(channels, FRAMES, {1: 0.0, 2: 1.0})])
     with pytest.raises(ValueError, match="weight 0"):
         kept.plan({1: 1.0, 2: 1.0})
+
+
+def test_scaled_weights_that_tie_two_channels_plan_as_a_fresh_plan_does():
+    """Two channels of one motion whose weights the scaling makes equal tie on every cost:
+    the replanned costs must be the lockstep's own to the bit, or the tie breaks apart."""
+    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+    rng = np.random.default_rng(0)
+    for trial in range(60):
+        motion = np.cumsum(rng.normal(size=9))
+        channels = [scalar(1, motion), scalar(2, motion.copy()), scalar(3, rng.normal(size=9))]
+        raised = np.exp(0.5 * int(rng.integers(1, 5)))
+        weights = {1: float(rng.uniform(0.1, 3)), 3: float(rng.uniform(0.1, 3))}
+        weights[2] = weights[1] * raised
+        scaled = {**weights, 1: weights[1] * raised}  # channel 1 raised to channel 2's
+        early = bool(trial % 2)
+        (kept,) = rd_greedies([(channels, model, weights)], early_drops=early)
+        again, fresh = kept.plan(scaled), rd_plan(channels, model, scaled, early_drops=early)
+        assert [again.state(k) for k in range(again.last + 1)] == [
+            fresh.state(k) for k in range(fresh.last + 1)
+        ]

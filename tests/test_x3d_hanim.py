@@ -208,3 +208,17 @@ def test_an_x3d_humanoid_without_a_version_has_its_schemas_default(document, ver
     (report,) = check_humanoids(read_x3d(data)).humanoids
     assert report.version == version
     assert ("H110" in {d.code for d in report.diagnostics}) is (version != "1.1")
+
+
+def test_an_authored_viewpoint_site_is_kept_as_a_site():
+    """Only the writer's wrapper (named after the Viewpoint's DEF plus _view) is unwrapped;
+    a Site of the author's own, named otherwise, stays a Site."""
+    from vrmltools.x3d.reader import read_x3d
+
+    data = (
+        b'<X3D profile="Immersive" version="3.3"><Scene><HAnimHumanoid DEF="H" name="h">'
+        b'<HAnimSite name="l_eye_view" containerField="viewpoints"><Viewpoint DEF="V"/>'
+        b"</HAnimSite></HAnimHumanoid></Scene></X3D>"
+    )
+    (site,) = read_x3d(data).defs["H"]["viewpoints"]
+    assert (site.type, site["name"]) == ("Site", "l_eye_view")

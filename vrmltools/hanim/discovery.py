@@ -7,7 +7,9 @@ or skinning fields; a Segment has ``children`` and mass properties; a Displacer 
 ``coordIndex`` and ``displacements``; a Site is a named Transform-like interface made of
 Site items only.  A PROTO called ``Joint`` or ``Segment`` (or ``HAnimJoint``...) whose
 interface has none of the marks is still that, not a Site: the marks are optional items;
-and one called ``Site`` with items of its own is still a Site.
+one called ``Site`` with items of its own is still a Site; and one called ``Humanoid``,
+``Joint`` or ``Segment`` that lacks a required item is still that part when it has one
+of its items (``_NAMED_NEEDS``), so the checker can say what it lacks (H104).
 Field names are looked at, never types, so a PROTO whose field types are wrong is still
 found (and then reported).
 """

@@ -141,7 +141,8 @@ def check_duplicates(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 hint="every Joint, Segment and Site name must be unique in its humanoid",
             )
     for part in humanoid.repeated:
-        again = f"Joint {part.parent_joint.label}" if part.parent_joint else "humanoidBody"
+        holder = part.parent
+        again = f"{holder.role} {holder.label}" if holder else humanoid.body_field or "the body"
         yield Diagnostic(
             "H136",
             f"{part.role} {part.label} appears twice in the tree: a USE of it in {again}",
@@ -270,7 +271,11 @@ def check_direct(humanoid: Humanoid) -> Iterator[Diagnostic]:
             f"{part.role} {part.label} is in a {part.wrapper.type} in {place}, not directly in it",
             where(part.node),
             hint=f"H-Anim 1.1 puts a {part.role} directly in "
-            + ("its parent Joint's children" if above else "humanoidBody")
+            + (
+                ("its parent Joint's children" if part.role == "Joint" else "its Joint's children")
+                if above
+                else "humanoidBody"
+            )
             + f"; tools that walk the joint tree do not look inside the {part.wrapper.type}",
         )
 

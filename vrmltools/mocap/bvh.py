@@ -39,6 +39,7 @@ import numpy as np
 
 from vrmltools.errors import BvhError, Diagnostic, Location
 from vrmltools.io import UTF8_BOM, read_bytes
+from vrmltools.model.names import as_name
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
 ROTATION_CHANNELS = ("Xrotation", "Yrotation", "Zrotation")
@@ -187,8 +188,8 @@ def read_bvh(path: str | PathLike[str]) -> Bvh:
 
 def parse_bvh(text: str, filename: str | None = None) -> Bvh:
     """Parse BVH text into a :class:`Bvh`; raises :class:`BvhError` (B101/B102) when malformed."""
-    if "\r" in text and "\n" not in text:  # old Mac line ends: lines end at CR
-        text = text.replace("\r", "\n")
+    if "\r" in text:  # CRLF, and old Mac line ends (CR alone, maybe with a last LF)
+        text = text.replace("\r\n", "\n").replace("\r", "\n")
     cursor = _Cursor(text, filename)
     cursor.expect("HIERARCHY")
     joints = _parse_hierarchy(cursor)
@@ -323,7 +324,7 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
     """``ROOT name { ... }`` with nested JOINT and End Site blocks, read without recursion."""
     cursor.expect("ROOT")
     builders = [_open_joint(cursor, "ROOT", parent=-1)]
-    named = {builders[0].name: 0}
+    named = {as_name(builders[0].name): 0}
     stack = [0]
     while stack:
         token = cursor.next(f"'}}' closing {builders[stack[-1]].name!r}")
@@ -336,12 +337,17 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
                     token,
                 )
             joint = _open_joint(cursor, "JOINT", parent=stack[-1])
-            twin = named.setdefault(joint.name, len(builders))
-            if twin != len(builders):  # joints are mapped and DEF'd by their names
+            # joints are mapped by their names, and DEF'd by them made VRML names
+            twin = named.setdefault(as_name(joint.name), len(builders))
+            if twin != len(builders):
+                first, line = builders[twin], builders[twin].place[0].line
                 raise cursor.error_at(
-                    f"joint name {joint.name!r} given twice (first on line "
-                    f"{builders[twin].place[0].line})",
+                    f"joint name {joint.name!r} given twice (first on line {line})"
+                    if first.name == joint.name
+                    else f"joint names {first.name!r} (line {line}) and {joint.name!r} make "
+                    f"one VRML name, {as_name(joint.name)!r}",
                     joint.at,
+                    hint="rename one of them",
                 )
             builders.append(joint)
             stack.append(len(builders) - 1)

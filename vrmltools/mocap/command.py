@@ -59,7 +59,7 @@ def cmd_bvh(args: argparse.Namespace) -> int:
     from vrmltools.mocap.bvh import read_bvh
     from vrmltools.mocap.convert import Options, convert_bvh, read_mapping
     from vrmltools.mocap.humanoid import channel_count
-    from vrmltools.mocap.resample import ClipLengthError, FrameRateError
+    from vrmltools.mocap.resample import MAX_CLIP_FRAMES, ClipLengthError, FrameRateError
     from vrmltools.writers.vrml97 import dump
 
     check_output(args.output, [args.input, *([args.map] if args.map else [])], args.force)
@@ -69,7 +69,7 @@ def cmd_bvh(args: argparse.Namespace) -> int:
     try:
         result = convert_bvh(clip, options, filename=args.input)
     except ClipLengthError as long:
-        if args.fps != DEFAULT_FPS:
+        if clip.duration * DEFAULT_FPS <= MAX_CLIP_FRAMES:  # --fps made it so
             raise UsageError(f"--fps: {long}") from None
         raise BvhError(
             f"the clip is too long to convert: {long}",

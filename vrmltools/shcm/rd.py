@@ -238,6 +238,7 @@ class _Group:
     drops: _DropTerms | None = None  # with early drops
     frames: np.ndarray = field(default_factory=_unset)
     costs: np.ndarray = field(default_factory=_unset)
+    incs: np.ndarray = field(default_factory=_unset)  # (C, n - 2) each removal's error
     errors: np.ndarray = field(
         default_factory=_unset
     )  # (C, n - 1) summed error after 0, 1, ... removals
@@ -256,16 +257,16 @@ class _Group:
         new = np.array([weights[int(cid)] for cid in self.ids], dtype=np.float64)
         if ((self.weights == 0) & (new != 0)).any():
             raise ValueError("a channel of weight 0 has no greedy to scale")
-        ratio = np.where(self.weights > 0, new / np.where(self.weights > 0, self.weights, 1), 0.0)
         drops = None if self.drops is None else replace(self.drops, weight=new)
-        costs = self.costs * ratio[:, None]
-        return replace(self, weights=new, drops=drops, costs=costs, rank=_unset(), dropped=_unset())
+        out = replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
+        out.costs = self.incs * out.scale()[:, None]  # as _lockstep makes them: bit for bit
+        return out
 
     def take(self, steps: tuple[np.ndarray, ...]) -> None:
         """Keep the rows' greedies (:func:`_lockstep`'s frames, costs, increments, flags)."""
         frames, costs, incs, flags = steps
         count = len(self.channels)
-        self.frames, self.costs = frames.astype(np.int64), costs
+        self.frames, self.costs, self.incs = frames.astype(np.int64), costs, incs
         self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
         self.last = (flags | (self.bits <= 0)[:, None]).astype(np.int64)
 

@@ -610,21 +610,25 @@ class X3dReader:
         return value
 
 
-# X3D's names of fields and events, back to VRML97's (LOD.children is level) and H-Anim
 def _viewpoint_of(item: Any) -> Any:
     """A humanoid's ``viewpoints`` item as H-Anim 1.1 has it: X3D takes only HAnimSites
-    there, so a Viewpoint comes wrapped in a Site of its own (``--hanim x3d`` writes it so);
-    such a Site, with no DEF and nothing but its name and the Viewpoint, is unwrapped."""
+    there, so ``--hanim x3d`` writes each Viewpoint in a Site of its own, named after the
+    Viewpoint's DEF plus ``_view``; such a Site (no DEF, nothing but that name and the
+    Viewpoint) is unwrapped, an authored one kept."""
     if not (isinstance(item, Node) and role_of(item.spec) == "Site" and item.name is None):
         return item
     inner = item.fields.get("children")
     if set(item.fields) <= {"name", "children"} and isinstance(inner, list) and len(inner) == 1:
         (viewpoint,) = inner
         if isinstance(viewpoint, Node) and viewpoint.type == "Viewpoint":
-            return viewpoint
+            name = item.fields.get("name", "")
+            made = f"{viewpoint.name}_view" if viewpoint.name is not None else ""
+            if name == made:  # the writer names it so (a nameless Viewpoint's not at all)
+                return viewpoint
     return item
 
 
+# X3D's names of fields and events, back to VRML97's (LOD.children is level) and H-Anim
 # 1.1's (HAnimHumanoid.skeleton is humanoidBody): keyed by node type, they never clash
 FIELDS_BACK = FIELD_RENAMES_BACK | HANIM_FIELD_RENAMES_BACK
 EVENTS_BACK = EVENT_RENAMES_BACK | HANIM_EVENT_RENAMES_BACK
