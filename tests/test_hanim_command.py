@@ -89,3 +89,12 @@ def test_a_humanoid_without_a_def_name_is_summarised_without_one(tmp_path, capsy
     assert main(["hanim", str(plain)]) == 0
     out = capsys.readouterr().out
     assert "humanoid 'synthetic' (PROTO Humanoid): conformant" in out and "DEF None" not in out
+
+
+def test_a_humanoid_without_a_name_is_said_to_have_none(tmp_path, capsys):
+    nameless = tmp_path / "nameless.wrl"
+    nameless.write_text(figure_text(1).replace('  name "synthetic"\n', "", 1))
+    main(["hanim", str(nameless)])
+    assert (
+        "humanoid without a name (DEF hanim_synthetic, PROTO Humanoid)" in capsys.readouterr().out
+    )

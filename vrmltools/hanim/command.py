@@ -128,8 +128,9 @@ def summary_lines(report: HumanoidReport) -> list[str]:
     wrapper = report.humanoid.proto
     inside = "" if wrapper is None else f", in the body of PROTO {wrapper}"
     named = f"DEF {node.name}, " if node.name else ""
+    who = repr(report.name) if report.name else "without a name"
     lines = [
-        f"{node.location}: humanoid {report.name!r} ({named}PROTO {node.type}{inside}): {verdict}",
+        f"{node.location}: humanoid {who} ({named}PROTO {node.type}{inside}): {verdict}",
         f"    version {report.version!r}; interfaces look like H-Anim {report.interface}",
         f"    joints: {len(joints)}, Level of Articulation {loa}",
         f"    segments: {len(report.labels('Segment'))}, sites: {len(report.labels('Site'))}, "
