@@ -8,7 +8,7 @@ time, and their error reported: rotations in degrees, everything else in scene u
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -520,28 +520,23 @@ def joint_errors(a: Scene, ca: list[Channel], b: Scene, cb: list[Channel]) -> li
 def _site_names(root: Node) -> set[str]:
     """The DEF names of the H-Anim Sites under ``root`` (fingertips and the like: their
     errors are reported apart from the Joints')."""
-    out, stack, seen = set(), [root], set()
-    while stack:
-        node = stack.pop()
-        if id(node) not in seen:
-            seen.add(id(node))
-            if node.name and role_of(node.spec) == "Site":
-                out.add(node.name)
-            stack.extend(node.child_nodes())
-    return out
+    return {n.name for n in _under(root) if n.name and role_of(n.spec) == "Site"}
 
 
 def _holds_any(root: Node, ids: set[int]) -> bool:
+    return any(id(node) in ids for node in _under(root))
+
+
+def _under(root: Node) -> Iterator[Node]:
+    """``root`` and every node under it, each once."""
     stack, seen = [root], set()
     while stack:
         node = stack.pop()
         if id(node) in seen:
             continue
         seen.add(id(node))
-        if id(node) in ids:
-            return True
+        yield node
         stack.extend(node.child_nodes())
-    return False
 
 
 def format_diff(report: DiffReport) -> str:

@@ -80,7 +80,7 @@ class Part:
     role: str
     parent: Part | None  # the nearest enclosing part
     via: str  # the field of the enclosing node that holds it ("children", "displacers"...)
-    wrapper: Node | None = None  # the node that holds it when that is no part (a Transform)
+    holder: Node | None = None  # the node that holds it when that is no part (a Transform)
 
     @property
     def name(self) -> str:

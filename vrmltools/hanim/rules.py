@@ -262,13 +262,13 @@ def check_direct(humanoid: Humanoid) -> Iterator[Diagnostic]:
     """A Joint is a child of its Joint (HumanoidRoot of humanoidBody), and a Segment of
     its Joint, with no other node between (rules 2 and 3)."""
     for part in humanoid.parts:
-        if part.role not in ("Joint", "Segment") or part.wrapper is None:
+        if part.role not in ("Joint", "Segment") or part.holder is None:
             continue
         above = part.parent_joint
         place = f"Joint {above.label}" if above else humanoid.body_field or "the humanoid"
         yield Diagnostic(
             "H137",
-            f"{part.role} {part.label} is in a {part.wrapper.type} in {place}, not directly in it",
+            f"{part.role} {part.label} is in a {part.holder.type} in {place}, not directly in it",
             where(part.node),
             hint=f"H-Anim 1.1 puts a {part.role} directly in "
             + (
@@ -276,7 +276,7 @@ def check_direct(humanoid: Humanoid) -> Iterator[Diagnostic]:
                 if above
                 else "humanoidBody"
             )
-            + f"; tools that walk the joint tree do not look inside the {part.wrapper.type}",
+            + f"; tools that walk the joint tree do not look inside the {part.holder.type}",
         )
 
 

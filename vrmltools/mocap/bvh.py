@@ -309,15 +309,14 @@ class _Builder:
     parent: int
     brace: _Token
     at: int  # the offset of its name
-    place: tuple[Location, str]
     offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
     channels: tuple[str, ...] = ()
     end_site: np.ndarray | None = None
 
-    def freeze(self) -> Joint:
+    def freeze(self, cursor: _Cursor) -> Joint:
         end_site = None if self.end_site is None else _frozen(self.end_site)
-        offset = _frozen(self.offset)
-        return Joint(self.name, self.parent, offset, self.channels, end_site, self.place)
+        offset, place = _frozen(self.offset), cursor.location(self.at)
+        return Joint(self.name, self.parent, offset, self.channels, end_site, place)
 
 
 def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
@@ -340,7 +339,8 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
             # joints are mapped by their names, and DEF'd by them made VRML names
             twin = named.setdefault(as_name(joint.name), len(builders))
             if twin != len(builders):
-                first, line = builders[twin], builders[twin].place[0].line
+                first = builders[twin]
+                line = cursor.location(first.at)[0].line
                 raise cursor.error_at(
                     f"joint name {joint.name!r} given twice (first on line {line})"
                     if first.name == joint.name
@@ -357,7 +357,7 @@ def _parse_hierarchy(cursor: _Cursor) -> list[Joint]:
             stack.pop()
         else:
             raise _unclosed(cursor, builders[stack[-1]], token)
-    return [b.freeze() for b in builders]
+    return [b.freeze(cursor) for b in builders]
 
 
 def _unclosed(cursor: _Cursor, joint: _Builder, token: _Token) -> BvhError:
@@ -376,7 +376,7 @@ def _open_joint(cursor: _Cursor, keyword: str, parent: int) -> _Builder:
     if _CONTROL.search(name.text):
         raise cursor.error(f"joint name {name.text!r} holds a control character", name)
     brace = cursor.expect("{")
-    joint = _Builder(name.text, parent, brace, name.offset, cursor.location(name.offset))
+    joint = _Builder(name.text, parent, brace, name.offset)
     cursor.expect("OFFSET")
     joint.offset = _read_vector(cursor, f"the OFFSET of {name.text!r}")
     cursor.expect("CHANNELS")

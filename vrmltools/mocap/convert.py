@@ -90,7 +90,7 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
                 source_line=None if place is None else place[1],
             ) from None
         skeleton = resample(mapped, options.fps)
-    if not _finite(skeleton):
+    if not _within_reach(skeleton):
         raise BvhError(
             f"the figure's joint positions are past {FARTHEST_M:g} m (or not numbers): "
             "its OFFSETs or positions, added up and scaled, are too large",
@@ -118,7 +118,7 @@ FARTHEST_M = 1e9  # joint positions past this (a million km) are no figure; thei
 # and sums, as the geometry takes them, then stay far from overflowing a double
 
 
-def _finite(skeleton: HanimSkeleton) -> bool:
+def _within_reach(skeleton: HanimSkeleton) -> bool:
     """Whether every rotation is finite and every centre, End Site and root translation is
     within :data:`FARTHEST_M`."""
     places = [skeleton.translation, *(a for j in skeleton.joints for a in (j.center, j.end_sites))]

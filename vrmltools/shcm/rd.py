@@ -142,7 +142,8 @@ def _lockstep(
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes its cheapest frame (lowest index on ties) and its neighbours'
     costs are recomputed.  ``spans`` gives the rows' span entries (C, n, w + 1); returns,
-    in removal order, the frames (C, n-2), their key costs, error increments, and flags
+    in removal order, the frames (C, n-2), their error increments (a removal's cost is its
+    increment times the row's ``scale``), and flags
     for removals whose new gap is longer than the band (taken last, in index order,
     counted as no error).
 
@@ -170,7 +171,7 @@ def _lockstep(
     ).reshape(count, n - 2)
     inc = whole.copy()  # gaps of 2 and 1: nothing inside the kept ones
     frames = np.zeros((count, n - 2), dtype=np.intp)
-    costs, incs = np.zeros((count, n - 2)), np.zeros((count, n - 2))
+    incs = np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
     active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
     error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
@@ -190,7 +191,6 @@ def _lockstep(
             at = base + j
             taken = np.where(known, flat_cost[at], 0.0)
         frames[:, k], flags[:, k] = j, ~known
-        costs[:, k] = taken
         incs[:, k] = np.where(known, flat_inc[at], 0.0)
         if drops is not None:
             assert bits_none is not None
@@ -220,7 +220,7 @@ def _lockstep(
         new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
         flat_inc[fx], flat_whole[fx] = new, span
         flat_cost[fx] = np.where(fine, np.where(fine, new, 0.0) * scale[row], np.inf)
-    return frames, costs, incs, flags
+    return frames, incs, flags
 
 
 @dataclass(eq=False)
@@ -237,7 +237,6 @@ class _Group:
     tables: np.ndarray | None  # (C, n + 1) bits by kept count, for a CountedSize
     drops: _DropTerms | None = None  # with early drops
     frames: np.ndarray = field(default_factory=_unset)
-    costs: np.ndarray = field(default_factory=_unset)
     incs: np.ndarray = field(default_factory=_unset)  # (C, n - 2) each removal's error
     errors: np.ndarray = field(
         default_factory=_unset
@@ -251,22 +250,25 @@ class _Group:
         saves = self.bits > 0
         return np.where(saves, self.weights / np.where(saves, self.bits, 1), 0.0)
 
+    @property
+    def costs(self) -> np.ndarray:
+        """Each removal's key cost (C, n - 2), as :func:`_lockstep` weighs it, bit for bit."""
+        return self.incs * self.scale()[:, None]
+
     def reweighted(self, weights: Mapping[int, float]) -> _Group:
-        """The group with the rows' weights from ``weights``, each row's greedy as it was,
-        its costs scaled by the ratio of the weights (a zero weight must stay zero)."""
+        """The group with the rows' weights from ``weights``, each row's greedy as it was
+        (its costs follow the weights; a zero weight must stay zero)."""
         new = np.array([weights[int(cid)] for cid in self.ids], dtype=np.float64)
         if ((self.weights == 0) & (new != 0)).any():
             raise ValueError("a channel of weight 0 has no greedy to scale")
         drops = None if self.drops is None else replace(self.drops, weight=new)
-        out = replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
-        out.costs = self.incs * out.scale()[:, None]  # as _lockstep makes them: bit for bit
-        return out
+        return replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
 
     def take(self, steps: tuple[np.ndarray, ...]) -> None:
-        """Keep the rows' greedies (:func:`_lockstep`'s frames, costs, increments, flags)."""
-        frames, costs, incs, flags = steps
+        """Keep the rows' greedies (:func:`_lockstep`'s frames, increments, flags)."""
+        frames, incs, flags = steps
         count = len(self.channels)
-        self.frames, self.costs, self.incs = frames.astype(np.int64), costs, incs
+        self.frames, self.incs = frames.astype(np.int64), incs
         self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
         self.last = (flags | (self.bits <= 0)[:, None]).astype(np.int64)
 
@@ -309,7 +311,7 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
             if g.n <= 2:
                 count = len(g.channels)
                 nothing = np.zeros((count, 0))
-                g.take((nothing.astype(np.int64), nothing, nothing, nothing.astype(bool)))
+                g.take((nothing.astype(np.int64), nothing, nothing.astype(bool)))
     return groups
 
 
@@ -397,23 +399,22 @@ def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> K
     count, removals = group.frames.shape
     ids = group.ids
     step = np.broadcast_to(np.arange(removals + 1, dtype=np.int64), (count, removals + 1))
+    costs = group.costs
     if drops is None:
-        flag, cost, index = group.last, group.costs, group.frames
+        flag, cost, index = group.last, costs, group.frames
         valid = np.ones((count, removals), dtype=bool)
         step = step[:, :removals]
     else:
         drop_flag, drop_cost = drops
         head_flag, head_cost = drop_flag[:, :removals], drop_cost[:, :removals]
-        frame_first = (group.last < head_flag) | (
-            (group.last == head_flag) & (group.costs <= head_cost)
-        )
+        frame_first = (group.last < head_flag) | ((group.last == head_flag) & (costs <= head_cost))
         stop = np.full(count, removals, dtype=np.int64)
         if removals:
             stop = np.where(frame_first.all(axis=1), removals, np.argmin(frame_first, axis=1))
         is_frame = step < stop[:, None]
         pad = lambda x: np.concatenate([x, np.zeros((count, 1), dtype=x.dtype)], axis=1)  # noqa: E731
         flag = np.where(is_frame, pad(group.last), drop_flag)
-        cost = np.where(is_frame, pad(group.costs), drop_cost)
+        cost = np.where(is_frame, pad(costs), drop_cost)
         index = np.where(is_frame, pad(group.frames), group.n)
         valid = step <= stop[:, None]
     ids_2d = np.broadcast_to(ids[:, None], valid.shape)
