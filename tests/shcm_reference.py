@@ -1,6 +1,9 @@
 """The first rate-distortion greedy, kept as a reference: one heap over every candidate
 of the packet with versioned entries.  The library merges per-channel greedy orders
-instead (faster); tests check that both give the same order."""
+instead (faster); tests check that both give the same order.  Equal costs break by
+channel id, then (within a channel) by least error increment, then frame index: the
+increment before the index keeps a channel's own order its increments' order whatever
+its weight, where rounding ``increment x weight`` can tie two increments."""
 
 from __future__ import annotations
 
@@ -14,7 +17,7 @@ from vrmltools.shcm.rd import bits_per_frame, channel_edge_bits
 from vrmltools.shcm.types import ChannelFrames, SizeBits
 
 _NEVER = np.iinfo(np.int64).max
-Key = tuple[int, float, int, int, int]
+Key = tuple[int, float, int, float, int, int]
 
 
 class _Channel:
@@ -38,13 +41,14 @@ class _Channel:
 
     def key(self, i: int) -> Key:
         p, q, s = self.prev[i], self.next[i], self.sums
-        cost = (s[p][q] - s[p][i] - s[i][q]) * self.scale
-        return (int(self.bits <= 0), cost, self.id, i, self.version[i])
+        inc = s[p][q] - s[p][i] - s[i][q]
+        return (int(self.bits <= 0), inc * self.scale, self.id, inc, i, self.version[i])
 
     def drop_key(self) -> Key:
         size = self.edge_bits + max(0, self.kept - 2) * self.bits
         cost = self.weight * (self.hold_error - self.error) / size if size > 0 else 0.0
-        return (int(size <= 0), cost, self.id, self.n, self.version[self.n])
+        # a frame of equal cost goes first
+        return (int(size <= 0), cost, self.id, np.inf, self.n, self.version[self.n])
 
     def remove(self, i: int, rank: int) -> list[int]:
         """Unlink frame ``i``; returns its interior neighbours, whose costs changed."""
@@ -79,7 +83,7 @@ def reference_ranks(
     heapq.heapify(heap)
     rank = 0
     while heap:
-        *_, cid, i, version = heapq.heappop(heap)
+        _, _, cid, _, i, version = heapq.heappop(heap)
         state = states[cid]
         if version != state.version[i] or state.dropped != _NEVER:
             continue

@@ -202,6 +202,55 @@ def test_greedies_planned_under_scaled_weights_are_the_plan_of_those_weights(
     ]
 
 
+def test_a_channels_own_order_does_not_change_when_its_weight_is_scaled():
+    """Frames 1 and 2 share a time; at weight e^2 the rounded costs of removing them tie
+    where their increments (one ulp apart) do not, and the fresh plan must still remove
+    them in the increments' order, as the guard's replan of the weight-1 greedy does
+    (CI found it)."""
+    times = [
+        0.0,
+        0.05,
+        0.05,
+        0.08333333333333334,
+        0.13333333333333336,
+        0.16666666666666669,
+        0.2,
+        0.25,
+        0.25,
+        0.3,
+    ]
+    values = [
+        [-1.1214999524740012, -0.030486834279818128, 0.8293935325747387, -2.8355528018764797],
+        [0.37341986877127575, -0.541867959280545, 1.1568107093354782, -2.446150014580279],
+        [-1.4472684748061422, -0.11774663530412297, -0.19997150878940825, 1.6915443075372298],
+        [-0.5223006990879309, -0.6101006024778727, 1.2448208114657295, 2.238577101493087],
+        [0.25449262034165127, -0.8920753503023842, 1.791557732157953, 2.9007667952804477],
+        [0.49804850049169935, 1.302512267010809, 2.350404877588464, 0.7245013504340085],
+        [0.3625973173376276, -0.644683360227685, -0.6749275129390333, 1.3255799941772306],
+        [-1.5057741730655794, 0.6183470176247612, 0.4943818280345422, 2.298239916821802],
+        [1.450126998444967, 0.47301068317273104, -0.5783230053454601, -2.0142585052828177],
+        [0.004105038542138961, -0.3145994083494129, -1.3568370985990614, -2.1826462617687583],
+    ]
+    channels = [
+        ChannelFrames(1, "rotation", np.array(times), np.array(values)),
+        ChannelFrames(
+            0,
+            "rotation",
+            np.zeros(1),
+            np.array(
+                [[0.1257302210933933, -0.1321048632913019, 0.6404226504432821, 1.9683349641197863]]
+            ),
+        ),
+    ]
+    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+    (kept,) = rd_greedies([(channels, model, {0: 0.0, 1: 1.0})])
+    scaled = {0: 0.0, 1: float(np.exp(2.0))}
+    again, fresh = kept.plan(scaled), rd_plan(channels, model, scaled)
+    assert [again.state(k) for k in range(again.last + 1)] == [
+        fresh.state(k) for k in range(fresh.last + 1)
+    ]
+
+
 def test_greedies_refuse_to_scale_a_zero_weight():
     channels = [wiggle(1), wiggle(2)]
     (kept,) = rd_greedies([(channels, FRAMES, {1: 0.0, 2: 1.0})])

@@ -140,12 +140,14 @@ def _lockstep(
     spans: SpanStack, scale: np.ndarray, drops: _DropTerms | None = None
 ) -> tuple[np.ndarray, ...]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
-    each channel removes its cheapest frame (lowest index on ties) and its neighbours'
-    costs are recomputed.  ``spans`` gives the rows' span entries (C, n, w + 1); returns,
-    in removal order, the frames (C, n-2), their error increments (a removal's cost is its
-    increment times the row's ``scale``), and flags
-    for removals whose new gap is longer than the band (taken last, in index order,
-    counted as no error).
+    each channel removes the frame of least error increment (lowest index on ties) and its
+    neighbours' increments are recomputed.  ``spans`` gives the rows' span entries
+    (C, n, w + 1); returns, in removal order, the frames (C, n-2), their error increments
+    (a removal's cost is its increment times the row's ``scale``), and flags for removals
+    whose new gap is longer than the band (taken last, in index order, counted as no
+    error).  The order is the increments', not the costs': a positive ``scale`` cannot
+    change it, but rounding ``inc x scale`` can tie two increments, and the guard replans
+    these greedies under other weights.
 
     A frame's cost needs the entries of its two kept gaps and of the gap its removal
     opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so
@@ -175,33 +177,31 @@ def _lockstep(
     flags = np.zeros((count, n - 2), dtype=bool)
     active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
     error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
-    # Each step changes the costs of two frames per row, so they are kept up to date
-    # rather than recomputed from ``inc`` (inf for removed frames and unknown increments).
-    usable = alive & np.isfinite(inc)
-    cost = np.where(usable, np.where(usable, inc, 0.0) * scale[:, None], np.inf)
-    flat_cost, flat_inc, flat_whole = cost.reshape(-1), inc.reshape(-1), whole.reshape(-1)
+    # Each step changes the keys of two frames per row, so they are kept up to date rather
+    # than recomputed from ``inc`` (inf for removed frames and unknown increments).
+    key = np.where(alive & np.isfinite(inc), inc, np.inf)
+    flat_key, flat_inc, flat_whole = key.reshape(-1), inc.reshape(-1), whole.reshape(-1)
     two_rows = np.concatenate([rows, rows])
     for k in range(n - 2):
-        j = np.argmin(cost, axis=1)
+        j = np.argmin(key, axis=1)
         at = base + j
-        taken = flat_cost[at]
-        known = np.isfinite(taken)
+        known = np.isfinite(flat_key[at])
         if not known.all():
             j = np.where(known, j, np.argmax(alive, axis=1))
             at = base + j
-            taken = np.where(known, flat_cost[at], 0.0)
         frames[:, k], flags[:, k] = j, ~known
         incs[:, k] = np.where(known, flat_inc[at], 0.0)
         if drops is not None:
             assert bits_none is not None
             drop = drops.keys(error[:, None], np.array([k]))
             last = (~known | bits_none).astype(np.int64)[:, None]
+            taken = incs[:, k] * scale  # the cost the merge weighs, as _Group.costs
             active &= _frame_first(last, taken[:, None], drop)[:, 0]
             if not active.any():
                 break
             error = error + incs[:, k]
         alive[rows, j] = False
-        flat_cost[at] = np.inf
+        flat_key[at] = np.inf
         p, q = prev[at], succ[at]
         seg[base + p] = flat_whole[at]
         succ[base + p], prev[base + q] = q, p
@@ -219,7 +219,7 @@ def _lockstep(
         fine = np.isfinite(span) & np.isfinite(left) & np.isfinite(right)
         new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
         flat_inc[fx], flat_whole[fx] = new, span
-        flat_cost[fx] = np.where(fine, np.where(fine, new, 0.0) * scale[row], np.inf)
+        flat_key[fx] = new  # inf where not fine
     return frames, incs, flags
 
 
