@@ -68,7 +68,8 @@ def test_cli_json_has_the_documented_shape(tmp_path, capsys):
     )
     assert main(["diff", "--json", str(a), str(b)]) == 1
     report = json.loads(capsys.readouterr().out)
-    assert set(report) == {"channels", "joints", "missing", "summary"}
+    assert set(report) == {"a", "b", "channels", "joints", "missing", "summary"}
+    assert (report["a"], report["b"]) == (str(a), str(b))
     assert set(report["channels"][0]) == {
         "object",
         "field",

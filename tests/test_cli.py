@@ -210,3 +210,25 @@ def test_reports_go_to_stdout_and_other_commands_diagnostics_to_stderr(tmp_path,
         assert main([*command, str(odd)]) == 0
         out, err = capsys.readouterr()
         assert warning in err and "V302" not in out
+
+
+def test_every_json_report_is_one_object_naming_its_inputs(tmp_path, capsys):
+    """The README's promise: one JSON object per run, its inputs named in it."""
+    assert main(["split", str(EXAMPLE), "-o", str(tmp_path / "o")]) == 0
+    vas = str(tmp_path / "o" / "bouncing_ball.vas")
+    ball = str(EXAMPLE)
+    runs = {
+        ("check", ball): ("files", [ball]),
+        ("hanim", ball): ("files", [ball]),
+        ("info", ball): ("file", ball),
+        ("priorities", ball): ("file", ball),
+        ("stream-info", vas): ("file", vas),
+        ("diff", ball, ball): ("a", ball),
+    }
+    for argv, (key, value) in runs.items():
+        capsys.readouterr()
+        main([argv[0], "--json", *argv[1:]])
+        report = json.loads(capsys.readouterr().out)
+        assert isinstance(report, dict), argv
+        named = [f["file"] for f in report[key]] if key == "files" else report[key]
+        assert named == value, argv

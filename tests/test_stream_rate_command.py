@@ -137,7 +137,9 @@ def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path
     rules.write_text("L.intensity =5\nNothing* +1\n")
     assert main(["priorities", str(world), "--json", "--priorities", str(rules)]) == 0
     captured = capsys.readouterr()
-    rows = json.loads(captured.out)
+    report = json.loads(captured.out)
+    assert report["file"] == str(world)
+    rows = report["channels"]
     assert rows[0]["name"] == "L.intensity" and rows[0]["fp"] == 5 and rows[0]["corrected"]
     assert {r["name"] for r in rows} == {"A.translation", "A.rotation", "L.intensity"}
     assert all(np.isclose(r["fp"], r["lp"] + r["gp"]) for r in rows[1:])

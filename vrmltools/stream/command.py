@@ -194,7 +194,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
     rows, warnings = priority_table(ranks.places, rules)
     emit(scene.diagnostics + warnings)
     if args.json:
-        print_json([r.as_dict() for r in rows])
+        print_json({"file": args.input, "channels": [r.as_dict() for r in rows]})
     elif rows:
         print(format_priority_table(rows), end="")
     else:
@@ -243,7 +243,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
         plot_errors(report, args.plot)
     if args.json:
-        print_json(report.as_dict())
+        print_json({"a": args.a, "b": args.b, **report.as_dict()})
     else:
         print(format_diff(report), end="")
     return EXIT_OK if report.passed else EXIT_ERRORS
