@@ -174,11 +174,21 @@ def test_a_player_holds_a_channel_left_out_of_a_packet_at_its_last_value():
     assert not np.array_equal(player.sample(3.5)[gone], before.values[-1])
 
 
-def test_split_rate_of_a_world_without_animation_is_a_usage_error(tmp_path, capsys):
+def test_split_rate_of_a_world_without_animation_writes_empty_levels(tmp_path, capsys):
+    """A folder converted at rates holds still worlds too: each level is the empty stream
+    (which fits any budget), with a warning, and decodes at any level to the world."""
     still = tmp_path / "still.wrl"
     still.write_text("#VRML V2.0 utf8\nShape { geometry Box { } }\n")
-    assert main(["split", str(still), "-o", str(tmp_path / "out"), "--rate", "10k"]) == 2
-    assert "the stream lasts 0 s" in capsys.readouterr().err
+    out = tmp_path / "out"
+    assert main(["split", str(still), "-o", str(out), "--rate", "10k,14k"]) == 0
+    assert "[S107]" in capsys.readouterr().err
+    stream = unpack((out / "still.vas").read_bytes())
+    assert [level.parameter for level in stream.levels] == [10000.0, 14000.0]
+    assert stream.packets == []
+    back = tmp_path / "back.wrl"
+    args = ["decode", str(out / "still.wrl"), str(out / "still.vas"), "-o", str(back)]
+    assert main([*args, "--level", "1"]) == 0
+    assert "Box" in back.read_text()
 
 
 def test_stream_info_hex_shows_quantized_bodies(world, tmp_path, capsys):

@@ -180,6 +180,12 @@ _ROWS = [
         "stream of more than 10 minutes by default (its longest cycle); --duration cuts it",
         "",
     ),
+    (
+        "S107",
+        "warning",
+        "split --rate of a world without animation: every level is empty",
+        "(a world with no Interpolator driven by a TimeSensor)",
+    ),
     ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),
     ("S111", "error", "unsupported .vas version", ""),
     ("S112", "error", "truncated .vas file", "(a .vas file cut short)"),

@@ -99,7 +99,13 @@ def split_scene(
             )
     packets = packetize(channels, length, packet)
     stream = Stream([table_row(c) for c in channels], list(packets), length, packet)
-    if rates is not None:
+    if rates is not None and not channels:
+        # nothing to cull: each level is the empty stream, which fits any budget
+        diagnostics.append(
+            Diagnostic("S107", "the world has no animation to stream: every level is empty")
+        )
+        stream.packets, stream.levels = [], rates.levels()
+    elif rates is not None:
         bounds = np.array([p.time for p in packets] + [length])
         ranks = scene_priorities(scene, channels, bounds, rules, viewpoint)
         diagnostics.extend(ranks.warnings)
