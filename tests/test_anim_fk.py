@@ -83,3 +83,26 @@ def test_unanimated_fields_come_from_the_file():
     # A turns it a quarter about z to (-3, 0, 0) and moves it to (-2, 0, 0)
     np.testing.assert_allclose(positions["B"], [[-2.0, 0.0, 0.0]] * 2, atol=1e-12)
     np.testing.assert_allclose(positions["A"], [[1.0, 0.0, 0.0]] * 2, atol=1e-12)
+
+
+def test_positions_of_some_names_are_those_of_all_bit_for_bit():
+    """Posing only the named nodes and what is above them (the guard's checks) leaves
+    out the side branches, and gives the same values."""
+    scene = parse(
+        "#VRML V2.0 utf8\n"
+        "DEF R Transform { rotation 0 1 0 0.3 children [\n"
+        "  DEF S Transform { translation 0 1 0 children DEF T Transform { center 0 1 0 } }\n"
+        "  DEF U Transform { scale 2 1 1 children DEF V Transform { translation 1 0 0 } }\n"
+        "  Transform { children DEF W Transform { rotation 1 0 0 1 } }\n"
+        "] }\n"
+    )
+    rng = np.random.default_rng(3)
+    animated = {
+        (id(scene.defs["S"]), "rotation"): np.column_stack(
+            [rng.normal(size=(5, 3)), rng.normal(size=5)]
+        )
+    }
+    every = world_positions(scene.defs["R"], animated, 5)
+    some = world_positions(scene.defs["R"], animated, 5, ["T", "W"])
+    assert set(some) == {"T", "W"} and set(every) == {"R", "S", "T", "U", "V", "W"}
+    assert all(np.array_equal(some[name], every[name]) for name in some)

@@ -8,7 +8,8 @@ time, and their error reported: rotations in degrees, everything else in scene u
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+import itertools
+from collections.abc import Collection, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -336,16 +337,23 @@ def joint_frames(
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
     under ``root``, over ``n`` samples of the animated fields."""
-    tree = _tree(root, animated, n)
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for name, (linear, shift, center) in _named(_tree(root, animated, n), n).items():
+        world = np.zeros((n, 4, 4))
+        world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = linear, shift, 1.0
+        out[name] = (world, center)
+    return out
+
+
+def _named(tree: _Tree, n: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """DEF name -> (linear part, translation, centre) of the tree's first node of each name."""
+    out = {}
     for k, (node, mine) in enumerate(zip(tree.nodes, tree.values, strict=True)):
         if node.name and node.name not in out:
             center = mine.get("center")
             if center is None:
                 center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
-            world = np.zeros((n, 4, 4))
-            world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = tree.linear[k], tree.shift[k], 1.0
-            out[node.name] = (world, center)
+            out[node.name] = (tree.linear[k], tree.shift[k], center)
     return out
 
 
@@ -362,11 +370,17 @@ def node_origins(
     }
 
 
-def _tree(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> _Tree:
+def _tree(
+    root: Node,
+    animated: dict[tuple[int, str], np.ndarray],
+    n: int,
+    names: frozenset[str] | None = None,
+) -> _Tree:
     # Transform-like nodes in visit order, each with the index of its nearest such ancestor
     # (-1: none), so that all their matrices are made in a few numpy calls on stacks, and
     # their world matrices a level of the tree at a time (every product is the same
-    # 4 x 4 product as node by node, so the same values).
+    # 4 x 4 product as node by node, so the same values).  With ``names``, only the nodes
+    # of those names and the ones above them (and no ``owner``).
     found: list[tuple[Node, int]] = []
     owner: dict[int, int] = {}
 
@@ -385,6 +399,8 @@ def _tree(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> _T
                     visit(child, parent, seen)
 
     visit(root, -1, frozenset())
+    if names is not None:
+        found, owner = _above(found, names), {}
     if not found:
         return _Tree([], np.zeros((0, n, 3, 3)), np.zeros((0, n, 3)), [], owner)
     nodes = [node for node, _ in found]
@@ -424,13 +440,19 @@ def _tree(root: Node, animated: dict[tuple[int, str], np.ndarray], n: int) -> _T
 
 
 def world_positions(
-    root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
+    root: Node,
+    animated: dict[tuple[int, str], np.ndarray],
+    n: int,
+    names: Collection[str] | None = None,
 ) -> dict[str, np.ndarray]:
     """DEF name -> world position (n, 3) of each named Transform-like node under ``root``
-    (a Joint's centre, where its rotation turns about)."""
+    (a Joint's centre, where its rotation turns about); with ``names``, of those only (the
+    nodes above none of them are not posed)."""
+    tree = _tree(root, animated, n, None if names is None else frozenset(names))
     return {
-        name: np.einsum("nij,nj->ni", world[:, :3, :3], center) + world[:, :3, 3]
-        for name, (world, center) in joint_frames(root, animated, n).items()
+        name: _apply(linear, center) + shift
+        for name, (linear, shift, center) in _named(tree, n).items()
+        if names is None or name in names
     }
 
 
@@ -468,6 +490,20 @@ def animated_fields(
         for i, values in zip(group, sampled, strict=True):
             out[where[i]] = values
     return {key: out[key] for key in where}
+
+
+def _above(found: list[tuple[Node, int]], names: frozenset[str]) -> list[tuple[Node, int]]:
+    """The ``(node, parent index)`` list (parents first) cut to the nodes named in
+    ``names`` and their ancestors, the parent indices renumbered."""
+    needed = [False] * len(found)
+    for k in range(len(found) - 1, -1, -1):  # children before their parents
+        node, parent = found[k]
+        needed[k] = needed[k] or node.name in names
+        if needed[k] and parent >= 0:
+            needed[parent] = True
+    number = list(itertools.accumulate(needed, initial=-1))[1:]  # index among the kept
+    kept = itertools.compress(found, needed)
+    return [(node, number[p] if p >= 0 else -1) for node, p in kept]
 
 
 def _hierarchy_name(root: Node, index: int) -> str:

@@ -201,7 +201,7 @@ class _PacketErrors:
         self.starts = np.searchsorted(self.t, starts)  # each packet's first sample, its start
         self.levels = options.levels()
         fields = self._fields([c for c in channels if c.number in target.channels])
-        where = world_positions(target.node, fields, self.t.size)
+        where = world_positions(target.node, fields, self.t.size, target.joints)
         self.joints = [j for j in target.joints if j in where]  # the ones FK places
         if not self.joints:
             raise GuardError(f"--max-error: {target.name} has no Joint that FK can place")
@@ -269,7 +269,7 @@ class _PacketErrors:
         posed_at = at[changed]
         if posed_at.size:
             mine = {key: values[posed_at] for key, values in full.items()}
-            where = world_positions(self.target.node, mine, posed_at.size)
+            where = world_positions(self.target.node, mine, posed_at.size, self.joints)
             posed = np.stack([where[j] for j in self.joints], axis=1)
             error[posed_at] = np.linalg.norm(posed - self.reference[posed_at], axis=2)
         self.checked[level] = _Checked(read, full, error)
