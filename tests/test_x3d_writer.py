@@ -195,6 +195,39 @@ def test_a_node_of_the_wrong_class_for_its_place_is_dropped_and_its_def_moves_to
     assert not validation_errors(schema, root)
 
 
+def test_body_statements_where_x3d_takes_none_move_to_the_scene_or_proto_body(schema):
+    """VRML97 takes a ROUTE or PROTO in any node body; X3D only among a grouping node's
+    children.  The others move out: PROTOs before the statement that holds them, ROUTEs
+    after it (tovrmlx3d drops a ROUTE inside a ProtoInstance)."""
+    root, found = x3d(
+        "DEF TS TimeSensor { loop TRUE }\n"
+        "PROTO P [ exposedField SFVec3f t 0 0 0 ] { Transform { translation IS t } }\n"
+        "DEF PI PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 1 1 1 ] }\n"
+        "DEF A P { ROUTE PI.value_changed TO A.set_t }\n"
+        "DEF S Shape { PROTO G [ ] { Box { } } geometry G { }\n"
+        "  ROUTE TS.fraction_changed TO PI.set_fraction }\n"
+        "DEF M Material { ROUTE TS.cycleTime TO TS.set_startTime }\n"
+        "DEF T Transform { ROUTE TS.cycleTime TO TS.set_stopTime }\n"
+    )
+    scene = root.find("Scene")
+    tags = [(e.tag, e.get("DEF") or e.get("name") or e.get("toField")) for e in scene]
+    assert tags == [
+        ("TimeSensor", "TS"),
+        ("ProtoDeclare", "P"),
+        ("PositionInterpolator", "PI"),
+        ("ProtoInstance", "A"),
+        ("ROUTE", "set_t"),
+        ("ProtoDeclare", "G"),
+        ("Shape", "S"),
+        ("ROUTE", "set_fraction"),
+        ("ROUTE", "set_startTime"),  # out of the Material X3D drops (X107)
+        ("Transform", "T"),
+    ]
+    assert scene.find("Transform/ROUTE").get("toField") == "set_stopTime"  # a group holds it
+    assert found == ["<string>:8:5: X107"]
+    assert not validation_errors(schema, root)
+
+
 def test_head_keeps_comments_and_world_info():
     root, _ = to_x3d(vrmltools.parse('#VRML V2.0 utf8\n# made by hand\nWorldInfo { title "T" }'))
     metas = [(m.get("name"), m.get("content")) for m in root.iter("meta")]

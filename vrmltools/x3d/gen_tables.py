@@ -1,11 +1,13 @@
 """Regenerate ``x3d_nodes.tsv`` and ``x3d_fields.tsv`` from the official X3D XML Schema.
 
-Run ``python -m vrmltools.x3d.gen_tables SCHEMA.xsd OUTDIR``.  The tables hold, per concrete X3D
-node: its component and level and default ``containerField``; per attribute: X3D field type,
-default, value range (``minInclusive``/``maxInclusive``) and the component level it needs when it
-differs from the node's.  Node-valued fields (``SFNode``/``MFNode``, listed in the schema's
-``appinfo``) are rows too, without a default.  ``tests/test_x3d_tables.py`` checks the shipped
-tables against the schema when it is present.
+Run ``python -m vrmltools.x3d.gen_tables SCHEMA.xsd OUTDIR``.  The tables hold, per concrete
+X3D node: its component and level, default ``containerField`` and whether ROUTE and
+ProtoDeclare statements may stand among its children (``statements``); per attribute: X3D
+field type, default, value range (``minInclusive``/``maxInclusive``) and the component
+level it needs when it differs from the node's.  Node-valued fields (``SFNode``/``MFNode``,
+listed in the schema's ``appinfo``) are rows too, without a default.
+``tests/test_x3d_tables.py`` checks the shipped tables against the schema when it is
+present.
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from lxml import etree
 
 XS = "{http://www.w3.org/2001/XMLSchema}"
 NOT_FIELDS = {"DEF", "USE", "class", "containerField", "componentName", "componentLevel"}
-NODE_HEADER = ("node", "component", "level", "containerField")
+NODE_HEADER = ("node", "component", "level", "containerField", "statements")
+STATEMENTS = "ChildContentModelSceneGraphStructure"  # ROUTE, ProtoDeclare, IMPORT ...
 FIELD_HEADER = ("node", "field", "type", "default", "min", "max", "component", "level")
 
 
@@ -34,6 +37,22 @@ class Schema:
         self.simple = {e.get("name"): e for e in root.iter(f"{XS}simpleType") if e.get("name")}
         self.complex = {e.get("name"): e for e in root.findall(f"{XS}complexType")}
         self.elements = {e.get("name"): e for e in root.findall(f"{XS}element")}
+        self.groups = {e.get("name"): e for e in root.findall(f"{XS}group")}
+
+    def admits_statements(self, parts: list[etree._Element]) -> bool:
+        """Whether these parts of a node's definition hold the statements' group, directly
+        or through the groups they refer to."""
+        seen: set[str] = set()
+        todo = [g.get("ref", "") for part in parts for g in part.iter(f"{XS}group")]
+        while todo:
+            name = todo.pop()
+            if name == STATEMENTS:
+                return True
+            if name in seen or name not in self.groups:
+                continue
+            seen.add(name)
+            todo.extend(g.get("ref", "") for g in self.groups[name].iter(f"{XS}group"))
+        return False
 
     def field_type(self, attr: etree._Element) -> tuple[str, str, str]:
         """(X3D field type, min, max) of an attribute."""
@@ -92,7 +111,8 @@ class Schema:
                 continue  # not a node (statements, head, meta ...)
             component = _appinfo(element, "componentName")
             level = _appinfo(element, "componentLevel")
-            nodes.append((name, component, level, container))
+            statements = "1" if self.admits_statements([element, *chain]) else ""
+            nodes.append((name, component, level, container, statements))
             seen: set[str] = set()
             for part in [element, *chain]:
                 for attr in part.findall(f"{XS}attribute"):

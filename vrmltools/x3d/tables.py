@@ -33,6 +33,7 @@ class X3dNode:
     component: str
     level: int
     container: str  # the default containerField
+    statements: bool  # ROUTE and ProtoDeclare may stand among its children
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,13 @@ def _number(text: str) -> float | None:
 @cache
 def x3d_nodes() -> dict[str, X3dNode]:
     return {
-        r["node"]: X3dNode(r["node"], r["component"], int(r["level"] or 1), r["containerField"])
+        r["node"]: X3dNode(
+            r["node"],
+            r["component"],
+            int(r["level"] or 1),
+            r["containerField"],
+            r["statements"] == "1",
+        )
         for r in _rows("x3d_nodes.tsv")
     }
 

@@ -31,6 +31,7 @@ from vrmltools.model.scene import (
     Untyped,
     Word,
     canonical_header,
+    walk_statements,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
@@ -89,6 +90,10 @@ class X3dWriter:
         self.clamps: list[tuple[Node, str, Any]] = []  # (node, field, value written)
         self.dropped_fields: list[tuple[Node, str]] = []
         self.site_viewpoints: list[Node] = []  # humanoid viewpoints written in an HAnimSite
+        # ROUTEs and PROTOs of node bodies whose element cannot hold them (a Shape, a
+        # ProtoInstance, a dropped node), for the Scene or ProtoBody they belong to
+        self.hoisted: list[Statement] = []
+        self.hoisted_ids: set[int] = set()
 
     # bookkeeping -------------------------------------------------------------------------
 
@@ -104,22 +109,64 @@ class X3dWriter:
     def statements(
         self, parent: etree._Element, statements: list[Statement], routes: bool | None = None
     ) -> None:
-        """Write the statements (``routes``: only ROUTEs, or none of them; None: all)."""
+        """Write the statements (``routes``: only ROUTEs, or none of them, of a node body;
+        None: all, of a Scene or ProtoBody, which also takes the body statements hoisted
+        out of the nodes in each statement: PROTOs before it, ROUTEs after it)."""
         outer, self.owner = self.owner, statements
+        if routes is None:
+            outer_hoisted, self.hoisted = self.hoisted, []
         for statement in statements:
             if routes is not None and isinstance(statement, Route) != routes:
                 continue
-            if isinstance(statement, Node):
-                element = self.node(statement, TOP)
-                if element is not None:
-                    parent.append(element)
-            elif isinstance(statement, Route):
-                self.route(parent, statement)
-            elif isinstance(statement, ProtoDeclaration):
-                parent.append(self.proto(statement))
-            else:
-                parent.append(self.externproto(statement))
+            at = len(parent)
+            self.statement(parent, statement)
+            if routes is None:
+                pending, self.hoisted = self.hoisted, []
+                for moved in pending:
+                    if isinstance(moved, Route):
+                        self.route(parent, moved)
+                    elif not isinstance(moved, Node):  # a body holds no nodes as statements
+                        parent.insert(at, self.declare(moved))
+                        at += 1
+        if routes is None:
+            self.hoisted = outer_hoisted
         self.owner = outer
+
+    def statement(self, parent: etree._Element, statement: Statement) -> None:
+        if isinstance(statement, Node):
+            element = self.node(statement, TOP)
+            if element is not None:
+                parent.append(element)
+        elif isinstance(statement, Route):
+            self.route(parent, statement)
+        else:
+            parent.append(self.declare(statement))
+
+    def declare(self, proto: ProtoDeclaration | ExternProtoDeclaration) -> etree._Element:
+        if isinstance(proto, ProtoDeclaration):
+            return self.proto(proto)
+        return self.externproto(proto)
+
+    def body(self, node: Node, holds: bool) -> list[Statement]:
+        """The node's body statements to write inside its element (when it ``holds``
+        them), hoisting the others (:attr:`hoisted`)."""
+        mine = [s for s in node.statements if id(s) not in self.hoisted_ids]
+        if holds:
+            return mine
+        self.hoist(mine)
+        return []
+
+    def hoist(self, statements: list[Statement]) -> None:
+        for statement in statements:
+            if id(statement) not in self.hoisted_ids:
+                self.hoisted_ids.add(id(statement))
+                self.hoisted.append(statement)
+
+    def hoist_dropped(self, node: Node) -> None:
+        """The body statements in a node left out, and in its subtree: they stand apart
+        from it (a ROUTE to it is dropped later, with its warning)."""
+        walked = walk_statements([node], protos=False, unique=True)
+        self.hoist([s for s in walked if not isinstance(s, Node)])
 
     def route(self, parent: etree._Element, route: Route) -> None:
         source, target = route.source_node, route.target_node
@@ -187,6 +234,7 @@ class X3dWriter:
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
+            self.hoist_dropped(node)
             return None
         if self.in_humanoid_viewpoints(container) and node.type == "Viewpoint":
             return self.viewpoint_site(node)  # H-Anim 1.1 lists Viewpoints there
@@ -194,6 +242,7 @@ class X3dWriter:
             where = f"in {container}" if container else "at the top level"
             self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
             self.dropped.append((self.owner, container, node))
+            self.hoist_dropped(node)
             return None
         tag = "ProtoInstance" if proto else node.type
         element = etree.Element(tag)
@@ -248,9 +297,10 @@ class X3dWriter:
         self.need(info.component, info.level)
         outer, self.owner = self.owner, node
         self.is_connects(element, node)
-        self.statements(element, node.statements, routes=False)
+        statements = self.body(node, info.statements)
+        self.statements(element, statements, routes=False)
         self.hanim_fields(element, node, x3d_type)
-        self.statements(element, node.statements, routes=True)
+        self.statements(element, statements, routes=True)
         self.owner = outer
         return element
 
@@ -314,7 +364,7 @@ class X3dWriter:
             for decl in node.interface:
                 element.append(self.declaration(decl, values=True))
         # PROTOs declared in the body come first (the fields may use them), ROUTEs last
-        statements = node.statements
+        statements = self.body(node, not proto and x3d_nodes()[node.type].statements)
         if proto:  # the schema wants fieldValue, then IS
             if statements:
                 self.statements(element, statements, routes=False)
