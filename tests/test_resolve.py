@@ -324,3 +324,12 @@ def test_null_stays_a_value_where_a_node_may_be_null():
     )
     assert scene.nodes[0]["appearance"] is None
     assert scene.diagnostics == []
+
+
+def test_a_route_is_given_twice_only_between_the_same_nodes():
+    route = "ROUTE P.value_changed TO A.set_translation\n"
+    nodes = "DEF P PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 1 1 1 ] }\n"
+    assert "V408" in codes_of(nodes + "DEF A Transform { }\n" + route + route)
+    # DEF A again names another node: the second ROUTE drives that one
+    redefined = nodes + "DEF A Transform { }\n" + route + "DEF A Transform { }\n" + route
+    assert codes_of(redefined) == ["V406"]

@@ -57,3 +57,13 @@ Transform {
     defs = [n for n, line in enumerate(lines) if line.startswith("DEF ")]
     routes = [n for n, line in enumerate(lines) if line.startswith("ROUTE ")]
     assert len(defs) == 3 and len(routes) == 2 and max(defs) < min(routes)
+
+
+def test_a_name_holding_an_escape_is_not_the_name_the_escape_stands_for():
+    world = (
+        "#VRML V2.0 utf8\nDEF A:b Transform { translation 1 0 0 }\n"
+        "DEF A_x003A_b Transform { translation 2 0 0 }\nTransform { children USE A:b }\n"
+    )
+    lines = [line.strip() for line in dump_x3dv(vrmltools.parse(world))[0].splitlines()]
+    assert "DEF A_x003A_b Transform {" in lines and "DEF A_x005F_x003A_b Transform {" in lines
+    assert "USE A_x003A_b" in lines  # the first node, translation 1 0 0

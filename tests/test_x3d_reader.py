@@ -150,6 +150,17 @@ def test_x3d_output_is_a_fixed_point(entry):
     assert second == first
 
 
+def test_a_value_of_a_field_no_proto_declares_reads_back_as_written():
+    """Kept as written (V302): its text must not gain quotes at each pass."""
+    scene = vrmltools.parse(
+        "#VRML V2.0 utf8\nPROTO M [ ] { Shape { geometry Sphere { } } }\nM { whatever 1 }\n"
+    )
+    first, _ = dump_x3d(scene)
+    second, _ = dump_x3d(read_x3d(first))
+    assert second == first and b'name="whatever" value="1"' in first
+    assert "whatever 1" in vrmltools.dump(read_x3d(first))
+
+
 @pytest.mark.parametrize("entry", X3D_FILES, ids=ids(X3D_FILES))
 def test_corpus_x3d_files_read_and_write_as_vrml97(entry):
     scene = vrmltools.load(entry.path)

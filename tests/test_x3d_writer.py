@@ -178,6 +178,28 @@ def test_out_of_range_values_are_clamped_with_a_located_warning():
     assert found == ["<string>:3:1: X101", "<string>:3:1: X101"]
 
 
+def test_times_are_doubles_and_only_infinite_ones_are_clamped():
+    scene_root, found = x3d("TimeSensor { cycleInterval 1e39 stopTime 1e400 }")
+    sensor = scene_root.find("Scene/TimeSensor")
+    assert sensor.get("cycleInterval") == "1e+39"  # past single precision, a double still
+    assert sensor.get("stopTime") == "1.7976931348623157e+308"
+    assert [f.split()[-1] for f in found] == ["X101"]
+
+
+def test_a_kept_value_of_another_kind_than_x3d_field_is_dropped(schema):
+    """The VRML97 NURBS amendment gave NurbsCurve.controlPoint numbers; X3D 3.3 a node.
+    Written as attribute text it failed the schema and cut tovrmlx3d's reading short."""
+    text = (
+        "Shape { geometry NurbsCurve { order 3 controlPoint [ -5 0 2, 0 5 2, 5 0 2 ]\n"
+        "  knot [ 0 0 0 1 1 1 ] } }\nShape { geometry Box { } }"
+    )
+    root, found = x3d(text)
+    curve = root.find("Scene/Shape/NurbsCurve")
+    assert curve.get("controlPoint") is None and curve.get("order") == "3"
+    assert "<string>:2:18: X104" in found
+    assert not validation_errors(schema, root)
+
+
 def test_nodes_x3d_lacks_are_dropped_with_a_warning():
     scene_root, found = x3d("Group { children [ Zork { } ] }")
     assert len(scene_root.find("Scene/Group")) == 0

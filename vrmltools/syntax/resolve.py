@@ -118,7 +118,7 @@ class Scope:
     # is no cycle of the transformation hierarchy (a Script may hold itself in a field).
     indirect: int = 0
     outer: Scope | None = None  # for a PROTO default's namespace: the declaring scope
-    route_keys: set[tuple[str, str, str, str]] = field(default_factory=set)
+    route_keys: set[tuple[int, str, int, str]] = field(default_factory=set)  # node ids
 
     def node_type(self, name: str) -> NodeType | None:
         return self.protos.get(name) or BUILTIN_NODES.get(name)
@@ -651,7 +651,8 @@ class Resolver:
 
     def connect(self, route: Route, source: Node, target: Node, scope: Scope) -> None:
         route.source_node, route.target_node = source, target
-        key = (route.source, route.source_field, route.target, route.target_field)
+        # by the nodes, not their names: a name DEFined again names another node
+        key = (id(source), route.source_field, id(target), route.target_field)
         if key in scope.route_keys:
             self.report("V408", "this ROUTE is given twice", route.location)
         scope.route_keys.add(key)

@@ -11,6 +11,8 @@ for a ``:``, which the classic grammar makes a token of its own.
 
 from __future__ import annotations
 
+import re
+
 from lxml import etree
 
 from vrmltools.errors import Diagnostic
@@ -189,8 +191,14 @@ class ClassicWriter:
 def classic_id(x3d_id: str, defined: set[str] | frozenset[str] = frozenset()) -> str:
     """The name an X3D ID stands for, as the classic encoding can write it: the VRML97 one,
     with a ``:`` (a token of its own there, as in ``COMPONENT name:level``) escaped as XML IDs
-    escape it."""
-    return decode_id(x3d_id, defined).replace(":", escape(":"))
+    escape it, and so the ``_`` of a literal escape too (``A_x003A_b`` is not ``A:b``)."""
+    name = decode_id(x3d_id, defined)
+    if "_x" in name:
+        name = _LITERAL_ESCAPE.sub(escape("_"), name)
+    return name.replace(":", escape(":"))
+
+
+_LITERAL_ESCAPE = re.compile(r"_(?=x(?:[0-9A-F]{8}|[0-9A-F]{4})_)")
 
 
 def value_text(text: str, type_name: str) -> str:

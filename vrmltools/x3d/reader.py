@@ -29,6 +29,7 @@ from vrmltools.model.scene import (
     Scene,
     Statement,
     Untyped,
+    Word,
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
@@ -730,7 +731,9 @@ def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
     """An attribute of a field VRML97 lacks, kept as written (typed by X3D's table if known)."""
     if not text.strip() and (ftype is None or ftype.kind != "string" or ftype.multi):
         return Untyped([], ftype is not None and ftype.multi)
-    if ftype is None or (ftype.kind == "string" and not ftype.multi):
+    if ftype is None:  # the text as written, not a string to quote when written again
+        return Untyped([Word(text)], False)
+    if ftype.kind == "string" and not ftype.multi:
         return Untyped([text], False)
     try:
         value = decode(text, ftype)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import re
+import sys
 from typing import Any
 
 import numpy as np
@@ -64,6 +65,8 @@ from vrmltools.x3d.tables import (
 
 XML_DECLARATION = b'<?xml version="1.0" encoding="UTF-8"?>\n'
 FLOAT_MAX = 3.4028234663852886e38  # X3D floats are single precision
+DOUBLE_MAX = sys.float_info.max
+DOUBLE_TYPES = frozenset({"SFTime", "MFTime"})  # VRML97's double-precision types
 SCRIPT_SCHEMES = ("javascript:", "ecmascript:", "vrmlscript:")
 TOP = ""  # the place of a statement (Scene, ProtoBody): no containerField, no metadata
 METADATA_PLACES = (None, "metadata")  # None: a field's value (field, fieldValue)
@@ -485,10 +488,23 @@ class X3dWriter:
         container: str | None,
         location: Location | None,
     ) -> None:
-        """A value kept as written (field unknown to VRML97 but known to X3D)."""
+        """A value kept as written (field unknown to VRML97 but known to X3D); the part of
+        it that is not of the X3D field's kind, nodes or values, is dropped (X104)."""
         ftype = X3D_FIELD_TYPES.get(type_name)
+        nodal = None if ftype is None else ftype.kind == "node"
+        unlike = [i for i in value.items if nodal is not None and isinstance(i, Node) != nodal]
+        if unlike:
+            kind = "nodes" if nodal else "values, not nodes"
+            self.warn(
+                "X104",
+                f"{element.tag}.{attribute} takes {kind} in X3D {X3D_VERSION}; "
+                "the value written is dropped",
+                location,
+            )
         parts: list[str] = []
         for item in value.items:
+            if any(item is u for u in unlike):
+                continue
             if isinstance(item, Node):
                 written = self.node(item, container)
                 if written is not None:
@@ -516,9 +532,10 @@ class X3dWriter:
         low, high = xfield.low, xfield.high
         if ftype.name in ("SFColor", "MFColor"):
             low, high = 0.0, 1.0
-        if ftype.kind == "float":
-            low = -FLOAT_MAX if low is None else low
-            high = FLOAT_MAX if high is None else high
+        if ftype.kind == "float":  # finite, within single or double precision
+            largest = DOUBLE_MAX if ftype.name in DOUBLE_TYPES else FLOAT_MAX
+            low = -largest if low is None else low
+            high = largest if high is None else high
         if low is None and high is None:
             return value
         lo = -math.inf if low is None else low
