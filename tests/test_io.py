@@ -166,3 +166,24 @@ def test_replacing_a_file_keeps_its_mode_and_writes_through_a_symlink(tmp_path):
     write_text(link, "new")
     assert link.is_symlink() and target.read_text() == "new"
     assert target.stat().st_mode & 0o777 == 0o600  # --force keeps a private file private
+
+
+def test_a_binary_input_is_read_once_so_a_pipe_reads_as_a_file(tmp_path):
+    from vrmltools.io import read_magic
+
+    data = b"VASMAGIC" + bytes(range(256)) * 400  # past the first 64 kB read
+    source, fifo = tmp_path / "data", tmp_path / "in.fifo"
+    source.write_bytes(data)
+    os.mkfifo(fifo)
+    copy = f"open({str(fifo)!r}, 'wb').write(open({str(source)!r}, 'rb').read())"
+    writer = subprocess.Popen([sys.executable, "-c", copy])
+    try:
+        assert read_magic(str(fifo), b"VASMAGIC") == data
+    finally:
+        writer.wait(timeout=30)
+
+
+def test_an_output_name_of_255_bytes_can_be_written(tmp_path):
+    target = tmp_path / ("n" * 251 + ".wrl")
+    write_text(str(target), "x")
+    assert target.read_text() == "x" and os.listdir(tmp_path) == [target.name]

@@ -183,3 +183,21 @@ ROUTE Path.value_changed TO Near.set_translation
     assert near.max_error < 0.01  # every key kept, to the quantizer's step
     assert [m["object"] for m in report.missing] == ["Far"]  # dropped in the only packet
     assert report.summary["max_value_error"] == pytest.approx(3.74, abs=0.01)  # Far, held
+
+
+def test_a_target_field_of_another_type_is_refused_not_routed():
+    """A structure whose Arm is a PROTO with an SFVec3f field named rotation: a ROUTE
+    from the stream's OrientationInterpolator to it would be ill-typed (V405)."""
+    data = pack(split_scene(vrmltools.parse(SMALL)).stream)
+    structure = vrmltools.dump(split_scene(vrmltools.parse(SMALL)).structure).replace(
+        "DEF Arm Transform {",
+        "DEF Arm Fake {",
+    )
+    fake = "PROTO Fake [ exposedField SFVec3f rotation 0 0 0 exposedField SFVec3f translation"
+    fake += " 0 0 0 exposedField MFNode children [ ] ] { Transform { children IS children } }\n"
+    decoded = decode_scene(vrmltools.parse(HEADER + fake + structure.split("\n", 1)[1]), data)
+    (refused,) = [d for d in decoded.diagnostics if d.code == "S103"]
+    assert "Arm.set_rotation is SFVec3f, the channel's OrientationInterpolator sends" in str(
+        refused
+    )
+    vrmltools.parse(vrmltools.dump(decoded.scene))  # what is written reads back clean

@@ -414,3 +414,54 @@ def test_bytes_after_the_index_are_a_warning_and_the_stream_reads_whole(tmp_path
     assert "[S115]" in capsys.readouterr().err
     assert {"Move", "Turn", "Dim", "Tint", "Morph"} <= set(vrmltools.load(out).defs)
     assert pack(unpack(DATA + b"x")) == DATA  # the stream as it was, the byte left
+
+
+def with_index_kind(data: bytes, kind: int) -> bytes:
+    """The bytes with the first index entry's packet kind set to ``kind``, the index CRC
+    made right again."""
+    header = unpack_header(Reader(data))
+    at, length = int(header.info["index_offset"]), int(header.info["index_length"])
+    entry_at = at + fmt.STRUCTS["index"].size
+    entry = fmt.unpack_record("index_entry", data, entry_at)
+    entry["kind"] = kind
+    out = data[:entry_at] + fmt.pack_record("index_entry", entry)
+    out += data[entry_at + fmt.STRUCTS["index_entry"].size : at + length - 4]
+    return out + fmt.crc32(out[at:]).to_bytes(4, "little") + data[at + length :]
+
+
+def test_an_unknown_packet_kind_in_the_index_is_a_located_fault(tmp_path, capsys):
+    data = with_index_kind(DATA, len(fmt.PACKET_KINDS))  # one past the table
+    vas = tmp_path / "k.vas"
+    vas.write_bytes(data)
+    for args in (["stream-info", str(vas)], ["stream-info", "--hex", str(vas)]):
+        assert main(args) == 1
+        assert "unknown packet kind code 2 [S113]" in capsys.readouterr().err
+
+
+def test_description_packets_are_followed_by_the_dump_and_a_retyping_refused(tmp_path, capsys):
+    from dataclasses import replace
+
+    from vrmltools.stream.info import annotate
+    from vrmltools.stream.packets import Change, DescriptionPacket
+
+    row = STREAM.channels[0]
+    added = replace(row, number=99, interpolator="Another")
+    late = [replace(f, channel=99) for f in STREAM.packets[-1].frames if f.channel == row.number]
+    packets = [
+        *STREAM.packets[:-1],
+        DescriptionPacket(STREAM.packets[-1].time, [Change("add", added)]),
+    ]
+    packets.append(replace(STREAM.packets[-1], frames=[*STREAM.packets[-1].frames, *late]))
+    assert "block" in annotate(pack(replace(STREAM, packets=packets)))  # the new channel's widths
+    other = next(c for c in STREAM.channels if c.type != row.type)
+    retyped = replace(other, number=row.number)
+    packets = [
+        *STREAM.packets[:1],
+        DescriptionPacket(STREAM.packets[1].time, [Change("redefine", retyped)]),
+    ]
+    vas, structure = tmp_path / "r.vas", tmp_path / "s.wrl"
+    vas.write_bytes(pack(replace(STREAM, packets=packets)))
+    structure.write_text(vrmltools.dump(split_scene(vrmltools.parse(SMALL), packet=0.5).structure))
+    assert main(["decode", str(structure), str(vas), "-o", str(tmp_path / "o.wrl")]) == 1
+    err = capsys.readouterr().err
+    assert f"{vas}: error: channel {row.number} is redefined" in err and "[S103]" in err

@@ -224,6 +224,7 @@ def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):
     ("options", "message"),
     [
         (["--packet", "1e-9"], "packets (at most 1000000); choose longer packets"),
+        (["--packet", "5e-324"], "packets of 4.94066e-324 s are too short for 2.5 s"),
         (["--duration", "1e8", "--packet", "1000"], "frames over 1e+08 s (at most 20000000)"),
         (["--fps", "1e12"], "more than 20000000 frames a cycle"),
     ],

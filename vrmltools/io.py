@@ -43,20 +43,28 @@ def utf8_text(data: bytes, name: str, fail: Callable[[str, Location], Exception]
 def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
     """:func:`read_bytes` of a binary format that starts with ``magic``: a file that does
     not (after gunzip) is read no further than its first bytes, which the format's reader
-    then refuses; so a device, or gzip of gigabytes of zeros, costs nothing."""
+    then refuses; so a device, or gzip of gigabytes of zeros, costs nothing.  The file is
+    opened once, so a pipe or FIFO reads as a file does."""
     try:
         with open(path, "rb") as handle:
             head = handle.read(1 << 16)
+            plain = head
+            if head[:2] == GZIP_MAGIC:
+                try:
+                    plain = zlib.decompressobj(wbits=31).decompress(head, len(magic))
+                except zlib.error:
+                    plain = magic  # gunzip says what is wrong with it
+                if len(plain) < len(magic):
+                    plain = magic  # cut short: gunzip says so
+            if not plain.startswith(magic):
+                return plain[: len(magic)]
+            rest = _bounded_read(handle, max_bytes - len(head))
     except OSError as error:
         raise InputError(f"cannot read file: {error.strerror}", Location(path)) from None
-    if head[:2] == GZIP_MAGIC:
-        try:
-            head = zlib.decompressobj(wbits=31).decompress(head, len(magic))
-        except zlib.error:
-            head = magic  # read_bytes says what is wrong with it
-    if not head.startswith(magic):
-        return head[: len(magic)]
-    return read_bytes(path, max_bytes)
+    if rest is None:
+        raise InputError(f"the input is larger than {max_bytes} bytes", Location(path), code="V103")
+    data = head + rest
+    return gunzip(data, path, max_bytes) if data[:2] == GZIP_MAGIC else data
 
 
 def byte_place(data: bytes, offset: int, name: str | None) -> Location:
@@ -201,11 +209,22 @@ def write_files(files: Sequence[tuple[str | os.PathLike[str], Data]]) -> None:
             Path(tmp).unlink(missing_ok=True)
 
 
+NAME_MAX = 255  # bytes of a file name on the usual file systems
+
+
+def _temporary_prefix(target: Path) -> str:
+    """``.NAME.``, NAME cut so that the temporary name (8 random characters and ``.tmp``
+    more) is no longer than a name may be: a target of 255 bytes can be written."""
+    room = NAME_MAX - len("...tmp") - 8
+    return f".{os.fsdecode(os.fsencode(target.name)[:room])}."
+
+
 def _temporary(target: Path, data: Data) -> str:
     """``data`` in a new temporary file beside ``target``, on disk, with the mode a new
     file gets; its name."""
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
+        prefix = _temporary_prefix(target)
+        fd, tmp = tempfile.mkstemp(prefix=prefix, suffix=".tmp", dir=target.parent)
     except OSError as error:
         raise _cannot_write(target, error) from None
     try:

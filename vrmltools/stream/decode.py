@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vrmltools.anim.channels import Channel, parent_names, scopes
-from vrmltools.errors import Diagnostic, StreamError
+from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.model.scene import Node, Route, Scene, Statement
 from vrmltools.spec.nodes import BUILTIN_NODES
 from vrmltools.stream.pack import Reader, unpack_header, unpack_lenient
@@ -33,8 +33,16 @@ def authenticate(channel: Channel, scope: _Scope) -> str | None:
     target = scope.defs.get(channel.object)
     if target is None:
         return f"object {channel.object!r} is not in the structure"
-    if target.spec is not None and target.spec.event_in(channel.routes.value_in) is None:
+    takes = None if target.spec is None else target.spec.event_in(channel.routes.value_in)
+    if target.spec is not None and takes is None:
         return f"{channel.object} ({target.type}) has no eventIn {channel.routes.value_in}"
+    interpolator = BUILTIN_NODES.get(channel.kind)
+    sends = None if interpolator is None else interpolator.event_out(channel.routes.value_out)
+    if takes is not None and sends is not None and takes.type != sends.type:
+        return (
+            f"{channel.object}.{channel.routes.value_in} is {takes.type}, "
+            f"the channel's {channel.kind} sends {sends.type}"
+        )
     parent = scope.parents.get(id(target), "")
     if parent != channel.parent:
         return f"{channel.object}'s parent is {parent!r}, the stream says {channel.parent!r}"
@@ -198,6 +206,10 @@ def decode_scene(
     unpacked = unpack_lenient(data, name, level if level in levels else None)
     if level not in levels:
         raise LevelError(f"the stream has no level {level} (it has {sorted(levels)})")
-    channels = channels_from_packets(unpacked.stream, level)
+    try:
+        channels = channels_from_packets(unpacked.stream, level)
+    except StreamError as error:  # the file is where the fault is
+        first = error.first
+        raise StreamError(first.message, Location(name), code=first.code) from None
     diagnostics = unpacked.warnings + merge(structure, channels)
     return Decoded(structure, diagnostics, unpacked.errors)

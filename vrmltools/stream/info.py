@@ -217,9 +217,12 @@ def annotate(data: bytes, name: str | None = None) -> str:
             a.take(size, f"packet[{p}] quantized body ({head['count']} blocks, {size} bytes)")
             continue
         for b in range(head["count"]):
-            if head["kind"] == 1:
-                a.record("change", f"packet[{p}] change[{b}] ")
-                a.channel(f"packet[{p}] change[{b}] ")
+            if head["kind"] == 1:  # the channel table as it stands from here on
+                change = a.record("change", f"packet[{p}] change[{b}] ")
+                number = fmt.unpack_record("channel", data, a.offset)["number"]
+                width = a.channel(f"packet[{p}] change[{b}] ")
+                if fmt.CHANGE_OPS[change["op"]] != "remove":
+                    widths[number] = width
                 continue
             block = a.record("block", f"packet[{p}] block[{b}] ")
             n, width = block["frame_count"], widths[block["channel"]]

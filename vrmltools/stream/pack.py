@@ -765,7 +765,10 @@ def unpack_index(reader: Reader, header: Header) -> list[dict[str, Any]]:
         )
     entries = []
     for _ in range(int(head["entry_count"])):
+        entry_at = offset
         entry, offset = reader.record("index_entry", offset)
+        if not 0 <= int(entry["kind"]) < len(fmt.PACKET_KINDS):
+            raise reader.fail(f"unknown packet kind code {entry['kind']}", entry_at, "S113")
         entries.append(entry)
     start = int(header.info["data_offset"])
     end = start + int(header.info["data_length"])

@@ -130,14 +130,16 @@ MAX_FRAMES = 20_000_000  # frames of one channel over the whole stream
 
 
 def packet_count(duration: float, packet: float) -> int:
-    count = max(1, math.ceil(duration / packet - 1e-9))
-    if count > MAX_PACKETS:
+    ratio = duration / packet - 1e-9  # inf for a packet of a denormal length
+    if not ratio <= MAX_PACKETS:
         raise StreamError(
-            f"{duration:g} s in packets of {packet:g} s makes {count:.3g} packets "
-            f"(at most {MAX_PACKETS}); choose longer packets",
+            f"{duration:g} s in packets of {packet:g} s makes {math.ceil(ratio):.3g} packets "
+            f"(at most {MAX_PACKETS}); choose longer packets"
+            if math.isfinite(ratio)
+            else f"packets of {packet:g} s are too short for {duration:g} s; choose longer ones",
             code="S104",
         )
-    return count
+    return max(1, math.ceil(ratio))
 
 
 def unrolled(channel: Channel, duration: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -272,6 +274,7 @@ def channels_from_packets(stream: Stream, level: int = 0) -> list[Channel]:
     tails: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for packet in stream.packets:
         if isinstance(packet, DescriptionPacket):
+            one_interpolator(rows, packet)
             apply_changes(rows, packet)
             for change in packet.changes:
                 found.setdefault(change.channel.number, [])
@@ -311,6 +314,7 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
     waiting: dict[int, list[DataPacket]] = {}
     for packet in stream.packets:
         if isinstance(packet, DescriptionPacket):
+            one_interpolator(rows, packet)
             apply_changes(rows, packet)
             continue
         if packet.level != level:
@@ -367,6 +371,19 @@ def _held_keys(interval: float, loop: bool, time: float, duration: float) -> np.
     keys = state[state[:, 0] == 0][:, 1]
     keys.flags.writeable = False  # shared between calls
     return keys
+
+
+def one_interpolator(rows: dict[int, Channel], packet: DescriptionPacket) -> None:
+    """Refuse a change that gives a channel values of another shape or kind: a player can
+    follow it, but one Interpolator cannot hold the frames from before and after."""
+    for change in packet.changes:
+        old, new = rows.get(change.channel.number), change.channel
+        if change.op == "redefine" and old is not None and old.type != new.type:
+            raise StreamError(
+                f"channel {new.number} is redefined at {packet.time:g} s from {old.type} to "
+                f"{new.type}: one Interpolator cannot hold both",
+                code="S103",
+            )
 
 
 def apply_changes(rows: dict[int, Channel], packet: DescriptionPacket) -> None:
