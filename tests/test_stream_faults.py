@@ -465,3 +465,22 @@ def test_description_packets_are_followed_by_the_dump_and_a_retyping_refused(tmp
     assert main(["decode", str(structure), str(vas), "-o", str(tmp_path / "o.wrl")]) == 1
     err = capsys.readouterr().err
     assert f"{vas}: error: channel {row.number} is redefined" in err and "[S103]" in err
+
+
+def test_stream_info_json_is_one_object_even_when_the_header_is_unreadable(tmp_path, capsys):
+    empty = tmp_path / "e.vas"
+    empty.write_bytes(b"")
+    assert main(["stream-info", "--json", str(empty)]) == 1
+    report = json.loads(capsys.readouterr().out)
+    assert report["file"] == str(empty) and [e["code"] for e in report["errors"]] == ["S112"]
+
+
+def test_the_hex_dump_of_a_corrupt_stream_shows_every_packet_it_can(tmp_path, capsys):
+    _, offset, size = PLACES[1]
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(flip(DATA, 8 * (offset + size // 2)))
+    assert main(["stream-info", "--hex", str(vas)]) == 1
+    out, err = capsys.readouterr()
+    assert "# packet 1: corrupt, not read" in out and "packet[1] packet" not in out
+    assert "packet[2] packet.kind" in out and "# Index" in out and "[S114]" in err
+    assert parse_hex(out) == vas.read_bytes()  # every byte is shown, read or not

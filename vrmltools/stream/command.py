@@ -19,6 +19,7 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
+from vrmltools.errors import VrmlError
 from vrmltools.io import read_magic, write_text
 from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
@@ -203,13 +204,28 @@ def cmd_priorities(args: argparse.Namespace) -> int:
 
 
 def cmd_stream_info(args: argparse.Namespace) -> int:
-    from vrmltools.stream.info import annotate, fault_lines, format_stream_info, stream_info
+    from vrmltools.stream.info import (
+        annotate,
+        fault_lines,
+        format_stream_info,
+        hex_faults,
+        stream_info,
+    )
 
     data = read_magic(args.stream, MAGIC)
     if args.hex:
         print(annotate(data, args.stream), end="")
-        return EXIT_OK
-    info = stream_info(data, args.stream)
+        faults = hex_faults(data, args.stream)
+        for fault in faults:
+            print(fault, file=sys.stderr)
+        return EXIT_ERRORS if faults else EXIT_OK
+    try:
+        info = stream_info(data, args.stream)
+    except VrmlError as failure:
+        if args.json:  # one JSON object whatever the input: here the fault that stops it
+            found = [d.as_dict() for d in failure.diagnostics]
+            print_json({"file": args.stream, "errors": found, "warnings": []})
+        raise
     if args.json:
         print_json(info)
     else:

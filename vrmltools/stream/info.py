@@ -3,6 +3,7 @@ hex dump (the golden fixtures' first form)."""
 
 from __future__ import annotations
 
+import struct
 from typing import Any
 
 from vrmltools.anim.channels import Channel
@@ -190,11 +191,40 @@ class _Annotator:
 
 def annotate(data: bytes, name: str | None = None) -> str:
     """The file as annotated hex: offset, bytes, and the field each run of bytes is.  The
-    file is checked first (a corrupt header or packet raises a located StreamError)."""
-    from vrmltools.stream.pack import unpack
+    file is checked first: a corrupt header raises a located StreamError; a corrupt packet
+    (:func:`hex_faults` says why), or an index that is not there, is shown unread."""
+    from vrmltools.stream.pack import unpack_lenient
 
-    unpack(data, name)
+    good = {number: offset for number, offset, _ in unpack_lenient(data, name).places}
     a = _Annotator(data)
+    info, quantized, widths = _header_part(a)
+    a.lines.append("# Data Part")
+    data_end = min(info["data_offset"] + info["data_length"], len(data))
+    for p in range(info["packet_count"]):
+        if good.get(p) == a.offset:
+            _packet(a, p, quantized, widths)
+            continue
+        # its fields cannot be trusted, nor where it ends: unread up to the next good one
+        after = min((at for n, at in good.items() if n > p), default=data_end)
+        if after > a.offset:
+            a.lines.append(f"# packet {p}: corrupt, not read (the errors say why)")
+            a.take(after - a.offset, f"{after - a.offset} bytes")
+    a.lines.append("# Index")
+    try:
+        index = a.record("index")
+        for e in range(index["entry_count"]):
+            a.record("index_entry", f"entry[{e}] ")
+        a.record("index_crc")
+    except (StreamError, struct.error):
+        a.lines.append("# no whole index: the rest unread")
+    if a.offset < len(data):  # S115: shown, as every byte of the file is
+        a.lines.append("# After the stream (not part of it)")
+        a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes, ignored")
+    return "\n".join(a.lines) + "\n"
+
+
+def _header_part(a: _Annotator) -> tuple[dict[str, Any], set[int], dict[int, int]]:
+    """The header's lines; its stream info, quantized levels and channel widths."""
     a.lines.append("# Header Part")
     a.record("preamble")
     info = a.record("stream_info")
@@ -206,38 +236,39 @@ def annotate(data: bytes, name: str | None = None) -> str:
     table = a.record("channel_table")
     widths = {}
     for i in range(table["channel_count"]):
-        number = fmt.unpack_record("channel", data, a.offset)["number"]
+        number = fmt.unpack_record("channel", a.data, a.offset)["number"]
         widths[number] = a.channel(f"channel[{i}] ")
     a.record("header_crc")
-    a.lines.append("# Data Part")
-    for p in range(info["packet_count"]):
-        head = a.record("packet", f"packet[{p}] ")
-        if head["kind"] == 0 and head["level"] in quantized:
-            size = head["body_length"]
-            a.take(size, f"packet[{p}] quantized body ({head['count']} blocks, {size} bytes)")
+    return info, quantized, widths
+
+
+def _packet(a: _Annotator, p: int, quantized: set[int], widths: dict[int, int]) -> None:
+    """Packet ``p``'s lines (a description packet changes ``widths`` from here on)."""
+    head = a.record("packet", f"packet[{p}] ")
+    if head["kind"] == 0 and head["level"] in quantized:
+        size = head["body_length"]
+        a.take(size, f"packet[{p}] quantized body ({head['count']} blocks, {size} bytes)")
+        return
+    for b in range(head["count"]):
+        if head["kind"] == 1:  # the channel table as it stands from here on
+            change = a.record("change", f"packet[{p}] change[{b}] ")
+            number = fmt.unpack_record("channel", a.data, a.offset)["number"]
+            width = a.channel(f"packet[{p}] change[{b}] ")
+            if fmt.CHANGE_OPS[change["op"]] != "remove":
+                widths[number] = width
             continue
-        for b in range(head["count"]):
-            if head["kind"] == 1:  # the channel table as it stands from here on
-                change = a.record("change", f"packet[{p}] change[{b}] ")
-                number = fmt.unpack_record("channel", data, a.offset)["number"]
-                width = a.channel(f"packet[{p}] change[{b}] ")
-                if fmt.CHANGE_OPS[change["op"]] != "remove":
-                    widths[number] = width
-                continue
-            block = a.record("block", f"packet[{p}] block[{b}] ")
-            n, width = block["frame_count"], widths[block["channel"]]
-            a.take(4 * n, f"packet[{p}] block[{b}] cycles (uint32 x {n})")
-            a.take(8 * n, f"packet[{p}] block[{b}] keys (float64 x {n})")
-            a.take(8 * n * width, f"packet[{p}] block[{b}] values (float64 x {n * width})")
-    a.lines.append("# Index")
-    index = a.record("index")
-    for e in range(index["entry_count"]):
-        a.record("index_entry", f"entry[{e}] ")
-    a.record("index_crc")
-    if a.offset < len(data):  # S115: shown, as every byte of the file is
-        a.lines.append("# After the stream (not part of it)")
-        a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes, ignored")
-    return "\n".join(a.lines) + "\n"
+        block = a.record("block", f"packet[{p}] block[{b}] ")
+        n, width = block["frame_count"], widths[block["channel"]]
+        a.take(4 * n, f"packet[{p}] block[{b}] cycles (uint32 x {n})")
+        a.take(8 * n, f"packet[{p}] block[{b}] keys (float64 x {n})")
+        a.take(8 * n * width, f"packet[{p}] block[{b}] values (float64 x {n * width})")
+
+
+def hex_faults(data: bytes, name: str | None = None) -> list[StreamError]:
+    """The stream's packet faults (its header's raises), as ``stream-info`` reports them."""
+    from vrmltools.stream.pack import unpack_lenient
+
+    return unpack_lenient(data, name).errors
 
 
 def parse_hex(text: str) -> bytes:
