@@ -484,3 +484,14 @@ def test_the_hex_dump_of_a_corrupt_stream_shows_every_packet_it_can(tmp_path, ca
     assert "# packet 1: corrupt, not read" in out and "packet[1] packet" not in out
     assert "packet[2] packet.kind" in out and "# Index" in out and "[S114]" in err
     assert parse_hex(out) == vas.read_bytes()  # every byte is shown, read or not
+
+
+def test_a_corrupt_packet_of_another_level_is_a_warning_when_a_level_decodes():
+    two = pack(split_scene(vrmltools.parse(SMALL), rates=RateOptions((8000.0, 4000.0))).stream)
+    whole = unpack_lenient(two, level=0)
+    (_, offset, size), *_ = unpack_lenient(two, level=1).places
+    damaged = flip(two, 8 * (offset + size - 1))  # level 1's first packet
+    read = unpack_lenient(damaged, "t.vas", level=0)
+    assert read.errors == [] and len(read.stream.packets) == len(whole.stream.packets)
+    (warning,) = read.warnings
+    assert warning.code == "S116" and warning.location.offset == offset

@@ -202,6 +202,12 @@ _ROWS = [
         "bytes after the end of a .vas stream (ignored)",
         "(two .vas files joined)",
     ),
+    (
+        "S116",
+        "warning",
+        "corrupt packet of a level not decoded (the level decoded does not use it)",
+        "",
+    ),
     # SHCM priorities files (--priorities), S150-S199
     ("S150", "error", "priorities file: malformed rule", "(a line 'hanim_l_wrist' with no value)"),
     ("S151", "error", "priorities file: value is not =N, +N or -N", "(a line 'hanim_* x5')"),

@@ -610,10 +610,12 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
     pending: list[_Pending] = []
     number, offset = 0, int(header.info["data_offset"])
     data_end = offset + int(header.info["data_length"])
+    skipped: list[int] = []
     while (offset < data_end) if offsets is None else (number < len(offsets)):
         if offsets is not None:
             offset = offsets[number]
-        if number in skip:
+        if number in skip:  # another level's: only whether it is intact (S116)
+            skipped.append(number)
             number += 1
             continue
         reader.packet = number
@@ -649,7 +651,28 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         float(header.info["packet_duration"]),
         header.levels,
     )
-    return Unpacked(stream, errors, header, places, _past_the_end(reader, header))
+    assert entries is not None or not skipped  # a level is skipped by the index only
+    damaged = [_damaged(reader, entries, n) for n in skipped] if entries else []
+    warnings = [d for d in damaged if d is not None] + _past_the_end(reader, header)
+    return Unpacked(stream, errors, header, places, warnings)
+
+
+def _damaged(reader: Reader, entries: list[dict[str, Any]], number: int) -> Diagnostic | None:
+    """S116 when packet ``number``, of a level not read, fails its CRC: the level read
+    does not need it, but the file is damaged."""
+    entry = entries[number]
+    start, size = int(entry["offset"]), int(entry["size"])
+    body = reader.data[start + PACKET_HEAD : start + size]
+    head = reader.data[start : start + PACKET_HEAD]
+    if len(head) == PACKET_HEAD and len(body) == size - PACKET_HEAD:
+        crc = fmt.unpack_record("packet", head, 0)["crc32"]
+        if crc == fmt.crc32(head[:PACKET_CRC_AT], body):
+            return None
+    return Diagnostic(
+        "S116",
+        f"packet {number} (level {entry['level']}) is corrupt; the level read does not use it",
+        Location(reader.name, offset=start),
+    )
 
 
 def _past_the_end(reader: Reader, header: Header) -> list[Diagnostic]:
