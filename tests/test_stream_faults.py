@@ -234,6 +234,7 @@ def test_a_packet_time_outside_the_stream_is_a_located_fault(data, time, recwarn
         ("start_time", math.nan, "has startTime nan"),
         ("stop_time", math.nan, "stopTime nan"),
         ("value_width", 0, "values of width 0"),
+        ("loop", 2, "TimeSensor flags are {'loop': 2, 'enabled': 1}"),
     ],
 )
 def test_an_impossible_channel_record_is_a_located_header_fault(field, value, message):
@@ -495,3 +496,22 @@ def test_a_corrupt_packet_of_another_level_is_a_warning_when_a_level_decodes():
     assert read.errors == [] and len(read.stream.packets) == len(whole.stream.packets)
     (warning,) = read.warnings
     assert warning.code == "S116" and warning.location.offset == offset
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("parameter", math.nan, "level 0's parameter is nan"),
+        ("parameter", -1.0, "level 0's parameter is -1.0"),
+        ("level", fmt.ALL_LEVELS, f"level number {fmt.ALL_LEVELS} is not a level of its own"),
+    ],
+)
+def test_an_impossible_level_record_is_a_located_header_fault(field, value, message):
+    at = fmt.STRUCTS["preamble"].size + fmt.STRUCTS["stream_info"].size
+    record = fmt.unpack_record("level", QUANTIZED, at)
+    record[field] = value
+    size = fmt.STRUCTS["level"].size
+    crafted = QUANTIZED[:at] + fmt.pack_record("level", record) + QUANTIZED[at + size :]
+    with pytest.raises(StreamError) as caught:
+        unpack_lenient(with_header_crc(crafted))
+    assert message in str(caught.value) and caught.value.location.offset == at

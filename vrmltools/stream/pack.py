@@ -348,6 +348,9 @@ def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:
             f" (it must be a finite number of at least {MIN_CYCLE_S:g} s)",
             at,
         )
+    flags = {name: rec[name] for name in ("loop", "enabled")}
+    if any(value not in (0, 1) for value in flags.values()):
+        raise reader.fail(f"channel {rec['number']}'s TimeSensor flags are {flags}", at)
     if not math.isfinite(rec["start_time"]) or math.isnan(rec["stop_time"]):
         raise reader.fail(
             f"channel {rec['number']}'s TimeSensor has startTime {rec['start_time']} and "
@@ -410,7 +413,7 @@ def unpack_header(reader: Reader) -> Header:
     for name in ("duration", "packet_duration"):
         if not 0 <= info[name] <= MAX_STREAM_S:  # NaN fails too
             raise reader.fail(f"the stream's {name} is {info[name]}", offset, "S113")
-    levels = []
+    levels: list[Level] = []
     for _ in range(int(info["level_count"])):
         at = offset
         rec, offset = reader.record("level", offset)
@@ -427,6 +430,10 @@ def unpack_header(reader: Reader) -> Header:
         )
         if coding == QUANTIZED and not valid_quantized(level):
             raise reader.fail(f"level {level.level} has an impossible quantized coding", at)
+        if not 0 <= level.parameter < math.inf:  # NaN fails too
+            raise reader.fail(f"level {level.level}'s parameter is {level.parameter}", at, "S113")
+        if level.level == fmt.ALL_LEVELS or any(lv.level == level.level for lv in levels):
+            raise reader.fail(f"level number {level.level} is not a level of its own", at, "S113")
         levels.append(level)
     table, offset = reader.record("channel_table", offset)
     channels = []
