@@ -152,6 +152,17 @@ def test_plot_needs_matplotlib(tmp_path, capsys):
         assert code == 0 and png.read_bytes().startswith(b"\x89PNG")
 
 
+def test_plot_format_follows_the_name(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    a = tmp_path / "a.wrl"
+    a.write_text(SMALL)
+    svg, odd = tmp_path / "e.svg", tmp_path / "e.xyz"
+    assert main(["diff", str(a), str(a), "--plot", str(svg)]) == 0
+    assert b"<svg" in svg.read_bytes()[:400]
+    assert main(["diff", str(a), str(a), "--plot", str(odd)]) == 2 and not odd.exists()
+    assert "no image format of that name" in capsys.readouterr().err
+
+
 def humanoid_arm(angle: float) -> vrmltools.Scene:
     """An H-Anim arm: the shoulder turns about y, the elbow 1 m out along x, a fingertip
     Site 1 m beyond it."""

@@ -149,6 +149,9 @@ def test_a_rule_matching_nothing_is_a_located_warning():
         ("a =\n", "S151", "p.txt:1:3"),
         ("a +1e3x\n", "S151", "p.txt:1:3"),
         ("a =710\n", "S151", "p.txt:1:3"),  # e^710 overflows a float
+        ("a =5\x0c b =x\n", "S151", "p.txt:1:3"),  # a form feed ends no line
+        ("a =1\rb =y\n", "S151", "p.txt:2:3"),  # a CR does
+        ("a =1\u2028 =y\n", "S151", "p.txt:1:3"),  # U+2028 does not
         ("a +1e400\n", "S151", "p.txt:1:3"),
         ("a -inf\n", "S151", "p.txt:1:3"),
     ],

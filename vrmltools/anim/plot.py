@@ -1,4 +1,5 @@
-"""Error over time as a PNG (needs matplotlib: the ``plot`` extra).
+"""Error over time as a PNG, or as the format the file's name says (SVG, PDF ...; needs
+matplotlib: the ``plot`` extra).
 
 Three panels, what a person looks at first: the worst joint's world-space error per
 hierarchy, then per-channel rotation and value errors.  The channels with the largest errors
@@ -9,12 +10,22 @@ field); the rest are drawn in grey.
 from __future__ import annotations
 
 import io
+from pathlib import Path
 from typing import Any
 
 from vrmltools.anim.diff import ChannelError, DiffReport
 from vrmltools.io import write_bytes
 
 NAMED = 8  # channels named in a panel's legend; the others are grey
+
+
+def plot_format(path: str) -> str | None:
+    """The image format a plot at ``path`` is written in (by its suffix, PNG without one),
+    or None when matplotlib writes no such format."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    suffix = Path(path).suffix.lower().removeprefix(".") or "png"
+    return suffix if suffix in FigureCanvasBase.get_supported_filetypes() else None
 
 
 def plot_errors(report: DiffReport, path: str) -> None:
@@ -54,7 +65,7 @@ def _channels(axes: Any, channels: list[ChannelError]) -> None:
 def _save(figure: Any, path: str, pyplot: Any) -> None:
     png = io.BytesIO()
     try:
-        figure.savefig(png, format="png", dpi=100)
+        figure.savefig(png, format=plot_format(path) or "png", dpi=100)
     finally:
         pyplot.close(figure)
     write_bytes(path, png.getvalue())  # atomic, as every output

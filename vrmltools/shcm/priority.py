@@ -161,12 +161,14 @@ _VALUE = re.compile(r"(=\s*[+-]?|[+-])\s*((?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\
 # FP is a log scale (a correction of +x multiplies rd's weight by e^x): a hand correction,
 # and FP after the rules, stay within this either way, so every weight stays finite.
 MAX_PRIORITY = 100.0
+_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 def parse_priority_rules(text: str, filename: str | None = None) -> list[PriorityRule]:
     """The rules of a priorities file; a malformed line is a located error (S150, S151)."""
     rules = []
-    for number, line in enumerate(text.splitlines(), start=1):
+    # lines as an editor counts them (str.splitlines also breaks at \f, \v, U+2028 ...)
+    for number, line in enumerate(_LINE_END.split(text), start=1):
         body = line.split("#", 1)[0].rstrip()
         stripped = body.lstrip()
         if not stripped:

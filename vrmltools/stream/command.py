@@ -241,12 +241,16 @@ def cmd_diff(args: argparse.Namespace) -> int:
     if args.plot is not None:
         check_output(args.plot, [args.a, args.b], args.force)
         folder_of(args.plot)
+        from vrmltools.anim.plot import plot_format
+
         try:
-            import matplotlib  # noqa: F401
+            image = plot_format(args.plot)
         except ImportError:
             raise UsageError(
                 "--plot needs matplotlib, which is not installed (pip install 'vrmltools[plot]')"
             ) from None
+        if image is None:
+            raise UsageError(f"--plot {args.plot}: no image format of that name (png, svg, pdf)")
     a, b = load(args.a), load(args.b)
     report = diff_scenes(a, b, tolerance=args.tolerance, angle_tolerance=args.angle_tolerance)
     for path, scene, notes in (
@@ -398,6 +402,10 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         metavar="D",
         help="rotation error allowed, degrees (default 0.01)",
     )
-    diff.add_argument("--plot", metavar="OUT.png", help="error over time per channel (matplotlib)")
+    diff.add_argument(
+        "--plot",
+        metavar="OUT.png",
+        help="error over time per channel (matplotlib; SVG, PDF ... by the name's suffix)",
+    )
     diff.add_argument("--force", action="store_true", help="overwrite the plot if it exists")
     diff.set_defaults(run=cmd_diff)
