@@ -158,9 +158,9 @@ def raw_rates(text: str, seconds: float) -> tuple[float, float]:
 
 def run_method(
     name: str, scene: Path, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
-) -> tuple[list[Row], float, float]:
-    """The method's rows, and its encode and per-level decode seconds (best of ``repeat``,
-    timed in a process of their own: ``bench/shcm_timing.py``)."""
+) -> tuple[list[Row], float, float, float]:
+    """The method's rows, its encode and per-level decode seconds and the encode's parse
+    seconds (best of ``repeat``, timed in a process of their own: ``bench/shcm_timing.py``)."""
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
     rules = parse_priority_rules(PRIORITIES.get(name, ""))
     result = split_scene(
@@ -182,8 +182,8 @@ def run_method(
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
-    encode_s, decode_s = timings(name, scene, stream, rates, repeat)
-    return rows, encode_s, sum(decode_s) / len(rates)
+    encode_s, decode_s, parse_s = timings(name, scene, stream, rates, repeat)
+    return rows, encode_s, sum(decode_s) / len(rates), parse_s
 
 
 def reference_seconds(scene: Path, repeat: int) -> float | None:
@@ -205,8 +205,9 @@ def reference_seconds(scene: Path, repeat: int) -> float | None:
 
 def timings(
     name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int
-) -> tuple[float, list[float]]:
-    """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level."""
+) -> tuple[float, list[float], float]:
+    """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level,
+    and the seconds of the encode's parse."""
     job = {
         "rates": rates,
         "packet": PACKET_S[0],
@@ -226,7 +227,7 @@ def timings(
         check=True,
     )
     found = json.loads(done.stdout)
-    return found["encode_s"], found["decode_s"]
+    return found["encode_s"], found["decode_s"], found["parse_s"]
 
 
 def plot(rows: list[Row], nearest: str, path: Path) -> bool:
@@ -298,13 +299,14 @@ def main(argv: list[str] | None = None) -> int:
     speeds = {}
     if tool_s is not None:
         print(f"reference: tovrmlx3d reads the scene and writes it as X3D in {tool_s:.2f} s")
-    for method, (mine, encode_s, decode_s) in zip(methods, results, strict=True):
+    for method, (mine, encode_s, decode_s, parse_s) in zip(methods, results, strict=True):
         rows += mine
         speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
         versus = f", {encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
         print(
             f"\n{method}: encode {args.seconds / encode_s:.0f}x real time (all "
-            f"{len(rates)} levels, {encode_s:.2f} s{versus}), decode "
+            f"{len(rates)} levels, {encode_s:.2f} s{versus}; parsing the VRML text "
+            f"{parse_s:.2f} s of it), decode "
             f"{args.seconds / decode_s:.0f}x real time per level ({decode_s * 1000:.0f} ms)"
         )
         names = sorted(reference)

@@ -10,8 +10,9 @@ process the same decode measured 15-40% slower, more the more it held.
 "priorities": "..."}`` (``options``: the method's ``RateOptions`` fields, ``priorities`` its
 hand corrections as a ``--priorities`` file's text; ``STREAM.vas`` is what they make of
 ``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
-Interpolators) and ``encode_s`` (parse, split at every rate, pack), each the best of
-``repeat`` runs; the decodes run first, in a process that has read nothing else.
+Interpolators), ``encode_s`` (parse, split at every rate, pack) and ``parse_s`` (the
+parse alone, a part of ``encode_s``), each the best of ``repeat`` runs; the decodes run
+first, in a process that has read nothing else.
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ def main(argv: list[str]) -> int:
         return pack(result.stream)
 
     encode_s = best_of(job["repeat"], encode)
-    print(json.dumps({"encode_s": encode_s, "decode_s": decode_s}))
+    parse_s = best_of(job["repeat"], lambda: parse(text))
+    print(json.dumps({"encode_s": encode_s, "decode_s": decode_s, "parse_s": parse_s}))
     return 0
 
 

@@ -44,6 +44,7 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     assert png.stat().st_size > 10_000
     printed = capsys.readouterr().out
     assert "budgets never exceeded: met" in printed and "encode" in printed
+    assert "parsing the VRML text" in printed  # the encode's share the reader takes
     if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode
         assert result["tovrmlx3d_s"] > 0 and printed.count("x tovrmlx3d's time") == 2
     else:
