@@ -232,3 +232,20 @@ def test_every_json_report_is_one_object_naming_its_inputs(tmp_path, capsys):
         assert isinstance(report, dict), argv
         named = [f["file"] for f in report[key]] if key == "files" else report[key]
         assert named == value, argv
+
+
+def test_a_json_report_is_one_object_even_when_the_input_cannot_be_read(tmp_path, capsys):
+    broken = tmp_path / "broken.wrl"
+    broken.write_text("#VRML V2.0 utf8\nTransform {")
+    missing = str(tmp_path / "missing.vas")
+    runs = [
+        (["info", str(broken)], "file"),
+        (["priorities", str(broken)], "file"),
+        (["diff", str(broken), str(broken)], "a"),
+        (["stream-info", missing], "file"),
+    ]
+    for argv, key in runs:
+        capsys.readouterr()
+        assert main([argv[0], "--json", *argv[1:]]) == 1
+        report = json.loads(capsys.readouterr().out)
+        assert report[key] in (str(broken), missing) and report["errors"], argv

@@ -453,7 +453,10 @@ def test_description_packets_are_followed_by_the_dump_and_a_retyping_refused(tmp
         DescriptionPacket(STREAM.packets[-1].time, [Change("add", added)]),
     ]
     packets.append(replace(STREAM.packets[-1], frames=[*STREAM.packets[-1].frames, *late]))
-    assert "block" in annotate(pack(replace(STREAM, packets=packets)))  # the new channel's widths
+    dump = annotate(pack(replace(STREAM, packets=packets)))  # the new channel's widths
+    assert "block.channel = 99" in dump and parse_hex(dump) == pack(
+        replace(STREAM, packets=packets)
+    )
     other = next(c for c in STREAM.channels if c.type != row.type)
     retyped = replace(other, number=row.number)
     packets = [

@@ -4,6 +4,7 @@ VRML97 -> X3D -> VRML97 through our own reader is a semantic round trip over the
 from __future__ import annotations
 
 import gzip
+from xml.sax.saxutils import quoteattr
 
 import pytest
 from hypothesis import given, settings
@@ -150,15 +151,22 @@ def test_x3d_output_is_a_fixed_point(entry):
     assert second == first
 
 
-def test_a_value_of_a_field_no_proto_declares_reads_back_as_written():
-    """Kept as written (V302): its text must not gain quotes at each pass."""
-    scene = vrmltools.parse(
-        "#VRML V2.0 utf8\nPROTO M [ ] { Shape { geometry Sphere { } } }\nM { whatever 1 }\n"
-    )
-    first, _ = dump_x3d(scene)
+@pytest.mark.parametrize(
+    "text", ["1", "1 2.5 3", "hello", "hello world", "}", "a # b", '"a" "b"', "Transform {"]
+)
+def test_a_value_of_a_field_no_proto_declares_reads_back_as_written(text):
+    """Kept as written (X117): it must not gain quotes at every pass, and the VRML97 it
+    is written as must read (a bare 'a # b' would make a comment of the rest)."""
+    xml = (
+        '<X3D><Scene><ProtoDeclare name="M"><ProtoBody><Group/></ProtoBody></ProtoDeclare>'
+        f'<ProtoInstance name="M"><fieldValue name="whatever" value={quoteattr(text)}/>'
+        "</ProtoInstance></Scene></X3D>"
+    ).encode()
+    first, _ = dump_x3d(read_x3d(xml))
     second, _ = dump_x3d(read_x3d(first))
-    assert second == first and b'name="whatever" value="1"' in first
-    assert "whatever 1" in vrmltools.dump(read_x3d(first))
+    assert second == first
+    again = vrmltools.parse(vrmltools.dump(read_x3d(xml)))
+    assert [d.code for d in again.diagnostics] == ["V302"]  # the undeclared field, only
 
 
 @pytest.mark.parametrize("entry", X3D_FILES, ids=ids(X3D_FILES))

@@ -217,10 +217,11 @@ def test_a_node_of_the_wrong_class_for_its_place_is_dropped_and_its_def_moves_to
     assert not validation_errors(schema, root)
 
 
-def test_body_statements_where_x3d_takes_none_move_to_the_scene_or_proto_body(schema):
-    """VRML97 takes a ROUTE or PROTO in any node body; X3D only among a grouping node's
-    children.  The others move out: PROTOs before the statement that holds them, ROUTEs
-    after it (tovrmlx3d drops a ROUTE inside a ProtoInstance)."""
+def test_body_statements_where_x3d_takes_none_move_to_the_nearest_holder(schema):
+    """VRML97 takes a ROUTE or PROTO in any node body; X3D only among the children of a
+    Scene, ProtoBody or grouping node.  The others wait in the nearest of those: PROTOs
+    before the child they came from, ROUTEs at its end (tovrmlx3d drops a ROUTE inside
+    a ProtoInstance, and one before the DEFs it names)."""
     root, found = x3d(
         "DEF TS TimeSensor { loop TRUE }\n"
         "PROTO P [ exposedField SFVec3f t 0 0 0 ] { Transform { translation IS t } }\n"
@@ -238,16 +239,48 @@ def test_body_statements_where_x3d_takes_none_move_to_the_scene_or_proto_body(sc
         ("ProtoDeclare", "P"),
         ("PositionInterpolator", "PI"),
         ("ProtoInstance", "A"),
-        ("ROUTE", "set_t"),
         ("ProtoDeclare", "G"),
         ("Shape", "S"),
+        ("Transform", "T"),
+        ("ROUTE", "set_t"),
         ("ROUTE", "set_fraction"),
         ("ROUTE", "set_startTime"),  # out of the Material X3D drops (X107)
-        ("Transform", "T"),
     ]
     assert scene.find("Transform/ROUTE").get("toField") == "set_stopTime"  # a group holds it
     assert found == ["<string>:8:5: X107"]
     assert not validation_errors(schema, root)
+
+
+def test_a_moved_proto_stays_after_the_protos_it_uses_in_its_group():
+    root, _ = x3d(
+        "Group { PROTO A [ ] { Box { } }\n"
+        "  children [ Shape { PROTO B [ ] { A { } } geometry B { } } ] }"
+    )
+    group = root.find("Scene/Group")
+    assert [(e.tag, e.get("name")) for e in group] == [
+        ("ProtoDeclare", "A"),
+        ("ProtoDeclare", "B"),
+        ("Shape", None),
+    ]
+
+
+def test_a_route_in_a_dropped_subtree_is_written_once_after_its_nodes():
+    """The ROUTE in G's body: G is written where it is USEd (its DEF moves there), before
+    or after the dropped node that holds it."""
+    before = (
+        "DEF TS TimeSensor { }\n"
+        "DEF G Group { children [ DEF T TimeSensor { } ] ROUTE TS.cycleTime TO T.set_startTime }\n"
+        "Group { children [ Zork { children [ USE G ] } ] }"
+    )
+    after = (
+        "DEF TS TimeSensor { }\nGroup { children [ Zork { children [ DEF G Group {\n"
+        "  children [ DEF T TimeSensor { } ] ROUTE TS.cycleTime TO T.set_startTime } ] } ] }\n"
+        "Transform { children USE G }"
+    )
+    for text in (before, after):
+        root, _ = x3d(text)
+        (route,) = root.iter("ROUTE")
+        assert route.getparent().get("DEF") == "G"  # in G's Group, after T
 
 
 def test_head_keeps_comments_and_world_info():

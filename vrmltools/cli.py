@@ -23,6 +23,7 @@ from vrmltools.cliutil import (
     UsageError,
     check_output,
     emit,
+    json_failure,
     print_json,
 )
 from vrmltools.errors import Diagnostic, Location, VrmlError
@@ -123,13 +124,8 @@ def cmd_fmt(args: argparse.Namespace) -> int:
 
 
 def cmd_info(args: argparse.Namespace) -> int:
-    try:
+    with json_failure(args.json, file=args.input):  # one JSON object whatever the input
         scene = load(args.input)
-    except VrmlError as failure:
-        if args.json:  # scripts get one JSON object whatever the input: here its errors
-            found = [d.as_dict() for d in failure.diagnostics]
-            print_json({"file": args.input, "errors": len(found), "diagnostics": found})
-        raise
     info = scene_info(scene)
     emit(scene.diagnostics)  # on stderr either way: JSON on stdout stays clean
     if args.json:

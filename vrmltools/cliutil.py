@@ -7,15 +7,16 @@ Each feature package keeps its subcommands in its own ``command.py`` with an
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-from vrmltools.errors import Diagnostic, Location
+from vrmltools.errors import Diagnostic, Location, VrmlError
 
 EXIT_OK, EXIT_ERRORS, EXIT_USAGE = 0, 1, 2
 
@@ -75,6 +76,19 @@ def positive(text: str) -> float:
 def print_json(value: Any) -> None:
     """``value`` as strict JSON on stdout: a number JSON cannot hold (inf, NaN) is null."""
     print(json.dumps(_strict(value), indent=2, allow_nan=False))
+
+
+@contextlib.contextmanager
+def json_failure(wanted: bool, **inputs: str) -> Iterator[None]:
+    """With ``--json`` (``wanted``), an input that cannot be read still gives one JSON
+    object on stdout, naming ``inputs`` with its errors; the error is raised on."""
+    try:
+        yield
+    except VrmlError as failure:
+        if wanted:
+            found = [d.as_dict() for d in failure.diagnostics]
+            print_json({**inputs, "errors": len(found), "diagnostics": found})
+        raise
 
 
 def _strict(value: Any) -> Any:

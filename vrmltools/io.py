@@ -58,7 +58,7 @@ def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
                     plain = magic  # cut short: gunzip says so
             if not plain.startswith(magic):
                 return plain[: len(magic)]
-            rest = _bounded_read(handle, max_bytes - len(head))
+            rest = _bounded_read(handle, max_bytes, len(head))
     except OSError as error:
         raise InputError(f"cannot read file: {error.strerror}", Location(path)) from None
     if rest is None:
@@ -75,13 +75,14 @@ def byte_place(data: bytes, offset: int, name: str | None) -> Location:
     return Location(name, data.count(b"\n", 0, offset) + 1, len(head) + 1)
 
 
-def _bounded_read(handle: BinaryIO, max_bytes: int) -> bytes | None:
-    """The file's bytes, or None past ``max_bytes``: a file whole, a device or a pipe
-    (/dev/zero has no end) a chunk at a time."""
+def _bounded_read(handle: BinaryIO, max_bytes: int, read: int = 0) -> bytes | None:
+    """The file's bytes from where ``handle`` is (``read`` bytes in), or None when the
+    file is past ``max_bytes``: a file whole, a device or a pipe (/dev/zero has no end) a
+    chunk at a time."""
     info = os.fstat(handle.fileno())
     if stat.S_ISREG(info.st_mode):
         return handle.read() if info.st_size <= max_bytes else None
-    chunks, total = [], 0
+    chunks, total = [], read
     while chunk := handle.read(1 << 20):
         total += len(chunk)
         if total > max_bytes:

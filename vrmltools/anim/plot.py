@@ -17,6 +17,7 @@ from vrmltools.anim.diff import ChannelError, DiffReport
 from vrmltools.io import write_bytes
 
 NAMED = 8  # channels named in a panel's legend; the others are grey
+NEEDS_LATEX = {"pgf"}  # matplotlib lists it, but writes it only with a TeX installed
 
 
 def plot_format(path: str) -> str | None:
@@ -25,7 +26,8 @@ def plot_format(path: str) -> str | None:
     from matplotlib.backend_bases import FigureCanvasBase
 
     suffix = Path(path).suffix.lower().removeprefix(".") or "png"
-    return suffix if suffix in FigureCanvasBase.get_supported_filetypes() else None
+    known = FigureCanvasBase.get_supported_filetypes().keys() - NEEDS_LATEX
+    return suffix if suffix in known else None
 
 
 def plot_errors(report: DiffReport, path: str) -> None:

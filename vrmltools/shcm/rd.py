@@ -147,7 +147,8 @@ def _lockstep(
     whose new gap is longer than the band (taken last, in index order, counted as no
     error).  The order is the increments', not the costs': a positive ``scale`` cannot
     change it, but rounding ``inc x scale`` can tie two increments, and the guard replans
-    these greedies under other weights.
+    these greedies under other weights.  A row of scale 0 (weight 0, or frames that save
+    no bits), whose costs are all 0, goes by its increments too (it went by index).
 
     A frame's cost needs the entries of its two kept gaps and of the gap its removal
     opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from vrmltools.cliutil import (
     UsageError,
     check_output,
     emit,
+    json_failure,
     non_negative,
     positive,
     print_json,
@@ -185,7 +186,8 @@ def cmd_priorities(args: argparse.Namespace) -> int:
     from vrmltools.shcm.priority import format_priority_table, priority_table, read_priority_rules
     from vrmltools.shcm.scene import ViewpointError, scene_priorities
 
-    scene = load(args.input)
+    with json_failure(args.json, file=args.input):
+        scene = load(args.input)
     rules = read_priority_rules(args.priorities) if args.priorities else ()
     channels = extract(scene).channels
     try:
@@ -212,7 +214,10 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
         stream_info,
     )
 
-    data = read_magic(args.stream, MAGIC)
+    try:
+        data = read_magic(args.stream, MAGIC)
+    except VrmlError as failure:
+        _stream_failure(args, failure)
     if args.hex:
         print(annotate(data, args.stream), end="")
         faults = hex_faults(data, args.stream)
@@ -222,10 +227,7 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
     try:
         info = stream_info(data, args.stream)
     except VrmlError as failure:
-        if args.json:  # one JSON object whatever the input: here the fault that stops it
-            found = [d.as_dict() for d in failure.diagnostics]
-            print_json({"file": args.stream, "errors": found, "warnings": []})
-        raise
+        _stream_failure(args, failure)
     if args.json:
         print_json(info)
     else:
@@ -233,6 +235,15 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
     for line in fault_lines(info):
         print(line, file=sys.stderr)
     return EXIT_ERRORS if info["errors"] else EXIT_OK
+
+
+def _stream_failure(args: argparse.Namespace, failure: VrmlError) -> NoReturn:
+    """With ``--json``, one object whatever the input (its report's shape, the fault that
+    stops it as its errors); the fault is raised on."""
+    if args.json:
+        found = [d.as_dict() for d in failure.diagnostics]
+        print_json({"file": args.stream, "errors": found, "warnings": []})
+    raise failure
 
 
 def cmd_diff(args: argparse.Namespace) -> int:
@@ -251,7 +262,8 @@ def cmd_diff(args: argparse.Namespace) -> int:
             ) from None
         if image is None:
             raise UsageError(f"--plot {args.plot}: no image format of that name (png, svg, pdf)")
-    a, b = load(args.a), load(args.b)
+    with json_failure(args.json, a=args.a, b=args.b):
+        a, b = load(args.a), load(args.b)
     report = diff_scenes(a, b, tolerance=args.tolerance, angle_tolerance=args.angle_tolerance)
     for path, scene, notes in (
         (args.a, a, report.not_compared[0]),

@@ -217,6 +217,7 @@ def annotate(data: bytes, name: str | None = None) -> str:
         a.record("index_crc")
     except (StreamError, struct.error):
         a.lines.append("# no whole index: the rest unread")
+        a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes")
     if a.offset < len(data):  # S115: shown, as every byte of the file is
         a.lines.append("# After the stream (not part of it)")
         a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes, ignored")

@@ -21,7 +21,7 @@ from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.io import write_files
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
-from vrmltools.shcm.scene import scene_priorities
+from vrmltools.shcm.scene import find_viewpoint, scene_priorities
 from vrmltools.stream.cull import RateOptions, cull_stream
 from vrmltools.stream.guard import guarded_cull
 from vrmltools.stream.pack import pack
@@ -101,6 +101,7 @@ def split_scene(
     stream = Stream([table_row(c) for c in channels], list(packets), length, packet)
     if rates is not None and not channels:
         # nothing to cull: each level is the empty stream, which fits any budget
+        find_viewpoint(scene, viewpoint)  # a --viewpoint naming nothing is still refused
         diagnostics.append(
             Diagnostic("S107", "the world has no animation to stream: every level is empty")
         )

@@ -19,6 +19,7 @@ from lxml import etree
 
 from vrmltools.errors import Diagnostic, Location, VrmlError, VrmlSemanticError
 from vrmltools.hanim.discovery import role_of
+from vrmltools.model.names import NAME
 from vrmltools.model.scene import (
     VRML97_HEADER,
     ExternProtoDeclaration,
@@ -731,8 +732,8 @@ def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
     """An attribute of a field VRML97 lacks, kept as written (typed by X3D's table if known)."""
     if not text.strip() and (ftype is None or ftype.kind != "string" or ftype.multi):
         return Untyped([], ftype is not None and ftype.multi)
-    if ftype is None:  # the text as written, not a string to quote when written again
-        return Untyped([Word(text)], False)
+    if ftype is None:
+        return _as_written(text)
     if ftype.kind == "string" and not ftype.multi:
         return Untyped([text], False)
     try:
@@ -747,6 +748,25 @@ def untyped_text(text: str, ftype: FieldType | None) -> Untyped:
         array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
         return Untyped([array.ravel()], ftype.multi)
     return Untyped([text], False)
+
+
+def _as_written(text: str) -> Untyped:
+    """A value of no known type, kept so that both writers give its text back: numbers,
+    one bare word, quoted strings; any other text is one string (quoted once, read back
+    as that string)."""
+    for type_name, dtype in (("MFInt32", np.int64), ("MFFloat", np.float64)):
+        try:
+            numbers = np.asarray(decode(text, FIELD_TYPES[type_name]), dtype=dtype).ravel()
+        except DecodeError:
+            continue
+        return Untyped([numbers], numbers.size != 1)
+    if NAME.fullmatch(text.strip()):
+        return Untyped([Word(text.strip())], False)
+    try:
+        strings = decode(text, FIELD_TYPES["MFString"])
+    except DecodeError:
+        return Untyped([text], False)
+    return Untyped(list(strings), True) if strings else Untyped([text], False)
 
 
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 import re
 import sys
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -75,6 +76,18 @@ COMMENT_META = "comment"
 WORLDINFO_SCHEME = "WorldInfo"  # metas derived from WorldInfo (the reader drops them)
 
 
+@dataclass(eq=False)
+class _Holder:
+    """An element that takes ROUTE and PROTO statements among its children (a Scene, a
+    ProtoBody, a grouping node), and those its children's nodes could not hold."""
+
+    element: etree._Element
+    scope: bool = False  # a Scene or ProtoBody: where ROUTEs of dropped nodes end up
+    protos: list[Statement] = field(default_factory=list)
+    routes: list[Statement] = field(default_factory=list)
+    dropped: list[Statement] = field(default_factory=list)
+
+
 class X3dWriter:
     """One document: the ID table, the components used and the warnings found."""
 
@@ -94,9 +107,9 @@ class X3dWriter:
         self.dropped_fields: list[tuple[Node, str]] = []
         self.site_viewpoints: list[Node] = []  # humanoid viewpoints written in an HAnimSite
         # ROUTEs and PROTOs of node bodies whose element cannot hold them (a Shape, a
-        # ProtoInstance, a dropped node), for the Scene or ProtoBody they belong to
-        self.hoisted: list[Statement] = []
-        self.hoisted_ids: set[int] = set()
+        # ProtoInstance, a dropped node) wait in the nearest element that can (_Holder)
+        self.holders: list[_Holder] = []
+        self.taken: set[int] = set()  # body statements written, or waiting in a holder
 
     # bookkeeping -------------------------------------------------------------------------
 
@@ -113,26 +126,18 @@ class X3dWriter:
         self, parent: etree._Element, statements: list[Statement], routes: bool | None = None
     ) -> None:
         """Write the statements (``routes``: only ROUTEs, or none of them, of a node body;
-        None: all, of a Scene or ProtoBody, which also takes the body statements hoisted
-        out of the nodes in each statement: PROTOs before it, ROUTEs after it)."""
+        None: all, of a Scene or ProtoBody, which holds what its nodes cannot)."""
         outer, self.owner = self.owner, statements
         if routes is None:
-            outer_hoisted, self.hoisted = self.hoisted, []
+            self.holders.append(_Holder(parent, scope=True))
         for statement in statements:
             if routes is not None and isinstance(statement, Route) != routes:
                 continue
             at = len(parent)
             self.statement(parent, statement)
-            if routes is None:
-                pending, self.hoisted = self.hoisted, []
-                for moved in pending:
-                    if isinstance(moved, Route):
-                        self.route(parent, moved)
-                    elif not isinstance(moved, Node):  # a body holds no nodes as statements
-                        parent.insert(at, self.declare(moved))
-                        at += 1
+            self.place_protos(parent, at)
         if routes is None:
-            self.hoisted = outer_hoisted
+            self.close_holder()
         self.owner = outer
 
     def statement(self, parent: etree._Element, statement: Statement) -> None:
@@ -150,26 +155,59 @@ class X3dWriter:
             return self.proto(proto)
         return self.externproto(proto)
 
+    # Body statements: X3D takes a ROUTE or PROTO only among the children of a Scene, a
+    # ProtoBody or a grouping node (19 of its nodes); elsewhere they wait in the nearest
+    # such holder: PROTOs go in before the child they came from, ROUTEs after all of it.
+
     def body(self, node: Node, holds: bool) -> list[Statement]:
         """The node's body statements to write inside its element (when it ``holds``
-        them), hoisting the others (:attr:`hoisted`)."""
-        mine = [s for s in node.statements if id(s) not in self.hoisted_ids]
+        them), the others left waiting in the holder around it."""
+        mine = [s for s in node.statements if id(s) not in self.taken]
+        self.taken.update(id(s) for s in mine)
         if holds:
             return mine
-        self.hoist(mine)
+        holder = self.holders[-1]
+        holder.protos.extend(s for s in mine if not isinstance(s, Route | Node))
+        holder.routes.extend(s for s in mine if isinstance(s, Route))
         return []
 
-    def hoist(self, statements: list[Statement]) -> None:
-        for statement in statements:
-            if id(statement) not in self.hoisted_ids:
-                self.hoisted_ids.add(id(statement))
-                self.hoisted.append(statement)
-
-    def hoist_dropped(self, node: Node) -> None:
-        """The body statements in a node left out, and in its subtree: they stand apart
-        from it (a ROUTE to it is dropped later, with its warning)."""
+    def hold_dropped(self, node: Node) -> None:
+        """The body statements in a node left out, and in its subtree: PROTOs wait as a
+        child's do; ROUTEs wait for the end of the Scene or ProtoBody, unless a USE writes
+        their node after all (a ROUTE to a node never written is dropped, with X105)."""
         walked = walk_statements([node], protos=False, unique=True)
-        self.hoist([s for s in walked if not isinstance(s, Node)])
+        mine = [s for s in walked if not isinstance(s, Node) and id(s) not in self.taken]
+        protos = [s for s in mine if not isinstance(s, Route)]
+        self.taken.update(id(s) for s in protos)
+        self.holders[-1].protos.extend(protos)
+        scope = next(h for h in reversed(self.holders) if h.scope)
+        scope.dropped.extend(s for s in mine if isinstance(s, Route))
+
+    def place_protos(self, parent: etree._Element, at: int) -> None:
+        """The PROTOs waiting in ``parent``, if it is the holder, before its child at ``at``."""
+        holder = self.holders[-1]
+        if holder.element is not parent:
+            return
+        waiting, holder.protos = holder.protos, []
+        for proto in waiting:
+            if not isinstance(proto, Node | Route):
+                parent.insert(at, self.declare(proto))
+                at += 1
+
+    def open_holder(self, element: etree._Element) -> None:
+        self.holders.append(_Holder(element))
+
+    def close_holder(self) -> None:
+        """The holder's waiting ROUTEs at its end (those of dropped nodes: if still not
+        written); PROTOs nothing placed go on to the holder around it."""
+        holder = self.holders.pop()
+        late = [r for r in holder.dropped if id(r) not in self.taken]
+        self.taken.update(id(r) for r in late)
+        for route in [*holder.routes, *late]:
+            if isinstance(route, Route):
+                self.route(holder.element, route)
+        if holder.protos and self.holders:
+            self.holders[-1].protos.extend(holder.protos)
 
     def route(self, parent: etree._Element, route: Route) -> None:
         source, target = route.source_node, route.target_node
@@ -237,7 +275,7 @@ class X3dWriter:
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
-            self.hoist_dropped(node)
+            self.hold_dropped(node)
             return None
         if self.in_humanoid_viewpoints(container) and node.type == "Viewpoint":
             return self.viewpoint_site(node)  # H-Anim 1.1 lists Viewpoints there
@@ -245,7 +283,7 @@ class X3dWriter:
             where = f"in {container}" if container else "at the top level"
             self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
             self.dropped.append((self.owner, container, node))
-            self.hoist_dropped(node)
+            self.hold_dropped(node)
             return None
         tag = "ProtoInstance" if proto else node.type
         element = etree.Element(tag)
@@ -301,9 +339,13 @@ class X3dWriter:
         outer, self.owner = self.owner, node
         self.is_connects(element, node)
         statements = self.body(node, info.statements)
+        if info.statements:
+            self.open_holder(element)
         self.statements(element, statements, routes=False)
         self.hanim_fields(element, node, x3d_type)
         self.statements(element, statements, routes=True)
+        if info.statements:
+            self.close_holder()
         self.owner = outer
         return element
 
@@ -367,20 +409,21 @@ class X3dWriter:
             for decl in node.interface:
                 element.append(self.declaration(decl, values=True))
         # PROTOs declared in the body come first (the fields may use them), ROUTEs last
-        statements = self.body(node, not proto and x3d_nodes()[node.type].statements)
-        if proto:  # the schema wants fieldValue, then IS
-            if statements:
-                self.statements(element, statements, routes=False)
+        holds = not proto and x3d_nodes()[node.type].statements
+        statements = self.body(node, holds)
+        if proto:  # the schema wants fieldValue, then IS (and takes no statements)
             self.instance_fields(element, node)
             self.is_connects(element, node)
-        else:
-            if node.is_maps or node.interface:
-                self.is_connects(element, node)
-            if statements:
-                self.statements(element, statements, routes=False)
-            self.fields(element, node)
-        if statements:
-            self.statements(element, statements, routes=True)
+            return
+        if holds:
+            self.open_holder(element)
+        if node.is_maps or node.interface:
+            self.is_connects(element, node)
+        self.statements(element, statements, routes=False)
+        self.fields(element, node)
+        self.statements(element, statements, routes=True)
+        if holds:
+            self.close_holder()
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
         pairs = [(self.event_name(node, f), p) for f, p in node.is_maps]
@@ -451,6 +494,15 @@ class X3dWriter:
 
     # values ------------------------------------------------------------------------------
 
+    def child(self, element: etree._Element, node: Node, container: str | None) -> None:
+        """A node in a field of ``element``, and the PROTOs its subtree left waiting
+        there if ``element`` holds statements."""
+        at = len(element)
+        written = self.node(node, container)
+        if written is not None:
+            element.append(written)
+        self.place_protos(element, at)
+
     def value_into(
         self,
         element: etree._Element,
@@ -468,9 +520,7 @@ class X3dWriter:
         if ftype.kind == "node":
             nodes = value if ftype.multi else ([] if value is None else [value])
             for child in nodes:
-                written = self.node(child, container)
-                if written is not None:
-                    element.append(written)
+                self.child(element, child, container)
             return
         text = encode(value, ftype)
         try:
@@ -492,7 +542,9 @@ class X3dWriter:
         it that is not of the X3D field's kind, nodes or values, is dropped (X104)."""
         ftype = X3D_FIELD_TYPES.get(type_name)
         nodal = None if ftype is None else ftype.kind == "node"
-        unlike = [i for i in value.items if nodal is not None and isinstance(i, Node) != nodal]
+        unlike = [
+            i for i in value.items if nodal is not None and isinstance(i, Node | None) != nodal
+        ]  # NULL is a node value
         if unlike:
             kind = "nodes" if nodal else "values, not nodes"
             self.warn(
@@ -506,9 +558,7 @@ class X3dWriter:
             if any(item is u for u in unlike):
                 continue
             if isinstance(item, Node):
-                written = self.node(item, container)
-                if written is not None:
-                    element.append(written)
+                self.child(element, item, container)
             elif isinstance(item, np.ndarray):
                 parts.extend(
                     item.astype(str).tolist()
