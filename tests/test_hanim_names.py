@@ -34,6 +34,13 @@ def test_near_miss_suggests_the_standard_name(name, role, standard):
     assert miss is not None and miss[0] == standard
 
 
+def test_names_nearly_as_near_are_suggested_beside_the_nearest():
+    standard, why = near_miss("l_eye_joint", "Joint")
+    assert standard == "l_eyelid_joint"
+    assert "l_eyeball_joint" in why and "l_eyebrow_joint" in why
+    assert near_miss("l_sholder", "Joint") == ("l_shoulder", "a typo?")  # one alone is near
+
+
 @pytest.mark.parametrize(
     "name",
     [

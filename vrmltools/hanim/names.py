@@ -18,6 +18,7 @@ from functools import cache
 from vrmltools.spec import hanim
 
 TYPO_CUTOFF = 0.85
+ALSO = 0.05  # a name this much less similar than the nearest is suggested beside it
 PREFIX = "hanim_"
 # 200x feature-point Sites (§4): sellion_pt is 1.1's sellion.  (A 200x "_view" Site carries
 # a viewpoint, which 1.1 has no Site for: it is an extra Site, not a near miss.)
@@ -61,7 +62,11 @@ def near_miss(name: str, role: str) -> tuple[str, str] | None:
         return None  # "l_middistal_tip": an addition named after its segment, not a typo
     close = difflib.get_close_matches(name.lower(), list(lower), n=1, cutoff=TYPO_CUTOFF)
     if close and _DIGITS.sub("", name.lower()) != _DIGITS.sub("", close[0]):
-        return lower[close[0]], "a typo?"
+        # names nearly as near are named too (l_eye_joint: eyelid, eyeball or eyebrow?)
+        best = difflib.SequenceMatcher(None, name.lower(), close[0]).ratio()
+        near = difflib.get_close_matches(name.lower(), list(lower), n=3, cutoff=best - ALSO)
+        others = [lower[c] for c in near if c != close[0]]
+        return lower[close[0]], "a typo?" + (f" Or {' or '.join(others)}?" if others else "")
     return None  # no standard name near, or a numbered one more (l_index4, vt13): an addition
 
 
