@@ -283,6 +283,18 @@ def test_a_route_in_a_dropped_subtree_is_written_once_after_its_nodes():
         assert route.getparent().get("DEF") == "G"  # in G's Group, after T
 
 
+def test_only_metadata_nodes_go_in_a_metadata_field(schema):
+    """VRML97 has no metadata field, so no node class guards it: a Group there (kept as
+    written, V302) would fail the schema; a Metadata node stays."""
+    root, found = x3d(
+        "Transform { metadata Group { } }\nTransform { metadata MetadataFloat { value 1 } }"
+    )
+    first, second = root.findall("Scene/Transform")
+    assert len(first) == 0 and second[0].tag == "MetadataFloat"
+    assert found == ["<string>:2:22: X107"]
+    assert not validation_errors(schema, root)
+
+
 def test_head_keeps_comments_and_world_info():
     root, _ = to_x3d(vrmltools.parse('#VRML V2.0 utf8\n# made by hand\nWorldInfo { title "T" }'))
     metas = [(m.get("name"), m.get("content")) for m in root.iter("meta")]

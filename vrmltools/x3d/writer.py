@@ -384,9 +384,9 @@ class X3dWriter:
 
     def misplaced(self, node: Node, container: str | None) -> bool:
         """Metadata nodes only in metadata fields and field values; only they in a
-        Metadata node's ``value``; only Sites in an X3D humanoid's ``viewpoints``; in a
-        VRML97 node's field, only the class it takes (a Material is no child: V305 said so
-        when it was read)."""
+        Metadata node's ``value`` or a ``metadata`` field; only Sites in an X3D
+        humanoid's ``viewpoints``; in a VRML97 node's field, only the class it takes (a
+        Material is no child: V305 said so when it was read)."""
         if self.in_humanoid_viewpoints(container):
             return node.type != "Site"  # X3D takes HAnimSite viewpoints only
         owner = self.owner if isinstance(self.owner, Node) else None
@@ -402,6 +402,9 @@ class X3dWriter:
         in_metadata = owner is not None and owner.type.startswith("Metadata")
         if node.type.startswith("Metadata"):
             return container not in METADATA_PLACES and not in_metadata
+        instance = node.spec is not None and node.spec.declaration is not None
+        if container == "metadata" and not instance:  # X3D's: no VRML97 class says it
+            return True  # a built-in node, not a Metadata one
         return in_metadata and container == "value"
 
     def node_content(self, element: etree._Element, node: Node, proto: bool) -> None:
