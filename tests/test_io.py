@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import gzip
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -177,9 +178,18 @@ def test_a_binary_input_is_read_once_so_a_pipe_reads_as_a_file(tmp_path):
     os.mkfifo(fifo)
     copy = f"open({str(fifo)!r}, 'wb').write(open({str(source)!r}, 'rb').read())"
     writer = subprocess.Popen([sys.executable, "-c", copy])
+
+    def hung(*_: object) -> None:  # a second open would wait for a writer forever
+        raise TimeoutError("read_magic opened the FIFO twice")
+
+    previous = signal.signal(signal.SIGALRM, hung)
+    signal.alarm(30)
     try:
         assert read_magic(str(fifo), b"VASMAGIC") == data
     finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, previous)
+        writer.kill()
         writer.wait(timeout=30)
 
 

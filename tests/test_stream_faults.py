@@ -518,3 +518,16 @@ def test_an_impossible_level_record_is_a_located_header_fault(field, value, mess
     with pytest.raises(StreamError) as caught:
         unpack_lenient(with_header_crc(crafted))
     assert message in str(caught.value) and caught.value.location.offset == at
+
+
+def test_a_channel_redefined_with_another_width_is_refused_as_one_interpolator():
+    from dataclasses import replace
+
+    from vrmltools.stream.packets import Change, DescriptionPacket, channels_from_packets
+
+    morph = next(c for c in STREAM.channels if c.interpolator == "Morph")
+    wider = replace(morph, values=np.zeros((0, morph.width + 3)))  # a point more, same type
+    change = DescriptionPacket(STREAM.packets[1].time, [Change("redefine", wider)])
+    packets = [STREAM.packets[0], change, *STREAM.packets[1:]]
+    with pytest.raises(StreamError, match=f"width {morph.width} to coordinates of width"):
+        channels_from_packets(replace(STREAM, packets=packets))

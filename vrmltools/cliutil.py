@@ -79,15 +79,18 @@ def print_json(value: Any) -> None:
 
 
 @contextlib.contextmanager
-def json_failure(wanted: bool, **inputs: str) -> Iterator[None]:
+def json_failure(wanted: bool, *, listed: bool = False, **inputs: str) -> Iterator[None]:
     """With ``--json`` (``wanted``), an input that cannot be read still gives one JSON
-    object on stdout, naming ``inputs`` with its errors; the error is raised on."""
+    object on stdout, naming ``inputs`` with its errors (their count and ``diagnostics``;
+    ``listed``: ``errors`` the list, and no ``warnings``, as stream-info reports faults);
+    the error is raised on."""
     try:
         yield
     except VrmlError as failure:
         if wanted:
             found = [d.as_dict() for d in failure.diagnostics]
-            print_json({**inputs, "errors": len(found), "diagnostics": found})
+            counted = {"errors": len(found), "diagnostics": found}
+            print_json({**inputs, **({"errors": found, "warnings": []} if listed else counted)})
         raise
 
 

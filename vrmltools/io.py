@@ -216,7 +216,7 @@ NAME_MAX = 255  # bytes of a file name on the usual file systems
 def _temporary_prefix(target: Path) -> str:
     """``.NAME.``, NAME cut so that the temporary name (8 random characters and ``.tmp``
     more) is no longer than a name may be: a target of 255 bytes can be written."""
-    room = NAME_MAX - len("...tmp") - 8
+    room = NAME_MAX - 14  # the two dots, mkstemp's 8 characters and ".tmp"
     return f".{os.fsdecode(os.fsencode(target.name)[:room])}."
 
 

@@ -448,11 +448,11 @@ def world_positions(
     """DEF name -> world position (n, 3) of each named Transform-like node under ``root``
     (a Joint's centre, where its rotation turns about); with ``names``, of those only (the
     nodes above none of them are not posed)."""
-    tree = _tree(root, animated, n, None if names is None else frozenset(names))
+    wanted = None if names is None else frozenset(names)
     return {
         name: _apply(linear, center) + shift
-        for name, (linear, shift, center) in _named(tree, n).items()
-        if names is None or name in names
+        for name, (linear, shift, center) in _named(_tree(root, animated, n, wanted), n).items()
+        if wanted is None or name in wanted
     }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import TYPE_CHECKING, NoReturn
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,7 +20,6 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
-from vrmltools.errors import VrmlError
 from vrmltools.io import read_magic, write_text
 from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
@@ -206,28 +205,14 @@ def cmd_priorities(args: argparse.Namespace) -> int:
 
 
 def cmd_stream_info(args: argparse.Namespace) -> int:
-    from vrmltools.stream.info import (
-        annotate,
-        fault_lines,
-        format_stream_info,
-        hex_faults,
-        stream_info,
-    )
+    from vrmltools.stream.info import fault_lines, format_stream_info, stream_info
 
-    try:
+    # --json: the fault that stops the report is its errors (a list, as in the report)
+    with json_failure(args.json, listed=True, file=args.stream):
         data = read_magic(args.stream, MAGIC)
-    except VrmlError as failure:
-        _stream_failure(args, failure)
-    if args.hex:
-        print(annotate(data, args.stream), end="")
-        faults = hex_faults(data, args.stream)
-        for fault in faults:
-            print(fault, file=sys.stderr)
-        return EXIT_ERRORS if faults else EXIT_OK
-    try:
+        if args.hex:
+            return _hex_dump(data, args.stream)
         info = stream_info(data, args.stream)
-    except VrmlError as failure:
-        _stream_failure(args, failure)
     if args.json:
         print_json(info)
     else:
@@ -237,13 +222,16 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
     return EXIT_ERRORS if info["errors"] else EXIT_OK
 
 
-def _stream_failure(args: argparse.Namespace, failure: VrmlError) -> NoReturn:
-    """With ``--json``, one object whatever the input (its report's shape, the fault that
-    stops it as its errors); the fault is raised on."""
-    if args.json:
-        found = [d.as_dict() for d in failure.diagnostics]
-        print_json({"file": args.stream, "errors": found, "warnings": []})
-    raise failure
+def _hex_dump(data: bytes, name: str) -> int:
+    """stream-info --hex: the annotated dump, and the packet faults on stderr."""
+    from vrmltools.stream.info import annotate
+    from vrmltools.stream.pack import unpack_lenient
+
+    read = unpack_lenient(data, name)
+    print(annotate(data, name, read), end="")
+    for fault in read.errors:
+        print(fault, file=sys.stderr)
+    return EXIT_ERRORS if read.errors else EXIT_OK
 
 
 def cmd_diff(args: argparse.Namespace) -> int:

@@ -9,7 +9,7 @@ from typing import Any
 from vrmltools.anim.channels import Channel
 from vrmltools.errors import StreamError
 from vrmltools.stream import format as fmt
-from vrmltools.stream.pack import unpack_lenient
+from vrmltools.stream.pack import Unpacked, unpack_lenient
 from vrmltools.stream.packets import DataPacket
 
 
@@ -189,13 +189,13 @@ class _Annotator:
         return int(rec["value_width"])
 
 
-def annotate(data: bytes, name: str | None = None) -> str:
+def annotate(data: bytes, name: str | None = None, read: Unpacked | None = None) -> str:
     """The file as annotated hex: offset, bytes, and the field each run of bytes is.  The
-    file is checked first: a corrupt header raises a located StreamError; a corrupt packet
-    (:func:`hex_faults` says why), or an index that is not there, is shown unread."""
-    from vrmltools.stream.pack import unpack_lenient
-
-    good = {number: offset for number, offset, _ in unpack_lenient(data, name).places}
+    file is checked first (``read``: :func:`unpack_lenient` of it, when the caller has
+    it): a corrupt header raises a located StreamError; a corrupt packet (its fault says
+    why), or an index that is not there, is shown unread."""
+    read = unpack_lenient(data, name) if read is None else read
+    good = {number: offset for number, offset, _ in read.places}
     a = _Annotator(data)
     info, quantized, widths = _header_part(a)
     a.lines.append("# Data Part")
@@ -263,13 +263,6 @@ def _packet(a: _Annotator, p: int, quantized: set[int], widths: dict[int, int]) 
         a.take(4 * n, f"packet[{p}] block[{b}] cycles (uint32 x {n})")
         a.take(8 * n, f"packet[{p}] block[{b}] keys (float64 x {n})")
         a.take(8 * n * width, f"packet[{p}] block[{b}] values (float64 x {n * width})")
-
-
-def hex_faults(data: bytes, name: str | None = None) -> list[StreamError]:
-    """The stream's packet faults (its header's raises), as ``stream-info`` reports them."""
-    from vrmltools.stream.pack import unpack_lenient
-
-    return unpack_lenient(data, name).errors
 
 
 def parse_hex(text: str) -> bytes:

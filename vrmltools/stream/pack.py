@@ -9,6 +9,7 @@ and a sequential scan otherwise.
 from __future__ import annotations
 
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
@@ -36,6 +37,7 @@ from vrmltools.stream.qwrite import Body, encode_bodies, encode_body
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
+_CRC = struct.Struct(fmt.ENDIAN + "I")
 
 
 # --- pack ------------------------------------------------------------------------------
@@ -481,9 +483,7 @@ def _read_packet(
     length = int(head["body_length"])
     reader.need(offset, length, "the packet body")
     body_end = offset + length
-    if head["crc32"] != fmt.crc32(
-        reader.data[start : start + PACKET_CRC_AT], reader.data[offset:body_end]
-    ):
+    if not _crc_matches(reader.data, start, body_end):
         raise reader.fail(f"corrupt packet at offset {start} (CRC mismatch)", start)
     kind = _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start)
     count = int(head["count"])
@@ -658,10 +658,17 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
         float(header.info["packet_duration"]),
         header.levels,
     )
-    assert entries is not None or not skipped  # a level is skipped by the index only
-    damaged = [_damaged(reader, entries, n) for n in skipped] if entries else []
+    damaged = [] if entries is None else [_damaged(reader, entries, n) for n in skipped]
     warnings = [d for d in damaged if d is not None] + _past_the_end(reader, header)
     return Unpacked(stream, errors, header, places, warnings)
+
+
+def _crc_matches(data: bytes, start: int, end: int) -> bool:
+    """Whether the packet at ``start`` (its header read, its body up to ``end``) has the
+    CRC its header says: of the header before the CRC, and of the body."""
+    (stored,) = _CRC.unpack_from(data, start + PACKET_CRC_AT)
+    head, body = data[start : start + PACKET_CRC_AT], data[start + PACKET_HEAD : end]
+    return bool(stored == fmt.crc32(head, body))
 
 
 def _damaged(reader: Reader, entries: list[dict[str, Any]], number: int) -> Diagnostic | None:
@@ -669,12 +676,9 @@ def _damaged(reader: Reader, entries: list[dict[str, Any]], number: int) -> Diag
     does not need it, but the file is damaged."""
     entry = entries[number]
     start, size = int(entry["offset"]), int(entry["size"])
-    body = reader.data[start + PACKET_HEAD : start + size]
-    head = reader.data[start : start + PACKET_HEAD]
-    if len(head) == PACKET_HEAD and len(body) == size - PACKET_HEAD:
-        crc = fmt.unpack_record("packet", head, 0)["crc32"]
-        if crc == fmt.crc32(head[:PACKET_CRC_AT], body):
-            return None
+    whole = size >= PACKET_HEAD and start + size <= len(reader.data)
+    if whole and _crc_matches(reader.data, start, start + size):
+        return None
     return Diagnostic(
         "S116",
         f"packet {number} (level {entry['level']}) is corrupt; the level read does not use it",

@@ -12,9 +12,12 @@ statements.  Values outside X3D 3.3's ranges are clamped with a located X101 war
 
 from __future__ import annotations
 
+import contextlib
+import itertools
 import math
 import re
 import sys
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -76,6 +79,9 @@ COMMENT_META = "comment"
 WORLDINFO_SCHEME = "WorldInfo"  # metas derived from WorldInfo (the reader drops them)
 
 
+Proto = ProtoDeclaration | ExternProtoDeclaration
+
+
 @dataclass(eq=False)
 class _Holder:
     """An element that takes ROUTE and PROTO statements among its children (a Scene, a
@@ -83,9 +89,20 @@ class _Holder:
 
     element: etree._Element
     scope: bool = False  # a Scene or ProtoBody: where ROUTEs of dropped nodes end up
-    protos: list[Statement] = field(default_factory=list)
-    routes: list[Statement] = field(default_factory=list)
-    dropped: list[Statement] = field(default_factory=list)
+    protos: list[Proto] = field(default_factory=list)
+    routes: list[Route] = field(default_factory=list)
+    dropped: list[Route] = field(default_factory=list)
+
+
+def _protos_and_routes(statements: Iterable[Statement]) -> tuple[list[Proto], list[Route]]:
+    """Body statements apart: PROTO and EXTERNPROTO declarations, and ROUTEs (no nodes)."""
+    protos, routes = [], []
+    for statement in statements:
+        if isinstance(statement, Route):
+            routes.append(statement)
+        elif isinstance(statement, ProtoDeclaration | ExternProtoDeclaration):
+            protos.append(statement)
+    return protos, routes
 
 
 class X3dWriter:
@@ -128,16 +145,13 @@ class X3dWriter:
         """Write the statements (``routes``: only ROUTEs, or none of them, of a node body;
         None: all, of a Scene or ProtoBody, which holds what its nodes cannot)."""
         outer, self.owner = self.owner, statements
-        if routes is None:
-            self.holders.append(_Holder(parent, scope=True))
-        for statement in statements:
-            if routes is not None and isinstance(statement, Route) != routes:
-                continue
-            at = len(parent)
-            self.statement(parent, statement)
-            self.place_protos(parent, at)
-        if routes is None:
-            self.close_holder()
+        with self.holding(parent, routes is None, scope=True):
+            for statement in statements:
+                if routes is not None and isinstance(statement, Route) != routes:
+                    continue
+                at = len(parent)
+                self.statement(parent, statement)
+                self.place_protos(parent, at)
         self.owner = outer
 
     def statement(self, parent: etree._Element, statement: Statement) -> None:
@@ -150,7 +164,7 @@ class X3dWriter:
         else:
             parent.append(self.declare(statement))
 
-    def declare(self, proto: ProtoDeclaration | ExternProtoDeclaration) -> etree._Element:
+    def declare(self, proto: Proto) -> etree._Element:
         if isinstance(proto, ProtoDeclaration):
             return self.proto(proto)
         return self.externproto(proto)
@@ -166,9 +180,9 @@ class X3dWriter:
         self.taken.update(id(s) for s in mine)
         if holds:
             return mine
-        holder = self.holders[-1]
-        holder.protos.extend(s for s in mine if not isinstance(s, Route | Node))
-        holder.routes.extend(s for s in mine if isinstance(s, Route))
+        protos, routes = _protos_and_routes(mine)
+        self.holders[-1].protos.extend(protos)
+        self.holders[-1].routes.extend(routes)
         return []
 
     def hold_dropped(self, node: Node) -> None:
@@ -176,12 +190,10 @@ class X3dWriter:
         child's do; ROUTEs wait for the end of the Scene or ProtoBody, unless a USE writes
         their node after all (a ROUTE to a node never written is dropped, with X105)."""
         walked = walk_statements([node], protos=False, unique=True)
-        mine = [s for s in walked if not isinstance(s, Node) and id(s) not in self.taken]
-        protos = [s for s in mine if not isinstance(s, Route)]
+        protos, routes = _protos_and_routes([s for s in walked if id(s) not in self.taken])
         self.taken.update(id(s) for s in protos)
         self.holders[-1].protos.extend(protos)
-        scope = next(h for h in reversed(self.holders) if h.scope)
-        scope.dropped.extend(s for s in mine if isinstance(s, Route))
+        next(h for h in reversed(self.holders) if h.scope).dropped.extend(routes)
 
     def place_protos(self, parent: etree._Element, at: int) -> None:
         """The PROTOs waiting in ``parent``, if it is the holder, before its child at ``at``."""
@@ -190,22 +202,25 @@ class X3dWriter:
             return
         waiting, holder.protos = holder.protos, []
         for proto in waiting:
-            if not isinstance(proto, Node | Route):
-                parent.insert(at, self.declare(proto))
-                at += 1
+            parent.insert(at, self.declare(proto))
+            at += 1
 
-    def open_holder(self, element: etree._Element) -> None:
-        self.holders.append(_Holder(element))
-
-    def close_holder(self) -> None:
-        """The holder's waiting ROUTEs at its end (those of dropped nodes: if still not
-        written); PROTOs nothing placed go on to the holder around it."""
-        holder = self.holders.pop()
+    @contextlib.contextmanager
+    def holding(self, element: etree._Element, holds: bool, scope: bool = False) -> Iterator[None]:
+        """While ``element``'s content is written, it holds (when it ``holds``) what its
+        children cannot; then its waiting ROUTEs go at its end (those of dropped nodes:
+        if still not written), and PROTOs nothing placed on to the holder around it."""
+        if not holds:
+            yield
+            return
+        holder = _Holder(element, scope)
+        self.holders.append(holder)
+        yield
+        self.holders.pop()
         late = [r for r in holder.dropped if id(r) not in self.taken]
         self.taken.update(id(r) for r in late)
         for route in [*holder.routes, *late]:
-            if isinstance(route, Route):
-                self.route(holder.element, route)
+            self.route(element, route)
         if holder.protos and self.holders:
             self.holders[-1].protos.extend(holder.protos)
 
@@ -339,13 +354,10 @@ class X3dWriter:
         outer, self.owner = self.owner, node
         self.is_connects(element, node)
         statements = self.body(node, info.statements)
-        if info.statements:
-            self.open_holder(element)
-        self.statements(element, statements, routes=False)
-        self.hanim_fields(element, node, x3d_type)
-        self.statements(element, statements, routes=True)
-        if info.statements:
-            self.close_holder()
+        with self.holding(element, info.statements):
+            self.statements(element, statements, routes=False)
+            self.hanim_fields(element, node, x3d_type)
+            self.statements(element, statements, routes=True)
         self.owner = outer
         return element
 
@@ -418,15 +430,12 @@ class X3dWriter:
             self.instance_fields(element, node)
             self.is_connects(element, node)
             return
-        if holds:
-            self.open_holder(element)
-        if node.is_maps or node.interface:
-            self.is_connects(element, node)
-        self.statements(element, statements, routes=False)
-        self.fields(element, node)
-        self.statements(element, statements, routes=True)
-        if holds:
-            self.close_holder()
+        with self.holding(element, holds):
+            if node.is_maps or node.interface:
+                self.is_connects(element, node)
+            self.statements(element, statements, routes=False)
+            self.fields(element, node)
+            self.statements(element, statements, routes=True)
 
     def is_connects(self, element: etree._Element, node: Node) -> None:
         pairs = [(self.event_name(node, f), p) for f, p in node.is_maps]
@@ -545,10 +554,8 @@ class X3dWriter:
         it that is not of the X3D field's kind, nodes or values, is dropped (X104)."""
         ftype = X3D_FIELD_TYPES.get(type_name)
         nodal = None if ftype is None else ftype.kind == "node"
-        unlike = [
-            i for i in value.items if nodal is not None and isinstance(i, Node | None) != nodal
-        ]  # NULL is a node value
-        if unlike:
+        fits = [nodal is None or isinstance(i, Node | None) == nodal for i in value.items]
+        if not all(fits):  # (NULL is a node value)
             kind = "nodes" if nodal else "values, not nodes"
             self.warn(
                 "X104",
@@ -557,9 +564,7 @@ class X3dWriter:
                 location,
             )
         parts: list[str] = []
-        for item in value.items:
-            if any(item is u for u in unlike):
-                continue
+        for item in itertools.compress(value.items, fits):
             if isinstance(item, Node):
                 self.child(element, item, container)
             elif isinstance(item, np.ndarray):
