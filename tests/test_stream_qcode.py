@@ -132,6 +132,28 @@ def test_frames_decode_within_the_quantizer_bounds(case):
         assert np.all(np.abs(back.values - want) <= 2.0**back.quantum / 2)  # half a step
 
 
+@pytest.mark.parametrize(
+    ("values", "quantum"),
+    [
+        ([0.0, 0.0, 0.0, 3.0, -4.999999999999999], -27),  # the spread rounds up to 2^3
+        ([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 4.999999999999999, -3.0], -27),
+        ([4.0 - 2.0**-51, 4.0 - 2.0**-30], -60),  # a code rounds up to 2^52 itself
+    ],
+)
+def test_a_code_rounded_onto_a_power_of_two_still_re_packs_to_the_same_bytes(values, quantum):
+    """The writer picks the step from the values, and then rounds them: a carry onto the
+    next power of two made the decoded values ask for a coarser step than was sent (found
+    by this file's property on a CI run)."""
+    channel, at = row(7, 1, 1.0, True), PacketTime(0.0, 1.0)
+    n = len(values)
+    keys = np.arange(n) / 30.0 + 0.0078125  # off the grid: keys sent as doubles
+    frames = Frames(7, np.zeros(n, np.uint32), keys, np.array(values).reshape(n, 1), 3, quantum)
+    body = encode_body([frames], {7: channel}, LEVEL, at)
+    (back,), _ = decode_body(body, {7: channel}, LEVEL, at)
+    assert encode_body([back], {7: channel}, LEVEL, at) == body
+    assert np.all(np.abs(back.values - frames.values) <= 2.0**back.quantum / 2)
+
+
 @settings(max_examples=100, deadline=None)
 @given(
     st.lists(

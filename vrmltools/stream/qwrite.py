@@ -611,12 +611,19 @@ def _vector_codes(
         e = np.where(magnitude > 0, np.maximum(e, np.frexp(magnitude)[1] - MAX_CODE_BITS), e)
         e = np.where(spread > 0, np.maximum(e, np.frexp(spread)[1] - MAX_WIDTH + 1), e)
         finite = np.logical_and.reduceat(np.isfinite(values).all(axis=1), starts)
-        bad = ~finite | (e < -EXPONENT_BIAS) | (e >= EXPONENT_BIAS)
-        if bad.any():
-            number = numbers[blocks[np.argmax(bad)]]
-            raise StreamError(f"channel {number}: values beyond the range of a quantized level")
-        codes = np.rint(np.ldexp(values, -np.repeat(e, sizes)[:, None])).astype(np.int64)
-        low, high = np.minimum.reduceat(codes, starts), np.maximum.reduceat(codes, starts)
+        _refuse_range(~finite | (e < -EXPONENT_BIAS) | (e >= EXPONENT_BIAS), numbers[blocks])
+        codes, low, high = _codes_at(values, e, sizes, starts)
+        # rounding can carry a code onto the next power of two (4.999... to 5 at 2^-26),
+        # and the decoded values would then ask for a coarser step: take it now, once
+        # (a step twice as coarse leaves a whole bit of room), so that what decodes
+        # re-packs to the same bytes
+        carried = (np.maximum(-low, high).max(axis=1) >= 1 << MAX_CODE_BITS) | (
+            (high - low).max(axis=1) >= 1 << (MAX_WIDTH - 1)
+        )
+        if carried.any():
+            e = e + carried
+            _refuse_range(e >= EXPONENT_BIAS, numbers[blocks])
+            codes, low, high = _codes_at(values, e, sizes, starts)
         offsets = (codes - np.repeat(low, sizes, axis=0)).astype(np.uint64)
         # the lowest code's field is as wide as the highest code would need, so the lowest
         # code of any subset (between the two) fits a field no wider
@@ -624,3 +631,18 @@ def _vector_codes(
         widths = _bit_lengths(high - low)
         out.append(_VectorCodes(blocks, sizes, e, low, low_widths, widths, offsets))
     return out
+
+
+def _codes_at(
+    values: np.ndarray, e: np.ndarray, sizes: np.ndarray, starts: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Each block's values as integer codes on the grid of ``2^e``, with each block's
+    lowest and highest code per component."""
+    codes = np.rint(np.ldexp(values, -np.repeat(e, sizes)[:, None])).astype(np.int64)
+    return codes, np.minimum.reduceat(codes, starts), np.maximum.reduceat(codes, starts)
+
+
+def _refuse_range(bad: np.ndarray, numbers: np.ndarray) -> None:
+    if bad.any():
+        number = numbers[np.argmax(bad)]
+        raise StreamError(f"channel {number}: values beyond the range of a quantized level")
