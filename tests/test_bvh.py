@@ -411,6 +411,9 @@ def test_a_gzipped_clip_and_a_byte_order_mark_read_like_the_plain_text(tmp_path:
     plain = parse_bvh(VALID)
     for path in (zipped, marked):
         assert np.array_equal(read_bvh(path).frames, plain.frames)
+    zipped.write_bytes(gzip.compress(VALID.encode()) + b"\n")  # something appended: said
+    (warning,) = read_bvh(zipped).diagnostics
+    assert warning.code == "V108" and "1 byte after the gzip data" in warning.message
 
 
 def _chain(depth: int) -> str:

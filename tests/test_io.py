@@ -40,6 +40,35 @@ def test_corrupt_gzip_is_a_located_error(tmp_path):
     assert caught.value.first.code == "V102" and str(path) in str(caught.value)
 
 
+def test_gzip_members_read_as_one_world_and_a_corrupt_second_one_is_placed(tmp_path):
+    head, tail = WORLD[:20], WORLD[20:]
+    path = tmp_path / "w.wrl.gz"
+    path.write_bytes(gzip.compress(head) + gzip.compress(tail))  # as gunzip: concatenated
+    scene = vrmltools.load(path)
+    assert scene.nodes[0]["title"] == "café" and not scene.diagnostics
+    first = gzip.compress(head)
+    path.write_bytes(first + gzip.compress(tail)[:-12])
+    with pytest.raises(InputError) as caught:
+        vrmltools.load(path)
+    assert caught.value.first.code == "V102"
+    assert caught.value.first.location.offset == len(path.read_bytes())  # where it ends
+
+
+@pytest.mark.parametrize(("tail", "what"), [(b"JUNK\n", "5 bytes"), (bytes(512), "512 zero bytes")])
+def test_bytes_after_the_gzip_data_are_a_warning_at_their_offset(tmp_path, tail, what):
+    """gunzip ignores them too, but says so: a file appended to a .wrl.gz is not read."""
+    packed = gzip.compress(WORLD)
+    path = tmp_path / "w.wrl.gz"
+    path.write_bytes(packed + tail)
+    scene = vrmltools.load(path)
+    assert scene.nodes[0]["title"] == "café"
+    (warning,) = scene.diagnostics
+    assert warning.code == "V108" and not warning.is_error
+    assert warning.location.offset == len(packed) and what in warning.message
+    assert vrmltools.parse(packed + tail).diagnostics[0].code == "V108"
+    assert read_bytes(path) == WORLD  # no list asked for: nothing said, the same bytes
+
+
 def test_bom_is_dropped(tmp_path):
     path = tmp_path / "w.wrl"
     path.write_bytes(b"\xef\xbb\xbf" + WORLD)

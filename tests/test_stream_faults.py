@@ -417,6 +417,26 @@ def test_bytes_after_the_index_are_a_warning_and_the_stream_reads_whole(tmp_path
     assert pack(unpack(DATA + b"x")) == DATA  # the stream as it was, the byte left
 
 
+def test_bytes_after_a_gzipped_stream_are_a_warning_where_they_start(tmp_path, capsys):
+    import gzip as gz
+
+    packed = gz.compress(DATA)
+    vas = tmp_path / "s.vas.gz"
+    vas.write_bytes(packed + b"appended")
+    assert main(["stream-info", str(vas)]) == 0
+    said = f"{vas}:@{len(packed)}: warning: 8 bytes after the gzip data, ignored [V108]"
+    assert said in capsys.readouterr().err
+    assert main(["stream-info", "--json", str(vas)]) == 0
+    (warning,) = json.loads(capsys.readouterr().out)["warnings"]
+    assert (warning["code"], warning["offset"]) == ("V108", len(packed))
+    structure = tmp_path / "s.wrl"
+    scene = vrmltools.parse(SMALL)
+    split_scene(scene, packet=0.5)
+    structure.write_text(vrmltools.dump(scene))
+    assert main(["decode", str(structure), str(vas), "-o", str(tmp_path / "out.wrl")]) == 0
+    assert said in capsys.readouterr().err
+
+
 def with_index_kind(data: bytes, kind: int) -> bytes:
     """The bytes with the first index entry's packet kind set to ``kind``, the index CRC
     made right again."""

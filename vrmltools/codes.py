@@ -28,6 +28,7 @@ _ROWS = [
     ("V105", "warning", "missing #VRML V2.0 utf8 header", "Shape { }"),
     ("V106", "warning", "header not in the form '#VRML V2.0 utf8'", "#VRML V2.0 UTF8"),
     ("V107", "error", "output cannot be written", "(a read-only or full disk)"),
+    ("V108", "warning", "bytes after the gzip data", "(a .wrl.gz with text appended)"),
     ("V110", "error", "VRML 1.0 is not supported", "#VRML V1.0 ascii"),
     ("V111", "error", "Open Inventor is not VRML97", "#Inventor V2.1 ascii"),
     ("V112", "error", "X3D classic encoding is not VRML97", "#X3D V3.0 utf8"),

@@ -17,8 +17,11 @@ UTF8_BOM = b"\xef\xbb\xbf"
 MAX_BYTES = 2 * 1024**3  # a decompressed input larger than this is refused (gzip bombs)
 
 
-def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> bytes:
-    """The file's bytes, gunzipped when they start with the gzip magic, whatever the name."""
+def read_bytes(
+    path: str | os.PathLike[str], max_bytes: int = MAX_BYTES, found: list[Diagnostic] | None = None
+) -> bytes:
+    """The file's bytes, gunzipped when they start with the gzip magic, whatever the name
+    (:func:`gunzip`'s warnings go to ``found``)."""
     name = os.fspath(path)
     try:
         with open(name, "rb") as handle:
@@ -27,7 +30,7 @@ def read_bytes(path: str | os.PathLike[str], max_bytes: int = MAX_BYTES) -> byte
         raise InputError(f"cannot read file: {error.strerror}", Location(name)) from None
     if data is None:
         raise InputError(f"the input is larger than {max_bytes} bytes", Location(name), code="V103")
-    return gunzip(data, name, max_bytes) if data[:2] == GZIP_MAGIC else data
+    return gunzip(data, name, max_bytes, found) if data[:2] == GZIP_MAGIC else data
 
 
 def utf8_text(data: bytes, name: str, fail: Callable[[str, Location], Exception]) -> str:
@@ -40,7 +43,9 @@ def utf8_text(data: bytes, name: str, fail: Callable[[str, Location], Exception]
         raise fail(bad, byte_place(data, error.start, name)) from None
 
 
-def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
+def read_magic(
+    path: str, magic: bytes, max_bytes: int = MAX_BYTES, found: list[Diagnostic] | None = None
+) -> bytes:
     """:func:`read_bytes` of a binary format that starts with ``magic``: a file that does
     not (after gunzip) is read no further than its first bytes, which the format's reader
     then refuses; so a device, or gzip of gigabytes of zeros, costs nothing.  The file is
@@ -64,7 +69,7 @@ def read_magic(path: str, magic: bytes, max_bytes: int = MAX_BYTES) -> bytes:
     if rest is None:
         raise InputError(f"the input is larger than {max_bytes} bytes", Location(path), code="V103")
     data = head + rest
-    return gunzip(data, path, max_bytes) if data[:2] == GZIP_MAGIC else data
+    return gunzip(data, path, max_bytes, found) if data[:2] == GZIP_MAGIC else data
 
 
 def byte_place(data: bytes, offset: int, name: str | None) -> Location:
@@ -91,17 +96,21 @@ def _bounded_read(handle: BinaryIO, max_bytes: int, read: int = 0) -> bytes | No
     return b"".join(chunks)
 
 
-def gunzip(data: bytes, name: str | None, max_bytes: int = MAX_BYTES) -> bytes:
-    """Inflate every gzip member, bounded in size; a corrupt stream is a located error."""
+def gunzip(
+    data: bytes, name: str | None, max_bytes: int = MAX_BYTES, found: list[Diagnostic] | None = None
+) -> bytes:
+    """Inflate every gzip member, bounded in size; a corrupt stream is a located error.
+    Bytes after the last member that start no other are ignored, as gunzip does, with a
+    warning in ``found`` (a file with something appended is not quite what it says)."""
     out: list[bytes] = []
-    total = 0
+    total, offset = 0, 0
     while data[:2] == GZIP_MAGIC:
         inflater = zlib.decompressobj(wbits=31)
         try:
             chunk = inflater.decompress(data, max_bytes - total + 1)
         except zlib.error as error:
             raise InputError(
-                f"corrupt gzip data ({error})", Location(name, offset=0), code="V102"
+                f"corrupt gzip data ({error})", Location(name, offset=offset), code="V102"
             ) from None
         total += len(chunk)
         if total > max_bytes or inflater.unconsumed_tail:
@@ -111,12 +120,22 @@ def gunzip(data: bytes, name: str | None, max_bytes: int = MAX_BYTES) -> bytes:
         if not inflater.eof:
             raise InputError(
                 "corrupt gzip data (the compressed stream ends early)",
-                Location(name, offset=len(data)),
+                Location(name, offset=offset + len(data)),
                 code="V102",
             )
         out.append(chunk)
+        offset += len(data) - len(inflater.unused_data)
         data = inflater.unused_data
+    if data and found is not None:
+        found.append(_trailing(data, name, offset))
     return b"".join(out)
+
+
+def _trailing(data: bytes, name: str | None, offset: int) -> Diagnostic:
+    what = ("zero " if not data.strip(b"\0") else "") + ("byte" if len(data) == 1 else "bytes")
+    return Diagnostic(
+        "V108", f"{len(data)} {what} after the gzip data, ignored", Location(name, offset=offset)
+    )
 
 
 def to_utf8(data: bytes, name: str | None) -> tuple[bytes, list[Diagnostic]]:

@@ -169,7 +169,8 @@ class Bvh:
 def read_bvh(path: str | PathLike[str]) -> Bvh:
     """Read a BVH file (UTF-8, falling back to Latin-1); see :func:`parse_bvh`."""
     name = str(path)
-    data = read_bytes(name, MAX_BVH_BYTES)  # gzip too, as every reader here
+    found: list[Diagnostic] = []
+    data = read_bytes(name, MAX_BVH_BYTES, found)  # gzip too, as every reader here
     if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
         raise BvhError(
             "the clip is UTF-16 text, which BVH readers do not take",
@@ -183,7 +184,9 @@ def read_bvh(path: str | PathLike[str]) -> Bvh:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
-    return parse_bvh(text, filename=name)
+    clip = parse_bvh(text, filename=name)
+    clip.diagnostics[:0] = found
+    return clip
 
 
 def parse_bvh(text: str, filename: str | None = None) -> Bvh:

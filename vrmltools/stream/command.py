@@ -20,6 +20,7 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
+from vrmltools.errors import Diagnostic
 from vrmltools.io import read_magic, write_text
 from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
@@ -158,15 +159,15 @@ def cmd_decode(args: argparse.Namespace) -> int:
     check_output(args.output, [args.structure, args.stream], args.force)
     folder_of(args.output)
     scene = load(args.structure)
+    found: list[Diagnostic] = []
+    data = read_magic(args.stream, MAGIC, found=found)
     try:
-        decoded = decode_scene(
-            scene, read_magic(args.stream, MAGIC), args.stream, args.level, args.bandwidth
-        )
+        decoded = decode_scene(scene, data, args.stream, args.level, args.bandwidth)
     except LevelError as mistake:
         raise UsageError(str(mistake)) from None
     for fault in decoded.errors:
         print(fault.report(), file=sys.stderr)
-    emit(decoded.diagnostics, args.stream)
+    emit(found + decoded.diagnostics, args.stream)
     failed = decoded.errors or any(d.is_error for d in decoded.diagnostics)
     if failed and not args.partial:
         # what decodes is a world without some of its animation: written only when asked
@@ -209,10 +210,13 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
 
     # --json: the fault that stops the report is its errors (a list, as in the report)
     with json_failure(args.json, listed=True, file=args.stream):
-        data = read_magic(args.stream, MAGIC)
+        found: list[Diagnostic] = []
+        data = read_magic(args.stream, MAGIC, found=found)
         if args.hex:
+            emit(found)
             return _hex_dump(data, args.stream)
         info = stream_info(data, args.stream)
+        info["warnings"][:0] = [d.as_dict() for d in found]
     if args.json:
         print_json(info)
     else:

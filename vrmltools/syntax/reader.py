@@ -213,9 +213,10 @@ def parse(text: str | bytes, filename: str | None = None) -> Scene:
         return read_data(text.removeprefix("\ufeff").encode("utf-8"), filename)
     from vrmltools.io import GZIP_MAGIC, gunzip
 
-    data = gunzip(text, filename) if text[:2] == GZIP_MAGIC else text
+    found: list[Diagnostic] = []
+    data = gunzip(text, filename, found=found) if text[:2] == GZIP_MAGIC else text
     data, diagnostics = to_utf8(data, filename)
-    return read_data(data, filename, diagnostics)
+    return read_data(data, filename, found + diagnostics)
 
 
 def load(
@@ -227,7 +228,8 @@ def load(
     ``resolve`` loads local EXTERNPROTO and Inline files (never the network; only below the
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
-    raw = read_bytes(name)
+    found: list[Diagnostic] = []  # what reading the bytes noticed (V108)
+    raw = read_bytes(name, found=found)
     if raw.startswith(VAS_MAGIC):  # a stream file given for a world
         raise UnsupportedFormatError(
             "this is a .vas stream, not a VRML97 world",
@@ -240,9 +242,10 @@ def load(
         from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
 
         scene = read_x3d(raw, name)
+        scene.diagnostics[:0] = found
     else:
         data, diagnostics = to_utf8(raw, name)
-        scene = read_data(data, name, diagnostics)
+        scene = read_data(data, name, found + diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
         check_extern_classes(
