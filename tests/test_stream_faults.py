@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -166,19 +167,44 @@ def test_a_structure_that_does_not_match_is_reported_and_the_rest_decodes(tmp_pa
     assert len(kept) == 1 and np.asarray(decoded.defs["Morph"]["key"]).tolist() == [0.0, 1.0]
 
 
-def with_header_crc(data: bytes) -> bytes:
-    """The bytes with the header CRC made right again (to reach the parser behind it)."""
-    from vrmltools.stream import format as fmt
+def seal_of(data: bytes) -> int:
+    """The stream's header CRC, where the CRCs of its packets and index start."""
+    size = int.from_bytes(data[12:16], "little")
+    return int.from_bytes(data[size - 4 : size], "little")
 
+
+def with_header_crc(data: bytes, like: bytes) -> bytes:
+    """The bytes (``like``'s, a header field changed) with the header CRC made right again
+    (to reach the parser behind it), and every packet and index CRC that was right made
+    right for it: a crafted file, in which only what was changed is wrong."""
     size = int.from_bytes(data[12:16], "little")
     crc_at = size - 4
-    return data[:crc_at] + fmt.crc32(data[:crc_at]).to_bytes(4, "little") + data[crc_at + 4 :]
+    old, new = seal_of(data), fmt.crc32(data[:crc_at])
+    out = bytearray(data[:crc_at] + new.to_bytes(4, "little") + data[crc_at + 4 :])
+    for place in _crc_places(like):
+        if place[2] + 4 <= len(data):
+            start, end, at = place
+            if fmt.crc32(data[start:at], data[at + 4 : end], seal=old) == int.from_bytes(
+                data[at : at + 4], "little"
+            ):
+                crc = fmt.crc32(data[start:at], data[at + 4 : end], seal=new)
+                out[at : at + 4] = crc.to_bytes(4, "little")
+    return bytes(out)
+
+
+def _crc_places(like: bytes) -> list[tuple[int, int, int]]:
+    """(start, end, CRC offset) of each packet and of the index of the stream ``like``."""
+    read = unpack_lenient(like)
+    places = [(start, start + n, start + PACKET_CRC_AT) for _, start, n in read.places]
+    assert read.header is not None
+    at, length = int(read.header.info["index_offset"]), int(read.header.info["index_length"])
+    return [*places, (at, at + length, at + length - 4)]
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.integers(min_value=16, max_value=PLACES[0][1] - 5), st.integers(0, 255))
 def test_a_header_with_a_valid_crc_but_wrong_contents_is_still_a_located_error(at, byte):
-    data = with_header_crc(DATA[:at] + bytes([byte]) + DATA[at + 1 :])
+    data = with_header_crc(DATA[:at] + bytes([byte]) + DATA[at + 1 :], DATA)
     try:
         result = unpack_lenient(data)
     except StreamError as error:
@@ -186,6 +212,23 @@ def test_a_header_with_a_valid_crc_but_wrong_contents_is_still_a_located_error(a
         return
     for error in result.errors:
         assert error.location is not None and error.location.offset is not None
+
+
+def test_a_packet_of_another_stream_is_refused_even_with_its_own_crc_right():
+    """Every CRC after the header starts from the header's, so a packet spliced in from
+    another stream (here: the same animation under other DEF names, so the same bytes
+    but for the CRC) fails its check instead of decoding into this stream's channels."""
+    other = pack(split_scene(vrmltools.parse(SMALL.replace("Dim", "Dip")), packet=0.5).stream)
+    _, offset, size = PLACES[1]
+    theirs = other[offset : offset + size]
+    assert theirs[PACKET_HEAD:] == DATA[offset + PACKET_HEAD : offset + size]  # the same body
+    spliced = DATA[:offset] + theirs + DATA[offset + size :]
+    (error,) = unpack_lenient(spliced).errors
+    assert error.first.code == "S114" and f"corrupt packet at offset {offset}" in str(error)
+    seal = seal_of(DATA)  # the rule, by zlib alone: the header's CRC is where it starts
+    mine = DATA[offset : offset + size]
+    crc = zlib.crc32(mine[PACKET_HEAD:], zlib.crc32(mine[:PACKET_CRC_AT], seal))
+    assert crc == int.from_bytes(mine[PACKET_CRC_AT:PACKET_HEAD], "little")
 
 
 def test_stream_info_lists_the_corrupt_packet_and_exits_1(tmp_path, capsys):
@@ -209,7 +252,9 @@ def with_packet_field(data: bytes, number: int, name: str, value: float) -> byte
     head[name] = value
     end = offset + PACKET_HEAD + int(head["body_length"])
     head["crc32"] = fmt.crc32(
-        fmt.pack_record("packet", head)[:PACKET_CRC_AT], data[offset + PACKET_HEAD : end]
+        fmt.pack_record("packet", head)[:PACKET_CRC_AT],
+        data[offset + PACKET_HEAD : end],
+        seal=seal_of(data),
     )
     return data[:offset] + fmt.pack_record("packet", head) + data[offset + PACKET_HEAD :]
 
@@ -248,7 +293,7 @@ def test_an_impossible_channel_record_is_a_located_header_fault(field, value, me
         + QUANTIZED[at + fmt.STRUCTS["channel"].size :]
     )
     with pytest.raises(StreamError) as caught:
-        unpack_lenient(with_header_crc(crafted))
+        unpack_lenient(with_header_crc(crafted, QUANTIZED))
     assert message in str(caught.value) and caught.value.location.offset == at
     assert header.channels  # the file as written reads
 
@@ -294,7 +339,7 @@ def with_channel_field(data: bytes, field: str, value: object) -> bytes:
     record = fmt.unpack_record("channel", data, at)
     record[field] = value
     size = fmt.STRUCTS["channel"].size
-    return with_header_crc(data[:at] + fmt.pack_record("channel", record) + data[at + size :])
+    return with_header_crc(data[:at] + fmt.pack_record("channel", record) + data[at + size :], data)
 
 
 def first_error(data: bytes) -> StreamError:
@@ -321,7 +366,7 @@ def test_a_name_that_is_no_vrml_name_is_refused_not_written_into_the_world():
     crafted = (
         DATA[:at] + b"} Group { #"[: len(name)].ljust(len(name), b"x") + DATA[at + len(name) :]
     )
-    error = first_error(with_header_crc(crafted))
+    error = first_error(with_header_crc(crafted, DATA))
     assert error.first.code == "S114" and "is no VRML name" in str(error)
 
 
@@ -336,7 +381,9 @@ def test_an_index_that_disagrees_with_the_header_is_a_fault():
     info = fmt.unpack_record("stream_info", DATA, at)
     info["packet_count"] = 0
     size = fmt.STRUCTS["stream_info"].size
-    crafted = with_header_crc(DATA[:at] + fmt.pack_record("stream_info", info) + DATA[at + size :])
+    crafted = with_header_crc(
+        DATA[:at] + fmt.pack_record("stream_info", info) + DATA[at + size :], DATA
+    )
     error = first_error(crafted)
     assert error.first.code == "S113" and "the index lists" in str(error)
 
@@ -447,7 +494,7 @@ def with_index_kind(data: bytes, kind: int) -> bytes:
     entry["kind"] = kind
     out = data[:entry_at] + fmt.pack_record("index_entry", entry)
     out += data[entry_at + fmt.STRUCTS["index_entry"].size : at + length - 4]
-    return out + fmt.crc32(out[at:]).to_bytes(4, "little") + data[at + length :]
+    return out + fmt.crc32(out[at:], seal=seal_of(data)).to_bytes(4, "little") + data[at + length :]
 
 
 def test_an_unknown_packet_kind_in_the_index_is_a_located_fault(tmp_path, capsys):
@@ -536,7 +583,7 @@ def test_an_impossible_level_record_is_a_located_header_fault(field, value, mess
     size = fmt.STRUCTS["level"].size
     crafted = QUANTIZED[:at] + fmt.pack_record("level", record) + QUANTIZED[at + size :]
     with pytest.raises(StreamError) as caught:
-        unpack_lenient(with_header_crc(crafted))
+        unpack_lenient(with_header_crc(crafted, QUANTIZED))
     assert message in str(caught.value) and caught.value.location.offset == at
 
 

@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 MAGIC = b"\x89VAS\r\n\x1a\n"  # PNG-style: catches text-mode and 7-bit transfer damage
-VERSION = 3  # 2: level records say how their data packets are coded; 3: quantized
-# blocks carry their own quantizer and spanning blocks send no edge keys
+VERSION = 4  # 2: level records say how their data packets are coded; 3: quantized
+# blocks carry their own quantizer and spanning blocks send no edge keys; 4: the CRCs of
+# packets and index start from the header's, so a packet of another stream is refused
 ENDIAN = "<"
 
 Layout = list[tuple[str, str, str]]
@@ -24,7 +25,7 @@ Layout = list[tuple[str, str, str]]
 LAYOUTS: dict[str, Layout] = {
     "preamble": [
         ("magic", "8s", "89 56 41 53 0D 0A 1A 0A (\\x89VAS\\r\\n\\x1a\\n)"),
-        ("version", "H", "format version, 3"),
+        ("version", "H", "format version, 4"),
         ("flags", "H", "reserved, 0"),
         ("header_size", "I", "bytes of the whole Header Part, its CRC included"),
     ],
@@ -77,7 +78,7 @@ LAYOUTS: dict[str, Layout] = {
         ("body_length", "I", "bytes of the body after this header"),
         ("time", "d", "time stamp: packet start, seconds"),
         ("duration", "d", "seconds the packet covers"),
-        ("crc32", "I", "CRC-32 of the header bytes before it and of the body"),
+        ("crc32", "I", "CRC-32 of the header bytes before it and of the body, from `header_crc`"),
     ],
     "block": [
         ("channel", "H", "channel number"),
@@ -98,7 +99,7 @@ LAYOUTS: dict[str, Layout] = {
         ("kind", "B", "the packet's kind"),
     ],
     "index_crc": [
-        ("crc32", "I", "CRC-32 of every index byte before it"),
+        ("crc32", "I", "CRC-32 of every index byte before it, from `header_crc`"),
     ],
 }
 
@@ -180,8 +181,10 @@ def unpack_record(name: str, data: bytes | memoryview, offset: int) -> dict[str,
     return dict(zip(fields_of(name), STRUCTS[name].unpack_from(data, offset), strict=True))
 
 
-def crc32(*parts: bytes | memoryview) -> int:
-    crc = 0
+def crc32(*parts: bytes | memoryview, seal: int = 0) -> int:
+    """CRC-32 of the parts in turn, started from ``seal`` (the header's CRC, for the
+    parts after the header)."""
+    crc = seal
     for part in parts:
         crc = zlib.crc32(part, crc)
     return crc & 0xFFFFFFFF

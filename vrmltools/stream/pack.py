@@ -154,6 +154,13 @@ def _framed(
     return head + fmt.STRUCTS["header_crc"].pack(fmt.crc32(head, body)) + body
 
 
+def sealed(packet: bytes, seal: int) -> bytes:
+    """The packet with its CRC started from ``seal``, the CRC of its stream's header: a
+    packet is tied to the stream it was written for."""
+    crc = fmt.crc32(packet[:PACKET_CRC_AT], packet[PACKET_HEAD:], seal=seal)
+    return packet[:PACKET_CRC_AT] + _CRC.pack(crc) + packet[PACKET_HEAD:]
+
+
 def pack_header(stream: Stream, info: dict[str, int | float]) -> bytes:
     parts = [
         fmt.pack_record(
@@ -191,16 +198,17 @@ def pack_header(stream: Stream, info: dict[str, int | float]) -> bytes:
     return preamble + body + fmt.STRUCTS["header_crc"].pack(fmt.crc32(preamble, body))
 
 
-def pack_index(entries: list[dict[str, int | float]]) -> bytes:
+def pack_index(entries: list[dict[str, int | float]], seal: int) -> bytes:
     body = fmt.pack_record("index", {"entry_count": len(entries)}) + b"".join(
         fmt.pack_record("index_entry", e) for e in entries
     )
-    return body + fmt.STRUCTS["index_crc"].pack(fmt.crc32(body))
+    return body + fmt.STRUCTS["index_crc"].pack(fmt.crc32(body, seal=seal))
 
 
 def pack_packets(stream: Stream) -> list[bytes]:
     """Every packet's bytes, following the channel table through description packets; the
-    quantized bodies of each level are written together (:func:`encode_bodies`)."""
+    quantized bodies of each level are written together (:func:`encode_bodies`).  Their
+    CRCs are not :func:`sealed` yet: the header they are sealed with counts their sizes."""
     rows = {c.number: c for c in stream.channels}
     levels = {lv.level: lv for lv in stream.levels}
     out: list[bytes] = []
@@ -252,13 +260,15 @@ def pack(stream: Stream) -> bytes:
         }
         for offset, size, packet in zip(offsets, sizes, stream.packets, strict=True)
     ]
-    index = pack_index(entries)
+    index_length = len(pack_index(entries, 0))
     info.update(
         data_offset=header_size,
         index_offset=header_size + info["data_length"],
-        index_length=len(index),
+        index_length=index_length,
     )
-    return b"".join([pack_header(stream, info), *packets, index])
+    header = pack_header(stream, info)
+    (seal,) = _CRC.unpack_from(header, len(header) - _CRC.size)
+    return b"".join([header, *(sealed(p, seal) for p in packets), pack_index(entries, seal)])
 
 
 # --- unpack ----------------------------------------------------------------------------
@@ -277,6 +287,7 @@ class Reader:
     name: str | None = None
     packet: int | None = None
     duration: float = MAX_STREAM_S
+    seal: int = 0  # the header's CRC, where every later CRC starts (unpack_header sets it)
 
     def fail(self, message: str, offset: int, code: str = "S114") -> StreamError:
         return StreamError(
@@ -411,6 +422,7 @@ def unpack_header(reader: Reader) -> Header:
     (stored,) = fmt.STRUCTS["header_crc"].unpack_from(reader.data, crc_at)
     if stored != fmt.crc32(reader.data[:crc_at]):
         raise reader.fail("the header is corrupt (CRC mismatch)", crc_at, "S113")
+    reader.seal = stored
     info, offset = reader.record("stream_info", offset)
     for name in ("duration", "packet_duration"):
         if not 0 <= info[name] <= MAX_STREAM_S:  # NaN fails too
@@ -483,7 +495,7 @@ def _read_packet(
     length = int(head["body_length"])
     reader.need(offset, length, "the packet body")
     body_end = offset + length
-    if not _crc_matches(reader.data, start, body_end):
+    if not _crc_matches(reader, start, body_end):
         raise reader.fail(f"corrupt packet at offset {start} (CRC mismatch)", start)
     kind = _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start)
     count = int(head["count"])
@@ -663,12 +675,14 @@ def unpack_lenient(data: bytes, name: str | None = None, level: int | None = Non
     return Unpacked(stream, errors, header, places, warnings)
 
 
-def _crc_matches(data: bytes, start: int, end: int) -> bool:
+def _crc_matches(reader: Reader, start: int, end: int) -> bool:
     """Whether the packet at ``start`` (its header read, its body up to ``end``) has the
-    CRC its header says: of the header before the CRC, and of the body."""
+    CRC its header says: of the header before the CRC, and of the body, started from the
+    stream header's CRC."""
+    data = reader.data
     (stored,) = _CRC.unpack_from(data, start + PACKET_CRC_AT)
     head, body = data[start : start + PACKET_CRC_AT], data[start + PACKET_HEAD : end]
-    return bool(stored == fmt.crc32(head, body))
+    return bool(stored == fmt.crc32(head, body, seal=reader.seal))
 
 
 def _damaged(reader: Reader, entries: list[dict[str, Any]], number: int) -> Diagnostic | None:
@@ -677,7 +691,7 @@ def _damaged(reader: Reader, entries: list[dict[str, Any]], number: int) -> Diag
     entry = entries[number]
     start, size = int(entry["offset"]), int(entry["size"])
     whole = size >= PACKET_HEAD and start + size <= len(reader.data)
-    if whole and _crc_matches(reader.data, start, start + size):
+    if whole and _crc_matches(reader, start, start + size):
         return None
     return Diagnostic(
         "S116",
@@ -787,7 +801,7 @@ def unpack_index(reader: Reader, header: Header) -> list[dict[str, Any]]:
     reader.need(at, length, "the packet index")
     crc_at = at + length - fmt.STRUCTS["index_crc"].size
     (stored,) = fmt.STRUCTS["index_crc"].unpack_from(reader.data, crc_at)
-    if stored != fmt.crc32(reader.data[at:crc_at]):
+    if stored != fmt.crc32(reader.data[at:crc_at], seal=reader.seal):
         raise reader.fail("the packet index is corrupt (CRC mismatch)", crc_at, "S113")
     head, offset = reader.record("index", at)
     if int(head["entry_count"]) != int(header.info["packet_count"]):
