@@ -154,6 +154,24 @@ def test_a_code_rounded_onto_a_power_of_two_still_re_packs_to_the_same_bytes(val
     assert np.all(np.abs(back.values - frames.values) <= 2.0**back.quantum / 2)
 
 
+@pytest.mark.parametrize("interval", [0.233333333, 3.533333333, 21.833333333, 0.233333334])
+def test_a_cycle_just_off_a_whole_number_of_grid_frames_still_ends_at_key_1(interval):
+    """``bvh`` rounds a clip's cycleInterval to 9 decimals: 3.533333333 s is 105.99999999
+    grid frames at 30 frames/s, and its last key, on grid frame 106, read back as
+    1.0000000014, past the end of the cycle (found by a sweep over the CMU clips: ``diff``
+    then refused every rebuilt Interpolator)."""
+    channel, at = row(7, 3, interval, True), PacketTime(0.0, interval)
+    n = round(interval * 30) + 1
+    keys = np.linspace(0.0, 1.0, n)
+    values = np.linspace([0, 0, 0], [1, 2, 3], n)
+    frames = Frames(7, np.zeros(n, np.uint32), keys, values, 3, None)
+    (back,), _ = decode_body(
+        encode_body([frames], {7: channel}, LEVEL, at), {7: channel}, LEVEL, at
+    )
+    assert back.keys[-1] == 1.0 and np.all((back.keys >= 0) & (back.keys <= 1))
+    assert np.allclose(back.keys, keys, atol=1e-3 / (30 * interval), rtol=0)
+
+
 @settings(max_examples=100, deadline=None)
 @given(
     st.lists(

@@ -726,15 +726,11 @@ def _without_bad_frames(
     places: list[tuple[int, int, int]],
     errors: list[StreamError],
 ) -> tuple[list[Packet], list[tuple[int, int, int]]]:
-    """The packets without those whose lossless frames hold a value that is no number, or
-    keys that leave [0, 1] or go back (a crafted file: the CRCs cannot tell); each such
-    packet a fault at its offset.  One numpy pass over every block of the stream."""
-    blocks = [
-        (k, f)
-        for k, p in enumerate(packets)
-        if isinstance(p, DataPacket) and p.frames and p.frames[0].quantum is None
-        for f in p.frames
-    ]
+    """The packets without those whose frames hold a value that is no number, or keys
+    that leave [0, 1] or go back (a crafted file: the CRCs cannot tell; a quantized
+    block's keys are sent as doubles off the grid); each such packet a fault at its
+    offset.  One numpy pass over every block of the stream."""
+    blocks = [(k, f) for k, p in enumerate(packets) if isinstance(p, DataPacket) for f in p.frames]
     if not blocks:
         return packets, places
     keys = np.concatenate([f.keys for _, f in blocks])

@@ -27,6 +27,7 @@ from vrmltools.stream.qcode import (
     EXPONENT_BIAS,
     EXPONENT_FIELD,
     FLOAT64_BITS,
+    GRID_TOLERANCE,
     LOW_FIELD,
     MAX_CODE_BITS,
     MIN_ROTATION_BITS,
@@ -328,7 +329,11 @@ def _keys_and_cycles(
     keyed = np.repeat(how != FLOAT_KEYS, n)
     keyed[first[spans]] = keyed[first[spans] + n[spans] - 1] = False
     grid[keyed] += offsets.astype(np.int64)
-    keys = grid / np.repeat(scales, n)
+    scale = np.repeat(scales, n)
+    keys = grid / scale
+    # a cycle of 6.99999999 grid frames ends at grid frame 7: the writer's key 1, which
+    # 7 / 6.99999999 would overshoot; every key that near the end is the end
+    keys[np.abs(grid - scale) <= GRID_TOLERANCE] = 1.0
     keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
     cycles = np.repeat(cycle_base, n)
     # a base and an offset of at most 31 bits each: every cycle fits a uint32
