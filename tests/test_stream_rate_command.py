@@ -212,3 +212,22 @@ def test_a_corrupt_quantized_packet_is_reported_and_the_others_decode(world, tmp
     damaged = unpack_lenient(bytes(data))
     assert [e.diagnostics[0].code for e in damaged.errors] == ["S114"]
     assert len(damaged.stream.packets) == len(read.stream.packets) - 1
+
+
+@pytest.mark.parametrize("text", ["x =abc\n", "x\n", b"x =1 \xff\n", None])
+def test_priorities_json_reports_a_bad_corrections_file_as_one_object(
+    world, tmp_path, capsys, text
+):
+    """The corrections file is an input too: its located error, and one JSON object."""
+    rules = tmp_path / "fix.txt"
+    if isinstance(text, bytes):
+        rules.write_bytes(text)
+    elif text is not None:
+        rules.write_text(text)
+    assert main(["priorities", str(world), "--json", "--priorities", str(rules)]) == 1
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert report["file"] == str(world) and report["errors"] == 1
+    (found,) = report["diagnostics"]
+    assert found["file"] == str(rules) and found["severity"] == "error"
+    assert f"{rules}" in captured.err

@@ -17,6 +17,7 @@ from vrmltools.anim.channels import KINDS, extract
 from vrmltools.anim.diff import diff_scenes
 from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
 from vrmltools.cli import main
+from vrmltools.stream.command import frame_rate
 from vrmltools.stream.pack import pack, unpack
 from vrmltools.stream.packets import channels_from_packets, sample_packet
 from vrmltools.stream.split import split_scene, stem
@@ -236,6 +237,20 @@ def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, messag
     err = capsys.readouterr().err
     assert message in err and "[S104]" in err and err.startswith(f"{source}: error: ")
     assert not (tmp_path / "o").exists()  # nothing half-written, not even the folder
+
+
+@pytest.mark.parametrize("fps", ["100001", "1e6", "inf"])
+def test_split_refuses_more_frames_a_second_than_a_stream_can_say(tmp_path, capsys, fps):
+    """A reader refuses a level of more than 100,000 frames a second: split wrote one (and
+    at 1e6 a 1.1 GB stream from a 66 kB humanoid) with exit 0."""
+    source = tmp_path / "small.wrl"
+    source.write_text(SMALL)
+    out = tmp_path / "o"
+    with pytest.raises(SystemExit) as stop:
+        main(["split", str(source), "-o", str(out), "--rate", "18k", "--fps", fps])
+    assert stop.value.code == 2 and "--fps" in capsys.readouterr().err
+    assert not out.exists()
+    assert frame_rate("100000") == 100000.0  # the most a stream can say is taken
 
 
 def test_split_cli_fps_and_duration(tmp_path):

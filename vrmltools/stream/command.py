@@ -153,6 +153,17 @@ def _output_folder(path: str) -> bool:
     return True
 
 
+def frame_rate(text: str) -> float:
+    """An argparse type: ``--fps``, positive and no more than a stream's key grid can be
+    (:data:`~vrmltools.stream.qcode.MAX_FRAME_RATE`; a reader refuses more)."""
+    from vrmltools.stream.qcode import MAX_FRAME_RATE
+
+    value = positive(text)
+    if value > MAX_FRAME_RATE:
+        raise argparse.ArgumentTypeError(f"{text} frames a second is more than {MAX_FRAME_RATE:g}")
+    return value
+
+
 def cmd_decode(args: argparse.Namespace) -> int:
     from vrmltools.stream.decode import LevelError, decode_scene
 
@@ -188,7 +199,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
 
     with json_failure(args.json, file=args.input):
         scene = load(args.input)
-    rules = read_priority_rules(args.priorities) if args.priorities else ()
+        rules = read_priority_rules(args.priorities) if args.priorities else ()
     channels = extract(scene).channels
     try:
         ranks = scene_priorities(scene, channels, np.array([0.0, args.packet]), (), args.viewpoint)
@@ -284,9 +295,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     split.add_argument(
         "--fps",
-        type=positive,
+        type=frame_rate,
         metavar="N",
-        help="resample to N full frames a second (default: keep the keys)",
+        help="resample to N full frames a second, at most 100000 (default: keep the keys)",
     )
     split.add_argument(
         "--duration",
