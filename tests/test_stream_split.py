@@ -17,6 +17,7 @@ from vrmltools.anim.channels import KINDS, extract
 from vrmltools.anim.diff import diff_scenes
 from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
 from vrmltools.cli import main
+from vrmltools.errors import StreamError
 from vrmltools.stream.command import frame_rate
 from vrmltools.stream.pack import pack, unpack
 from vrmltools.stream.packets import channels_from_packets, sample_packet
@@ -227,7 +228,6 @@ def test_split_refuses_to_overwrite_its_input(tmp_path, capsys):
         (["--packet", "1e-9"], "packets (at most 1000000); choose longer packets"),
         (["--packet", "5e-324"], "packets of 4.94066e-324 s are too short for 2.5 s"),
         (["--duration", "1e8", "--packet", "1000"], "frames over 1e+08 s (at most 20000000)"),
-        (["--fps", "1e12"], "more than 20000000 frames a cycle"),
     ],
 )
 def test_split_refuses_streams_past_the_limits(tmp_path, capsys, options, message):
@@ -251,6 +251,8 @@ def test_split_refuses_more_frames_a_second_than_a_stream_can_say(tmp_path, caps
     assert stop.value.code == 2 and "--fps" in capsys.readouterr().err
     assert not out.exists()
     assert frame_rate("100000") == 100000.0  # the most a stream can say is taken
+    with pytest.raises(StreamError, match="more than 20000000 frames a cycle"):
+        split_scene(vrmltools.parse(SMALL), fps=1e12)  # the library's own bound
 
 
 def test_split_cli_fps_and_duration(tmp_path):
