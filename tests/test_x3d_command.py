@@ -59,3 +59,34 @@ def test_an_empty_output_path_is_refused_not_standard_output(capsys):
     assert main(["x3d", str(example), "-o", ""]) == 2
     captured = capsys.readouterr()
     assert "the output path is empty" in captured.err and not captured.out
+
+
+def test_radii_x3d_wants_above_zero_are_clamped_and_said_so(tmp_path, capsys):
+    """The fuzz sweep's world: written schema-valid, each clamp a located X101 on stderr."""
+    from x3d_schema import load_schema, validation_errors
+
+    source = tmp_path / "radii.wrl"
+    source.write_text(
+        "#VRML V2.0 utf8\n"
+        "Shape { geometry Cylinder { radius -1 } }\n"
+        "Shape { geometry Sphere { radius 0 } }\n"
+        "Shape { geometry Cone { bottomRadius -1 height 0 } }\n",
+        encoding="utf-8",
+    )
+    target = tmp_path / "radii.x3d"
+    code, _, err = run(["x3d", str(source), "-o", str(target)], capsys)
+    assert code == 0
+    assert [line.split(": warning: ")[0] for line in err.splitlines() if "[X101]" in line] == [
+        f"{source}:2:18",
+        f"{source}:3:18",
+        f"{source}:4:18",
+        f"{source}:4:18",
+    ]
+    root = etree.parse(str(target)).getroot()
+    assert all(
+        float(e.get("radius") or e.get("bottomRadius")) > 0
+        for e in root.iter("Cylinder", "Sphere", "Cone")
+    )
+    schema = load_schema()
+    if schema is not None:
+        assert validation_errors(schema, root) == []

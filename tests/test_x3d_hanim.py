@@ -4,16 +4,20 @@ version X3D 3.3 admits; the corpus humanoids validate, and tovrmlx3d counts the 
 from __future__ import annotations
 
 from collections import Counter
+from importlib.resources import files
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from lxml import etree
 from oracle import TOVRMLX3D
 from test_differential import compare, oracle, ours, unknown_to_tovrmlx3d
-from x3d_helpers import as_written
-from x3d_schema import dangling_references, load_schema, validation_errors
+from x3d_helpers import as_written, comparable
+from x3d_schema import dangling_references, required_schema, validation_errors
 
 import vrmltools
 from corpus import entries, ids
+from vrmltools.model.plain import to_plain
 from vrmltools.x3d.tables import HANIM_NODES
 from vrmltools.x3d.writer import X3dWriter, serialize, to_x3d
 
@@ -38,10 +42,7 @@ ROUTE O.value_changed TO R.set_rotation
 
 @pytest.fixture(scope="module")
 def schema() -> etree.XMLSchema:
-    loaded = load_schema()
-    if loaded is None:
-        pytest.skip("../shared/x3d-schema is absent")
-    return loaded
+    return required_schema()
 
 
 def test_humanoid_becomes_x3d_hanim_nodes():
@@ -222,3 +223,260 @@ def test_an_authored_viewpoint_site_is_kept_as_a_site():
     )
     (site,) = read_x3d(data).defs["H"]["viewpoints"]
     assert (site.type, site["name"]) == ("Site", "l_eye_view")
+
+
+# --- what X3D 3.3's H-Anim nodes cannot hold as written -------------------------------------
+
+LIBRARY = files("vrmltools.mocap").joinpath("hanim_protos.wrl").read_text(encoding="utf-8")
+DISPLACER = (
+    'PROTO Displacer [ exposedField SFString name "" exposedField MFInt32 coordIndex [ ]\n'
+    "  exposedField MFVec3f displacements [ ] ] { Group { } }\n"
+)
+LINE = LIBRARY.count("\n") + 1  # the first line after the declarations
+
+
+def hanim_x3d(body: str, schema: etree.XMLSchema, protos: str = LIBRARY):
+    """``body`` after the H-Anim 1.1 PROTOs, written with --hanim x3d: the root, the
+    warnings as ``line:col: code`` (lines counted from ``body``'s first) with their
+    messages, and the read-back scene, after checking the output is schema-valid and
+    reads back as the scene less what the writer said it changed (a Humanoid in ``body``
+    says its version: X3D's default reads back as H-Anim 1.1's "1.1")."""
+    from vrmltools.x3d.reader import read_x3d
+
+    offset = protos.count("\n")
+    scene = vrmltools.parse(protos + body)
+    writer = X3dWriter(scene.filename, hanim="x3d")
+    root = writer.document(scene)
+    assert validation_errors(schema, root) == []
+    assert dangling_references(root) == []
+    found = [
+        (f"{d.location.line - offset}:{d.location.column}: {d.code}", d.message)
+        for d in writer.diagnostics
+    ]
+    again = read_x3d(serialize(root))
+    assert to_plain(comparable(again)) == to_plain(comparable(as_written(scene, writer)))
+    return root, found, again
+
+
+def test_names_that_are_no_nmtoken_are_made_one_and_said_so(schema):
+    """X3D 3.3 types every H-Anim node's name xs:NMTOKEN: no space, no empty string.  A name
+    with spaces has them written ``_`` (X101, the change recorded as a clamp: it is not
+    undone on reading); an empty name is left out, X3D's default being the empty name."""
+    root, found, again = hanim_x3d(
+        'DEF HR Joint { name "HumanoidRoot" }\n'
+        'Humanoid { version "1.1" name "my guy" humanoidBody [ USE HR ] joints [ USE HR ] }\n'
+        'Humanoid { version "1.1" name "" }\n'
+        'Humanoid { version "1.1" humanoidBody [ DEF R2 Joint { name "Humanoid Root" } ] joints [ USE R2 ] }\n'
+        'Humanoid { version "1.1" name " a|b " }',
+        schema,
+    )
+    humanoids = root.findall("Scene/HAnimHumanoid")
+    assert [h.get("name") for h in humanoids] == ["my_guy", None, None, "a_b"]
+    assert humanoids[2].find("HAnimJoint").get("name") == "Humanoid_Root"
+    assert found == [
+        ("2:1: X108", "HAnimHumanoid.name 'my guy' is no XML NMTOKEN; written 'my_guy'"),
+        (
+            "4:45: X108",
+            "HAnimJoint.name 'Humanoid Root' is no XML NMTOKEN; written 'Humanoid_Root'",
+        ),
+        ("5:1: X108", "HAnimHumanoid.name ' a|b ' is no XML NMTOKEN; written 'a_b'"),
+    ]  # the empty name: left out, no warning (X3D's default is the same)
+    assert again.defs["R2"]["name"] == "Humanoid_Root"
+
+
+def test_a_joint_listed_in_sites_is_left_out_of_that_list(schema):
+    """X3D's sites take HAnimSites (an HAnimJoint's containerField may not be sites); a USE
+    of the Joint cannot be written as anything else, so that item goes, with X107."""
+    root, found, _ = hanim_x3d(
+        'DEF HR Joint { name "HumanoidRoot" }\n'
+        'Humanoid { version "1.1" humanoidBody [ USE HR ] joints [ USE HR ] sites [ USE HR ] }',
+        schema,
+    )
+    humanoid = root.find("Scene/HAnimHumanoid")
+    assert [e.get("containerField") for e in humanoid] == ["skeleton", "joints"]
+    assert found == [("1:5: X107", "X3D 3.3 allows no HAnimJoint in HAnimHumanoid.sites; dropped")]
+
+
+def test_a_joint_first_written_in_sites_goes_to_the_skeleton():
+    """Left out of the wrong list at its DEF, the Joint is written (DEF) in the skeleton."""
+    root, found = to_x3d(
+        vrmltools.parse(
+            LIBRARY
+            + 'Humanoid { version "1.1" sites [ DEF HR Joint { name "HumanoidRoot" } ] humanoidBody [ USE HR ] }'
+        ),
+        hanim="x3d",
+    )
+    (joint,) = root.find("Scene/HAnimHumanoid")
+    assert (joint.get("DEF"), joint.get("containerField"), joint.get("name")) == (
+        "HR",
+        "skeleton",
+        "HumanoidRoot",
+    )
+    assert [d.code for d in found] == ["X107"]
+
+
+def test_a_humanoid_in_a_joint_stays_a_proto_instance(schema):
+    """X3D 3.3's HAnimJoint takes only HAnimJoints and HAnimSegments (and ProtoInstances):
+    a humanoid riding on a joint is kept, as the Humanoid PROTO instance it is (X109 says
+    so), its own joints X3D nodes still; it reads back as it was."""
+    root, found, again = hanim_x3d(
+        'Humanoid { version "1.1" humanoidBody [ DEF HR Joint { name "HumanoidRoot" children [\n'
+        '  DEF Rider Humanoid { version "1.1" name "rider" humanoidBody [ DEF R2 Joint { name "HumanoidRoot" } ]\n'
+        "    joints [ USE R2 ] } ] } ] joints [ USE HR ] }",
+        schema,
+    )
+    (rider,) = root.find("Scene/HAnimHumanoid/HAnimJoint")
+    assert (rider.tag, rider.get("name"), rider.get("DEF")) == (
+        "ProtoInstance",
+        "Humanoid",
+        "Rider",
+    )
+    assert rider.find("fieldValue[@name='humanoidBody']/HAnimJoint").get("DEF") == "R2"
+    assert found == [
+        (
+            "2:7: X109",
+            "X3D 3.3 allows no HAnimHumanoid in HAnimJoint.children; kept as a Humanoid "
+            "ProtoInstance",
+        )
+    ]
+    assert again.defs["HR"]["children"] == [again.defs["Rider"]]
+    assert again.defs["Rider"].type == "Humanoid"
+
+
+def test_a_site_in_a_joint_stays_a_proto_instance_and_is_left_out_of_the_lists(schema):
+    """H-Anim 1.1 puts Sites in Segments; one in a Joint is kept as a Site PROTO instance,
+    which the humanoid's sites and viewpoints (HAnimSites only) cannot list."""
+    root, found, _ = hanim_x3d(
+        'Humanoid { version "1.1" humanoidBody [ DEF HR Joint { name "HumanoidRoot"\n'
+        '  children [ DEF Tip Site { name "x_tip" } ] } ] joints [ USE HR ] sites [ USE Tip ] }',
+        schema,
+    )
+    assert root.find("Scene/HAnimHumanoid/HAnimJoint/ProtoInstance").get("DEF") == "Tip"
+    assert [code for code, _ in found] == ["2:18: X109", "2:18: X107"]
+    assert "kept as a Site ProtoInstance" in found[0][1]
+    assert found[1][1] == "X3D 3.3 allows no Site in HAnimHumanoid.sites; dropped"
+
+
+def test_a_segments_coord_is_dropped_and_its_def_moves_to_the_geometry(schema):
+    """The X3D 3.3 schema has no place for HAnimSegment.coord: the Coordinate is dropped
+    there (X107), and written, DEF and all, where the Segment's geometry USEs it."""
+    root, found, _ = hanim_x3d(
+        'Humanoid { version "1.1" humanoidBody [ DEF HR Joint { name "HumanoidRoot" children [\n'
+        '  DEF S Segment { name "sacrum" coord DEF C Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] }\n'
+        "    children [ Shape { geometry IndexedFaceSet { coord USE C coordIndex [ 0 1 2 ] } } ] }\n"
+        "  ] } ] joints [ USE HR ] segments [ USE S ] }\n"
+        "Shape { geometry Box { } }",
+        schema,
+    )
+    segment = root.find("Scene/HAnimHumanoid/HAnimJoint/HAnimSegment")
+    assert segment.find("Coordinate") is None
+    assert segment.find("Shape/IndexedFaceSet/Coordinate").get("DEF") == "C"
+    assert found == [("2:43: X107", "X3D 3.3 allows no Coordinate in HAnimSegment.coord; dropped")]
+
+
+def test_a_segments_displacers_follow_its_children_and_routes(schema):
+    """The schema's HAnimSegment takes its HAnimDisplacers after all else, whatever the
+    order of the fields; a Displacer where X3D takes no HAnimDisplacer (it is no child
+    node) stays a PROTO instance."""
+    root, found, _ = hanim_x3d(
+        "DEF T TimeSensor { }\n"
+        'DEF S Segment { displacers [ Displacer { name "d" } ] children [ Shape { } ]\n'
+        "  ROUTE T.cycleTime TO T.set_startTime }\n"
+        'Group { children [ Displacer { name "e" } ] }',
+        schema,
+        protos=LIBRARY + DISPLACER,
+    )
+    segment = root.find("Scene/HAnimSegment")
+    assert [e.tag for e in segment] == ["Shape", "ROUTE", "HAnimDisplacer"]
+    assert root.find("Scene/Group/ProtoInstance").get("name") == "Displacer"
+    assert [code for code, _ in found] == ["4:20: X109"]
+
+
+def test_a_viewpoint_site_is_named_by_an_nmtoken_and_still_read_back_as_the_viewpoint(schema):
+    root, found, again = hanim_x3d(
+        'DEF H Humanoid { version "1.1" viewpoints [ DEF Front|Left Viewpoint { } ] }', schema
+    )
+    assert root.find("Scene/HAnimHumanoid/HAnimSite").get("name") == "Front_Left_view"
+    assert found == []
+    assert [v.type for v in again.defs["H"]["viewpoints"]] == ["Viewpoint"]
+
+
+def test_hanim_values_are_clamped_as_every_nodes_are(schema):
+    """An X3D H-Anim node's numbers keep X3D's ranges too: a Segment's mass is not negative,
+    a Joint's center finite (X101)."""
+    root, found, _ = hanim_x3d(
+        'Segment { name "s" mass -1 }\nJoint { name "j" center 1e400 0 0 }', schema
+    )
+    assert root.find("Scene/HAnimSegment").get("mass") == "0"
+    assert root.find("Scene/HAnimJoint").get("center") == "3.4028234663852886e+38 0 0"
+    assert [code for code, _ in found] == ["1:1: X101", "2:1: X101"]
+
+
+_KINDS = ["Humanoid", "Joint", "Segment", "Site", "Displacer", "Group", "Shape", "Coordinate"]
+_FIELDS = {
+    "Humanoid": ["humanoidBody", "joints", "segments", "sites", "viewpoints"],
+    "Joint": ["children"],
+    "Segment": ["children", "coord", "displacers"],
+    "Site": ["children"],
+    "Group": ["children"],
+}
+_NAMES = ["HumanoidRoot", "Humanoid Root", "", "my guy", "a|b", "é", " x "]
+
+
+@st.composite
+def _bodies(draw: st.DrawFn, depth: int = 0, defs: list[str] | None = None) -> str:
+    """A node of H-Anim and other nodes nested any which way, with DEFs and USEs."""
+    defs = [] if defs is None else defs
+    if defs and draw(st.booleans()) and draw(st.booleans()):
+        return "USE " + draw(st.sampled_from(defs))
+    kind = draw(st.sampled_from(_KINDS))
+    parts = []
+    if kind in ("Humanoid", "Joint", "Segment", "Site", "Displacer"):
+        parts.append(f'name "{draw(st.sampled_from(_NAMES))}"')
+    for name in _FIELDS.get(kind, []) if depth < 3 else []:
+        if not draw(st.booleans()):
+            continue
+        if name == "coord":
+            parts.append(f"coord {draw(_bodies(depth + 1, defs))}")
+        else:
+            items = draw(st.lists(_bodies(depth + 1, defs), max_size=2))
+            parts.append(f"{name} [ {' '.join(items)} ]")
+    label = f"N{len(defs)}_{depth}_{draw(st.integers(0, 10**6))}"
+    defs.append(label)
+    return f"DEF {label} {kind} {{ {' '.join(parts)} }}"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(_bodies(), min_size=1, max_size=2))
+def test_any_nesting_of_hanim_nodes_writes_schema_valid_x3d(schema, bodies):
+    """Whatever holds what, --hanim x3d output validates and names only DEFs it wrote."""
+    try:
+        scene = vrmltools.parse(LIBRARY + DISPLACER + "\n".join(bodies))
+    except vrmltools.VrmlError:
+        return  # (a DEF name drawn twice in one USE scope ...)
+    root, _ = to_x3d(scene, hanim="x3d")
+    assert validation_errors(schema, root) == []
+    assert dangling_references(root) == []
+
+
+def test_geometry_hung_on_a_joint_is_kept_in_a_segment_of_its_own(schema):
+    """X3D's HAnimJoint holds only Joints, Segments and Sites, but H-Anim 1.0 files and
+    some exporters hang Shapes on the Joints themselves: each such child goes in an
+    unnamed HAnimSegment (X109), so it is still drawn, and the output validates."""
+    world = LIBRARY + (
+        'DEF HR Joint { name "HumanoidRoot" children [\n'
+        "  Shape { geometry Box { size 1 2 3 } } DEF T Transform { } ] }\n"
+        "Humanoid { humanoidBody [ USE HR ] joints [ USE HR ] }"
+    )
+    writer = X3dWriter(None, hanim="x3d")
+    root = writer.document(vrmltools.parse(world))
+    assert validation_errors(schema, root) == []
+    joint = root.find("Scene/HAnimJoint")
+    assert [e.tag for e in joint] == ["HAnimSegment", "HAnimSegment"]
+    assert joint.find("HAnimSegment/Shape/Box").get("size") == "1 2 3"
+    assert joint.find("HAnimSegment/Transform").get("DEF") == "T"
+    said = [d.message for d in writer.diagnostics if d.code == "X109"]
+    assert said == [
+        "X3D 3.3 allows no Shape in HAnimJoint.children; wrapped in an HAnimSegment",
+        "X3D 3.3 allows no Transform in HAnimJoint.children; wrapped in an HAnimSegment",
+    ]

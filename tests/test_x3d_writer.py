@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from lxml import etree
-from x3d_schema import dangling_references, load_schema, shorten, validation_errors
+from x3d_schema import dangling_references, required_schema, shorten, validation_errors
 
 import vrmltools
 from corpus import entries, ids, vrml97_files
@@ -35,10 +35,7 @@ def scene_of(text: str) -> etree._Element:
 
 @pytest.fixture(scope="session")
 def schema() -> etree.XMLSchema:
-    loaded = load_schema()
-    if loaded is None:
-        pytest.skip("../shared/x3d-schema is absent")
-    return loaded
+    return required_schema()
 
 
 def test_document_has_declaration_doctype_version_and_profile():
@@ -176,6 +173,53 @@ def test_out_of_range_values_are_clamped_with_a_located_warning():
     light = scene_root.find("Scene/PointLight")
     assert (light.get("intensity"), light.get("color")) == ("1", "1 0 0")
     assert found == ["<string>:3:1: X101", "<string>:3:1: X101"]
+
+
+def test_values_at_or_past_an_exclusive_bound_are_clamped_just_inside_it(schema):
+    """X3D 3.3 wants radii and heights above 0 (minExclusive), a field of view below pi: a
+    value at or past such a bound (an infinite one too) becomes the nearest single-precision
+    float inside it, with X101 as for the inclusive bounds, and the text written reads back
+    inside the range in single precision (what the schema's xs:float compares)."""
+    root, found = x3d(
+        "Shape { geometry Cylinder { radius -1 } }\n"
+        "Shape { geometry Sphere { radius 0 } }\n"
+        "Shape { geometry Cone { bottomRadius -1 height 0 } }\n"
+        "Shape { geometry Cylinder { radius -1e400 height 1e-46 } }\n"
+        "Viewpoint { fieldOfView 3.1416 } SpotLight { beamWidth 0 }\n"
+        "Shape { geometry Sphere { radius 0.5 } }"
+    )
+    smallest = np.nextafter(np.float32(0), np.float32(1))
+    cylinder, sphere, cone, infinite, small = root.findall("Scene/Shape/*")
+    written = [
+        cylinder.get("radius"),
+        sphere.get("radius"),
+        cone.get("bottomRadius"),
+        cone.get("height"),
+        infinite.get("radius"),
+        infinite.get("height"),
+        root.find("Scene/SpotLight").get("beamWidth"),
+    ]
+    assert {np.float32(text) for text in written} == {smallest}
+    view = np.float32(root.find("Scene/Viewpoint").get("fieldOfView"))
+    assert view == np.nextafter(np.float32(3.1416), np.float32(0)) and view < np.float32(3.1416)
+    assert small.get("radius") == "0.5"
+    assert found == [
+        "<string>:2:18: X101",
+        "<string>:3:18: X101",
+        "<string>:4:18: X101",
+        "<string>:4:18: X101",
+        "<string>:5:18: X101",
+        "<string>:5:18: X101",
+        "<string>:6:1: X101",
+        "<string>:6:34: X101",
+    ]
+    assert validation_errors(schema, root) == []
+
+
+def test_an_exclusive_bound_is_shown_open_in_the_warning():
+    _, found = to_x3d(vrmltools.parse("#VRML V2.0 utf8\nShape { geometry Sphere { radius 0 } }"))
+    (warning,) = found
+    assert "Sphere.radius: 1 value outside X3D 3.3's range (0, 3.40282e+38] clamped" in str(warning)
 
 
 def test_times_are_doubles_and_only_infinite_ones_are_clamped():

@@ -22,6 +22,16 @@ def load_schema() -> etree.XMLSchema | None:
     return etree.XMLSchema(etree.parse(str(SCHEMA_PATH)))
 
 
+def required_schema() -> etree.XMLSchema:
+    """:func:`load_schema` for a test that needs it: skipped when the folder is absent."""
+    import pytest
+
+    loaded = load_schema()
+    if loaded is None:
+        pytest.skip("../shared/x3d-schema is absent")
+    return loaded
+
+
 def shorten(value: str, limit: int = LONG) -> str:
     """A valid prefix of a long numeric list: cut at a tuple boundary (", ") when it has them,
     else at a number boundary, keeping the count of numbers a multiple of a tuple's width."""

@@ -326,6 +326,13 @@ _ROWS = [
     ("X105", "warning", "ROUTE to a node that is not written (dropped)", ""),
     ("X106", "warning", "characters XML cannot hold (dropped)", ""),
     ("X107", "warning", "node X3D does not allow in its place (dropped)", "MetadataString { }"),
+    ("X108", "warning", "name that is no XML NMTOKEN (changed)", '(Humanoid { name "my guy" })'),
+    (
+        "X109",
+        "warning",
+        "node X3D does not allow in its place (kept another way)",
+        "(a Shape in a Joint: in an HAnimSegment of its own)",
+    ),
     # X3D (vrmltools.x3d): reading X3D XML
     ("X110", "error", "not well-formed XML", "(<X3D><Scene></X3D>)"),
     ("X111", "error", "not an X3D document", "(<html/>)"),

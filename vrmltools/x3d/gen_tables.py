@@ -1,11 +1,14 @@
 """Regenerate ``x3d_nodes.tsv`` and ``x3d_fields.tsv`` from the official X3D XML Schema.
 
 Run ``python -m vrmltools.x3d.gen_tables SCHEMA.xsd OUTDIR``.  The tables hold, per concrete
-X3D node: its component and level, default ``containerField`` and whether ROUTE and
-ProtoDeclare statements may stand among its children (``statements``); per attribute: X3D
-field type, default, value range (``minInclusive``/``maxInclusive``) and the component
-level it needs when it differs from the node's.  Node-valued fields (``SFNode``/``MFNode``,
-listed in the schema's ``appinfo``) are rows too, without a default.
+X3D node: its component and level, default ``containerField``, whether ROUTE and
+ProtoDeclare statements may stand among its children (``statements``) and the
+``containerField`` values the schema admits when it lists them (``containerFields``, space
+separated; empty: any NMTOKEN); per attribute: X3D field type, default, value range
+(``minInclusive``/``maxInclusive``, and ``minExclusive``/``maxExclusive`` for the bounds
+a value may not reach) and the component level it needs when it differs from the node's.
+Node-valued fields (``SFNode``/``MFNode``, listed in the schema's ``appinfo``) are rows too,
+without a default.
 ``tests/test_x3d_tables.py`` checks the shipped tables against the schema when it is
 present.
 """
@@ -19,9 +22,21 @@ from lxml import etree
 
 XS = "{http://www.w3.org/2001/XMLSchema}"
 NOT_FIELDS = {"DEF", "USE", "class", "containerField", "componentName", "componentLevel"}
-NODE_HEADER = ("node", "component", "level", "containerField", "statements")
+NODE_HEADER = ("node", "component", "level", "containerField", "statements", "containerFields")
 STATEMENTS = "ChildContentModelSceneGraphStructure"  # ROUTE, ProtoDeclare, IMPORT ...
-FIELD_HEADER = ("node", "field", "type", "default", "min", "max", "component", "level")
+FIELD_HEADER = (
+    "node",
+    "field",
+    "type",
+    "default",
+    "min",
+    "max",
+    "minExclusive",
+    "maxExclusive",
+    "component",
+    "level",
+)
+BOUNDS = ("minInclusive", "maxInclusive", "minExclusive", "maxExclusive")
 
 
 def _appinfo(element: etree._Element, name: str) -> str:
@@ -54,8 +69,9 @@ class Schema:
             todo.extend(g.get("ref", "") for g in self.groups[name].iter(f"{XS}group"))
         return False
 
-    def field_type(self, attr: etree._Element) -> tuple[str, str, str]:
-        """(X3D field type, min, max) of an attribute."""
+    def field_type(self, attr: etree._Element) -> tuple[str, ...]:
+        """(X3D field type, minInclusive, maxInclusive, minExclusive, maxExclusive) of an
+        attribute, each bound the nearest restriction's that gives it ("": none)."""
         name = attr.get("type")
         restriction = None
         if name is None:
@@ -64,10 +80,10 @@ class Schema:
             name = name.removeprefix("xs:")
             if not name.startswith(("SF", "MF")) and name in self.simple:
                 restriction = self.simple[name].find(f"{XS}restriction")
-        low = high = ""
+        bounds = dict.fromkeys(BOUNDS, "")
         while restriction is not None:
-            low = low or _facet(restriction, "minInclusive")
-            high = high or _facet(restriction, "maxInclusive")
+            for facet in BOUNDS:
+                bounds[facet] = bounds[facet] or _facet(restriction, facet)
             base = (restriction.get("base") or "").removeprefix("xs:")
             if base.startswith(("SF", "MF")) or base not in self.simple:
                 name = base
@@ -75,7 +91,16 @@ class Schema:
             restriction = self.simple[base].find(f"{XS}restriction")
         if not name or not name.startswith(("SF", "MF")):
             name = "SFString"  # enumerations (NMTOKEN, string choices)
-        return name, low, high
+        return (name, *bounds.values())
+
+    def container_fields(self, attr: etree._Element) -> str:
+        """The ``containerField`` values a node's attribute admits, when its type lists them
+        (space separated), else "" (any NMTOKEN)."""
+        name = (attr.get("type") or "").removeprefix("xs:")
+        restriction = self.simple[name].find(f"{XS}restriction") if name in self.simple else None
+        if restriction is None:
+            return ""
+        return " ".join(e.get("value", "") for e in restriction.findall(f"{XS}enumeration"))
 
     def chain(self, element: etree._Element) -> list[etree._Element]:
         """The element's complexType content and every base type it extends, nearest first."""
@@ -100,7 +125,7 @@ class Schema:
             chain = self.chain(element)
             container = next(
                 (
-                    a.get("default", "")
+                    a
                     for part in chain
                     for a in part.findall(f"{XS}attribute")
                     if a.get("name") == "containerField"
@@ -112,7 +137,10 @@ class Schema:
             component = _appinfo(element, "componentName")
             level = _appinfo(element, "componentLevel")
             statements = "1" if self.admits_statements([element, *chain]) else ""
-            nodes.append((name, component, level, container, statements))
+            choices = self.container_fields(container)
+            nodes.append(
+                (name, component, level, container.get("default", ""), statements, choices)
+            )
             seen: set[str] = set()
             for part in [element, *chain]:
                 for attr in part.findall(f"{XS}attribute"):
@@ -120,16 +148,17 @@ class Schema:
                     if fname in NOT_FIELDS or fname in seen or fname is None:
                         continue
                     seen.add(fname)
-                    ftype, low, high = self.field_type(attr)
+                    ftype, *bounds = self.field_type(attr)
                     need = (_appinfo(attr, "componentName"), _appinfo(attr, "componentLevel"))
-                    fields.append((name, fname, ftype, attr.get("default", ""), low, high, *need))
+                    fields.append((name, fname, ftype, attr.get("default", ""), *bounds, *need))
                 info = part if part.tag == f"{XS}complexType" else element
                 for child in info.findall(f"{XS}annotation/{XS}appinfo/{XS}element"):
                     fname = child.get("name")
                     if fname in ("IS", None) or fname in seen:
                         continue
                     seen.add(fname)
-                    fields.append((name, fname, child.get("type", "MFNode"), "", "", "", "", ""))
+                    node_type = child.get("type", "MFNode")
+                    fields.append((name, fname, node_type, "", "", "", "", "", "", ""))
         return nodes, fields
 
 

@@ -7,17 +7,27 @@ first character that cannot start a name) as ``_xHHHH_``, like .NET's ``XmlConve
 second and later use in a document gets ``.2``, ``.3`` ... (VRML97 names never hold a ``.``).
 ``decode_id`` undoes both, so the reader gets the VRML97 names back.  (A VRML97 name never
 holds a ``.``.)
+
+``as_nmtoken`` makes a string an XML ``NMTOKEN`` (the type of the X3D H-Anim nodes' ``name``),
+as the writer writes H-Anim names; unlike an ID this is not undone.
 """
 
 from __future__ import annotations
 
 import re
+from functools import cache
+
+from lxml import etree
 
 from vrmltools.model.names import FIRST_CHAR, NAME_CHAR
 
 _ESCAPE = re.compile(r"_x([0-9A-F]{8}|[0-9A-F]{4})_")
 _SUFFIX = re.compile(r"\.[1-9][0-9]*\Z")
 _PLAIN = re.compile(r"[A-Za-z_][A-Za-z0-9_\-]*\Z")
+_PLAIN_TOKEN = re.compile(r"[A-Za-z0-9_.:\-]+\Z")  # the ASCII characters an NMTOKEN holds
+_TOKEN_SCHEMA = b"""<xs:schema xmlns:xs="http://www.w3.org/2001/XMLSchema">
+<xs:element name="t"><xs:complexType><xs:attribute name="v" type="xs:NMTOKEN"/>
+</xs:complexType></xs:element></xs:schema>"""
 
 
 def escape(char: str) -> str:
@@ -38,6 +48,36 @@ def encode_name(name: str) -> str:
             plain = False  # a literal "_x0041_" must not read back as "A"
         out.append(char if plain else escape(char))
     return "".join(out)
+
+
+def as_nmtoken(text: str) -> str:
+    """``text`` as an XML NMTOKEN (XML 1.0 ``Nmtoken``: one or more name characters): white
+    space at either end left out, and each other character no name holds written ``_``
+    ("Humanoid Root" is ``Humanoid_Root``); "" when nothing is left (an NMTOKEN cannot be
+    empty)."""
+    if _PLAIN_TOKEN.match(text):
+        return text
+    return "".join(c if _token_char(c) else "_" for c in text.strip())
+
+
+@cache
+def _token_char(char: str) -> bool:
+    """Whether an NMTOKEN holds ``char``: ASCII ones by the rule; others as libxml2's schema
+    check has it (the 4th edition of XML 1.0's name characters, which the 5th edition's
+    wider rule also admits), asked once per character."""
+    if char.isascii():
+        return bool(_PLAIN_TOKEN.match(char))
+    element = etree.Element("t")
+    try:
+        element.set("v", char)
+    except ValueError:  # a character XML cannot hold at all
+        return False
+    return _token_schema().validate(element)
+
+
+@cache
+def _token_schema() -> etree.XMLSchema:
+    return etree.XMLSchema(etree.fromstring(_TOKEN_SCHEMA))
 
 
 def decode_id(value: str, defined: set[str] | frozenset[str] = frozenset()) -> str:

@@ -40,7 +40,7 @@ from vrmltools.syntax.resolve import Known, Resolver, child_interfaces, is_findi
 from vrmltools.syntax.rules import check_rules, effective_type
 from vrmltools.syntax.values import INT32_MAX, INT32_MIN
 from vrmltools.x3d.encoding import DecodeError, decode, odd_escape
-from vrmltools.x3d.ids import decode_id, numbered_base
+from vrmltools.x3d.ids import as_nmtoken, decode_id, numbered_base
 from vrmltools.x3d.tables import (
     ACCESS_BACK,
     CHANGED_DEFAULTS,
@@ -624,7 +624,7 @@ def _viewpoint_of(item: Any) -> Any:
         (viewpoint,) = inner
         if isinstance(viewpoint, Node) and viewpoint.type == "Viewpoint":
             name = item.fields.get("name", "")
-            made = f"{viewpoint.name}_view" if viewpoint.name is not None else ""
+            made = as_nmtoken(f"{viewpoint.name}_view") if viewpoint.name is not None else ""
             if name == made:  # the writer names it so (a nameless Viewpoint's not at all)
                 return viewpoint
     return item

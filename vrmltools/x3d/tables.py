@@ -1,8 +1,9 @@
 """What the X3D writer and reader share, as data (ISO/IEC 19775-1 and 19776-1, X3D 3.3).
 
-* ``X3D_NODES`` / ``X3D_FIELDS``: every concrete X3D 3.3 node with its component, level and
-  default ``containerField``, and its fields with type, default and range; generated from the
-  official schema by :mod:`vrmltools.x3d.gen_tables` (``x3d_nodes.tsv``, ``x3d_fields.tsv``).
+* ``X3D_NODES`` / ``X3D_FIELDS``: every concrete X3D 3.3 node with its component, level,
+  default ``containerField`` and the ones it admits, and its fields with type, default and
+  range; generated from the official schema by :mod:`vrmltools.x3d.gen_tables`
+  (``x3d_nodes.tsv``, ``x3d_fields.tsv``).
 * ``FIELD_RENAMES``: VRML97 field names that X3D changed; event names follow.
 * ``ACCESS``: VRML97 interface access words and the X3D ``accessType`` names.
 * ``PROFILES``: the profiles that nest (Interchange < Interactive < Immersive) with the component
@@ -34,6 +35,7 @@ class X3dNode:
     level: int
     container: str  # the default containerField
     statements: bool  # ROUTE and ProtoDeclare may stand among its children
+    containers: frozenset[str]  # the containerField values it admits (empty: any)
 
 
 @dataclass(frozen=True)
@@ -43,6 +45,8 @@ class X3dField:
     default: str
     low: float | None  # minInclusive, if any
     high: float | None  # maxInclusive, if any
+    low_exclusive: float | None = None  # minExclusive: values must be above it
+    high_exclusive: float | None = None  # maxExclusive: values must be below it
 
 
 def _rows(name: str) -> list[dict[str, str]]:
@@ -66,6 +70,7 @@ def x3d_nodes() -> dict[str, X3dNode]:
             int(r["level"] or 1),
             r["containerField"],
             r["statements"] == "1",
+            frozenset(r["containerFields"].split()),
         )
         for r in _rows("x3d_nodes.tsv")
     }
@@ -76,7 +81,13 @@ def x3d_fields() -> dict[str, dict[str, X3dField]]:
     table: dict[str, dict[str, X3dField]] = {}
     for r in _rows("x3d_fields.tsv"):
         table.setdefault(r["node"], {})[r["field"]] = X3dField(
-            r["field"], r["type"], r["default"], _number(r["min"]), _number(r["max"])
+            r["field"],
+            r["type"],
+            r["default"],
+            _number(r["min"]),
+            _number(r["max"]),
+            _number(r["minExclusive"]),
+            _number(r["maxExclusive"]),
         )
     return table
 
@@ -187,6 +198,46 @@ HANIM_EVENT_RENAMES = _event_names(HANIM_FIELD_RENAMES)
 # and "2.0" (19774:2019); H-Anim 1.1 ("1.1", or anything else) is written as "1.0".
 HANIM_VERSIONS: dict[str, str] = {"1.0": "1.0", "2.0": "2.0"}
 HANIM_DEFAULT_VERSION = "1.0"
+# What X3D 3.3 XML takes in each node field of its H-Anim nodes: the schema's content models
+# (narrower than 19775-1's field types: no HAnimSite or HAnimDisplacer in an HAnimJoint, no
+# Coordinate in an HAnimSegment) and containerField choices, less what the field's type
+# excludes (the schema takes an HAnimJoint anywhere in an HAnimHumanoid, and a ProtoInstance
+# in the humanoid's lists of its skeleton's nodes, where ours, a Transform or Group, is not
+# of the field's type: tovrmlx3d says so).  CHILD stands for any child node; a field not
+# listed takes nothing (metadata aside).  A test holds this to the schema.
+CHILD = "X3DChildNode"
+HANIM_CONTENT: dict[str, dict[str, frozenset[str]]] = {
+    "HAnimHumanoid": {
+        "skeleton": frozenset({"HAnimJoint", "HAnimSite", "ProtoInstance"}),
+        "joints": frozenset({"HAnimJoint"}),
+        "segments": frozenset({"HAnimSegment"}),
+        "sites": frozenset({"HAnimSite"}),
+        "viewpoints": frozenset({"HAnimSite"}),
+        "skin": frozenset({"Group", "Transform", "Shape", "IndexedFaceSet", "ProtoInstance"}),
+        "skinCoord": frozenset({"Coordinate", "CoordinateDouble", "ProtoInstance"}),
+        "skinNormal": frozenset({"Normal", "ProtoInstance"}),
+    },
+    "HAnimJoint": {
+        "children": frozenset({"HAnimJoint", "HAnimSegment", "ProtoInstance"}),
+        "displacers": frozenset({"ProtoInstance"}),
+    },
+    "HAnimSegment": {
+        "children": frozenset({CHILD, "ProtoInstance"}),
+        "coord": frozenset({"ProtoInstance"}),
+        "displacers": frozenset({"HAnimDisplacer"}),
+    },
+    "HAnimSite": {"children": frozenset({CHILD, "ProtoInstance"})},
+    "HAnimDisplacer": {},
+}
+# The fields whose nodes the schema wants after all other content (an HAnimSegment's
+# HAnimDisplacers follow its children, ROUTEs included).
+HANIM_LAST: dict[str, tuple[str, ...]] = {"HAnimSegment": ("displacers",)}
+# X3D H-Anim nodes that are no child nodes (an X3DGeometricPropertyNode): none but the
+# fields HANIM_CONTENT gives take them (no fieldValue either), whatever the 1.1 PROTO's
+# body is.
+HANIM_PROPERTIES = frozenset({"HAnimDisplacer"})
+# The X3D H-Anim nodes' fields of type xs:NMTOKEN, which no space may stand in.
+HANIM_TOKENS = frozenset({"name"})
 # Reading X3D: its H-Anim nodes back as the 1.1 PROTO nodes, "1.0" as the 1.1 it stands for.
 HANIM_NODES_BACK: dict[str, str] = {x3d: vrml for vrml, x3d in HANIM_NODES.items()}
 HANIM_FIELD_RENAMES_BACK: dict[tuple[str, str], str] = {

@@ -7,7 +7,10 @@ DEF once and USE after, PROTOs as ``ProtoDeclare``/``ProtoInterface``/``ProtoBod
 ``field`` declarations and inline code in CDATA.  The profile is the smallest of Interchange,
 Interactive and Immersive that covers the content; components beyond it are ``component``
 statements.  Values outside X3D 3.3's ranges are clamped with a located X101 warning
-(``docs/x3d.md`` gives the policy).
+(``docs/x3d.md`` gives the policy; an exclusive bound to the nearest number inside it).  With
+``hanim="x3d"`` H-Anim 1.1 PROTO instances are X3D's H-Anim nodes where X3D 3.3 XML takes
+them (``tables.HANIM_CONTENT``), else their PROTO instances (X109) or dropped (X107); names
+become NMTOKENs (X108).
 """
 
 from __future__ import annotations
@@ -43,18 +46,24 @@ from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
 from vrmltools.spec.nodes import BUILTIN_NODES
 from vrmltools.syntax.rules import effective_type
 from vrmltools.x3d.encoding import encode, quote
-from vrmltools.x3d.ids import IdTable, encode_name
+from vrmltools.x3d.ids import IdTable, as_nmtoken, encode_name
 from vrmltools.x3d.tables import (
     ACCESS,
     CHANGED_DEFAULTS,
+    CHILD,
     DOCTYPE,
     EVENT_RENAMES,
     FIELD_RENAMES,
     FIELD_RENAMES_BACK,
+    HANIM_CONTENT,
     HANIM_DEFAULT_VERSION,
     HANIM_EVENT_RENAMES,
     HANIM_FIELD_RENAMES,
+    HANIM_FIELD_RENAMES_BACK,
+    HANIM_LAST,
     HANIM_NODES,
+    HANIM_PROPERTIES,
+    HANIM_TOKENS,
     HANIM_VERSIONS,
     PROFILES,
     PROTO_COMPONENT,
@@ -123,6 +132,9 @@ class X3dWriter:
         self.clamps: list[tuple[Node, str, Any]] = []  # (node, field, value written)
         self.dropped_fields: list[tuple[Node, str]] = []
         self.site_viewpoints: list[Node] = []  # humanoid viewpoints written in an HAnimSite
+        self.acts_as: dict[int, str | None] = {}  # what each PROTO acts as (effective_type)
+        # H-Anim nodes kept as PROTO instances where X3D takes none of its H-Anim nodes
+        self.kept_protos: set[int] = set()
         # ROUTEs and PROTOs of node bodies whose element cannot hold them (a Shape, a
         # ProtoInstance, a dropped node) wait in the nearest element that can (_Holder)
         self.holders: list[_Holder] = []
@@ -286,7 +298,19 @@ class X3dWriter:
         """The element of a node placed in the parent's field ``container`` (None: no field)."""
         proto = node.spec is not None and node.spec.declaration is not None
         if self.as_hanim(node):
-            return self.hanim_node(node, container)
+            x3d_type = HANIM_NODES[node.type]
+            if not self.misplaced(node, container, x3d_type):
+                return self.hanim_node(node, container)
+            if not self.keeps_proto(node, container):
+                self.drop_misplaced(node, container, x3d_type)
+                return None
+            self.warn(
+                "X109",
+                f"X3D {X3D_VERSION} allows no {x3d_type} {self.place(container)}; kept as a "
+                f"{node.type} ProtoInstance",
+                node.location,
+            )
+            self.kept_protos.add(id(node))
         if not proto and node.type not in x3d_nodes():
             self.warn("X103", f"{node.type} is not an X3D 3.3 node; dropped", node.location)
             self.dropped.append((self.owner, container, node))
@@ -294,13 +318,12 @@ class X3dWriter:
             return None
         if self.in_humanoid_viewpoints(container) and node.type == "Viewpoint":
             return self.viewpoint_site(node)  # H-Anim 1.1 lists Viewpoints there
-        if self.misplaced(node, container):
-            where = f"in {container}" if container else "at the top level"
-            self.warn("X107", f"X3D allows no {node.type} {where}; dropped", node.location)
-            self.dropped.append((self.owner, container, node))
-            self.hold_dropped(node)
-            return None
         tag = "ProtoInstance" if proto else node.type
+        if self.misplaced(node, container, tag):
+            if self.in_joint_children(node, container):
+                return self.in_segment(node)
+            self.drop_misplaced(node, container, node.type)
+            return None
         element = etree.Element(tag)
         info = None if proto else x3d_nodes()[node.type]
         if proto:
@@ -326,10 +349,42 @@ class X3dWriter:
         self.owner = outer
         return element
 
+    def drop_misplaced(self, node: Node, container: str | None, shown: str) -> None:
+        """Leave out a node X3D allows no such node in its place (X107): its DEF goes to
+        its next USE, its body's statements wait as a dropped node's do."""
+        where = self.place(container)
+        self.warn("X107", f"X3D {X3D_VERSION} allows no {shown} {where}; dropped", node.location)
+        owner = self.owner
+        if isinstance(owner, Node) and container:  # the field by its VRML97 name
+            renames = HANIM_FIELD_RENAMES_BACK if self.as_hanim(owner) else FIELD_RENAMES_BACK
+            container = renames.get((owner.type, container), container)
+        self.dropped.append((owner, container, node))
+        self.hold_dropped(node)
+
+    def place(self, container: str | None) -> str:
+        """Where a node goes, for a message: ``in HAnimSegment.coord``, ``in children``."""
+        if not container:
+            return "at the top level"
+        owner = self.owner
+        if isinstance(owner, Node) and self.as_hanim(owner):
+            return f"in {HANIM_NODES[owner.type]}.{container}"
+        return f"in {container}"
+
     def as_hanim(self, node: Node) -> bool:
         """Whether ``node`` is written as an X3D H-Anim node (``--hanim x3d``)."""
         proto = node.spec is not None and node.spec.declaration is not None
-        return proto and self.hanim and node.type in HANIM_NODES
+        kept = id(node) in self.kept_protos
+        return proto and self.hanim and node.type in HANIM_NODES and not kept
+
+    def keeps_proto(self, node: Node, container: str | None) -> bool:
+        """Whether an H-Anim node X3D takes as none of its H-Anim nodes in this place (a
+        Humanoid in a Joint) is written as the PROTO instance it is: where a ProtoInstance
+        may stand (not in a humanoid's lists of its skeleton's nodes: a Joint in ``sites``
+        is left out there, and written where it belongs), and not for a USE of the X3D
+        node written before (a USE names an element of its own kind)."""
+        if node.name is not None and id(node) in self.written:
+            return False
+        return not self.misplaced(node, container, "ProtoInstance")
 
     def event_name(self, node: Node, name: str) -> str:
         """The X3D name of a field or event of ``node``, as ROUTEs and IS name it."""
@@ -356,16 +411,21 @@ class X3dWriter:
         statements = self.body(node, info.statements)
         with self.holding(element, info.statements):
             self.statements(element, statements, routes=False)
-            self.hanim_fields(element, node, x3d_type)
+            self.hanim_fields(element, node, x3d_type, last=False)
             self.statements(element, statements, routes=True)
+        self.hanim_fields(element, node, x3d_type, last=True)  # after ROUTEs too
         self.owner = outer
         return element
 
-    def hanim_fields(self, element: etree._Element, node: Node, x3d_type: str) -> None:
+    def hanim_fields(self, element: etree._Element, node: Node, x3d_type: str, last: bool) -> None:
+        """The fields of an X3D H-Anim node: those the schema wants after every other child
+        (``HANIM_LAST``: an HAnimSegment's displacers), or all the others."""
         assert node.spec is not None
         table = x3d_fields()[x3d_type]
         for name, value in node.fields.items():
             x3d_name = HANIM_FIELD_RENAMES.get((node.type, name), name)
+            if (x3d_name in HANIM_LAST.get(x3d_type, ())) != last:
+                continue
             item = node.spec.fields.get(name)
             if x3d_name not in table or item is None:
                 self.warn("X104", f"{x3d_type} has no field {name}; dropped", node.location)
@@ -373,7 +433,62 @@ class X3dWriter:
                 continue
             if x3d_name == "version" and isinstance(value, str):
                 value = HANIM_VERSIONS.get(value, HANIM_DEFAULT_VERSION)
+            if x3d_name in HANIM_TOKENS and isinstance(value, str):
+                value = self.token(node, name, value, f"{x3d_type}.{x3d_name}")
+                if not value:
+                    continue
+            if not isinstance(value, Untyped) and item.type in FIELD_TYPES:
+                value = self.clamped(node, name, value, FIELD_TYPES[item.type], table[x3d_name])
             self.value_into(element, x3d_name, value, item.type, x3d_name, node.location)
+
+    def token(self, node: Node, name: str, value: str, shown: str) -> str:
+        """The value of an NMTOKEN field (an H-Anim ``name``) as one: changed with X108
+        where it holds a space or another character no XML name may (recorded as a clamp),
+        left out when empty (X3D's default; warned unless it was so already)."""
+        token = as_nmtoken(value)
+        if token == value and token:
+            return value
+        if token:
+            message = f"{shown} {value!r} is no XML NMTOKEN; written {token!r}"
+            self.clamps.append((node, name, token))
+        else:
+            message = f"{shown} {value!r} is no XML NMTOKEN; left out (X3D's default, '')"
+            self.dropped_fields.append((node, name))
+        if value:
+            self.warn("X108", message, node.location)
+        return token
+
+    def in_joint_children(self, node: Node, container: str | None) -> bool:
+        """Whether ``node`` is a child (a Shape, a Transform) among an X3D HAnimJoint's
+        children, where X3D 3.3 takes only Joints, Segments and Sites: H-Anim 1.0 and some
+        exporters hung geometry on the Joints themselves."""
+        owner = self.owner
+        joint = isinstance(owner, Node) and self.as_hanim(owner) and owner.type == "Joint"
+        acts_as = effective_type(node, known=self.acts_as)
+        child = acts_as is not None and acts_as in CLASSES["child"]
+        return joint and container in (None, "children") and child
+
+    def in_segment(self, node: Node) -> etree._Element | None:
+        """A child of a Joint X3D's HAnimJoint cannot hold, in an unnamed HAnimSegment of
+        its own (X109): drawn where it was, its geometry kept."""
+        self.warn(
+            "X109",
+            f"X3D {X3D_VERSION} allows no {node.type} in HAnimJoint.children; "
+            "wrapped in an HAnimSegment",
+            node.location,
+        )
+        return self.wrapped(etree.Element("HAnimSegment"), node)
+
+    def wrapped(self, wrapper: etree._Element, node: Node) -> etree._Element | None:
+        """``wrapper`` holding ``node`` as its child, placed as in a plain grouping node
+        (not in the H-Anim node around the wrapper); None when the node is dropped."""
+        outer, self.owner = self.owner, None
+        inner = self.node(node, "children")
+        self.owner = outer
+        if inner is None:
+            return None
+        wrapper.append(inner)
+        return wrapper
 
     def in_humanoid_viewpoints(self, container: str | None) -> bool:
         """Whether the node being placed goes in an X3D humanoid's ``viewpoints``."""
@@ -385,30 +500,44 @@ class X3dWriter:
         """An H-Anim 1.1 viewpoint as X3D takes one: in an HAnimSite of its own, named
         ``..._view`` after its DEF as ISO 19774 names viewpoint Sites."""
         site = etree.Element("HAnimSite", containerField="viewpoints")
-        if viewpoint.name is not None:
-            site.set("name", f"{viewpoint.name}_view")
-        inner = self.node(viewpoint, "children")
-        if inner is None:
+        if viewpoint.name is not None:  # (as an NMTOKEN: a VRML97 name may hold a "|")
+            site.set("name", as_nmtoken(f"{viewpoint.name}_view"))
+        if self.wrapped(site, viewpoint) is None:
             return None
-        site.append(inner)
         self.site_viewpoints.append(viewpoint)
         return site
 
-    def misplaced(self, node: Node, container: str | None) -> bool:
-        """Metadata nodes only in metadata fields and field values; only they in a
-        Metadata node's ``value`` or a ``metadata`` field; only Sites in an X3D
-        humanoid's ``viewpoints``; in a VRML97 node's field, only the class it takes (a
+    def misplaced(self, node: Node, container: str | None, tag: str) -> bool:
+        """Whether X3D allows no element ``tag`` (for ``node``) in the field ``container``
+        of the element being written: Metadata nodes only in metadata fields and field
+        values; only they in a Metadata node's ``value`` or a ``metadata`` field; only
+        Sites in an X3D humanoid's ``viewpoints``; only the containerField values the
+        schema lists for the element (an HAnimJoint's); in an X3D H-Anim node, only what
+        ``HANIM_CONTENT`` says; in a VRML97 node's field, only the class it takes (a
         Material is no child: V305 said so when it was read)."""
         if self.in_humanoid_viewpoints(container):
-            return node.type != "Site"  # X3D takes HAnimSite viewpoints only
+            return tag != "HAnimSite"  # X3D takes HAnimSite viewpoints only
+        info = x3d_nodes().get(tag)
+        if container and info is not None and info.containers and container not in info.containers:
+            return True
         owner = self.owner if isinstance(self.owner, Node) else None
+        if owner is not None and self.as_hanim(owner) and container not in METADATA_PLACES:
+            taken = HANIM_CONTENT[HANIM_NODES[owner.type]].get(container or "", frozenset())
+            if tag in taken:
+                return False
+            acts_as = effective_type(node, known=self.acts_as)
+            child = acts_as is None or acts_as in CLASSES["child"]
+            child = child and tag not in HANIM_PROPERTIES
+            return not (CHILD in taken and child)
+        if tag in HANIM_PROPERTIES:
+            return True  # an HAnimDisplacer: only HAnimSegment.displacers takes one
         cls = None
         if owner is not None and owner.spec is not None and owner.spec.builtin and container:
             name = FIELD_RENAMES_BACK.get((owner.type, container), container)
             cls = FIELD_CLASS.get((owner.type, name))
         elif container == TOP and self.owner is self.scene_statements:  # not a ProtoBody
             cls = "child"
-        acts_as = effective_type(node)
+        acts_as = effective_type(node, known=self.acts_as)
         if cls is not None and acts_as is not None and acts_as not in CLASSES[cls]:
             return True
         in_metadata = owner is not None and owner.type.startswith("Metadata")
@@ -584,20 +713,15 @@ class X3dWriter:
             element.set(attribute, " ".join(parts))
 
     def clamped(self, node: Node, name: str, value: Any, ftype: FieldType, xfield: X3dField) -> Any:
-        """The value within the schema's range (colors within [0, 1], floats finite)."""
+        """The value within the schema's range (colors within [0, 1], floats finite); a
+        value at or past an exclusive bound becomes the nearest number of the field's
+        precision inside it, which the schema reads back inside it (``_past``)."""
         if ftype.kind not in ("float", "int"):
             return value
-        low, high = xfield.low, xfield.high
-        if ftype.name in ("SFColor", "MFColor"):
-            low, high = 0.0, 1.0
-        if ftype.kind == "float":  # finite, within single or double precision
-            largest = DOUBLE_MAX if ftype.name in DOUBLE_TYPES else FLOAT_MAX
-            low = -largest if low is None else low
-            high = largest if high is None else high
-        if low is None and high is None:
+        found = _range(ftype, xfield)
+        if found is None:
             return value
-        lo = -math.inf if low is None else low
-        hi = math.inf if high is None else high
+        lo, hi, shown = found
         if not ftype.multi and _within(value, lo, hi):
             return value
         array = np.asarray(value, dtype=np.float64 if ftype.kind == "float" else np.int64)
@@ -610,7 +734,7 @@ class X3dWriter:
         self.warn(
             "X101",
             f"{node.type}.{name}: {bad} value{'s' if bad != 1 else ''} outside X3D "
-            f"{X3D_VERSION}'s range [{_num(lo)}, {_num(hi)}] clamped",
+            f"{X3D_VERSION}'s range {shown} clamped",
             node.location,
         )
         if ftype.multi:
@@ -655,6 +779,46 @@ class X3dWriter:
             root.append(head)
         root.append(body)
         return root
+
+
+def _range(ftype: FieldType, xfield: X3dField) -> tuple[float, float, str] | None:
+    """The lowest and highest value a field of X3D 3.3 may hold, as inclusive bounds of its
+    number type, and the range as the schema gives it (``(0, 3.40282e+38]``); None: any."""
+    low, high = xfield.low, xfield.high
+    if ftype.name in ("SFColor", "MFColor"):
+        low, high = 0.0, 1.0
+    if ftype.kind == "float":  # finite, within single or double precision
+        largest = DOUBLE_MAX if ftype.name in DOUBLE_TYPES else FLOAT_MAX
+        low = -largest if low is None else low
+        high = largest if high is None else high
+    opening, closing = "[", "]"
+    lo = -math.inf if low is None else low
+    hi = math.inf if high is None else high
+    if xfield.low_exclusive is not None:
+        inside = _past(xfield.low_exclusive, 1, ftype)
+        if inside > lo:
+            low, lo, opening = xfield.low_exclusive, inside, "("
+    if xfield.high_exclusive is not None:
+        inside = _past(xfield.high_exclusive, -1, ftype)
+        if inside < hi:
+            high, hi, closing = xfield.high_exclusive, inside, ")"
+    if low is None and high is None:
+        return None
+    shown_low = "-inf" if low is None else _num(low)
+    shown_high = "inf" if high is None else _num(high)
+    return lo, hi, f"{opening}{shown_low}, {shown_high}{closing}"
+
+
+def _past(bound: float, way: int, ftype: FieldType) -> float:
+    """The number of the field's type next to ``bound``, beyond it ``way`` (+1: above, -1:
+    below): an integer, or the next double or single-precision float after the nearest one
+    to ``bound``, which lies beyond ``bound`` and beyond the value the schema compares with
+    (libxml2 reads an xs:float bound, and the value, in single precision)."""
+    if ftype.kind == "int":
+        return float(math.floor(bound) + 1 if way > 0 else math.ceil(bound) - 1)
+    if ftype.name in DOUBLE_TYPES:
+        return float(np.nextafter(np.float64(bound), np.float64(way * math.inf)))
+    return float(np.nextafter(np.float32(bound), np.float32(way * math.inf)))
 
 
 def _within(value: Any, lo: float, hi: float) -> bool:
