@@ -141,6 +141,24 @@ def test_counts_are_not_checked_against_a_field_an_is_sets(body):
     assert "V604" not in codes and "V605" not in codes, codes
 
 
+@pytest.mark.parametrize(
+    "body",
+    [
+        "PROTO P [ eventIn SFVec3f e ] { Group { bboxCenter IS e } }\nP { }\n",
+        "PROTO P [ exposedField SFVec3f t 0 0 0 ] { Transform { bboxCenter IS t } }\nP { }\n",
+    ],
+)
+def test_an_is_of_the_wrong_access_is_warned_of_and_kept_as_written(body):
+    """V503 is a warning, so the IS stays (a sweep found fmt and x3d dropping it, on a
+    corpus file too: castle-demo-models' proto_other.wrl)."""
+    scene = vrmltools.parse("#VRML V2.0 utf8\n" + body)
+    assert [d.code for d in scene.diagnostics] == ["V503"]
+    assert "kept as written" in scene.diagnostics[0].message
+    assert "bboxCenter IS " in vrmltools.dump(scene)
+    again = vrmltools.parse(vrmltools.dump(scene))
+    assert vrmltools.dump(again) == vrmltools.dump(scene)
+
+
 def test_errors_and_warnings_follow_the_code_table():
     with pytest.raises(VrmlError):
         vrmltools.parse(H + "Box { size 1 1 }")

@@ -23,6 +23,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any, Union
 
 import numpy as np
@@ -238,40 +239,34 @@ def walk_statements(
 
     With ``unique`` each node is yielded and entered once; otherwise every occurrence is
     (a USE'd subtree again), with a guard against cycles made through Script fields.
+    An explicit stack, not recursion: a chain of USEs or PROTOs thousands deep costs no
+    Python frames, and each statement costs the same at any depth.
     """
     seen: set[int] | None = set() if unique else None
-    yield from _walk(statements, protos, seen, set())
-
-
-def _walk(
-    statements: list[Statement], protos: bool, seen: set[int] | None, path: set[int]
-) -> Iterator[Statement]:
-    for statement in statements:
+    path: set[int] = set()  # the nodes being entered: meeting one again is a cycle
+    stack: list[tuple[Iterator[Statement], int | None]] = [(iter(statements), None)]
+    while stack:
+        items, owner = stack[-1]
+        statement = next(items, None)
+        if statement is None:
+            stack.pop()
+            if owner is not None:
+                path.discard(owner)
+            continue
         if isinstance(statement, Node):
-            yield from _walk_node(statement, protos, seen, path)
+            key = id(statement)
+            if key in path or (seen is not None and key in seen):
+                continue
+            if seen is not None:
+                seen.add(key)
+            yield statement
+            path.add(key)
+            stack.append((chain(statement.child_nodes(), statement.statements), key))
             continue
         yield statement
         if protos and isinstance(statement, ProtoDeclaration):
-            for decl in statement.interface:
-                for node in _nodes_in(decl.value):
-                    yield from _walk_node(node, protos, seen, path)
-            yield from _walk(statement.body, protos, seen, path)
-
-
-def _walk_node(
-    node: Node, protos: bool, seen: set[int] | None, path: set[int]
-) -> Iterator[Statement]:
-    key = id(node)
-    if key in path or (seen is not None and key in seen):
-        return
-    if seen is not None:
-        seen.add(key)
-    yield node
-    path.add(key)
-    for child in node.child_nodes():
-        yield from _walk_node(child, protos, seen, path)
-    yield from _walk(node.statements, protos, seen, path)
-    path.discard(key)
+            defaults = (node for decl in statement.interface for node in _nodes_in(decl.value))
+            stack.append((chain(defaults, statement.body), None))
 
 
 def walk_nodes(

@@ -30,7 +30,7 @@ from vrmltools.model.scene import (
 )
 from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
-from vrmltools.syntax.rules import check_rules
+from vrmltools.syntax.rules import bottom_up, check_rules
 from vrmltools.syntax.transform import (
     Meta,
     Numbers,
@@ -75,8 +75,9 @@ IS_ALLOWED = {
 
 _BAD = object()  # a value that could not be typed (already reported)
 
-# Nodes nested deeper than this are refused: the typed tree is walked recursively, and real
-# worlds stay far below it (H-Anim humanoids reach about 30 levels).
+# Nodes and PROTO bodies nested deeper than this (together) are refused: the typed tree is
+# built and written recursively, and real worlds stay far below it (H-Anim humanoids reach
+# about 30 levels, PROTOs in PROTOs two or three).
 MAX_DEPTH = 100
 CHILD_FIELDS = frozenset({"children", "level", "choice"})  # fields whose nodes are children
 
@@ -84,25 +85,35 @@ CHILD_FIELDS = frozenset({"children", "level", "choice"})  # fields whose nodes 
 Known = dict[int, frozenset[str]]  # id of a PROTO's NodeType -> its child_interfaces
 
 
-def child_interfaces(spec: NodeType, known: Known, depth: int = 0) -> frozenset[str]:
+def child_interfaces(spec: NodeType, known: Known) -> frozenset[str]:
     """The fields of a PROTO that its body maps (``IS``) to a field holding children,
     directly or through another PROTO: a node given in one is a child of the instance.
-    Worked out once per PROTO into ``known`` (a humanoid has hundreds of Joints)."""
+    Worked out once per PROTO into ``known`` (a humanoid has hundreds of Joints), the
+    PROTOs a body goes through first (no recursion: a chain of them may be thousands long)."""
     found = known.get(id(spec))
     if found is not None:
         return found
+    for each in bottom_up(spec, _inner_protos, known):
+        declaration = each.declaration
+        if not isinstance(declaration, ProtoDeclaration):
+            continue  # an EXTERNPROTO's body is elsewhere
+        out: set[str] = set()
+        for node in walk_statements(declaration.body, protos=False, unique=True):
+            if isinstance(node, Node) and node.is_maps:
+                inner = node.spec
+                nested = known.get(id(inner), frozenset()) if inner else frozenset()
+                out |= {i for body_field, i in node.is_maps if body_field in CHILD_FIELDS | nested}
+        known[id(each)] = frozenset(out)
+    return known.get(id(spec), frozenset())
+
+
+def _inner_protos(spec: NodeType) -> Iterator[NodeType]:
+    """The PROTO types of the nodes with IS in ``spec``'s PROTO body."""
     declaration = spec.declaration
-    if not isinstance(declaration, ProtoDeclaration) or depth > MAX_DEPTH:
-        return frozenset()  # an EXTERNPROTO's body is elsewhere
-    out = set()
-    for node in walk_statements(declaration.body, protos=False, unique=True):
-        if not isinstance(node, Node):
-            continue
-        inner = node.spec
-        nested = child_interfaces(inner, known, depth + 1) if inner and not inner.builtin else set()
-        out |= {i for body_field, i in node.is_maps if body_field in CHILD_FIELDS | nested}
-    known[id(spec)] = frozenset(out)
-    return known[id(spec)]
+    if isinstance(declaration, ProtoDeclaration):
+        for node in walk_statements(declaration.body, protos=False, unique=True):
+            if isinstance(node, Node) and node.is_maps and node.spec and not node.spec.builtin:
+                yield node.spec
 
 
 @dataclass
@@ -142,7 +153,8 @@ class Resolver:
         self.ascii = data.isascii()
         self.diagnostics: list[Diagnostic] = []
         self.meta: list[tuple[str, str]] = []
-        self.depth = 0
+        self.depth = 0  # nodes and PROTO bodies open (MAX_DEPTH)
+        self.proto_depth = 0  # PROTO bodies open
         self.known: Known = {}  # child_interfaces of each PROTO met
         self._line_starts: np.ndarray | None = None
 
@@ -216,13 +228,17 @@ class Resolver:
         if isinstance(raw, UseRef):
             return self.use(raw, scope)
         if self.depth >= MAX_DEPTH:
-            self.report("V204", f"nodes nested deeper than {MAX_DEPTH} levels", raw.location)
+            self.too_deep("", raw.location)
             return None
         self.depth += 1
         try:
             return self.new_node(raw, scope)
         finally:
             self.depth -= 1
+
+    def too_deep(self, what: str, location: Location | None) -> None:
+        levels = "nodes and PROTO bodies" if self.proto_depth else "nodes"
+        self.report("V204", f"{what}{levels} nested deeper than {MAX_DEPTH} levels", location)
 
     def new_node(self, raw: RawNode, scope: Scope) -> Node:
         node = Node(raw.type, name=raw.name, location=self.loc(raw.location))
@@ -418,7 +434,7 @@ class Resolver:
         item = spec.any_item(raw.name)
         assert item is not None
         if self.check_is(raw.interface_name, item.type, body_access, scope, raw.location):
-            node.is_maps.append((raw.name, raw.interface_name))
+            node.is_maps.append((raw.name, raw.interface_name))  # (kept when only warned of)
 
     @staticmethod
     def body_access(spec: NodeType, name: str) -> str | None:
@@ -434,10 +450,12 @@ class Resolver:
     def check_is(
         self, interface_name: str, body_type: str, body_access: str, scope: Scope, loc: Location
     ) -> bool:
+        """Report what is wrong with an IS; whether it is kept: when nothing is, or only
+        its access (V503, a warning: written as it was, for the browser to judge)."""
         found = is_finding(scope.proto, interface_name, body_type, body_access)
         if found is not None:
             self.report(*found, loc)
-        return found is None
+        return found is None or found[0] == "V503"
 
     def script_decl(self, node: Node, decl: FieldDecl, scope: Scope) -> None:
         decl.location = self.loc(decl.location)
@@ -593,11 +611,20 @@ class Resolver:
             out.append(decl)
         return out
 
-    def proto(self, raw: ProtoDeclaration, scope: Scope) -> ProtoDeclaration:
+    def proto(self, raw: ProtoDeclaration, scope: Scope) -> ProtoDeclaration | None:
         raw.location = self.loc(raw.location)
+        if self.depth >= MAX_DEPTH:  # a PROTO body is a level of nesting, as a node is
+            self.too_deep(f"PROTO {raw.name}: ", raw.location)
+            return None
         body_scope = Scope(scope.protos.new_child(), raw)
-        raw.interface = self.interface(raw.interface, scope, f"PROTO {raw.name}", values=True)
-        raw.body = self.scope_statements(raw.body, body_scope)
+        self.depth += 1
+        self.proto_depth += 1
+        try:
+            raw.interface = self.interface(raw.interface, scope, f"PROTO {raw.name}", values=True)
+            raw.body = self.scope_statements(raw.body, body_scope)
+        finally:
+            self.depth -= 1
+            self.proto_depth -= 1
         raw.defs = body_scope.defs
         if raw.root is None:
             self.report("V504", f"PROTO {raw.name} has no node in its body", raw.location)
@@ -675,7 +702,8 @@ def is_finding(
     if body_access not in IS_ALLOWED[item.access]:
         return (
             "V503",
-            f"IS {interface_name}: a PROTO {item.access} cannot connect to a {body_access}",
+            f"IS {interface_name}: a PROTO {item.access} cannot connect to a {body_access}; "
+            "kept as written",
         )
     return None
 

@@ -7,8 +7,8 @@ All are warnings: browsers go on (they skip the node or the face), and so do we.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Callable, Container, Iterable, Iterator
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -32,16 +32,30 @@ INDEX_FIELDS = {  # index field -> (property node field, its array field, per-ve
 }
 
 
-def effective_type(node: Node, depth: int = 0, externs: bool = False) -> str | None:
+def effective_type(
+    node: Node, externs: bool = False, known: dict[int, str | None] | None = None
+) -> str | None:
     """The built-in type a node acts as: its own, or its PROTO's first body node's (with
-    ``externs``, a resolved EXTERNPROTO's too)."""
-    if node.spec is None or depth > 16:
-        return None
-    if node.spec.builtin or node.type == "Script":
-        return node.type
-    decl = _declaration(node, externs)
-    root = decl.root if decl is not None else None
-    return None if root is None else effective_type(root, depth + 1, externs)
+    ``externs``, a resolved EXTERNPROTO's too), followed down a chain of PROTOs of any
+    length.  ``known`` (id of a declaration -> its type) saves walking a chain again."""
+    met: set[int] = set()  # the declarations met, each acting as what the chain ends in
+    found: str | None = None
+    current: Node | None = node
+    while current is not None and current.spec is not None:
+        if current.spec.builtin or current.type == "Script":
+            found = current.type
+            break
+        decl = _declaration(current, externs)
+        if decl is None or id(decl) in met:  # unresolved, or a cycle of resolved files
+            break
+        if known is not None and id(decl) in known:
+            found = known[id(decl)]
+            break
+        met.add(id(decl))
+        current = decl.root
+    if known is not None:
+        known.update(dict.fromkeys(met, found))
+    return found
 
 
 def _declaration(node: Node, externs: bool) -> ProtoDeclaration | None:
@@ -51,13 +65,37 @@ def _declaration(node: Node, externs: bool) -> ProtoDeclaration | None:
     return decl if isinstance(decl, ProtoDeclaration) else None
 
 
+T = TypeVar("T")
+
+
+def bottom_up(first: T, inner: Callable[[T], Iterable[T]], known: Container[int]) -> list[T]:
+    """``first`` and what it depends on through ``inner``, transitively, each after what
+    it depends on; items whose id is in ``known`` and their dependencies are left out, and a
+    cycle is cut where it closes.  An explicit stack: a chain thousands long costs no
+    Python frames."""
+    order: list[T] = []
+    met = {id(first)}
+    stack = [(first, iter(inner(first)))]
+    while stack:
+        item, pending = stack[-1]
+        following = next(pending, None)
+        if following is None:
+            stack.pop()
+            order.append(item)
+        elif id(following) not in met and id(following) not in known:
+            met.add(id(following))
+            stack.append((following, iter(inner(following))))
+    return order
+
+
 class RuleChecker:
     """``externs``: follow resolved EXTERNPROTOs to the PROTOs they load."""
 
     def __init__(self, report: Report, externs: bool = False) -> None:
         self.report = report
         self.externs = externs
-        self.proto_slots: dict[int, dict[str, str]] = {}
+        self.proto_slots: dict[int, dict[str, str]] = {}  # id of a PROTO -> proto_classes
+        self.acts_as: dict[int, str | None] = {}  # id of a PROTO -> its effective_type
 
     def run(self, statements: list[Statement], classes_only: bool = False) -> None:
         for statement in statements:
@@ -72,7 +110,7 @@ class RuleChecker:
 
     # where nodes go ------------------------------------------------------------------------
     def check_class(self, node: Node, cls: str, where: str) -> None:
-        actual = effective_type(node, externs=self.externs)
+        actual = effective_type(node, self.externs, self.acts_as)
         if actual is not None and actual not in CLASSES[cls]:
             self.report(
                 "V305",
@@ -89,17 +127,33 @@ class RuleChecker:
         return None if decl is None else self.proto_classes(decl).get(name)
 
     def proto_classes(self, decl: ProtoDeclaration) -> dict[str, str]:
-        """The class each SFNode/MFNode interface item must have, from the body's IS."""
-        if id(decl) not in self.proto_slots:
-            slots: dict[str, str] = {}
-            self.proto_slots[id(decl)] = slots
-            for item in walk_statements(decl.body, protos=False, unique=True):
+        """The class each SFNode/MFNode interface item must have, from the body's IS.
+
+        The PROTOs a body's IS go through are worked out first, innermost first, so a
+        chain of PROTOs each instancing the one before costs no recursion."""
+        found = self.proto_slots.get(id(decl))
+        if found is not None:
+            return found
+        order = bottom_up(decl, self.is_declarations, self.proto_slots)
+        for each in order:  # a cycle (of resolved files) sees the part worked out so far
+            self.proto_slots[id(each)] = {}
+        for each in order:
+            slots = self.proto_slots[id(each)]
+            for item in walk_statements(each.body, protos=False, unique=True):
                 if isinstance(item, Node):
                     for field, interface_name in item.is_maps:
                         cls = self.slot_class(item, field)
                         if cls is not None:
                             slots.setdefault(interface_name, cls)
         return self.proto_slots[id(decl)]
+
+    def is_declarations(self, decl: ProtoDeclaration) -> Iterator[ProtoDeclaration]:
+        """The PROTOs of the nodes in ``decl``'s body that have IS."""
+        for item in walk_statements(decl.body, protos=False, unique=True):
+            if isinstance(item, Node) and item.is_maps and not _builtin(item):
+                inner = _declaration(item, self.externs)
+                if inner is not None:
+                    yield inner
 
     def check_fields(self, node: Node, classes_only: bool = False) -> None:
         if _builtin(node) and not classes_only:
