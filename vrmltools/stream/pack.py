@@ -38,6 +38,7 @@ from vrmltools.stream.qwrite import Body, encode_bodies, encode_body
 PACKET_HEAD = fmt.STRUCTS["packet"].size
 PACKET_CRC_AT = PACKET_HEAD - 4  # the CRC is the packet header's last field
 _CRC = struct.Struct(fmt.ENDIAN + "I")
+INDEX_HEAD, INDEX_ENTRY = fmt.STRUCTS["index"].size, fmt.STRUCTS["index_entry"].size
 
 
 # --- pack ------------------------------------------------------------------------------
@@ -135,7 +136,8 @@ def _quantized_packet(packet: DataPacket, body: bytes) -> bytes:
 def _framed(
     kind: int, level: int, count: int, parts: list[bytes], time: float, duration: float
 ) -> bytes:
-    """The packet header (its CRC over header and body) and the body."""
+    """The packet header and the body; the CRC field is 0 until the packet is
+    :func:`sealed` (its CRC starts from the stream header's, which counts the sizes)."""
     if count > MAX_U16:
         raise StreamError(f"{count} blocks do not fit one packet (at most {MAX_U16})")
     body = b"".join(parts)
@@ -150,8 +152,8 @@ def _framed(
             "duration": duration,
             "crc32": 0,
         },
-    )[:PACKET_CRC_AT]
-    return head + fmt.STRUCTS["header_crc"].pack(fmt.crc32(head, body)) + body
+    )
+    return head + body
 
 
 def sealed(packet: bytes, seal: int) -> bytes:
@@ -207,8 +209,8 @@ def pack_index(entries: list[dict[str, int | float]], seal: int) -> bytes:
 
 def pack_packets(stream: Stream) -> list[bytes]:
     """Every packet's bytes, following the channel table through description packets; the
-    quantized bodies of each level are written together (:func:`encode_bodies`).  Their
-    CRCs are not :func:`sealed` yet: the header they are sealed with counts their sizes."""
+    quantized bodies of each level are written together (:func:`encode_bodies`).  They
+    are not :func:`sealed` yet: the header they are sealed with counts their sizes."""
     rows = {c.number: c for c in stream.channels}
     levels = {lv.level: lv for lv in stream.levels}
     out: list[bytes] = []
@@ -260,11 +262,10 @@ def pack(stream: Stream) -> bytes:
         }
         for offset, size, packet in zip(offsets, sizes, stream.packets, strict=True)
     ]
-    index_length = len(pack_index(entries, 0))
     info.update(
         data_offset=header_size,
         index_offset=header_size + info["data_length"],
-        index_length=index_length,
+        index_length=INDEX_HEAD + len(entries) * INDEX_ENTRY + _CRC.size,
     )
     header = pack_header(stream, info)
     (seal,) = _CRC.unpack_from(header, len(header) - _CRC.size)
@@ -727,9 +728,10 @@ def _without_bad_frames(
     errors: list[StreamError],
 ) -> tuple[list[Packet], list[tuple[int, int, int]]]:
     """The packets without those whose frames hold a value that is no number, or keys
-    that leave [0, 1] or go back (a crafted file: the CRCs cannot tell; a quantized
-    block's keys are sent as doubles off the grid); each such packet a fault at its
-    offset.  One numpy pass over every block of the stream."""
+    that leave [0, 1] or go back (a crafted file: the CRCs cannot tell); each such packet
+    a fault at its offset.  One numpy pass over every block of the stream: the keys of
+    all (a quantized block's may be doubles, or grid frames past its cycle), the values of
+    lossless ones (quantized values are codes times a step, numbers by construction)."""
     blocks = [(k, f) for k, p in enumerate(packets) if isinstance(p, DataPacket) for f in p.frames]
     if not blocks:
         return packets, places
@@ -741,13 +743,14 @@ def _without_bad_frames(
     back[1:] = time[1:] < time[:-1]
     back[first] = False  # a block starts afresh
     bad_key = ~np.isfinite(keys) | (keys < 0) | (keys > 1) | back
-    values = np.concatenate([f.values.ravel() for _, f in blocks])
-    widths = np.array([f.values.shape[1] for _, f in blocks])
+    lossless = [b for b, (_, f) in enumerate(blocks) if f.quantum is None]
+    values = np.concatenate([blocks[b][1].values.ravel() for b in lossless] or [np.zeros(0)])
     bad_value = ~np.isfinite(values)
     if not (bad_key.any() or bad_value.any()):
         return packets, places
     frame_block = np.repeat(np.arange(len(blocks)), sizes)
-    value_block = np.repeat(np.arange(len(blocks)), sizes * widths)
+    counts = [blocks[b][1].values.size for b in lossless]
+    value_block = np.repeat(np.array(lossless, dtype=np.intp), counts)
     faults: dict[int, str] = {}
     for block in np.unique(value_block[bad_value]).tolist():
         k, f = blocks[block]

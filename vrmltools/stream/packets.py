@@ -378,15 +378,9 @@ def one_interpolator(rows: dict[int, Channel], packet: DescriptionPacket) -> Non
     follow it, but one Interpolator cannot hold the frames from before and after."""
     for change in packet.changes:
         old, new = rows.get(change.channel.number), change.channel
-        if (
-            change.op == "redefine"
-            and old is not None
-            and (old.type, old.width)
-            != (
-                new.type,
-                new.width,
-            )
-        ):
+        if change.op != "redefine" or old is None:
+            continue
+        if (old.type, old.width) != (new.type, new.width):
             raise StreamError(
                 f"channel {new.number} is redefined at {packet.time:g} s from {old.type} of "
                 f"width {old.width} to {new.type} of width {new.width}: one Interpolator "

@@ -332,8 +332,9 @@ def _keys_and_cycles(
     scale = np.repeat(scales, n)
     keys = grid / scale
     # a cycle of 6.99999999 grid frames ends at grid frame 7: the writer's key 1, which
-    # 7 / 6.99999999 would overshoot; every key that near the end is the end
-    keys[np.abs(grid - scale) <= GRID_TOLERANCE] = 1.0
+    # 7 / 6.99999999 would overshoot; every key that near the end is the end (not grid
+    # frame 0 of a cycle shorter than the tolerance: its key 0 stays 0)
+    keys[(np.abs(grid - scale) <= GRID_TOLERANCE) & (grid > 0)] = 1.0
     keys[np.repeat(how == FLOAT_KEYS, n)] = floats.astype("<u8").view("<f8")
     cycles = np.repeat(cycle_base, n)
     # a base and an offset of at most 31 bits each: every cycle fits a uint32

@@ -228,8 +228,8 @@ def load(
     ``resolve`` loads local EXTERNPROTO and Inline files (never the network; only below the
     file's folder unless ``allow_outside``)."""
     name = os.fspath(path)
-    found: list[Diagnostic] = []  # what reading the bytes noticed (V108)
-    raw = read_bytes(name, found=found)
+    noticed: list[Diagnostic] = []  # what reading the bytes noticed (V108)
+    raw = read_bytes(name, found=noticed)
     if raw.startswith(VAS_MAGIC):  # a stream file given for a world
         raise UnsupportedFormatError(
             "this is a .vas stream, not a VRML97 world",
@@ -242,10 +242,10 @@ def load(
         from vrmltools.x3d.reader import read_x3d  # lxml is loaded only for X3D input
 
         scene = read_x3d(raw, name)
-        scene.diagnostics[:0] = found
+        scene.diagnostics[:0] = noticed
     else:
         data, diagnostics = to_utf8(raw, name)
-        scene = read_data(data, name, found + diagnostics)
+        scene = read_data(data, name, noticed + diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
         check_extern_classes(
