@@ -167,6 +167,8 @@ def run_method(
         parse(scene.read_text(encoding="utf-8")), packet=PACKET_S[0], rates=options, rules=rules
     )
     joints = joint_names(result.structure)
+    # what the structure animates itself (Interpolators whose value never changes)
+    kept = extract(result.structure, strippable=False).channels
     data = pack(result.stream)
     sizes = pack_packets(result.stream)
     rows = []
@@ -178,7 +180,8 @@ def run_method(
             if isinstance(p, DataPacket) and p.level == k
         ]
         budget = int(rate * result.stream.packet_duration)
-        errors = pose_errors(reference, character_poses(result.structure, channels, t), joints)
+        poses = character_poses(result.structure, channels + kept, t)
+        errors = pose_errors(reference, poses, joints)
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
@@ -281,11 +284,13 @@ def main(argv: list[str] | None = None) -> int:
     text = dump(paper_scene(MOCAP, duration=args.seconds))
     original = parse(text)
     t = np.arange(round(args.seconds * 30) + 1) / 30.0
-    reference = character_poses(original, extract(original).channels, t)
+    everything = extract(original, strippable=False).channels
+    reference = character_poses(original, everything, t)
     nearest = min(reference)  # a_...: the characters are named by distance
     lossless, quantized = raw_rates(text, args.seconds)
     print(
-        f"paper scene: {len(extract(original).channels)} channels, {args.seconds:g} s at 30 fps; "
+        f"paper scene: {len(everything)} channels ({len(extract(original).channels)} streamed, "
+        f"the others constant), {args.seconds:g} s at 30 fps; "
         f"raw full-frame rate {lossless:.1f} kbps lossless float64, {quantized:.1f} kbps "
         "quantized (largest 1 s packet)"
     )

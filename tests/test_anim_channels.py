@@ -147,10 +147,14 @@ ROUTE M.value_changed TO C.set_point
 
 @pytest.mark.skipif(not ANIMATED, reason="../shared/corpus is absent")
 @pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
-def test_every_interpolator_is_streamed_or_reported(entry):
+def test_every_interpolator_is_streamed_reported_or_constant(entry):
     scene = vrmltools.load(entry.path)
     found = extract(scene)
     streamed = {id(n) for n in found.streamed}
+    constant = {id(n) for n in found.constant}
+    for node in found.constant:  # each sends one value whatever its fraction
+        values = np.asarray(node["keyValue"], float).reshape(np.asarray(node["key"]).size, -1)
+        assert (values == values[0]).all() and id(node) not in streamed
     for channel in found.channels:
         source = next(n for n in found.streamed if n.name == channel.interpolator)
         assert channel.keys.tobytes() == np.asarray(source["key"], float).tobytes()
@@ -159,7 +163,7 @@ def test_every_interpolator_is_streamed_or_reported(entry):
     reported = {d.message.split(" stays")[0] for d in found.diagnostics}
     for node in scene.walk(unique=True):
         if node.type in KINDS and id(node) in routed:
-            assert id(node) in streamed or f"{node.type} {node.name or ''}" in reported
+            assert id(node) in streamed | constant or f"{node.type} {node.name or ''}" in reported
 
 
 def test_corpus_channels_cover_every_kind_of_animation():

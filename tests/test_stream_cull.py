@@ -44,6 +44,8 @@ def worlds(draw: st.DrawFn) -> str:
             values = np.abs(values) / 3
         if kind == "OrientationInterpolator":
             values[:, :3] += [0.0, 0.0, 0.5]  # no zero axis
+        if i == 0 and (values == values[0]).all():  # one moves: a constant one is not streamed
+            values[-1, 0] = 0.75 if values[0, 0] != 0.75 else 0.25
         interval = draw(st.sampled_from([0.5, 1.0, 2.5, 4.0]))
         loop = draw(st.booleans())
         key_text = " ".join(repr(float(k)) for k in keys)
@@ -90,7 +92,8 @@ def test_every_packet_of_every_level_fits_its_budget_in_real_bytes(
         return  # a rate below an empty packet's framing is refused, never exceeded
     data = pack(result.stream)
     sizes = level_sizes(data)
-    assert {k for k, _ in sizes} == set(range(len(rates)))
+    # every level has its packets, unless every Interpolator is constant and stays
+    assert {k for k, _ in sizes} == (set(range(len(rates))) if result.stream.channels else set())
     for (level, _time), size in sizes.items():
         duration = next(
             p.duration

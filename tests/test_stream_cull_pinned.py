@@ -3,8 +3,8 @@ paper scene, pinned: speed work on the culling must not change which frames are 
 
 The pin is a digest of every level's kept frame indices (into the lossless packet's
 frames) per packet and channel, with the readable totals beside it so a change shows
-where it happened.  A deliberate change of the method updates the numbers here (last: format 3's spanning
-blocks, per-block quantizers and rotation turns, which buy more frames at every rate)."""
+where it happened.  A deliberate change of the method updates the numbers here (last: the 7 constant
+Interpolators staying in the structure, which leaves a few bits for other frames)."""
 
 from __future__ import annotations
 
@@ -24,9 +24,9 @@ MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
 pytestmark = pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not present")
 RATES = (18000.0, 14000.0, 10000.0)
 
-# per level: frames kept, channel blocks sent (of 10 packets x 99 channels)
-EXPECTED_TOTALS = {0: (6939, 840), 1: (5203, 786), 2: (3501, 666)}
-EXPECTED_DIGEST = "5d23ce2feb023519ebc86bbbccdd86ae81fc536cb628e87bf023c3f523211ed1"
+# per level: frames kept, channel blocks sent (of 10 packets x 92 streamed channels)
+EXPECTED_TOTALS = {0: (6943, 840), 1: (5206, 786), 2: (3503, 666)}
+EXPECTED_DIGEST = "d50d0f489a68f55553c1f3eb826b5ce40d7e39e0014c65c6b6ca1d21f18877b9"
 
 
 def kept_indices(text: str) -> dict[int, list[list[object]]]:

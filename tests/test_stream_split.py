@@ -65,9 +65,10 @@ def test_split_then_decode_rebuilds_every_interpolator_bit_for_bit(entry, tmp_pa
     structure, _, decoded, code = split_decode(tmp_path, str(entry.path))
     assert code == 0
     original = vrmltools.load(entry.path)
-    streamed = {n.name for n in extract(original).streamed}
+    found = extract(original)
+    streamed = {n.name for n in found.streamed}
     left = {n.name for n in vrmltools.load(structure).walk(protos=True) if n.name}
-    assert not streamed & left
+    assert not streamed & left and {n.name for n in found.constant} <= left
     assert_rebuilt_equal(original, vrmltools.load(decoded))
     report = diff_scenes(original, vrmltools.load(decoded))
     assert report.passed and not report.missing
@@ -356,3 +357,49 @@ def test_an_interpolator_whose_removal_would_change_the_world_stays(world, tmp_p
     assert code == 0
     report = diff_scenes(vrmltools.load(source), vrmltools.load(decoded))
     assert len(report.channels) == 1 and report.passed
+
+
+CONSTANTS = """#VRML V2.0 utf8
+DEF Arm Transform { rotation 0 0 1 0.5 children [ Shape { geometry IndexedFaceSet {
+  coord DEF Pts Coordinate { point [ 0 0 0, 1 0 0, 0 1 0 ] } coordIndex [ 0 1 2 ] } } ] }
+DEF Clock TimeSensor { cycleInterval 2 loop TRUE }
+DEF Hold OrientationInterpolator { key [ 0 0.3 1 ] keyValue [ 0 1 0 2, 0 1 0 2, 0 1 0 2 ] }
+DEF Pose CoordinateInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 2 0 0, 0 2 0,  0 0 0, 2 0 0, 0 2 0 ] }
+DEF Move PositionInterpolator { key [ 0 1 ] keyValue [ 0 0 0, 1 0 0 ] }
+ROUTE Clock.fraction_changed TO Hold.set_fraction
+ROUTE Hold.value_changed TO Arm.set_rotation
+ROUTE Clock.fraction_changed TO Pose.set_fraction
+ROUTE Pose.value_changed TO Pts.set_point
+ROUTE Clock.fraction_changed TO Move.set_fraction
+ROUTE Move.value_changed TO Arm.set_translation
+"""
+
+
+@pytest.mark.parametrize("extra", [[], ["--rate", "2k,600"]])
+def test_an_interpolator_whose_value_never_changes_stays_in_the_structure(tmp_path, extra):
+    # Hold turns the arm to 2 rad, not the authored 0.5, and Pose moves points the authored
+    # Coordinate does not have: a stream that lost them would show the authored values
+    source = tmp_path / "w.wrl"
+    source.write_text(CONSTANTS, encoding="utf-8")
+    structure, stream, decoded, code = split_decode(tmp_path, str(source), *extra)
+    assert code == 0
+    kept = vrmltools.load(structure)
+    assert {"Hold", "Pose"} <= set(kept.defs) and "Move" not in kept.defs
+    assert route_set(kept) == Counter(
+        (r.source, r.source_field, r.target, r.target_field)
+        for r in vrmltools.load(source).routes
+        if "Move" not in (r.source, r.target)
+    )
+    assert [c.interpolator for c in unpack(stream.read_bytes()).channels] == ["Move"]
+    report = diff_scenes(vrmltools.load(source), vrmltools.load(decoded))
+    errors = {c.channel.interpolator: c.max_error for c in report.channels}
+    assert errors["Hold"] == errors["Pose"] == 0.0  # exact at every rate
+    if not extra:
+        assert report.passed
+
+
+def test_a_nearly_constant_interpolator_is_streamed():
+    text = CONSTANTS.replace("0 1 0 2 ]", "0 1 0 2.000001 ]")
+    found = extract(vrmltools.parse(text))
+    assert [c.interpolator for c in found.channels] == ["Hold", "Move"]
+    assert [n.name for n in found.constant] == ["Pose"]

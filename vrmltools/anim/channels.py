@@ -5,7 +5,10 @@ I.set_fraction`` and ``I.value_changed -> target.set_field`` (ISO/IEC 14772-1, 4
 6.50).  One Interpolator feeding N targets gives N channels that share its keys.  Each
 scope is followed on its own: the file, and every PROTO body (its own DEF namespace).
 Interpolators that cannot be streamed exactly (no TimeSensor, a Script or sensor driving
-them, IS-connected keys, keys out of order...) stay in the structure and are reported.
+them, IS-connected keys, keys out of order...) stay in the structure and are reported.  An
+Interpolator whose keyValues are all equal stays too, silently: its output never changes,
+so it is Structural Data, sent once with the structure and exact at every rate, where a
+stream would carry it in every packet.
 """
 
 from __future__ import annotations
@@ -131,12 +134,14 @@ class Channel:
 
 @dataclass
 class Extraction:
-    """The channels of a scene, the nodes and ROUTEs a split removes, and what stays."""
+    """The channels of a scene, the nodes and ROUTEs a split removes, and what stays
+    (``constant``: the Interpolators a split keeps because their value never changes)."""
 
     channels: list[Channel]
     streamed: list[Node]
     routes: list[Route]
     diagnostics: list[Diagnostic]
+    constant: list[Node] = dataclasses.field(default_factory=list)
 
 
 def channel_type(kind: str, target_field: str, target: Node) -> str:
@@ -203,7 +208,8 @@ def references(statements: list[Statement]) -> dict[int, int]:
 def extract(scene: Scene, *, strippable: bool = True) -> Extraction:
     """Every streamable channel of the scene, numbered from 0 in document order.  With
     ``strippable`` (a split) not those whose Interpolator cannot leave the structure
-    without changing it (:class:`_Places`); without (a diff), every one that is animated."""
+    without changing it (:class:`_Places`) nor those whose Interpolator is constant; without
+    (a diff), every one that is animated."""
     result = Extraction([], [], [], [])
     for scope, statements, _defs in scopes(scene):
         _extract_scope(scope, statements, result, strippable)
@@ -244,6 +250,9 @@ def _extract_scope(
                         node.location,
                     )
                 )
+            continue
+        if strippable and _constant(node):
+            result.constant.append(node)
             continue
         clock = ins[0]
         assert clock.source_node is not None
@@ -287,6 +296,15 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
     if not timing.cycle_interval > 0:
         return "its TimeSensor's cycleInterval is not positive"
     return None
+
+
+def _constant(node: Node) -> bool:
+    """Whether every key's values are the same, so that the Interpolator only ever sends
+    that value (a linear or spherical blend of equal values is that value)."""
+    values = np.asarray(node["keyValue"], dtype=np.float64)
+    points = values.shape[0] // np.asarray(node["key"]).size  # a key's rows, checked already
+    keyed = values.reshape(-1, points * (values.shape[1] if values.ndim > 1 else 1))
+    return bool((keyed == keyed[0]).all())
 
 
 @dataclass(frozen=True)
