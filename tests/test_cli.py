@@ -249,3 +249,31 @@ def test_a_json_report_is_one_object_even_when_the_input_cannot_be_read(tmp_path
         assert main([argv[0], "--json", *argv[1:]]) == 1
         report = json.loads(capsys.readouterr().out)
         assert report[key] in (str(broken), missing) and report["errors"], argv
+
+
+HOSTILE = (
+    "#VRML V2.0 utf8\n"
+    'WorldInfo { title "\x1b[2J\x1b]0;pwned\x07" info [ "a\rb" ] }\n'
+    "Shape {\r geometry Box { size -1 1 1 } }  # a lone CR, then a bad size\n"
+    'Anchor { description "\x1b[31m\x9b1m" url "\x1b[0m" children [ Sphere { radius 0 } ] }\n'
+)
+
+
+def test_reports_show_an_inputs_control_characters_as_visible_ones(tmp_path, capsys):
+    # printed as they are, an ESC would command the user's terminal and a CR overwrite the
+    # line; shown one for one, the caret stays under its column
+    world = tmp_path / "hostile.wrl"
+    world.write_bytes(HOSTILE.encode("utf-8"))
+    for command in (["check"], ["info"], ["hanim"], ["fmt", "-o", str(tmp_path / "o.wrl")]):
+        main([*command, str(world)])
+        out, err = capsys.readouterr()
+        controls = {c for c in out + err if ord(c) < 0x20 and c not in "\n\t"}
+        assert not controls and not any(0x7F <= ord(c) < 0xA0 for c in out + err), command
+    main(["check", str(world)])
+    lines = capsys.readouterr().out.splitlines()
+    at = next(i for i, line in enumerate(lines) if "Box.size" in line)
+    column = int(lines[at].split(":")[2])
+    assert lines[at + 1][4:].startswith("Shape {\u240d geometry")
+    assert lines[at + 2].index("^") - 4 == column - 1 and lines[at + 1][3 + column] == "B"
+    # the data itself is kept: fmt writes the title's ESC back as it was
+    assert "\x1b[2J" in (tmp_path / "o.wrl").read_text(encoding="utf-8")

@@ -26,7 +26,7 @@ from vrmltools.cliutil import (
     json_failure,
     print_json,
 )
-from vrmltools.errors import Diagnostic, Location, VrmlError
+from vrmltools.errors import Diagnostic, Location, VrmlError, printable
 from vrmltools.info import format_info, scene_info
 from vrmltools.io import write_text
 from vrmltools.syntax.reader import load, read
@@ -131,7 +131,7 @@ def cmd_info(args: argparse.Namespace) -> int:
     if args.json:
         print_json(info)
     else:
-        print(format_info(info))
+        print(printable(format_info(info)))
     return EXIT_OK
 
 

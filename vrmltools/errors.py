@@ -32,6 +32,22 @@ class Location:
         return name
 
 
+# An input's control characters printed as they are could move a terminal's cursor or send
+# it commands (an ESC in a string, a lone CR): each is shown as one visible character, so a
+# caret under a source line keeps its column.  Line feeds and tabs stay: reports are laid
+# out with them.
+_VISIBLE = (
+    {c: 0x2400 + c for c in range(0x20) if c not in (0x09, 0x0A)}  # Control Pictures
+    | {0x7F: 0x2421}
+    | {c: 0xFFFD for c in range(0x80, 0xA0)}  # C1 controls have no pictures
+)
+
+
+def printable(text: str) -> str:
+    """``text`` with its control characters as visible ones, one for one."""
+    return text.translate(_VISIBLE)
+
+
 @dataclass(frozen=True)
 class Diagnostic:
     """One located finding with a stable code; ``str()`` gives the compiler-style form."""
@@ -55,12 +71,12 @@ class Diagnostic:
 
     def headline(self) -> str:
         where = f"{self.location}: " if self.location else ""
-        return f"{where}{self.severity}: {self.message} [{self.code}]"
+        return printable(f"{where}{self.severity}: {self.message} [{self.code}]")
 
     def __str__(self) -> str:
         lines = [self.headline()]
         if self.source_line is not None and self.location and self.location.column:
-            text = self.source_line.rstrip("\r\n").expandtabs(1)
+            text = printable(self.source_line.rstrip("\r\n").expandtabs(1))
             if len(text) > 160:  # keep the caret on screen in minified files
                 start = max(0, self.location.column - 80)
                 text, caret_at = text[start : start + 160], self.location.column - start
@@ -69,7 +85,7 @@ class Diagnostic:
             lines.append(f"    {text}")
             lines.append("    " + " " * (caret_at - 1) + "^")
         if self.hint:
-            lines.append(f"    hint: {self.hint}")
+            lines.append(printable(f"    hint: {self.hint}"))
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, object]:

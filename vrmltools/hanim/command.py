@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 from vrmltools.cliutil import EXIT_ERRORS, EXIT_OK, UsageError, print_json
-from vrmltools.errors import Diagnostic
+from vrmltools.errors import Diagnostic, printable
 
 if TYPE_CHECKING:
     from vrmltools.hanim.checker import HanimReport, HumanoidReport
@@ -77,7 +77,7 @@ def cmd_hanim(args: argparse.Namespace) -> int:
         print_json(as_json(results, errors, warnings, passed))
     else:
         for result in results:
-            print(format_result(result))
+            print(printable(format_result(result)))
         humanoids = [h for r in results if r.report for h in r.report.humanoids]
         good = sum(h.conformant for h in humanoids)
         print(

@@ -20,7 +20,7 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
-from vrmltools.errors import Diagnostic
+from vrmltools.errors import Diagnostic, printable
 from vrmltools.io import read_magic, write_text
 from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
@@ -210,7 +210,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"file": args.input, "channels": [r.as_dict() for r in rows]})
     elif rows:
-        print(format_priority_table(rows), end="")
+        print(printable(format_priority_table(rows)), end="")
     else:
         print(f"{args.input}: no animated channels")
     return EXIT_OK
@@ -231,9 +231,9 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
     if args.json:
         print_json(info)
     else:
-        print(format_stream_info(info), end="")
+        print(printable(format_stream_info(info)), end="")
     for line in fault_lines(info):
-        print(line, file=sys.stderr)
+        print(printable(line), file=sys.stderr)
     return EXIT_ERRORS if info["errors"] else EXIT_OK
 
 
@@ -243,7 +243,7 @@ def _hex_dump(data: bytes, name: str) -> int:
     from vrmltools.stream.pack import unpack_lenient
 
     read = unpack_lenient(data, name)
-    print(annotate(data, name, read), end="")
+    print(printable(annotate(data, name, read)), end="")
     for fault in read.errors:
         print(fault, file=sys.stderr)
     return EXIT_ERRORS if read.errors else EXIT_OK
@@ -280,7 +280,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
     if args.json:
         print_json({"a": args.a, "b": args.b, **report.as_dict()})
     else:
-        print(format_diff(report), end="")
+        print(printable(format_diff(report)), end="")
     return EXIT_OK if report.passed else EXIT_ERRORS
 
 
