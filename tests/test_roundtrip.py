@@ -29,3 +29,14 @@ def test_semantic_and_fixed_point_round_trip(entry):
 
 def test_corpus_is_large_enough_to_mean_something():
     assert len(FILES) > 200
+
+
+@pytest.mark.parametrize("breaks", ["\n", "\r", "\r\n"])
+def test_a_comment_with_line_breaks_stays_a_comment(breaks):
+    # an X3D meta's content, or a library user's comment, may hold line breaks: the text
+    # after one must come back as comment, not as statements
+    scene = vrmltools.parse("#VRML V2.0 utf8\nGroup { }\n")
+    scene.comments.append(f" one{breaks}DEF Injected Transform {{ }}{breaks}two")
+    again = vrmltools.parse(vrmltools.dump(scene))
+    assert "Injected" not in again.defs and len(again.statements) == 1
+    assert again.comments[-3:] == [" one", "DEF Injected Transform { }", "two"]

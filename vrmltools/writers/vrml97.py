@@ -9,6 +9,7 @@ the mirror of :mod:`vrmltools.syntax.values`.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -34,6 +35,7 @@ INDENT = "  "
 # Values per line in a wrapped MF list, by width; short lists stay on one line.
 PER_LINE = {1: 10, 2: 6, 3: 4, 4: 3}
 INLINE_MAX = {1: 8, 2: 4, 3: 4, 4: 2}
+_LINE_BREAK = re.compile("\r\n|\r|\n")  # what ends a VRML97 comment
 
 
 # numbers ---------------------------------------------------------------------------------
@@ -359,7 +361,9 @@ def _formatted(deferred: list[tuple[np.ndarray, int, str]]) -> Iterator[str]:
 
 def _text(scene: Scene, writer: Writer) -> str:
     parts = [canonical_header(scene.header)]
-    parts.extend("#" + c for c in scene.comments)
+    # a comment's own line breaks (an X3D meta's content may hold them) each start a
+    # comment line of their own: the text after one must not be read as statements
+    parts.extend("#" + line for c in scene.comments for line in _LINE_BREAK.split(c))
     parts.extend(f"META {format_quoted(n)} {format_quoted(c)}" for n, c in scene.meta)
     parts.append("")
     previous: Statement | None = None
