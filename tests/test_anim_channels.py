@@ -8,6 +8,7 @@ import pytest
 import vrmltools
 from corpus import ids, vrml97_files
 from vrmltools.anim.channels import KINDS, extract
+from vrmltools.cli import main
 
 ANIMATED = [e for e in vrml97_files() if e.category in ("animated", "hanim")]
 
@@ -62,6 +63,29 @@ ROUTE I.value_changed TO T.set_translation
     assert [d.code for d in found.diagnostics] == ["S101"]
     assert "not driven by a TimeSensor" in found.diagnostics[0].message
     assert found.diagnostics[0].location.line == 5  # DEF I, located
+
+
+def test_an_interpolator_routed_to_an_event_its_target_lacks_stays_and_is_reported(tmp_path):
+    # the reader only warns of such a ROUTE (V404); streamed, decode could not restore it
+    world = tmp_path / "w.wrl"
+    world.write_text(
+        HEADER
+        + """
+DEF S Script { url "javascript: function initialize() { }" }
+DEF C TimeSensor { loop TRUE }
+DEF P OrientationInterpolator { key [ 0 1 ] keyValue [ 0 1 0 0, 0 1 0 1 ] }
+ROUTE C.fraction_changed TO P.set_fraction
+ROUTE P.value_changed TO S.set_rotation
+""",
+        encoding="utf-8",
+    )
+    found = extract(vrmltools.load(world))
+    assert found.channels == [] and [d.code for d in found.diagnostics] == ["S101"]
+    assert "S (Script) has no eventIn set_rotation" in found.diagnostics[0].message
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out)]) == 0
+    decoded = str(tmp_path / "decoded.wrl")
+    assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", decoded]) == 0
 
 
 def test_a_route_inside_a_used_group_is_one_route_and_its_interpolator_streams():

@@ -197,7 +197,5 @@ def test_a_target_field_of_another_type_is_refused_not_routed():
     fake += " 0 0 0 exposedField MFNode children [ ] ] { Transform { children IS children } }\n"
     decoded = decode_scene(vrmltools.parse(HEADER + fake + structure.split("\n", 1)[1]), data)
     (refused,) = [d for d in decoded.diagnostics if d.code == "S103"]
-    assert "Arm.set_rotation is SFVec3f, the channel's OrientationInterpolator sends" in str(
-        refused
-    )
+    assert "Arm.set_rotation is SFVec3f, the OrientationInterpolator sends" in str(refused)
     vrmltools.parse(vrmltools.dump(decoded.scene))  # what is written reads back clean

@@ -30,6 +30,7 @@ from vrmltools.model.scene import (
     walk_nodes,
     walk_statements,
 )
+from vrmltools.spec.nodes import BUILTIN_NODES
 
 # Interpolator node type -> (keyValue width per point, points per key vary?)
 KINDS: dict[str, int] = {
@@ -263,6 +264,22 @@ def _extract_scope(
         result.routes.extend([clock, *outs])
 
 
+def target_mismatch(
+    kind: str, target: Node, name: str, value_out: str, value_in: str
+) -> str | None:
+    """Why ``target`` (DEF ``name``) cannot take a ``kind`` Interpolator's ``value_out`` at
+    its eventIn ``value_in``, or None: a ROUTE the reader only warned of (V404) carries
+    nothing, so a decoder could not restore it."""
+    takes = None if target.spec is None else target.spec.event_in(value_in)
+    if target.spec is not None and takes is None:
+        return f"{name} ({target.type}) has no eventIn {value_in}"
+    interpolator = BUILTIN_NODES.get(kind)
+    sends = None if interpolator is None else interpolator.event_out(value_out)
+    if takes is not None and sends is not None and takes.type != sends.type:
+        return f"{name}.{value_in} is {takes.type}, the {kind} sends {sends.type}"
+    return None
+
+
 def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) -> str | None:
     """Why this interpolator cannot be streamed exactly, or None."""
     if not outs:
@@ -279,6 +296,13 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
         return "it has no DEF name"
     if any(r.target_node is None or r.source_field not in ("value_changed",) for r in outs):
         return "it has ROUTEs from other events than value_changed"
+    for r in outs:
+        assert r.target_node is not None
+        mismatch = target_mismatch(
+            node.type, r.target_node, r.target, r.source_field, r.target_field
+        )
+        if mismatch is not None:
+            return f"its ROUTE to {r.target}.{r.target_field} carries nothing: {mismatch}"
     keys = np.asarray(node["key"], dtype=np.float64)
     values = np.asarray(node["keyValue"], dtype=np.float64)
     if keys.size == 0:

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, parent_names, scopes
+from vrmltools.anim.channels import Channel, parent_names, scopes, target_mismatch
 from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.model.scene import Node, Route, Scene, Statement
 from vrmltools.spec.nodes import BUILTIN_NODES
@@ -33,16 +33,12 @@ def authenticate(channel: Channel, scope: _Scope) -> str | None:
     target = scope.defs.get(channel.object)
     if target is None:
         return f"object {channel.object!r} is not in the structure"
-    takes = None if target.spec is None else target.spec.event_in(channel.routes.value_in)
-    if target.spec is not None and takes is None:
-        return f"{channel.object} ({target.type}) has no eventIn {channel.routes.value_in}"
-    interpolator = BUILTIN_NODES.get(channel.kind)
-    sends = None if interpolator is None else interpolator.event_out(channel.routes.value_out)
-    if takes is not None and sends is not None and takes.type != sends.type:
-        return (
-            f"{channel.object}.{channel.routes.value_in} is {takes.type}, "
-            f"the channel's {channel.kind} sends {sends.type}"
-        )
+    routes = channel.routes
+    mismatch = target_mismatch(
+        channel.kind, target, channel.object, routes.value_out, routes.value_in
+    )
+    if mismatch is not None:
+        return mismatch
     parent = scope.parents.get(id(target), "")
     if parent != channel.parent:
         return f"{channel.object}'s parent is {parent!r}, the stream says {channel.parent!r}"
