@@ -361,6 +361,25 @@ _ROWS = [
         "X3D field that VRML97 lacks (kept as written)",
         "(<Viewpoint centerOfRotation='0 0 0'/>)",
     ),
+    (
+        "X122",
+        "error",
+        "required attribute missing",
+        "(<ROUTE fromNode='T' fromField='fraction_changed' toNode='P'/>)",
+    ),
+    (
+        "X123",
+        "warning",
+        "fieldValue without a value (ignored: the PROTO's default applies)",
+        "(<fieldValue name='t'/> for an SFVec3f field)",
+    ),
+    ("X124", "error", "name that cannot be a VRML97 name", "(<Group DEF='a b'/>)"),
+    (
+        "X125",
+        "warning",
+        "element where no node may stand, in another namespace, or a second Scene (skipped)",
+        "(<Scene><field name='x'/></Scene>)",
+    ),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

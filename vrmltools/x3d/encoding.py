@@ -236,10 +236,16 @@ def decode_image(text: str, ftype: FieldType) -> Any:
     if numbers.size < 3:
         raise DecodeError("expected width, height and components")
     width, height, components = (int(v) for v in numbers[:3])
-    pixels = numbers[3:].astype(np.uint32)
+    if width < 0 or height < 0 or not 0 <= components <= 4:  # as the VRML97 reader has it
+        raise DecodeError(f"bad SFImage size {width} x {height} x {components}")
+    pixels = numbers[3:]
     if pixels.size != width * height:
         raise DecodeError(f"expected {width * height} pixels, found {pixels.size}")
-    return Image(width, height, components, pixels)
+    if pixels.size and (
+        int(pixels.min()) < 0 or int(pixels.max()) >= 1 << (8 * max(components, 1))
+    ):
+        raise DecodeError(f"SFImage pixel out of range for {components} components")
+    return Image(width, height, components, pixels.astype(np.uint32))
 
 
 DECODERS: dict[str, Callable[[str, FieldType], Any]] = {

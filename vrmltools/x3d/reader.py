@@ -10,7 +10,7 @@ reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand 
 from __future__ import annotations
 
 from collections import ChainMap
-from collections.abc import MutableMapping
+from collections.abc import Container, MutableMapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -63,6 +63,24 @@ NOT_FIELDS = frozenset({"DEF", "USE", "containerField"})
 DOCUMENT_ATTRIBUTES = frozenset({"class", "id", "style"})  # X3D's and X3D 4's, unless a
 # field of the node has the name (FontStyle.style)
 STATEMENTS = frozenset({"ROUTE", "ProtoDeclare", "ExternProtoDeclare", "IMPORT", "EXPORT"})
+# X3D's own elements that are never a node: where a node may stand they are skipped (X125)
+NOT_NODES = frozenset(
+    {"X3D", "head", "meta", "component", "unit", "Scene", "field", "fieldValue", "IS"}
+    | {"connect", "ProtoInterface", "ProtoBody"}
+)
+# each type's value when a <field> gives none (ISO/IEC 19775-1 clause 5): 0, false, "", an
+# empty list, except these
+TYPE_DEFAULTS = {
+    "SFRotation": "0 0 1 0",
+    "SFTime": "-1",
+    "SFImage": "0 0 0",
+    "SFVec4f": "0 0 0 1",
+    "SFVec4d": "0 0 0 1",
+    "SFMatrix3f": "1 0 0 0 1 0 0 0 1",
+    "SFMatrix3d": "1 0 0 0 1 0 0 0 1",
+    "SFMatrix4f": "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1",
+    "SFMatrix4d": "1 0 0 0 0 1 0 0 0 0 1 0 0 0 0 1",
+}
 
 
 class X3dReadError(VrmlError):
@@ -113,6 +131,9 @@ class X3dReader:
         self.open: set[int] = set()  # ids of nodes whose children are being read
         self.indirect = 0  # inside fields that may name any node (a Script's, a PROTO's)
         self.known: Known = {}  # child_interfaces of each PROTO met
+        self.proto_names: set[str] = set()  # the names of the document's PROTOs
+        self.hanim_types: dict[str, NodeType] = {}  # the library's PROTOs declared, by role
+        self.defaulted: set[int] = set()  # ids of fields given their type's default
 
     def loc(self, element: etree._Element) -> Location:
         return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
@@ -126,20 +147,42 @@ class X3dReader:
     def name(self, value: str) -> str:
         return decode_id(value, self.defined)
 
+    def missing(self, element: etree._Element, *attributes: str) -> bool:
+        """Report each required attribute the element lacks (X122); whether any is."""
+        absent = [a for a in attributes if element.get(a) is None]
+        if absent:
+            self.report("X122", f"<{element.tag}> has no {' or '.join(absent)} attribute", element)
+        return bool(absent)
+
+    def vrml_name(self, name: str, element: etree._Element, what: str) -> str:
+        """``name`` (read from an X3D name), reported (X124) when VRML97 cannot hold it."""
+        if not NAME.fullmatch(name):
+            self.report(
+                "X124", f"{what} {name!r} is no VRML97 name (ISO/IEC 14772-1, 5.2)", element
+            )
+        return name
+
     # the document ------------------------------------------------------------------------
 
     def scene(self, root: etree._Element) -> Scene:
         if isinstance(root.tag, str) and root.tag.startswith("{"):
-            _without_namespace(root)  # <X3D xmlns="http://www.web3d.org/..."> is X3D too
+            # <X3D xmlns="http://www.web3d.org/..."> is X3D too
+            _without_namespace(root, etree.QName(root).namespace)
         if root.tag != "X3D":
             raise X3dReadError(
                 f"the root element is <{root.tag}>, not <X3D>", self.loc(root), code="X111"
             )
-        body = root.find("Scene")
-        if body is None:
+        bodies = root.findall("Scene")
+        if not bodies:
             raise X3dReadError("<X3D> has no <Scene>", self.loc(root), code="X111")
+        body = bodies[0]
+        for extra in bodies[1:]:
+            self.report("X125", f"a second <Scene> is skipped: {_contents(extra)}", extra)
         scene = Scene(filename=self.filename)
         self.redefinitions = redefinitions(root)
+        self.proto_names = {
+            decode_id(e.get("name", "")) for e in root.iter("ProtoDeclare", "ExternProtoDeclare")
+        }
         # an HAnimHumanoid's version when it gives none: X3D 3's schema has "1.0", 4's "2.0"
         self.hanim_default = "2.0" if root.get("version", "").startswith("4") else "1.0"
         head = root.find("head")
@@ -199,14 +242,16 @@ class X3dReader:
             return None
         return self.node(element, scope, depth)
 
-    def route(self, element: etree._Element, scope: Scope) -> Route:
+    def route(self, element: etree._Element, scope: Scope) -> Route | None:
         """A ROUTE; its nodes are looked up when the document is read (IDREFs may point
         forward)."""
+        if self.missing(element, "fromNode", "fromField", "toNode", "toField"):
+            return None
         route = Route(
             self.name(element.get("fromNode", "")),
-            self.name(element.get("fromField", "")),
+            self.vrml_name(self.name(element.get("fromField", "")), element, "ROUTE fromField"),
             self.name(element.get("toNode", "")),
-            self.name(element.get("toField", "")),
+            self.vrml_name(self.name(element.get("toField", "")), element, "ROUTE toField"),
             self.loc(element),
         )
         scope.routes.append((route, element))
@@ -244,29 +289,33 @@ class X3dReader:
 
     def proto(self, element: etree._Element, scope: Scope, depth: int) -> ProtoDeclaration:
         self.drop_documentation(element)
-        name = self.name(element.get("name", ""))
+        self.missing(element, "name")
+        name = self.vrml_name(self.name(element.get("name", "")), element, "ProtoDeclare name")
         interface_element = element.find("ProtoInterface")
-        interface = [
-            self.declaration(f, scope, depth, values=True)
-            for f in ([] if interface_element is None else interface_element.iterfind("field"))
-        ]
+        fields = [] if interface_element is None else interface_element.iterfind("field")
+        interface = self.interface(fields, scope, depth, f"PROTO {name}", values=True)
         proto = ProtoDeclaration(name, interface, [], self.loc(element))
         self.declare(proto, scope.protos)
         body_scope = Scope(scope.protos.new_child(), proto)
         body = element.find("ProtoBody")
         if body is not None:
             proto.body = self.statements(body, body_scope, depth + 1)
+        if proto.root is None:  # as the VRML97 reader has it
+            self.report("V504", f"PROTO {name} has no node in its ProtoBody", element)
         self.finish_routes(body_scope)
         proto.defs = body_scope.defs
         return proto
 
     def externproto(self, element: etree._Element, scope: Scope) -> ExternProtoDeclaration:
         self.drop_documentation(element)
-        interface = [self.declaration(f, scope, 0, values=False) for f in element.iterfind("field")]
-        urls = self.decoded(element.get("url", ""), FIELD_TYPES["MFString"], element, "url")
-        proto = ExternProtoDeclaration(
-            self.name(element.get("name", "")), interface, urls or [], self.loc(element)
+        self.missing(element, "name")
+        name = self.vrml_name(
+            self.name(element.get("name", "")), element, "ExternProtoDeclare name"
         )
+        fields = element.iterfind("field")
+        interface = self.interface(fields, scope, 0, f"EXTERNPROTO {name}", values=False)
+        urls = self.decoded(element.get("url", ""), FIELD_TYPES["MFString"], element, "url")
+        proto = ExternProtoDeclaration(name, interface, urls or [], self.loc(element))
         self.declare(proto, scope.protos)
         return proto
 
@@ -277,25 +326,63 @@ class X3dReader:
         items = [FieldSpec(d.access, d.type, d.name, None, d.value) for d in proto.interface]
         protos[proto.name] = node_type_from_items(proto.name, items, declaration=proto)
 
+    def interface(
+        self, fields: Any, scope: Scope, depth: int, owner: str, *, values: bool
+    ) -> list[FieldDecl]:
+        """The ``field`` declarations of a ProtoInterface or ExternProtoDeclare (one
+        declared twice is V505, as in VRML97)."""
+        interface: list[FieldDecl] = []
+        for element in fields:
+            decl = self.declaration(element, scope, depth, values=values)
+            if decl is None:
+                continue
+            if any(d.name == decl.name for d in interface):
+                self.report("V505", f"{owner} declares {decl.name} twice", element)
+                continue
+            interface.append(decl)
+        return interface
+
     def declaration(
         self, element: etree._Element, scope: Scope, depth: int, *, values: bool
-    ) -> FieldDecl:
-        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script."""
+    ) -> FieldDecl | None:
+        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script (None: it lacks a
+        required attribute, reported)."""
+        if self.missing(element, "name", "type", "accessType"):
+            return None
         access = ACCESS_BACK.get(element.get("accessType", ""), element.get("accessType", ""))
         if access not in ACCESS_BACK.values():
             self.report("X118", f"accessType {access!r} is none of X3D's four", element)
         type_name = element.get("type", "")
-        decl = FieldDecl(access, type_name, self.name(element.get("name", "")))
+        name = self.vrml_name(self.name(element.get("name", "")), element, "field name")
+        if type_name not in FIELD_TYPES:  # as the VRML97 reader has it
+            kind = "an X3D type, not VRML97's" if type_name in X3D_FIELD_TYPES else "unknown"
+            self.report("V309", f"field {name}: type {type_name} is {kind}; kept", element)
+        decl = FieldDecl(access, type_name, name)
         decl.location = self.loc(element)
         if values and access in ("field", "exposedField"):
-            decl.value = self.field_value(element, type_name, scope, depth)
+            decl.value = self.field_value(element, type_name, scope, depth, default=True)
+            if element.get("value") is None:
+                self.defaulted.add(id(decl))
         return decl
 
-    def field_value(self, element: etree._Element, type_name: str, scope: Scope, depth: int) -> Any:
-        """The value of a ``field`` or ``fieldValue``: its ``value`` or its child nodes."""
+    def field_value(
+        self,
+        element: etree._Element,
+        type_name: str,
+        scope: Scope,
+        depth: int,
+        *,
+        default: bool = False,
+    ) -> Any:
+        """The value of a ``field`` or ``fieldValue``: its ``value`` or its child nodes;
+        with ``default``, the type's default when it has neither (X3D's rule for a field
+        declared without a value)."""
         ftype = FIELD_TYPES.get(type_name)
+        text = element.get("value")
+        if text is None and default and type_name in X3D_FIELD_TYPES:
+            text = _type_default(X3D_FIELD_TYPES[type_name])
         if ftype is None:  # an X3D-only type (SFDouble ...): kept untyped, read by its kind
-            return untyped_text(element.get("value", ""), X3D_FIELD_TYPES.get(type_name))
+            return untyped_text(text or "", X3D_FIELD_TYPES.get(type_name))
         if ftype.kind == "node":
             nodes = [
                 n
@@ -303,9 +390,9 @@ class X3dReader:
                 if n is not None
             ]
             return nodes if ftype.multi else (nodes[0] if nodes else None)
-        if element.get("value") is None:
+        if text is None:
             return None
-        return self.decoded(element.get("value", ""), ftype, element, element.get("name", ""))
+        return self.decoded(text, ftype, element, element.get("name", ""))
 
     # nodes -------------------------------------------------------------------------------
 
@@ -325,15 +412,34 @@ class X3dReader:
             if element.get("DEF") is not None or len(_elements(element)):
                 self.report("X119", f"USE {use} has a DEF or children of its own", element)
             return found
-        instance = element.tag == "ProtoInstance"
-        hanim = HANIM_NODES_BACK.get(str(element.tag))
-        type_name = self.name(element.get("name", "")) if instance else (hanim or str(element.tag))
+        tag = str(element.tag)
+        if tag.startswith("{"):
+            namespace = etree.QName(element)
+            self.report(
+                "X125",
+                f"<{namespace.localname}> of namespace {namespace.namespace} is no X3D node;"
+                " skipped",
+                element,
+            )
+            return None
+        if tag in NOT_NODES or not NAME.fullmatch(tag):
+            self.report("X125", f"<{tag}> cannot stand where a node does; skipped", element)
+            return None
+        instance = tag == "ProtoInstance"
+        if instance and self.missing(element, "name"):
+            return None
+        hanim = HANIM_NODES_BACK.get(tag)
+        spec = self.hanim_spec(hanim, scope) if hanim is not None else None
+        if instance:
+            type_name = self.name(element.get("name", ""))  # (a declared one is checked)
+        else:  # an X3D H-Anim node with no PROTO for it stays an X3D node (X115)
+            type_name = tag if spec is None else spec.name
         node = Node(type_name, location=self.loc(element))
         if element.get("DEF") is not None:
             self.define(node, element, scope)
         if instance:
             self.instance(node, element, scope, depth)
-        elif hanim is not None and (spec := self.hanim_spec(hanim, scope)) is not None:
+        elif spec is not None:
             self.hanim_node(node, element, spec, scope, depth)
         else:
             script = type_name == "Script"  # its fields may name any node, itself too
@@ -357,6 +463,7 @@ class X3dReader:
             and (decode_id(base) not in scope.defs or x3d_id in self.redefinitions)
         )
         name = decode_id(x3d_id, self.defined if redefined else frozenset())
+        self.vrml_name(name, element, "DEF")
         taken = scope.defs.get(name)
         if taken is not None and not redefined and scope.ids.get(x3d_id) is not taken:
             name = _free(name, scope.defs)
@@ -372,6 +479,9 @@ class X3dReader:
         spec = scope.node_type(role)
         if spec is not None and role_of(spec) == role:
             return spec
+        found = self.hanim_types.get(role)
+        if found is not None:
+            return found
         if not self.library:
             from vrmltools.mocap.humanoid import hanim_protos  # only for H-Anim input
 
@@ -379,11 +489,16 @@ class X3dReader:
         decl = self.library.get(role)
         if decl is None:
             return None  # (no Displacer PROTO in the library: kept as an X3D node)
+        # a PROTO of the document by that name is not H-Anim's (else it was found above, or
+        # is declared after this node): the library's takes a name the document leaves free
+        if decl.name in self.proto_names:
+            taken = self.proto_names
+            decl.name = f"HAnim{role}" if f"HAnim{role}" not in taken else _free(role, taken)
         root = scope.protos.maps[-1]  # the file's: visible in every ProtoBody too
-        if role not in root:
-            self.declare(decl, root)
-            self.declared.append(decl)
-        return root[role]
+        self.declare(decl, root)
+        self.declared.append(decl)
+        self.hanim_types[role] = root[decl.name]
+        return root[decl.name]
 
     def hanim_node(
         self, node: Node, element: etree._Element, spec: NodeType, scope: Scope, depth: int
@@ -412,11 +527,21 @@ class X3dReader:
         node.spec = spec
         for child in _elements(element):
             if child.tag == "fieldValue":
-                name = self.name(child.get("name", ""))
+                if self.missing(child, "name"):
+                    continue
+                name = self.vrml_name(self.name(child.get("name", "")), child, "fieldValue name")
                 item = spec.fields.get(name) if spec is not None else None
                 if item is None and spec is not None:
                     self.report("X117", f"{node.type} declares no field {name}", child)
                 type_name = item.type if item is not None else ""
+                ftype = FIELD_TYPES.get(type_name)
+                nodes = ftype is not None and ftype.kind == "node"  # none: NULL, [ ]
+                empty = child.get("value") is None and not len(_elements(child))
+                if empty and item is not None and not nodes:  # (undeclared: kept, X117)
+                    self.report(
+                        "X123", f"fieldValue {name} has no value; ignored (the default)", child
+                    )
+                    continue
                 held = not (spec is not None and name in child_interfaces(spec, self.known))
                 self.open.add(id(node))
                 self.indirect += held
@@ -442,9 +567,11 @@ class X3dReader:
         elif spec is None:
             self.report("X115", f"{node.type} is not a VRML97 node; kept as written", element)
         if node.type == "Script":
-            node.interface = [
-                self.declaration(f, scope, depth, values=True) for f in element.iterfind("field")
+            declared = [
+                (self.declaration(f, scope, depth, values=True), f)
+                for f in element.iterfind("field")
             ]
+            node.interface = [d for d, _ in declared if d is not None]
             items = {**BUILTIN_NODES["Script"].fields}
             items.update({d.name: FieldSpec(d.access, d.type, d.name) for d in node.interface})
             spec = node_type_from_items("Script", items.values(), builtin=False)
@@ -453,10 +580,31 @@ class X3dReader:
         if spec is not None:
             self.changed_defaults(node, element, spec)
         self.child_elements(node, element, spec, scope, depth)
+        if node.type == "Script":
+            for decl in node.interface:  # a Script field with IS takes the PROTO's value
+                if decl.is_ref is not None and id(decl) in self.defaulted:
+                    decl.value = None
+            self.script_clashes([(d, f) for d, f in declared if d is not None])
         code = _own_text(element).strip() if node.type == "Script" else ""
         if code:  # the CDATA's code: after any url given, as browsers try them in turn
             urls = node.fields.get("url")
             node.fields["url"] = [*(urls if isinstance(urls, list) else []), code]
+
+    def script_clashes(self, declared: list[tuple[FieldDecl, etree._Element]]) -> None:
+        """A Script field of a built-in field's name, or declared twice, is V505, as the
+        VRML97 reader has it: the same declaration again is the idiom for one more IS on the
+        item (the writer's too), so two alike are fine when both have an IS."""
+        builtin = BUILTIN_NODES["Script"].fields
+        first: dict[str, FieldDecl] = {}
+        for decl, element in declared:
+            earlier = first.setdefault(decl.name, decl)
+            if decl.name in builtin:
+                self.report("V505", f"Script declares {decl.name}, a field it has", element)
+            elif earlier is not decl and (
+                (earlier.access, earlier.type) != (decl.access, decl.type)
+                or (earlier.is_ref is None and decl.is_ref is None)
+            ):
+                self.report("V505", f"Script declares {decl.name} twice", element)
 
     def attributes(
         self,
@@ -488,7 +636,7 @@ class X3dReader:
                     "X121", f"{element.tag}.{attribute} is X3D's, not {standard}'s; kept", element
                 )
             ftype = None if xfield is None else X3D_FIELD_TYPES.get(xfield.type)
-            node.fields[name] = untyped_text(text, ftype)
+            node.fields[self.vrml_name(name, element, "field")] = untyped_text(text, ftype)
 
     def changed_defaults(self, node: Node, element: etree._Element, spec: NodeType) -> None:
         """X3D's defaults, where VRML97's mean something else (``CHANGED_DEFAULTS``), for
@@ -515,6 +663,8 @@ class X3dReader:
                 self.connects(node, child, scope)
                 continue
             if tag == "field":
+                if node.type != "Script":
+                    self.report("X125", f"<field> in {node.type}, not a Script; skipped", child)
                 continue  # Script declarations, read above
             if tag in STATEMENTS:
                 statement = self.statement(child, scope, depth + 1)
@@ -525,6 +675,7 @@ class X3dReader:
             if child_node is None:
                 continue
             container = child.get("containerField") or _default_container(child, node, child_node)
+            self.vrml_name(container, child, "containerField")
             name = vrml97_name(node, container, FIELDS_BACK)
             item = spec.field(name) if spec is not None else None
             if item is not None and item.type in ("SFNode", "MFNode"):
@@ -550,8 +701,10 @@ class X3dReader:
 
     def connects(self, node: Node, element: etree._Element, scope: Scope) -> None:
         for connect in element.iterfind("connect"):
-            node_field = self.name(connect.get("nodeField", ""))
-            proto_field = self.name(connect.get("protoField", ""))
+            if self.missing(connect, "nodeField", "protoField"):
+                continue
+            node_field = self.vrml_name(self.name(connect.get("nodeField", "")), connect, "IS")
+            proto_field = self.vrml_name(self.name(connect.get("protoField", "")), connect, "IS")
             # a Script item declared once per IS it takes: the first one still free
             decl = next(
                 (d for d in node.interface if d.name == node_field and d.is_ref is None), None
@@ -649,11 +802,37 @@ def vrml97_name(node: Node, name: str, renames: dict[tuple[str, str], str]) -> s
     return name if own else renamed
 
 
-def _without_namespace(root: etree._Element) -> None:
-    """Every element's tag without its namespace (the X3D schema's, or a stray one)."""
+def _without_namespace(root: etree._Element, namespace: str | None) -> None:
+    """Every element of the root's namespace (the X3D schema's) without it; an element of
+    another one keeps it (it is no X3D node: skipped, X125)."""
+    prefix = f"{{{namespace}}}"
     for element in root.iter():
-        if isinstance(element.tag, str) and element.tag.startswith("{"):
-            element.tag = etree.QName(element).localname
+        if isinstance(element.tag, str) and element.tag.startswith(prefix):
+            element.tag = element.tag[len(prefix) :]
+
+
+def _type_default(ftype: FieldType) -> str:
+    """The text of a type's default value (ISO/IEC 19775-1 clause 5)."""
+    if ftype.name in TYPE_DEFAULTS:
+        return TYPE_DEFAULTS[ftype.name]
+    if ftype.multi or ftype.kind in ("string", "node"):
+        return ""
+    if ftype.kind == "bool":
+        return "false"
+    return " ".join(["0"] * max(ftype.width, 1))
+
+
+def _contents(element: etree._Element) -> str:
+    """What an element skipped held, for the report: its child elements, DEFs named."""
+    children = _elements(element)
+    if not children:
+        return "it is empty"
+    named = []
+    for child in children[:5]:
+        x3d_id = child.get("DEF")
+        named.append(f"<{child.tag}>" if x3d_id is None else f"<{child.tag} DEF={x3d_id!r}>")
+    more = f" and {len(children) - 5} more" if len(children) > 5 else ""
+    return "its " + ", ".join(named) + more
 
 
 def redefinitions(root: etree._Element) -> frozenset[str]:
@@ -684,7 +863,7 @@ def redefinitions(root: etree._Element) -> frozenset[str]:
     )
 
 
-def _free(name: str, taken: dict[str, Node]) -> str:
+def _free(name: str, taken: Container[str]) -> str:
     """``name_2``, ``name_3`` ...: the first not in ``taken``."""
     count = 2
     while f"{name}_{count}" in taken:
