@@ -114,16 +114,22 @@ class IdTable:
     def __init__(self) -> None:
         self.by_node: dict[int, str] = {}
         self.taken: set[str] = set()
+        # encoded name -> the highest number it was given: the n-th DEF of one name is
+        # numbered at once, not after trying the n - 1 IDs before it (a world of one name
+        # was quadratic).  An encoded name holds no ".", so a base's IDs are taken in order
+        self.last: dict[str, int] = {}
 
     def id_of(self, key: int, name: str) -> str:
         found = self.by_node.get(key)
         if found is not None:
             return found
         base = encode_name(name)
-        candidate, count = base, 1
+        count = self.last.get(base, 0) + 1
+        candidate = base if count == 1 else f"{base}.{count}"
         while candidate in self.taken:
             count += 1
             candidate = f"{base}.{count}"
+        self.last[base] = count
         self.taken.add(candidate)
         self.by_node[key] = candidate
         return candidate

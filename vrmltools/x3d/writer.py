@@ -161,9 +161,9 @@ class X3dWriter:
             for statement in statements:
                 if routes is not None and isinstance(statement, Route) != routes:
                     continue
-                at = len(parent)
+                last = _last_child(parent)
                 self.statement(parent, statement)
-                self.place_protos(parent, at)
+                self.place_protos(parent, last)
         self.owner = outer
 
     def statement(self, parent: etree._Element, statement: Statement) -> None:
@@ -207,15 +207,22 @@ class X3dWriter:
         self.holders[-1].protos.extend(protos)
         next(h for h in reversed(self.holders) if h.scope).dropped.extend(routes)
 
-    def place_protos(self, parent: etree._Element, at: int) -> None:
-        """The PROTOs waiting in ``parent``, if it is the holder, before its child at ``at``."""
+    def place_protos(self, parent: etree._Element, last: etree._Element | None) -> None:
+        """The PROTOs waiting in ``parent``, if it is the holder, right after its child
+        ``last`` (None: first), the last one it had before the child they came from.
+        (A child, not an index: lxml counts and indexes children by walking them, so
+        ``len`` per child would make a wide element quadratic.)"""
         holder = self.holders[-1]
-        if holder.element is not parent:
+        if holder.element is not parent or not holder.protos:
             return
         waiting, holder.protos = holder.protos, []
         for proto in waiting:
-            parent.insert(at, self.declare(proto))
-            at += 1
+            declared = self.declare(proto)
+            if last is None:
+                parent.insert(0, declared)
+            else:
+                last.addnext(declared)
+            last = declared
 
     @contextlib.contextmanager
     def holding(self, element: etree._Element, holds: bool, scope: bool = False) -> Iterator[None]:
@@ -638,11 +645,11 @@ class X3dWriter:
     def child(self, element: etree._Element, node: Node, container: str | None) -> None:
         """A node in a field of ``element``, and the PROTOs its subtree left waiting
         there if ``element`` holds statements."""
-        at = len(element)
+        last = _last_child(element)
         written = self.node(node, container)
         if written is not None:
             element.append(written)
-        self.place_protos(element, at)
+        self.place_protos(element, last)
 
     def value_into(
         self,
@@ -779,6 +786,14 @@ class X3dWriter:
             root.append(head)
         root.append(body)
         return root
+
+
+def _last_child(element: etree._Element) -> etree._Element | None:
+    """The element's last child, or None (lxml finds ``element[-1]`` from the end)."""
+    try:
+        return element[-1]
+    except IndexError:
+        return None
 
 
 def _range(ftype: FieldType, xfield: X3dField) -> tuple[float, float, str] | None:
