@@ -311,3 +311,39 @@ def test_an_hanim_displacer_without_a_displacer_proto_stays_an_x3d_node(tmp_path
     )
     text = fmt_reads_back(tmp_path, data)
     assert "HAnimDisplacer {" in text and "Displacer {" not in text.replace("HAnimDisplacer {", "")
+
+
+ONE_LINE = (
+    '<?xml version="1.0"?>\n<X3D version="3.3"><Scene><!-- <Box/> --><Transform DEF="T"/>'
+    '<Sphere radius="-1"/><Box size="-1 2 3"/><![CDATA[<Cone/>]]></Scene></X3D>\n'
+)
+
+
+def test_findings_in_one_line_of_x3d_point_at_their_elements():
+    # libxml2 gives lines only: a minified document's findings were all at column 1
+    scene = read_x3d(ONE_LINE.encode(), "w.x3d")
+    line = ONE_LINE.splitlines()[1]
+    found = {d.message.split(":")[0]: d for d in scene.diagnostics if d.code == "V606"}
+    for text, tag in (("Sphere.radius", "<Sphere"), ("Box.size", "<Box size")):
+        at = found[text].location
+        assert (at.line, at.column) == (2, line.index(tag) + 1)
+        assert found[text].source_line == line
+
+
+def test_an_entity_holding_markup_leaves_lines_alone():
+    # its elements have no start tag in the bytes: columns cannot be counted, lines still are
+    text = (
+        '<?xml version="1.0"?>\n<!DOCTYPE X3D [ <!ENTITY s "<Sphere radius=\'-1\'/>"> ]>\n'
+        '<X3D version="3.3"><Scene>&s;<Box size="-1 2 3"/></Scene></X3D>\n'
+    )
+    scene = read_x3d(text.encode(), "w.x3d")
+    found = {d.message.split(":")[0]: d.location for d in scene.diagnostics if d.code == "V606"}
+    assert {at.column for at in found.values()} == {1} and found["Box.size"].line == 3
+
+
+def test_a_start_tag_over_several_lines_is_placed_where_it_starts():
+    # libxml2's line is where the tag ends
+    text = '<X3D version="3.3"><Scene>\n  <Sphere\n     radius="-1"/>\n</Scene></X3D>\n'
+    (found,) = [d for d in read_x3d(text.encode(), "w.x3d").diagnostics if d.code == "V606"]
+    assert (found.location.line, found.location.column) == (2, 3)
+    assert found.source_line == "  <Sphere"

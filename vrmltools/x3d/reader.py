@@ -9,6 +9,7 @@ reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand 
 
 from __future__ import annotations
 
+import dataclasses
 from collections import ChainMap
 from collections.abc import Container, MutableMapping
 from dataclasses import dataclass, field
@@ -41,6 +42,7 @@ from vrmltools.syntax.rules import check_rules, effective_type
 from vrmltools.syntax.values import INT32_MAX, INT32_MIN
 from vrmltools.x3d.encoding import DecodeError, decode, odd_escape
 from vrmltools.x3d.ids import as_nmtoken, decode_id, numbered_base
+from vrmltools.x3d.places import Places
 from vrmltools.x3d.tables import (
     ACCESS_BACK,
     CHANGED_DEFAULTS,
@@ -120,8 +122,9 @@ class X3dReader:
     """One document: the IDs met so far, the diagnostics found (each scope, the file's or a
     ProtoBody's, has its own IDs: VRML97's DEF names, which X3D scopes the same way)."""
 
-    def __init__(self, filename: str | None) -> None:
+    def __init__(self, filename: str | None, places: Places | None = None) -> None:
         self.filename = filename
+        self.places = places  # each element's line and column, when found
         self.hanim_default = "1.0"  # set from the document's version (scene)
         self.defined: set[str] = set()
         self.redefinitions: frozenset[str] = frozenset()  # see redefinitions()
@@ -136,6 +139,9 @@ class X3dReader:
         self.defaulted: set[int] = set()  # ids of fields given their type's default
 
     def loc(self, element: etree._Element) -> Location:
+        found = None if self.places is None else self.places.of(element)
+        if found is not None:
+            return Location(self.filename, *found)
         return Location(self.filename, element.sourceline or 0, 1 if element.sourceline else 0)
 
     def report(self, code: str, message: str, element: etree._Element) -> None:
@@ -948,6 +954,22 @@ def _as_written(text: str) -> Untyped:
     return Untyped(list(strings), True) if strings else Untyped([text], False)
 
 
+def _with_lines(found: list[Diagnostic], places: Places, filename: str | None) -> list[Diagnostic]:
+    """The findings in this document with the text of the line they point at (each line's
+    text made once: a minified document is one long line)."""
+    lines: dict[int, str | None] = {}
+    out = []
+    for d in found:
+        at = d.location
+        if d.source_line is None and at is not None and at.file == filename and at.line > 0:
+            if at.line not in lines:
+                lines[at.line] = places.line(at.line)
+            if lines[at.line] is not None:
+                d = dataclasses.replace(d, source_line=lines[at.line])
+        out.append(d)
+    return out
+
+
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors."""
     try:
@@ -963,8 +985,10 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
                 code="X112",
             ) from None
         raise X3dReadError(f"not well-formed XML: {message}", where) from None
-    reader = X3dReader(filename)
+    places = Places(data, root)
+    reader = X3dReader(filename, places)
     scene = reader.scene(root)
+    scene.diagnostics[:] = _with_lines(scene.diagnostics, places, filename)
     if any(d.is_error for d in scene.diagnostics):
         raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
