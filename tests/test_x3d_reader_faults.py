@@ -347,3 +347,17 @@ def test_a_start_tag_over_several_lines_is_placed_where_it_starts():
     (found,) = [d for d in read_x3d(text.encode(), "w.x3d").diagnostics if d.code == "V606"]
     assert (found.location.line, found.location.column) == (2, 3)
     assert found.source_line == "  <Sphere"
+
+
+def test_a_utf8_document_with_windows_1252_bytes_is_read_with_a_warning():
+    # as a VRML97 file is: legacy exporters declared UTF-8 and wrote their code page
+    text = b'<?xml version="1.0" encoding="UTF-8"?>\n<X3D><Scene><WorldInfo title="caf\xe9"/>'
+    scene = read_x3d(text + b"</Scene></X3D>\n", "w.x3d")
+    (warning,) = scene.diagnostics
+    assert warning.code == "V104" and (warning.location.line, warning.location.column) == (2, 34)
+    assert scene.statements[0]["title"] == "café"
+    # a declared ISO-8859-1 is libxml2's to read, and UTF-16 is never taken for UTF-8
+    latin = text.replace(b"UTF-8", b"ISO-8859-1") + b"</Scene></X3D>\n"
+    assert read_x3d(latin, "w.x3d").diagnostics == []
+    wide = (text.decode("latin-1") + "</Scene></X3D>\n").replace("UTF-8", "UTF-16")
+    assert read_x3d(wide.encode("utf-16"), "w.x3d").statements[0]["title"] == "café"

@@ -10,6 +10,7 @@ reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand 
 from __future__ import annotations
 
 import dataclasses
+import re
 from collections import ChainMap
 from collections.abc import Container, MutableMapping
 from dataclasses import dataclass, field
@@ -20,6 +21,7 @@ from lxml import etree
 
 from vrmltools.errors import Diagnostic, Location, VrmlError, VrmlSemanticError
 from vrmltools.hanim.discovery import role_of
+from vrmltools.io import to_utf8
 from vrmltools.model.names import NAME
 from vrmltools.model.scene import (
     VRML97_HEADER,
@@ -970,8 +972,26 @@ def _with_lines(found: list[Diagnostic], places: Places, filename: str | None) -
     return out
 
 
+# the XML declaration's encoding, if it gives one
+_ENCODING = re.compile(rb"\A(?:\xef\xbb\xbf)?<\?xml[^>]*?encoding\s*=\s*[\"']([A-Za-z0-9._-]+)")
+
+
+def _utf8_by_declaration(data: bytes) -> bool:
+    """Whether the document is UTF-8 by its declaration or by XML's default (no BOM or
+    NUL bytes of UTF-16 or UTF-32 at its start)."""
+    declared = _ENCODING.match(data[:512])
+    if declared is not None:
+        return declared.group(1).lower() in (b"utf-8", b"utf8")
+    return not (data[:2] in (b"\xff\xfe", b"\xfe\xff") or b"\x00" in data[:4])
+
+
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:
-    """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors."""
+    """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors.  A
+    document that is UTF-8 by its declaration but holds bytes that are not is read as
+    Windows-1252 with a warning (V104), as VRML97 files are (legacy exporters wrote both)."""
+    noticed: list[Diagnostic] = []
+    if _utf8_by_declaration(data):
+        data, noticed = to_utf8(data, filename)
     try:
         root = etree.fromstring(data, xml_parser())
     except etree.XMLSyntaxError as error:
@@ -988,7 +1008,7 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     places = Places(data, root)
     reader = X3dReader(filename, places)
     scene = reader.scene(root)
-    scene.diagnostics[:] = _with_lines(scene.diagnostics, places, filename)
+    scene.diagnostics[:] = noticed + _with_lines(scene.diagnostics, places, filename)
     if any(d.is_error for d in scene.diagnostics):
         raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
