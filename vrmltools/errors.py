@@ -8,7 +8,8 @@ collected on the result (``scene.diagnostics``) and reading goes on.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+import dataclasses
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
 from vrmltools.codes import CODES
@@ -232,3 +233,21 @@ class StreamError(VrmlError):
         if packet is not None:
             message = f"packet {packet}: {message}"
         super().__init__(message, location, code=code)
+
+
+def with_source_lines(
+    found: list[Diagnostic], name: str | None, line_of: Callable[[int], str | None]
+) -> list[Diagnostic]:
+    """The findings located in file ``name`` with the text of the line they point at
+    (``line_of(number)``, asked once per line: a minified file is one long line)."""
+    lines: dict[int, str | None] = {}
+    out = []
+    for d in found:
+        at = d.location
+        if d.source_line is None and at is not None and at.file == name and at.line > 0:
+            if at.line not in lines:
+                lines[at.line] = line_of(at.line)
+            if lines[at.line] is not None:
+                d = dataclasses.replace(d, source_line=lines[at.line])
+        out.append(d)
+    return out

@@ -325,9 +325,8 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
 def _constant(node: Node) -> bool:
     """Whether every key's values are the same, so that the Interpolator only ever sends
     that value (a linear or spherical blend of equal values is that value)."""
-    values = np.asarray(node["keyValue"], dtype=np.float64)
-    points = values.shape[0] // np.asarray(node["key"]).size  # a key's rows, checked already
-    keyed = values.reshape(-1, points * (values.shape[1] if values.ndim > 1 else 1))
+    keys = np.asarray(node["key"])  # a key's rows of keyValue: checked by _refusal
+    keyed = np.asarray(node["keyValue"], dtype=np.float64).reshape(keys.size, -1)
     return bool((keyed == keyed[0]).all())
 
 

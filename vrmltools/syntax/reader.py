@@ -7,7 +7,6 @@ the scene (or ``None``) with every diagnostic, and never raises for bad input.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import re
 from typing import Any
@@ -22,6 +21,7 @@ from vrmltools.errors import (
     VrmlError,
     VrmlSemanticError,
     VrmlSyntaxError,
+    with_source_lines,
 )
 from vrmltools.externals import resolve_externals, self_inclusions
 from vrmltools.io import read_bytes, to_utf8
@@ -251,29 +251,14 @@ def load(
         check_extern_classes(
             scene.statements, lambda code, message, at: found.append(Diagnostic(code, message, at))
         )
-        found = _with_source_lines(found, name, data)
+        # findings made after the read (EXTERNPROTO and Inline files) with the line of this
+        # file they point at, as the reader's own findings have it
+        lines = data.decode("utf-8", "replace").splitlines()
+        found = with_source_lines(found, name, lambda n: lines[n - 1] if n <= len(lines) else None)
         scene.diagnostics.extend(found)
         if any(d.is_error for d in found):
             raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
-
-
-def _with_source_lines(found: list[Diagnostic], name: str, data: bytes) -> list[Diagnostic]:
-    """Findings made after the read (EXTERNPROTO and Inline files), with the line of this
-    file they point at, as the reader's own findings have it."""
-    lines = data.decode("utf-8", "replace").splitlines()
-    out = []
-    for d in found:
-        at = d.location
-        if (
-            d.source_line is None
-            and at is not None
-            and at.file == name
-            and 0 < at.line <= len(lines)
-        ):
-            d = dataclasses.replace(d, source_line=lines[at.line - 1])
-        out.append(d)
-    return out
 
 
 def read(

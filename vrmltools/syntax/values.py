@@ -165,7 +165,12 @@ def read_sf_string(raw: Any, ftype: FieldType) -> str:
 def read_image(raw: Any, ftype: FieldType) -> Image:
     if not isinstance(raw, Numbers):
         raise _expect("width height components and pixels", raw)
-    ints = ints_of(raw)
+    return image_of(ints_of(raw))
+
+
+def image_of(ints: np.ndarray) -> Image:
+    """An SFImage from its integers (width, height, components, then the pixels), checked
+    as ISO/IEC 14772-1 5.5 has it; the X3D reader's rule too."""
     if ints.size < 3:
         raise ValueTypeError("an SFImage needs width, height and components")
     width, height, components = (int(v) for v in ints[:3])

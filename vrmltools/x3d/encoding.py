@@ -17,6 +17,7 @@ import numpy as np
 
 from vrmltools.model.scene import Image
 from vrmltools.spec.fieldtypes import FieldType
+from vrmltools.syntax.values import ValueTypeError, image_of
 from vrmltools.writers.numbers import format_float, format_floats
 
 _QUOTED = re.compile(r'"((?:\\.|[^"\\])*)"')
@@ -232,20 +233,10 @@ def odd_escape(text: str) -> str | None:
 
 
 def decode_image(text: str, ftype: FieldType) -> Any:
-    numbers = decode_int(text, FieldType("MFInt32", "int", 1, True))
-    if numbers.size < 3:
-        raise DecodeError("expected width, height and components")
-    width, height, components = (int(v) for v in numbers[:3])
-    if width < 0 or height < 0 or not 0 <= components <= 4:  # as the VRML97 reader has it
-        raise DecodeError(f"bad SFImage size {width} x {height} x {components}")
-    pixels = numbers[3:]
-    if pixels.size != width * height:
-        raise DecodeError(f"expected {width * height} pixels, found {pixels.size}")
-    if pixels.size and (
-        int(pixels.min()) < 0 or int(pixels.max()) >= 1 << (8 * max(components, 1))
-    ):
-        raise DecodeError(f"SFImage pixel out of range for {components} components")
-    return Image(width, height, components, pixels.astype(np.uint32))
+    try:
+        return image_of(decode_int(text, FieldType("MFInt32", "int", 1, True)))
+    except ValueTypeError as mistake:  # the VRML97 reader's rule
+        raise DecodeError(str(mistake)) from None
 
 
 DECODERS: dict[str, Callable[[str, FieldType], Any]] = {

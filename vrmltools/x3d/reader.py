@@ -9,7 +9,6 @@ reader keeps unknown nodes.  IDs are mapped back to the VRML97 names they stand 
 
 from __future__ import annotations
 
-import dataclasses
 import re
 from collections import ChainMap
 from collections.abc import Container, MutableMapping
@@ -19,7 +18,13 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from vrmltools.errors import Diagnostic, Location, VrmlError, VrmlSemanticError
+from vrmltools.errors import (
+    Diagnostic,
+    Location,
+    VrmlError,
+    VrmlSemanticError,
+    with_source_lines,
+)
 from vrmltools.hanim.discovery import role_of
 from vrmltools.io import to_utf8
 from vrmltools.model.names import NAME
@@ -956,22 +961,6 @@ def _as_written(text: str) -> Untyped:
     return Untyped(list(strings), True) if strings else Untyped([text], False)
 
 
-def _with_lines(found: list[Diagnostic], places: Places, filename: str | None) -> list[Diagnostic]:
-    """The findings in this document with the text of the line they point at (each line's
-    text made once: a minified document is one long line)."""
-    lines: dict[int, str | None] = {}
-    out = []
-    for d in found:
-        at = d.location
-        if d.source_line is None and at is not None and at.file == filename and at.line > 0:
-            if at.line not in lines:
-                lines[at.line] = places.line(at.line)
-            if lines[at.line] is not None:
-                d = dataclasses.replace(d, source_line=lines[at.line])
-        out.append(d)
-    return out
-
-
 # the XML declaration's encoding, if it gives one
 _ENCODING = re.compile(rb"\A(?:\xef\xbb\xbf)?<\?xml[^>]*?encoding\s*=\s*[\"']([A-Za-z0-9._-]+)")
 
@@ -1008,7 +997,7 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     places = Places(data, root)
     reader = X3dReader(filename, places)
     scene = reader.scene(root)
-    scene.diagnostics[:] = noticed + _with_lines(scene.diagnostics, places, filename)
+    scene.diagnostics[:] = noticed + with_source_lines(scene.diagnostics, filename, places.line)
     if any(d.is_error for d in scene.diagnostics):
         raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
