@@ -156,11 +156,24 @@ def raw_rates(text: str, seconds: float) -> tuple[float, float]:
     return worst, quantized
 
 
+@dataclass(frozen=True)
+class Speed:
+    """A method's times, the best of ``--repeat`` each, in seconds: the encode with the
+    culling in one process and with ``split``'s default of ``jobs`` processes, the parse
+    inside both, and the decode of a level (the mean over the levels)."""
+
+    encode_s: float
+    encode_jobs_s: float
+    jobs: int
+    parse_s: float
+    decode_s: float
+
+
 def run_method(
     name: str, scene: Path, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
-) -> tuple[list[Row], float, float, float]:
-    """The method's rows, its encode and per-level decode seconds and the encode's parse
-    seconds (best of ``repeat``, timed in a process of their own: ``bench/shcm_timing.py``)."""
+) -> tuple[list[Row], Speed]:
+    """The method's rows and its times (timed in a process of their own:
+    ``bench/shcm_timing.py``)."""
     options = RateOptions(rates, **METHODS[name])  # type: ignore[arg-type]
     rules = parse_priority_rules(PRIORITIES.get(name, ""))
     result = split_scene(
@@ -185,8 +198,7 @@ def run_method(
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
-    encode_s, decode_s, parse_s = timings(name, scene, stream, rates, repeat)
-    return rows, encode_s, sum(decode_s) / len(rates), parse_s
+    return rows, timings(name, scene, stream, rates, repeat)
 
 
 def reference_seconds(scene: Path, repeat: int) -> float | None:
@@ -206,11 +218,8 @@ def reference_seconds(scene: Path, repeat: int) -> float | None:
     return best
 
 
-def timings(
-    name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int
-) -> tuple[float, list[float], float]:
-    """``bench/shcm_timing.py`` for one method: encode seconds, decode seconds per level,
-    and the seconds of the encode's parse."""
+def timings(name: str, scene: Path, stream: Path, rates: tuple[float, ...], repeat: int) -> Speed:
+    """``bench/shcm_timing.py`` for one method."""
     job = {
         "rates": rates,
         "packet": PACKET_S[0],
@@ -230,7 +239,13 @@ def timings(
         check=True,
     )
     found = json.loads(done.stdout)
-    return found["encode_s"], found["decode_s"], found["parse_s"]
+    return Speed(
+        found["encode_s"],
+        found["encode_jobs_s"],
+        found["jobs"],
+        found["parse_s"],
+        sum(found["decode_s"]) / len(rates),
+    )
 
 
 def plot(rows: list[Row], nearest: str, path: Path) -> bool:
@@ -304,16 +319,10 @@ def main(argv: list[str] | None = None) -> int:
     speeds = {}
     if tool_s is not None:
         print(f"reference: tovrmlx3d reads the scene and writes it as X3D in {tool_s:.2f} s")
-    for method, (mine, encode_s, decode_s, parse_s) in zip(methods, results, strict=True):
+    for method, (mine, speed) in zip(methods, results, strict=True):
         rows += mine
-        speeds[method] = (args.seconds / encode_s, args.seconds / decode_s)
-        versus = f", {encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
-        print(
-            f"\n{method}: encode {args.seconds / encode_s:.0f}x real time (all "
-            f"{len(rates)} levels, {encode_s:.2f} s{versus}; parsing the VRML text "
-            f"{parse_s:.2f} s of it), decode "
-            f"{args.seconds / decode_s:.0f}x real time per level ({decode_s * 1000:.0f} ms)"
-        )
+        speeds[method] = speed
+        print(f"\n{method}: {speed_line(speed, args.seconds, len(rates), tool_s)}")
         names = sorted(reference)
         print(
             " rate  largest/budget bits  "
@@ -328,16 +337,34 @@ def main(argv: list[str] | None = None) -> int:
             )
             over = " OVER" if r.largest_bits > r.budget_bits else ""
             print(f"{r.rate / 1000:4.0f}k  {r.largest_bits:6d}/{r.budget_bits:<6d}{over}  {cells}")
-    report_targets(rows, speeds, nearest)
+    report_targets(rows, speeds, nearest, args.seconds)
     if plot(rows, nearest, Path(args.plot)):
         print(f"\nrate-distortion curves: {args.plot}")
     if args.json:
-        found = {"rows": [vars(r) for r in rows], "speeds": speeds, "tovrmlx3d_s": tool_s}
+        times = {m: vars(s) for m, s in speeds.items()}
+        found = {"rows": [vars(r) for r in rows], "speeds": times, "tovrmlx3d_s": tool_s}
         Path(args.json).write_text(json.dumps(found, indent=2))
     return 0
 
 
-def report_targets(rows: list[Row], speeds: dict, nearest: str) -> None:
+def speed_line(speed: Speed, seconds: float, levels: int, tool_s: float | None) -> str:
+    """How fast a method encodes and decodes, as multiples of real time."""
+    versus = f", {speed.encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
+    jobs = (
+        f"; {seconds / speed.encode_jobs_s:.0f}x ({speed.encode_jobs_s:.2f} s) culling in "
+        f"{speed.jobs} processes, split's default here"
+        if speed.jobs > 1
+        else ""
+    )
+    return (
+        f"encode {seconds / speed.encode_s:.0f}x real time in one process (all {levels} "
+        f"levels, {speed.encode_s:.2f} s{versus}; parsing the VRML text {speed.parse_s:.2f} s "
+        f"of it){jobs}; decode {seconds / speed.decode_s:.0f}x real time per level "
+        f"({speed.decode_s * 1000:.0f} ms)"
+    )
+
+
+def report_targets(rows: list[Row], speeds: dict[str, Speed], nearest: str, seconds: float) -> None:
     """The issue's targets, met or not, with the numbers."""
     over = sum(r.largest_bits > r.budget_bits for r in rows)
     print(f"\ntargets ({nearest} is the nearest character):")
@@ -359,10 +386,19 @@ def report_targets(rows: list[Row], speeds: dict, nearest: str) -> None:
             f"  rd mean <= 1/3 of paper's at 10 kbps: {rd:.2f} vs {paper:.2f} "
             f"({rd / paper:.2f}): {'met' if rd <= paper / 3 else 'NOT met'}"
         )
-    for method, (encode, decode) in speeds.items():
+    for method, speed in speeds.items():
+        one, default = seconds / speed.encode_s, seconds / speed.encode_jobs_s
+        jobs = (
+            f", {default:.0f}x in {speed.jobs} processes (the default, >= 50x: "
+            f"{'met' if default >= 50 else 'NOT met'})"
+            if speed.jobs > 1
+            else ""
+        )
+        decode = seconds / speed.decode_s
         print(
-            f"  {method}: encode {encode:.0f}x (>= 50x: {'met' if encode >= 50 else 'NOT met'}), "
-            f"decode {decode:.0f}x (>= 500x: {'met' if decode >= 500 else 'NOT met'})"
+            f"  {method}: encode {one:.0f}x in one process (>= 50x: "
+            f"{'met' if one >= 50 else 'NOT met'}){jobs}, decode {decode:.0f}x (>= 500x: "
+            f"{'met' if decode >= 500 else 'NOT met'})"
         )
 
 

@@ -10,9 +10,10 @@ process the same decode measured 15-40% slower, more the more it held.
 "priorities": "..."}`` (``options``: the method's ``RateOptions`` fields, ``priorities`` its
 hand corrections as a ``--priorities`` file's text; ``STREAM.vas`` is what they make of
 ``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
-Interpolators), ``encode_s`` (parse, split at every rate, pack) and ``parse_s`` (the
-parse alone, a part of ``encode_s``), each the best of ``repeat`` runs; the decodes run
-first, in a process that has read nothing else.
+Interpolators), ``encode_s`` (parse, split at every rate, pack, the culling in this process
+alone), ``encode_jobs_s`` (the same with ``split``'s default, one culling process per CPU,
+``jobs`` of them) and ``parse_s`` (the parse alone, a part of both), each the best of
+``repeat`` runs; the decodes run first, in a process that has read nothing else.
 """
 
 from __future__ import annotations
@@ -23,10 +24,12 @@ import math
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from vrmltools.shcm.priority import parse_priority_rules
 from vrmltools.stream.cull import RateOptions
+from vrmltools.stream.fanout import usable_cpus
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import channels_from_packets
 from vrmltools.stream.split import split_scene
@@ -48,6 +51,7 @@ def main(argv: list[str]) -> int:
     data = Path(argv[1]).read_bytes()
     job = json.loads(argv[2])
     options = RateOptions(tuple(job["rates"]), **job["options"])
+    jobs = usable_cpus()
     rules = parse_priority_rules(job.get("priorities", ""))
 
     def decode(level: int) -> Callable[[], object]:
@@ -56,13 +60,20 @@ def main(argv: list[str]) -> int:
     decode_s = [best_of(job["repeat"], decode(k)) for k in range(len(options.rates))]
     text = Path(argv[0]).read_text(encoding="utf-8")
 
-    def encode() -> bytes:
-        result = split_scene(parse(text), packet=job["packet"], rates=options, rules=rules)
-        return pack(result.stream)
+    def encode(jobs: int) -> Callable[[], object]:
+        rates = replace(options, jobs=jobs)
 
-    encode_s = best_of(job["repeat"], encode)
+        def run() -> bytes:
+            result = split_scene(parse(text), packet=job["packet"], rates=rates, rules=rules)
+            return pack(result.stream)
+
+        return run
+
+    encode_s = best_of(job["repeat"], encode(1))
+    encode_jobs_s = best_of(job["repeat"], encode(jobs)) if jobs > 1 else encode_s
     parse_s = best_of(job["repeat"], lambda: parse(text))
-    print(json.dumps({"encode_s": encode_s, "decode_s": decode_s, "parse_s": parse_s}))
+    found = {"encode_s": encode_s, "encode_jobs_s": encode_jobs_s, "jobs": jobs}
+    print(json.dumps({**found, "decode_s": decode_s, "parse_s": parse_s}))
     return 0
 
 

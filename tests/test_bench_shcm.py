@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from vrmltools.stream.fanout import usable_cpus
+
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench" / "shcm.py"
 MOCAP = ROOT.parent / "shared" / "mocap"
@@ -45,6 +47,10 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     printed = capsys.readouterr().out
     assert "budgets never exceeded: met" in printed and "encode" in printed
     assert "parsing the VRML text" in printed  # the encode's share the reader takes
+    for speed in result["speeds"].values():  # one culling process, and split's default
+        assert 0 < speed["parse_s"] < speed["encode_s"] and speed["encode_jobs_s"] > 0
+        assert speed["jobs"] == usable_cpus()
+    assert ("processes, split's default here" in printed) == (usable_cpus() > 1)
     if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode
         assert result["tovrmlx3d_s"] > 0 and printed.count("x tovrmlx3d's time") == 2
     else:

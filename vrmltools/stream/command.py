@@ -22,6 +22,7 @@ from vrmltools.cliutil import (
 )
 from vrmltools.errors import Diagnostic, printable
 from vrmltools.io import read_magic, write_text
+from vrmltools.stream.fanout import usable_cpus
 from vrmltools.stream.format import MAGIC
 from vrmltools.stream.options import CODINGS, METHODS
 
@@ -66,6 +67,17 @@ def length(text: str) -> float:
     return value
 
 
+def count(text: str) -> int:
+    """A whole number above 0: ``--jobs 4``."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be 1 or more")
+    return value
+
+
 def rate_list(text: str) -> tuple[float, ...]:
     """``--rate 18k,14k,10k``: the levels, in the order given."""
     return tuple(rate(part.strip()) for part in text.split(","))
@@ -75,7 +87,7 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
     from vrmltools.stream.cull import RateOptions
 
     if args.rate is None:
-        for name in ("method", "priorities", "viewpoint", "coding", "max_error", "guard"):
+        for name in ("method", "priorities", "viewpoint", "coding", "max_error", "guard", "jobs"):
             if getattr(args, name) is not None:
                 flag = name.replace("_", "-")
                 raise UsageError(f"--{flag} needs --rate (the lossless stream is not culled)")
@@ -101,6 +113,7 @@ def rate_options(args: argparse.Namespace) -> RateOptions | None:
         dynamic=args.dynamic,
         max_error=args.max_error,
         guard=args.guard,
+        jobs=args.jobs or usable_cpus(),
     )
 
 
@@ -341,6 +354,13 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     )
     split.add_argument(
         "--viewpoint", metavar="DEF", help="the Viewpoint priorities are seen from (default: first)"
+    )
+    split.add_argument(
+        "--jobs",
+        type=count,
+        metavar="N",
+        help="processes that cull the packets, the same result from any N (default: one per "
+        "CPU this process may use)",
     )
     split.add_argument("--force", action="store_true", help="overwrite existing outputs")
     split.set_defaults(run=cmd_split)

@@ -27,6 +27,7 @@ from vrmltools.shcm.levels import PacketCull, cull_packets
 from vrmltools.shcm.rd import Greedies, rd_greedies
 from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kind, channels_of
+from vrmltools.stream import fanout
 from vrmltools.stream import format as fmt
 from vrmltools.stream.packets import QUANTIZED, DataPacket, Frames, Level
 from vrmltools.stream.qcode import MIN_ROTATION_BITS, body_bits_bound
@@ -53,6 +54,7 @@ class RateOptions:
     refit: bool = True  # kept interior frames take least-squares values (shcm.refit)
     max_error: float | None = None  # rd: the guarded Humanoid's Joints, metres (stream.guard)
     guard: str | None = None  # its DEF name; None: the Humanoid nearest the viewpoint
+    jobs: int = 1  # processes that cull (stream.fanout); the result is the same
 
     def levels(self) -> list[Level]:
         quantized = self.coding == QUANTIZED
@@ -254,9 +256,22 @@ def cull_stream(
     culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
-    return cull_sized(
-        sized_packets(packets, rows, levels[0], precision), options, importance, levels
-    )
+
+    def cull(first: int, stop: int) -> list[DataPacket]:
+        mine = None if precision is None else _from(precision, first)
+        sized = sized_packets(packets[first:stop], rows, levels[0], mine)
+        return cull_sized(sized, options, _from(importance, first), levels)
+
+    frames = sum(len(f.keys) for p in packets for f in p.frames)
+    jobs = options.jobs if frames >= fanout.MIN_FRAMES else 1
+    return fanout.fan_out(cull, len(packets), jobs)
+
+
+def _from(importance: Importance, first: int) -> Importance:
+    """``importance`` of a run of packets starting at packet ``first``."""
+    if first == 0:
+        return importance
+    return lambda i: importance(first + i)
 
 
 Sized = list[tuple[DataPacket, "PacketSize"]]

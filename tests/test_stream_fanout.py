@@ -1,0 +1,181 @@
+"""``split --jobs N``: packets culled in forked workers come out as one process culls them."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vrmltools.cli import main
+from vrmltools.mocap.paper_scene import paper_scene
+from vrmltools.stream import fanout
+from vrmltools.stream.cull import RateError, RateOptions
+from vrmltools.stream.pack import pack
+from vrmltools.stream.packets import DataPacket, Frames
+from vrmltools.stream.split import split_scene
+from vrmltools.syntax.reader import parse
+from vrmltools.writers.vrml97 import dump
+
+MOCAP = Path(__file__).resolve().parents[2] / "shared" / "mocap"
+needs_mocap = pytest.mark.skipif(not MOCAP.is_dir(), reason="../shared/mocap not present")
+needs_fork = pytest.mark.skipif(not fanout.can_fork(), reason="culling forks on Linux only")
+RATES = (18000.0, 14000.0, 10000.0)
+
+
+@pytest.fixture(scope="module")
+def text() -> str:
+    """10 s of the paper scene: 28,000 frames, enough for the workers to be used."""
+    return dump(paper_scene(MOCAP, duration=10))
+
+
+def vas(text: str, **options: object) -> bytes:
+    return pack(split_scene(parse(text), rates=RateOptions(RATES, **options)).stream)
+
+
+def no_children_left() -> bool:
+    try:
+        os.waitpid(-1, os.WNOHANG)
+    except ChildProcessError:
+        return True
+    return False
+
+
+@given(st.integers(0, 200), st.integers(1, 300))
+def test_runs_cover_the_packets_in_order_and_evenly(count, jobs):
+    parts = fanout.runs(count, jobs)
+    assert [i for a, b in parts for i in range(a, b)] == list(range(count))
+    lengths = [b - a for a, b in parts]
+    assert len(parts) == max(1, min(jobs, count))
+    assert max(lengths) - min(lengths) <= 1
+
+
+@needs_mocap
+@needs_fork
+@pytest.mark.parametrize("method", ["rd", "paper"])
+def test_any_number_of_jobs_writes_the_same_stream(text, method):
+    one = vas(text, method=method)
+    assert vas(text, method=method, jobs=2) == one
+    assert vas(text, method=method, jobs=3) == one
+    assert no_children_left()
+
+
+@needs_mocap
+@needs_fork
+def test_the_workers_are_used_and_their_packets_come_back_whole(text, monkeypatch):
+    sent: list[list[DataPacket]] = []  # what this process received from workers
+    load = fanout.load_packets
+
+    def received(blob):
+        packets = load(blob)
+        sent.append(packets)
+        return packets
+
+    monkeypatch.setattr(fanout, "load_packets", received)
+    whole = split_scene(parse(text), rates=RateOptions(RATES)).stream.packets
+    split = split_scene(parse(text), rates=RateOptions(RATES, jobs=2)).stream.packets
+    assert len(sent) == 1 and len(sent[0]) == len(whole) // 2  # the worker's half, all levels
+    for a, b in zip(whole, split, strict=True):
+        assert (a.time, a.duration, a.level) == (b.time, b.duration, b.level)
+        assert [f.channel for f in a.frames] == [f.channel for f in b.frames]
+
+
+def frames_strategy() -> st.SearchStrategy[Frames]:
+    rows = st.integers(0, 5)
+    return rows.flatmap(
+        lambda n: st.builds(
+            Frames,
+            st.integers(0, 65535),
+            st.lists(st.integers(0, 2**32 - 1), min_size=n, max_size=n).map(
+                lambda v: np.array(v, dtype=np.uint32)
+            ),
+            st.lists(st.floats(0, 1), min_size=n, max_size=n).map(np.array),
+            st.sampled_from([1, 3, 4]).flatmap(
+                lambda w: st.lists(st.floats(allow_nan=False), min_size=n * w, max_size=n * w).map(
+                    lambda v: np.array(v, dtype=np.float64).reshape(n, w)
+                )
+            ),
+            st.integers(0, 3),
+            st.one_of(st.none(), st.integers(-30, 30)),
+        )
+    )
+
+
+@given(
+    st.lists(
+        st.builds(
+            DataPacket,
+            st.floats(0, 1e6),
+            st.floats(0.001, 10),
+            st.lists(frames_strategy(), max_size=4),
+            st.integers(0, 255),
+        ),
+        max_size=4,
+    )
+)
+def test_packets_travel_exactly(packets):
+    back = fanout.load_packets(fanout.dump_packets(packets))
+    assert len(back) == len(packets)
+    for a, b in zip(packets, back, strict=True):
+        assert (a.time, a.duration, a.level) == (b.time, b.duration, b.level)
+        assert len(a.frames) == len(b.frames)
+        for f, g in zip(a.frames, b.frames, strict=True):
+            assert (f.channel, f.edges, f.quantum) == (g.channel, g.edges, g.quantum)
+            for x, y in ((f.cycles, g.cycles), (f.keys, g.keys), (f.values, g.values)):
+                assert x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y)
+
+
+@needs_mocap
+@needs_fork
+def test_a_failed_worker_is_redone_here(text, monkeypatch):
+    parent = os.getpid()
+
+    def crash(packets):
+        if os.getpid() != parent:
+            os._exit(3)  # as a worker killed mid-way
+        return packets
+
+    monkeypatch.setattr(fanout, "dump_packets", crash)
+    assert vas(text, jobs=2) == vas(text)
+    assert no_children_left()
+
+
+@needs_mocap
+@needs_fork
+def test_an_error_is_the_one_process_error(text):
+    with pytest.raises(RateError) as alone:
+        split_scene(parse(text), rates=RateOptions((300.0,)))
+    with pytest.raises(RateError) as forked:
+        split_scene(parse(text), rates=RateOptions((300.0,), jobs=2))
+    assert str(forked.value) == str(alone.value)
+    assert no_children_left()
+
+
+def test_small_streams_are_culled_here(monkeypatch):
+    monkeypatch.setattr(fanout, "_start", lambda *a: pytest.fail("forked for a small stream"))
+    scene = Path(__file__).resolve().parents[1] / "corpus" / "examples" / "bouncing_ball.wrl"
+    options = replace(RateOptions((4000.0,)), jobs=4)
+    assert split_scene(parse(scene.read_text()), rates=options).stream.packets
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--jobs", "0", "--rate", "10k"], "--jobs: 0 must be 1 or more"),
+        (["--jobs", "two", "--rate", "10k"], "--jobs: 'two' is not a whole number"),
+        (["--jobs", "2"], "--jobs needs --rate"),
+    ],
+)
+def test_jobs_usage_mistakes_are_refused(tmp_path, capsys, argv, message):
+    scene = Path(__file__).resolve().parents[1] / "corpus" / "examples" / "bouncing_ball.wrl"
+    try:
+        code = main(["split", str(scene), "-o", str(tmp_path / "out"), *argv])
+    except SystemExit as leaving:  # argparse's own refusals
+        code = leaving.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

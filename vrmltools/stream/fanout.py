@@ -1,0 +1,184 @@
+"""Culling a stream on several cores: runs of packets in forked worker processes.
+
+Every packet is culled on its own (``vrmltools.stream.cull``), so a stream's packets can be
+cut into contiguous runs, one per process, and the runs' results put end to end give the
+same packets, byte for byte, as one process would.  The workers are forked (``os.fork``):
+they share the parent's memory as it is, the parsed scene and the priorities included, so
+nothing is sent to them; each sends its packets back as a few flat arrays
+(:func:`dump_packets`), which cost a tenth of pickling the frames one by one.
+
+A worker that fails in any way (an error in its run, a crash, a short read) is not trusted:
+the parent culls that run itself, so errors come out exactly as in one process.  Forking is
+only used where it is safe and pays: on Linux, for a stream of at least
+:data:`MIN_FRAMES` frames (the paper scene has 170,000; a fork costs about as much as
+culling 2,000).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import itertools
+import os
+import pickle
+import sys
+import warnings
+from collections.abc import Callable
+
+import numpy as np
+
+from vrmltools.stream.packets import DataPacket, Frames
+
+MIN_FRAMES = 20_000  # below this one process is as fast (measured on the paper scene)
+
+Cull = Callable[[int, int], list[DataPacket]]  # (first, stop) -> those packets' levels
+
+
+def usable_cpus() -> int:
+    """The processors this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def can_fork() -> bool:
+    """Whether culling may fork: Linux only (macOS's system libraries are not fork-safe,
+    Windows has no fork)."""
+    return sys.platform.startswith("linux") and hasattr(os, "fork")
+
+
+def runs(count: int, jobs: int) -> list[tuple[int, int]]:
+    """``range(count)`` cut into ``jobs`` contiguous runs of nearly equal length (fewer
+    when there are fewer items), as (first, stop) pairs."""
+    jobs = max(1, min(jobs, count))
+    bounds = [count * k // jobs for k in range(jobs + 1)]
+    return list(itertools.pairwise(bounds))
+
+
+def fan_out(cull: Cull, count: int, jobs: int) -> list[DataPacket]:
+    """``cull(0, count)``, its runs culled in ``jobs`` processes (this one takes the first);
+    one process when ``jobs`` is 1 or forking is not possible here."""
+    parts = runs(count, jobs)
+    if len(parts) == 1 or not can_fork():
+        return cull(0, count)
+    workers = [_start(cull, first, stop) for first, stop in parts[1:]]
+    try:
+        out = cull(*parts[0])
+        for (first, stop), worker in zip(parts[1:], workers, strict=True):
+            back = _collect(worker)
+            out.extend(cull(first, stop) if back is None else back)
+        return out
+    finally:
+        for pid, fd in workers:
+            _reap(pid, fd)
+
+
+def _start(cull: Cull, first: int, stop: int) -> tuple[int, int]:
+    """Fork a worker culling packets ``first`` to ``stop``: (its pid, the pipe it writes)."""
+    read, write = os.pipe()
+    sys.stdout.flush()  # the child must not flush a copy of the parent's buffered output
+    sys.stderr.flush()
+    with warnings.catch_warnings():
+        # Python 3.12+ warns when a process with threads forks; numpy's BLAS threads are
+        # idle here and the worker only runs numpy and Python code of its own
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the worker: cull, write, and leave without running the parent's exits
+        status = 1
+        try:
+            os.close(read)
+            blob = dump_packets(cull(first, stop))
+            with os.fdopen(write, "wb") as out:
+                out.write(len(blob).to_bytes(8, "little"))
+                out.write(blob)
+            status = 0
+        finally:
+            os._exit(status)
+    os.close(write)
+    return pid, read
+
+
+def _collect(worker: tuple[int, int]) -> list[DataPacket] | None:
+    """A worker's packets, or None when it failed."""
+    pid, fd = worker
+    with os.fdopen(os.dup(fd), "rb") as pipe:
+        head = pipe.read(8)
+        blob = pipe.read(int.from_bytes(head, "little")) if len(head) == 8 else b""
+    _, status = os.waitpid(pid, 0)
+    if status != 0 or len(head) != 8 or len(blob) != int.from_bytes(head, "little"):
+        return None
+    return load_packets(blob)
+
+
+def _reap(pid: int, fd: int) -> None:
+    """Close a worker's pipe and wait for it, if :func:`_collect` did not already."""
+    os.close(fd)
+    with contextlib.suppress(ChildProcessError):  # collected already
+        os.waitpid(pid, 0)
+
+
+_FRAME_FIELDS = 6  # channel, edges, has quantum, quantum, rows, width
+
+
+def dump_packets(packets: list[DataPacket]) -> bytes:
+    """``packets`` as bytes for :func:`load_packets`: a table of packets, a table of
+    blocks and every block's cycles, keys and values end to end."""
+    frames = [f for p in packets for f in p.frames]
+    heads = np.array([(p.time, p.duration) for p in packets], dtype=np.float64).reshape(-1, 2)
+    counts = np.array([(p.level, len(p.frames)) for p in packets], dtype=np.int64)
+    table = np.array(
+        [
+            (
+                f.channel,
+                f.edges,
+                f.quantum is not None,
+                f.quantum or 0,
+                len(f.keys),
+                f.values.shape[1],
+            )
+            for f in frames
+        ],
+        dtype=np.int64,
+    ).reshape(-1, _FRAME_FIELDS)
+    arrays = (
+        heads,
+        counts.reshape(-1, 2),
+        table,
+        _joined([f.cycles for f in frames], np.uint32),
+        _joined([f.keys for f in frames], np.float64),
+        _joined([f.values.reshape(-1) for f in frames], np.float64),
+    )
+    return pickle.dumps(arrays, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def _joined(arrays: list[np.ndarray], dtype: type) -> np.ndarray:
+    return np.concatenate(arrays).astype(dtype, copy=False) if arrays else np.zeros(0, dtype)
+
+
+def load_packets(blob: bytes) -> list[DataPacket]:
+    """The packets :func:`dump_packets` wrote."""
+    heads, counts, table, cycles, keys, values = pickle.loads(blob)
+    rows = table[:, 4]
+    row_ends = np.cumsum(rows).tolist()
+    value_ends = np.cumsum(rows * table[:, 5]).tolist()
+    frames = []
+    row = value = 0
+    for (channel, edges, has, quantum, n, width), row_end, value_end in zip(
+        table.tolist(), row_ends, value_ends, strict=True
+    ):
+        frames.append(
+            Frames(
+                channel,
+                cycles[row:row_end],
+                keys[row:row_end],
+                values[value:value_end].reshape(n, width),
+                edges,
+                quantum if has else None,
+            )
+        )
+        row, value = row_end, value_end
+    out = []
+    start = 0
+    for (time, duration), (level, count) in zip(heads.tolist(), counts.tolist(), strict=True):
+        out.append(DataPacket(time, duration, frames[start : start + count], level))
+        start += count
+    return out
