@@ -66,6 +66,21 @@ def test_any_number_of_jobs_writes_the_same_stream(text, method):
 
 @needs_mocap
 @needs_fork
+def test_the_guard_writes_the_same_stream_and_warnings_from_any_number_of_jobs(text):
+    def guarded(jobs: int) -> tuple[bytes, list[str]]:
+        options = RateOptions((6000.0, *RATES), max_error=0.02, jobs=jobs)
+        result = split_scene(parse(text), rates=options)
+        return pack(result.stream), [str(d) for d in result.diagnostics if d.code == "S105"]
+
+    one, warned = guarded(1)
+    assert len(warned) >= 2  # 2 cm is out of reach at two rates or more: each level warns
+    assert guarded(2) == (one, warned)
+    assert guarded(4) == (one, warned)
+    assert no_children_left()
+
+
+@needs_mocap
+@needs_fork
 def test_the_workers_are_used_and_their_packets_come_back_whole(text, monkeypatch):
     sent: list[list[DataPacket]] = []  # what this process received from workers
     load = fanout.load_packets

@@ -257,14 +257,19 @@ def cull_stream(
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
 
-    def cull(first: int, stop: int) -> list[DataPacket]:
+    def cull(first: int, stop: int) -> fanout.Outcome:
         mine = None if precision is None else _from(precision, first)
         sized = sized_packets(packets[first:stop], rows, levels[0], mine)
-        return cull_sized(sized, options, _from(importance, first), levels)
+        return fanout.Outcome(cull_sized(sized, options, _from(importance, first), levels))
 
+    parts = fanout.fan_out(cull, len(packets), worth_jobs(packets, options.jobs))
+    return [packet for outcome in parts for packet in outcome.packets]
+
+
+def worth_jobs(packets: Sequence[DataPacket], jobs: int) -> int:
+    """``jobs``, or 1 where the stream is too short for workers to pay."""
     frames = sum(len(f.keys) for p in packets for f in p.frames)
-    jobs = options.jobs if frames >= fanout.MIN_FRAMES else 1
-    return fanout.fan_out(cull, len(packets), jobs)
+    return jobs if frames >= fanout.MIN_FRAMES else 1
 
 
 def _from(importance: Importance, first: int) -> Importance:
@@ -295,23 +300,34 @@ def cull_sized(
 
 
 class Reculls:
-    """rd culls of the same sized packets again under other weights (the rounds of
-    ``split --max-error``): the same packets as :func:`cull_sized` gives, each packet's
-    channels and greedies (:class:`~vrmltools.shcm.rd.Greedies`) made the first time it is
-    culled and kept for the next."""
+    """rd culls of a stream's packets again under other weights (the rounds of ``split
+    --max-error``): the same packets as :func:`cull_stream` gives, each packet sized
+    (:func:`sized_packets`, at ``level``'s widths and the quantizers ``precision`` gives)
+    and its channels and greedies (:class:`~vrmltools.shcm.rd.Greedies`) made the first
+    time it is culled, and kept for the next."""
 
-    def __init__(self, sized: Sized, options: RateOptions) -> None:
+    def __init__(
+        self,
+        packets: Sequence[DataPacket],
+        rows: dict[int, Channel],
+        level: Level,
+        precision: Importance | None,
+        options: RateOptions,
+    ) -> None:
         if options.method != "rd":
             raise ValueError("only rd's greedies can be kept across weights")
-        self.sized, self.options = sized, options
+        self.packets, self.rows, self.level = packets, rows, level
+        self.precision, self.options = precision, options
+        self._sized: dict[int, tuple[DataPacket, PacketSize]] = {}
         self._channels: dict[int, list[ChannelFrames]] = {}
         self._greedies: dict[int, Greedies] = {}
 
     def cull(
         self, which: Sequence[int], importance: Importance, levels: Sequence[Level]
     ) -> list[DataPacket]:
-        """The packets ``which`` (indices of the sized packets) at ``levels``, a time's
+        """The packets ``which`` (indices into the stream's) at ``levels``, a time's
         levels side by side, packet ``i`` under the weights ``importance(i)``."""
+        self._size([i for i in which if i not in self._sized])
         options = replace(self.options, rates=tuple(level.parameter for level in levels))
         jobs = [self._job(i, options, importance(i)) for i in which]
         new = [(i, job) for i, job in zip(which, jobs, strict=True) if i not in self._greedies]
@@ -323,10 +339,19 @@ class Reculls:
             [self._greedies[i].plan(job.weights or {}, options.dynamic).fit(b) for b in job.budgets]
             for i, job in zip(which, jobs, strict=True)
         )
-        return _level_packets([self.sized[i] for i in which], jobs, results, options, levels)
+        return _level_packets([self._sized[i] for i in which], jobs, results, options, levels)
+
+    def _size(self, which: list[int]) -> None:
+        precision = self.precision
+        mine = None if precision is None else (lambda k: precision(which[k]))
+        packets = [self.packets[i] for i in which]
+        for i, sized in zip(
+            which, sized_packets(packets, self.rows, self.level, mine), strict=True
+        ):
+            self._sized[i] = sized
 
     def _job(self, i: int, options: RateOptions, weights: dict[int, float]) -> PacketCull:
-        packet, size = self.sized[i]
+        packet, size = self._sized[i]
         if i not in self._channels:
             self._channels[i] = packet_channels(packet, size.rows)
         return _job(packet, size, options, weights, self._channels[i])

@@ -5,7 +5,8 @@ cut into contiguous runs, one per process, and the runs' results put end to end 
 same packets, byte for byte, as one process would.  The workers are forked (``os.fork``):
 they share the parent's memory as it is, the parsed scene and the priorities included, so
 nothing is sent to them; each sends its packets back as a few flat arrays
-(:func:`dump_packets`), which cost a tenth of pickling the frames one by one.
+(:func:`dump_packets`), which cost a tenth of pickling the frames one by one.  The
+culling of ``split --max-error`` sends its warnings with them (:class:`Outcome`).
 
 A worker that fails in any way (an error in its run, a crash, a short read) is not trusted:
 the parent culls that run itself, so errors come out exactly as in one process.  Forking is
@@ -23,14 +24,24 @@ import pickle
 import sys
 import warnings
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
+from vrmltools.errors import Diagnostic
 from vrmltools.stream.packets import DataPacket, Frames
 
 MIN_FRAMES = 20_000  # below this one process is as fast (measured on the paper scene)
 
-Cull = Callable[[int, int], list[DataPacket]]  # (first, stop) -> those packets' levels
+
+class Outcome(NamedTuple):
+    """What a run comes to: packets, and the warnings made on the way."""
+
+    packets: list[DataPacket]
+    notes: tuple[Diagnostic, ...] = ()
+
+
+Run = Callable[[int, int], Outcome]  # (first, stop) -> what items first to stop come to
 
 
 def usable_cpus() -> int:
@@ -54,26 +65,27 @@ def runs(count: int, jobs: int) -> list[tuple[int, int]]:
     return list(itertools.pairwise(bounds))
 
 
-def fan_out(cull: Cull, count: int, jobs: int) -> list[DataPacket]:
-    """``cull(0, count)``, its runs culled in ``jobs`` processes (this one takes the first);
-    one process when ``jobs`` is 1 or forking is not possible here."""
+def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
+    """``run`` over ``range(count)`` cut into runs, in ``jobs`` processes (this one takes
+    the first run), what each run comes to in order; one process and one run when
+    ``jobs`` is 1 or forking is not possible here."""
     parts = runs(count, jobs)
     if len(parts) == 1 or not can_fork():
-        return cull(0, count)
-    workers = [_start(cull, first, stop) for first, stop in parts[1:]]
+        return [run(0, count)]
+    workers = [_start(run, first, stop) for first, stop in parts[1:]]
     try:
-        out = cull(*parts[0])
+        out = [run(*parts[0])]
         for (first, stop), worker in zip(parts[1:], workers, strict=True):
             back = _collect(worker)
-            out.extend(cull(first, stop) if back is None else back)
+            out.append(run(first, stop) if back is None else back)
         return out
     finally:
         for pid, fd in workers:
             _reap(pid, fd)
 
 
-def _start(cull: Cull, first: int, stop: int) -> tuple[int, int]:
-    """Fork a worker culling packets ``first`` to ``stop``: (its pid, the pipe it writes)."""
+def _start(run: Run, first: int, stop: int) -> tuple[int, int]:
+    """Fork a worker running items ``first`` to ``stop``: (its pid, the pipe it writes)."""
     read, write = os.pipe()
     sys.stdout.flush()  # the child must not flush a copy of the parent's buffered output
     sys.stderr.flush()
@@ -86,7 +98,7 @@ def _start(cull: Cull, first: int, stop: int) -> tuple[int, int]:
         status = 1
         try:
             os.close(read)
-            blob = dump_packets(cull(first, stop))
+            blob = dump_outcome(run(first, stop))
             with os.fdopen(write, "wb") as out:
                 out.write(len(blob).to_bytes(8, "little"))
                 out.write(blob)
@@ -97,8 +109,8 @@ def _start(cull: Cull, first: int, stop: int) -> tuple[int, int]:
     return pid, read
 
 
-def _collect(worker: tuple[int, int]) -> list[DataPacket] | None:
-    """A worker's packets, or None when it failed."""
+def _collect(worker: tuple[int, int]) -> Outcome | None:
+    """What a worker's run came to, or None when it failed."""
     pid, fd = worker
     with os.fdopen(os.dup(fd), "rb") as pipe:
         head = pipe.read(8)
@@ -106,7 +118,7 @@ def _collect(worker: tuple[int, int]) -> list[DataPacket] | None:
     _, status = os.waitpid(pid, 0)
     if status != 0 or len(head) != 8 or len(blob) != int.from_bytes(head, "little"):
         return None
-    return load_packets(blob)
+    return load_outcome(blob)
 
 
 def _reap(pid: int, fd: int) -> None:
@@ -116,6 +128,17 @@ def _reap(pid: int, fd: int) -> None:
         os.waitpid(pid, 0)
 
 
+def dump_outcome(outcome: Outcome) -> bytes:
+    """``outcome`` as bytes for :func:`load_outcome`."""
+    return pickle.dumps((dump_packets(outcome.packets), outcome.notes), protocol=PROTOCOL)
+
+
+def load_outcome(blob: bytes) -> Outcome:
+    packets, notes = pickle.loads(blob)
+    return Outcome(load_packets(packets), notes)
+
+
+PROTOCOL = pickle.HIGHEST_PROTOCOL
 _FRAME_FIELDS = 6  # channel, edges, has quantum, quantum, rows, width
 
 
@@ -147,7 +170,7 @@ def dump_packets(packets: list[DataPacket]) -> bytes:
         _joined([f.keys for f in frames], np.float64),
         _joined([f.values.reshape(-1) for f in frames], np.float64),
     )
-    return pickle.dumps(arrays, protocol=pickle.HIGHEST_PROTOCOL)
+    return pickle.dumps(arrays, protocol=PROTOCOL)
 
 
 def _joined(arrays: list[np.ndarray], dtype: type) -> np.ndarray:

@@ -17,6 +17,9 @@ for each level in turn:
 Each level is guarded on its own: its corrections come from its own errors, so a level
 within the limit keeps its packets and the other rates asked for change nothing in it.
 Every packet still fits its budget, since this is the same culling with other weights.
+So the levels are guarded side by side, in ``RateOptions.jobs`` processes
+(:mod:`vrmltools.stream.fanout`), lowest rate first (it has the most rounds, and this
+process takes it), and the first cull is :func:`~vrmltools.stream.cull.cull_stream`'s.
 """
 
 from __future__ import annotations
@@ -33,7 +36,8 @@ from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import Part, collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
-from vrmltools.stream.cull import Importance, RateOptions, Reculls, sized_packets
+from vrmltools.stream.cull import Importance, RateOptions, Reculls, cull_stream, worth_jobs
+from vrmltools.stream.fanout import Outcome, fan_out
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Level, Packet, Stream, channels_from_packets
 
@@ -129,31 +133,57 @@ def guarded_cull(
     errors = _PacketErrors(scene, channels, stream, target, options)
     rows = {c.number: c for c in stream.channels}
     levels = options.levels()
-    sized = sized_packets(packets, rows, levels[0], precision)  # every level's, as in split
-    reculls = Reculls(sized, options)
-    culled = reculls.cull(range(len(sized)), ranks.weights, levels)
-    missed: list[Diagnostic] = []
-    for level in levels:
-        guard = _LevelGuard(reculls, level, ranks)
-        over = errors.over(culled, level.level)
-        for _ in range(ROUNDS):
-            if not over:
-                break
-            guard.favour(over, target)
-            redone = guard.cull(list(over))
-            for i, packet in zip(over, redone, strict=True):  # a time's levels side by side
-                culled[i * len(options.rates) + level.level] = packet
-            over = errors.over(culled, level.level)
-        missed.extend(_warning(over, target, options, level.level, packets))
-    return culled, missed
+    culled = cull_stream(packets, rows, options, ranks.weights, precision)
+    reculls = Reculls(packets, rows, levels[0], precision, options)  # every level's, as in split
+    # the lowest rate first: it has the most to redo, and this process takes the first run
+    order = sorted(levels, key=lambda level: level.parameter)
+
+    def guard(first: int, stop: int) -> Outcome:
+        out: list[DataPacket] = []
+        missed: list[Diagnostic] = []
+        for level in order[first:stop]:
+            mine, over = _guard_level(culled, level, errors, reculls, ranks, target)
+            out.extend(mine)
+            missed.extend(_warning(over, target, options, level.level, packets))
+        return Outcome(out, tuple(missed))
+
+    parts = fan_out(guard, len(order), worth_jobs(packets, options.jobs))
+    guarded = iter([packet for outcome in parts for packet in outcome.packets])
+    for level in order:
+        for i in range(len(packets)):
+            culled[i * len(levels) + level.level] = next(guarded)
+    return culled, [note for outcome in parts for note in outcome.notes]
+
+
+def _guard_level(
+    culled: list[DataPacket],
+    level: Level,
+    errors: _PacketErrors,
+    reculls: Reculls,
+    ranks: ScenePriorities,
+    target: Guarded,
+) -> tuple[list[DataPacket], dict[int, list[str]]]:
+    """One level's packets after its rounds (the others' as ``culled`` has them), and the
+    packets still over the limit, with their Joints over."""
+    mine = [p for p in culled if p.level == level.level]
+    guard = _LevelGuard(reculls, level, ranks, len(mine))
+    over = errors.over(mine, level.level)
+    for _ in range(ROUNDS):
+        if not over:
+            break
+        guard.favour(over, target)
+        for i, packet in zip(over, guard.cull(list(over)), strict=True):
+            mine[i] = packet
+        over = errors.over(mine, level.level)
+    return mine, over
 
 
 class _LevelGuard:
     """One level's corrections, per packet and channel, and its culls with them."""
 
-    def __init__(self, reculls: Reculls, level: Level, ranks: ScenePriorities):
+    def __init__(self, reculls: Reculls, level: Level, ranks: ScenePriorities, count: int):
         self.reculls, self.level, self.ranks = reculls, level, ranks
-        self.corrections: list[dict[int, float]] = [{} for _ in reculls.sized]
+        self.corrections: list[dict[int, float]] = [{} for _ in range(count)]
 
     def favour(self, over: dict[int, list[str]], target: Guarded) -> None:
         """Raise the chains above each packet's Joints that are over by :data:`STEP`."""
