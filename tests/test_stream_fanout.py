@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import replace
 from pathlib import Path
 
@@ -161,6 +162,53 @@ def test_a_failed_worker_is_redone_here(text, monkeypatch):
 
 @needs_mocap
 @needs_fork
+def test_without_a_process_to_fork_the_runs_are_culled_here(text, monkeypatch):
+    def refuse() -> int:
+        raise BlockingIOError("Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", refuse)
+    assert vas(text, jobs=3) == vas(text)
+
+
+def packets_of(first: int, stop: int) -> fanout.Outcome:
+    empty = np.zeros(0)
+    return fanout.Outcome(
+        [
+            DataPacket(
+                float(i), 1.0, [Frames(i, empty.astype(np.uint32), empty, empty.reshape(0, 1))]
+            )
+            for i in range(first, stop)
+        ]
+    )
+
+
+@needs_fork
+def test_an_error_here_ends_the_workers_at_once():
+    def run(first: int, stop: int) -> fanout.Outcome:
+        if first == 0:
+            raise ValueError("the first run fails")
+        time.sleep(60)  # a worker still busy when this process gives up
+        return packets_of(first, stop)
+
+    started = time.perf_counter()
+    with pytest.raises(ValueError, match="the first run fails"):
+        fanout.fan_out(run, 6, 3)
+    assert time.perf_counter() - started < 30
+    assert no_children_left()
+
+
+@needs_fork
+def test_what_the_runs_come_to_is_in_order():
+    parts = fanout.fan_out(packets_of, 10, 4)
+    assert [len(p.packets) for p in parts] == [2, 3, 2, 3]
+    assert [f.channel for p in parts for packet in p.packets for f in packet.frames] == list(
+        range(10)
+    )
+    assert no_children_left()
+
+
+@needs_mocap
+@needs_fork
 def test_an_error_is_the_one_process_error(text):
     with pytest.raises(RateError) as alone:
         split_scene(parse(text), rates=RateOptions((300.0,)))
@@ -171,7 +219,9 @@ def test_an_error_is_the_one_process_error(text):
 
 
 def test_small_streams_are_culled_here(monkeypatch):
-    monkeypatch.setattr(fanout, "_start", lambda *a: pytest.fail("forked for a small stream"))
+    monkeypatch.setattr(
+        fanout._Worker, "start", lambda *a: pytest.fail("forked for a small stream")
+    )
     scene = Path(__file__).resolve().parents[1] / "corpus" / "examples" / "bouncing_ball.wrl"
     options = replace(RateOptions((4000.0,)), jobs=4)
     assert split_scene(parse(scene.read_text()), rates=options).stream.packets

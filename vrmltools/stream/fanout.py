@@ -21,6 +21,7 @@ import contextlib
 import itertools
 import os
 import pickle
+import signal
 import sys
 import warnings
 from collections.abc import Callable
@@ -72,60 +73,70 @@ def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
     parts = runs(count, jobs)
     if len(parts) == 1 or not can_fork():
         return [run(0, count)]
-    workers = [_start(run, first, stop) for first, stop in parts[1:]]
+    workers = [_Worker.start(run, first, stop) for first, stop in parts[1:]]
     try:
         out = [run(*parts[0])]
         for (first, stop), worker in zip(parts[1:], workers, strict=True):
-            back = _collect(worker)
+            back = None if worker is None else worker.collect()
             out.append(run(first, stop) if back is None else back)
         return out
     finally:
-        for pid, fd in workers:
-            _reap(pid, fd)
+        for worker in workers:
+            if worker is not None:
+                worker.stop()
 
 
-def _start(run: Run, first: int, stop: int) -> tuple[int, int]:
-    """Fork a worker running items ``first`` to ``stop``: (its pid, the pipe it writes)."""
-    read, write = os.pipe()
-    sys.stdout.flush()  # the child must not flush a copy of the parent's buffered output
-    sys.stderr.flush()
-    with warnings.catch_warnings():
-        # Python 3.12+ warns when a process with threads forks; numpy's BLAS threads are
-        # idle here and the worker only runs numpy and Python code of its own
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
-    if pid == 0:  # the worker: cull, write, and leave without running the parent's exits
-        status = 1
+class _Worker:
+    """A forked process running items ``first`` to ``stop`` of a :data:`Run`, writing what
+    they come to into a pipe."""
+
+    def __init__(self, pid: int, pipe: int) -> None:
+        self.pid, self.pipe, self.done = pid, pipe, False
+
+    @classmethod
+    def start(cls, run: Run, first: int, stop: int) -> _Worker | None:
+        """The worker, or None when no process can be made now (this one runs it then)."""
+        sys.stdout.flush()  # the worker must not flush a copy of this process's output
+        sys.stderr.flush()
         try:
-            os.close(read)
-            blob = dump_outcome(run(first, stop))
-            with os.fdopen(write, "wb") as out:
-                out.write(len(blob).to_bytes(8, "little"))
-                out.write(blob)
-            status = 0
-        finally:
-            os._exit(status)
-    os.close(write)
-    return pid, read
+            read, write = os.pipe()
+            with warnings.catch_warnings():
+                # Python 3.12+ warns when a process with threads forks; numpy's BLAS
+                # threads are idle here and the worker runs numpy and Python code only
+                warnings.simplefilter("ignore", DeprecationWarning)
+                pid = os.fork()
+        except OSError:  # out of processes or descriptors
+            return None
+        if pid == 0:  # the worker: run, write, and leave without this process's exits
+            status = 1
+            try:
+                os.close(read)
+                blob = dump_outcome(run(first, stop))
+                with os.fdopen(write, "wb") as out:
+                    out.write(len(blob).to_bytes(8, "little") + blob)
+                status = 0
+            finally:
+                os._exit(status)
+        os.close(write)
+        return cls(pid, read)
 
+    def collect(self) -> Outcome | None:
+        """What the run came to, or None when the worker failed."""
+        with os.fdopen(os.dup(self.pipe), "rb") as pipe:
+            head = pipe.read(8)
+            size = int.from_bytes(head, "little") if len(head) == 8 else -1
+            blob = pipe.read(size) if size >= 0 else b""
+        _, status = os.waitpid(self.pid, 0)
+        self.done = True
+        return load_outcome(blob) if status == 0 and len(blob) == size else None
 
-def _collect(worker: tuple[int, int]) -> Outcome | None:
-    """What a worker's run came to, or None when it failed."""
-    pid, fd = worker
-    with os.fdopen(os.dup(fd), "rb") as pipe:
-        head = pipe.read(8)
-        blob = pipe.read(int.from_bytes(head, "little")) if len(head) == 8 else b""
-    _, status = os.waitpid(pid, 0)
-    if status != 0 or len(head) != 8 or len(blob) != int.from_bytes(head, "little"):
-        return None
-    return load_outcome(blob)
-
-
-def _reap(pid: int, fd: int) -> None:
-    """Close a worker's pipe and wait for it, if :func:`_collect` did not already."""
-    os.close(fd)
-    with contextlib.suppress(ChildProcessError):  # collected already
-        os.waitpid(pid, 0)
+    def stop(self) -> None:
+        """Close the pipe and end the worker, if :meth:`collect` did not (an error here)."""
+        os.close(self.pipe)
+        if not self.done:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(self.pid, signal.SIGKILL)
+            os.waitpid(self.pid, 0)
 
 
 def dump_outcome(outcome: Outcome) -> bytes:
