@@ -34,6 +34,12 @@ _ROWS = [
     ("V112", "error", "X3D classic encoding is not VRML97", "#X3D V3.0 utf8"),
     ("V113", "error", "unknown file dialect", "#VRML V3.0 utf8"),
     ("V114", "warning", "X3D META statement in a VRML97 file", '#VRML V2.0 utf8\nMETA "title" "x"'),
+    (
+        "V115",
+        "error",
+        "text in an encoding not read (VRML97 is UTF-8; X3D XML is not read in EBCDIC)",
+        "(a .wrl saved as UTF-16, an .x3d in EBCDIC)",
+    ),
     # syntax
     ("V200", "error", "syntax error", "Shape { geometry Box { } ] }"),
     ("V201", "error", "unexpected character", "Shape { ' }"),
@@ -88,6 +94,12 @@ _ROWS = [
     ("V314", "warning", "reserved word used as a name", "DEF TRUE Group { }"),
     ("V315", "warning", "NULL in an MFNode list (dropped)", "Group { children [ NULL ] }"),
     ("V316", "error", "a bare word is not a value", "Box { size big }"),
+    (
+        "V317",
+        "error",
+        "field declaration with no value to write as VRML97 (fmt of an X3D field without one)",
+        "(<field name='b' type='SFFoo' accessType='initializeOnly'/>)",
+    ),
     # DEF / USE and ROUTE
     ("V400", "error", "USE of a name that is not DEFined", "Group { children USE X }"),
     ("V401", "error", "node contains itself", "DEF A Group { children USE A }"),
@@ -379,6 +391,24 @@ _ROWS = [
         "warning",
         "element where no node may stand, in another namespace, or a second Scene (skipped)",
         "(<Scene><field name='x'/></Scene>)",
+    ),
+    (
+        "X126",
+        "warning",
+        "UTF-16 XML without a byte order mark (read as its NUL bytes show)",
+        "(an .x3d saved as UTF-16BE without a BOM)",
+    ),
+    (
+        "X127",
+        "warning",
+        "white space before the XML declaration (ignored)",
+        "(a blank line before <?xml version='1.0'?>)",
+    ),
+    (
+        "X128",
+        "warning",
+        "text in an element that holds none (ignored)",
+        "(<Transform>hello<Shape/></Transform>)",
     ),
 ]
 

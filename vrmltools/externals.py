@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlparse
 
+from vrmltools.codes import CODES
 from vrmltools.errors import Diagnostic, VrmlError
 from vrmltools.model.scene import ExternProtoDeclaration, Node, ProtoDeclaration, Scene
 
@@ -61,6 +62,20 @@ class Resolution:
     diagnostics: list[Diagnostic] = field(default_factory=list)
 
 
+# codes whose messages hold no text of the file (the system's reason, a size, an encoding)
+_OWN_WORDS = frozenset({"V101", "V102", "V103", "V115"})
+
+
+def why_unreadable(found: Diagnostic) -> str:
+    """Why another file cannot be read, short: the code's title and where, never the
+    message itself, which may quote the file (a file outside the base folder may be
+    anything: its first line shown in a syntax error is not for this report)."""
+    reason = found.message if found.code in _OWN_WORDS else CODES[found.code].title
+    at = found.location
+    where = f"{Path(at.file).name}:{at.line}:{at.column}, " if at and at.file and at.line else ""
+    return f"{reason} ({where}{found.code})"
+
+
 def _inside(path: Path, base: Path) -> bool:
     try:
         path.relative_to(base)
@@ -104,8 +119,9 @@ def resolve_externals(
         try:
             loaded = load(path)
         except VrmlError as error:
+            why = why_unreadable(error.first)
             result.diagnostics.append(
-                Diagnostic("V510", f"cannot read {path.name}: {error.first.message}", location)  # type: ignore[arg-type]
+                Diagnostic("V510", f"cannot read {path.name}: {why}", location)  # type: ignore[arg-type]
             )
             return None
         if _depth < 8:

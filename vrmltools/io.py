@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import os
+import re
 import stat
 import tempfile
 import zlib
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import BinaryIO
+from typing import BinaryIO, NamedTuple
 
 from vrmltools.errors import Diagnostic, InputError, Location, OutputError
 
@@ -136,6 +137,75 @@ def _trailing(data: bytes, name: str | None, offset: int) -> Diagnostic:
     return Diagnostic(
         "V108", f"{len(data)} {what} after the gzip data, ignored", Location(name, offset=offset)
     )
+
+
+class Encoding(NamedTuple):
+    """A text encoding that is not ASCII-compatible, as a file's first bytes show it."""
+
+    name: str  # as people write it: UTF-16LE, EBCDIC
+    codec: str  # Python's
+    bom: int  # bytes of its byte order mark at the start (0: none)
+
+
+# the byte order marks of XML 1.0 appendix F (UTF-32's first: FF FE starts both)
+_BOMS = (
+    (b"\x00\x00\xfe\xff", Encoding("UTF-32BE", "utf-32-be", 4)),
+    (b"\xff\xfe\x00\x00", Encoding("UTF-32LE", "utf-32-le", 4)),
+    (b"\xfe\xff", Encoding("UTF-16BE", "utf-16-be", 2)),
+    (b"\xff\xfe", Encoding("UTF-16LE", "utf-16-le", 2)),
+)
+# without a mark, the NUL bytes around a first ASCII character (x: not NUL)
+_NUL_PATTERNS = (
+    (re.compile(rb"\x00\x00\x00[^\x00]"), Encoding("UTF-32BE", "utf-32-be", 0)),
+    (re.compile(rb"[^\x00]\x00\x00\x00"), Encoding("UTF-32LE", "utf-32-le", 0)),
+    (re.compile(rb"\x00[^\x00]\x00[^\x00]"), Encoding("UTF-16BE", "utf-16-be", 0)),
+    (re.compile(rb"[^\x00]\x00[^\x00]\x00"), Encoding("UTF-16LE", "utf-16-le", 0)),
+)
+EBCDIC = Encoding("EBCDIC", "cp037", 0)
+# how VRML97 and XML files start, in EBCDIC (after its space, tab, CR, LF and NEL)
+_EBCDIC_STARTS = ("#VRML", "<?xml", "<X3D")
+_EBCDIC_SPACE = b"\x40\x05\x0d\x25\x15"
+
+
+def wide_encoding(data: bytes) -> Encoding | None:
+    """The encoding of a text in UTF-16 or UTF-32 (by its byte order mark, or by the NUL
+    bytes of its first characters, when they are ASCII) or EBCDIC (by a first ``#VRML``,
+    ``<?xml`` or ``<X3D``); None for UTF-8 and the other ASCII-compatible ones."""
+    for mark, encoding in _BOMS:
+        if data.startswith(mark):
+            return encoding
+    for pattern, encoding in _NUL_PATTERNS:
+        if pattern.match(data) and _is_plain_text(data[:64], encoding.codec):
+            return encoding
+    if data[:64].lstrip(_EBCDIC_SPACE)[:5].decode("cp037").startswith(_EBCDIC_STARTS):
+        return EBCDIC
+    return None
+
+
+def _is_plain_text(head: bytes, codec: str) -> bool:
+    """Whether ``head`` reads as text: printable characters and line breaks, as the start
+    of a world is (binary data with NUL bytes is not)."""
+    text = head.decode(codec, "ignore")
+    return "".join(text.split()).isprintable()
+
+
+def not_read(encoding: Encoding, name: str | None, reads: str) -> InputError:
+    """The error for a file in an encoding its reader does not take (V115); ``reads`` says
+    which it does."""
+    return InputError(
+        f"the file is {encoding.name} text; {reads}",
+        Location(name, 1, 1),
+        code="V115",
+        hint="save it as UTF-8",
+    )
+
+
+def lone_cr_as_lf(data: bytes) -> bytes:
+    """``data`` with each CR that is not before an LF made an LF: VRML97 ends lines at CR,
+    LF or CRLF (old Mac files, and files edited on both), the readers count LFs."""
+    if b"\r" not in data or data.count(b"\r") == data.count(b"\r\n"):
+        return data
+    return re.sub(rb"\r(?!\n)", b"\n", data)
 
 
 def to_utf8(data: bytes, name: str | None) -> tuple[bytes, list[Diagnostic]]:

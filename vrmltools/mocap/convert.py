@@ -27,6 +27,7 @@ from vrmltools.io import read_bytes, utf8_text
 from vrmltools.mocap import DEFAULT_FPS
 from vrmltools.mocap.bvh import Bvh
 from vrmltools.mocap.humanoid import Figure, humanoid_scene
+from vrmltools.mocap.kinematics import rest_end_sites, rest_positions
 from vrmltools.mocap.resample import resample
 from vrmltools.mocap.skeletons import (
     KEEP,
@@ -91,13 +92,8 @@ def convert_bvh(bvh: Bvh, options: Options = Options(), filename: str | None = N
             ) from None
         skeleton = resample(mapped, options.fps)
     if not _within_reach(skeleton):
-        raise BvhError(
-            f"the figure's joint positions are past {FARTHEST_M:g} m (or not numbers): "
-            "its OFFSETs or positions, added up and scaled, are too large",
-            where,
-            code="B110",
-            hint="check the file's numbers and --scale",
-        )
+        unit = options.scale if options.scale is not None else load_families()[str(family)].unit_m
+        raise _too_large(bvh, lead_in, unit, where)
     name = os.path.splitext(os.path.basename(filename or "clip"))[0]
     figure = Figure(skeleton, name=name, placement=start_placement(skeleton), info=_info(name))
     height = rest_height(skeleton)
@@ -122,9 +118,56 @@ def _within_reach(skeleton: HanimSkeleton) -> bool:
     """Whether every rotation is finite and every centre, End Site and root translation is
     within :data:`FARTHEST_M`."""
     places = [skeleton.translation, *(a for j in skeleton.joints for a in (j.center, j.end_sites))]
-    return bool(np.isfinite(skeleton.rotations).all()) and all(
-        bool((np.abs(a) <= FARTHEST_M).all()) for a in places
+    return bool(np.isfinite(skeleton.rotations).all()) and all(_near(a) for a in places)
+
+
+def _too_large(bvh: Bvh, lead_in: int, unit: float, where: Location) -> BvhError:
+    """B110 at the first joint whose OFFSET (added up from the root and scaled by ``unit``)
+    or End Site is out of reach, if one is; else naming the first frame that is (the lines
+    of frames are not kept: the file alone is given)."""
+    far = _far_joint(bvh, unit)
+    frame = None if far is not None else _far_frame(bvh.slice_frames(lead_in), unit)
+    if far is not None:
+        what, place = far
+    elif frame is not None:
+        what, place = f"frame {lead_in + frame + 1} (the root's position or a rotation)", None
+    else:
+        what, place = "a joint position", None
+    return BvhError(
+        f"{what} is past {FARTHEST_M:g} m or not a number, once the OFFSETs and positions "
+        "are added up and scaled",
+        where if place is None else place[0],
+        code="B110",
+        source_line=None if place is None else place[1],
+        hint="check the file's numbers and --scale",
     )
+
+
+def _far_joint(bvh: Bvh, unit: float) -> tuple[str, tuple[Location, str] | None] | None:
+    """The first joint (in file order) whose rest position or End Site is out of reach,
+    said for B110, and where its name is in the file."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        rest, ends = rest_positions(bvh) * unit, rest_end_sites(bvh) * unit
+    for j, joint in enumerate(bvh.joints):
+        if not _near(rest[j]):
+            return f"joint {joint.name!r} (its OFFSET)", joint.place
+        if joint.end_site is not None and not _near(ends[j]):
+            return f"the End Site of joint {joint.name!r}", joint.place
+    return None
+
+
+def _far_frame(bvh: Bvh, unit: float) -> int | None:
+    """The first frame (0-based, of ``bvh``) with a value that is no number or a root
+    position out of reach."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        root = (bvh.joints[0].offset + bvh.translations(0)) * unit
+        far = ~np.isfinite(bvh.frames).all(axis=1) | ~(np.abs(root) <= FARTHEST_M).all(axis=1)
+    found = np.flatnonzero(far)
+    return int(found[0]) if found.size else None
+
+
+def _near(point: np.ndarray) -> bool:
+    return bool((np.abs(point) <= FARTHEST_M).all())
 
 
 def _unused_rows(bvh: Bvh, mapping: Mapping[str, str] | None, where: Location) -> list[Diagnostic]:

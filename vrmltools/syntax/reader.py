@@ -24,7 +24,7 @@ from vrmltools.errors import (
     with_source_lines,
 )
 from vrmltools.externals import resolve_externals, self_inclusions
-from vrmltools.io import read_bytes, to_utf8
+from vrmltools.io import lone_cr_as_lf, not_read, read_bytes, to_utf8, wide_encoding
 from vrmltools.model.scene import Scene
 from vrmltools.stream.format import MAGIC as VAS_MAGIC
 from vrmltools.syntax.grammar import vrml97_parser
@@ -179,8 +179,7 @@ def read_data(
     data: bytes, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
 ) -> Scene:
     """Parse VRML97 from UTF-8 bytes into a scene; raises :class:`VrmlError` on errors."""
-    if b"\r" in data and b"\n" not in data:  # old Mac line ends: lines end at CR
-        data = data.replace(b"\r", b"\n")
+    data = lone_cr_as_lf(data)  # (what text_of did already, for callers with bytes of their own)
     found = list(diagnostics or [])
     header, header_diags = check_header(data, filename)
     found.extend(header_diags)
@@ -215,8 +214,17 @@ def parse(text: str | bytes, filename: str | None = None) -> Scene:
 
     found: list[Diagnostic] = []
     data = gunzip(text, filename, found=found) if text[:2] == GZIP_MAGIC else text
-    data, diagnostics = to_utf8(data, filename)
+    data, diagnostics = text_of(data, filename)
     return read_data(data, filename, found + diagnostics)
+
+
+def text_of(raw: bytes, filename: str | None) -> tuple[bytes, list[Diagnostic]]:
+    """A VRML97 file's bytes as UTF-8 with LF line ends (:func:`to_utf8`); UTF-16, UTF-32
+    and EBCDIC are refused (V115), as the header and the statements would not be found."""
+    encoding = wide_encoding(raw)
+    if encoding is not None:
+        raise not_read(encoding, filename, "VRML97 files are UTF-8")
+    return to_utf8(lone_cr_as_lf(raw), filename)
 
 
 def load(
@@ -244,7 +252,7 @@ def load(
         scene = read_x3d(raw, name)
         scene.diagnostics[:0] = noticed
     else:
-        data, diagnostics = to_utf8(raw, name)
+        data, diagnostics = text_of(raw, name)
         scene = read_data(data, name, noticed + diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics
@@ -253,7 +261,7 @@ def load(
         )
         # findings made after the read (EXTERNPROTO and Inline files) with the line of this
         # file they point at, as the reader's own findings have it
-        lines = data.decode("utf-8", "replace").splitlines()
+        lines = data.decode("utf-8", "replace").split("\n")  # LF alone ends a line here
         found = with_source_lines(found, name, lambda n: lines[n - 1] if n <= len(lines) else None)
         scene.diagnostics.extend(found)
         if any(d.is_error for d in found):

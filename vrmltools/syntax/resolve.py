@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 from collections import ChainMap
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -114,6 +114,21 @@ def _inner_protos(spec: NodeType) -> Iterator[NodeType]:
         for node in walk_statements(declaration.body, protos=False, unique=True):
             if isinstance(node, Node) and node.is_maps and node.spec and not node.spec.builtin:
                 yield node.spec
+
+
+def implied_clash(
+    decl: FieldDecl, decls: Iterable[FieldDecl], owner: str, access: str = "exposedField"
+) -> tuple[FieldDecl, str] | None:
+    """The declaration of ``decls`` named as an event that ``decl``, an exposedField, implies
+    (``x`` has ``set_x`` and ``x_changed``, ISO/IEC 14772-1 4.7: a ROUTE to one could mean
+    either), with V505's message (``access``: the access type's name as the input has it)."""
+    if decl.access != "exposedField":
+        return None
+    implied = {f"set_{decl.name}", f"{decl.name}_changed"}
+    clash = next((d for d in decls if d.name in implied), None)
+    if clash is None:
+        return None
+    return clash, f"{owner} declares {clash.name}, which {access} {decl.name} implies"
 
 
 @dataclass
@@ -378,6 +393,10 @@ class Resolver:
                 or (first.is_ref is None and element.is_ref is None)
             ):
                 self.report("V505", f"Script declares {element.name} twice", element.location)
+        for decl in declared.values():  # an exposedField in a Script is X3D's (V308)
+            clash = implied_clash(decl, declared.values(), "Script")
+            if clash is not None:
+                self.report("V505", clash[1], clash[0].location)
         return node_type_from_items("Script", items.values(), builtin=False)
 
     def element(self, node: Node, element: Any, spec: NodeType, scope: Scope) -> None:
@@ -589,15 +608,9 @@ class Resolver:
                 self.report("V505", f"{owner} declares {decl.name} twice", decl.location)
                 continue
             seen.add(decl.name)
-            if decl.access == "exposedField":
-                implied = {f"set_{decl.name}", f"{decl.name}_changed"}
-                clash = next((d for d in decls if d.name in implied), None)
-                if clash is not None:
-                    self.report(
-                        "V505",
-                        f"{owner} declares {clash.name}, which exposedField {decl.name} implies",
-                        clash.location,
-                    )
+            clash = implied_clash(decl, decls, owner)
+            if clash is not None:
+                self.report("V505", clash[1], clash[0].location)
             if decl.is_ref is not None:
                 self.report("V500", f"{owner}: IS is not allowed in an interface", decl.location)
                 decl.is_ref = None

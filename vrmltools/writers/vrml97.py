@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from vrmltools.errors import OutputError
 from vrmltools.model.scene import (
     ExternProtoDeclaration,
     FieldDecl,
@@ -244,7 +245,8 @@ class Writer:
         early = [s for s in node.statements if not isinstance(s, Route)]
         lines.extend(inner + self.statement(s, inner) for s in early)
         if node.interface:
-            lines.extend(inner + self.declaration(d, inner) for d in node.interface)
+            owner = node.type if node.name is None else f"{node.type} {node.name}"
+            lines.extend(inner + self.declaration(d, inner, owner) for d in node.interface)
         spec = node.spec
         for name, value in node.fields.items():
             item = spec.fields.get(name) if spec is not None else None
@@ -254,14 +256,16 @@ class Writer:
         lines.extend(inner + self.route(s) for s in node.statements if isinstance(s, Route))
         return lines
 
-    def declaration(self, decl: FieldDecl, indent: str, *, values: bool = True) -> str:
+    def declaration(
+        self, decl: FieldDecl, indent: str, owner: str = "", *, values: bool = True
+    ) -> str:
         head = f"{decl.access} {decl.type} {decl.name}"
         if decl.is_ref is not None:
             return f"{head} IS {decl.is_ref}"
         if not values or decl.access not in ("field", "exposedField"):
             return head
-        if decl.value is None and decl.type != "SFNode":
-            return head  # no value was read (an error was reported)
+        if _nothing_to_write(decl):
+            raise _no_value(decl, owner)
         return f"{head} {self.value(decl.value, decl.type, indent)}"
 
     def statement(self, statement: Statement, indent: str) -> str:
@@ -282,17 +286,42 @@ class Writer:
             self.deferred
         )  # a PROTO body is its own DEF namespace (defaults are not)
         inner = indent + INDENT
-        decls = [inner + self.declaration(d, inner) for d in proto.interface]
+        decls = [inner + self.declaration(d, inner, f"PROTO {proto.name}") for d in proto.interface]
         body = [inner + body_writer.statement(s, inner) for s in proto.body]
         interface = "[\n" + "\n".join(decls) + "\n" + indent + "]" if decls else "[ ]"
         return f"PROTO {proto.name} {interface}\n{indent}{{\n" + "\n".join(body) + f"\n{indent}}}"
 
     def externproto(self, proto: ExternProtoDeclaration, indent: str) -> str:
         inner = indent + INDENT
-        decls = [inner + self.declaration(d, inner, values=False) for d in proto.interface]
+        decls = [
+            inner + self.declaration(d, inner, f"EXTERNPROTO {proto.name}", values=False)
+            for d in proto.interface
+        ]
         interface = "[\n" + "\n".join(decls) + "\n" + indent + "]" if decls else "[ ]"
         urls = mf_string(proto.urls, FIELD_TYPES["MFString"], indent)
         return f"EXTERNPROTO {proto.name} {interface}\n{indent}{urls}"
+
+
+def _nothing_to_write(decl: FieldDecl) -> bool:
+    """A field declaration with no value (an SFNode's is NULL): built so, or an X3D field of
+    a type VRML97 lacks declared without one (kept as an empty :class:`Untyped`)."""
+    value = decl.value
+    if value is None:
+        return decl.type != "SFNode"
+    return isinstance(value, Untyped) and not value.items and not value.bracketed
+
+
+def _no_value(decl: FieldDecl, owner: str) -> OutputError:
+    """V317: VRML97 declares a field with its value, and no value can be made up for it."""
+    known = decl.type in FIELD_TYPES
+    why = "" if known else f" (VRML97 has no type {decl.type}, so no default for it)"
+    return OutputError(
+        f"{owner}: {decl.access} {decl.type} {decl.name} has no value to write{why}; "
+        "a VRML97 declaration needs one",
+        decl.location,
+        code="V317",
+        hint="give the field a value (or a VRML97 type) in the input",
+    )
 
 
 def _long_numbers(value: Any, ftype: FieldType) -> bool:

@@ -26,7 +26,7 @@ from vrmltools.errors import (
     with_source_lines,
 )
 from vrmltools.hanim.discovery import role_of
-from vrmltools.io import to_utf8
+from vrmltools.io import EBCDIC, lone_cr_as_lf, not_read, to_utf8, wide_encoding
 from vrmltools.model.names import NAME
 from vrmltools.model.scene import (
     VRML97_HEADER,
@@ -44,7 +44,14 @@ from vrmltools.spec.fieldtypes import FIELD_TYPES, FieldType
 from vrmltools.spec.nodeclasses import CLASSES, FIELD_CLASS
 from vrmltools.spec.nodes import BUILTIN_NODES, FieldSpec, NodeType, node_type_from_items
 from vrmltools.syntax.resolve import MAX_DEPTH as VRML_MAX_DEPTH
-from vrmltools.syntax.resolve import Known, Resolver, child_interfaces, is_finding, route_findings
+from vrmltools.syntax.resolve import (
+    Known,
+    Resolver,
+    child_interfaces,
+    implied_clash,
+    is_finding,
+    route_findings,
+)
 from vrmltools.syntax.rules import check_rules, effective_type
 from vrmltools.syntax.values import INT32_MAX, INT32_MIN
 from vrmltools.x3d.encoding import DecodeError, decode, odd_escape
@@ -77,6 +84,10 @@ NOT_NODES = frozenset(
     {"X3D", "head", "meta", "component", "unit", "Scene", "field", "fieldValue", "IS"}
     | {"connect", "ProtoInterface", "ProtoBody"}
 )
+# elements whose text is theirs: a Script's is its code (X3D's shaders keep code so too, but
+# VRML97 has no shader to hold it: reported as dropped)
+TEXT_HOLDERS = frozenset({"Script"})
+STRAY_TEXTS_SAID = 20  # elements with stray text reported one by one; the others counted
 # each type's value when a <field> gives none (ISO/IEC 19775-1 clause 5): 0, false, "", an
 # empty list, except these
 TYPE_DEFAULTS = {
@@ -206,9 +217,29 @@ class X3dReader:
         scene.statements[:0] = self.declared  # the H-Anim PROTOs X3D's nodes stand for
         self.finish_routes(scope)
         check_rules(scene.statements, self.rule_report)  # what VRML97's reader checks too
+        self.stray_texts(root)
         scene.defs = scope.defs
         scene.diagnostics = self.diagnostics
         return scene
+
+    def stray_texts(self, root: etree._Element) -> None:
+        """X128 for each element holding text that is not white space (no field takes it:
+        it is dropped), once per element, the first :data:`STRAY_TEXTS_SAID` of them by
+        name; a Script's text is its code, and another namespace's elements are not X3D's."""
+        holding = [
+            e
+            for e in _text_holders(root)
+            if isinstance(e.tag, str) and e.tag not in TEXT_HOLDERS and not e.tag.startswith("{")
+        ]
+        for element in holding[:STRAY_TEXTS_SAID]:
+            text = " ".join(_own_text(element).split())
+            shown = repr(text if len(text) <= 30 else text[:27] + "...")
+            self.report("X128", f"<{element.tag}> holds text {shown}; ignored", element)
+        if len(holding) > STRAY_TEXTS_SAID:
+            more = len(holding) - STRAY_TEXTS_SAID
+            self.report(
+                "X128", f"{more} more elements hold text; ignored", holding[STRAY_TEXTS_SAID]
+            )
 
     def head(self, head: etree._Element, scene: Scene) -> None:
         for unit in head.iter("unit"):
@@ -353,7 +384,16 @@ class X3dReader:
                 self.report("V505", f"{owner} declares {decl.name} twice", element)
                 continue
             interface.append(decl)
+        self.implied_clashes(interface, owner)
         return interface
+
+    def implied_clashes(self, decls: list[FieldDecl], owner: str) -> None:
+        """V505 for a declaration named as an event an inputOutput implies, as in VRML97
+        (``decls``: one of each name)."""
+        for decl in decls:
+            clash = implied_clash(decl, decls, owner, "inputOutput")
+            if clash is not None:
+                self.rule_report("V505", clash[1], clash[0].location)
 
     def declaration(
         self, element: etree._Element, scope: Scope, depth: int, *, values: bool
@@ -618,6 +658,7 @@ class X3dReader:
                 or (earlier.is_ref is None and decl.is_ref is None)
             ):
                 self.report("V505", f"Script declares {decl.name} twice", element)
+        self.implied_clashes([d for d in first.values() if d.name not in builtin], "Script")
 
     def attributes(
         self,
@@ -888,6 +929,18 @@ def _elements(element: etree._Element) -> list[etree._Element]:
     return [c for c in element if isinstance(c.tag, str)]
 
 
+def _text_holders(root: etree._Element) -> list[etree._Element]:
+    """The elements whose own text (or a child's tail) is more than white space, in the
+    order of their texts (found by libxml2's XPath: a document has many elements)."""
+    holders: dict[int, etree._Element] = {}
+    for text in root.xpath("//text()[normalize-space()]"):
+        parent = text.getparent()
+        owner = parent.getparent() if text.is_tail else parent
+        if owner is not None:
+            holders.setdefault(id(owner), owner)
+    return list(holders.values())
+
+
 def _own_text(element: etree._Element) -> str:
     """The element's own character data (a Script's CDATA), without its children's and
     without the runs of white space that only lay out its children (``<field>``, ``<IS>``;
@@ -961,8 +1014,12 @@ def _as_written(text: str) -> Untyped:
     return Untyped(list(strings), True) if strings else Untyped([text], False)
 
 
-# the XML declaration's encoding, if it gives one
-_ENCODING = re.compile(rb"\A(?:\xef\xbb\xbf)?<\?xml[^>]*?encoding\s*=\s*[\"']([A-Za-z0-9._-]+)")
+# the XML declaration's encoding, if it gives one (white space before it: see below)
+_ENCODING = re.compile(
+    rb"\A(?:\xef\xbb\xbf)?[ \t\r\n]*<\?xml[^>]*?encoding\s*=\s*[\"']([A-Za-z0-9._-]+)"
+)
+# white space before the XML declaration, which must come first (XML 1.0, 2.8)
+_SPACE_BEFORE_DECLARATION = re.compile(rb"(\xef\xbb\xbf)?([ \t\r\n]+)<\?xml[ \t\r\n]")
 
 
 def _utf8_by_declaration(data: bytes) -> bool:
@@ -974,15 +1031,57 @@ def _utf8_by_declaration(data: bytes) -> bool:
     return not (data[:2] in (b"\xff\xfe", b"\xfe\xff") or b"\x00" in data[:4])
 
 
+def _readable_xml(data: bytes, filename: str | None, noticed: list[Diagnostic]) -> bytes:
+    """The document as libxml2 is to get it, in an encoding libxml2 reads: UTF-16 or UTF-32
+    (by its byte order mark or its NUL bytes), or one that is ASCII-compatible (UTF-8, or
+    what its declaration names), whose lone CRs become LFs as XML reads them (2.11: libxml2
+    would count no line at them).  EBCDIC is refused (V115).  UTF-16 without the byte order
+    mark XML requires gets one, with a warning (X126): libxml2 cannot tell the byte order of
+    a document that starts ``<X3D``."""
+    encoding = wide_encoding(data)
+    if encoding is None:
+        return lone_cr_as_lf(data)
+    if encoding.bom or encoding.name.startswith("UTF-32"):
+        return data
+    if encoding is EBCDIC:
+        raise not_read(encoding, filename, "X3D XML is read in UTF-8, UTF-16 or UTF-32")
+    warning = f"{encoding.name} without the byte order mark XML requires; read as {encoding.name}"
+    noticed.append(Diagnostic("X126", warning, Location(filename, 1, 1)))
+    return "\ufeff".encode(encoding.codec) + data
+
+
+def _declaration_first(data: bytes, filename: str | None, noticed: list[Diagnostic]) -> bytes:
+    """The document with the white space before its XML declaration moved after it (a
+    warning, X127): libxml2 refuses it there, and the meaning is plain.  Its line breaks
+    stay before the root, so libxml2's lines are the file's."""
+    found = _SPACE_BEFORE_DECLARATION.match(data)
+    closed = data.find(b"?>", found.end()) + 2 if found is not None else 1
+    if found is None or closed < 2:  # (no end to the declaration: libxml2 says so)
+        return data
+    space = found.group(2)
+    line = space.count(b"\n") + 1
+    column = len(space) - (space.rfind(b"\n") + 1) + 1
+    noticed.append(
+        Diagnostic(
+            "X127",
+            "white space before the XML declaration, which must come first; ignored",
+            Location(filename, line, column),
+        )
+    )
+    return data[: found.start(2)] + data[found.end(2) : closed] + space + data[closed:]
+
+
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors.  A
     document that is UTF-8 by its declaration but holds bytes that are not is read as
     Windows-1252 with a warning (V104), as VRML97 files are (legacy exporters wrote both)."""
     noticed: list[Diagnostic] = []
+    data = _readable_xml(data, filename, noticed)
     if _utf8_by_declaration(data):
-        data, noticed = to_utf8(data, filename)
+        data, decoded = to_utf8(data, filename)
+        noticed += decoded
     try:
-        root = etree.fromstring(data, xml_parser())
+        root = etree.fromstring(_declaration_first(data, filename, noticed), xml_parser())
     except etree.XMLSyntaxError as error:
         line, column = error.position if error.position else (0, 0)
         where = Location(filename, line, column)
@@ -997,7 +1096,7 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     places = Places(data, root)
     reader = X3dReader(filename, places)
     scene = reader.scene(root)
-    scene.diagnostics[:] = noticed + with_source_lines(scene.diagnostics, filename, places.line)
+    scene.diagnostics[:] = with_source_lines(noticed + scene.diagnostics, filename, places.line)
     if any(d.is_error for d in scene.diagnostics):
         raise VrmlSemanticError(diagnostics=scene.diagnostics)
     return scene
