@@ -458,12 +458,21 @@ def test_a_gzip_clip_inflating_past_the_bvh_cap_is_refused(tmp_path: Path, monke
     assert "inflates past 1000 bytes" in str(error.value)
 
 
-def test_a_utf16_clip_is_said_to_be_utf16(tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    "codec, named",
+    [
+        ("utf-16", "UTF-16LE"),  # with its byte order mark, as editors write it
+        ("utf-16-be", "UTF-16BE"),  # without one
+        ("utf-32", "UTF-32LE"),
+    ],
+)
+def test_a_wide_clip_is_said_to_be_in_its_encoding(tmp_path: Path, codec, named) -> None:
     clip = tmp_path / "wide.bvh"
-    clip.write_bytes(VALID.encode("utf-16"))  # with its byte order mark, as editors write it
+    clip.write_bytes(VALID.encode(codec))
     with pytest.raises(BvhError) as error:
         read_bvh(clip)
-    assert "UTF-16" in str(error.value) and error.value.diagnostics[0].code == "B101"
+    assert f"the clip is {named} text" in str(error.value)
+    assert error.value.diagnostics[0].code == "B101"
 
 
 def test_joint_names_that_make_one_vrml_name_are_refused_at_the_second() -> None:

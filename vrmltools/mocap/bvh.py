@@ -38,7 +38,7 @@ from os import PathLike
 import numpy as np
 
 from vrmltools.errors import BvhError, Diagnostic, Location
-from vrmltools.io import UTF8_BOM, read_bytes
+from vrmltools.io import UTF8_BOM, read_bytes, wide_encoding
 from vrmltools.model.names import as_name
 
 POSITION_CHANNELS = ("Xposition", "Yposition", "Zposition")
@@ -171,9 +171,10 @@ def read_bvh(path: str | PathLike[str]) -> Bvh:
     name = str(path)
     found: list[Diagnostic] = []
     data = read_bytes(name, MAX_BVH_BYTES, found)  # gzip too, as every reader here
-    if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+    encoding = wide_encoding(data)
+    if encoding is not None:
         raise BvhError(
-            "the clip is UTF-16 text, which BVH readers do not take",
+            f"the clip is {encoding.name} text, which BVH readers do not take",
             Location(name, 1, 1),
             code="B101",
             hint="save it as UTF-8 or ASCII",
