@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from vrmltools.cli import main
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.stream import fanout
-from vrmltools.stream.cull import RateError, RateOptions
+from vrmltools.stream.cull import RateError, RateOptions, worth_jobs
 from vrmltools.stream.pack import pack
 from vrmltools.stream.packets import DataPacket, Frames
 from vrmltools.stream.split import split_scene
@@ -58,11 +58,21 @@ def test_runs_cover_the_packets_in_order_and_evenly(count, jobs):
 @needs_mocap
 @needs_fork
 @pytest.mark.parametrize("method", ["rd", "paper"])
-def test_any_number_of_jobs_writes_the_same_stream(text, method):
+def test_any_number_of_jobs_writes_the_same_stream(text, method, monkeypatch):
     one = vas(text, method=method)
     assert vas(text, method=method, jobs=2) == one
+    monkeypatch.setattr(fanout, "FRAMES_PER_JOB", 1000)  # three processes for 28,000 frames
     assert vas(text, method=method, jobs=3) == one
     assert no_children_left()
+
+
+@needs_mocap
+def test_a_process_is_forked_only_for_enough_frames(text):
+    packets = split_scene(parse(text)).stream.packets  # the lossless stream culling starts from
+    frames = sum(len(f.keys) for p in packets for f in p.frames)
+    assert worth_jobs(packets, 64) == frames // fanout.FRAMES_PER_JOB == 2  # not one a packet
+    assert worth_jobs(packets, 1) == 1
+    assert worth_jobs(packets[:1], 8) == 1
 
 
 @needs_mocap

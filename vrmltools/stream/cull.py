@@ -267,9 +267,10 @@ def cull_stream(
 
 
 def worth_jobs(packets: Sequence[DataPacket], jobs: int) -> int:
-    """``jobs``, or 1 where the stream is too short for workers to pay."""
+    """At most ``jobs`` processes, as many as the stream's frames pay for
+    (:data:`~vrmltools.stream.fanout.FRAMES_PER_JOB` each), one at least."""
     frames = sum(len(f.keys) for p in packets for f in p.frames)
-    return jobs if frames >= fanout.MIN_FRAMES else 1
+    return max(1, min(jobs, frames // fanout.FRAMES_PER_JOB))
 
 
 def _from(importance: Importance, first: int) -> Importance:

@@ -10,9 +10,9 @@ culling of ``split --max-error`` sends its warnings with them (:class:`Outcome`)
 
 A worker that fails in any way (an error in its run, a crash, a short read) is not trusted:
 the parent culls that run itself, so errors come out exactly as in one process.  Forking is
-only used where it is safe and pays: on Linux, for a stream of at least
-:data:`MIN_FRAMES` frames (the paper scene has 170,000; a fork costs about as much as
-culling 2,000).
+only used where it is safe and pays: on Linux, with :data:`FRAMES_PER_JOB` frames or more
+for each process (a fork and the trip back cost about as much as culling 2,000; the paper
+scene has 170,000, and a machine with many CPUs is not to fork one process a packet).
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ import numpy as np
 from vrmltools.errors import Diagnostic
 from vrmltools.stream.packets import DataPacket, Frames
 
-MIN_FRAMES = 20_000  # below this one process is as fast (measured on the paper scene)
+FRAMES_PER_JOB = 10_000  # the least work a process is forked for (the module notes)
 
 
 class Outcome(NamedTuple):
