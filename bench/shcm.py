@@ -351,8 +351,8 @@ def speed_line(speed: Speed, seconds: float, levels: int, tool_s: float | None) 
     """How fast a method encodes and decodes, as multiples of real time."""
     versus = f", {speed.encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
     jobs = (
-        f"; {seconds / speed.encode_jobs_s:.0f}x ({speed.encode_jobs_s:.2f} s) culling in "
-        f"{speed.jobs} processes, split's default here"
+        f"; {seconds / speed.encode_jobs_s:.0f}x ({speed.encode_jobs_s:.2f} s) with "
+        f"--jobs {speed.jobs}, split's default here"
         if speed.jobs > 1
         else ""
     )
@@ -389,7 +389,7 @@ def report_targets(rows: list[Row], speeds: dict[str, Speed], nearest: str, seco
     for method, speed in speeds.items():
         one, default = seconds / speed.encode_s, seconds / speed.encode_jobs_s
         jobs = (
-            f", {default:.0f}x in {speed.jobs} processes (the default, >= 50x: "
+            f", {default:.0f}x with --jobs {speed.jobs} (the default, >= 50x: "
             f"{'met' if default >= 50 else 'NOT met'})"
             if speed.jobs > 1
             else ""

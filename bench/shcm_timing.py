@@ -11,9 +11,10 @@ process the same decode measured 15-40% slower, more the more it held.
 hand corrections as a ``--priorities`` file's text; ``STREAM.vas`` is what they make of
 ``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
 Interpolators), ``encode_s`` (parse, split at every rate, pack, the culling in this process
-alone), ``encode_jobs_s`` (the same with ``split``'s default, one culling process per CPU,
-``jobs`` of them) and ``parse_s`` (the parse alone, a part of both), each the best of
-``repeat`` runs; the decodes run first, in a process that has read nothing else.
+alone), ``encode_jobs_s`` (the same with ``split``'s default ``--jobs``, one per CPU:
+``jobs``, at most as many processes as the stream pays for) and ``parse_s`` (the parse
+alone, a part of both), each the best of ``repeat`` runs; the decodes run first, in a
+process that has read nothing else.
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     for speed in result["speeds"].values():  # one culling process, and split's default
         assert 0 < speed["parse_s"] < speed["encode_s"] and speed["encode_jobs_s"] > 0
         assert speed["jobs"] == usable_cpus()
-    assert ("processes, split's default here" in printed) == (usable_cpus() > 1)
+    assert ("split's default here" in printed) == (usable_cpus() > 1)
     if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode
         assert result["tovrmlx3d_s"] > 0 and printed.count("x tovrmlx3d's time") == 2
     else:

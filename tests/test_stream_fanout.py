@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import signal
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -166,8 +168,64 @@ def test_a_failed_worker_is_redone_here(text, monkeypatch):
         return packets
 
     monkeypatch.setattr(fanout, "dump_packets", crash)
+    started = []
+    start = fanout._Worker.start
+    monkeypatch.setattr(fanout._Worker, "start", lambda *a: started.append(a[1:]) or start(*a))
     assert vas(text, jobs=2) == vas(text)
+    assert len(started) == 1  # a worker was forked, and died
     assert no_children_left()
+
+
+def test_when_a_run_fails_the_error_is_the_one_of_one_process():
+    # cut in two, the first run meets a culling error; the whole stream, sized first,
+    # meets a sizing error of a later packet: the one process's error is the one said
+    def run(first: int, stop: int) -> fanout.Outcome:
+        if stop == 10:
+            raise ValueError("the last packet cannot be sized")
+        raise ValueError("a packet cannot be culled")
+
+    with pytest.raises(ValueError, match="the last packet cannot be sized"):
+        fanout.fan_out(run, 10, 2)
+    assert no_children_left()
+
+
+def open_descriptors() -> int:
+    return len(os.listdir("/proc/self/fd"))
+
+
+@needs_fork
+def test_a_fork_that_fails_leaves_no_descriptor_open(monkeypatch):
+    def refuse() -> int:
+        raise BlockingIOError("Resource temporarily unavailable")
+
+    monkeypatch.setattr(os, "fork", refuse)
+    before = open_descriptors()
+    for _ in range(20):
+        assert [len(p.packets) for p in fanout.fan_out(packets_of, 6, 3)] == [2, 2, 2]  # here
+    assert open_descriptors() == before
+
+
+@needs_fork
+def test_workers_run_without_a_standard_output(monkeypatch):
+    monkeypatch.setattr(sys, "stdout", None)  # as under pythonw, or with stdout closed
+    parts = fanout.fan_out(packets_of, 4, 2)
+    assert [len(p.packets) for p in parts] == [2, 2]
+    assert no_children_left()
+
+
+@needs_fork
+def test_a_host_that_reaps_children_itself_still_gets_the_workers_packets():
+    ignored = signal.signal(signal.SIGCHLD, signal.SIG_IGN)  # children reaped by the kernel
+    try:
+        before = open_descriptors()
+        parts = fanout.fan_out(packets_of, 6, 3)
+    finally:
+        signal.signal(signal.SIGCHLD, ignored)
+    assert [len(p.packets) for p in parts] == [2, 2, 2]
+    assert [f.channel for p in parts for packet in p.packets for f in packet.frames] == list(
+        range(6)
+    )
+    assert open_descriptors() == before
 
 
 @needs_mocap

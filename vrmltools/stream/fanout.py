@@ -9,7 +9,8 @@ nothing is sent to them; each sends its packets back as a few flat arrays
 culling of ``split --max-error`` sends its warnings with them (:class:`Outcome`).
 
 A worker that fails in any way (an error in its run, a crash, a short read) is not trusted:
-the parent culls that run itself, so errors come out exactly as in one process.  Forking is
+the parent culls that run itself; and a run that raises makes the parent cull the whole
+stream in one run, so an error is the one a single process meets first.  Forking is
 only used where it is safe and pays: on Linux, with :data:`FRAMES_PER_JOB` frames or more
 for each process (a fork and the trip back cost about as much as culling 2,000; the paper
 scene has 170,000, and a machine with many CPUs is not to fork one process a packet).
@@ -69,12 +70,24 @@ def runs(count: int, jobs: int) -> list[tuple[int, int]]:
 def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
     """``run`` over ``range(count)`` cut into runs, in ``jobs`` processes (this one takes
     the first run), what each run comes to in order; one process and one run when
-    ``jobs`` is 1 or forking is not possible here."""
+    ``jobs`` is 1, when forking is not possible here, or when some run fails: runs cut
+    elsewhere can meet another of the stream's errors first, so the one run says which."""
     parts = runs(count, jobs)
-    if len(parts) == 1 or not can_fork():
-        return [run(0, count)]
-    workers = [_Worker.start(run, first, stop) for first, stop in parts[1:]]
+    if len(parts) > 1 and can_fork():
+        try:
+            return _fanned(run, parts)
+        except Exception:
+            pass  # the one run below raises it again, or the error one process meets first
+    return [run(0, count)]
+
+
+def _fanned(run: Run, parts: list[tuple[int, int]]) -> list[Outcome]:
+    """Each run's outcome, every run but the first in a worker (a worker that fails is
+    redone here)."""
+    workers: list[_Worker | None] = []
     try:
+        for first, stop in parts[1:]:
+            workers.append(_Worker.start(run, first, stop))
         out = [run(*parts[0])]
         for (first, stop), worker in zip(parts[1:], workers, strict=True):
             back = None if worker is None else worker.collect()
@@ -84,6 +97,9 @@ def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
         for worker in workers:
             if worker is not None:
                 worker.stop()
+
+
+_DEFERRED = {signal.SIGINT, signal.SIGTERM}  # held over a fork (see _Worker.start)
 
 
 class _Worker:
@@ -96,20 +112,22 @@ class _Worker:
     @classmethod
     def start(cls, run: Run, first: int, stop: int) -> _Worker | None:
         """The worker, or None when no process can be made now (this one runs it then)."""
-        sys.stdout.flush()  # the worker must not flush a copy of this process's output
-        sys.stderr.flush()
+        for stream in (sys.stdout, sys.stderr):  # the worker must not flush a copy of them
+            if stream is not None:
+                with contextlib.suppress(OSError, ValueError):  # closed, or a broken pipe
+                    stream.flush()
+        # A signal between the fork and the worker's try would run this process's code (its
+        # exits, its clean-up) in the worker: signals wait until the worker is inside it.
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
         try:
-            read, write = os.pipe()
-            with warnings.catch_warnings():
-                # Python 3.12+ warns when a process with threads forks; numpy's BLAS
-                # threads are idle here and the worker runs numpy and Python code only
-                warnings.simplefilter("ignore", DeprecationWarning)
-                pid = os.fork()
-        except OSError:  # out of processes or descriptors
-            return None
+            pid, read, write = cls._fork()
+        except BaseException:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
+            raise
         if pid == 0:  # the worker: run, write, and leave without this process's exits
             status = 1
             try:
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
                 os.close(read)
                 blob = dump_outcome(run(first, stop))
                 with os.fdopen(write, "wb") as out:
@@ -117,17 +135,36 @@ class _Worker:
                 status = 0
             finally:
                 os._exit(status)
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        if pid is None:
+            return None
         os.close(write)
         return cls(pid, read)
 
+    @staticmethod
+    def _fork() -> tuple[int | None, int, int]:
+        """(the child's pid, 0 in the child, None when no process can be made now), and
+        the two ends of its pipe."""
+        read, write = os.pipe()
+        try:
+            with warnings.catch_warnings():
+                # Python 3.12+ warns when a process with threads forks; numpy's BLAS
+                # threads are idle here and the worker runs numpy and Python code only
+                warnings.simplefilter("ignore", DeprecationWarning)
+                return os.fork(), read, write
+        except OSError:  # out of processes
+            os.close(read)
+            os.close(write)
+            return None, -1, -1
+
     def collect(self) -> Outcome | None:
-        """What the run came to, or None when the worker failed."""
+        """What the run came to, or None when the worker failed.  Its whole message is
+        the proof: a host that reaps children itself leaves no status to wait for."""
         with os.fdopen(os.dup(self.pipe), "rb") as pipe:
             head = pipe.read(8)
             size = int.from_bytes(head, "little") if len(head) == 8 else -1
             blob = pipe.read(size) if size >= 0 else b""
-        _, status = os.waitpid(self.pid, 0)
-        self.done = True
+        status = self._wait()
         return load_outcome(blob) if status == 0 and len(blob) == size else None
 
     def stop(self) -> None:
@@ -136,7 +173,16 @@ class _Worker:
         if not self.done:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(self.pid, signal.SIGKILL)
-            os.waitpid(self.pid, 0)
+            self._wait()
+
+    def _wait(self) -> int:
+        """The worker's exit status; 0 when it is not this process's to wait for (SIGCHLD
+        ignored, or reaped by the host)."""
+        self.done = True
+        try:
+            return os.waitpid(self.pid, 0)[1]
+        except ChildProcessError:
+            return 0
 
 
 def dump_outcome(outcome: Outcome) -> bytes:

@@ -198,8 +198,9 @@ class _LevelGuard:
 
     def cull(self, which: list[int]) -> list[DataPacket]:
         """The packets ``which``, each culled at this level alone with its corrections
-        (their quantizers, size models and each channel's own greedy as in the first
-        cull: none of them depends on the weights the guard scales)."""
+        (their quantizers, size models and each channel's own greedy are the first cull's,
+        made again in this process the first time a packet is culled again: none of them
+        depends on the weights the guard scales)."""
         return self.reculls.cull(which, self.weights, [self.level])
 
 
