@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
 import sys
 import time
 from dataclasses import replace
@@ -312,3 +313,45 @@ def test_jobs_usage_mistakes_are_refused(tmp_path, capsys, argv, message):
     assert code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def gone(pid: int) -> bool:
+    """Whether a process has ended (a zombie no one has reaped yet counts)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError):
+        return True
+    return state in ("Z", "X")
+
+
+@needs_fork
+def test_a_worker_ends_when_the_process_that_forked_it_is_killed(tmp_path):
+    marker = tmp_path / "worker.pid"
+    script = f"""
+import os, sys, time
+sys.path.insert(0, {str(Path(__file__).resolve().parents[1])!r})
+from vrmltools.stream import fanout
+
+def run(first, stop):
+    if first > 0:
+        with open({str(marker)!r} + ".tmp", "w") as out:
+            out.write(str(os.getpid()))
+        os.replace({str(marker)!r} + ".tmp", {str(marker)!r})
+    time.sleep(60)
+    return fanout.Outcome([])
+
+fanout.fan_out(run, 2, 2)
+"""
+    host = subprocess.Popen([sys.executable, "-c", script])
+    try:
+        deadline = time.monotonic() + 30
+        while not marker.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        worker = int(marker.read_text())
+    finally:
+        host.kill()  # SIGKILL: no clean-up of its own can run
+        host.wait()
+    deadline = time.monotonic() + 10
+    while not gone(worker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert gone(worker)

@@ -19,6 +19,7 @@ scene has 170,000, and a machine with many CPUs is not to fork one process a pac
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import itertools
 import os
 import pickle
@@ -100,6 +101,16 @@ def _fanned(run: Run, parts: list[tuple[int, int]]) -> list[Outcome]:
 
 
 _DEFERRED = {signal.SIGINT, signal.SIGTERM}  # held over a fork (see _Worker.start)
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def _end_with(parent: int) -> None:
+    """Have the kernel end this worker when the process that forked it ends (killed, say),
+    rather than let it cull on for nobody; gone already, end now."""
+    with contextlib.suppress(OSError, AttributeError):  # no prctl: the run's end ends it
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 class _Worker:
@@ -119,6 +130,7 @@ class _Worker:
         # A signal between the fork and the worker's try would run this process's code (its
         # exits, its clean-up) in the worker: signals wait until the worker is inside it.
         held = signal.pthread_sigmask(signal.SIG_BLOCK, _DEFERRED)
+        parent = os.getpid()
         try:
             pid, read, write = cls._fork()
         except BaseException:
@@ -127,6 +139,7 @@ class _Worker:
         if pid == 0:  # the worker: run, write, and leave without this process's exits
             status = 1
             try:
+                _end_with(parent)
                 signal.pthread_sigmask(signal.SIG_SETMASK, held)
                 os.close(read)
                 blob = dump_outcome(run(first, stop))
