@@ -253,7 +253,8 @@ def cull_stream(
     levels: Sequence[Level] | None = None,
 ) -> list[DataPacket]:
     """Every packet at every level (levels of one time side by side); the packets are
-    culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own;
+    culled together (:func:`~vrmltools.shcm.levels.cull_packets`), each on its own, in
+    runs of packets in up to ``options.jobs`` processes (:mod:`~vrmltools.stream.fanout`);
     ``precision`` gives each packet's rd weights for the quantizers."""
     levels = options.levels() if levels is None else levels
 
