@@ -349,3 +349,27 @@ def test_a_frame_past_reach_is_b110_naming_the_frame(tmp_path, capsys):
     status, err = convert(tmp_path, rig, capsys)
     assert status == 1
     assert "in.bvh: error: frame 2 (the root's position or a rotation) is past" in err
+
+
+# X3D output of a field of a type X3D has not --------------------------------------------
+
+
+@pytest.mark.parametrize("encoding", ["xml", "classic"])
+def test_x3d_refuses_a_field_of_a_type_x3d_has_not(tmp_path, capsys, encoding):
+    world = tmp_path / "odd.wrl"
+    world.write_text("#VRML V2.0 utf8\nPROTO P [ field SFFoo b 1 ] { Group { } }\nP { }\n")
+    out = tmp_path / "odd.x3d"
+    code = main(["x3d", str(world), "-o", str(out), "--encoding", encoding])
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists()
+    assert "odd.wrl:2:" in err and "field b: X3D has no field type SFFoo [X129]" in err
+
+
+def test_x3d_writes_an_mfimage_field_x3d_has(tmp_path):
+    world = tmp_path / "images.wrl"
+    world.write_text(
+        "#VRML V2.0 utf8\nPROTO P [ field MFImage pictures [ ] ] { Group { } }\nP { }\n"
+    )
+    out = tmp_path / "images.x3d"
+    assert main(["x3d", str(world), "-o", str(out)]) == 0
+    assert 'type="MFImage" name="pictures"' in out.read_text()

@@ -410,6 +410,12 @@ _ROWS = [
         "text in an element that holds none (ignored)",
         "(<Transform>hello<Shape/></Transform>)",
     ),
+    (
+        "X129",
+        "error",
+        "field of a type X3D has not (no X3D file can declare it)",
+        "(vrmltools x3d of PROTO P [ field SFFoo b 1 ] { Group { } })",
+    ),
 ]
 
 CODES: dict[str, Code] = {row[0]: Code(*row) for row in _ROWS}

@@ -269,3 +269,6 @@ X3D_FIELD_TYPES: dict[str, FieldType] = {
     },
     "MFBool": FieldType("MFBool", "bool", 0, True),
 }
+# Every field type name X3D 3.3 has (the schema's fieldTypeChoices): the ones above, and
+# MFImage, which the scene model keeps untyped as it does any type VRML97 lacks.
+X3D_TYPE_NAMES = frozenset(X3D_FIELD_TYPES) | {"MFImage"}

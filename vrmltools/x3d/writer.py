@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from lxml import etree
 
-from vrmltools.errors import Diagnostic, Location
+from vrmltools.errors import Diagnostic, Location, OutputError
 from vrmltools.model.scene import (
     ExternProtoDeclaration,
     FieldDecl,
@@ -68,6 +68,7 @@ from vrmltools.x3d.tables import (
     PROFILES,
     PROTO_COMPONENT,
     X3D_FIELD_TYPES,
+    X3D_TYPE_NAMES,
     X3D_VERSION,
     XSD_LOCATION,
     XSI,
@@ -291,7 +292,15 @@ class X3dWriter:
         return element
 
     def declaration(self, decl: FieldDecl, *, values: bool) -> etree._Element:
-        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script."""
+        """A ``field`` of a ProtoInterface, ExternProtoDeclare or Script; X129 for a type
+        X3D has not (the input's V309 kept it), which no X3D file can declare."""
+        if decl.type not in X3D_TYPE_NAMES:
+            raise OutputError(
+                f"field {decl.name}: X3D has no field type {decl.type}",
+                decl.location,
+                code="X129",
+                hint="give the field an X3D type in the input",
+            )
         element = etree.Element(
             "field", accessType=ACCESS[decl.access], type=decl.type, name=encode_name(decl.name)
         )
