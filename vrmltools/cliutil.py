@@ -73,6 +73,17 @@ def positive(text: str) -> float:
     return value
 
 
+def count(text: str) -> int:
+    """An argparse type: a whole number above 0 (``--jobs``)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text} must be 1 or more")
+    return value
+
+
 def print_json(value: Any) -> None:
     """``value`` as strict JSON on stdout: a number JSON cannot hold (inf, NaN) is null."""
     print(json.dumps(_strict(value), indent=2, allow_nan=False))

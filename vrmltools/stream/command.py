@@ -14,6 +14,7 @@ from vrmltools.cliutil import (
     EXIT_OK,
     UsageError,
     check_output,
+    count,
     emit,
     json_failure,
     non_negative,
@@ -64,17 +65,6 @@ def length(text: str) -> float:
         raise argparse.ArgumentTypeError(f"{text!r} is not a length (e.g. 5cm)") from None
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"{text} must be a positive length")
-    return value
-
-
-def count(text: str) -> int:
-    """A whole number above 0: ``--jobs 4``."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text} must be 1 or more")
     return value
 
 

@@ -178,8 +178,8 @@ def _line(data: bytes, line: int) -> bytes | None:
 def read_data(
     data: bytes, filename: str | None = None, diagnostics: list[Diagnostic] | None = None
 ) -> Scene:
-    """Parse VRML97 from UTF-8 bytes into a scene; raises :class:`VrmlError` on errors."""
-    data = lone_cr_as_lf(data)  # (what text_of did already, for callers with bytes of their own)
+    """Parse VRML97 from UTF-8 bytes with LF line ends (:func:`text_of`) into a scene;
+    raises :class:`VrmlError` on errors."""
     found = list(diagnostics or [])
     header, header_diags = check_header(data, filename)
     found.extend(header_diags)
@@ -209,7 +209,7 @@ def read_data(
 def parse(text: str | bytes, filename: str | None = None) -> Scene:
     """Parse VRML97 from text or bytes (bytes may be gzip-compressed, or not UTF-8)."""
     if isinstance(text, str):
-        return read_data(text.removeprefix("\ufeff").encode("utf-8"), filename)
+        return read_data(lone_cr_as_lf(text.removeprefix("\ufeff").encode("utf-8")), filename)
     from vrmltools.io import GZIP_MAGIC, gunzip
 
     found: list[Diagnostic] = []
