@@ -174,6 +174,60 @@ def test_a_player_holds_a_channel_left_out_of_a_packet_at_its_last_value():
     assert not np.array_equal(player.sample(3.5)[gone], before.values[-1])
 
 
+def _culled_in_runs():
+    """SMALL_WORLD at one rate level with channels left out of packets as rd leaves them
+    out: channel 0 from packets 1 and 2 (held from packet 0), channel 1 from packets 0 and
+    1 (before it first shows), channel 2 from every packet (it never shows)."""
+    stream = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0,))).stream
+    out = {0: (1, 2), 1: (0, 1), 2: (0, 1, 2, 3)}
+    for k, packet in enumerate(stream.data_packets(0)):
+        packet.frames = [f for f in packet.frames if k not in out[f.channel]]
+    return stream
+
+
+def test_a_player_shows_what_the_decoded_level_plays_where_channels_are_left_out():
+    from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
+    from vrmltools.stream.packets import channels_from_packets
+
+    stream = _culled_in_runs()
+    data = pack(stream)
+    decoded = {c.number: c for c in channels_from_packets(unpack(data), 0)}
+    player = Player(data)
+    for t in (3.7, 0.2, 1.5, 2.6, 0.9, 3.2, 1.1):  # out of order: seeks and rewinds
+        values = player.sample(t)
+        assert set(values) == {0, 1}  # channel 2 never shows: the world's own value stays
+        for number, value in values.items():
+            expected = sample_channel(decoded[number], np.array([t]))[0]
+            if decoded[number].is_rotation:
+                q = rotations_to_quaternions(np.stack([value, expected]))
+                assert abs(q[0] @ q[1]) > 1 - 1e-12
+            else:
+                assert np.allclose(value, expected, atol=1e-12)
+
+
+def _played_reads(stream, monkeypatch) -> list[int]:
+    """The packets a player reads playing ``stream`` at 30 samples a second, in order."""
+    read: list[int] = []
+    real = Player._read
+    monkeypatch.setattr(Player, "_read", lambda self, n, *a: read.append(n) or real(self, n, *a))
+    player = Player(pack(stream))
+    for t in np.arange(0.0, stream.duration, 1 / 30):
+        player.sample(t)
+    monkeypatch.undo()
+    return read
+
+
+def test_a_player_reads_each_packet_once_while_it_plays(monkeypatch):
+    """Playing a level frame by frame reads each of its packets once, however many
+    channels are left out of them; a channel that has not shown yet makes the player read
+    ahead to its first value, and those packets are read again when their turn comes."""
+    assert _played_reads(_culled_in_runs(), monkeypatch) == [0, 1, 2, 3, 1, 2, 3]
+    stream = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0,))).stream
+    for k, packet in enumerate(stream.data_packets(0)):  # left out after it has shown
+        packet.frames = [f for f in packet.frames if f.channel != 0 or k in (0, 3)]
+    assert _played_reads(stream, monkeypatch) == [0, 1, 2, 3]
+
+
 def test_split_rate_of_a_world_without_animation_writes_empty_levels(tmp_path, capsys):
     """A folder converted at rates holds still worlds too: each level is the empty stream
     (which fits any budget), with a warning, and decodes at any level to the world."""

@@ -4,11 +4,17 @@ A :class:`Player` reads the header and the packet index once; :meth:`Player.samp
 finds the packet of the requested time and level through the index, reads that packet alone
 (checking its CRC) and samples it, so seeking, rewinding and skipping cost one packet each.
 Description packets up to the requested time are applied to the channel table first.
+
+A channel a packet left out (culled at a rate level) holds the last value it showed, which
+only earlier packets know: each level keeps what its packets showed (:class:`_Shown`),
+read forward once, so playing a level reads each of its packets once, and a seek reads at
+most the packets between it and the furthest point read so far.
 """
 
 from __future__ import annotations
 
 import bisect
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -36,6 +42,8 @@ class Player:
                 self.entries.setdefault(e["level"], []).append((n, e))
         self.times = {k: [e["time"] for _, e in v] for k, v in self.entries.items()}
         self.descriptions = [(n, e) for n, e in enumerate(entries) if e["kind"] == DESCRIPTION]
+        self._shown: dict[int, _Shown] = {}
+        self._last: tuple[tuple[int, int], DataPacket] | None = None  # the packet read last
 
     @property
     def data_entries(self) -> list[tuple[int, dict[str, Any]]]:
@@ -70,10 +78,16 @@ class Player:
         level = self.level if level is None else level
         return self._packet(level, self.packet_index(t, level))
 
-    def _packet(self, level: int, k: int) -> DataPacket:
+    def _packet(self, level: int, k: int, keep: bool = True) -> DataPacket:
+        """Packet ``k`` of ``level``; the one read last to be sampled is kept (a player
+        samples it again every frame until the next)."""
+        if self._last is not None and self._last[0] == (level, k):
+            return self._last[1]
         number, entry = self.entries[level][k]
         packet = self._read(number, entry["offset"], self.channels_at(entry["time"]))
         assert isinstance(packet, DataPacket)
+        if keep:
+            self._last = ((level, k), packet)
         return packet
 
     def sample(self, t: float, level: int | None = None) -> dict[int, np.ndarray]:
@@ -86,6 +100,7 @@ class Player:
         rows = self.channels_at(t)
         k = self.packet_index(t, level)
         packet = self._packet(level, k)
+        self._history(level).offer(k, packet)  # played in order, each packet is read once
         values = sample_packet(packet, rows, np.array([t], dtype=np.float64))
         out = {number: v[0] for number, v in values.items()}
         for number in rows:
@@ -101,13 +116,15 @@ class Player:
 
     def _held(self, level: int, k: int, number: int) -> np.ndarray | None:
         """The last value channel ``number`` showed before packet ``k`` of ``level`` (or the
-        first it shows after, when it has shown none yet)."""
-        count = len(self.entries[level])
-        for j in [*range(k - 1, -1, -1), *range(k + 1, count)]:
-            for frames in self._packet(level, j).frames:
-                if frames.channel == number:
-                    return frames.values[-1] if j < k else frames.values[0]
-        return None
+        first it shows after, when it has shown none yet; None when it never shows)."""
+        return self._history(level).held(k, number)
+
+    def _history(self, level: int) -> _Shown:
+        shown = self._shown.get(level)
+        if shown is None:
+            count = len(self.entries[level])
+            shown = self._shown[level] = _Shown(lambda j: self._packet(level, j, False), count)
+        return shown
 
     def _read(
         self, number: int, offset: int, rows: dict[int, Channel]
@@ -120,3 +137,39 @@ class Player:
         finally:
             self.reader.packet = None
         return packet
+
+
+class _Shown:
+    """What the packets of one level showed, read forward from the first packet as far as
+    asked: before packet ``k``, the last value each channel showed (``before[k]``), and the
+    first value each channel showed at all."""
+
+    def __init__(self, packet: Callable[[int], DataPacket], count: int) -> None:
+        self._packet, self._count = packet, count
+        self.before: list[dict[int, np.ndarray]] = [{}]
+        self.first: dict[int, np.ndarray] = {}
+
+    def held(self, k: int, number: int) -> np.ndarray | None:
+        """Channel ``number``'s value over packet ``k``, which lacks it."""
+        self._read_to(k)
+        value = self.before[k].get(number)
+        while value is None and number not in self.first and len(self.before) <= self._count:
+            self._read_to(len(self.before))  # shown nothing yet: the first it shows after
+        return value if value is not None else self.first.get(number)
+
+    def offer(self, k: int, packet: DataPacket) -> None:
+        """Packet ``k``, read to be sampled: taken in when it is the next to read."""
+        if len(self.before) == k + 1:
+            self._take(packet)
+
+    def _read_to(self, k: int) -> None:
+        """Read on until ``before[k]`` is known."""
+        while len(self.before) <= k:
+            self._take(self._packet(len(self.before) - 1))
+
+    def _take(self, packet: DataPacket) -> None:
+        shown = dict(self.before[-1])
+        for frames in packet.frames:
+            shown[frames.channel] = frames.values[-1]
+            self.first.setdefault(frames.channel, frames.values[0])
+        self.before.append(shown)
