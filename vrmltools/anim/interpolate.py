@@ -83,6 +83,36 @@ def sample_keys_many(
     return out.reshape(len(i), count, width)
 
 
+def sample_runs(
+    keys: np.ndarray,
+    values: np.ndarray,
+    counts: np.ndarray,
+    rotation: bool,
+    t: np.ndarray,
+    side: Side = "right",
+) -> np.ndarray:
+    """:func:`sample_keys` of C channels with keys of their own, at once: their keys end to
+    end, ``counts[c]`` of channel ``c`` (ascending, at least one each), with those rows of
+    ``values`` (rows, width); gives (n, C, width), each channel's values bit for bit what
+    :func:`sample_keys` gives it (the same element-wise steps as :func:`segments`)."""
+    t = np.asarray(t, dtype=np.float64)
+    starts = np.cumsum(counts) - counts
+    ends = starts + counts
+    # searchsorted per channel: how many of its keys are at or before (right) / before t
+    below = keys[None, :] <= t[:, None] if side == "right" else keys[None, :] < t[:, None]
+    found = np.add.reduceat(below, starts, axis=1)
+    i = starts + np.clip(found - 1, 0, np.maximum(counts - 2, 0))  # (n, C) interval starts
+    j = np.minimum(i + 1, ends - 1)  # a single key: itself twice, at s 0
+    ti, span = keys[i], keys[j] - keys[i]
+    tt = np.broadcast_to(t[:, None], i.shape)
+    past = (tt > ti) | ((tt == ti) & (side == "right"))
+    with np.errstate(over="ignore"):  # a span of a few ulps: s is clipped to 1 anyway
+        s = np.where(span > 0, (tt - ti) / np.where(span > 0, span, 1.0), past * 1.0)
+    s = np.where(counts < 2, 0.0, np.clip(s, 0.0, 1.0))
+    out = _between(values, i.ravel(), j.ravel(), s.ravel(), rotation)
+    return out.reshape(*i.shape, values.shape[1])
+
+
 def _between(
     values: np.ndarray, lo: np.ndarray, hi: np.ndarray, s: np.ndarray, rotation: bool
 ) -> np.ndarray:

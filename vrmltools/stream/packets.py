@@ -20,7 +20,7 @@ from vrmltools.anim.interpolate import (
     Side,
     cycle_position,
     sample_channels,
-    sample_keys_many,
+    sample_runs,
     sharing_keys,
 )
 from vrmltools.errors import StreamError
@@ -403,48 +403,43 @@ def sample_packet(
     """Every channel's values (n, width) at stream times ``t`` from this packet alone: what a
     player does each frame after a seek.  Each time is turned into its TimeSensor state
     (cycle, fraction) and sampled among the frames of that cycle, so a loop jumps from its
-    last key to its first as the browser does.  Channels with the same frames, timing and
-    kind are sampled together."""
-    groups: dict[tuple[bytes, bytes, Timing, bool, int], list[Frames]] = {}
+    last key to its first as the browser does.  Channels of one timing, kind and width are
+    sampled together, whatever their frames (a rate level culls each channel its own way)."""
+    groups: dict[tuple[Timing, bool, int], list[Frames]] = {}
     for frames in packet.frames:
         row = rows[frames.channel]
-        key = (
-            frames.cycles.tobytes(),
-            frames.keys.tobytes(),
-            row.timing,
-            row.is_rotation,
-            row.width,
-        )
-        groups.setdefault(key, []).append(frames)
+        groups.setdefault((row.timing, row.is_rotation, row.width), []).append(frames)
     out: dict[int, np.ndarray] = {}
     for members in groups.values():
         row = rows[members[0].channel]
-        stacked = np.stack([f.values for f in members], axis=1)
-        state = cycle_position(row, t, side)
-        values = sample_cycles(
-            members[0].cycles, members[0].keys, stacked, row.is_rotation, state, side
-        )
+        values = sample_cycles(members, row.is_rotation, cycle_position(row, t, side), side)
         for k, frames in enumerate(members):
             out[frames.channel] = values[:, k, :]
     return out
 
 
 def sample_cycles(
-    cycles: np.ndarray,
-    keys: np.ndarray,
-    values: np.ndarray,
-    rotation: bool,
-    state: np.ndarray,
-    side: Side = "right",
+    members: list[Frames], rotation: bool, state: np.ndarray, side: Side = "right"
 ) -> np.ndarray:
-    """Values (n, C, width) at TimeSensor states (n, 2) from frames (cycle, key) with
-    ``values`` (F, C, width); a cycle the frames do not reach holds the nearest end."""
-    out = np.empty((state.shape[0], *values.shape[1:]))
+    """Values (n, C, width) of the channels' frames at TimeSensor states (n, 2), each
+    channel among its own frames of the state's cycle; a cycle a channel's frames do not
+    reach holds its nearest end."""
+    counts = np.array([len(f.keys) for f in members], dtype=np.intp)
+    starts = np.cumsum(counts) - counts
+    cycles = np.concatenate([f.cycles for f in members])
+    keys = np.concatenate([f.keys for f in members])
+    values = np.concatenate([f.values for f in members])
+    out = np.empty((state.shape[0], len(members), values.shape[1]))
+    first = cycles[starts]
     for cycle in np.unique(state[:, 0]):
         at = state[:, 0] == cycle
-        mine = cycles == cycle
-        if mine.any():
-            out[at] = sample_keys_many(keys[mine], values[mine], rotation, state[at, 1], side)
-        else:
-            out[at] = values[0] if cycle < cycles[0] else values[-1]
+        inside = np.add.reduceat(cycles == cycle, starts)  # each channel's frames in it
+        out[at] = values[np.where(cycle < first, starts, starts + counts - 1)]  # not reached
+        mine = np.flatnonzero(inside > 0)
+        if mine.size:
+            rows = np.flatnonzero(cycles == cycle)  # channel after channel, in frame order
+            found = sample_runs(
+                keys[rows], values[rows], inside[mine], rotation, state[at, 1], side
+            )
+            out[np.ix_(at, mine)] = found
     return out
