@@ -192,6 +192,14 @@ def test_priority_table_orders_by_final_priority_and_marks_corrections():
         "FP",
     ]
     assert text.splitlines()[1].endswith("*") and "Near/hanim_l_wrist" in text
+    # with the rd weights, their logs, corrected as FP is; a weight of 0 has none
+    rows, _ = priority_table(places, rules, {1: 0.5, 2: 2.0, 3: 0.0})
+    assert rows[0].rd == pytest.approx(math.log(0.5) + 4) and rows[1].rd == pytest.approx(
+        math.log(2)
+    )
+    assert rows[2].rd is None and rows[2].as_dict()["rd"] is None
+    lines = format_priority_table(rows).splitlines()
+    assert lines[0].split()[-1] == "rd" and lines[1].endswith("3.31*") and lines[3].endswith(" -")
 
 
 WALKERS = """#VRML V2.0 utf8

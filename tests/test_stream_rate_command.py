@@ -4,6 +4,7 @@ player switching level at packet boundaries."""
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -132,7 +133,7 @@ def test_split_dynamic_culls_the_channel_that_hardly_moves_first(tmp_path):
     assert dynamic["STILL"] < dynamic["MOVING"]  # the still one first, by its motion
 
 
-def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path, capsys):
+def test_priorities_prints_lp_gp_fp_rd_and_applies_hand_corrections(world, tmp_path, capsys):
     rules = tmp_path / "fix.txt"
     rules.write_text("L.intensity =5\nNothing* +1\n")
     assert main(["priorities", str(world), "--json", "--priorities", str(rules)]) == 0
@@ -143,9 +144,16 @@ def test_priorities_prints_lp_gp_fp_and_applies_hand_corrections(world, tmp_path
     assert rows[0]["name"] == "L.intensity" and rows[0]["fp"] == 5 and rows[0]["corrected"]
     assert {r["name"] for r in rows} == {"A.translation", "A.rotation", "L.intensity"}
     assert all(np.isclose(r["fp"], r["lp"] + r["gp"]) for r in rows[1:])
+    # rd's weight on FP's scale: the light's intensity counts 5 cm a full change (ln 0.05)
+    # at its distance, and the correction that set FP to 5 moves it as far
+    light = rows[0]
+    uncorrected = math.log(0.05) + light["gp"]
+    assert light["rd"] == pytest.approx(uncorrected + 5 - light["lp"] - light["gp"])
+    moved = next(r for r in rows if r["name"] == "A.translation")
+    assert moved["rd"] == pytest.approx(moved["gp"])  # a position counts one to one
     assert "[S152]" in captured.err  # the rule that matched nothing
     assert main(["priorities", str(world)]) == 0
-    assert capsys.readouterr().out.splitlines()[0].split()[-3:] == ["LP", "GP", "FP"]
+    assert capsys.readouterr().out.splitlines()[0].split()[-4:] == ["LP", "GP", "FP", "rd"]
 
 
 def test_a_player_switches_level_at_any_packet_boundary():

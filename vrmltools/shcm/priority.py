@@ -255,7 +255,10 @@ class ChannelPlace:
 
 @dataclass(frozen=True)
 class PriorityRow:
-    """One line of the table: ``fp`` after hand corrections, ``lp + gp`` before them."""
+    """One line of the table: ``fp`` after hand corrections, ``lp + gp`` before them;
+    ``rd`` the log of the channel's rate-distortion weight, corrections applied (on FP's
+    scale: the log of the visual angle its error moves, with the measured chain below a
+    joint in place of the depth estimate), None when not given or 0."""
 
     id: int
     name: str
@@ -264,6 +267,7 @@ class PriorityRow:
     lp: float
     gp: float
     fp: float
+    rd: float | None = None
 
     @property
     def corrected(self) -> bool:
@@ -274,30 +278,52 @@ class PriorityRow:
 
 
 def priority_table(
-    places: Sequence[ChannelPlace], rules: Sequence[PriorityRule] = ()
+    places: Sequence[ChannelPlace],
+    rules: Sequence[PriorityRule] = (),
+    weights: Mapping[int, float] | None = None,
 ) -> tuple[list[PriorityRow], list[Diagnostic]]:
     """LP, GP and FP of every channel, hand corrections applied, highest FP first (ties by
-    id); the warnings are rules that matched nothing (S152)."""
+    id), and with the channels' rd ``weights`` before corrections (``rd_weight``) the log
+    of each, corrected as FP is; the warnings are rules that matched nothing (S152)."""
     lp = {p.id: local_priority(p.depth, p.max_depth) for p in places}
     gp = {p.id: global_priority(p.distance) for p in places}
     fp, warnings = apply_priority_rules(
         {p.id: lp[p.id] + gp[p.id] for p in places}, {p.id: p.names for p in places}, rules
     )
     rows = [
-        PriorityRow(p.id, p.names[0], p.depth, p.distance, lp[p.id], gp[p.id], fp[p.id])
+        PriorityRow(
+            p.id,
+            p.names[0],
+            p.depth,
+            p.distance,
+            lp[p.id],
+            gp[p.id],
+            fp[p.id],
+            _log_weight(weights, p.id, fp[p.id] - lp[p.id] - gp[p.id]),
+        )
         for p in places
     ]
     return sorted(rows, key=lambda r: (-r.fp, r.id)), warnings
 
 
+def _log_weight(weights: Mapping[int, float] | None, n: int, correction: float) -> float | None:
+    w = None if weights is None else weights.get(n)
+    return None if w is None or not w > 0 else math.log(w) + correction
+
+
 def format_priority_table(rows: Sequence[PriorityRow]) -> str:
     """The table as aligned text, one channel a line (``*`` marks a hand correction)."""
     width = max([len(r.name) for r in rows] + [7])
-    lines = [f"{'channel':>7}  {'name':<{width}}  depth  distance      LP      GP      FP"]
+    rd = any(r.rd is not None for r in rows)
+    head = f"{'channel':>7}  {'name':<{width}}  depth  distance      LP      GP      FP"
+    lines = [head + ("       rd" if rd else "")]
     for r in rows:
         mark = "*" if r.corrected else " "
-        lines.append(
+        line = (
             f"{r.id:>7}  {r.name:<{width}}  {r.depth:>5}  {r.distance:>8.2f}  "
             f"{r.lp:>6.2f}  {r.gp:>6.2f}  {r.fp:>6.2f}{mark}"
         )
+        if rd:
+            line += f"  {r.rd:>6.2f}{mark}" if r.rd is not None else "       -"
+        lines.append(line)
     return "\n".join(lines) + "\n"

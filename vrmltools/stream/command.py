@@ -208,7 +208,7 @@ def cmd_priorities(args: argparse.Namespace) -> int:
         ranks = scene_priorities(scene, channels, np.array([0.0, args.packet]), (), args.viewpoint)
     except ViewpointError as mistake:
         raise UsageError(str(mistake)) from None
-    rows, warnings = priority_table(ranks.places, rules)
+    rows, warnings = priority_table(ranks.places, rules, ranks.weights(0))
     emit(scene.diagnostics + warnings)
     if args.json:
         print_json({"file": args.input, "channels": [r.as_dict() for r in rows]})
