@@ -56,6 +56,7 @@ from vrmltools.anim.diff import animated_fields, world_matrices
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.priority import parse_priority_rules
+from vrmltools.shcm.scene import eye_positions
 from vrmltools.stream.cull import RateOptions
 from vrmltools.stream.pack import pack, pack_packets, unpack_lenient
 from vrmltools.stream.packets import DataPacket, channels_from_packets
@@ -121,9 +122,13 @@ def joint_names(scene: Scene) -> set[str]:
 AXES = np.eye(3) * VIRTUAL_VERTEX_M
 
 
-def pose_errors(reference: dict, decoded: dict, joints: set[str]) -> dict[str, dict[str, float]]:
+def pose_errors(
+    reference: dict, decoded: dict, joints: set[str], nearness: dict[str, np.ndarray]
+) -> dict[str, dict[str, float]]:
     """Per character, in cm: at its Joints mean/p99/max, at every named point (Sites
-    included) ``all_mean``/``all_max``, and the virtual-vertex error ``vv_mean``/``vv_max``."""
+    included) ``all_mean``/``all_max``, and the virtual-vertex error ``vv_mean``/``vv_max``;
+    ``max_near`` is the Joints' max as a visual angle, in cm at the character's nearest
+    distance (each frame's error times ``nearness``, that distance over the frame's)."""
     out = {}
     for name, poses in reference.items():
         mine = decoded[name]
@@ -143,7 +148,20 @@ def pose_errors(reference: dict, decoded: dict, joints: set[str]) -> dict[str, d
             "all_mean": float(point.mean()),
             "vv_max": float(virtual.max()),
             "vv_mean": float(virtual.mean()),
+            "max_near": float((joint.max(axis=1) * nearness[name]).max()),
         }
+    return out
+
+
+def nearness(scene: Scene, channels: list[Channel], reference: dict, t: np.ndarray) -> dict:
+    """Per character, its nearest distance from the viewpoint over its distance at each
+    frame (the viewpoint as ``split`` sees it: its position channel, when it has one)."""
+    eye = eye_positions(scene, channels, t)
+    out = {}
+    for name, poses in reference.items():
+        root = next(j for j in poses if j.endswith("HumanoidRoot"))
+        distance = np.linalg.norm(poses[root][:, :3, 3] - eye, axis=1)
+        out[name] = distance.min() / distance
     return out
 
 
@@ -170,7 +188,13 @@ class Speed:
 
 
 def run_method(
-    name: str, scene: Path, rates: tuple[float, ...], t: np.ndarray, reference: dict, repeat: int
+    name: str,
+    scene: Path,
+    rates: tuple[float, ...],
+    t: np.ndarray,
+    reference: dict,
+    near: dict,
+    repeat: int,
 ) -> tuple[list[Row], Speed]:
     """The method's rows and its times (timed in a process of their own:
     ``bench/shcm_timing.py``)."""
@@ -194,7 +218,7 @@ def run_method(
         ]
         budget = int(rate * result.stream.packet_duration)
         poses = character_poses(result.structure, channels + kept, t)
-        errors = pose_errors(reference, poses, joints)
+        errors = pose_errors(reference, poses, joints, near)
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
@@ -301,6 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     t = np.arange(round(args.seconds * 30) + 1) / 30.0
     everything = extract(original, strippable=False).channels
     reference = character_poses(original, everything, t)
+    near = nearness(original, everything, reference, t)
     nearest = min(reference)  # a_...: the characters are named by distance
     lossless, quantized = raw_rates(text, args.seconds)
     print(
@@ -313,7 +338,7 @@ def main(argv: list[str] | None = None) -> int:
         scene = Path(folder) / "scene.wrl"
         scene.write_text(text, encoding="utf-8")
         methods = args.methods.split(",")
-        results = [run_method(m, scene, rates, t, reference, args.repeat) for m in methods]
+        results = [run_method(m, scene, rates, t, reference, near, args.repeat) for m in methods]
         tool_s = reference_seconds(scene, args.repeat)
     rows: list[Row] = []
     speeds = {}
@@ -378,7 +403,9 @@ def report_targets(rows: list[Row], speeds: dict[str, Speed], nearest: str, seco
         print(
             f"  {method} at 10 kbps, nearest joint mean <= 1 cm and max <= 5 cm: mean "
             f"{e['mean']:.2f}, max {e['max']:.2f}: {'met' if ok else 'NOT met'} (with the "
-            f"Sites: mean {e['all_mean']:.2f}, max {e['all_max']:.2f})"
+            f"Sites: mean {e['all_mean']:.2f}, max {e['all_max']:.2f}); the max as a visual "
+            f"angle, in cm at the character's nearest distance: {e['max_near']:.2f} "
+            f"({'within' if e['max_near'] <= 5.0 else 'over'} 5 cm)"
         )
     if "rd" in at and "paper" in at:
         rd, paper = at["rd"].errors[nearest]["mean"], at["paper"].errors[nearest]["mean"]

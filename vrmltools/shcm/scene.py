@@ -140,7 +140,7 @@ def scene_priorities(
     for root in scene.nodes:
         for name, at in world_positions(root, animated, t.size).items():
             positions.setdefault(name, at)
-    eye = _eye(scene, channels, t, viewpoint)
+    eye = eye_positions(scene, channels, t, viewpoint)
     seats = _seats(scene, channels, positions)
     instances = _instance_origins(scene, {s.proto for s in seats if s.proto}, animated, t.size)
     distances = np.empty((bounds.size - 1, len(channels)))
@@ -220,9 +220,12 @@ def find_viewpoint(scene: Scene, viewpoint: str | None) -> Node | None:
     return next((n for n in scene.walk(unique=True) if n.type == "Viewpoint"), None)
 
 
-def _eye(
-    scene: Scene, channels: Sequence[Channel], t: np.ndarray, viewpoint: str | None
+def eye_positions(
+    scene: Scene, channels: Sequence[Channel], t: np.ndarray, viewpoint: str | None = None
 ) -> np.ndarray:
+    """Where the viewpoint priorities are seen from is at times ``t`` (n, 3): ``--viewpoint
+    DEF`` or the first Viewpoint, its ``position`` as a channel drives it, else the VRML
+    default eye."""
     node = find_viewpoint(scene, viewpoint)
     if node is None:
         return np.broadcast_to(np.array(DEFAULT_EYE), (t.size, 3))
