@@ -88,6 +88,32 @@ ROUTE P.value_changed TO S.set_rotation
     assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", decoded]) == 0
 
 
+@pytest.mark.parametrize("interval", ["1e-7", "1e-300"])
+def test_a_cycle_shorter_than_the_stream_format_takes_stays_in_the_structure(tmp_path, interval):
+    """Found by a fuzz run: split wrote a 1e-7 s cycleInterval, which every reader of the
+    .vas then refused (S114); such a channel is not streamed, and the world round-trips."""
+    world = tmp_path / "w.wrl"
+    world.write_text(
+        HEADER
+        + f"""
+DEF T Transform {{ }}
+DEF C TimeSensor {{ cycleInterval {interval} loop TRUE }}
+DEF P PositionInterpolator {{ key [ 0 1 ] keyValue [ 0 0 0, 1 1 1 ] }}
+ROUTE C.fraction_changed TO P.set_fraction
+ROUTE P.value_changed TO T.set_translation
+""",
+        encoding="utf-8",
+    )
+    found = extract(vrmltools.load(world))
+    assert found.channels == [] and [d.code for d in found.diagnostics] == ["S101"]
+    assert "at least 1e-06 s" in found.diagnostics[0].message
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), "--rate", "18k"]) == 0
+    decoded = tmp_path / "decoded.wrl"
+    assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", str(decoded)]) == 0
+    assert "PositionInterpolator" in decoded.read_text()
+
+
 def test_a_route_inside_a_used_group_is_one_route_and_its_interpolator_streams():
     # USE shares the group; the ROUTEs written in its body are still one ROUTE each
     text = (

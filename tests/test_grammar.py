@@ -165,6 +165,15 @@ def test_syntax_error_is_located_with_caret():
     assert text.splitlines()[2].index("^") == 4 + 21
 
 
+def test_an_unexpected_token_is_named_by_its_kind_and_text():
+    with pytest.raises(VrmlSyntaxError) as caught:
+        vrmltools.parse(H + "DEF TS TimeSensor { }\nPositionInterpolator key [ 0 ] }", "w.wrl")
+    assert str(caught.value).startswith("w.wrl:3:22: error: unexpected name 'key'; expected '{'")
+    with pytest.raises(VrmlSyntaxError) as caught:
+        vrmltools.parse(H + "Group 3", "w.wrl")
+    assert "unexpected number '3'; expected '{'" in str(caught.value)
+
+
 def test_unexpected_end_of_file():
     with pytest.raises(VrmlSyntaxError) as caught:
         vrmltools.parse(H + "Group { children [")

@@ -16,6 +16,7 @@ from vrmltools.shcm.priority import (
     HANIM_MAX_DEPTH,
     LEAF_EXTENT_M,
     MAX_PRIORITY,
+    MAX_RULES_BYTES,
     ChannelPlace,
     apply_priority_rules,
     chain_lengths,
@@ -233,3 +234,13 @@ def test_a_priorities_file_that_is_not_utf8_is_located_by_line_and_column(tmp_pa
     with pytest.raises(VrmlError) as error:
         read_priority_rules(str(path))
     assert str(error.value.location) == f"{path}:2:3" and error.value.first.code == "S150"
+
+
+def test_a_priorities_file_far_too_large_is_refused_before_it_is_read(tmp_path):
+    """Found by a fuzz run: ``--priorities /dev/zero`` filled 2 GiB of memory first."""
+    path = tmp_path / "p.txt"
+    with open(path, "wb") as handle:
+        handle.truncate(MAX_RULES_BYTES + 1)  # sparse: no disk used
+    with pytest.raises(VrmlError) as error:
+        read_priority_rules(str(path))
+    assert error.value.first.code == "V103" and str(error.value.location) == str(path)

@@ -42,6 +42,8 @@ KINDS: dict[str, int] = {
     "NormalInterpolator": 3,
 }
 MULTI_POINT = frozenset({"CoordinateInterpolator", "NormalInterpolator"})
+MIN_CYCLE_S = 1e-6  # a shorter cycleInterval is no animation a player can show; the stream
+# format refuses it too (S114), so such a channel stays in the structure
 ROTATION_KINDS = frozenset({"OrientationInterpolator"})
 
 # The channel type of the paper's table, from the interpolator kind and the target field.
@@ -319,6 +321,10 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
     timing = timing_of(ins[0].source_node)
     if not timing.cycle_interval > 0:
         return "its TimeSensor's cycleInterval is not positive"
+    if not (np.isfinite(timing.cycle_interval) and timing.cycle_interval >= MIN_CYCLE_S):
+        return (
+            f"its TimeSensor's cycleInterval is not a finite number of at least {MIN_CYCLE_S:g} s"
+        )
     return None
 
 

@@ -205,10 +205,14 @@ def _signed(sign: str, digits: str) -> float:
     return float(("-" if sign.endswith("-") else "") + digits)
 
 
+MAX_RULES_BYTES = 1 << 24  # a priorities file holds rules a line: far less than this (and
+# /dev/zero, given by mistake, is refused at once instead of filling memory)
+
+
 def read_priority_rules(path: str) -> list[PriorityRule]:
     """The rules of the priorities file at ``path`` (UTF-8)."""
     text = utf8_text(
-        read_bytes(path),
+        read_bytes(path, MAX_RULES_BYTES),
         path,
         lambda bad, at: VrmlError(f"priorities file is {bad}", at, code="S150"),
     )

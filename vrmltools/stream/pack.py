@@ -16,7 +16,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from vrmltools.anim.channels import KINDS, MULTI_POINT, Channel, RouteNames, Timing
+from vrmltools.anim.channels import KINDS, MIN_CYCLE_S, MULTI_POINT, Channel, RouteNames, Timing
 from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.model.names import NAME
 from vrmltools.stream import format as fmt
@@ -335,9 +335,6 @@ def _code(table: tuple[str, ...], value: int, what: str, reader: Reader, at: int
     if not 0 <= index < len(table):
         raise reader.fail(f"unknown {what} code {index}", at)
     return table[index]
-
-
-MIN_CYCLE_S = 1e-6  # a shorter cycleInterval is no animation a player can show
 
 
 def unpack_channel(reader: Reader, offset: int) -> tuple[Channel, int]:

@@ -154,7 +154,8 @@ def _describe_token(token: Any) -> str:
     value = utf8(token).decode("utf-8", "replace") if isinstance(token.value, str) else ""
     if len(value) > 40:
         value = value[:37] + "..."
-    return f"{kind} {value!r}" if kind.startswith("a ") else repr(value)
+    # "unexpected name 'key'": the kind without the article "expected a name" needs
+    return f"{kind.removeprefix('a ')} {value!r}" if kind.startswith("a ") else repr(value)
 
 
 def _one_of(names: list[str]) -> str:
