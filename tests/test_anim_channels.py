@@ -65,53 +65,45 @@ ROUTE I.value_changed TO T.set_translation
     assert found.diagnostics[0].location.line == 5  # DEF I, located
 
 
+def _stays_and_round_trips(tmp_path, body: str, why: str, *split: str) -> None:
+    """The world ``HEADER + body`` has one Interpolator that stays in the structure for
+    ``why`` (S101), and splits (with ``split``'s options) and decodes with it there."""
+    world = tmp_path / "w.wrl"
+    world.write_text(HEADER + body, encoding="utf-8")
+    found = extract(vrmltools.load(world))
+    assert found.channels == [] and [d.code for d in found.diagnostics] == ["S101"]
+    assert why in found.diagnostics[0].message
+    out = tmp_path / "out"
+    assert main(["split", str(world), "-o", str(out), *split]) == 0
+    decoded = tmp_path / "decoded.wrl"
+    assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", str(decoded)]) == 0
+    assert "Interpolator" in decoded.read_text()
+
+
 def test_an_interpolator_routed_to_an_event_its_target_lacks_stays_and_is_reported(tmp_path):
     # the reader only warns of such a ROUTE (V404); streamed, decode could not restore it
-    world = tmp_path / "w.wrl"
-    world.write_text(
-        HEADER
-        + """
+    body = """
 DEF S Script { url "javascript: function initialize() { }" }
 DEF C TimeSensor { loop TRUE }
 DEF P OrientationInterpolator { key [ 0 1 ] keyValue [ 0 1 0 0, 0 1 0 1 ] }
 ROUTE C.fraction_changed TO P.set_fraction
 ROUTE P.value_changed TO S.set_rotation
-""",
-        encoding="utf-8",
-    )
-    found = extract(vrmltools.load(world))
-    assert found.channels == [] and [d.code for d in found.diagnostics] == ["S101"]
-    assert "S (Script) has no eventIn set_rotation" in found.diagnostics[0].message
-    out = tmp_path / "out"
-    assert main(["split", str(world), "-o", str(out)]) == 0
-    decoded = str(tmp_path / "decoded.wrl")
-    assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", decoded]) == 0
+"""
+    _stays_and_round_trips(tmp_path, body, "S (Script) has no eventIn set_rotation")
 
 
 @pytest.mark.parametrize("interval", ["1e-7", "1e-300"])
 def test_a_cycle_shorter_than_the_stream_format_takes_stays_in_the_structure(tmp_path, interval):
     """Found by a fuzz run: split wrote a 1e-7 s cycleInterval, which every reader of the
     .vas then refused (S114); such a channel is not streamed, and the world round-trips."""
-    world = tmp_path / "w.wrl"
-    world.write_text(
-        HEADER
-        + f"""
+    body = f"""
 DEF T Transform {{ }}
 DEF C TimeSensor {{ cycleInterval {interval} loop TRUE }}
 DEF P PositionInterpolator {{ key [ 0 1 ] keyValue [ 0 0 0, 1 1 1 ] }}
 ROUTE C.fraction_changed TO P.set_fraction
 ROUTE P.value_changed TO T.set_translation
-""",
-        encoding="utf-8",
-    )
-    found = extract(vrmltools.load(world))
-    assert found.channels == [] and [d.code for d in found.diagnostics] == ["S101"]
-    assert "at least 1e-06 s" in found.diagnostics[0].message
-    out = tmp_path / "out"
-    assert main(["split", str(world), "-o", str(out), "--rate", "18k"]) == 0
-    decoded = tmp_path / "decoded.wrl"
-    assert main(["decode", str(out / "w.wrl"), str(out / "w.vas"), "-o", str(decoded)]) == 0
-    assert "PositionInterpolator" in decoded.read_text()
+"""
+    _stays_and_round_trips(tmp_path, body, "at least 1e-06 s", "--rate", "18k")
 
 
 def test_a_route_inside_a_used_group_is_one_route_and_its_interpolator_streams():
