@@ -236,6 +236,23 @@ def test_a_player_reads_each_packet_once_while_it_plays(monkeypatch):
     assert _played_reads(stream, monkeypatch) == [0, 1, 2, 3]
 
 
+def test_a_rate_too_low_for_a_stream_shorter_than_a_packet_says_the_stream_is_short(
+    tmp_path, capsys
+):
+    """Found by a fuzz run: the error named the packet's length only, not why it is short."""
+    world = tmp_path / "w.wrl"
+    world.write_text(SMALL_WORLD.replace("cycleInterval 4", "cycleInterval 1e-5"))
+    assert "cycleInterval 1e-5" in world.read_text()
+    assert main(["split", str(world), "-o", str(tmp_path / "o"), "--rate", "18k"]) == 2
+    err = capsys.readouterr().err
+    assert "--rate 18000: a 1e-05 s packet may take 0 bits" in err
+    assert "the stream lasts 1e-05 s (its longest cycle; --duration S streams longer)" in err
+    args = ["split", str(world), "-o", str(tmp_path / "p"), "--rate", "18k", "--duration", "1e-5"]
+    assert main(args) == 2
+    assert "(--duration), and so does its one packet" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists() and not (tmp_path / "p").exists()
+
+
 def test_split_rate_of_a_world_without_animation_writes_empty_levels(tmp_path, capsys):
     """A folder converted at rates holds still worlds too: each level is the empty stream
     (which fits any budget), with a warning, and decodes at any level to the world."""

@@ -22,7 +22,7 @@ from vrmltools.io import write_files
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
 from vrmltools.shcm.priority import PriorityRule
 from vrmltools.shcm.scene import find_viewpoint, scene_priorities
-from vrmltools.stream.cull import RateOptions, cull_stream
+from vrmltools.stream.cull import RateError, RateOptions, cull_stream
 from vrmltools.stream.guard import guarded_cull
 from vrmltools.stream.pack import pack
 from vrmltools.stream.packets import MAX_FRAMES, Stream, packetize, stream_duration, table_row
@@ -113,12 +113,25 @@ def split_scene(
         importance = ranks.priorities if rates.method == "paper" else ranks.weights
         rows = {c.number: c for c in stream.channels}
         precision = ranks.weights if rates.adaptive else None
-        if rates.max_error is None:
-            stream.packets = list(cull_stream(packets, rows, rates, importance, precision))
-        else:
-            culled, missed = guarded_cull(scene, channels, stream, rates, ranks, precision)
-            stream.packets = list(culled)
-            diagnostics.extend(missed)
+        try:
+            if rates.max_error is None:
+                stream.packets = list(cull_stream(packets, rows, rates, importance, precision))
+            else:
+                culled, missed = guarded_cull(scene, channels, stream, rates, ranks, precision)
+                stream.packets = list(culled)
+                diagnostics.extend(missed)
+        except RateError as error:
+            if length >= packet:
+                raise
+            # a stream shorter than a packet is one packet as short: say why it is
+            why = (
+                "its longest cycle; --duration S streams longer"
+                if duration is None
+                else "--duration"
+            )
+            raise RateError(
+                f"{error}: the stream lasts {length:g} s ({why}), and so does its one packet"
+            ) from None
         stream.levels = rates.levels()
     strip(scene, {id(n) for n in found.streamed}, {id(r) for r in found.routes})
     return SplitResult(scene, stream, diagnostics)
