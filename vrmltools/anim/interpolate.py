@@ -51,12 +51,16 @@ def segments(times: np.ndarray, t: np.ndarray, side: Side) -> tuple[np.ndarray, 
     i = np.clip(np.searchsorted(times, t, side=side) - 1, 0, last)
     if times.size < 2:
         return i, np.zeros(t.shape)
-    span = times[i + 1] - times[i]
+    return i, _fraction(t, times[i], times[i + 1] - times[i], side)
+
+
+def _fraction(t: np.ndarray, start: np.ndarray, span: np.ndarray, side: Side) -> np.ndarray:
+    """How far each time ``t`` is into its key interval (``start``, ``span``), in [0, 1]."""
     # a key written twice is a jump: past it (or, from the right, at it) take the later value
-    past = (t > times[i]) | ((t == times[i]) & (side == "right"))
+    past = (t > start) | ((t == start) & (side == "right"))
     with np.errstate(over="ignore"):  # a span of a few ulps: s is clipped to 1 anyway
-        s = np.where(span > 0, (t - times[i]) / np.where(span > 0, span, 1.0), past * 1.0)
-    return i, np.clip(s, 0.0, 1.0)
+        s = np.where(span > 0, (t - start) / np.where(span > 0, span, 1.0), past * 1.0)
+    return np.clip(s, 0.0, 1.0)
 
 
 def sample_keys(
@@ -94,7 +98,7 @@ def sample_runs(
     """:func:`sample_keys` of C channels with keys of their own, at once: their keys end to
     end, ``counts[c]`` of channel ``c`` (ascending, at least one each), with those rows of
     ``values`` (rows, width); gives (n, C, width), each channel's values bit for bit what
-    :func:`sample_keys` gives it (the same element-wise steps as :func:`segments`)."""
+    :func:`sample_keys` gives it (its fractions are :func:`segments`' :func:`_fraction`)."""
     t = np.asarray(t, dtype=np.float64)
     starts = np.cumsum(counts) - counts
     ends = starts + counts
@@ -103,12 +107,8 @@ def sample_runs(
     found = np.add.reduceat(below, starts, axis=1)
     i = starts + np.clip(found - 1, 0, np.maximum(counts - 2, 0))  # (n, C) interval starts
     j = np.minimum(i + 1, ends - 1)  # a single key: itself twice, at s 0
-    ti, span = keys[i], keys[j] - keys[i]
-    tt = np.broadcast_to(t[:, None], i.shape)
-    past = (tt > ti) | ((tt == ti) & (side == "right"))
-    with np.errstate(over="ignore"):  # a span of a few ulps: s is clipped to 1 anyway
-        s = np.where(span > 0, (tt - ti) / np.where(span > 0, span, 1.0), past * 1.0)
-    s = np.where(counts < 2, 0.0, np.clip(s, 0.0, 1.0))
+    s = _fraction(t[:, None], keys[i], keys[j] - keys[i], side)
+    s = np.where(counts < 2, 0.0, s)
     out = _between(values, i.ravel(), j.ravel(), s.ravel(), rotation)
     return out.reshape(*i.shape, values.shape[1])
 

@@ -433,11 +433,12 @@ def sample_cycles(
     first = cycles[starts]
     for cycle in np.unique(state[:, 0]):
         at = state[:, 0] == cycle
-        inside = np.add.reduceat(cycles == cycle, starts)  # each channel's frames in it
+        in_cycle = cycles == cycle
+        inside = np.add.reduceat(in_cycle, starts)  # each channel's frames in it
         out[at] = values[np.where(cycle < first, starts, starts + counts - 1)]  # not reached
         mine = np.flatnonzero(inside > 0)
         if mine.size:
-            rows = np.flatnonzero(cycles == cycle)  # channel after channel, in frame order
+            rows = np.flatnonzero(in_cycle)  # channel after channel, in frame order
             found = sample_runs(
                 keys[rows], values[rows], inside[mine], rotation, state[at, 1], side
             )

@@ -100,12 +100,13 @@ class Player:
         rows = self.channels_at(t)
         k = self.packet_index(t, level)
         packet = self._packet(level, k)
-        self._history(level).offer(k, packet)  # played in order, each packet is read once
+        history = self._history(level)
+        history.offer(k, packet)  # played in order, each packet is read once
         values = sample_packet(packet, rows, np.array([t], dtype=np.float64))
         out = {number: v[0] for number, v in values.items()}
         for number in rows:
             if number not in out:
-                held = self._held(level, k, number)
+                held = history.held(k, number)
                 if held is not None:
                     out[number] = held
         return out
@@ -114,12 +115,8 @@ class Player:
         """One channel's value at ``t`` from level ``level`` (KeyError if it has none)."""
         return self.sample(t, level)[number]
 
-    def _held(self, level: int, k: int, number: int) -> np.ndarray | None:
-        """The last value channel ``number`` showed before packet ``k`` of ``level`` (or the
-        first it shows after, when it has shown none yet; None when it never shows)."""
-        return self._history(level).held(k, number)
-
     def _history(self, level: int) -> _Shown:
+        """What the packets of ``level`` showed, as far as read."""
         shown = self._shown.get(level)
         if shown is None:
             count = len(self.entries[level])
@@ -150,12 +147,15 @@ class _Shown:
         self.first: dict[int, np.ndarray] = {}
 
     def held(self, k: int, number: int) -> np.ndarray | None:
-        """Channel ``number``'s value over packet ``k``, which lacks it."""
+        """Channel ``number``'s value over packet ``k``, which lacks it: the last it showed
+        before, else the first it shows after (None when it never shows)."""
         self._read_to(k)
         value = self.before[k].get(number)
-        while value is None and number not in self.first and len(self.before) <= self._count:
-            self._read_to(len(self.before))  # shown nothing yet: the first it shows after
-        return value if value is not None else self.first.get(number)
+        if value is not None:
+            return value
+        while number not in self.first and len(self.before) <= self._count:
+            self._read_to(len(self.before))  # shown nothing yet: read on to its first
+        return self.first.get(number)
 
     def offer(self, k: int, packet: DataPacket) -> None:
         """Packet ``k``, read to be sampled: taken in when it is the next to read."""

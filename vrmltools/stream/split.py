@@ -121,7 +121,7 @@ def split_scene(
                 stream.packets = list(culled)
                 diagnostics.extend(missed)
         except RateError as error:
-            if length >= packet:
+            if not 0 < length < packet:  # (a 0 s stream's error says so itself)
                 raise
             # a stream shorter than a packet is one packet as short: say why it is
             why = (
