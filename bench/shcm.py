@@ -177,12 +177,14 @@ def raw_rates(text: str, seconds: float) -> tuple[float, float]:
 @dataclass(frozen=True)
 class Speed:
     """A method's times, the best of ``--repeat`` each, in seconds: the encode with the
-    culling in one process and with ``split``'s default of ``jobs`` processes, the parse
-    inside both, and the decode of a level (the mean over the levels)."""
+    culling in one process and with ``split``'s default of ``jobs`` processes, each level's
+    encode alone in one process (``split`` at that rate only), the parse inside each, and
+    the decode of a level (the mean over the levels)."""
 
     encode_s: float
     encode_jobs_s: float
     jobs: int
+    level_encode_s: tuple[float, ...]
     parse_s: float
     decode_s: float
 
@@ -267,6 +269,7 @@ def timings(name: str, scene: Path, stream: Path, rates: tuple[float, ...], repe
         found["encode_s"],
         found["encode_jobs_s"],
         found["jobs"],
+        tuple(found["level_encode_s"]),
         found["parse_s"],
         sum(found["decode_s"]) / len(rates),
     )
@@ -381,11 +384,13 @@ def speed_line(speed: Speed, seconds: float, levels: int, tool_s: float | None) 
         if speed.jobs > 1
         else ""
     )
+    each = "/".join(f"{seconds / s:.0f}x" for s in speed.level_encode_s)
     return (
         f"encode {seconds / speed.encode_s:.0f}x real time in one process (all {levels} "
         f"levels, {speed.encode_s:.2f} s{versus}; parsing the VRML text {speed.parse_s:.2f} s "
-        f"of it){jobs}; decode {seconds / speed.decode_s:.0f}x real time per level "
-        f"({speed.decode_s * 1000:.0f} ms)"
+        f"of it){jobs}; each level alone in one process {each} "
+        f"({min(speed.level_encode_s):.2f}-{max(speed.level_encode_s):.2f} s); decode "
+        f"{seconds / speed.decode_s:.0f}x real time per level ({speed.decode_s * 1000:.0f} ms)"
     )
 
 
@@ -421,11 +426,13 @@ def report_targets(rows: list[Row], speeds: dict[str, Speed], nearest: str, seco
             if speed.jobs > 1
             else ""
         )
+        level = seconds / max(speed.level_encode_s)  # the slowest level
         decode = seconds / speed.decode_s
         print(
-            f"  {method}: encode {one:.0f}x in one process (>= 50x: "
-            f"{'met' if one >= 50 else 'NOT met'}){jobs}, decode {decode:.0f}x (>= 500x: "
-            f"{'met' if decode >= 500 else 'NOT met'})"
+            f"  {method}: encode {one:.0f}x in one process at every level at once (>= 50x: "
+            f"{'met' if one >= 50 else 'NOT met'}){jobs}, {level:.0f}x a level alone in one "
+            f"process (the slowest; >= 50x: {'met' if level >= 50 else 'NOT met'}), decode "
+            f"{decode:.0f}x a level (>= 500x: {'met' if decode >= 500 else 'NOT met'})"
         )
 
 

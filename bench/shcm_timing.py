@@ -12,9 +12,11 @@ hand corrections as a ``--priorities`` file's text; ``STREAM.vas`` is what they 
 ``SCENE.wrl``).  Prints JSON: ``decode_s`` per level (unpack the level and rebuild its
 Interpolators), ``encode_s`` (parse, split at every rate, pack, the culling in this process
 alone), ``encode_jobs_s`` (the same with ``split``'s default ``--jobs``, one per CPU:
-``jobs``, at most as many processes as the stream pays for) and ``parse_s`` (the parse
-alone, a part of both), each the best of ``repeat`` runs; the decodes run first, in a
-process that has read nothing else.
+``jobs``, at most as many processes as the stream pays for), ``level_encode_s`` per level
+(the same in one process at that level's rate alone: what an encoder for one bandwidth
+takes, beside ``decode_s``'s decoder of one level) and ``parse_s`` (the parse alone, a part
+of each), each the best of ``repeat`` runs; the decodes run first, in a process that has
+read nothing else.
 """
 
 from __future__ import annotations
@@ -61,8 +63,10 @@ def main(argv: list[str]) -> int:
     decode_s = [best_of(job["repeat"], decode(k)) for k in range(len(options.rates))]
     text = Path(argv[0]).read_text(encoding="utf-8")
 
-    def encode(jobs: int) -> Callable[[], object]:
+    def encode(jobs: int, level: int | None = None) -> Callable[[], object]:
         rates = replace(options, jobs=jobs)
+        if level is not None:
+            rates = replace(rates, rates=(options.rates[level],))
 
         def run() -> bytes:
             result = split_scene(parse(text), packet=job["packet"], rates=rates, rules=rules)
@@ -72,9 +76,11 @@ def main(argv: list[str]) -> int:
 
     encode_s = best_of(job["repeat"], encode(1))
     encode_jobs_s = best_of(job["repeat"], encode(jobs)) if jobs > 1 else encode_s
+    level_s = [best_of(job["repeat"], encode(1, k)) for k in range(len(options.rates))]
     parse_s = best_of(job["repeat"], lambda: parse(text))
     found = {"encode_s": encode_s, "encode_jobs_s": encode_jobs_s, "jobs": jobs}
-    print(json.dumps({**found, "decode_s": decode_s, "parse_s": parse_s}))
+    each = {"level_encode_s": level_s, "decode_s": decode_s}
+    print(json.dumps({**found, **each, "parse_s": parse_s}))
     return 0
 
 

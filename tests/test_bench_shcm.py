@@ -49,6 +49,8 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     assert "parsing the VRML text" in printed  # the encode's share the reader takes
     for speed in result["speeds"].values():  # one culling process, and split's default
         assert 0 < speed["parse_s"] < speed["encode_s"] and speed["encode_jobs_s"] > 0
+        assert len(speed["level_encode_s"]) == 2  # each level alone, the parse in each
+        assert all(speed["parse_s"] < s for s in speed["level_encode_s"])
         assert speed["jobs"] == usable_cpus()
     assert ("split's default here" in printed) == (usable_cpus() > 1)
     if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode
