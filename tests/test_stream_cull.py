@@ -12,7 +12,7 @@ from corpus import animated_files, ids
 from vrmltools.cli import main
 from vrmltools.stream.cull import PacketSize, RateError, RateOptions, packet_channels
 from vrmltools.stream.pack import pack, unpack_lenient
-from vrmltools.stream.packets import DataPacket, channels_from_packets
+from vrmltools.stream.packets import DataPacket, channels_from_packets, sample_packet
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
 
@@ -217,3 +217,29 @@ def test_corpus_worlds_split_at_low_rates_and_decode_or_are_refused(tmp_path, en
         assert (
             main(["decode", str(structure), str(stream), "-o", str(decoded), "--level", level]) == 0
         )
+        assert_player_holds_what_the_packets_showed(stream.read_bytes(), int(level))
+
+
+def assert_player_holds_what_the_packets_showed(data: bytes, level: int) -> None:
+    """At each packet's middle, seeking backwards, a player shows what the packet gives,
+    and for each channel the packet lacks the last value an earlier packet showed, else
+    the first a later one shows, else nothing (found here by reading every packet)."""
+    from vrmltools.stream.player import Player
+
+    stream = unpack_lenient(data, level=level).stream
+    packets = stream.data_packets(level)
+    rows = {c.number: c for c in stream.channels}
+    shows = [{f.channel: f.values for f in p.frames} for p in packets]
+    player = Player(data, level=level)
+    for k in reversed(range(len(packets))):
+        t = packets[k].time + packets[k].duration / 2
+        expected = {n: v[0] for n, v in sample_packet(packets[k], rows, np.array([t])).items()}
+        for number in rows.keys() - expected.keys():
+            before = [s[number][-1] for s in shows[:k] if number in s]
+            after = [s[number][0] for s in shows[k + 1 :] if number in s]
+            if before or after:
+                expected[number] = before[-1] if before else after[0]
+        values = player.sample(t)
+        assert values.keys() == expected.keys()
+        for number, value in values.items():
+            assert np.array_equal(value, expected[number])

@@ -8,12 +8,13 @@ import math
 
 import numpy as np
 import pytest
-from test_stream_cull import SMALL_WORLD
+from test_stream_cull import SMALL_WORLD, assert_player_holds_what_the_packets_showed
 
 from vrmltools.cli import main
+from vrmltools.errors import StreamError
 from vrmltools.stream.cull import RateOptions
-from vrmltools.stream.pack import pack, unpack
-from vrmltools.stream.player import Player
+from vrmltools.stream.pack import Reader, pack, packet_presence, unpack, unpack_header, unpack_index
+from vrmltools.stream.player import Player, _Shown
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
 
@@ -213,13 +214,15 @@ def test_a_player_shows_what_the_decoded_level_plays_where_channels_are_left_out
                 assert np.allclose(value, expected, atol=1e-12)
 
 
-def _played_reads(stream, monkeypatch) -> list[int]:
-    """The packets a player reads playing ``stream`` at 30 samples a second, in order."""
+def _reads(stream, monkeypatch, times) -> list[int]:
+    """The packets a new player reads sampling ``stream`` at ``times``, in order."""
     read: list[int] = []
-    real = Player._read
-    monkeypatch.setattr(Player, "_read", lambda self, n, *a: read.append(n) or real(self, n, *a))
+    real = Player._read_data
+    monkeypatch.setattr(
+        Player, "_read_data", lambda self, level, ks: read.extend(ks) or real(self, level, ks)
+    )
     player = Player(pack(stream))
-    for t in np.arange(0.0, stream.duration, 1 / 30):
+    for t in times:
         player.sample(t)
     monkeypatch.undo()
     return read
@@ -228,12 +231,66 @@ def _played_reads(stream, monkeypatch) -> list[int]:
 def test_a_player_reads_each_packet_once_while_it_plays(monkeypatch):
     """Playing a level frame by frame reads each of its packets once, however many
     channels are left out of them; a channel that has not shown yet makes the player read
-    ahead to its first value, and those packets are read again when their turn comes."""
-    assert _played_reads(_culled_in_runs(), monkeypatch) == [0, 1, 2, 3, 1, 2, 3]
+    the packet it first shows in, which is read again when its turn comes; one that never
+    shows costs no read (the packets' presence bits say so)."""
+    frames = np.arange(0.0, 4.0, 1 / 30)
+    assert _reads(_culled_in_runs(), monkeypatch, frames) == [0, 2, 1, 2, 3]
     stream = split_scene(parse(SMALL_WORLD), rates=RateOptions((40000.0,))).stream
     for k, packet in enumerate(stream.data_packets(0)):  # left out after it has shown
         packet.frames = [f for f in packet.frames if f.channel != 0 or k in (0, 3)]
-    assert _played_reads(stream, monkeypatch) == [0, 1, 2, 3]
+    assert _reads(stream, monkeypatch, frames) == [0, 1, 2, 3]
+
+
+def test_a_seek_reads_the_packet_and_those_that_last_showed_what_it_lacks(monkeypatch):
+    """A seek reads the packet it lands in and, for each channel that packet lacks, the
+    packet that last showed it: not every packet before it."""
+    stream = _culled_in_runs()  # packet 2 lacks channels 0 (last in packet 0) and 2 (never)
+    assert _reads(stream, monkeypatch, [2.5]) == [2, 0]
+    assert _reads(stream, monkeypatch, [3.5]) == [3]
+    # what packet 0 showed is kept, the packet itself is not: sampled, it is read again
+    assert _reads(stream, monkeypatch, [3.5, 2.5, 2.6, 0.5, 1.5]) == [3, 2, 0, 0, 1]
+
+
+def test_a_player_keeps_what_recent_packets_showed_and_reads_older_ones_again(monkeypatch):
+    """What the packets showed is kept for the latest few (``KEPT``): with one kept, the
+    packets that last showed what a packet lacks are read again, and the values stay."""
+    monkeypatch.setattr(_Shown, "KEPT", 1)
+    stream = _culled_in_runs()
+    assert _reads(stream, monkeypatch, np.arange(0.0, 4.0, 1 / 30)) == [0, 2, 1, 0, 2, 2, 0, 3]
+    monkeypatch.setattr(_Shown, "KEPT", 1)
+    assert_player_holds_what_the_packets_showed(pack(stream), 0)
+
+
+@pytest.mark.parametrize("rates", [None, RateOptions((40000.0,))], ids=["float64", "quantized"])
+def test_a_packets_presence_names_the_channels_it_holds_without_its_frames(rates):
+    stream = split_scene(parse(SMALL_WORLD), rates=rates).stream
+    for k, packet in enumerate(stream.data_packets(0)):
+        packet.frames = [f for f in packet.frames if k != 2 and (f.channel + k) % 3]
+    data = pack(stream)
+    reader = Reader(data)
+    header = unpack_header(reader)
+    rows, levels = {c.number: c for c in header.channels}, {v.level: v for v in header.levels}
+    offsets = [e["offset"] for e in unpack_index(reader, header) if e["level"] == 0]
+    held = [packet_presence(reader, offset, rows, levels) for offset in offsets]
+    assert held == [[f.channel for f in p.frames] for p in unpack(data).data_packets(0)]
+    assert held == [[1, 2], [0, 1], [], [1, 2]]
+
+
+def test_a_damaged_packet_fails_where_it_is_sampled_and_the_others_play_on():
+    data = bytearray(pack(_culled_in_runs()))
+    reader = Reader(bytes(data))
+    header = unpack_header(reader)
+    entries = [e for e in unpack_index(reader, header) if e["level"] == 0]
+    data[entries[1]["offset"] + 28] ^= 0xFF  # the first byte of packet 1's body: its CRC fails
+    player = Player(bytes(data))
+    with pytest.raises(StreamError, match="CRC mismatch") as failure:
+        player.sample(1.5)
+    assert failure.value.packet == 1
+    values = player.sample(2.5)  # lacks channel 0, which packet 0 showed last
+    assert set(values) == {0, 1}
+    assert np.array_equal(
+        values[0], unpack(pack(_culled_in_runs())).data_packets(0)[0].frames[0].values[-1]
+    )
 
 
 def test_a_rate_too_low_for_a_stream_shorter_than_a_packet_says_the_stream_is_short(

@@ -32,7 +32,7 @@ from vrmltools.stream.packets import (
     apply_changes,
 )
 from vrmltools.stream.qcode import PacketTime, padded_bytes, valid_quantized
-from vrmltools.stream.qread import BodyLayout, body_frames, read_body
+from vrmltools.stream.qread import BodyLayout, body_frames, present_channels, read_body
 from vrmltools.stream.qwrite import Body, encode_bodies, encode_body
 
 PACKET_HEAD = fmt.STRUCTS["packet"].size
@@ -472,6 +472,29 @@ def unpack_packet(
     return packet, end
 
 
+def unpack_data_packets(
+    reader: Reader, places: Sequence[tuple[int, int, dict[int, Channel]]], levels: dict[int, Level]
+) -> list[DataPacket]:
+    """The data packets at ``places`` (packet number, offset, the channel table in force),
+    the frames of their quantized bodies made together: several packets cost about the
+    numpy calls of one.  Errors name the packet (``reader.packet``)."""
+    out, pending = [], []
+    for number, offset, rows in places:
+        reader.packet = number
+        try:
+            widths = {n: c.width for n, c in rows.items()}
+            packet, _, waiting = _read_packet(reader, offset, widths, rows, levels)
+        finally:
+            reader.packet = None
+        if not isinstance(packet, DataPacket):
+            raise reader.fail("a description packet where a data packet was expected", offset)
+        out.append(packet)
+        if waiting is not None:
+            pending.append(waiting)
+    _fill(pending)
+    return out
+
+
 class _Pending(NamedTuple):
     """A quantized data packet whose body's layout is read, its frames not made yet."""
 
@@ -489,12 +512,7 @@ def _read_packet(
     """:func:`unpack_packet`, but a quantized data packet comes back without its frames,
     pending (:func:`_fill` makes the frames of many packets at once)."""
     start = offset
-    head, offset = reader.record("packet", offset)
-    length = int(head["body_length"])
-    reader.need(offset, length, "the packet body")
-    body_end = offset + length
-    if not _crc_matches(reader, start, body_end):
-        raise reader.fail(f"corrupt packet at offset {start} (CRC mismatch)", start)
+    head, offset, body_end = _packet_head(reader, offset)
     kind = _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start)
     count = int(head["count"])
     time = float(head["time"])
@@ -535,6 +553,51 @@ def _read_packet(
     return packet, body_end, None
 
 
+def _packet_head(reader: Reader, offset: int) -> tuple[dict[str, Any], int, int]:
+    """The header of the packet at ``offset`` and where its body starts and ends, its
+    CRC checked."""
+    start = offset
+    head, offset = reader.record("packet", offset)
+    length = int(head["body_length"])
+    reader.need(offset, length, "the packet body")
+    if not _crc_matches(reader, start, offset + length):
+        raise reader.fail(f"corrupt packet at offset {start} (CRC mismatch)", start)
+    return head, offset, offset + length
+
+
+def packet_presence(
+    reader: Reader, offset: int, rows: dict[int, Channel], levels: dict[int, Level]
+) -> list[int]:
+    """The channels the data packet at ``offset`` holds (``rows``: the table in force),
+    from its header and its blocks' headers, or a quantized body's presence bits: no
+    frames are read, so a player finds where a channel next shows at little cost."""
+    start = offset
+    head, offset, end = _packet_head(reader, offset)
+    if _code(fmt.PACKET_KINDS, head["kind"], "packet kind", reader, start) != "data":
+        raise reader.fail("a description packet where a data packet was expected", start)
+    level = levels.get(int(head["level"]))
+    if level is not None and level.coding == QUANTIZED:
+        try:
+            present = present_channels(reader.data[offset:end], sorted(rows))
+        except ValueError as failure:
+            raise reader.fail(
+                f"a quantized packet body does not decode: {failure}", start
+            ) from None
+        if len(present) != int(head["count"]):
+            raise reader.fail("the packet's block count does not match its body", start)
+        return present
+    present = []
+    for _ in range(int(head["count"])):
+        block, channel, offset = _block_head(reader, offset, rows)
+        frame = fmt.CYCLE_DTYPE.itemsize + fmt.KEY_DTYPE.itemsize
+        frame += fmt.VALUE_DTYPE.itemsize * rows[channel].width
+        offset += int(block["frame_count"]) * frame
+        present.append(channel)
+    if offset != end:
+        raise reader.fail("the packet body's length does not match its contents", start)
+    return present
+
+
 def _within(time: float, duration: float, stream: float) -> bool:
     """Whether a packet's ``[time, time + duration]`` lies in a stream of ``stream``
     seconds (to a rounding of its own times)."""
@@ -567,12 +630,20 @@ def _fill(pending: Sequence[_Pending]) -> None:
         p.packet.frames = frames
 
 
-def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Frames, int]:
+def _block_head(
+    reader: Reader, offset: int, table: dict[int, Any]
+) -> tuple[dict[str, Any], int, int]:
+    """A float64 block's header, its channel (one of ``table``'s) and where its frames start."""
     at = offset
     block, offset = reader.record("block", offset)
     channel = int(block["channel"])
-    if channel not in widths:
+    if channel not in table:
         raise reader.fail(f"frames of channel {channel}, which the channel table lacks", at)
+    return block, channel, offset
+
+
+def unpack_frames(reader: Reader, offset: int, widths: dict[int, int]) -> tuple[Frames, int]:
+    block, channel, offset = _block_head(reader, offset, widths)
     n = int(block["frame_count"])
     cycles, offset = reader.array(fmt.CYCLE_DTYPE, n, offset)
     keys, offset = reader.array(fmt.KEY_DTYPE, n, offset)

@@ -5,23 +5,34 @@ finds the packet of the requested time and level through the index, reads that p
 (checking its CRC) and samples it, so seeking, rewinding and skipping cost one packet each.
 Description packets up to the requested time are applied to the channel table first.
 
-A channel a packet left out (culled at a rate level) holds the last value it showed, which
-only earlier packets know: each level keeps what its packets showed (:class:`_Shown`),
-read forward once, so playing a level reads each of its packets once, and a seek reads at
-most the packets between it and the furthest point read so far.
+A channel a packet left out (culled at a rate level) holds the last value it showed
+(before it first shows, the first value it shows).  Which packets hold each channel comes
+from their presence bits or block headers, read once for the level the first time a
+channel is missing (:class:`_Shown`); then only the packet that last showed the channel is
+read, unless it was read already: playing a level reads each of its packets once, and a
+seek reads the packet it lands in and, at most, one more for each channel it lacks.
 """
 
 from __future__ import annotations
 
 import bisect
+from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from vrmltools.anim.channels import Channel
+from vrmltools.errors import StreamError
 from vrmltools.stream import format as fmt
-from vrmltools.stream.pack import Reader, unpack_header, unpack_index, unpack_packet
+from vrmltools.stream.pack import (
+    Reader,
+    packet_presence,
+    unpack_data_packets,
+    unpack_header,
+    unpack_index,
+    unpack_packet,
+)
 from vrmltools.stream.packets import DataPacket, DescriptionPacket, apply_changes, sample_packet
 
 DATA, DESCRIPTION = fmt.PACKET_KINDS.index("data"), fmt.PACKET_KINDS.index("description")
@@ -83,9 +94,7 @@ class Player:
         samples it again every frame until the next)."""
         if self._last is not None and self._last[0] == (level, k):
             return self._last[1]
-        number, entry = self.entries[level][k]
-        packet = self._read(number, entry["offset"], self.channels_at(entry["time"]))
-        assert isinstance(packet, DataPacket)
+        (packet,) = self._read_data(level, [k])
         if keep:
             self._last = ((level, k), packet)
         return packet
@@ -101,27 +110,46 @@ class Player:
         k = self.packet_index(t, level)
         packet = self._packet(level, k)
         history = self._history(level)
-        history.offer(k, packet)  # played in order, each packet is read once
+        history.offer(k, packet)  # what it shows, for the packets after it that lack some
         values = sample_packet(packet, rows, np.array([t], dtype=np.float64))
         out = {number: v[0] for number, v in values.items()}
-        for number in rows:
-            if number not in out:
-                held = history.held(k, number)
-                if held is not None:
-                    out[number] = held
-        return out
+        missing = [number for number in rows if number not in out]
+        return out | history.held(k, missing) if missing else out
 
     def sample_channel(self, number: int, t: float, level: int | None = None) -> np.ndarray:
         """One channel's value at ``t`` from level ``level`` (KeyError if it has none)."""
         return self.sample(t, level)[number]
 
     def _history(self, level: int) -> _Shown:
-        """What the packets of ``level`` showed, as far as read."""
+        """What the packets of ``level`` show, as far as known."""
         shown = self._shown.get(level)
         if shown is None:
             count = len(self.entries[level])
-            shown = self._shown[level] = _Shown(lambda j: self._packet(level, j, False), count)
+            packets = lambda ks: self._read_data(level, ks)  # noqa: E731
+            shown = self._shown[level] = _Shown(packets, self._holds(level), count)
         return shown
+
+    def _read_data(self, level: int, ks: list[int]) -> list[DataPacket]:
+        """Data packets ``ks`` of ``level``, read together."""
+        places = [
+            (n, e["offset"], self.channels_at(e["time"]))
+            for n, e in map(self.entries[level].__getitem__, ks)
+        ]
+        return unpack_data_packets(self.reader, places, self.levels)
+
+    def _holds(self, level: int) -> Callable[[int], list[int]]:
+        """The channels packet ``k`` of ``level`` holds, its frames not read."""
+
+        def holds(k: int) -> list[int]:
+            number, entry = self.entries[level][k]
+            rows = self.channels_at(entry["time"])
+            self.reader.packet = number
+            try:
+                return packet_presence(self.reader, entry["offset"], rows, self.levels)
+            finally:
+                self.reader.packet = None
+
+        return holds
 
     def _read(
         self, number: int, offset: int, rows: dict[int, Channel]
@@ -137,39 +165,79 @@ class Player:
 
 
 class _Shown:
-    """What the packets of one level showed, read forward from the first packet as far as
-    asked: before packet ``k``, the last value each channel showed (``before[k]``), and the
-    first value each channel showed at all."""
+    """What the packets of one level show of the channels other packets leave out: which
+    packets hold each channel (their presence read once, the first time a channel is
+    missing), and the first and last value of each channel in the packets read lately
+    (``KEPT`` of them: a long stream's would fill memory, and a packet lacking a channel
+    mostly needs a recent one)."""
 
-    def __init__(self, packet: Callable[[int], DataPacket], count: int) -> None:
-        self._packet, self._count = packet, count
-        self.before: list[dict[int, np.ndarray]] = [{}]
-        self.first: dict[int, np.ndarray] = {}
+    KEPT = 64
 
-    def held(self, k: int, number: int) -> np.ndarray | None:
-        """Channel ``number``'s value over packet ``k``, which lacks it: the last it showed
-        before, else the first it shows after (None when it never shows)."""
-        self._read_to(k)
-        value = self.before[k].get(number)
-        if value is not None:
-            return value
-        while number not in self.first and len(self.before) <= self._count:
-            self._read_to(len(self.before))  # shown nothing yet: read on to its first
-        return self.first.get(number)
+    def __init__(
+        self,
+        packets: Callable[[list[int]], list[DataPacket]],
+        holds: Callable[[int], list[int]],
+        count: int,
+    ) -> None:
+        self._packets, self._holds, self._count = packets, holds, count
+        self._holding: dict[int, list[int]] | None = None  # channel -> its packets, ascending
+        self._ends: OrderedDict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
+        self._last_held: tuple[tuple[int, list[int]] | None, dict[int, np.ndarray]] = (None, {})
+
+    def held(self, k: int, numbers: list[int]) -> dict[int, np.ndarray]:
+        """The value over packet ``k``, which lacks them, of each channel of ``numbers``
+        that shows at all: the last it showed before, else the first it shows after (the
+        packets that hold those read together)."""
+        if self._last_held[0] == (k, numbers):  # the same packet's next frame
+            return self._last_held[1]
+        index = self._index()
+        where = {}  # channel -> (packet, 0 for its first value or 1 for its last)
+        for number in numbers:
+            holding = index.get(number, [])
+            i = bisect.bisect_left(holding, k)
+            if i > 0:
+                where[number] = (holding[i - 1], 1)
+            elif i < len(holding):
+                where[number] = (holding[i], 0)
+        wanted = {j for j, _ in where.values()}
+        ends = {j: self._ends[j] for j in wanted if j in self._ends}
+        unread = sorted(wanted - ends.keys())
+        for j, packet in zip(unread, self._packets(unread), strict=True):
+            ends[j] = _ends(packet)
+        for j in sorted(wanted):
+            self._keep(j, ends[j])
+        held = {number: ends[j][number][side] for number, (j, side) in where.items()}
+        self._last_held = ((k, numbers), held)
+        return held
 
     def offer(self, k: int, packet: DataPacket) -> None:
-        """Packet ``k``, read to be sampled: taken in when it is the next to read."""
-        if len(self.before) == k + 1:
-            self._take(packet)
+        """Packet ``k``, read to be sampled: what it shows, kept among the latest."""
+        ends = self._ends.get(k)
+        self._keep(k, _ends(packet) if ends is None else ends)
 
-    def _read_to(self, k: int) -> None:
-        """Read on until ``before[k]`` is known."""
-        while len(self.before) <= k:
-            self._take(self._packet(len(self.before) - 1))
+    def _keep(self, k: int, ends: dict[int, tuple[np.ndarray, np.ndarray]]) -> None:
+        self._ends[k] = ends
+        self._ends.move_to_end(k)
+        if len(self._ends) > self.KEPT:
+            self._ends.popitem(last=False)
 
-    def _take(self, packet: DataPacket) -> None:
-        shown = dict(self.before[-1])
-        for frames in packet.frames:
-            shown[frames.channel] = frames.values[-1]
-            self.first.setdefault(frames.channel, frames.values[0])
-        self.before.append(shown)
+    def _index(self) -> dict[int, list[int]]:
+        if self._holding is None:
+            self._holding = {}
+            for k in range(self._count):
+                for number in self._holds_intact(k):
+                    self._holding.setdefault(number, []).append(k)
+        return self._holding
+
+    def _holds_intact(self, k: int) -> list[int]:
+        """What packet ``k`` holds; nothing when it is damaged: the others play on, and it
+        fails when sampled itself."""
+        try:
+            return self._holds(k)
+        except StreamError:
+            return []
+
+
+def _ends(packet: DataPacket) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+    """Each channel's first and last value in ``packet`` (copies: the packet may go)."""
+    return {f.channel: (f.values[0].copy(), f.values[-1].copy()) for f in packet.frames}

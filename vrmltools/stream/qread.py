@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from itertools import compress
 
 import numpy as np
 
@@ -163,6 +164,13 @@ def read_body(data: bytes, rows: dict[int, Channel], level: Level, at: PacketTim
             body.read_block(rows[number])
     body.bits = body.src.position
     return body
+
+
+def present_channels(data: bytes, numbers: Sequence[int]) -> list[int]:
+    """The channels of ``numbers`` (the table in force, ascending) a quantized body holds,
+    from its presence bits alone: its blocks are not read."""
+    flags = FieldReader(data[: (len(numbers) + 7) // 8]).flags(len(numbers))
+    return list(compress(numbers, (bit == "1" for bit in flags)))
 
 
 def body_frames(bodies: Sequence[BodyLayout]) -> list[list[Frames]]:
