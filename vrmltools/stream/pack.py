@@ -484,10 +484,10 @@ def unpack_data_packets(
         try:
             widths = {n: c.width for n, c in rows.items()}
             packet, _, waiting = _read_packet(reader, offset, widths, rows, levels)
+            if not isinstance(packet, DataPacket):
+                raise reader.fail("a description packet where a data packet was expected", offset)
         finally:
             reader.packet = None
-        if not isinstance(packet, DataPacket):
-            raise reader.fail("a description packet where a data packet was expected", offset)
         out.append(packet)
         if waiting is not None:
             pending.append(waiting)

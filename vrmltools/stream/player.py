@@ -16,6 +16,7 @@ seek reads the packet it lands in and, at most, one more for each channel it lac
 from __future__ import annotations
 
 import bisect
+from array import array
 from collections import OrderedDict
 from collections.abc import Callable
 from typing import Any
@@ -36,6 +37,7 @@ from vrmltools.stream.pack import (
 from vrmltools.stream.packets import DataPacket, DescriptionPacket, apply_changes, sample_packet
 
 DATA, DESCRIPTION = fmt.PACKET_KINDS.index("data"), fmt.PACKET_KINDS.index("description")
+_NONE = array("l")  # the packets holding a channel that never shows
 
 
 class Player:
@@ -180,7 +182,7 @@ class _Shown:
         count: int,
     ) -> None:
         self._packets, self._holds, self._count = packets, holds, count
-        self._holding: dict[int, list[int]] | None = None  # channel -> its packets, ascending
+        self._holding: dict[int, array[int]] | None = None  # channel -> its packets, ascending
         self._ends: OrderedDict[int, dict[int, tuple[np.ndarray, np.ndarray]]] = OrderedDict()
         self._last_held: tuple[tuple[int, list[int]] | None, dict[int, np.ndarray]] = (None, {})
 
@@ -193,7 +195,7 @@ class _Shown:
         index = self._index()
         where = {}  # channel -> (packet, 0 for its first value or 1 for its last)
         for number in numbers:
-            holding = index.get(number, [])
+            holding = index.get(number, _NONE)
             i = bisect.bisect_left(holding, k)
             if i > 0:
                 where[number] = (holding[i - 1], 1)
@@ -221,12 +223,12 @@ class _Shown:
         if len(self._ends) > self.KEPT:
             self._ends.popitem(last=False)
 
-    def _index(self) -> dict[int, list[int]]:
+    def _index(self) -> dict[int, array[int]]:
         if self._holding is None:
             self._holding = {}
             for k in range(self._count):
                 for number in self._holds_intact(k):
-                    self._holding.setdefault(number, []).append(k)
+                    self._holding.setdefault(number, array("l")).append(k)
         return self._holding
 
     def _holds_intact(self, k: int) -> list[int]:
