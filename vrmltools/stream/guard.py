@@ -19,7 +19,10 @@ within the limit keeps its packets and the other rates asked for change nothing 
 Every packet still fits its budget, since this is the same culling with other weights.
 So the levels are guarded side by side, in ``RateOptions.jobs`` processes
 (:mod:`vrmltools.stream.fanout`), lowest rate first (it has the most rounds, and this
-process takes it), and the first cull is :func:`~vrmltools.stream.cull.cull_stream`'s.
+process takes it).  The first cull is :func:`~vrmltools.stream.cull.cull_stream`'s, made
+by the same :class:`~vrmltools.stream.cull.Reculls` as the rounds, so the packets culled
+in this process keep their size models and greedies for them (and forked guards inherit
+them): on two CPUs that took ``--max-error 5cm`` at three levels from 1.59 to 1.19-1.32 s.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import Part, collect_humanoid, role_of
 from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
-from vrmltools.stream.cull import Importance, RateOptions, Reculls, cull_stream, worth_jobs
+from vrmltools.stream.cull import Importance, RateOptions, Reculls, worth_jobs
 from vrmltools.stream.fanout import Outcome, fan_out
 from vrmltools.stream.pack import pack, unpack_lenient
 from vrmltools.stream.packets import DataPacket, Level, Packet, Stream, channels_from_packets
@@ -133,8 +136,13 @@ def guarded_cull(
     errors = _PacketErrors(scene, channels, stream, target, options)
     rows = {c.number: c for c in stream.channels}
     levels = options.levels()
-    culled = cull_stream(packets, rows, options, ranks.weights, precision)
     reculls = Reculls(packets, rows, levels[0], precision, options)  # every level's, as in split
+
+    def first(start: int, stop: int) -> Outcome:  # cull_stream's cull, its work kept here
+        return Outcome(reculls.cull(range(start, stop), ranks.weights, levels))
+
+    runs = fan_out(first, len(packets), worth_jobs(packets, options.jobs))
+    culled = [packet for outcome in runs for packet in outcome.packets]
     # the lowest rate first: it has the most to redo, and this process takes the first run
     order = sorted(levels, key=lambda level: level.parameter)
 
