@@ -160,6 +160,8 @@ def test_diff_says_why_a_channel_of_one_file_is_not_compared(tmp_path, capsys):
     main(["diff", str(EXAMPLE), str(bad)])
     captured = capsys.readouterr()
     assert f"{bad}:" in captured.err and "[S101]" in captured.err
+    assert "is not compared: its keys are not non-decreasing" in captured.err
+    assert "stays in the structure" not in captured.err  # split's words, not diff's
     assert "in one file only" in captured.out
 
 

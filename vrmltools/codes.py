@@ -177,7 +177,7 @@ _ROWS = [
     # stream files
     ("S100", "error", "stream error", ""),
     # stream: animation channels and the .vas file (issue 3)
-    ("S101", "warning", "interpolator stays in the structure (not streamable as is)", ""),
+    ("S101", "warning", "interpolator is no channel: split keeps it, diff does not compare it", ""),
     ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
     ("S103", "error", "channel does not match the structure (not decoded)", ""),
     (

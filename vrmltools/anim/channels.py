@@ -138,13 +138,27 @@ class Channel:
 @dataclass
 class Extraction:
     """The channels of a scene, the nodes and ROUTEs a split removes, and what stays
-    (``constant``: the Interpolators a split keeps because their value never changes)."""
+    (``constant``: the Interpolators a split keeps because their value never changes;
+    ``refused``: the routed ones that are no channel, each with the reason)."""
 
     channels: list[Channel]
     streamed: list[Node]
     routes: list[Route]
-    diagnostics: list[Diagnostic]
+    refused: list[tuple[Node, str]] = dataclasses.field(default_factory=list)
     constant: list[Node] = dataclasses.field(default_factory=list)
+
+    @property
+    def diagnostics(self) -> list[Diagnostic]:
+        """The refusals as a split reports them: those Interpolators stay in the structure."""
+        return refusal_notes(self.refused, "stays in the structure")
+
+
+def refusal_notes(refused: list[tuple[Node, str]], outcome: str) -> list[Diagnostic]:
+    """An S101 warning for each refused Interpolator: ``Type NAME <outcome>: <reason>``."""
+    return [
+        Diagnostic("S101", f"{node.type} {node.name or ''} {outcome}: {reason}", node.location)
+        for node, reason in refused
+    ]
 
 
 def channel_type(kind: str, target_field: str, target: Node) -> str:
@@ -213,7 +227,7 @@ def extract(scene: Scene, *, strippable: bool = True) -> Extraction:
     ``strippable`` (a split) not those whose Interpolator cannot leave the structure
     without changing it (:class:`_Places`) nor those whose Interpolator is constant; without
     (a diff), every one that is animated."""
-    result = Extraction([], [], [], [])
+    result = Extraction([], [], [])
     for scope, statements, _defs in scopes(scene):
         _extract_scope(scope, statements, result, strippable)
     for number, channel in enumerate(result.channels):
@@ -246,13 +260,7 @@ def _extract_scope(
             reason = _place_refusal(node, [*ins, *outs], places)
         if reason is not None:
             if outs or ins:
-                result.diagnostics.append(
-                    Diagnostic(
-                        "S101",
-                        f"{node.type} {node.name or ''} stays in the structure: {reason}",
-                        node.location,
-                    )
-                )
+                result.refused.append((node, reason))
             continue
         if strippable and _constant(node):
             result.constant.append(node)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, extract
+from vrmltools.anim.channels import Channel, extract, refusal_notes
 from vrmltools.anim.interpolate import (
     rotations_to_quaternions,
     sample_apart,
@@ -234,7 +234,10 @@ def diff_scenes(
         [compare_channels(x, y, tolerance, angle_tolerance) for x, y in pairs],
         joint_errors(a, ca, b, cb),
         tolerance=tolerance,
-        not_compared=(list(found_a.diagnostics), list(found_b.diagnostics)),
+        not_compared=(
+            refusal_notes(found_a.refused, "is not compared"),
+            refusal_notes(found_b.refused, "is not compared"),
+        ),
     )
     for side, channels, other in (("A", only_a, b), ("B", only_b, a)):
         for c in channels:
