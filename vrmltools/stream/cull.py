@@ -302,11 +302,11 @@ def cull_sized(
 
 
 class Reculls:
-    """rd culls of a stream's packets again under other weights (the rounds of ``split
-    --max-error``): the same packets as :func:`cull_stream` gives, each packet sized
-    (:func:`sized_packets`, at ``level``'s widths and the quantizers ``precision`` gives)
-    and its channels and greedies (:class:`~vrmltools.shcm.rd.Greedies`) made the first
-    time it is culled, and kept for the next."""
+    """rd culls of a stream's packets, and again under other weights (the first cull and
+    the rounds of ``split --max-error``): the same packets as :func:`cull_stream` gives,
+    each packet sized (:func:`sized_packets`, at ``level``'s widths and the quantizers
+    ``precision`` gives) and its channels and greedies (:class:`~vrmltools.shcm.rd.
+    Greedies`) made the first time it is culled, and kept for the next."""
 
     def __init__(
         self,
