@@ -291,17 +291,18 @@ def plot(rows: list[Row], nearest: str, path: Path) -> bool:
         left.plot(kbps, [r.errors[nearest]["mean"] for r in mine], marker="o", label=method)
         right.plot(kbps, [r.errors[nearest]["max"] for r in mine], marker="o", label=method)
     for axis, what, target in ((left, "mean", 1.0), (right, "max", 5.0)):
-        axis.axhline(target, color="grey", linestyle=":", label=f"target {target:g} cm")
+        axis.axhline(target, color="grey", linestyle=":", label="targets: 1 cm mean, 5 cm max")
         axis.axvline(TARGET_RATE / 1000, color="grey", linestyle="--", linewidth=0.8)
         axis.set_yscale("log")
         axis.set_xlabel("rate (kbps)")
         axis.set_ylabel(f"{what} joint error, nearest character (cm)")
         axis.grid(True, which="both", alpha=0.3)
-        axis.legend()
+    # one legend beside both panels: inside either it hid the paper-mode lines
+    fig.legend(*left.get_legend_handles_labels(), loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("SHCM rate-distortion on the paper-sized scene (99 channels, 30 fps)")
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return True
 
