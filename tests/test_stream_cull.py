@@ -218,6 +218,7 @@ def test_corpus_worlds_split_at_low_rates_and_decode_or_are_refused(tmp_path, en
             main(["decode", str(structure), str(stream), "-o", str(decoded), "--level", level]) == 0
         )
         assert_player_holds_what_the_packets_showed(stream.read_bytes(), int(level))
+        assert_decoded_level_plays_as_the_player_in_its_first_cycle(stream.read_bytes(), int(level))
 
 
 def assert_player_holds_what_the_packets_showed(data: bytes, level: int) -> None:
@@ -243,3 +244,21 @@ def assert_player_holds_what_the_packets_showed(data: bytes, level: int) -> None
         assert values.keys() == expected.keys()
         for number, value in values.items():
             assert np.array_equal(value, expected[number])
+
+
+def assert_decoded_level_plays_as_the_player_in_its_first_cycle(data: bytes, level: int) -> None:
+    """At each packet's middle within a channel's first cycle, the decoded level's
+    Interpolator shows what a player shows (later cycles can differ: the Interpolator
+    repeats the first, docs/stream-format.md)."""
+    from vrmltools.anim.interpolate import sample_channel
+    from vrmltools.stream.player import Player
+
+    stream = unpack_lenient(data, level=level).stream
+    decoded = {c.number: c for c in channels_from_packets(stream, level) if c.keys.size}
+    player = Player(data, level=level)
+    for packet in stream.data_packets(level):
+        t = packet.time + packet.duration / 2
+        for number, value in player.sample(t).items():
+            channel = decoded[number]
+            if t < channel.timing.cycle_interval:
+                assert np.allclose(sample_channel(channel, np.array([t]))[0], value, atol=1e-9)

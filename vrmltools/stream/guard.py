@@ -22,7 +22,7 @@ So the levels are guarded side by side, in ``RateOptions.jobs`` processes
 process takes it).  The first cull is :func:`~vrmltools.stream.cull.cull_stream`'s, made
 by the same :class:`~vrmltools.stream.cull.Reculls` as the rounds, so the packets culled
 in this process keep their size models and greedies for them (and forked guards inherit
-them): on two CPUs that took ``--max-error 5cm`` at three levels from 1.59 to 1.19-1.32 s.
+them; the time it saves is in ``docs/shcm.md``).
 """
 
 from __future__ import annotations

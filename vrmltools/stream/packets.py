@@ -342,8 +342,12 @@ def lossy_channels(stream: Stream, level: int) -> list[Channel]:
         found = parts.get(number, [])
         keys = np.concatenate([p[0] for p in found]) if found else np.zeros(0)
         values = np.concatenate([p[1] for p in found]) if found else np.zeros((0, row.width))
-        order = np.argsort(keys, kind="stable")  # held frames may come in before their time
-        keys, values = keys[order], values[order]
+        # The parts come in time order, but a packet boundary's fraction can differ by an
+        # ulp between a held packet's end (t / interval) and the next packet's first frame
+        # (a quantized grid frame / frames per cycle): sorting would put that frame before
+        # the hold and ramp through the gap, so a key before its predecessor is moved up
+        # to it (the same instant: a jump there, as the player shows).
+        keys = np.maximum.accumulate(keys) if keys.size else keys
         repeat = np.zeros(keys.size, dtype=bool)
         repeat[1:] = (keys[1:] == keys[:-1]) & np.all(values[1:] == values[:-1], axis=1)
         out.append(replace(row, keys=keys[~repeat], values=values[~repeat]))

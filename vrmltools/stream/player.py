@@ -91,14 +91,13 @@ class Player:
         level = self.level if level is None else level
         return self._packet(level, self.packet_index(t, level))
 
-    def _packet(self, level: int, k: int, keep: bool = True) -> DataPacket:
+    def _packet(self, level: int, k: int) -> DataPacket:
         """Packet ``k`` of ``level``; the one read last to be sampled is kept (a player
         samples it again every frame until the next)."""
         if self._last is not None and self._last[0] == (level, k):
             return self._last[1]
         (packet,) = self._read_data(level, [k])
-        if keep:
-            self._last = ((level, k), packet)
+        self._last = ((level, k), packet)
         return packet
 
     def sample(self, t: float, level: int | None = None) -> dict[int, np.ndarray]:
