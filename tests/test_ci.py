@@ -30,6 +30,7 @@ def test_the_readme_quickstart_runs_as_written(tmp_path, monkeypatch, capsys) ->
     found: dict[str, object] = {}
     exec(compile(code, "README.md", "exec"), found)
     assert found["ball"]["translation"] == (0.0, 0.5, 0.0)  # type: ignore[index]
+    assert found["ball"]["scale"] == (1.0, 1.0, 1.0)  # type: ignore[index]
     coords = found["coords"]
     assert isinstance(coords, np.ndarray) and coords.shape == (3, 3)
     assert "#VRML V2.0 utf8" in capsys.readouterr().out

@@ -165,6 +165,27 @@ def test_diff_says_why_a_channel_of_one_file_is_not_compared(tmp_path, capsys):
     assert "in one file only" in captured.out
 
 
+def test_diff_compares_a_keyless_interpolator_as_the_field_it_leaves_held(tmp_path, capsys):
+    """A rate level decodes a channel dropped in every packet to an Interpolator without
+    keys: diff measures the other file's channel against the value the field keeps, so it
+    does not also say that the channel is not compared; a keyless one with no namesake in
+    the other file still gets its note."""
+    good = EXAMPLE.read_text()
+    spin = "key [ 0, 0.5, 1 ]\n  keyValue [ 0 1 0 0, 0 1 0 3.14159, 0 1 0 6.28318 ]"
+    assert spin in good
+    dropped = tmp_path / "dropped.wrl"
+    dropped.write_text(good.replace(spin, "key [ ]\n  keyValue [ ]"))
+    main(["diff", str(EXAMPLE), str(dropped)])
+    captured = capsys.readouterr()
+    assert "missing in B" in captured.out and "(Spin): B holds the field's value" in captured.out
+    assert "S101" not in captured.err
+    main(["diff", str(dropped), str(EXAMPLE)])  # the other way round: Spin only in B
+    captured = capsys.readouterr()
+    assert "(Spin): A holds the field's value" in captured.out and "S101" not in captured.err
+    main(["diff", str(dropped), str(dropped)])  # nothing measures Spin: the note stays
+    assert "OrientationInterpolator Spin is not compared: it has no keys" in capsys.readouterr().err
+
+
 def test_ctrl_c_while_the_cli_loads_ends_quietly(monkeypatch):
     """Python takes a few tenths of a second to load the parser and numpy; a Ctrl-C then
     exits 130 like one later, not with a traceback."""

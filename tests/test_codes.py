@@ -31,6 +31,19 @@ def test_example_gives_its_code(code):
     assert code.code in codes_found(text)
 
 
+X3D_EXAMPLES = [
+    c for c in CODES.values() if c.example and not c.example.startswith("(") and c.code[0] == "X"
+]
+
+
+@pytest.mark.parametrize("code", X3D_EXAMPLES, ids=[c.code for c in X3D_EXAMPLES])
+def test_x3d_example_gives_its_code_when_written_as_x3d(code):
+    from vrmltools.x3d.writer import to_x3d
+
+    _, found = to_x3d(vrmltools.parse("#VRML V2.0 utf8\n" + code.example))
+    assert code.code in [d.code for d in found]
+
+
 def test_docs_table_is_generated_from_the_codes():
     assert DOCS.read_text(encoding="utf-8") == markdown_table()
 

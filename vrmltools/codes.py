@@ -177,7 +177,14 @@ _ROWS = [
     # stream files
     ("S100", "error", "stream error", ""),
     # stream: animation channels and the .vas file (issue 3)
-    ("S101", "warning", "interpolator is no channel: split keeps it, diff does not compare it", ""),
+    (
+        "S101",
+        "warning",
+        "interpolator is no channel: split keeps it, diff does not compare it"
+        " (one without keys, where the other file animates the field, is compared as the"
+        " field's held value)",
+        "",
+    ),
     ("S102", "warning", "stream duration shorter than a channel's cycle", ""),
     ("S103", "error", "channel does not match the structure (not decoded)", ""),
     (
@@ -334,7 +341,12 @@ _ROWS = [
     # X3D (vrmltools.x3d): writing
     ("X101", "warning", "value outside X3D 3.3's range (clamped)", "PointLight { intensity 2 }"),
     ("X103", "warning", "node type with no X3D 3.3 equivalent (dropped)", "Foo { }"),
-    ("X104", "warning", "field with no X3D 3.3 equivalent (dropped)", "Box { sizes 1 1 1 }"),
+    (
+        "X104",
+        "warning",
+        "field with no X3D 3.3 equivalent (dropped)",
+        "Shape { geometry Box { sizes 1 1 1 } }",
+    ),
     ("X105", "warning", "ROUTE to a node that is not written (dropped)", ""),
     ("X106", "warning", "characters XML cannot hold (dropped)", ""),
     ("X107", "warning", "node X3D does not allow in its place (dropped)", "MetadataString { }"),

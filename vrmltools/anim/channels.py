@@ -153,6 +153,9 @@ class Extraction:
         return refusal_notes(self.refused, "stays in the structure")
 
 
+NO_KEYS = "it has no keys"  # what a rate level decodes a channel dropped in every packet to
+
+
 def refusal_notes(refused: list[tuple[Node, str]], outcome: str) -> list[Diagnostic]:
     """An S101 warning for each refused Interpolator: ``Type NAME <outcome>: <reason>``."""
     return [
@@ -316,7 +319,7 @@ def _refusal(node: Node, ins: list[Route], outs: list[Route], occurrences: int) 
     keys = np.asarray(node["key"], dtype=np.float64)
     values = np.asarray(node["keyValue"], dtype=np.float64)
     if keys.size == 0:
-        return "it has no keys"
+        return NO_KEYS
     if np.any(np.diff(keys) < 0) or not np.all(np.isfinite(keys)):
         return "its keys are not non-decreasing"
     if keys[0] < 0 or keys[-1] > 1:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vrmltools.anim.channels import Channel, extract, refusal_notes
+from vrmltools.anim.channels import NO_KEYS, Channel, extract, refusal_notes
 from vrmltools.anim.interpolate import (
     rotations_to_quaternions,
     sample_apart,
@@ -234,11 +234,8 @@ def diff_scenes(
         [compare_channels(x, y, tolerance, angle_tolerance) for x, y in pairs],
         joint_errors(a, ca, b, cb),
         tolerance=tolerance,
-        not_compared=(
-            refusal_notes(found_a.refused, "is not compared"),
-            refusal_notes(found_b.refused, "is not compared"),
-        ),
     )
+    measured: tuple[set[str], set[str]] = (set(), set())  # each side's channels held in the other
     for side, channels, other in (("A", only_a, b), ("B", only_b, a)):
         for c in channels:
             entry: dict[str, Any] = {
@@ -255,8 +252,24 @@ def diff_scenes(
                     "unit": held.unit,
                     "passed": held.passed,
                 }
+                measured[side == "B"].add(c.interpolator)
             report.missing.append(entry)
+    report.not_compared = (
+        _not_compared(found_a.refused, measured[1]),
+        _not_compared(found_b.refused, measured[0]),
+    )
     return report
+
+
+def _not_compared(refused: list[tuple[Node, str]], held: set[str]) -> list[Diagnostic]:
+    """S101 notes of one file's refused Interpolators, but not of a keyless one named as a
+    channel of the other file that was measured against the field's held value: a level that
+    dropped a channel in every packet decodes to such an Interpolator, and that channel is
+    compared (as the value the player shows)."""
+    return refusal_notes(
+        [(n, why) for n, why in refused if not (why == NO_KEYS and n.name in held)],
+        "is not compared",
+    )
 
 
 # --- forward kinematics ----------------------------------------------------------------
