@@ -61,9 +61,9 @@ INTERPOLATORS = [
 ]
 
 
-def animated_files() -> list[Entry]:
-    """Every VRML97 world outside broken/ with a TimeSensor and an Interpolator (by STATS.tsv),
-    whatever its category."""
+def animated_files(dialects: tuple[str, ...] = ("vrml97",)) -> list[Entry]:
+    """Every world outside broken/ with a TimeSensor and an Interpolator (by STATS.tsv),
+    whatever its category: VRML97 files, or those of ``dialects``."""
     stats = CORPUS / "STATS.tsv"
     if not stats.exists():
         return []
@@ -74,7 +74,9 @@ def animated_files() -> list[Entry]:
         for r in rows
         if _count(r["TimeSensor"]) and any(_count(r[k]) for k in INTERPOLATORS)
     }
-    return [e for e in vrml97_files() if e.rel in moving]
+    return [
+        e for e in entries() if e.category != "broken" and e.dialect in dialects and e.rel in moving
+    ]
 
 
 def _count(cell: str) -> int:

@@ -12,7 +12,7 @@ from oracle import TOVRMLX3D, tovrmlx3d_summary
 from streamcases import ANIMATED, SMALL
 
 import vrmltools
-from corpus import ids
+from corpus import animated_files, ids
 from vrmltools.anim.channels import KINDS, extract
 from vrmltools.anim.diff import diff_scenes
 from vrmltools.anim.interpolate import rotations_to_quaternions, sample_channel
@@ -59,18 +59,23 @@ def assert_rebuilt_equal(original, decoded):
     assert route_set(decoded) == route_set(original)
 
 
+# every animated world of the corpus, any category, X3D XML files too (read as VRML97)
+ROUND_TRIPS = animated_files(("vrml97", "x3d-xml"))
+
+
 @needs_corpus
-@pytest.mark.parametrize("entry", ANIMATED, ids=ids(ANIMATED))
+@pytest.mark.parametrize("entry", ROUND_TRIPS, ids=ids(ROUND_TRIPS))
 def test_split_then_decode_rebuilds_every_interpolator_bit_for_bit(entry, tmp_path):
-    structure, _, decoded, code = split_decode(tmp_path, str(entry.path))
+    structure, _, decoded_path, code = split_decode(tmp_path, str(entry.path))
     assert code == 0
     original = vrmltools.load(entry.path)
     found = extract(original)
     streamed = {n.name for n in found.streamed}
     left = {n.name for n in vrmltools.load(structure).walk(protos=True) if n.name}
     assert not streamed & left and {n.name for n in found.constant} <= left
-    assert_rebuilt_equal(original, vrmltools.load(decoded))
-    report = diff_scenes(original, vrmltools.load(decoded))
+    decoded = vrmltools.load(decoded_path)
+    assert_rebuilt_equal(original, decoded)
+    report = diff_scenes(original, decoded)
     assert report.passed and not report.missing
     assert report.summary["max_rotation_error_deg"] == 0.0
     assert report.summary["max_value_error"] == 0.0
@@ -357,6 +362,44 @@ def test_an_interpolator_whose_removal_would_change_the_world_stays(world, tmp_p
     assert code == 0
     report = diff_scenes(vrmltools.load(source), vrmltools.load(decoded))
     assert len(report.channels) == 1 and report.passed
+
+
+FAN_IN = """#VRML V2.0 utf8
+DEF T1 TimeSensor { cycleInterval 2 loop TRUE }
+DEF X Transform { children [ DEF C Transform { translation 0 1 0 } ] }
+DEF A OrientationInterpolator { key [ 0 1 ] keyValue [ 0 0 1 0, 0 0 1 3 ] }
+DEF B OrientationInterpolator { key [ 0 1 ] keyValue [ 0 0 1 1, 0 0 1 2 ] }
+DEF K OrientationInterpolator { key [ 0 1 ] keyValue [ 0 0 1 0.5, 0 0 1 0.5 ] }
+ROUTE T1.fraction_changed TO A.set_fraction
+ROUTE T1.fraction_changed TO B.set_fraction
+ROUTE T1.fraction_changed TO K.set_fraction
+ROUTE A.value_changed TO X.set_rotation
+ROUTE B.value_changed TO X.rotation
+ROUTE K.value_changed TO X.set_rotation
+"""
+
+
+@pytest.mark.parametrize(
+    ("kept", "streamed"),
+    [("K", []), ("", ["A", "B"])],
+    ids=["a-constant-one-stays", "all-streamed"],
+)
+def test_interpolators_into_one_field_leave_together_or_not_at_all(tmp_path, kept, streamed):
+    # Events at one time into one eventIn: VRML leaves the outcome to their order, and
+    # decode adds its ROUTEs at the end; so with K's ROUTE staying, A and B (set_rotation
+    # and rotation are one field) stay too, in their places, and the world plays as before
+    world = FAN_IN if kept else FAN_IN.replace("ROUTE K.value_changed TO X.set_rotation\n", "")
+    source = tmp_path / "w.wrl"
+    source.write_text(world, encoding="utf-8")
+    result = split_scene(vrmltools.load(source))
+    assert [c.interpolator for c in result.stream.channels] == streamed
+    notes = [d.message for d in result.diagnostics if d.code == "S101"]
+    if kept:
+        assert len(notes) == 2 and all("X.rotation is also set by" in m for m in notes)
+    _, _, decoded, code = split_decode(tmp_path, str(source))
+    assert code == 0
+    report = diff_scenes(vrmltools.load(source), vrmltools.load(decoded))
+    assert report.passed and report.summary["max_joint_error"] == 0.0
 
 
 CONSTANTS = """#VRML V2.0 utf8

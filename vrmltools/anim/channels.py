@@ -254,6 +254,7 @@ def _extract_scope(
             incoming.setdefault(id(route.target_node), []).append(route)
         if route.source_node is not None:
             outgoing.setdefault(id(route.source_node), []).append(route)
+    verdicts: list[tuple[Node, str | None]] = []  # each Interpolator, why it stays or None
     for node in walked:
         if not isinstance(node, Node) or node.type not in KINDS:
             continue
@@ -261,6 +262,11 @@ def _extract_scope(
         reason = _refusal(node, ins, outs, occurrences.get(id(node), 0))
         if reason is None and places is not None:
             reason = _place_refusal(node, [*ins, *outs], places)
+        verdicts.append((node, reason))
+    if strippable:
+        verdicts = _fan_in_refusals(verdicts, routes, outgoing)
+    for node, reason in verdicts:
+        ins, outs = incoming.get(id(node), []), outgoing.get(id(node), [])
         if reason is not None:
             if outs or ins:
                 result.refused.append((node, reason))
@@ -385,6 +391,44 @@ def _place_refusal(node: Node, routes: list[Route], places: _Places) -> str | No
     if again:
         return f"{again[0]} is DEFined again in the file, so a ROUTE to it could not be restored"
     return None
+
+
+def _fan_in_refusals(
+    verdicts: list[tuple[Node, str | None]], routes: list[Route], outgoing: dict[int, list[Route]]
+) -> list[tuple[Node, str | None]]:
+    """The verdicts with a reason for each Interpolator that would leave though a field it
+    sets is also set by a ROUTE that stays (a constant Interpolator's, a Script's): decode
+    adds its ROUTEs at the end of the scope, which changes their order, and VRML leaves the
+    outcome of events at one time into one eventIn to that order (diff and many browsers
+    take the first).  Refusing one can make its ROUTEs stay, so this runs to a fixpoint."""
+    out = list(verdicts)
+    while True:
+        leaving = {id(n) for n, why in out if why is None and not _constant(n)}
+        staying: dict[tuple[int, str], Route] = {}
+        for r in routes:
+            if r.target_node is not None and id(r.source_node) not in leaving:
+                staying.setdefault(_set_field(r), r)
+        changed = False
+        for k, (node, _) in enumerate(out):
+            if id(node) not in leaving:
+                continue
+            clash = next((r for r in outgoing.get(id(node), []) if _set_field(r) in staying), None)
+            if clash is not None:
+                other, name = staying[_set_field(clash)], _set_field(clash)[1]
+                out[k] = (
+                    node,
+                    f"{clash.target}.{name} is also set by {other.source}.{other.source_field},"
+                    " whose ROUTE stays, and restoring this one would change their order",
+                )
+                changed = True
+        if not changed:
+            return out
+
+
+def _set_field(route: Route) -> tuple[int, str]:
+    """The node (by id) and field a ROUTE sets: ``set_rotation`` and ``rotation`` are one."""
+    assert route.target_node is not None
+    return id(route.target_node), field_name(route.target_field, route.target_node)
 
 
 def timing_of(sensor: Node) -> Timing:
