@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import gzip
 import json
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 from vrmltools.cli import main
 
@@ -184,6 +187,57 @@ def test_diff_compares_a_keyless_interpolator_as_the_field_it_leaves_held(tmp_pa
     assert "(Spin): A holds the field's value" in captured.out and "S101" not in captured.err
     main(["diff", str(dropped), str(dropped)])  # nothing measures Spin: the note stays
     assert "OrientationInterpolator Spin is not compared: it has no keys" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["fmt", str(EXAMPLE), "-o", "{out}"],
+        ["x3d", str(EXAMPLE), "-o", "{out}"],
+        ["bvh", "clip.bvh", "-o", "{out}"],
+        ["diff", str(EXAMPLE), str(EXAMPLE), "--plot", "{out}"],
+    ],
+    ids=["fmt", "x3d", "bvh", "diff-plot"],
+)
+def test_an_output_below_a_file_is_refused_before_any_work(tmp_path, capsys, command):
+    blocker = tmp_path / "afile"
+    blocker.write_text("not a folder")
+    out = str(blocker / "sub" / "out.wrl")
+    assert main([part.replace("{out}", out) for part in command]) == 2
+    assert f"{blocker} is a file, not a folder" in capsys.readouterr().err
+    missing = str(tmp_path / "nowhere" / "out.wrl")
+    assert main([part.replace("{out}", missing) for part in command]) == 2
+    assert f"the folder {tmp_path / 'nowhere'} does not exist" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "content",
+    [b"", b"\xef\xbb\xbf", b" \n\t\n", gzip.compress(b"")],
+    ids=["0-bytes", "bom", "blank", "gzip"],
+)
+def test_an_empty_file_is_an_error_not_a_world(tmp_path, capsys, content):
+    empty = tmp_path / "empty.wrl"
+    empty.write_bytes(content)
+    assert main(["info", str(empty)]) == 1
+    assert f"{empty}:1:1: error: the file is empty [V109]" in capsys.readouterr().err
+    assert main(["fmt", str(empty), "-o", str(tmp_path / "out.wrl")]) == 1
+    assert not (tmp_path / "out.wrl").exists()
+    assert main(["split", str(empty), "-o", str(tmp_path / "split")]) == 1
+    assert not (tmp_path / "split").exists()
+
+
+def test_a_world_of_only_its_header_is_an_empty_world(tmp_path):
+    header_only = tmp_path / "header.wrl"
+    header_only.write_bytes(b"\xef\xbb\xbf#VRML V2.0 utf8\n")
+    assert main(["info", str(header_only)]) == 0
+
+
+@pytest.mark.parametrize("command", ["fmt", "x3d"])
+def test_dash_as_output_is_standard_output(tmp_path, monkeypatch, capsys, command):
+    monkeypatch.chdir(tmp_path)
+    assert main([command, str(EXAMPLE), "-o", "-"]) == 0
+    assert capsys.readouterr().out.startswith(("#VRML V2.0 utf8", "<?xml"))
+    assert not (tmp_path / "-").exists()
 
 
 def test_ctrl_c_while_the_cli_loads_ends_quietly(monkeypatch):

@@ -86,6 +86,8 @@ def test_decode_bandwidth_below_every_rate_is_a_usage_error(world, tmp_path, cap
         (["--dynamic"], "--dynamic needs --rate"),
         (["--rate", "9k", "--dynamic"], "--dynamic is for --method paper"),
         (["--rate", "9k", "--viewpoint", "Nope"], "no Viewpoint of that name"),
+        (["--rate", "10k,14k,10000"], "10k,14k,10000: 10000 bit/s is given twice"),
+        (["--rate", "10k", "--rate", "5k"], "--rate is given twice; give its values in one"),
     ],
 )
 def test_split_refuses_bad_rate_options(world, tmp_path, capsys, extra, message):
@@ -317,7 +319,9 @@ def test_split_rate_of_a_world_without_animation_writes_empty_levels(tmp_path, c
     still.write_text("#VRML V2.0 utf8\nShape { geometry Box { } }\n")
     out = tmp_path / "out"
     assert main(["split", str(still), "-o", str(out), "--rate", "10k,14k"]) == 0
-    assert "[S107]" in capsys.readouterr().err
+    assert "every level is empty [S107]" in capsys.readouterr().err
+    assert main(["split", str(still), "-o", str(tmp_path / "lossless")]) == 0
+    assert "no animation to stream: the stream is empty [S107]" in capsys.readouterr().err
     stream = unpack((out / "still.vas").read_bytes())
     assert [level.parameter for level in stream.levels] == [10000.0, 14000.0]
     assert stream.packets == []

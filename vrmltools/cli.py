@@ -25,6 +25,7 @@ from vrmltools.cliutil import (
     emit,
     json_failure,
     print_json,
+    stdout_if_dash,
 )
 from vrmltools.errors import Diagnostic, Location, VrmlError, printable
 from vrmltools.info import format_info, scene_info
@@ -109,6 +110,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_fmt(args: argparse.Namespace) -> int:
+    args.output = stdout_if_dash(args.output)
     if args.output is not None:  # "-o ''" is a mistake, not standard output
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
@@ -161,7 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     fmt = sub.add_parser("fmt", help="rewrite a file as canonical VRML97")
     fmt.add_argument("input", metavar="IN")
-    fmt.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+    fmt.add_argument("-o", "--output", metavar="OUT", help="output file (default, or -: stdout)")
     fmt.add_argument("--force", action="store_true", help="overwrite OUT if it exists")
     fmt.set_defaults(run=cmd_fmt)
 

@@ -35,9 +35,16 @@ def emit(diagnostics: Sequence[Diagnostic], about: str | None = None) -> None:
 
 
 def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
-    """Refuse to overwrite an input ever, a folder, or an existing file without --force."""
+    """Refuse, before any work, an output whose folder is missing, to overwrite an input
+    ever, a folder, or an existing file without --force."""
     if not out:
         raise UsageError("the output path is empty")
+    folder = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(folder):
+        above = next(p for p in _parents(folder) if os.path.exists(p))
+        if not os.path.isdir(above):
+            raise UsageError(f"{out}: {above} is a file, not a folder")
+        raise UsageError(f"{out}: the folder {folder} does not exist")
     if not os.path.exists(out):
         return
     if os.path.isdir(out):
@@ -48,6 +55,19 @@ def check_output(out: str, inputs: Sequence[str], force: bool) -> None:
         raise UsageError(f"{out} is the input; inputs are never overwritten")
     if not force:
         raise UsageError(f"{out} exists; use --force to overwrite it")
+
+
+def _parents(path: str) -> list[str]:
+    """``path`` and each folder above it, up to the root (which exists)."""
+    out = [path]
+    while os.path.dirname(out[-1]) != out[-1]:
+        out.append(os.path.dirname(out[-1]))
+    return out
+
+
+def stdout_if_dash(out: str | None) -> str | None:
+    """``-o -`` is standard output, as leaving ``-o`` out is."""
+    return None if out == "-" else out
 
 
 def _number(text: str) -> float:

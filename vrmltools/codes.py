@@ -29,6 +29,7 @@ _ROWS = [
     ("V106", "warning", "header not in the form '#VRML V2.0 utf8'", "#VRML V2.0 UTF8"),
     ("V107", "error", "output cannot be written", "(a read-only or full disk)"),
     ("V108", "warning", "bytes after the gzip data", "(a .wrl.gz with text appended)"),
+    ("V109", "error", "the file is empty (no header, no statements)", "(a file of 0 bytes)"),
     ("V110", "error", "VRML 1.0 is not supported", "#VRML V1.0 ascii"),
     ("V111", "error", "Open Inventor is not VRML97", "#Inventor V2.1 ascii"),
     ("V112", "error", "X3D classic encoding is not VRML97", "#X3D V3.0 utf8"),
@@ -203,7 +204,7 @@ _ROWS = [
     (
         "S107",
         "warning",
-        "split --rate of a world without animation: every level is empty",
+        "split of a world without animation: the stream (every level) is empty",
         "(a world with no Interpolator driven by a TimeSensor)",
     ),
     ("S110", "error", "not a .vas stream file", "(a file without the VAS magic)"),

@@ -33,13 +33,6 @@ from vrmltools.syntax.reader import load
 from vrmltools.writers.vrml97 import dump
 
 
-def folder_of(path: str) -> None:
-    """Refuse an output whose folder does not exist (no traceback from the atomic write)."""
-    folder = os.path.dirname(os.path.abspath(path))
-    if not os.path.isdir(folder):
-        raise UsageError(f"{path}: the folder {folder} does not exist")
-
-
 def rate(text: str) -> float:
     """A bit rate: ``18000``, ``18k`` or ``1.5M`` bits a second."""
     scale = {"k": 1e3, "m": 1e6}.get(text[-1:].lower(), 1.0)
@@ -69,8 +62,31 @@ def length(text: str) -> float:
 
 
 def rate_list(text: str) -> tuple[float, ...]:
-    """``--rate 18k,14k,10k``: the levels, in the order given."""
-    return tuple(rate(part.strip()) for part in text.split(","))
+    """``--rate 18k,14k,10k``: the levels, in the order given, each rate once."""
+    rates = tuple(rate(part.strip()) for part in text.split(","))
+    again = next((r for k, r in enumerate(rates) if r in rates[:k]), None)
+    if again is not None:
+        raise argparse.ArgumentTypeError(
+            f"{text}: {again:g} bit/s is given twice (its levels would be the same)"
+        )
+    return rates
+
+
+class _Once(argparse.Action):
+    """An option that may be given once: a second ``--rate`` would replace the first."""
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        if getattr(namespace, self.dest, None) is not None:
+            parser.error(
+                f"{option_string} is given twice; give its values in one, separated by commas"
+            )
+        setattr(namespace, self.dest, values)
 
 
 def rate_options(args: argparse.Namespace) -> RateOptions | None:
@@ -171,7 +187,6 @@ def cmd_decode(args: argparse.Namespace) -> int:
     from vrmltools.stream.decode import LevelError, decode_scene
 
     check_output(args.output, [args.structure, args.stream], args.force)
-    folder_of(args.output)
     scene = load(args.structure)
     found: list[Diagnostic] = []
     data = read_magic(args.stream, MAGIC, found=found)
@@ -257,7 +272,6 @@ def cmd_diff(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         check_output(args.plot, [args.a, args.b], args.force)
-        folder_of(args.plot)
         from vrmltools.anim.plot import plot_format
 
         try:
@@ -311,6 +325,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     split.add_argument(
         "--rate",
         type=rate_list,
+        action=_Once,
         metavar="R,R...",
         help="SHCM levels: bit rates such as 18k,14k,10k; level K is the K-th (0-based), "
         "every packet fits rate x its duration (default: one lossless level)",

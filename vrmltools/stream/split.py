@@ -99,12 +99,12 @@ def split_scene(
             )
     packets = packetize(channels, length, packet)
     stream = Stream([table_row(c) for c in channels], list(packets), length, packet)
+    if not channels:
+        what = "the stream is empty" if rates is None else "every level is empty"
+        diagnostics.append(Diagnostic("S107", f"the world has no animation to stream: {what}"))
     if rates is not None and not channels:
         # nothing to cull: each level is the empty stream, which fits any budget
         find_viewpoint(scene, viewpoint)  # a --viewpoint naming nothing is still refused
-        diagnostics.append(
-            Diagnostic("S107", "the world has no animation to stream: every level is empty")
-        )
         stream.packets, stream.levels = [], rates.levels()
     elif rates is not None:
         bounds = np.array([p.time for p in packets] + [length])

@@ -16,6 +16,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 
 from vrmltools.errors import (
     Diagnostic,
+    InputError,
     Location,
     UnsupportedFormatError,
     VrmlError,
@@ -254,6 +255,13 @@ def load(
         scene.diagnostics[:0] = noticed
     else:
         data, diagnostics = text_of(raw, name)
+        if not data.strip():  # not even a header: a failed download or save, not a world
+            raise InputError(
+                "the file is empty",
+                Location(name, 1, 1),
+                code="V109",
+                hint="a VRML97 world starts with #VRML V2.0 utf8",
+            )
         scene = read_data(data, name, noticed + diagnostics)
     if resolve:
         found = resolve_externals(scene, allow_outside=allow_outside).diagnostics

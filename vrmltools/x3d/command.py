@@ -6,7 +6,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING
 
-from vrmltools.cliutil import EXIT_OK, check_output, emit
+from vrmltools.cliutil import EXIT_OK, check_output, emit, stdout_if_dash
 
 if TYPE_CHECKING:
     from vrmltools.errors import Diagnostic
@@ -36,6 +36,7 @@ def cmd_x3d(args: argparse.Namespace) -> int:
     from vrmltools.io import write_bytes
     from vrmltools.syntax.reader import load
 
+    args.output = stdout_if_dash(args.output)
     if args.output is not None:  # "-o ''" is a mistake, not standard output (as for fmt)
         check_output(args.output, [args.input], args.force)
     scene = load(args.input)
@@ -51,7 +52,7 @@ def cmd_x3d(args: argparse.Namespace) -> int:
 def add_commands(sub: argparse._SubParsersAction) -> None:
     x3d = sub.add_parser("x3d", help="write a world as X3D (XML or classic encoding)")
     x3d.add_argument("input", metavar="IN")
-    x3d.add_argument("-o", "--output", metavar="OUT", help="output file (default: stdout)")
+    x3d.add_argument("-o", "--output", metavar="OUT", help="output file (default, or -: stdout)")
     x3d.add_argument(
         "--encoding",
         choices=tuple(ENCODERS),
