@@ -557,6 +557,20 @@ def test_the_hex_dump_of_a_corrupt_stream_shows_every_packet_it_can(tmp_path, ca
     assert parse_hex(out) == vas.read_bytes()  # every byte is shown, read or not
 
 
+@pytest.mark.parametrize("damage", ["cut", "crc"])
+def test_the_hex_dump_of_a_stream_whose_header_does_not_read_shows_what_it_can(
+    tmp_path, capsys, damage
+):
+    header_size = int.from_bytes(DATA[12:16], "little")
+    vas = tmp_path / "s.vas"
+    vas.write_bytes(DATA[: header_size // 2] if damage == "cut" else flip(DATA, 8 * 20))
+    assert main(["stream-info", "--hex", str(vas)]) == 1
+    out, err = capsys.readouterr()
+    assert "preamble.header_size" in out and "the header does not read" in out
+    assert ("[S112]" if damage == "cut" else "[S113]") in err
+    assert parse_hex(out) == vas.read_bytes()  # every byte is shown, read or not
+
+
 def test_a_corrupt_packet_of_another_level_is_a_warning_when_a_level_decodes():
     two = pack(split_scene(vrmltools.parse(SMALL), rates=RateOptions((8000.0, 4000.0))).stream)
     whole = unpack_lenient(two, level=0)

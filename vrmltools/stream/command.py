@@ -21,7 +21,7 @@ from vrmltools.cliutil import (
     positive,
     print_json,
 )
-from vrmltools.errors import Diagnostic, printable
+from vrmltools.errors import Diagnostic, StreamError, printable
 from vrmltools.io import read_magic, write_text
 from vrmltools.stream.fanout import usable_cpus
 from vrmltools.stream.format import MAGIC
@@ -257,10 +257,14 @@ def cmd_stream_info(args: argparse.Namespace) -> int:
 
 def _hex_dump(data: bytes, name: str) -> int:
     """stream-info --hex: the annotated dump, and the packet faults on stderr."""
-    from vrmltools.stream.info import annotate
+    from vrmltools.stream.info import annotate, annotate_unread
     from vrmltools.stream.pack import unpack_lenient
 
-    read = unpack_lenient(data, name)
+    try:
+        read = unpack_lenient(data, name)
+    except StreamError:  # a header that does not read is shown as far as it goes
+        print(printable(annotate_unread(data)), end="")
+        raise
     print(printable(annotate(data, name, read)), end="")
     for fault in read.errors:
         print(fault, file=sys.stderr)

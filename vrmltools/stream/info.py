@@ -3,6 +3,7 @@ hex dump (the golden fixtures' first form)."""
 
 from __future__ import annotations
 
+import contextlib
 import struct
 from typing import Any
 
@@ -221,6 +222,19 @@ def annotate(data: bytes, name: str | None = None, read: Unpacked | None = None)
     if a.offset < len(data):  # S115: shown, as every byte of the file is
         a.lines.append("# After the stream (not part of it)")
         a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes, ignored")
+    return "\n".join(a.lines) + "\n"
+
+
+def annotate_unread(data: bytes) -> str:
+    """The annotated dump of a file whose header does not read (cut short, or its CRC
+    wrong): its fields as far as they go, then every other byte, unread."""
+    a = _Annotator(data)
+    # the field that does not read is where the unread bytes start
+    with contextlib.suppress(StreamError, struct.error, KeyError, UnicodeDecodeError):
+        _header_part(a)
+    a.lines.append("# the header does not read (the error says why): the rest unread")
+    if a.offset < len(data):
+        a.take(len(data) - a.offset, f"{len(data) - a.offset} bytes")
     return "\n".join(a.lines) + "\n"
 
 

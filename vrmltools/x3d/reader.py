@@ -1071,6 +1071,14 @@ def _declaration_first(data: bytes, filename: str | None, noticed: list[Diagnost
     return data[: found.start(2)] + data[found.end(2) : closed] + space + data[closed:]
 
 
+def _line_text(data: bytes, line: int) -> str | None:
+    """Line ``line`` (1-based) of the document, for a syntax error's source line."""
+    if line < 1:
+        return None
+    lines = data.split(b"\n", line)
+    return lines[line - 1].decode("utf-8", "replace") if line <= len(lines) else None
+
+
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors.  A
     document that is UTF-8 by its declaration but holds bytes that are not is read as
@@ -1092,10 +1100,17 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
                 where,
                 code="X112",
             ) from None
-        raise X3dReadError(f"not well-formed XML: {message}", where) from None
+        message = re.sub(r", line \d+, column \d+$", "", message)  # the location says it
+        raise X3dReadError(
+            f"not well-formed XML: {message}", where, source_line=_line_text(data, line)
+        ) from None
     places = Places(data, root)
     reader = X3dReader(filename, places)
-    scene = reader.scene(root)
+    try:
+        scene = reader.scene(root)
+    except X3dReadError as error:  # with the line it points at, as the other findings
+        error.diagnostics[:] = with_source_lines(error.diagnostics, filename, places.line)
+        raise
     scene.diagnostics[:] = with_source_lines(noticed + scene.diagnostics, filename, places.line)
     if any(d.is_error for d in scene.diagnostics):
         raise VrmlSemanticError(diagnostics=scene.diagnostics)
