@@ -40,6 +40,26 @@ def test_corrupt_gzip_is_a_located_error(tmp_path):
     assert caught.value.first.code == "V102" and str(path) in str(caught.value)
 
 
+@pytest.mark.parametrize(("field", "at"), [("data", -6), ("length", -2)])
+def test_a_wrong_gzip_trailer_is_placed_in_the_trailer(tmp_path, field, at):
+    """zlib checks the trailer after inflating it all: the error points there, not at the
+    member's first byte."""
+    packed = bytearray(gzip.compress(WORLD + b"Group { }\n" * 2000))
+    packed[at] ^= 0xFF
+    path = tmp_path / "w.wrl.gz"
+    path.write_bytes(bytes(packed))
+    with pytest.raises(InputError) as caught:
+        vrmltools.load(path)
+    first = caught.value.first
+    assert first.code == "V102" and f"incorrect {field} check" in first.message
+    trailer = (
+        range(len(packed) - 8, len(packed))
+        if field == "data"
+        else range(len(packed) - 4, len(packed))
+    )
+    assert first.location.offset in trailer
+
+
 def test_gzip_members_read_as_one_world_and_a_corrupt_second_one_is_placed(tmp_path):
     head, tail = WORLD[:20], WORLD[20:]
     path = tmp_path / "w.wrl.gz"

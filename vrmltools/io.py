@@ -110,8 +110,9 @@ def gunzip(
         try:
             chunk = inflater.decompress(data, max_bytes - total + 1)
         except zlib.error as error:
+            at = offset + _failing_byte(data, max_bytes - total + 1)
             raise InputError(
-                f"corrupt gzip data ({error})", Location(name, offset=offset), code="V102"
+                f"corrupt gzip data ({error})", Location(name, offset=at), code="V102"
             ) from None
         total += len(chunk)
         if total > max_bytes or inflater.unconsumed_tail:
@@ -130,6 +131,28 @@ def gunzip(
     if data and found is not None:
         found.append(_trailing(data, name, offset))
     return b"".join(out)
+
+
+def _failing_byte(member: bytes, limit: int, step: int = 4096) -> int:
+    """Where in ``member`` zlib finds it corrupt (so the error points there, not at the
+    member's start: a wrong CRC is in the trailer): a copy of the inflater is kept before
+    each ``step`` bytes, and the failing step is fed again a byte at a time.  Only on the
+    error path, so its cost does not matter."""
+    inflater = zlib.decompressobj(wbits=31)
+    for start in range(0, len(member), step):
+        before = inflater.copy()
+        try:
+            inflater.decompress(member[start : start + step], limit)
+        except zlib.error:
+            for k in range(start, min(start + step, len(member))):
+                try:
+                    before.decompress(member[k : k + 1], limit)
+                except zlib.error:
+                    return k
+            return start
+        if inflater.eof:
+            break
+    return 0
 
 
 def _trailing(data: bytes, name: str | None, offset: int) -> Diagnostic:
