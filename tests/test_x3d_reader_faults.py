@@ -361,3 +361,22 @@ def test_a_utf8_document_with_windows_1252_bytes_is_read_with_a_warning():
     assert read_x3d(latin, "w.x3d").diagnostics == []
     wide = (text.decode("latin-1") + "</Scene></X3D>\n").replace("UTF-8", "UTF-16")
     assert read_x3d(wide.encode("utf-16"), "w.x3d").statements[0]["title"] == "café"
+
+
+@pytest.mark.parametrize(
+    ("data", "code", "line"),
+    [
+        (
+            b'<X3D>\n<Scene>\n<Transform translation="0 1 0>\n</Scene></X3D>\n',
+            "X110",
+            "</Scene></X3D>",
+        ),
+        (b'<?xml version="1.0"?>\n<html><body/></html>\n', "X111", "<html><body/></html>"),
+    ],
+    ids=["not-well-formed", "not-x3d"],
+)
+def test_an_unreadable_document_is_reported_with_its_source_line(data, code, line):
+    (found,) = [d for d in diagnostics(data) if d.is_error]
+    assert found.code == code and found.source_line == line
+    assert found.location.line == data.decode().split("\n").index(line) + 1
+    assert ", line " not in found.message  # libxml2's own position: the location says it

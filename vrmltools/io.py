@@ -223,6 +223,20 @@ def not_read(encoding: Encoding, name: str | None, reads: str) -> InputError:
     )
 
 
+def nth_line(data: bytes, line: int) -> bytes | None:
+    """Line ``line`` (1-based, LF-ended) of ``data``, for an error's source line; None past
+    the end."""
+    if line <= 0:
+        return None
+    start = 0
+    for _ in range(line - 1):
+        start = data.find(b"\n", start) + 1
+        if start == 0:
+            return None
+    end = data.find(b"\n", start)
+    return data[start : end if end >= 0 else len(data)]
+
+
 def lone_cr_as_lf(data: bytes) -> bytes:
     """``data`` with each CR that is not before an LF made an LF: VRML97 ends lines at CR,
     LF or CRLF (old Mac files, and files edited on both), the readers count LFs."""

@@ -402,8 +402,8 @@ def _fan_in_refusals(
     outcome of events at one time into one eventIn to that order (diff and many browsers
     take the first).  Refusing one can make its ROUTEs stay, so this runs to a fixpoint."""
     out = list(verdicts)
+    leaving = {id(n) for n, why in out if why is None and not _constant(n)}
     while True:
-        leaving = {id(n) for n, why in out if why is None and not _constant(n)}
         staying: dict[tuple[int, str], Route] = {}
         for r in routes:
             if r.target_node is not None and id(r.source_node) not in leaving:
@@ -420,6 +420,7 @@ def _fan_in_refusals(
                     f"{clash.target}.{name} is also set by {other.source}.{other.source_field},"
                     " whose ROUTE stays, and restoring this one would change their order",
                 )
+                leaving.discard(id(node))  # its ROUTEs stay from the next pass on
                 changed = True
         if not changed:
             return out

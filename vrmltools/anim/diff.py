@@ -235,7 +235,10 @@ def diff_scenes(
         joint_errors(a, ca, b, cb),
         tolerance=tolerance,
     )
-    measured: tuple[set[str], set[str]] = (set(), set())  # each side's channels held in the other
+    held_in: dict[str, set[str]] = {
+        "A": set(),
+        "B": set(),
+    }  # side -> its channels held in the other
     for side, channels, other in (("A", only_a, b), ("B", only_b, a)):
         for c in channels:
             entry: dict[str, Any] = {
@@ -252,11 +255,11 @@ def diff_scenes(
                     "unit": held.unit,
                     "passed": held.passed,
                 }
-                measured[side == "B"].add(c.interpolator)
+                held_in[side].add(c.interpolator)
             report.missing.append(entry)
     report.not_compared = (
-        _not_compared(found_a.refused, measured[1]),
-        _not_compared(found_b.refused, measured[0]),
+        _not_compared(found_a.refused, held_in["B"]),
+        _not_compared(found_b.refused, held_in["A"]),
     )
     return report
 

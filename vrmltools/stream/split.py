@@ -102,10 +102,9 @@ def split_scene(
     if not channels:
         what = "the stream is empty" if rates is None else "every level is empty"
         diagnostics.append(Diagnostic("S107", f"the world has no animation to stream: {what}"))
-    if rates is not None and not channels:
-        # nothing to cull: each level is the empty stream, which fits any budget
-        find_viewpoint(scene, viewpoint)  # a --viewpoint naming nothing is still refused
-        stream.packets, stream.levels = [], rates.levels()
+        if rates is not None:  # nothing to cull: each level is empty, which fits any budget
+            find_viewpoint(scene, viewpoint)  # a --viewpoint naming nothing is still refused
+            stream.packets, stream.levels = [], rates.levels()
     elif rates is not None:
         bounds = np.array([p.time for p in packets] + [length])
         ranks = scene_priorities(scene, channels, bounds, rules, viewpoint)

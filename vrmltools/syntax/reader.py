@@ -25,7 +25,7 @@ from vrmltools.errors import (
     with_source_lines,
 )
 from vrmltools.externals import resolve_externals, self_inclusions
-from vrmltools.io import lone_cr_as_lf, not_read, read_bytes, to_utf8, wide_encoding
+from vrmltools.io import lone_cr_as_lf, not_read, nth_line, read_bytes, to_utf8, wide_encoding
 from vrmltools.model.scene import Scene
 from vrmltools.stream.format import MAGIC as VAS_MAGIC
 from vrmltools.syntax.grammar import vrml97_parser
@@ -143,7 +143,7 @@ def syntax_error(error: UnexpectedInput, data: bytes, filename: str | None) -> V
         code, message = "V202", "unexpected end of file"
         line = data.count(b"\n") + 1
         column = len(data) - (data.rfind(b"\n") + 1) + 1
-    source = _line(data, line)
+    source = nth_line(data, line)
     if source is not None:
         column = char_column(source, column)
     text = None if source is None else source.decode("utf-8", "replace")
@@ -163,18 +163,6 @@ def _one_of(names: list[str]) -> str:
     if len(names) == 1:
         return names[0]
     return "one of " + ", ".join(names)
-
-
-def _line(data: bytes, line: int) -> bytes | None:
-    if line <= 0:
-        return None
-    start = 0
-    for _ in range(line - 1):
-        start = data.find(b"\n", start) + 1
-        if start == 0:
-            return None
-    end = data.find(b"\n", start)
-    return data[start : end if end >= 0 else len(data)]
 
 
 def read_data(
@@ -255,7 +243,7 @@ def load(
         scene.diagnostics[:0] = noticed
     else:
         data, diagnostics = text_of(raw, name)
-        if not data.strip():  # not even a header: a failed download or save, not a world
+        if not data or data.isspace():  # not even a header: a failed save, not a world
             raise InputError(
                 "the file is empty",
                 Location(name, 1, 1),

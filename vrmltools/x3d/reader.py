@@ -26,7 +26,7 @@ from vrmltools.errors import (
     with_source_lines,
 )
 from vrmltools.hanim.discovery import role_of
-from vrmltools.io import EBCDIC, lone_cr_as_lf, not_read, to_utf8, wide_encoding
+from vrmltools.io import EBCDIC, lone_cr_as_lf, not_read, nth_line, to_utf8, wide_encoding
 from vrmltools.model.names import NAME
 from vrmltools.model.scene import (
     VRML97_HEADER,
@@ -1071,14 +1071,6 @@ def _declaration_first(data: bytes, filename: str | None, noticed: list[Diagnost
     return data[: found.start(2)] + data[found.end(2) : closed] + space + data[closed:]
 
 
-def _line_text(data: bytes, line: int) -> str | None:
-    """Line ``line`` (1-based) of the document, for a syntax error's source line."""
-    if line < 1:
-        return None
-    lines = data.split(b"\n", line)
-    return lines[line - 1].decode("utf-8", "replace") if line <= len(lines) else None
-
-
 def read_x3d(data: bytes, filename: str | None = None) -> Scene:
     """Parse X3D XML bytes into a scene; raises :class:`VrmlError` when it has errors.  A
     document that is UTF-8 by its declaration but holds bytes that are not is read as
@@ -1101,8 +1093,11 @@ def read_x3d(data: bytes, filename: str | None = None) -> Scene:
                 code="X112",
             ) from None
         message = re.sub(r", line \d+, column \d+$", "", message)  # the location says it
+        text = nth_line(data, line)
         raise X3dReadError(
-            f"not well-formed XML: {message}", where, source_line=_line_text(data, line)
+            f"not well-formed XML: {message}",
+            where,
+            source_line=None if text is None else text.decode("utf-8", "replace"),
         ) from None
     places = Places(data, root)
     reader = X3dReader(filename, places)
