@@ -361,14 +361,14 @@ class Reculls:
         found = rd_greedies(inputs, options.early_drops)
         for (i, _), greedies in zip(new, found, strict=True):
             self._greedies[i] = greedies
-        results = (
-            [
-                self._greedies[i]
-                .plan(job.weights or {}, options.dynamic, () if kept is None else kept(i))
-                .fit(b)
-                for b in job.budgets
-            ]
+        plans = (
+            self._greedies[i].plan(
+                job.weights or {}, options.dynamic, () if kept is None else kept(i)
+            )
             for i, job in zip(which, jobs, strict=True)
+        )  # one plan serves every level of a packet
+        results = (
+            [plan.fit(b) for b in job.budgets] for plan, job in zip(plans, jobs, strict=True)
         )
         return _level_packets([self._sized[i] for i in which], jobs, results, options, levels)
 
