@@ -285,30 +285,36 @@ def test_each_check_finds_what_a_check_from_scratch_finds(text, monkeypatch):
     assert any(holds)  # some packet lacks some of the Humanoid's channels
 
 
-def test_a_humanoids_blocks_read_back_alone_as_in_the_whole_stream(text):
-    """The guard writes and reads back only the guarded Humanoid's blocks, under a table
-    of its channels: each must decode to what the whole stream decodes it to."""
-    result = split_scene(parse(text), rates=RateOptions((10000.0, 18000.0)))
-    stream = result.stream
-    mine = {c.number for c in stream.channels if c.object.startswith("a_")}
-    alone = replace(
-        stream,
-        channels=[c for c in stream.channels if c.number in mine],
-        packets=[
-            replace(p, frames=[f for f in p.frames if f.channel in mine])
-            for p in stream.packets
-            if isinstance(p, DataPacket)
-        ],
-    )
-    for level in (0, 1):
-        whole = unpack_lenient(pack(stream), level=level).stream.packets
-        part = unpack_lenient(pack(alone), level=level).stream.packets
-        assert len(whole) == len(part) == SECONDS
-        for w, p in zip(whole, part, strict=True):
-            assert isinstance(w, DataPacket) and isinstance(p, DataPacket)
+@pytest.mark.parametrize(
+    ("coding", "rates"), [("quantized", (10000.0, 18000.0)), ("float64", (150000.0, 300000.0))]
+)
+def test_the_guard_reads_the_humanoids_blocks_as_the_file_decodes_them(
+    text, monkeypatch, coding, rates
+):
+    """The guard writes and reads back only the guarded Humanoid's blocks, and only their
+    bodies (float64 frames not at all): each must be what the whole stream, written to a
+    file and read, decodes them to."""
+    original = guard._PacketErrors.over
+    checked = []
+
+    def compared(self, culled, level):
+        found = original(self, culled, level)
+        mine = self.target.channels
+        whole = replace(self.stream, packets=list(culled), levels=self.levels)
+        read = unpack_lenient(pack(whole), level=level).stream.packets
+        alone = self._as_read([p for p in culled if p.level == level]).packets
+        assert len(read) == len(alone) == SECONDS
+        for w, a in zip(read, alone, strict=True):
+            assert isinstance(w, DataPacket) and isinstance(a, DataPacket)
             own = [f for f in w.frames if f.channel in mine]
-            assert [f.channel for f in own] == [f.channel for f in p.frames] != []
-            for a, b in zip(own, p.frames, strict=True):
-                np.testing.assert_array_equal(a.keys, b.keys)
-                np.testing.assert_array_equal(a.cycles, b.cycles)
-                np.testing.assert_array_equal(a.values, b.values)
+            assert [f.channel for f in own] == [f.channel for f in a.frames] != []
+            for x, y in zip(own, a.frames, strict=True):
+                np.testing.assert_array_equal(x.keys, y.keys)
+                np.testing.assert_array_equal(x.cycles, y.cycles)
+                np.testing.assert_array_equal(x.values, y.values)
+        checked.append(level)
+        return found
+
+    monkeypatch.setattr(guard._PacketErrors, "over", compared)
+    split_scene(parse(text), rates=RateOptions(rates, coding=coding, max_error=0.02))
+    assert set(checked) == {0, 1}

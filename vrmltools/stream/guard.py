@@ -47,8 +47,17 @@ from vrmltools.model.scene import Node, Scene
 from vrmltools.shcm.scene import ScenePriorities
 from vrmltools.stream.cull import Importance, RateOptions, Reculls, cull_stream, worth_jobs
 from vrmltools.stream.fanout import Outcome, fan_out
-from vrmltools.stream.pack import pack, unpack_lenient
-from vrmltools.stream.packets import DataPacket, Level, Packet, Stream, channels_from_packets
+from vrmltools.stream.packets import (
+    QUANTIZED,
+    DataPacket,
+    Frames,
+    Level,
+    Stream,
+    channels_from_packets,
+)
+from vrmltools.stream.qcode import PacketTime
+from vrmltools.stream.qread import body_frames, read_body
+from vrmltools.stream.qwrite import encode_bodies
 
 ROUNDS = 8  # the paper scene: 5 hold the nearest one to 5 cm at 10 kbit/s, 8 not all at 6k
 Fields = dict[tuple[int, str], np.ndarray]  # (node id, field) -> values at each sample
@@ -286,19 +295,21 @@ class _PacketErrors:
 
     def _as_read(self, packets: list[DataPacket]) -> Stream:
         """The level's packets, with the guarded Humanoid's channels only, as a player reads
-        them from the file (the new ones written and read back together)."""
+        them from the file: the new ones' bodies written and read back together (a block
+        is coded from its own frames alone, so the other channels need not be written,
+        nor the packets' framing, which changes no value)."""
         mine = self.target.channels
-        rows = [c for c in self.stream.channels if c.number in mine]
-        own = replace(self.stream, channels=rows, levels=self.levels)
+        rows = {c.number: c for c in self.stream.channels if c.number in mine}
+        own = replace(self.stream, channels=list(rows.values()), levels=self.levels)
         new = [p for p in packets if id(p) not in self.read]
         if new:
-            # A block is coded from its own frames alone, so the others need not be written.
-            kept = [replace(p, frames=[f for f in p.frames if f.channel in mine]) for p in new]
-            read = unpack_lenient(
-                pack(replace(own, packets=list[Packet](kept))), level=new[0].level
-            )
-            for packet, back in zip(new, read.stream.packets, strict=True):
-                assert isinstance(back, DataPacket)
+            level = self.levels[new[0].level]
+            kept = [[f for f in p.frames if f.channel in mine] for p in new]
+            if level.coding == QUANTIZED:
+                kept = _read_back(kept, new, rows, level)
+            # (float64 frames are written as they are: they read back the same)
+            for packet, frames in zip(new, kept, strict=True):
+                back = DataPacket(packet.time, packet.duration, frames, packet.level)
                 self.read[id(packet)] = (packet, back)
         return replace(own, packets=[self.read[id(p)][1] for p in packets])
 
@@ -361,6 +372,21 @@ class _PacketErrors:
                 if first == 0:  # a loop's cycle ending with the stream starts again there
                     reach[-1] = True
         return np.flatnonzero(reach)
+
+
+def _read_back(
+    blocks: list[list[Frames]],
+    packets: list[DataPacket],
+    rows: dict[int, Channel],
+    level: Level,
+) -> list[list[Frames]]:
+    """Each packet's ``blocks`` as a player decodes them: their quantized bodies written
+    and read back, every packet's together."""
+    at = [PacketTime(p.time, p.duration) for p in packets]
+    written = encode_bodies(list(zip(blocks, [rows] * len(at), at, strict=True)), level)
+    return body_frames(
+        [read_body(data, rows, level, when) for data, when in zip(written, at, strict=True)]
+    )
 
 
 def _changed(old: DataPacket, new: DataPacket, mine: frozenset[int]) -> set[int]:
