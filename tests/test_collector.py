@@ -95,3 +95,10 @@ def test_culling_runs_hold_it_off_in_every_process_and_give_it_back(collector_on
     assert len({pid for pid, _ in seen}) == 2  # this process and a worker
     assert [on for _, on in seen] == ["False", "False"]
     assert gc.isenabled()
+
+
+def test_a_culling_run_in_one_process_holds_it_off_too(collector_on: None) -> None:
+    seen = []
+    fanout.fan_out(lambda first, stop: seen.append(gc.isenabled()) or fanout.Outcome([]), 4, 1)
+    assert seen == [False]
+    assert gc.isenabled()

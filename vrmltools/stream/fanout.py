@@ -69,11 +69,18 @@ def runs(count: int, jobs: int) -> list[tuple[int, int]]:
     return list(itertools.pairwise(bounds))
 
 
+@collector_paused
 def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
     """``run`` over ``range(count)`` cut into runs, in ``jobs`` processes (this one takes
     the first run), what each run comes to in order; one process and one run when
     ``jobs`` is 1, when forking is not possible here, or when some run fails: runs cut
-    elsewhere can meet another of the stream's errors first, so the one run says which."""
+    elsewhere can meet another of the stream's errors first, so the one run says which.
+
+    The cycle collector is off meanwhile, in the workers too (they inherit it).  Culling
+    makes many objects that live on, and the collector's full passes over them found
+    nothing (two of 40-65 ms in a one-process guarded split of the paper scene, 8% of it);
+    in a worker each pass would also copy the pages it shares with this process (with
+    two processes: 5-10% faster)."""
     parts = runs(count, jobs)
     if len(parts) > 1 and can_fork():
         try:
@@ -83,12 +90,9 @@ def fan_out(run: Run, count: int, jobs: int) -> list[Outcome]:
     return [run(0, count)]
 
 
-@collector_paused
 def _fanned(run: Run, parts: list[tuple[int, int]]) -> list[Outcome]:
     """Each run's outcome, every run but the first in a worker (a worker that fails is
-    redone here).  The cycle collector is off meanwhile, in the workers too (they inherit
-    it): its passes write to every object they visit, so each pass would copy the pages
-    this process and a worker share (the guarded paper-scene split: 5-10% faster)."""
+    redone here)."""
     workers: list[_Worker | None] = []
     try:
         for first, stop in parts[1:]:
