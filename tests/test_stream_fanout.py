@@ -116,6 +116,43 @@ def test_the_workers_are_used_and_their_packets_come_back_whole(text, monkeypatc
         assert [f.channel for f in a.frames] == [f.channel for f in b.frames]
 
 
+@needs_mocap
+@needs_fork
+def test_the_guards_workers_send_back_only_the_packets_their_rounds_changed(text, monkeypatch):
+    sent: list[list[DataPacket]] = []
+    load = fanout.load_packets
+    monkeypatch.setattr(fanout, "load_packets", lambda blob: sent.append(load(blob)) or sent[-1])
+    options = RateOptions((10000.0, 14000.0, 18000.0), max_error=0.03, jobs=2)
+    first = split_scene(parse(text), rates=replace(options, max_error=None, jobs=1)).stream.packets
+    packets = split_scene(parse(text), rates=options).stream.packets
+    assert len(sent) == 2  # the first cull's half, then the 14k and 18k levels' rounds
+    rounds = {(p.time, p.level) for p in sent[1]}
+    pairs = zip(first, packets, strict=True)
+    changed = {(b.time, b.level) for a, b in pairs if a.level and not same(a, b)}
+    assert changed and changed <= rounds
+    assert len(rounds) < len(first) * 2 // 3  # of their 120 packets
+
+
+def same(a: DataPacket, b: DataPacket) -> bool:
+    """Whether two packets hold the same frames."""
+    return (a.time, a.level, len(a.frames)) == (b.time, b.level, len(b.frames)) and all(
+        f.channel == g.channel
+        and np.array_equal(f.keys, g.keys)
+        and np.array_equal(f.values, g.values)
+        for f, g in zip(a.frames, b.frames, strict=True)
+    )
+
+
+@needs_fork
+def test_where_the_packets_go_comes_back_with_them():
+    def run(first: int, stop: int) -> fanout.Outcome:
+        return packets_of(first, stop)._replace(places=tuple(range(first * 10, stop * 10, 10)))
+
+    parts = fanout.fan_out(run, 4, 2)
+    assert [p.places for p in parts] == [(0, 10), (20, 30)]
+    assert no_children_left()
+
+
 def frames_strategy() -> st.SearchStrategy[Frames]:
     rows = st.integers(0, 5)
     return rows.flatmap(

@@ -39,10 +39,12 @@ FRAMES_PER_JOB = 10_000  # the least work a process is forked for (the module no
 
 
 class Outcome(NamedTuple):
-    """What a run comes to: packets, and the warnings made on the way."""
+    """What a run comes to: packets, the warnings made on the way, and, for a run that
+    sends only the packets it changed, where each of them goes (the guard's rounds)."""
 
     packets: list[DataPacket]
     notes: tuple[Diagnostic, ...] = ()
+    places: tuple[int, ...] = ()
 
 
 Run = Callable[[int, int], Outcome]  # (first, stop) -> what items first to stop come to
@@ -208,12 +210,13 @@ class _Worker:
 
 def dump_outcome(outcome: Outcome) -> bytes:
     """``outcome`` as bytes for :func:`load_outcome`."""
-    return pickle.dumps((dump_packets(outcome.packets), outcome.notes), protocol=PROTOCOL)
+    packets, notes, places = outcome
+    return pickle.dumps((dump_packets(packets), notes, places), protocol=PROTOCOL)
 
 
 def load_outcome(blob: bytes) -> Outcome:
-    packets, notes = pickle.loads(blob)
-    return Outcome(load_packets(packets), notes)
+    packets, notes, places = pickle.loads(blob)
+    return Outcome(load_packets(packets), notes, places)
 
 
 PROTOCOL = pickle.HIGHEST_PROTOCOL

@@ -169,20 +169,24 @@ def guarded_cull(
     # the lowest rate first: it has the most to redo, and this process takes the first run
     order = sorted(levels, key=lambda level: level.parameter)
 
-    def guard(first: int, stop: int) -> Outcome:
+    def guard(first: int, stop: int) -> Outcome:  # the packets its rounds changed alone
         out: list[DataPacket] = []
+        places: list[int] = []
         missed: list[Diagnostic] = []
         for level in order[first:stop]:
             mine, over = _guard_level(culled, level, errors, reculls, ranks, target)
-            out.extend(mine)
+            for i, packet in enumerate(mine):
+                at = i * len(levels) + level.level  # a time's levels side by side
+                if packet is not culled[at]:
+                    out.append(packet)
+                    places.append(at)
             missed.extend(_warning(over, target, options, level.level, packets))
-        return Outcome(out, tuple(missed))
+        return Outcome(out, tuple(missed), tuple(places))
 
     parts = fan_out(guard, len(order), worth_jobs(packets, options.jobs))
-    guarded = iter([packet for outcome in parts for packet in outcome.packets])
-    for level in order:
-        for i in range(len(packets)):
-            culled[i * len(levels) + level.level] = next(guarded)
+    for outcome in parts:
+        for at, packet in zip(outcome.places, outcome.packets, strict=True):
+            culled[at] = packet
     return culled, [note for outcome in parts for note in outcome.notes]
 
 
