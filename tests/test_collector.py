@@ -1,5 +1,5 @@
-"""The readers and writers hold Python's cycle collector off while they build, and give it
-back as it was: a library that left it off would let a program's cyclic garbage grow."""
+"""The readers and writers, split and culling hold Python's cycle collector off while they
+build, and give it back as it was: a library that left it off would let a program's cyclic garbage grow."""
 
 from __future__ import annotations
 
@@ -14,7 +14,8 @@ from lxml import etree
 import vrmltools
 from vrmltools.collector import collector_paused
 from vrmltools.errors import Diagnostic, VrmlError
-from vrmltools.stream import fanout
+from vrmltools.stream import fanout, pack, split
+from vrmltools.stream.cull import RateOptions
 from vrmltools.syntax import reader
 from vrmltools.x3d.reader import read_x3d
 from vrmltools.x3d.writer import to_x3d
@@ -60,6 +61,33 @@ def test_the_read_runs_with_the_collector_off(
 def test_each_stage_gives_the_collector_back_on(collector_on: None, stage: object) -> None:
     assert callable(stage)
     stage()
+    assert gc.isenabled()
+
+
+ANIMATED = b"""#VRML V2.0 utf8
+DEF T Transform {}
+DEF C TimeSensor { loop TRUE cycleInterval 2 }
+DEF P PositionInterpolator { key [0 1] keyValue [0 0 0, 1 0 0] }
+ROUTE C.fraction_changed TO P.set_fraction
+ROUTE P.value_changed TO T.set_translation
+"""
+
+
+def test_split_and_pack_run_with_it_off(
+    collector_on: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    seen: list[bool] = []
+    for module, name in ((split, "extract"), (pack, "pack_packets")):
+        real = getattr(module, name)
+
+        def spying(*args: Any, real: Any = real) -> Any:
+            seen.append(gc.isenabled())
+            return real(*args)
+
+        monkeypatch.setattr(module, name, spying)
+    result = split.split_scene(vrmltools.parse(ANIMATED), rates=RateOptions((8000.0,)))
+    assert pack.pack(result.stream)
+    assert seen == [False, False]
     assert gc.isenabled()
 
 

@@ -1,10 +1,13 @@
-"""Python's cycle collector held off while a reader or writer builds a world.
+"""Python's cycle collector held off while a reader or writer builds a world, and while a
+world is split into its stream and the stream written.
 
 Reading a world makes hundreds of thousands of objects that all live on (nodes, fields,
 tokens, locations), and the collector walks every one of them again and again as they pile
 up, finding nothing: on a structure-heavy 1.4 MB world (22,000 nodes) its passes took a
-third of the read.  What these stages throw away is freed when its last reference goes,
-so nothing waits for the collector; it runs again, as it was, once the stage returns.
+third of the read.  Splitting walks them again, with the packets and culls it makes: in
+the guarded paper-scene split at three rates, 125-165 ms of full passes, 8% of it.
+What these stages throw away is freed when its last reference goes, so nothing waits for
+the collector; it runs again, as it was, once the stage returns.
 """
 
 from __future__ import annotations

@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from vrmltools.anim.channels import KINDS, MIN_CYCLE_S, MULTI_POINT, Channel, RouteNames, Timing
+from vrmltools.collector import collector_paused
 from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.model.names import NAME
 from vrmltools.stream import format as fmt
@@ -235,6 +236,7 @@ def pack_packets(stream: Stream) -> list[bytes]:
     return out
 
 
+@collector_paused
 def pack(stream: Stream) -> bytes:
     """The stream as ``.vas`` bytes: Header Part, Data Part, packet index."""
     if len(stream.channels) > MAX_U16 or any(c.number > MAX_U16 for c in stream.channels):

@@ -17,6 +17,7 @@ import numpy as np
 
 from vrmltools.anim.channels import Channel, extract
 from vrmltools.anim.interpolate import resample
+from vrmltools.collector import collector_paused
 from vrmltools.errors import Diagnostic, Location, StreamError
 from vrmltools.io import write_files
 from vrmltools.model.scene import Node, ProtoDeclaration, Scene, walk_statements
@@ -51,6 +52,7 @@ def stem(path: str) -> str:
 LONG_STREAM_S = 600.0  # a longer default stream is said: it takes long, and is rarely meant
 
 
+@collector_paused
 def split_scene(
     scene: Scene,
     *,
