@@ -351,27 +351,32 @@ class _PacketErrors:
     def _reach(self, before: list[DataPacket], packets: list[DataPacket]) -> np.ndarray:
         """The samples whose decoded values can differ from the last check's, whose packets
         were ``before``.  A channel's frames in a packet give its values over the packet's
-        span, ends included; a channel missing from a packet holds the value it showed last
-        (before its first packet, its first), so a change to a channel reaches on through
-        the packets on either side that lack it; and a looping channel whose cycle ends
-        with the stream shows its first frame again at the last sample.  That holds while
-        every frame is in cycle 0; a looping channel shorter than the stream reuses its
-        first cycle's frames later on, so then every sample is reached."""
+        span, ends included.  A channel missing from a packet holds the value it showed
+        last, so a change reaches on through the packets after it that lack the channel,
+        unless the packet ends on the same frame as before; and before its first packet a
+        channel holds its first value, so a change there reaches back to the start, and
+        to the last sample, where a looping channel whose cycle ends with the stream shows
+        its first frame again.  That holds while every frame is in cycle 0; a looping
+        channel shorter than the stream reuses its first cycle's frames later on, so then
+        every sample is reached."""
         mine = self.target.channels
         if any(f.cycles.size and f.cycles[-1] != 0 for p in packets for f in p.frames):
             return np.arange(self.t.size)
-        present = [{f.channel for f in p.frames if f.channel in mine} for p in packets]
+        present = [_blocks(p, mine) for p in packets]
+        shown = _first_packets(present), _first_packets([_blocks(p, mine) for p in before])
         bounds = np.append(self.starts, self.t.size - 1)  # packet k spans bounds[k]..[k + 1]
         reach = np.zeros(self.t.size, dtype=bool)
         for i, (old, new) in enumerate(zip(before, packets, strict=True)):
             if old is new:
                 continue
-            for c in _changed(old, new, mine):
+            was, now = _blocks(old, mine), present[i]
+            for c in _changed(was, now):
                 first, last = i, i
-                while first > 0 and c not in present[first - 1]:
-                    first -= 1
-                while last + 1 < len(packets) and c not in present[last + 1]:
-                    last += 1
+                if any(i <= earliest.get(c, i) for earliest in shown):  # none before shows it
+                    first = 0
+                if not (c in was and c in now and _same_end(was[c], now[c])):
+                    while last + 1 < len(packets) and c not in present[last + 1]:
+                        last += 1
                 reach[bounds[first] : bounds[last + 1] + 1] = True
                 if first == 0:  # a loop's cycle ending with the stream starts again there
                     reach[-1] = True
@@ -393,11 +398,23 @@ def _read_back(
     )
 
 
-def _changed(old: DataPacket, new: DataPacket, mine: frozenset[int]) -> set[int]:
-    """The channels of ``mine`` whose frames differ between two cuts of one packet (one
-    missing from either counts)."""
-    a = {f.channel: f for f in old.frames if f.channel in mine}
-    b = {f.channel: f for f in new.frames if f.channel in mine}
+def _blocks(packet: DataPacket, mine: frozenset[int]) -> dict[int, Frames]:
+    """The packet's blocks of the channels ``mine``, by channel."""
+    return {f.channel: f for f in packet.frames if f.channel in mine}
+
+
+def _first_packets(present: list[dict[int, Frames]]) -> dict[int, int]:
+    """Each channel's first packet among ``present``."""
+    out: dict[int, int] = {}
+    for i, blocks in enumerate(present):
+        for c in blocks:
+            out.setdefault(c, i)
+    return out
+
+
+def _changed(a: dict[int, Frames], b: dict[int, Frames]) -> set[int]:
+    """The channels whose frames differ between two cuts of one packet (one missing from
+    either counts)."""
     return {
         c
         for c in a.keys() | b.keys()
@@ -409,6 +426,16 @@ def _changed(old: DataPacket, new: DataPacket, mine: frozenset[int]) -> set[int]
             and np.array_equal(a[c].values, b[c].values)
         )
     }
+
+
+def _same_end(a: Frames, b: Frames) -> bool:
+    """Whether two cuts of a block end on the same frame: what the packets after it that
+    lack the channel hold."""
+    return bool(
+        a.keys[-1] == b.keys[-1]
+        and a.cycles[-1] == b.cycles[-1]
+        and np.array_equal(a.values[-1], b.values[-1])
+    )
 
 
 @dataclass(frozen=True, eq=False)
