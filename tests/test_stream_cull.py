@@ -9,10 +9,18 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from corpus import animated_files, ids
+from vrmltools.anim.channels import extract
 from vrmltools.cli import main
-from vrmltools.stream.cull import PacketSize, RateError, RateOptions, packet_channels
+from vrmltools.stream.cull import PacketSize, RateError, RateOptions, Reculls, packet_channels
 from vrmltools.stream.pack import pack, unpack_lenient
-from vrmltools.stream.packets import DataPacket, channels_from_packets, sample_packet
+from vrmltools.stream.packets import (
+    DataPacket,
+    channels_from_packets,
+    packetize,
+    sample_packet,
+    stream_duration,
+    table_row,
+)
 from vrmltools.stream.split import split_scene
 from vrmltools.syntax.reader import parse
 
@@ -146,6 +154,42 @@ ROUTE C.fraction_changed TO S.set_fraction
 ROUTE S.value_changed TO L.set_intensity
 """
 )
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(worlds(), st.lists(st.floats(0.1, 10.0), min_size=6, max_size=6))
+def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
+    """The guard's rounds cull packets again under other weights, keeping each packet's
+    size model, greedies and refitted blocks from its cull before: what they give must
+    be what a cull that kept nothing gives."""
+    channels = extract(parse(text)).channels
+    packets = packetize(channels, stream_duration(channels), 1.0)
+    rows = {c.number: table_row(c) for c in channels}
+    options = RateOptions((3000.0, 6000.0))
+    levels = options.levels()
+    which = range(len(packets))
+
+    def other(i: int) -> dict[int, float]:
+        return {c.number: scales[c.number % 6] for c in channels}
+
+    kept = Reculls(packets, rows, levels[0], None, options)
+    try:
+        kept.cull(which, lambda i: {c.number: 1.0 for c in channels}, levels)
+    except RateError:
+        return  # not even the edge frames fit: nothing to cull again
+    again = kept.cull(which, other, levels[1:])
+    fresh = Reculls(packets, rows, levels[0], None, options).cull(which, other, levels[1:])
+    assert len(again) == len(fresh)
+    for a, b in zip(again, fresh, strict=True):
+        assert (a.time, a.level, [f.channel for f in a.frames]) == (
+            b.time,
+            b.level,
+            [f.channel for f in b.frames],
+        )
+        for f, g in zip(a.frames, b.frames, strict=True):
+            assert f.quantum == g.quantum
+            for x, y in ((f.cycles, g.cycles), (f.keys, g.keys), (f.values, g.values)):
+                np.testing.assert_array_equal(x, y)
 
 
 def test_each_level_decodes_alone_and_loses_more_as_the_rate_falls():

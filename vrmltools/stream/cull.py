@@ -342,6 +342,7 @@ class Reculls:
         self._sized: dict[int, tuple[DataPacket, PacketSize]] = {}
         self._channels: dict[int, list[ChannelFrames]] = {}
         self._greedies: dict[int, Greedies] = {}
+        self._fits: Fits = {}  # each block's refits, by kept frames: a round redoes few
 
     def cull(
         self,
@@ -370,7 +371,8 @@ class Reculls:
         results = (
             [plan.fit(b) for b in job.budgets] for plan, job in zip(plans, jobs, strict=True)
         )
-        return _level_packets([self._sized[i] for i in which], jobs, results, options, levels)
+        sized = [self._sized[i] for i in which]
+        return _level_packets(sized, jobs, results, options, levels, self._fits)
 
     def _size(self, which: list[int]) -> None:
         precision = self.precision
@@ -394,8 +396,10 @@ def _level_packets(
     results: Iterator[list[CullResult]],
     options: RateOptions,
     levels: Sequence[Level],
+    fits: Fits | None = None,
 ) -> list[DataPacket]:
-    """Each packet at each level as its cull ``results`` keep it (levels side by side)."""
+    """Each packet at each level as its cull ``results`` keep it (levels side by side);
+    ``fits`` keeps the refitted blocks for the packets' next culls (:func:`_level_frames`)."""
     culled: list[_Culled] = []
     for (packet, size), job in zip(sized, jobs, strict=True):
         try:
@@ -409,7 +413,7 @@ def _level_packets(
         )
     return [
         DataPacket(c.packet.time, c.packet.duration, frames, c.level)
-        for c, frames in zip(culled, _level_frames(culled), strict=True)
+        for c, frames in zip(culled, _level_frames(culled, fits), strict=True)
     ]
 
 
@@ -441,14 +445,19 @@ class _Culled:
     times: dict[int, np.ndarray] | None
 
 
-def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
+Fits = dict[tuple[int, tuple[int, ...]], Frames]  # (id of a block, frames kept) -> refitted
+
+
+def _level_frames(culls: Sequence[_Culled], fits: Fits | None = None) -> list[list[Frames]]:
     """Each level's frames: each channel's kept subset, its interior values refitted
     (:mod:`vrmltools.shcm.refit`, to each channel's stream times; not when ``times`` is
     None) unless that would cost more bits than culling counted (a refitted rotation may
     turn further from its first frame than any original).  Every block of every packet
     and level is refitted together: the sweeps cost per step, not per block; a block that
     two levels cull to the same frames is refitted once (a block's fit depends on its
-    own frames only), and one of two frames has no interior to refit."""
+    own frames only), and one of two frames has no interior to refit.  With ``fits``, a
+    block refitted before to the same frames is taken from it, and the new ones are put
+    there (the blocks must live as long as ``fits``: it knows them by ``id``)."""
     out: list[list[Frames]] = []
     distinct: dict[tuple[int, int, tuple[int, ...]], int] = {}  # -> index in ``moved``
     moved: list[_Moved] = []
@@ -467,6 +476,8 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
                 or (c.size.quantized and c.size.plans[f.channel].constant)
             ):
                 mine.append(culled_frames(f, kept))
+            elif fits is not None and (id(f), kept) in fits:
+                mine.append(fits[id(f), kept])
             else:  # its place is filled once every block is refitted
                 key = (id(c.times), id(f), kept)
                 n = distinct.get(key)
@@ -480,6 +491,8 @@ def _level_frames(culls: Sequence[_Culled]) -> list[list[Frames]]:
     refitted = _refitted(moved)
     for mine, at, n in places:
         mine[at] = refitted[n]
+    if fits is not None:
+        fits.update(((id(m.frames), m.kept), f) for m, f in zip(moved, refitted, strict=True))
     return out
 
 
