@@ -130,7 +130,7 @@ def test_the_guards_workers_send_back_only_the_packets_their_rounds_changed(text
     pairs = zip(first, packets, strict=True)
     changed = {(b.time, b.level) for a, b in pairs if a.level and not same(a, b)}
     assert changed and changed <= rounds
-    assert len(rounds) < len(first) * 2 // 3  # of their 120 packets
+    assert len(rounds) < len(first) * 2 // 3  # of the two levels' packets
 
 
 def same(a: DataPacket, b: DataPacket) -> bool:
@@ -144,12 +144,16 @@ def same(a: DataPacket, b: DataPacket) -> bool:
 
 
 @needs_fork
-def test_where_the_packets_go_comes_back_with_them():
+def test_where_the_packets_go_comes_back_with_them(monkeypatch):
     def run(first: int, stop: int) -> fanout.Outcome:
         return packets_of(first, stop)._replace(places=tuple(range(first * 10, stop * 10, 10)))
 
+    loaded = []
+    load = fanout.load_outcome
+    monkeypatch.setattr(fanout, "load_outcome", lambda blob: loaded.append(1) or load(blob))
     parts = fanout.fan_out(run, 4, 2)
     assert [p.places for p in parts] == [(0, 10), (20, 30)]
+    assert loaded == [1]  # the worker's came through the pipe
     assert no_children_left()
 
 

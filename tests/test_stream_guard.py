@@ -18,9 +18,10 @@ from vrmltools.anim.diff import animated_fields, world_positions
 from vrmltools.cli import main
 from vrmltools.mocap.paper_scene import paper_scene
 from vrmltools.model.scene import Scene
+from vrmltools.shcm.scene import scene_priorities
 from vrmltools.stream import guard
 from vrmltools.stream.command import length
-from vrmltools.stream.cull import DEFAULT_MAX_ERROR, RateOptions
+from vrmltools.stream.cull import DEFAULT_MAX_ERROR, RateOptions, culled_frames
 from vrmltools.stream.decode import decode_scene
 from vrmltools.stream.format import STRUCTS
 from vrmltools.stream.guard import GuardError
@@ -318,3 +319,100 @@ def test_the_guard_reads_the_humanoids_blocks_as_the_file_decodes_them(
     monkeypatch.setattr(guard._PacketErrors, "over", compared)
     split_scene(parse(text), rates=RateOptions(rates, coding=coding, max_error=0.02))
     assert set(checked) == {0, 1}
+
+
+def clocked(text: str, clock: str) -> str:
+    """The scene with the guarded Humanoid's clock as made (the stream's length, looping),
+    or of 2 s, looping or running once."""
+    made = f"DEF a_anim_clock TimeSensor {{\n  cycleInterval {SECONDS}\n  loop TRUE"
+    assert made in text
+    if clock == "as made":
+        return text
+    loop = "TRUE" if clock == "2 s, looping" else "FALSE"
+    return text.replace(made, f"DEF a_anim_clock TimeSensor {{\n  cycleInterval 2\n  loop {loop}")
+
+
+@pytest.mark.parametrize("clock", ["as made", "2 s, looping", "2 s, once"])
+def test_a_check_after_any_change_finds_what_a_check_from_scratch_finds(text, clock):
+    """Changes to the packets (the Humanoid's blocks dropped from some packets, then from
+    another and new values in a third; then rounds of random changes: a block dropped, cut
+    to its edge frames, given back or given other values, in one to three packets, next
+    to each other or not): each check, which
+    poses again only where it finds the changes reach, must find what a check that kept
+    nothing finds, also where the guarded Humanoid's cycle is shorter than the stream (a
+    loop shows its first cycle's frames again, a clock that ran once holds its last
+    value to the end)."""
+    text = clocked(text, clock)
+    options = RateOptions((10000.0,))
+    scene = parse(text)
+    channels = extract(scene).channels
+    stream = split_scene(parse(text), rates=options).stream
+    bounds = np.array([p.time for p in stream.packets] + [stream.duration])
+    ranks = scene_priorities(scene, channels, bounds, (), None)
+    target = guard.guarded_humanoid(scene, channels, ranks, None)
+    original = [p for p in stream.packets if isinstance(p, DataPacket)]
+    mine = sorted(target.channels)
+    kept = guard._PacketErrors(scene, channels, stream, target, options)
+
+    def check(packets: list[DataPacket]) -> None:
+        found = kept.over(packets, 0)
+        fresh = guard._PacketErrors(scene, channels, stream, target, options)
+        assert fresh.over(packets, 0) == found
+        np.testing.assert_array_equal(kept.checked[0].error, fresh.checked[0].error)
+
+    # the Humanoid's blocks in packets 0, 1 and 3 alone; then in 0 and 1, 0's values new
+    alone = [without(p, target.channels) if i in (2, 4, 5) else p for i, p in enumerate(original)]
+    check(alone)
+    again = [without(alone[3], target.channels) if i == 3 else p for i, p in enumerate(alone)]
+    again[0] = revalued(again[0], original[1])
+    check(again)
+    packets = list(original)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        packets = list(packets)
+        for i in rng.choice(len(packets), size=rng.integers(1, 4), replace=False):
+            packets[i] = changed(packets[i], original, i, int(rng.choice(mine)), rng)
+        check(packets)
+
+
+def without(packet: DataPacket, channels: frozenset[int]) -> DataPacket:
+    """``packet`` without the blocks of ``channels``."""
+    return replace(packet, frames=[f for f in packet.frames if f.channel not in channels])
+
+
+def revalued(packet: DataPacket, other: DataPacket) -> DataPacket:
+    """``packet`` with each block's values those of ``other``'s block of its channel."""
+    theirs = {f.channel: f for f in other.frames}
+    return replace(
+        packet,
+        frames=[
+            replace(f, values=np.resize(theirs[f.channel].values, f.values.shape))
+            if f.channel in theirs
+            else f
+            for f in packet.frames
+        ],
+    )
+
+
+def changed(
+    packet: DataPacket, original: list[DataPacket], at: int, channel: int, rng
+) -> DataPacket:
+    """``packet`` (at ``at``) with the block of ``channel`` dropped, cut to its edge frames,
+    given back as ``original`` has it, or given the values of another packet's block of
+    the channel (a round that changes what a block sends, as a new quantizer can)."""
+    blocks = {f.channel: f for f in packet.frames}
+    first = {f.channel: f for f in original[at].frames}.get(channel)
+    how = rng.integers(4)
+    if how == 0 or first is None:
+        blocks.pop(channel, None)
+    elif how == 1:
+        blocks[channel] = culled_frames(first, [0, len(first.keys) - 1])
+    elif how == 2:
+        blocks[channel] = first
+    else:
+        other = {f.channel: f for f in original[rng.integers(len(original))].frames}
+        if channel in other:
+            values = np.resize(other[channel].values, first.values.shape)
+            blocks[channel] = replace(first, values=values)
+    frames = [blocks[c] for c in sorted(blocks)]
+    return DataPacket(packet.time, packet.duration, frames, packet.level)

@@ -278,6 +278,11 @@ class _PacketErrors:
             raise GuardError(f"the guard: {target.name} has no Joint that FK can place")
         self.reference = np.stack([where[j] for j in self.joints], axis=1)
         self.read: dict[int, tuple[DataPacket, DataPacket]] = {}  # id -> (culled, as read)
+        self.short = any(  # a cycle of the Humanoid's shorter than the stream (_reach)
+            c.timing.cycle_interval < stream.duration
+            for c in stream.channels
+            if c.number in target.channels
+        )
         self.checked: dict[int, _Checked] = {}  # level -> its last check
 
     def _fields(self, channels: list[Channel], at: np.ndarray | None = None) -> Fields:
@@ -356,11 +361,14 @@ class _PacketErrors:
         unless the packet ends on the same frame as before; and before its first packet a
         channel holds its first value, so a change there reaches back to the start, and
         to the last sample, where a looping channel whose cycle ends with the stream shows
-        its first frame again.  That holds while every frame is in cycle 0; a looping
-        channel shorter than the stream reuses its first cycle's frames later on, so then
-        every sample is reached."""
+        its first frame again.  That holds while each of the Humanoid's cycles lasts as
+        long as the stream: a shorter loop shows its first cycle's frames again later on,
+        and a shorter clock that ran once holds its last frame to the end, so then every
+        sample is reached (and whenever a frame is past cycle 0, then or now)."""
         mine = self.target.channels
-        if any(f.cycles.size and f.cycles[-1] != 0 for p in packets for f in p.frames):
+        if self.short or any(
+            f.cycles.size and f.cycles[-1] != 0 for p in (*before, *packets) for f in p.frames
+        ):
             return np.arange(self.t.size)
         present = [_blocks(p, mine) for p in packets]
         shown = _first_packets(present), _first_packets([_blocks(p, mine) for p in before])
