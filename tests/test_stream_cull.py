@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from corpus import animated_files, ids
@@ -156,12 +156,23 @@ ROUTE S.value_changed TO L.set_intensity
 )
 
 
+ONCE_BLINKING = (  # its channel's own greedy stops at its drop after one removal
+    HEADER + "DEF T0 DirectionalLight { }\n"
+    "DEF C0 TimeSensor { cycleInterval 0.5 loop FALSE }\n"
+    "DEF I0 ColorInterpolator { key [ 0 0 0 0 0 0 1 ] keyValue [ 0 0 0, 0 0 0.33, 0 0 0, "
+    "0 0 0.33, 0 0 0, 0 0 0.33, 0 0 0 ] }\n"
+    "ROUTE C0.fraction_changed TO I0.set_fraction\nROUTE I0.value_changed TO T0.set_color\n"
+)
+
+
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(worlds(), st.lists(st.floats(0.1, 10.0), min_size=6, max_size=6))
+@example(ONCE_BLINKING, [1.0] * 6)
 def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
     """The guard's rounds cull packets again under other weights, keeping each packet's
-    size model, greedies and refitted blocks from its cull before: what they give must
-    be what a cull that kept nothing gives."""
+    size model, greedies and refitted blocks from its cull before, some channels dropped
+    only as a last resort: what they give must be what a cull that kept nothing gives,
+    and it must not fail where a channel's own greedy stopped early at its drop."""
     channels = extract(parse(text)).channels
     packets = packetize(channels, stream_duration(channels), 1.0)
     rows = {c.number: table_row(c) for c in channels}
@@ -177,10 +188,17 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
         kept.cull(which, lambda i: {c.number: 1.0 for c in channels}, levels)
     except RateError:
         return  # not even the edge frames fit: nothing to cull again
-    again = kept.cull(which, other, levels[1:])
-    fresh = Reculls(packets, rows, levels[0], None, options).cull(which, other, levels[1:])
-    assert len(again) == len(fresh)
-    for a, b in zip(again, fresh, strict=True):
+
+    def sent(i: int) -> set[int]:  # channels dropped only as a last resort, as the guard's
+        return {c.number for c in channels[::2]}
+
+    again = kept.cull(which, other, levels[1:], sent)
+    fresh = Reculls(packets, rows, levels[0], None, options).cull(which, other, levels[1:], sent)
+    assert len(again) == len(fresh) == len(packets)
+    for a, b, whole in zip(again, fresh, packets, strict=True):
+        full = {f.channel: f for f in whole.frames}
+        for f in a.frames:  # each block sent keeps its edge frames
+            assert f.keys[0] == full[f.channel].keys[0] and f.keys[-1] == full[f.channel].keys[-1]
         assert (a.time, a.level, [f.channel for f in a.frames]) == (
             b.time,
             b.level,

@@ -143,11 +143,12 @@ def _lockstep(
     each channel removes the frame of least error increment (lowest index on ties) and its
     neighbours' increments are recomputed.  ``spans`` gives the rows' span entries
     (C, n, w + 1); returns, in removal order, the frames (C, n-2), their error increments
-    (a removal's cost is its increment times the row's ``scale``), and flags for removals
+    (a removal's cost is its increment times the row's ``scale``), flags for removals
     whose new gap is longer than the band (taken last, in index order, counted as no
-    error).  The order is the increments', not the costs': a positive ``scale`` cannot
-    change it, but rounding ``inc x scale`` can tie two increments, and the guard replans
-    these greedies under other weights.  A row of scale 0 (weight 0, or frames that save
+    error), and how many of each row's steps are exact (C,).  The order is the
+    increments', not the costs': a positive ``scale`` cannot change it, but rounding
+    ``inc x scale`` can tie two increments, and the guard replans these greedies under
+    other weights.  A row of scale 0 (weight 0, or frames that save
     no bits), whose costs are all 0, goes by its increments too (it went by index).
 
     A frame's cost needs the entries of its two kept gaps and of the gap its removal
@@ -155,7 +156,8 @@ def _lockstep(
     each neighbour of a removal asks for one new entry, and no entry is asked twice.
     With ``drops`` (early drops) a row stops asking once its drop key goes before its
     next removal's: the merge never takes its later removals, so their steps are left
-    meaningless (each row's steps up to and including that one are exact)."""
+    meaningless (each row's steps up to and including that one are exact: a row whose
+    drop the guard orders last may take that one too, never a later one)."""
     count, n, w1 = spans.shape
     rows = np.arange(count)
     bits_none = None if drops is None else (drops.bits <= 0).astype(np.int64)
@@ -177,6 +179,7 @@ def _lockstep(
     incs = np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
     active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
+    exact = np.full(count, n - 2, dtype=np.int64)  # each row's exact steps
     error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
     # Each step changes the keys of two frames per row, so they are kept up to date rather
     # than recomputed from ``inc`` (inf for removed frames and unknown increments).
@@ -197,7 +200,9 @@ def _lockstep(
             drop = drops.keys(error[:, None], np.array([k]))
             last = (~known | bits_none).astype(np.int64)[:, None]
             taken = incs[:, k] * scale  # the cost the merge weighs, as _Group.costs
-            active &= _frame_first(last, taken[:, None], drop)[:, 0]
+            still = active & _frame_first(last, taken[:, None], drop)[:, 0]
+            exact[active & ~still] = k + 1
+            active = still
             if not active.any():
                 break
             error = error + incs[:, k]
@@ -221,7 +226,7 @@ def _lockstep(
         new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
         flat_inc[fx], flat_whole[fx] = new, span
         flat_key[fx] = new  # inf where not fine
-    return frames, incs, flags
+    return frames, incs, flags, exact
 
 
 @dataclass(eq=False)
@@ -243,6 +248,7 @@ class _Group:
         default_factory=_unset
     )  # (C, n - 1) summed error after 0, 1, ... removals
     last: np.ndarray = field(default_factory=_unset)  # 1 for removals ordered after every other
+    exact: np.ndarray = field(default_factory=_unset)  # (C,) the removals the greedy made
     rank: np.ndarray = field(default_factory=_unset)
     dropped: np.ndarray = field(default_factory=_unset)
 
@@ -266,8 +272,9 @@ class _Group:
         return replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
 
     def take(self, steps: tuple[np.ndarray, ...]) -> None:
-        """Keep the rows' greedies (:func:`_lockstep`'s frames, increments, flags)."""
-        frames, incs, flags = steps
+        """Keep the rows' greedies (:func:`_lockstep`'s frames, increments, flags, exact
+        steps)."""
+        frames, incs, flags, self.exact = steps
         count = len(self.channels)
         self.frames, self.incs = frames.astype(np.int64), incs
         self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
@@ -312,7 +319,8 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
             if g.n <= 2:
                 count = len(g.channels)
                 nothing = np.zeros((count, 0))
-                g.take((nothing.astype(np.int64), nothing, nothing.astype(bool)))
+                none = np.zeros(count, dtype=np.int64)
+                g.take((nothing.astype(np.int64), nothing, nothing.astype(bool), none))
     return groups
 
 
@@ -413,6 +421,7 @@ def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> K
         stop = np.full(count, removals, dtype=np.int64)
         if removals:
             stop = np.where(frame_first.all(axis=1), removals, np.argmin(frame_first, axis=1))
+        stop = np.minimum(stop, group.exact)  # a drop ordered last: no step past the greedy's
         is_frame = step < stop[:, None]
         pad = lambda x: np.concatenate([x, np.zeros((count, 1), dtype=x.dtype)], axis=1)  # noqa: E731
         flag = np.where(is_frame, pad(group.last), drop_flag)
