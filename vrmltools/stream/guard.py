@@ -14,9 +14,12 @@ for each level in turn:
    level alone;
 3. it repeats, at most :data:`ROUNDS` times, and names in a warning the packets still over.
 
-The rounds never drop a channel that the packet's first cull sends (its drop is ordered
-after every other removal, and the first cull's channels at their edge frames fit the
-budget): the guard takes frames from the other characters, never a whole limb.  Where
+The rounds never drop a channel that the packet's first cull sends: its drop is ordered
+after every other removal, and the first cull's channels fit the budget with the
+removals their own greedies made (they took no more in the first cull).  A recull that
+drops one all the same (a tie of keys rounded another way under other weights) is not
+taken: the packet stays as it was.  So the guard takes frames from the other
+characters, never a whole limb.  Where
 the budget is short it holds what it can, at a cost to the others that grows as the
 budget shrinks (``docs/shcm.md``).
 
@@ -208,7 +211,8 @@ def _guard_level(
             break
         guard.favour(over, target)
         for i, packet in zip(over, guard.cull(list(over)), strict=True):
-            mine[i] = packet
+            if guard.sends_all(i, packet):
+                mine[i] = packet
         over = errors.over(mine, level.level)
     return mine, over
 
@@ -230,6 +234,11 @@ class _LevelGuard:
             mine = self.corrections[i]
             for n in frozenset().union(*(target.chains[j] for j in joints)):
                 mine[n] = mine.get(n, 0.0) + STEP
+
+    def sends_all(self, i: int, packet: DataPacket) -> bool:
+        """Whether ``packet``, packet ``i`` culled again, sends every channel its first
+        cull sends."""
+        return self.sent[i] <= {f.channel for f in packet.frames}
 
     def weights(self, i: int) -> dict[int, float]:
         out = self.ranks.weights(i)
