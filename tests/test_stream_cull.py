@@ -183,9 +183,12 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
     def other(i: int) -> dict[int, float]:
         return {c.number: scales[c.number % 6] for c in channels}
 
-    kept = Reculls(packets, rows, levels[0], None, options)
+    def first(i: int) -> dict[int, float]:
+        return {c.number: 1.0 for c in channels}
+
+    kept = Reculls(packets, rows, levels[0], None, options, first)
     try:
-        kept.cull(which, lambda i: {c.number: 1.0 for c in channels}, levels)
+        kept.cull(which, first, levels)
     except RateError:
         return  # not even the edge frames fit: nothing to cull again
 
@@ -193,9 +196,10 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
         return {c.number for c in channels[::2]}
 
     again = kept.cull(which, other, levels[1:], sent)
-    fresh = Reculls(packets, rows, levels[0], None, options).cull(which, other, levels[1:], sent)
-    assert len(again) == len(fresh) == len(packets)
-    for a, b, whole in zip(again, fresh, packets, strict=True):
+    fresh = Reculls(packets, rows, levels[0], None, options, first)
+    fresh_cull = fresh.cull(which, other, levels[1:], sent)
+    assert len(again) == len(fresh_cull) == len(packets)
+    for a, b, whole in zip(again, fresh_cull, packets, strict=True):
         full = {f.channel: f for f in whole.frames}
         for f in a.frames:  # each block sent keeps its edge frames
             assert f.keys[0] == full[f.channel].keys[0] and f.keys[-1] == full[f.channel].keys[-1]

@@ -100,24 +100,6 @@ def test_the_rounds_never_drop_a_channel_the_first_cull_sends(text, rate):
         assert {f.channel for f in before.frames} <= {f.channel for f in after.frames}
 
 
-def test_a_recull_that_drops_a_channel_the_first_cull_sends_is_not_taken(text, monkeypatch):
-    """Should a recull drop such a channel all the same (a tie of keys rounded another way
-    under the round's weights), the packet stays as it was."""
-    real = guard._LevelGuard.cull
-
-    def dropping(self, which):
-        out = []
-        for i, packet in zip(which, real(self, which), strict=True):
-            gone = min(self.sent[i])
-            out.append(replace(packet, frames=[f for f in packet.frames if f.channel != gone]))
-        return out
-
-    monkeypatch.setattr(guard._LevelGuard, "cull", dropping)
-    plain = split_scene(parse(text), rates=RateOptions((10000.0,), max_error=None)).stream
-    held = split_scene(parse(text), rates=RateOptions((10000.0,), max_error=0.01)).stream
-    assert level_bytes(held, 0) == level_bytes(plain, 0)
-
-
 def split_10k(folder: Path, text: str, *options: str) -> bytes:
     """``split --rate 10k`` of ``text`` with ``options``: the stream it writes."""
     source = folder / "scene.wrl"

@@ -148,8 +148,8 @@ def _lockstep(
     error), and how many of each row's steps are exact (C,).  The order is the
     increments', not the costs': a positive ``scale`` cannot change it, but rounding
     ``inc x scale`` can tie two increments, and the guard replans these greedies under
-    other weights.  A row of scale 0 (weight 0, or frames that save
-    no bits), whose costs are all 0, goes by its increments too (it went by index).
+    other weights.  A row of scale 0 (weight 0, or frames that save no bits), whose costs
+    are all 0, goes by its increments too (it went by index).
 
     A frame's cost needs the entries of its two kept gaps and of the gap its removal
     opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so
@@ -471,13 +471,17 @@ def _merge(
 
 def _drop_costs(group: _Group, kept: frozenset[int] = frozenset()) -> tuple[np.ndarray, np.ndarray]:
     """Each channel's drop candidate (saves nothing, cost) after 0, 1, ... removals
-    (C, n - 1) (:meth:`_DropTerms.keys`); a channel of ``kept`` is flagged last."""
+    (C, n - 1) (:meth:`_DropTerms.keys`); a channel of ``kept`` is flagged after every
+    other key, those that save nothing included."""
     assert group.drops is not None
     flag, cost = group.drops.keys(group.errors, np.arange(group.errors.shape[1])[None, :])
     if kept:
         rows = np.isin(group.ids, np.fromiter(kept, dtype=np.int64))
-        flag = np.where(rows[:, None], 1, flag)
+        flag = np.where(rows[:, None], _KEPT_LAST, flag)
     return flag, cost
+
+
+_KEPT_LAST = 2  # a kept channel's drop flag: after the keys that save nothing (flag 1)
 
 
 def rd_plan(

@@ -325,7 +325,8 @@ class Reculls:
     the rounds of ``split --max-error``): the same packets as :func:`cull_stream` gives,
     each packet sized (:func:`sized_packets`, at ``level``'s widths and the quantizers
     ``precision`` gives) and its channels and greedies (:class:`~vrmltools.shcm.rd.
-    Greedies`) made the first time it is culled, and kept for the next."""
+    Greedies`, under the weights ``greedy`` gives, those of the first cull) made the first
+    time it is culled, and kept for the next."""
 
     def __init__(
         self,
@@ -334,11 +335,12 @@ class Reculls:
         level: Level,
         precision: Importance | None,
         options: RateOptions,
+        greedy: Importance,
     ) -> None:
         if options.method != "rd":
             raise ValueError("only rd's greedies can be kept across weights")
         self.packets, self.rows, self.level = packets, rows, level
-        self.precision, self.options = precision, options
+        self.precision, self.options, self.greedy = precision, options, greedy
         self._sized: dict[int, tuple[DataPacket, PacketSize]] = {}
         self._channels: dict[int, list[ChannelFrames]] = {}
         self._greedies: dict[int, Greedies] = {}
@@ -358,7 +360,10 @@ class Reculls:
         options = replace(self.options, rates=tuple(level.parameter for level in levels))
         jobs = [self._job(i, options, importance(i)) for i in which]
         new = [(i, job) for i, job in zip(which, jobs, strict=True) if i not in self._greedies]
-        inputs = [(job.channels, job.size_bits, job.weights) for _, job in new]
+        # made under the first cull's weights whatever the cull's: a channel's own order
+        # does not depend on its weight, but where its early drop stops it can, by a
+        # rounding, so every process makes a packet's greedies alike
+        inputs = [(job.channels, job.size_bits, self.greedy(i)) for i, job in new]
         found = rd_greedies(inputs, options.early_drops)
         for (i, _), greedies in zip(new, found, strict=True):
             self._greedies[i] = greedies

@@ -15,13 +15,11 @@ for each level in turn:
 3. it repeats, at most :data:`ROUNDS` times, and names in a warning the packets still over.
 
 The rounds never drop a channel that the packet's first cull sends: its drop is ordered
-after every other removal, and the first cull's channels fit the budget with the
-removals their own greedies made (they took no more in the first cull).  A recull that
-drops one all the same (a tie of keys rounded another way under other weights) is not
-taken: the packet stays as it was.  So the guard takes frames from the other
-characters, never a whole limb.  Where
-the budget is short it holds what it can, at a cost to the others that grows as the
-budget shrinks (``docs/shcm.md``).
+after every other key, and the first cull's channels fit the budget with the removals
+their own greedies made, which every process makes under the first cull's weights (they
+took no more in the first cull).  So the guard takes frames from the other characters,
+never a whole limb.  Where the budget is short it holds what it can, at a cost to the
+others that grows as the budget shrinks (``docs/shcm.md``).
 
 Each level is guarded on its own: its corrections come from its own errors, so a level
 within the limit keeps its packets and the other rates asked for change nothing in it.
@@ -162,7 +160,8 @@ def guarded_cull(
             raise  # asked for: a scene with nothing to guard is a mistake then
         return list(cull_stream(packets, rows, options, ranks.weights, precision)), []
     levels = options.levels()
-    reculls = Reculls(packets, rows, levels[0], precision, options)  # every level's, as in split
+    # every level's, as in split; every process makes the greedies under the first weights
+    reculls = Reculls(packets, rows, levels[0], precision, options, ranks.weights)
 
     def first(start: int, stop: int) -> Outcome:  # cull_stream's cull, its work kept here
         return Outcome(reculls.cull(range(start, stop), ranks.weights, levels))
@@ -211,8 +210,7 @@ def _guard_level(
             break
         guard.favour(over, target)
         for i, packet in zip(over, guard.cull(list(over)), strict=True):
-            if guard.sends_all(i, packet):
-                mine[i] = packet
+            mine[i] = packet
         over = errors.over(mine, level.level)
     return mine, over
 
@@ -234,11 +232,6 @@ class _LevelGuard:
             mine = self.corrections[i]
             for n in frozenset().union(*(target.chains[j] for j in joints)):
                 mine[n] = mine.get(n, 0.0) + STEP
-
-    def sends_all(self, i: int, packet: DataPacket) -> bool:
-        """Whether ``packet``, packet ``i`` culled again, sends every channel its first
-        cull sends."""
-        return self.sent[i] <= {f.channel for f in packet.frames}
 
     def weights(self, i: int) -> dict[int, float]:
         out = self.ranks.weights(i)
