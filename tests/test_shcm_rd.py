@@ -13,7 +13,14 @@ from vrmltools.shcm import DROPPED, ChannelFrames, SimpleSizeModel, apply_cull, 
 from vrmltools.shcm.adapters import frame_errors, span_error_bands, span_error_sums
 from vrmltools.shcm.levels import budget_bits, cull_levels
 from vrmltools.shcm.quantize import CodedSizeModel, Coding
-from vrmltools.shcm.rd import bits_per_frame, rd_greedies, rd_plan, removal_ranks
+from vrmltools.shcm.rd import (
+    _NEVER,
+    bits_per_frame,
+    carry_on,
+    rd_greedies,
+    rd_plan,
+    removal_ranks,
+)
 from vrmltools.shcm.schedule import Plan
 
 FRAMES = SimpleSizeModel(packet_header_bits=0, channel_header_bits=0, time_bits=0, value_bits=1)
@@ -276,3 +283,65 @@ def test_scaled_weights_that_tie_two_channels_plan_as_a_fresh_plan_does():
         assert [again.state(k) for k in range(again.last + 1)] == [
             fresh.state(k) for k in range(fresh.last + 1)
         ]
+
+
+def _losses(plan: Plan, cid: int) -> tuple[list[int], int]:
+    """The frames channel ``cid`` loses, in the plan's order, and the step it is dropped."""
+    order: list[int] = []
+    held = plan.state(0)[cid]
+    for k in range(1, plan.last + 1):
+        now = plan.state(k)[cid]
+        if now == DROPPED:
+            return order, k
+        order += [f for f in held if f not in now]
+        held = now
+    return order, plan.last + 1
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    channels=packets(max_channels=5, max_frames=12),
+    kept_mask=st.lists(st.booleans(), min_size=5, max_size=5),
+    raised=st.lists(st.integers(0, 4), min_size=5, max_size=5),
+)
+def test_a_kept_channel_removes_frames_by_its_own_greedy_until_nothing_else_is_left(
+    channels, kept_mask, raised
+):
+    """The guard keeps the channels a packet's first cull sends: dropped after every other
+    key, they must still give up frames in their own greedy's order, all of them, even
+    where early drops had stopped that greedy (its drop came first)."""
+    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+    weights = {c.id: 0.2 + c.id % 3 for c in channels}
+    scaled = {c.id: weights[c.id] * np.exp(0.5 * raised[i]) for i, c in enumerate(channels)}
+    kept = {c.id for c, keep in zip(channels, kept_mask, strict=False) if keep}
+    (greedies,) = rd_greedies([(channels, model, weights)], early_drops=True)
+    plan = greedies.plan(scaled, kept=kept)
+    own = removal_ranks(channels, model, weights, early_drops=False)
+    first_kept_drop = plan.last + 1
+    for c in channels:
+        if c.id not in kept:
+            continue
+        order, dropped = _losses(plan, c.id)
+        rank = own[c.id].rank
+        assert order == [int(f) for f in np.argsort(rank, kind="stable") if rank[f] != _NEVER]
+        first_kept_drop = min(first_kept_drop, dropped)
+    if first_kept_drop <= plan.last:  # then every other channel has gone already
+        state = plan.state(first_kept_drop)
+        assert all(state[c.id] == DROPPED for c in channels if c.id not in kept)
+
+
+@settings(max_examples=30, deadline=None)
+@given(first=packets(max_channels=4, max_frames=12), second=packets(max_channels=4, max_frames=9))
+def test_kept_channels_carried_on_together_or_alone_are_alike(first, second):
+    # the guard carries a round's packets on in one batch, and another process may not
+    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
+    inputs = [(p, model, {c.id: 1.0 + c.id % 2 for c in p}) for p in (first, second)]
+    together = list(rd_greedies(inputs, early_drops=True))
+    carry_on([(g, [c.id for c in p]) for g, p in zip(together, (first, second), strict=True)])
+    for g, packet in zip(together, inputs, strict=True):
+        (alone,) = rd_greedies([packet], early_drops=True)
+        carry_on([(alone, [c.id for c in packet[0]])])
+        assert alone.carried.keys() == g.carried.keys()
+        for cid, steps in alone.carried.items():
+            for mine, theirs in zip(steps, g.carried[cid], strict=True):
+                assert np.array_equal(mine, theirs)

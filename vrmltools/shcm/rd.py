@@ -512,27 +512,87 @@ def rd_plans(
         yield greedies.plan(greedies.packet.weights, dynamic)
 
 
+Steps = tuple[np.ndarray, np.ndarray, np.ndarray]  # one row's frames, increments, flags
+
+
 @dataclass(frozen=True, eq=False)
 class Greedies:
     """One packet's channels' own greedies, kept to plan the packet under other weights
     (the guard's rounds): a channel's weight times ``c > 0`` makes every cost it offers,
     a frame's or its drop's, ``c`` times as large, so its own order stays and only the
-    merge across channels is done again."""
+    merge across channels is done again.
+
+    With early drops a channel's greedy stops where its drop goes first; a channel kept
+    to the last (its drop after every other key) needs the rest of it, so that is made
+    the first time a plan keeps it, without early stops (:func:`carry_on`), and kept in
+    ``carried`` for the plans that keep it (the others go by the greedy as it stopped,
+    whichever plans came before)."""
 
     packet: _Packet
     groups: list[_Group]
     early_drops: bool
+    window: int = WINDOW
+    carried: dict[int, Steps] = field(default_factory=dict)  # channel id -> its whole greedy
 
     def plan(
         self, weights: Mapping[int, float], dynamic: bool = False, kept: Collection[int] = ()
     ) -> Plan:
         """The packet's :class:`Plan` under ``weights`` (channel id -> weight; a weight
         of 0 in the packet's own stays 0); the channels ``kept`` are dropped only when
-        every other removal is not enough (with early drops)."""
+        every other removal is not enough (with early drops), and remove frames on as
+        their own greedies go until then."""
+        kept = frozenset(kept)
         groups = [g.reweighted(weights) for g in self.groups]
-        _ranks(groups, self.early_drops, frozenset(kept))
+        if kept and self.early_drops:
+            carry_on([(self, kept)])
+            groups = [_carried(g, self.carried, kept) for g in groups]
+        _ranks(groups, self.early_drops, kept)
         packet = replace(self.packet, weights=dict(weights))
         return _plan(packet, groups, dynamic, self.early_drops)
+
+
+def carry_on(pairs: Sequence[tuple[Greedies, Collection[int]]]) -> None:
+    """Each kept channel's greedy (the channels of each pair's second) that stopped at its
+    early drop, made whole and kept in its :attr:`Greedies.carried`; the rows of one
+    frame count go through one :func:`_lockstep`, whatever their packet (each row's
+    steps are the same in any batch: rows never interact)."""
+    short = [
+        (k, g, row)
+        for k, (greedies, kept) in enumerate(pairs)
+        for g in greedies.groups
+        for row, cid in enumerate(g.ids.tolist())
+        if cid in kept and cid not in greedies.carried and g.exact[row] < g.n - 2
+    ]
+    if not short:
+        return
+    (window,) = {pairs[k][0].window for k, _, _ in short}
+    members: list[list[ChannelFrames]] = [[] for _ in pairs]
+    for k, g, row in short:
+        members[k].append(g.channels[row])
+    bands = LazyBands(members, window)
+    for n in sorted({g.n for _, g, _ in short}):
+        mine = [(k, g, row) for k, g, row in short if g.n == n]
+        stack = bands.stack([(k, g.channels[row]) for k, g, row in mine])
+        frames, incs, flags, _ = _lockstep(stack, np.zeros(len(mine)))
+        for i, (k, g, row) in enumerate(mine):
+            pairs[k][0].carried[int(g.ids[row])] = (frames[i], incs[i], flags[i])
+
+
+def _carried(group: _Group, carried: Mapping[int, Steps], kept: frozenset[int]) -> _Group:
+    """The group with the greedies of its channels ``kept`` as ``carried`` has them."""
+    rows = [row for row, cid in enumerate(group.ids.tolist()) if cid in kept and cid in carried]
+    if not rows:
+        return group
+    frames, incs, last = group.frames.copy(), group.incs.copy(), group.last.copy()
+    exact = group.exact.copy()
+    for row in rows:
+        steps, increments, flags = carried[int(group.ids[row])]
+        frames[row], incs[row] = steps, increments
+        last[row] = flags  # take() adds the frames that save no bits, as the others have
+        exact[row] = group.n - 2
+    out = replace(group)
+    out.take((frames, incs, last.astype(bool), exact))
+    return out
 
 
 def rd_greedies(
@@ -542,7 +602,7 @@ def rd_greedies(
     few packets run together (:func:`_greedies`)."""
     for batch in _batches(packets):
         for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
-            yield Greedies(packet, groups, early_drops)
+            yield Greedies(packet, groups, early_drops, window)
 
 
 def _batches(packets: Sequence[RdInput]) -> Iterator[list[_Packet]]:

@@ -24,7 +24,7 @@ from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
-from vrmltools.shcm.rd import Greedies, rd_greedies
+from vrmltools.shcm.rd import Greedies, carry_on, rd_greedies
 from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kind, channels_of
 from vrmltools.stream import fanout
@@ -367,11 +367,11 @@ class Reculls:
         found = rd_greedies(inputs, options.early_drops)
         for (i, _), greedies in zip(new, found, strict=True):
             self._greedies[i] = greedies
+        keep = [() if kept is None else kept(i) for i in which]
+        carry_on([(self._greedies[i], mine) for i, mine in zip(which, keep, strict=True)])
         plans = (
-            self._greedies[i].plan(
-                job.weights or {}, options.dynamic, () if kept is None else kept(i)
-            )
-            for i, job in zip(which, jobs, strict=True)
+            self._greedies[i].plan(job.weights or {}, options.dynamic, mine)
+            for i, job, mine in zip(which, jobs, keep, strict=True)
         )  # one plan serves every level of a packet
         results = (
             [plan.fit(b) for b in job.budgets] for plan, job in zip(plans, jobs, strict=True)
