@@ -7,6 +7,7 @@ another limit."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -342,24 +343,8 @@ def test_a_check_after_any_change_finds_what_a_check_from_scratch_finds(text, cl
     nothing finds, also where the guarded Humanoid's cycle is shorter than the stream (a
     loop shows its first cycle's frames again, a clock that ran once holds its last
     value to the end)."""
-    text = clocked(text, clock)
-    options = RateOptions((10000.0,))
-    scene = parse(text)
-    channels = extract(scene).channels
-    stream = split_scene(parse(text), rates=options).stream
-    bounds = np.array([p.time for p in stream.packets] + [stream.duration])
-    ranks = scene_priorities(scene, channels, bounds, (), None)
-    target = guard.guarded_humanoid(scene, channels, ranks, None)
-    original = [p for p in stream.packets if isinstance(p, DataPacket)]
+    check, original, target = checks_against_fresh(clocked(text, clock))
     mine = sorted(target.channels)
-    kept = guard._PacketErrors(scene, channels, stream, target, options)
-
-    def check(packets: list[DataPacket]) -> None:
-        found = kept.over(packets, 0)
-        fresh = guard._PacketErrors(scene, channels, stream, target, options)
-        assert fresh.over(packets, 0) == found
-        np.testing.assert_array_equal(kept.checked[0].error, fresh.checked[0].error)
-
     # the Humanoid's blocks in packets 0, 1 and 3 alone; then in 0 and 1, 0's values new
     alone = [without(p, target.channels) if i in (2, 4, 5) else p for i, p in enumerate(original)]
     check(alone)
@@ -373,6 +358,50 @@ def test_a_check_after_any_change_finds_what_a_check_from_scratch_finds(text, cl
         for i in rng.choice(len(packets), size=rng.integers(1, 4), replace=False):
             packets[i] = changed(packets[i], original, i, int(rng.choice(mine)), rng)
         check(packets)
+
+
+def checks_against_fresh(text: str) -> tuple[Callable, list[DataPacket], guard.Guarded]:
+    """A check of level 0 of the scene's stream at 10 kbit/s that keeps what it can from
+    one call to the next, each call compared with a check from scratch; the level's
+    packets; the guarded Humanoid."""
+    options = RateOptions((10000.0,))
+    scene = parse(text)
+    channels = extract(scene).channels
+    stream = split_scene(parse(text), rates=options).stream
+    bounds = np.array([p.time for p in stream.packets] + [stream.duration])
+    ranks = scene_priorities(scene, channels, bounds, (), None)
+    target = guard.guarded_humanoid(scene, channels, ranks, None)
+    kept = guard._PacketErrors(scene, channels, stream, target, options)
+
+    def check(packets: list[DataPacket]) -> None:
+        found = kept.over(packets, 0)
+        fresh = guard._PacketErrors(scene, channels, stream, target, options)
+        assert fresh.over(packets, 0) == found
+        np.testing.assert_array_equal(kept.checked[0].error, fresh.checked[0].error)
+
+    return check, [p for p in stream.packets if isinstance(p, DataPacket)], target
+
+
+def test_a_change_to_a_fields_second_interpolator_is_checked_as_from_scratch(text):
+    """Two Interpolators drive one Joint's rotation, and the first in the channel table
+    wins it: a check after a change to the second one's blocks alone must still pose
+    the Joint by the first."""
+    route = "ROUTE a_anim_clock.fraction_changed TO a_anim_HumanoidRoot_translation.set_fraction\n"
+    assert route in text
+    second = "ROUTE a_anim_l_knee_rotation.value_changed TO a_hanim_l_hip.set_rotation\n"
+    check, original, target = checks_against_fresh(text.replace(route, route + second))
+    (number,) = [
+        c.number
+        for c in extract(parse(text.replace(route, route + second))).channels
+        if c.object == "a_hanim_l_hip" and c.interpolator == "a_anim_l_knee_rotation"
+    ]
+    assert number in target.channels
+    check(original)
+    rng = np.random.default_rng(1)
+    packets = list(original)
+    for i in (1, 3, 4):
+        packets[i] = changed(packets[i], original, i, number, rng)
+        check(list(packets))
 
 
 def without(packet: DataPacket, channels: frozenset[int]) -> DataPacket:

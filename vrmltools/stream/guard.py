@@ -252,9 +252,10 @@ class _PacketErrors:
     packet's start.
 
     A round changes few packets, so the checks keep what they can: each culled packet is
-    written and read back once, the decoded level is sampled again only where the new
-    packets reach, and the Joints are posed again only at the samples where some animated
-    field changed since that level's last check."""
+    written and read back once, the decoded level is rebuilt and sampled again only in
+    the channels the new packets change and where they reach, and the Joints are posed
+    again only at the samples where some animated field changed since that level's last
+    check."""
 
     def __init__(
         self,
@@ -295,9 +296,8 @@ class _PacketErrors:
         """Packet index to the names of its Joints over the limit, at ``level``, as a player
         decodes the level's packets."""
         mine = self._as_read([p for p in culled if p.level == level])
-        decoded = [c for c in channels_from_packets(mine, level) if c.keys.size]
         read = [p for p in mine.packets if isinstance(p, DataPacket)]
-        error = self._errors(level, read, decoded)
+        error = self._errors(level, mine, read)
         worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
         return {
             int(i): [self.joints[j] for j in np.flatnonzero(worst[i])]
@@ -324,55 +324,91 @@ class _PacketErrors:
                 self.read[id(packet)] = (packet, back)
         return replace(own, packets=[self.read[id(p)][1] for p in packets])
 
-    def _errors(self, level: int, read: list[DataPacket], decoded: list[Channel]) -> np.ndarray:
+    def _errors(self, level: int, mine: Stream, read: list[DataPacket]) -> np.ndarray:
         """Each Joint's distance from where it belongs (samples, joints), posed again only
         where the fields differ from the level's last check (each sample's pose depends on
         its own field values alone), looked for only at the samples the packets changed
-        since then can reach (:meth:`_reach`)."""
+        since then can reach (:meth:`_reach`), in the channels they changed."""
         last = self.checked.get(level)
-        every = np.arange(self.t.size)
-        at = every if last is None else self._reach(last.packets, read)
-        fields = self._fields(decoded, at)
-        if last is None or last.fields.keys() != fields.keys():  # every sample posed afresh
-            if at.size != every.size:
-                at, fields = every, self._fields(decoded, every)
-            full, changed = fields, np.ones(at.size, dtype=bool)
-            error = np.empty(self.reference.shape[:2])
-        else:
-            changed = np.zeros(at.size, dtype=bool)
-            for key, values in fields.items():
-                changed |= (values != last.fields[key][at]).any(axis=1)
-            full = {key: values.copy() for key, values in last.fields.items()}
-            for key, values in fields.items():
-                full[key][at] = values
-            error = last.error.copy()
-        posed_at = at[changed]
-        if posed_at.size:
-            mine = {key: values[posed_at] for key, values in full.items()}
-            where = world_positions(self.target.node, mine, posed_at.size, self.joints)
-            posed = np.stack([where[j] for j in self.joints], axis=1)
-            error[posed_at] = np.linalg.norm(posed - self.reference[posed_at], axis=2)
+        if last is not None:
+            at, changed = self._reach(last.packets, read)
+            decoded = self._decoded(mine, level, changed)
+            if decoded is not None:
+                fields = self._fields(decoded, at)
+                if fields.keys() <= last.fields.keys() and (
+                    changed is not None or fields.keys() == last.fields.keys()
+                ):
+                    return self._posed_again(level, read, last, at, fields)
+        fields = self._fields(self._decoded(mine, level, None) or [])
+        error = np.empty(self.reference.shape[:2])
+        self._pose(error, np.arange(self.t.size), fields)
+        self.checked[level] = _Checked(read, fields, error)
+        return error
+
+    def _decoded(
+        self, mine: Stream, level: int, changed: frozenset[int] | None
+    ) -> list[Channel] | None:
+        """The level's channels with keys, rebuilt from its packets as read: every one,
+        or (``changed``) those and the ones that drive the same fields (the first of a
+        field wins it), None if one of those has no keys left."""
+        if changed is None:
+            return [c for c in channels_from_packets(mine, level) if c.keys.size]
+        driven = {(c.object, c.field) for c in mine.channels if c.number in changed}
+        rows = [c for c in mine.channels if (c.object, c.field) in driven]
+        if not rows:
+            return []
+        out = channels_from_packets(replace(mine, channels=rows), level)
+        return out if all(c.keys.size for c in out) else None
+
+    def _posed_again(
+        self, level: int, read: list[DataPacket], last: _Checked, at: np.ndarray, fields: Fields
+    ) -> np.ndarray:
+        """The last check's errors, posed again at the samples ``at`` where ``fields``
+        (some of the fields, at those samples) differ from the last check's."""
+        changed = np.zeros(at.size, dtype=bool)
+        for key, values in fields.items():
+            changed |= (values != last.fields[key][at]).any(axis=1)
+        full = dict(last.fields)
+        for key, values in fields.items():
+            full[key] = last.fields[key].copy()
+            full[key][at] = values
+        error = last.error.copy()
+        self._pose(error, at[changed], full)
         self.checked[level] = _Checked(read, full, error)
         return error
 
-    def _reach(self, before: list[DataPacket], packets: list[DataPacket]) -> np.ndarray:
+    def _pose(self, error: np.ndarray, at: np.ndarray, fields: Fields) -> None:
+        """``error`` at the samples ``at``, the Joints posed from ``fields`` there."""
+        if at.size:
+            mine = {key: values[at] for key, values in fields.items()}
+            where = world_positions(self.target.node, mine, at.size, self.joints)
+            posed = np.stack([where[j] for j in self.joints], axis=1)
+            error[at] = np.linalg.norm(posed - self.reference[at], axis=2)
+
+    def _reach(
+        self, before: list[DataPacket], packets: list[DataPacket]
+    ) -> tuple[np.ndarray, frozenset[int] | None]:
         """The samples whose decoded values can differ from the last check's, whose packets
-        were ``before``.  A channel's frames in a packet give its values over the packet's
-        span, ends included.  A channel missing from a packet holds the value it showed
-        last, so a change reaches on through the packets after it that lack the channel,
-        unless the packet ends on the same frame as before; and before its first packet a
-        channel holds its first value, so a change there reaches back to the start, and
-        to the last sample, where a looping channel whose cycle ends with the stream shows
-        its first frame again.  That holds while each of the Humanoid's cycles lasts as
-        long as the stream: a shorter loop shows its first cycle's frames again later on,
-        and a shorter clock that ran once holds its last frame to the end, so then every
-        sample is reached (and whenever a frame is past cycle 0, then or now)."""
+        were ``before``, and the channels whose blocks changed (None: any may have).
+
+        A channel's frames in a packet give its values over the packet's span, ends
+        included.  A channel missing from a packet holds the value it showed last, so a
+        change reaches on through the packets after it that lack the channel, unless the
+        packet ends on the same frame as before; and before its first packet a channel
+        holds its first value, so a change there reaches back to the start, and to the
+        last sample, where a looping channel whose cycle ends with the stream shows its
+        first frame again.  That holds while each of the Humanoid's cycles lasts as long
+        as the stream: a shorter loop shows its first cycle's frames again later on, and
+        a shorter clock that ran once holds its last frame to the end, so then every
+        sample is reached, by any channel (and whenever a frame is past cycle 0, then or
+        now)."""
         mine = self.target.channels
         if self.short or any(
             f.cycles.size and f.cycles[-1] != 0 for p in (*before, *packets) for f in p.frames
         ):
-            return np.arange(self.t.size)
+            return np.arange(self.t.size), None
         present = [_blocks(p, mine) for p in packets]
+        changed: set[int] = set()
         shown = _first_packets(present), _first_packets([_blocks(p, mine) for p in before])
         bounds = np.append(self.starts, self.t.size - 1)  # packet k spans bounds[k]..[k + 1]
         reach = np.zeros(self.t.size, dtype=bool)
@@ -380,7 +416,9 @@ class _PacketErrors:
             if old is new:
                 continue
             was, now = _blocks(old, mine), present[i]
-            for c in _changed(was, now):
+            differ = _changed(was, now)
+            changed |= differ
+            for c in differ:
                 first, last = i, i
                 if any(i <= earliest.get(c, i) for earliest in shown):  # none before shows it
                     first = 0
@@ -390,7 +428,7 @@ class _PacketErrors:
                 reach[bounds[first] : bounds[last + 1] + 1] = True
                 if first == 0:  # a loop's cycle ending with the stream starts again there
                     reach[-1] = True
-        return np.flatnonzero(reach)
+        return np.flatnonzero(reach), frozenset(changed)
 
 
 def _read_back(
