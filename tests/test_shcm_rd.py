@@ -16,7 +16,6 @@ from vrmltools.shcm.quantize import CodedSizeModel, Coding
 from vrmltools.shcm.rd import (
     _NEVER,
     bits_per_frame,
-    carry_on,
     rd_greedies,
     rd_plan,
     removal_ranks,
@@ -308,8 +307,8 @@ def test_a_kept_channel_removes_frames_by_its_own_greedy_until_nothing_else_is_l
     channels, kept_mask, raised
 ):
     """The guard keeps the channels a packet's first cull sends: dropped after every other
-    key, they must still give up frames in their own greedy's order, all of them, even
-    where early drops had stopped that greedy (its drop came first)."""
+    key, they must still give up frames in their own greedy's order, all of them, also
+    where the channel's drop goes before its greedy's next removal."""
     model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
     weights = {c.id: 0.2 + c.id % 3 for c in channels}
     scaled = {c.id: weights[c.id] * np.exp(0.5 * raised[i]) for i, c in enumerate(channels)}
@@ -328,20 +327,3 @@ def test_a_kept_channel_removes_frames_by_its_own_greedy_until_nothing_else_is_l
     if first_kept_drop <= plan.last:  # then every other channel has gone already
         state = plan.state(first_kept_drop)
         assert all(state[c.id] == DROPPED for c in channels if c.id not in kept)
-
-
-@settings(max_examples=30, deadline=None)
-@given(first=packets(max_channels=4, max_frames=12), second=packets(max_channels=4, max_frames=9))
-def test_kept_channels_carried_on_together_or_alone_are_alike(first, second):
-    # the guard carries a round's packets on in one batch, and another process may not
-    model = CodedSizeModel(Coding(), packet_header_bits=32, channel_header_bits=8)
-    inputs = [(p, model, {c.id: 1.0 + c.id % 2 for c in p}) for p in (first, second)]
-    together = list(rd_greedies(inputs, early_drops=True))
-    carry_on([(g, [c.id for c in p]) for g, p in zip(together, (first, second), strict=True)])
-    for g, packet in zip(together, inputs, strict=True):
-        (alone,) = rd_greedies([packet], early_drops=True)
-        carry_on([(alone, [c.id for c in packet[0]])])
-        assert alone.carried.keys() == g.carried.keys()
-        for cid, steps in alone.carried.items():
-            for mine, theirs in zip(steps, g.carried[cid], strict=True):
-                assert np.array_equal(mine, theirs)

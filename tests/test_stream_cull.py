@@ -156,7 +156,7 @@ ROUTE S.value_changed TO L.set_intensity
 )
 
 
-ONCE_BLINKING = (  # its channel's own greedy stops at its drop after one removal
+ONCE_BLINKING = (  # its channel's drop goes before its own greedy's second removal
     HEADER + "DEF T0 DirectionalLight { }\n"
     "DEF C0 TimeSensor { cycleInterval 0.5 loop FALSE }\n"
     "DEF I0 ColorInterpolator { key [ 0 0 0 0 0 0 1 ] keyValue [ 0 0 0, 0 0 0.33, 0 0 0, "
@@ -172,7 +172,7 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
     """The guard's rounds cull packets again under other weights, keeping each packet's
     size model, greedies and refitted blocks from its cull before, some channels dropped
     only as a last resort: what they give must be what a cull that kept nothing gives,
-    and it must not fail where a channel's own greedy stopped early at its drop."""
+    and it must not fail where a channel's drop goes before its greedy's next removal."""
     channels = extract(parse(text)).channels
     packets = packetize(channels, stream_duration(channels), 1.0)
     rows = {c.number: table_row(c) for c in channels}
@@ -186,7 +186,7 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
     def first(i: int) -> dict[int, float]:
         return {c.number: 1.0 for c in channels}
 
-    kept = Reculls(packets, rows, levels[0], None, options, first)
+    kept = Reculls(packets, rows, levels[0], None, options)
     try:
         kept.cull(which, first, levels)
     except RateError:
@@ -196,7 +196,7 @@ def test_culling_again_under_other_weights_is_a_fresh_cull(text, scales):
         return {c.number for c in channels[::2]}
 
     again = kept.cull(which, other, levels[1:], sent)
-    fresh = Reculls(packets, rows, levels[0], None, options, first)
+    fresh = Reculls(packets, rows, levels[0], None, options)
     fresh_cull = fresh.cull(which, other, levels[1:], sent)
     assert len(again) == len(fresh_cull) == len(packets)
     for a, b, whole in zip(again, fresh_cull, packets, strict=True):

@@ -124,43 +124,28 @@ class _DropTerms:
         )
         return (~positive).astype(np.int64), cost
 
-    def columns(self) -> tuple[np.ndarray, ...]:
-        return self.hold, self.edge, self.weight, self.bits
 
-
-def _frame_first(
-    last: np.ndarray, cost: np.ndarray, drop: tuple[np.ndarray, np.ndarray]
-) -> np.ndarray:
-    """Whether each frame key ``(last, cost)`` goes before the drop key beside it."""
-    drop_flag, drop_cost = drop
-    return (last < drop_flag) | ((last == drop_flag) & (cost <= drop_cost))
-
-
-def _lockstep(
-    spans: SpanStack, scale: np.ndarray, drops: _DropTerms | None = None
-) -> tuple[np.ndarray, ...]:
+def _lockstep(spans: SpanStack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Each channel's own greedy, all channels of one frame count at once: at every step
     each channel removes the frame of least error increment (lowest index on ties) and its
     neighbours' increments are recomputed.  ``spans`` gives the rows' span entries
     (C, n, w + 1); returns, in removal order, the frames (C, n-2), their error increments
-    (a removal's cost is its increment times the row's ``scale``), flags for removals
-    whose new gap is longer than the band (taken last, in index order, counted as no
-    error), and how many of each row's steps are exact (C,).  The order is the
-    increments', not the costs': a positive ``scale`` cannot change it, but rounding
-    ``inc x scale`` can tie two increments, and the guard replans these greedies under
-    other weights.  A row of scale 0 (weight 0, or frames that save no bits), whose costs
-    are all 0, goes by its increments too (it went by index).
+    (a removal's cost is its increment times the row's scale, :meth:`_Group.scale`), and
+    flags for removals whose new gap is longer than the band (taken last, in index order,
+    counted as no error).  The order is the increments', not the costs': a positive scale
+    cannot change it, but rounding ``inc x scale`` can tie two increments, and the guard
+    replans these greedies under other weights.  A row of scale 0 (weight 0, or frames
+    that save no bits), whose costs are all 0, goes by its increments too.
 
     A frame's cost needs the entries of its two kept gaps and of the gap its removal
     opens; the first two are the segments so far (``seg[x]`` is ``S[x, next kept]``), so
     each neighbour of a removal asks for one new entry, and no entry is asked twice.
-    With ``drops`` (early drops) a row stops asking once its drop key goes before its
-    next removal's: the merge never takes its later removals, so their steps are left
-    meaningless (each row's steps up to and including that one are exact: a row whose
-    drop the guard orders last may take that one too, never a later one)."""
+    Every row runs to its edge frames, early drops or not: where a row's drop goes before
+    its next removal, the merge stops it (:func:`_group_keys`), but the guard keeps some
+    channels to the last and needs the rest (on the paper scene the rows that stop early
+    save about 1% of the lockstep's work)."""
     count, n, w1 = spans.shape
     rows = np.arange(count)
-    bits_none = None if drops is None else (drops.bits <= 0).astype(np.int64)
 
     # (C, n) state, flat: row r's frame x is at r * n + x
     base = rows * n
@@ -178,9 +163,6 @@ def _lockstep(
     frames = np.zeros((count, n - 2), dtype=np.intp)
     incs = np.zeros((count, n - 2))
     flags = np.zeros((count, n - 2), dtype=bool)
-    active = np.ones(count, dtype=bool)  # rows whose next removal the merge may take
-    exact = np.full(count, n - 2, dtype=np.int64)  # each row's exact steps
-    error = np.zeros(count)  # each row's summed error so far (as a cumulative sum)
     # Each step changes the keys of two frames per row, so they are kept up to date rather
     # than recomputed from ``inc`` (inf for removed frames and unknown increments).
     key = np.where(alive & np.isfinite(inc), inc, np.inf)
@@ -195,24 +177,13 @@ def _lockstep(
             at = base + j
         frames[:, k], flags[:, k] = j, ~known
         incs[:, k] = np.where(known, flat_inc[at], 0.0)
-        if drops is not None:
-            assert bits_none is not None
-            drop = drops.keys(error[:, None], np.array([k]))
-            last = (~known | bits_none).astype(np.int64)[:, None]
-            taken = incs[:, k] * scale  # the cost the merge weighs, as _Group.costs
-            still = active & _frame_first(last, taken[:, None], drop)[:, 0]
-            exact[active & ~still] = k + 1
-            active = still
-            if not active.any():
-                break
-            error = error + incs[:, k]
         alive[rows, j] = False
         flat_key[at] = np.inf
         p, q = prev[at], succ[at]
         seg[base + p] = flat_whole[at]
         succ[base + p], prev[base + q] = q, p
-        # the neighbours whose costs change: interior ones of rows still asking
-        ask = np.flatnonzero(np.concatenate([(p > 0) & active, (q < n - 1) & active]))
+        # the neighbours whose costs change: the interior ones
+        ask = np.flatnonzero(np.concatenate([p > 0, q < n - 1]))
         row = two_rows[ask]
         x = np.concatenate([p, q])[ask]
         fx = base[row] + x
@@ -226,7 +197,7 @@ def _lockstep(
         new = np.where(fine, np.where(fine, span, 0) - np.where(fine, left + right, 0), np.inf)
         flat_inc[fx], flat_whole[fx] = new, span
         flat_key[fx] = new  # inf where not fine
-    return frames, incs, flags, exact
+    return frames, incs, flags
 
 
 @dataclass(eq=False)
@@ -248,7 +219,6 @@ class _Group:
         default_factory=_unset
     )  # (C, n - 1) summed error after 0, 1, ... removals
     last: np.ndarray = field(default_factory=_unset)  # 1 for removals ordered after every other
-    exact: np.ndarray = field(default_factory=_unset)  # (C,) the removals the greedy made
     rank: np.ndarray = field(default_factory=_unset)
     dropped: np.ndarray = field(default_factory=_unset)
 
@@ -272,9 +242,8 @@ class _Group:
         return replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
 
     def take(self, steps: tuple[np.ndarray, ...]) -> None:
-        """Keep the rows' greedies (:func:`_lockstep`'s frames, increments, flags, exact
-        steps)."""
-        frames, incs, flags, self.exact = steps
+        """Keep the rows' greedies (:func:`_lockstep`'s frames, increments and flags)."""
+        frames, incs, flags = steps
         count = len(self.channels)
         self.frames, self.incs = frames.astype(np.int64), incs
         self.errors = np.concatenate([np.zeros((count, 1)), np.cumsum(incs, axis=1)], axis=1)
@@ -303,13 +272,7 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
     groups = [_groups(p, early_drops, bands, i) for i, p in enumerate(packets)]
     for n in sorted({g.n for mine in groups for g in mine if g.n > 2}):
         parts = [(i, g) for i, mine in enumerate(groups) for g in mine if g.n == n]
-        drops = None
-        if early_drops:
-            terms = [g.drops.columns() for _, g in parts if g.drops is not None]
-            drops = _DropTerms(n, *(np.concatenate(x) for x in zip(*terms, strict=True)))
-        stack = bands.stack([(i, c) for i, g in parts for c in g.channels])
-        scale = np.concatenate([g.scale() for _, g in parts])
-        out = _lockstep(stack, scale, drops)
+        out = _lockstep(bands.stack([(i, c) for i, g in parts for c in g.channels]))
         start = 0
         for _, g in parts:
             g.take(tuple(x[start : start + len(g.channels)] for x in out))
@@ -319,8 +282,7 @@ def _greedies(packets: Sequence[_Packet], window: int, early_drops: bool) -> lis
             if g.n <= 2:
                 count = len(g.channels)
                 nothing = np.zeros((count, 0))
-                none = np.zeros(count, dtype=np.int64)
-                g.take((nothing.astype(np.int64), nothing, nothing.astype(bool), none))
+                g.take((nothing.astype(np.int64), nothing, nothing.astype(bool)))
     return groups
 
 
@@ -421,7 +383,6 @@ def _group_keys(group: _Group, drops: tuple[np.ndarray, np.ndarray] | None) -> K
         stop = np.full(count, removals, dtype=np.int64)
         if removals:
             stop = np.where(frame_first.all(axis=1), removals, np.argmin(frame_first, axis=1))
-        stop = np.minimum(stop, group.exact)  # a drop ordered last: no step past the greedy's
         is_frame = step < stop[:, None]
         pad = lambda x: np.concatenate([x, np.zeros((count, 1), dtype=x.dtype)], axis=1)  # noqa: E731
         flag = np.where(is_frame, pad(group.last), drop_flag)
@@ -512,87 +473,28 @@ def rd_plans(
         yield greedies.plan(greedies.packet.weights, dynamic)
 
 
-Steps = tuple[np.ndarray, np.ndarray, np.ndarray]  # one row's frames, increments, flags
-
-
 @dataclass(frozen=True, eq=False)
 class Greedies:
     """One packet's channels' own greedies, kept to plan the packet under other weights
     (the guard's rounds): a channel's weight times ``c > 0`` makes every cost it offers,
     a frame's or its drop's, ``c`` times as large, so its own order stays and only the
-    merge across channels is done again.
-
-    With early drops a channel's greedy stops where its drop goes first; a channel kept
-    to the last (its drop after every other key) needs the rest of it, so that is made
-    the first time a plan keeps it, without early stops (:func:`carry_on`), and kept in
-    ``carried`` for the plans that keep it (the others go by the greedy as it stopped,
-    whichever plans came before)."""
+    merge across channels is done again."""
 
     packet: _Packet
     groups: list[_Group]
     early_drops: bool
-    window: int = WINDOW
-    carried: dict[int, Steps] = field(default_factory=dict)  # channel id -> its whole greedy
 
     def plan(
         self, weights: Mapping[int, float], dynamic: bool = False, kept: Collection[int] = ()
     ) -> Plan:
         """The packet's :class:`Plan` under ``weights`` (channel id -> weight; a weight
         of 0 in the packet's own stays 0); the channels ``kept`` are dropped only when
-        every other removal is not enough (with early drops), and remove frames on as
-        their own greedies go until then."""
-        kept = frozenset(kept)
+        every other removal is not enough (with early drops), and remove frames as their
+        own greedies go until then."""
         groups = [g.reweighted(weights) for g in self.groups]
-        if kept and self.early_drops:
-            carry_on([(self, kept)])
-            groups = [_carried(g, self.carried, kept) for g in groups]
-        _ranks(groups, self.early_drops, kept)
+        _ranks(groups, self.early_drops, frozenset(kept))
         packet = replace(self.packet, weights=dict(weights))
         return _plan(packet, groups, dynamic, self.early_drops)
-
-
-def carry_on(pairs: Sequence[tuple[Greedies, Collection[int]]]) -> None:
-    """Each kept channel's greedy (the channels of each pair's second) that stopped at its
-    early drop, made whole and kept in its :attr:`Greedies.carried`; the rows of one
-    frame count go through one :func:`_lockstep`, whatever their packet (each row's
-    steps are the same in any batch: rows never interact)."""
-    short = [
-        (k, g, row)
-        for k, (greedies, kept) in enumerate(pairs)
-        for g in greedies.groups
-        for row, cid in enumerate(g.ids.tolist())
-        if cid in kept and cid not in greedies.carried and g.exact[row] < g.n - 2
-    ]
-    if not short:
-        return
-    (window,) = {pairs[k][0].window for k, _, _ in short}
-    members: list[list[ChannelFrames]] = [[] for _ in pairs]
-    for k, g, row in short:
-        members[k].append(g.channels[row])
-    bands = LazyBands(members, window)
-    for n in sorted({g.n for _, g, _ in short}):
-        mine = [(k, g, row) for k, g, row in short if g.n == n]
-        stack = bands.stack([(k, g.channels[row]) for k, g, row in mine])
-        frames, incs, flags, _ = _lockstep(stack, np.zeros(len(mine)))
-        for i, (k, g, row) in enumerate(mine):
-            pairs[k][0].carried[int(g.ids[row])] = (frames[i], incs[i], flags[i])
-
-
-def _carried(group: _Group, carried: Mapping[int, Steps], kept: frozenset[int]) -> _Group:
-    """The group with the greedies of its channels ``kept`` as ``carried`` has them."""
-    rows = [row for row, cid in enumerate(group.ids.tolist()) if cid in kept and cid in carried]
-    if not rows:
-        return group
-    frames, incs, last = group.frames.copy(), group.incs.copy(), group.last.copy()
-    exact = group.exact.copy()
-    for row in rows:
-        steps, increments, flags = carried[int(group.ids[row])]
-        frames[row], incs[row] = steps, increments
-        last[row] = flags  # take() adds the frames that save no bits, as the others have
-        exact[row] = group.n - 2
-    out = replace(group)
-    out.take((frames, incs, last.astype(bool), exact))
-    return out
 
 
 def rd_greedies(
@@ -602,7 +504,7 @@ def rd_greedies(
     few packets run together (:func:`_greedies`)."""
     for batch in _batches(packets):
         for packet, groups in zip(batch, _greedies(batch, window, early_drops), strict=True):
-            yield Greedies(packet, groups, early_drops, window)
+            yield Greedies(packet, groups, early_drops)
 
 
 def _batches(packets: Sequence[RdInput]) -> Iterator[list[_Packet]]:

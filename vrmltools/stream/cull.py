@@ -24,7 +24,7 @@ from vrmltools.anim.channels import Channel
 from vrmltools.shcm import DROPPED, BudgetError, ChannelFrames, budget_bits
 from vrmltools.shcm.adapters import quaternions
 from vrmltools.shcm.levels import PacketCull, cull_packets
-from vrmltools.shcm.rd import Greedies, carry_on, rd_greedies
+from vrmltools.shcm.rd import Greedies, rd_greedies
 from vrmltools.shcm.refit import Block, refit_blocks
 from vrmltools.shcm.types import CullResult, Kind, channels_of
 from vrmltools.stream import fanout
@@ -325,8 +325,8 @@ class Reculls:
     the rounds of ``split --max-error``): the same packets as :func:`cull_stream` gives,
     each packet sized (:func:`sized_packets`, at ``level``'s widths and the quantizers
     ``precision`` gives) and its channels and greedies (:class:`~vrmltools.shcm.rd.
-    Greedies`, under the weights ``greedy`` gives, those of the first cull) made the first
-    time it is culled, and kept for the next."""
+    Greedies`: a channel's own greedy does not depend on its weight) made the first time
+    it is culled, and kept for the next."""
 
     def __init__(
         self,
@@ -335,12 +335,11 @@ class Reculls:
         level: Level,
         precision: Importance | None,
         options: RateOptions,
-        greedy: Importance,
     ) -> None:
         if options.method != "rd":
             raise ValueError("only rd's greedies can be kept across weights")
         self.packets, self.rows, self.level = packets, rows, level
-        self.precision, self.options, self.greedy = precision, options, greedy
+        self.precision, self.options = precision, options
         self._sized: dict[int, tuple[DataPacket, PacketSize]] = {}
         self._channels: dict[int, list[ChannelFrames]] = {}
         self._greedies: dict[int, Greedies] = {}
@@ -360,18 +359,15 @@ class Reculls:
         options = replace(self.options, rates=tuple(level.parameter for level in levels))
         jobs = [self._job(i, options, importance(i)) for i in which]
         new = [(i, job) for i, job in zip(which, jobs, strict=True) if i not in self._greedies]
-        # made under the first cull's weights whatever the cull's: a channel's own order
-        # does not depend on its weight, but where its early drop stops it can, by a
-        # rounding, so every process makes a packet's greedies alike
-        inputs = [(job.channels, job.size_bits, self.greedy(i)) for i, job in new]
+        inputs = [(job.channels, job.size_bits, job.weights) for _, job in new]
         found = rd_greedies(inputs, options.early_drops)
         for (i, _), greedies in zip(new, found, strict=True):
             self._greedies[i] = greedies
-        keep = [() if kept is None else kept(i) for i in which]
-        carry_on([(self._greedies[i], mine) for i, mine in zip(which, keep, strict=True)])
         plans = (
-            self._greedies[i].plan(job.weights or {}, options.dynamic, mine)
-            for i, job, mine in zip(which, jobs, keep, strict=True)
+            self._greedies[i].plan(
+                job.weights or {}, options.dynamic, () if kept is None else kept(i)
+            )
+            for i, job in zip(which, jobs, strict=True)
         )  # one plan serves every level of a packet
         results = (
             [plan.fit(b) for b in job.budgets] for plan, job in zip(plans, jobs, strict=True)

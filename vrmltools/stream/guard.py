@@ -15,11 +15,11 @@ for each level in turn:
 3. it repeats, at most :data:`ROUNDS` times, and names in a warning the packets still over.
 
 The rounds never drop a channel that the packet's first cull sends: its drop is ordered
-after every other key, and the first cull's channels fit the budget with the removals
-their own greedies made, which every process makes under the first cull's weights (they
-took no more in the first cull).  So the guard takes frames from the other characters,
-never a whole limb.  Where the budget is short it holds what it can, at a cost to the
-others that grows as the budget shrinks (``docs/shcm.md``).
+after every other key, and the first cull's channels fit the budget with every removal
+their own greedies make, down to their edge frames (the first cull took no more).  So
+the guard takes frames from the other characters, never a whole limb.  Where the budget
+is short it holds what it can, at a cost to the others that grows as the budget shrinks
+(``docs/shcm.md``).
 
 Each level is guarded on its own: its corrections come from its own errors, so a level
 within the limit keeps its packets and the other rates asked for change nothing in it.
@@ -160,8 +160,7 @@ def guarded_cull(
             raise  # asked for: a scene with nothing to guard is a mistake then
         return list(cull_stream(packets, rows, options, ranks.weights, precision)), []
     levels = options.levels()
-    # every level's, as in split; every process makes the greedies under the first weights
-    reculls = Reculls(packets, rows, levels[0], precision, options, ranks.weights)
+    reculls = Reculls(packets, rows, levels[0], precision, options)  # every level's, as in split
 
     def first(start: int, stop: int) -> Outcome:  # cull_stream's cull, its work kept here
         return Outcome(reculls.cull(range(start, stop), ranks.weights, levels))
