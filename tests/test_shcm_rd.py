@@ -257,11 +257,23 @@ def test_a_channels_own_order_does_not_change_when_its_weight_is_scaled():
     ]
 
 
-def test_greedies_refuse_to_scale_a_zero_weight():
-    channels = [wiggle(1), wiggle(2)]
-    (kept,) = rd_greedies([(channels, FRAMES, {1: 0.0, 2: 1.0})])
-    with pytest.raises(ValueError, match="weight 0"):
-        kept.plan({1: 1.0, 2: 1.0})
+@pytest.mark.parametrize("early", [False, True])
+def test_greedies_made_at_weight_0_plan_as_fresh_ones_at_other_weights(early):
+    # a channel's greedy goes by its error increments, whatever its weight
+    channels = [wiggle(1), wiggle(2, 0.5), scalar(3, np.arange(9.0) ** 2)]
+    (kept,) = rd_greedies([(channels, FRAMES, {1: 0.0, 2: 1.0, 3: 0.0})], early_drops=early)
+    for weights in ({1: 1.0, 2: 1.0, 3: 2.0}, {1: 3.0, 2: 0.0, 3: 0.5}):
+        again, fresh = kept.plan(weights), rd_plan(channels, FRAMES, weights, early_drops=early)
+        assert [again.state(k) for k in range(again.last + 1)] == [
+            fresh.state(k) for k in range(fresh.last + 1)
+        ]
+
+
+@pytest.mark.parametrize("weight", [-1.0, float("nan"), float("inf")])
+def test_greedies_refuse_a_weight_that_is_not_finite_and_at_least_0(weight):
+    (kept,) = rd_greedies([([wiggle(1), wiggle(2)], FRAMES, None)])
+    with pytest.raises(ValueError, match=r"channels \[1\] need a finite weight >= 0"):
+        kept.plan({1: weight, 2: 1.0})
 
 
 def test_scaled_weights_that_tie_two_channels_plan_as_a_fresh_plan_does():
@@ -302,9 +314,10 @@ def _losses(plan: Plan, cid: int) -> tuple[list[int], int]:
     channels=packets(max_channels=5, max_frames=12),
     kept_mask=st.lists(st.booleans(), min_size=5, max_size=5),
     raised=st.lists(st.integers(0, 4), min_size=5, max_size=5),
+    window=st.sampled_from([2, 3, 5, 64]),  # narrow bands: removals past them go last
 )
 def test_a_kept_channel_removes_frames_by_its_own_greedy_until_nothing_else_is_left(
-    channels, kept_mask, raised
+    channels, kept_mask, raised, window
 ):
     """The guard keeps the channels a packet's first cull sends: dropped after every other
     key, they must still give up frames in their own greedy's order, all of them, also
@@ -313,9 +326,9 @@ def test_a_kept_channel_removes_frames_by_its_own_greedy_until_nothing_else_is_l
     weights = {c.id: 0.2 + c.id % 3 for c in channels}
     scaled = {c.id: weights[c.id] * np.exp(0.5 * raised[i]) for i, c in enumerate(channels)}
     kept = {c.id for c, keep in zip(channels, kept_mask, strict=False) if keep}
-    (greedies,) = rd_greedies([(channels, model, weights)], early_drops=True)
+    (greedies,) = rd_greedies([(channels, model, weights)], early_drops=True, window=window)
     plan = greedies.plan(scaled, kept=kept)
-    own = removal_ranks(channels, model, weights, early_drops=False)
+    own = removal_ranks(channels, model, weights, early_drops=False, window=window)
     first_kept_drop = plan.last + 1
     for c in channels:
         if c.id not in kept:

@@ -229,15 +229,13 @@ class _Group:
 
     @property
     def costs(self) -> np.ndarray:
-        """Each removal's key cost (C, n - 2), as :func:`_lockstep` weighs it, bit for bit."""
+        """Each removal's key cost (C, n - 2): its increment times the row's scale."""
         return self.incs * self.scale()[:, None]
 
     def reweighted(self, weights: Mapping[int, float]) -> _Group:
         """The group with the rows' weights from ``weights``, each row's greedy as it was
-        (its costs follow the weights; a zero weight must stay zero)."""
+        (a greedy does not depend on its row's weight; its costs follow the weight)."""
         new = np.array([weights[int(cid)] for cid in self.ids], dtype=np.float64)
-        if ((self.weights == 0) & (new != 0)).any():
-            raise ValueError("a channel of weight 0 has no greedy to scale")
         drops = None if self.drops is None else replace(self.drops, weight=new)
         return replace(self, weights=new, drops=drops, rank=_unset(), dropped=_unset())
 
@@ -476,9 +474,9 @@ def rd_plans(
 @dataclass(frozen=True, eq=False)
 class Greedies:
     """One packet's channels' own greedies, kept to plan the packet under other weights
-    (the guard's rounds): a channel's weight times ``c > 0`` makes every cost it offers,
-    a frame's or its drop's, ``c`` times as large, so its own order stays and only the
-    merge across channels is done again."""
+    (the guard's rounds): a channel's own greedy goes by its error increments, whatever
+    its weight, and its weight scales every cost it offers, a frame's or its drop's, so
+    only the merge across channels is done again."""
 
     packet: _Packet
     groups: list[_Group]
@@ -487,10 +485,10 @@ class Greedies:
     def plan(
         self, weights: Mapping[int, float], dynamic: bool = False, kept: Collection[int] = ()
     ) -> Plan:
-        """The packet's :class:`Plan` under ``weights`` (channel id -> weight; a weight
-        of 0 in the packet's own stays 0); the channels ``kept`` are dropped only when
-        every other removal is not enough (with early drops), and remove frames as their
-        own greedies go until then."""
+        """The packet's :class:`Plan` under ``weights`` (channel id -> weight >= 0);
+        the channels ``kept`` are dropped only when every other removal is not enough
+        (with early drops), and remove frames as their own greedies go until then."""
+        weights = _weights(self.packet.channels, weights)
         groups = [g.reweighted(weights) for g in self.groups]
         _ranks(groups, self.early_drops, frozenset(kept))
         packet = replace(self.packet, weights=dict(weights))
@@ -517,11 +515,17 @@ def _packet(
     channels: Sequence[ChannelFrames], size_bits: SizeBits, weights: Mapping[int, float] | None
 ) -> _Packet:
     check_packet(channels)
-    w = {c.id: 1.0 for c in channels} if weights is None else dict(weights)
+    w = _weights(channels, {c.id: 1.0 for c in channels} if weights is None else weights)
+    return _Packet(channels, size_bits, w, _count_tables(channels, size_bits))
+
+
+def _weights(channels: Sequence[ChannelFrames], weights: Mapping[int, float]) -> dict[int, float]:
+    """``weights`` as a dict, refused unless every channel has a finite weight >= 0."""
+    w = dict(weights)
     bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
-    return _Packet(channels, size_bits, w, _count_tables(channels, size_bits))
+    return w
 
 
 def _plan(packet: _Packet, groups: list[_Group], dynamic: bool, early_drops: bool) -> Plan:

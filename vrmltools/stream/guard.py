@@ -239,9 +239,9 @@ class _LevelGuard:
     def cull(self, which: list[int]) -> list[DataPacket]:
         """The packets ``which``, each culled at this level alone with its corrections,
         every channel its first cull sends still sent (their quantizers, size models and
-        each channel's own greedy are the first cull's, made again in this process the
-        first time a packet is culled again: none of them depends on the weights the
-        guard scales)."""
+        each channel's own greedy are kept from the packet's first cull in this process,
+        or made again the first time a packet is culled again: none of them depends on
+        the weights the guard scales)."""
         return self.reculls.cull(which, self.weights, [self.level], self.sent.__getitem__)
 
 
@@ -329,29 +329,34 @@ class _PacketErrors:
         its own field values alone), looked for only at the samples the packets changed
         since then can reach (:meth:`_reach`), in the channels they changed."""
         last = self.checked.get(level)
+        fields = None
         if last is not None:
             at, changed = self._reach(last.packets, read)
-            decoded = self._decoded(mine, level, changed)
-            if decoded is not None:
-                fields = self._fields(decoded, at)
-                if fields.keys() <= last.fields.keys() and (
-                    changed is not None or fields.keys() == last.fields.keys()
-                ):
+            if changed is None:  # every channel at every sample
+                fields = self._fields(self._decoded(mine, level))
+                if fields.keys() == last.fields.keys():
                     return self._posed_again(level, read, last, at, fields)
-        fields = self._fields(self._decoded(mine, level, None) or [])
+            elif (decoded := self._changed_decoded(mine, level, changed)) is not None:
+                some = self._fields(decoded, at)
+                if some.keys() <= last.fields.keys():
+                    return self._posed_again(level, read, last, at, some)
+        if fields is None:
+            fields = self._fields(self._decoded(mine, level))
         error = np.empty(self.reference.shape[:2])
         self._pose(error, np.arange(self.t.size), fields)
         self.checked[level] = _Checked(read, fields, error)
         return error
 
-    def _decoded(
-        self, mine: Stream, level: int, changed: frozenset[int] | None
+    def _decoded(self, mine: Stream, level: int) -> list[Channel]:
+        """The level's channels with keys, rebuilt from its packets as read."""
+        return [c for c in channels_from_packets(mine, level) if c.keys.size]
+
+    def _changed_decoded(
+        self, mine: Stream, level: int, changed: frozenset[int]
     ) -> list[Channel] | None:
-        """The level's channels with keys, rebuilt from its packets as read: every one,
-        or (``changed``) those and the ones that drive the same fields (the first of a
-        field wins it), None if one of those has no keys left."""
-        if changed is None:
-            return [c for c in channels_from_packets(mine, level) if c.keys.size]
+        """The channels ``changed`` and the ones that drive the same fields (the first of
+        a field wins it), rebuilt as :meth:`_decoded` does; None if one of them has no
+        keys left."""
         driven = {(c.object, c.field) for c in mine.channels if c.number in changed}
         rows = [c for c in mine.channels if (c.object, c.field) in driven]
         if not rows:
