@@ -27,6 +27,7 @@ that does, so they are taken only if nothing else is left before dropping channe
 
 from __future__ import annotations
 
+import math
 from collections.abc import Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from itertools import compress
@@ -491,7 +492,7 @@ class Greedies:
         weights = _weights(self.packet.channels, weights)
         groups = [g.reweighted(weights) for g in self.groups]
         _ranks(groups, self.early_drops, frozenset(kept))
-        packet = replace(self.packet, weights=dict(weights))
+        packet = replace(self.packet, weights=weights)
         return _plan(packet, groups, dynamic, self.early_drops)
 
 
@@ -521,8 +522,8 @@ def _packet(
 
 def _weights(channels: Sequence[ChannelFrames], weights: Mapping[int, float]) -> dict[int, float]:
     """``weights`` as a dict, refused unless every channel has a finite weight >= 0."""
-    w = dict(weights)
-    bad = [c.id for c in channels if not (np.isfinite(w.get(c.id, np.nan)) and w[c.id] >= 0)]
+    w = dict(weights)  # math.isfinite: a plan checks its weights, and np's is 7x slower
+    bad = [c.id for c in channels if not (math.isfinite(w.get(c.id, math.nan)) and w[c.id] >= 0)]
     if bad:
         raise ValueError(f"channels {bad} need a finite weight >= 0")
     return w
