@@ -24,7 +24,6 @@ from vrmltools.anim.interpolate import (
 )
 from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import role_of
-from vrmltools.mocap.kinematics import quaternion_to_matrix
 from vrmltools.model.scene import Node, Scene
 
 GRID = 1000  # samples per cycle, besides every key time
@@ -280,14 +279,38 @@ def _is_transform(node: Node) -> bool:
     return node.spec is not None and all(f in node.spec.fields for f in ("translation", "rotation"))
 
 
+# The kinematics keep components first: a vector is (3, ...) and a matrix (3, 3, ...), the
+# nodes and samples last, so that every product is a few passes over contiguous rows
+# (numpy's matmul on stacks of 3 x 3 matrices costs about 100 ns a matrix).
+
+
 def _matrices(rotations: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of SFRotations (..., 4)."""
-    return quaternion_to_matrix(rotations_to_quaternions(rotations))
+    """Rotation matrices (3, 3, ...) of SFRotations (4, ...), through their quaternions (a
+    zero axis is the identity, as browsers read it)."""
+    x, y, z, angle = rotations
+    norm = np.sqrt(x * x + y * y + z * z)
+    turned = norm > 0
+    half = np.where(turned, angle / 2, 0.0)
+    sin = np.sin(half) / np.where(turned, norm, 1.0)
+    w = np.cos(half)
+    x, y, z = (np.where(turned, sin * a, 0.0) for a in (x, y, z))
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def _apply(m: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``m @ v`` for stacks of 3 x 3 matrices (..., 3, 3) and vectors (..., 3)."""
-    return np.einsum("...ij,...j->...i", m, v)
+    """``m @ v`` for matrices (3, 3, ...) and vectors (3, ...)."""
+    return m[:, 0] * v[0] + m[:, 1] * v[1] + m[:, 2] * v[2]
+
+
+def _product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for matrices (3, 3, ...)."""
+    return a[:, 0, None] * b[None, 0] + a[:, 1, None] * b[None, 1] + a[:, 2, None] * b[None, 2]
 
 
 _FIELD_DEFAULTS = (
@@ -302,14 +325,14 @@ _FIELD_DEFAULTS = (
 def _transform_fields(
     given: list[list[np.ndarray]], values: list[dict[str, np.ndarray]], n: int
 ) -> list[np.ndarray]:
-    """``translation, center, rotation, scale, scaleOrientation`` (nodes, n, width) each
-    of Transform-like nodes, animated where ``values`` has them, else as ``given``
-    (:func:`_given`)."""
+    """``translation, center, rotation, scale, scaleOrientation`` (width, nodes, n) each
+    of Transform-like nodes, animated where ``values`` has them (n, width), else as
+    ``given`` (:func:`_given`)."""
     out = []
     for f, (name, default) in enumerate(_FIELD_DEFAULTS):
-        rows = np.empty((len(given), n, len(default)))
+        rows = np.empty((len(default), len(given), n))
         for k, (fields, mine) in enumerate(zip(given, values, strict=True)):
-            rows[k] = mine[name] if name in mine else fields[f]  # (width,) fills every row
+            rows[:, k] = mine[name].T if name in mine else fields[f][:, None]
         out.append(rows)
     return out
 
@@ -326,20 +349,20 @@ def _given(node: Node) -> list[np.ndarray]:
 
 def _local(fields: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
     """The local transform ``T C R SR S -SR -C`` of Transform-like nodes as its linear part
-    (..., 3, 3) and its translation (..., 3), from their ``_FIELD_DEFAULTS`` fields."""
+    (3, 3, ...) and its translation (3, ...), from their ``_FIELD_DEFAULTS`` fields."""
     t, c, r, s, so = fields
     linear = _matrices(r)
     if not np.all(s == 1.0):  # a scale: R SR S SR^-1 (S scales the rows of SR^-1)
         sr = _matrices(so)
-        linear = linear @ sr @ (s[..., :, None] * np.swapaxes(sr, -1, -2))
+        linear = _product(_product(linear, sr), s[:, None] * sr.swapaxes(0, 1))
     return linear, t + c - _apply(linear, c)
 
 
 @dataclass(frozen=True, eq=False)
 class _Tree:
     """The Transform-like nodes under a root in visit order with their world transforms
-    over the samples, linear part ``linear`` (nodes, n, 3, 3) and translation ``shift``
-    (nodes, n, 3), their animated fields, and for every node met (by id) the index of the
+    over the samples, linear part ``linear`` (3, 3, nodes, n) and translation ``shift``
+    (3, nodes, n), their animated fields, and for every node met (by id) the index of the
     nearest Transform-like node at or above it (-1: none)."""
 
     nodes: list[Node]
@@ -348,29 +371,41 @@ class _Tree:
     values: list[dict[str, np.ndarray]]
     owner: dict[int, int]
 
+    def named(self, wanted: frozenset[str] | None = None) -> dict[str, int]:
+        """DEF name -> index of the first node of that name (of the ``wanted`` ones)."""
+        out: dict[str, int] = {}
+        for k, node in enumerate(self.nodes):
+            name = node.name
+            if name and name not in out and (wanted is None or name in wanted):
+                out[name] = k
+        return out
+
+    def centers(self, which: Sequence[int], n: int) -> np.ndarray:
+        """The centres (3, len(which), n) of the nodes ``which``, animated or as given."""
+        out = np.empty((3, len(which), n))
+        for i, k in enumerate(which):
+            center = self.values[k].get("center")
+            if center is None:
+                out[:, i] = np.asarray(self.nodes[k].get("center", (0, 0, 0)), float)[:, None]
+            else:
+                out[:, i] = center.T
+        return out
+
 
 def joint_frames(
     root: Node, animated: dict[tuple[int, str], np.ndarray], n: int
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """DEF name -> (world matrix (n, 4, 4), centre (n, 3)) of each named Transform-like node
     under ``root``, over ``n`` samples of the animated fields."""
+    tree = _tree(root, animated, n)
+    named = tree.named()
+    centers = tree.centers(list(named.values()), n)
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for name, (linear, shift, center) in _named(_tree(root, animated, n), n).items():
+    for i, (name, k) in enumerate(named.items()):
         world = np.zeros((n, 4, 4))
-        world[:, :3, :3], world[:, :3, 3], world[:, 3, 3] = linear, shift, 1.0
-        out[name] = (world, center)
-    return out
-
-
-def _named(tree: _Tree, n: int) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """DEF name -> (linear part, translation, centre) of the tree's first node of each name."""
-    out = {}
-    for k, (node, mine) in enumerate(zip(tree.nodes, tree.values, strict=True)):
-        if node.name and node.name not in out:
-            center = mine.get("center")
-            if center is None:
-                center = np.broadcast_to(np.asarray(node.get("center", (0, 0, 0)), float), (n, 3))
-            out[node.name] = (tree.linear[k], tree.shift[k], center)
+        world[:, :3, :3] = np.moveaxis(tree.linear[:, :, k], -1, 0)
+        world[:, :3, 3], world[:, 3, 3] = tree.shift[:, k].T, 1.0
+        out[name] = (world, centers[:, i].T)
     return out
 
 
@@ -381,7 +416,7 @@ def node_origins(
     they are in (their own, for a Transform-like node) is in the world (n, 3)."""
     tree = _tree(root, animated, n)
     return {
-        key: np.zeros((n, 3)) if k < 0 else tree.shift[k]
+        key: np.zeros((n, 3)) if k < 0 else tree.shift[:, k].T
         for key, k in tree.owner.items()
         if key in wanted
     }
@@ -396,8 +431,8 @@ def _tree(
     # Transform-like nodes in visit order, each with the index of its nearest such ancestor
     # (-1: none), so that all their matrices are made in a few numpy calls on stacks, and
     # their world matrices a level of the tree at a time (every product is the same
-    # 4 x 4 product as node by node, so the same values).  With ``names``, only the nodes
-    # of those names and the ones above them (and no ``owner``).
+    # product as node by node, so the same values).  With ``names``, only the nodes of
+    # those names and the ones above them (and no ``owner``).
     found: list[tuple[Node, int]] = []
     owner: dict[int, int] = {}
 
@@ -419,7 +454,7 @@ def _tree(
     if names is not None:
         found, owner = _above(found, names), {}
     if not found:
-        return _Tree([], np.zeros((0, n, 3, 3)), np.zeros((0, n, 3)), [], owner)
+        return _Tree([], np.zeros((3, 3, 0, n)), np.zeros((3, 0, n)), [], owner)
     nodes = [node for node, _ in found]
     values = [
         {f: animated[(id(node), f)] for f in TRANSFORM_FIELDS if (id(node), f) in animated}
@@ -434,13 +469,13 @@ def _tree(
             for g, mine in zip(given, values, strict=True)
         ]
     )
-    linear = np.empty((len(nodes), n, 3, 3))
-    shift = np.empty((len(nodes), n, 3))
+    linear = np.empty((3, 3, len(nodes), n))
+    shift = np.empty((3, len(nodes), n))
     for members, samples in ((np.flatnonzero(fixed), 1), (np.flatnonzero(~fixed), n)):
         if members.size:
             at = members.tolist()
             fields = _transform_fields([given[k] for k in at], [values[k] for k in at], samples)
-            linear[members], shift[members] = _local(fields)
+            linear[:, :, members], shift[:, members] = _local(fields)
     parents = [p for _, p in found]
     depth: list[int] = []
     for p in parents:
@@ -451,8 +486,9 @@ def _tree(
     for d, level in sorted(by_depth.items()):
         if d:  # each node's world transform is its parent's times its own
             above = [parents[k] for k in level]
-            shift[level] = _apply(linear[above], shift[level]) + shift[above]
-            linear[level] = linear[above] @ linear[level]
+            outer = linear[:, :, above]
+            shift[:, level] = _apply(outer, shift[:, level]) + shift[:, above]
+            linear[:, :, level] = _product(outer, linear[:, :, level])
     return _Tree(nodes, linear, shift, values, owner)
 
 
@@ -466,11 +502,11 @@ def world_positions(
     (a Joint's centre, where its rotation turns about); with ``names``, of those only (the
     nodes above none of them are not posed)."""
     wanted = None if names is None else frozenset(names)
-    return {
-        name: _apply(linear, center) + shift
-        for name, (linear, shift, center) in _named(_tree(root, animated, n, wanted), n).items()
-        if wanted is None or name in wanted
-    }
+    tree = _tree(root, animated, n, wanted)
+    named = tree.named(wanted)
+    which = list(named.values())
+    at = _apply(tree.linear[:, :, which], tree.centers(which, n)) + tree.shift[:, which]
+    return {name: at[:, i].T for i, name in enumerate(named)}
 
 
 def world_matrices(
