@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.mocap.kinematics import quaternion_to_axis_angle
+from vrmltools.mocap.kinematics import DEFAULT_AXIS, ZERO_ANGLE
 
 Side = Literal["left", "right"]
 _SMALL_ANGLE = 1e-9
@@ -120,18 +120,46 @@ def _between(
     (one per row taken): slerp or linear; at a key (``s`` 0 or 1) its own value, bit for
     bit.  A rotation's keys are converted to quaternions once when there are fewer keys
     than samples."""
-    a, b = values[lo], values[hi]
+    a, b = values.take(lo, axis=0), values.take(hi, axis=0)  # take: several times indexing's speed
     if rotation:
-        keys = rotations_to_quaternions(values) if len(values) < 2 * len(lo) else None
-        qa = rotations_to_quaternions(a) if keys is None else keys[lo]
-        qb = rotations_to_quaternions(b) if keys is None else keys[hi]
-        out = quaternion_to_axis_angle(slerp(qa, qb, s))
+        if len(values) < 2 * len(lo):
+            keys = np.ascontiguousarray(rotations_to_quaternions(values).T)
+            qa, qb = keys.take(lo, axis=1), keys.take(hi, axis=1)
+        else:
+            qa, qb = rotations_to_quaternions(a).T, rotations_to_quaternions(b).T
+        out = _slerped(qa, qb, s)
     else:
         out = a * (1.0 - s[:, None]) + b * s[:, None]
     exact = s == 0
     out[exact] = a[exact]
     ends = s == 1
     out[ends] = b[ends]
+    return out
+
+
+def _slerped(qa: np.ndarray, qb: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """SFRotations (n, 4) of :func:`slerp` between unit quaternions given as components
+    (4, n) each, by fractions ``s`` (n,): :func:`quaternion_to_axis_angle` of it, a
+    component at a time (rows of (n, 4) cost a slow reduction and strided passes)."""
+    dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3]
+    sign = np.where(dot < 0, -1.0, 1.0)
+    angle = np.arccos(np.minimum(np.abs(dot), 1.0))
+    small = angle < _SMALL_ANGLE
+    safe = np.where(small, 1.0, np.sin(angle))
+    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
+    w1 = np.where(small, s, np.sin(s * angle) / safe) * sign
+    w, x, y, z = w0 * qa + w1 * qb
+    # the sign that makes w > 0 (for w == 0, the first non-zero of x, y, z positive)
+    first = np.where(x != 0, x, np.where(y != 0, y, z))
+    flip = np.where((w < 0) | ((w == 0) & (first < 0)), -1.0, 1.0)
+    sin_half = np.sqrt(x * x + y * y + z * z)
+    still = sin_half < ZERO_ANGLE * np.sqrt(w * w + sin_half * sin_half)
+    divisor = np.where(still, 1.0, sin_half) * flip
+    out = np.empty((len(s), 4))
+    out[:, 0] = np.where(still, DEFAULT_AXIS[0], x / divisor)
+    out[:, 1] = np.where(still, DEFAULT_AXIS[1], y / divisor)
+    out[:, 2] = np.where(still, DEFAULT_AXIS[2], z / divisor)
+    out[:, 3] = np.where(still, 0.0, 2.0 * np.arctan2(sin_half, np.abs(w)))
     return out
 
 

@@ -33,7 +33,7 @@ from vrmltools.mocap.bvh import Bvh
 AXES = {"X": 0, "Y": 1, "Z": 2}
 IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
 DEFAULT_AXIS = np.array([0.0, 0.0, 1.0])
-_ZERO_ANGLE = 1e-12  # below this sin(angle/2) the axis is DEFAULT_AXIS
+ZERO_ANGLE = 1e-12  # below this sin(angle/2) the axis is DEFAULT_AXIS
 
 
 # --- Euler angles ------------------------------------------------------------------------
@@ -149,7 +149,7 @@ def quaternion_to_axis_angle(q: np.ndarray) -> np.ndarray:
     """VRML SFRotation ``(x, y, z, angle)`` (..., 4) of quaternions; see the module notes."""
     q = quaternion_canonical(quaternion_normalize(q))
     sin_half = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
-    still = sin_half < _ZERO_ANGLE
+    still = sin_half < ZERO_ANGLE
     axis = np.where(still, DEFAULT_AXIS, q[..., 1:] / np.where(still, 1.0, sin_half))
     angle = np.where(still, 0.0, 2.0 * np.arctan2(sin_half, q[..., :1]))
     return np.concatenate([axis, angle], axis=-1)
