@@ -130,10 +130,8 @@ def _between(
         out = _slerped(qa, qb, s)
     else:
         out = a * (1.0 - s[:, None]) + b * s[:, None]
-    exact = s == 0
-    out[exact] = a[exact]
-    ends = s == 1
-    out[ends] = b[ends]
+    np.copyto(out, a, where=(s == 0)[:, None])  # (a mask's rows cost a gather each)
+    np.copyto(out, b, where=(s == 1)[:, None])
     return out
 
 

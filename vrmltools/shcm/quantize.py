@@ -128,7 +128,7 @@ def smallest_three_values(index: np.ndarray, codes: np.ndarray, bits: Bits) -> n
 def _others(index: np.ndarray) -> np.ndarray:
     """The three component indices other than ``index``, ascending, (n, 3)."""
     every = np.arange(4)
-    return np.array([every[every != i] for i in range(4)])[index]
+    return np.array([every[every != i] for i in range(4)]).take(index, axis=0)
 
 
 def smallest_three_bound(bits: int) -> float:

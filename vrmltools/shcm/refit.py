@@ -173,7 +173,7 @@ def _solve(
     size = len(knots)
     diag = np.bincount(segment, rest**2, size) + np.bincount(after, u * u, size)
     off = np.bincount(segment, u * rest, size)  # between knot i and i + 1
-    mine = goal[rows]
+    mine = goal.take(rows, axis=0)  # take: several times indexing's speed on short rows
     rhs = np.stack(
         [
             np.bincount(segment, rest * mine[:, c], size) + np.bincount(after, u * mine[:, c], size)
@@ -208,12 +208,12 @@ def _thomas(
         i = begin[: live[p]] + p  # the systems longer than p
         w = off[i - 1] / d[i - 1]
         d[i] -= w * off[i - 1]
-        r[i] -= w[:, None] * r[i - 1]
+        r[i] = r.take(i, axis=0) - w[:, None] * r.take(i - 1, axis=0)  # take: rows gathered fast
     top = begin + length - 1
     out[top] = r[top] / d[top, None]
     for p in range(len(live) - 3, -1, -1):
         i = begin[: live[p + 1]] + p  # the systems longer than p + 1
-        out[i] = (r[i] - off[i, None] * out[i + 1]) / d[i, None]
+        out[i] = (r.take(i, axis=0) - off[i, None] * out.take(i + 1, axis=0)) / d[i, None]
     return out
 
 

@@ -98,7 +98,8 @@ def _turns(
     the first rows), per block the largest shift that holds them and whether turns are
     used (they fit, and cost less than every frame absolute)."""
     owner = np.repeat(np.arange(len(sizes)), sizes)
-    turn = quaternion_multiply(quaternion_conjugate(first)[owner], q)  # a sign flip: exact
+    inverse = quaternion_conjugate(first).take(owner, axis=0)  # a sign flip: exact
+    turn = quaternion_multiply(inverse, q)
     turn = np.where(turn[:, :1] < 0, -turn, turn)
     vector = turn[:, 1:].copy()
     vector[starts] = 0.0
