@@ -280,6 +280,7 @@ class _PacketErrors:
             raise GuardError(f"the guard: {target.name} has no Joint that FK can place")
         self.reference = np.stack([where[j] for j in self.joints], axis=1)
         self.read: dict[int, tuple[DataPacket, DataPacket]] = {}  # id -> (culled, as read)
+        self.blocks: dict[tuple[object, ...], tuple[Frames, Frames]] = {}  # -> (culled, read)
         self.short = any(  # a cycle of the Humanoid's shorter than the stream (_reach)
             c.timing.cycle_interval < stream.duration
             for c in stream.channels
@@ -316,12 +317,38 @@ class _PacketErrors:
             level = self.levels[new[0].level]
             kept = [[f for f in p.frames if f.channel in mine] for p in new]
             if level.coding == QUANTIZED:
-                kept = _read_back(kept, new, rows, level)
+                kept = self._read_back(kept, new, rows, level)
             # (float64 frames are written as they are: they read back the same)
             for packet, frames in zip(new, kept, strict=True):
                 back = DataPacket(packet.time, packet.duration, frames, packet.level)
                 self.read[id(packet)] = (packet, back)
         return replace(own, packets=[self.read[id(p)][1] for p in packets])
+
+    def _read_back(
+        self,
+        blocks: list[list[Frames]],
+        packets: list[DataPacket],
+        rows: dict[int, Channel],
+        level: Level,
+    ) -> list[list[Frames]]:
+        """:func:`_read_back`, each block once: a round's packets keep most of their
+        blocks, and a level's first cull sends many of another level's (a block is coded
+        from its own frames and its packet's times alone, the levels alike)."""
+        coding = (level.coding, level.rotation_bits, level.vector_bits, level.frame_rate)
+        keys = [
+            [(id(f), p.time, p.duration, coding) for f in mine]
+            for mine, p in zip(blocks, packets, strict=True)
+        ]
+        todo: list[tuple[DataPacket, list[Frames]]] = []
+        for mine, p, ks in zip(blocks, packets, keys, strict=True):
+            unread = [f for f, k in zip(mine, ks, strict=True) if k not in self.blocks]
+            if unread:
+                todo.append((p, unread))
+        done = _read_back([t[1] for t in todo], [t[0] for t in todo], rows, level) if todo else []
+        for (p, unread), back in zip(todo, done, strict=True):
+            for f, b in zip(unread, back, strict=True):
+                self.blocks[id(f), p.time, p.duration, coding] = (f, b)  # f: its id held
+        return [[self.blocks[k][1] for k in ks] for ks in keys]
 
     def _errors(self, level: int, mine: Stream, read: list[DataPacket]) -> np.ndarray:
         """Each Joint's distance from where it belongs (samples, joints), posed again only
