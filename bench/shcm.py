@@ -16,9 +16,10 @@ capture at 2, 5, 12 and 30 m, 99 channels, 60 s at 30 frames/s), made in memory 
 * encode (parse, split: extract, packetize, priorities, culling, pack) and decode (unpack
   and rebuild one level's Interpolators) speed as multiples of real time, the best of
   ``--repeat`` runs, timed in a process of their own (``bench/shcm_timing.py``), and the
-  reference measured in the same run: ``tovrmlx3d`` (Castle Game Engine) reading the same
-  scene file and writing it as X3D, when it is installed.  Machines here differ by 2x from
-  day to day; the encode's ratio to that conversion does not move with them.
+  reference timed right after each method's timings: ``tovrmlx3d`` (Castle Game Engine)
+  reading the same scene file and writing it as X3D, when it is installed.  Machines here
+  differ by 2x from day to day and change speed within a minute; the encode's ratio to the
+  conversion of its own moment moves far less.
 
 The methods are ``METHODS``: paper mode, paper mode with dynamic priority (``split
 --dynamic``: each packet's motion folded into FP), rd (the default: the nearest
@@ -46,7 +47,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from subprocess import DEVNULL
 
@@ -182,7 +183,9 @@ class Speed:
     """A method's times, the best of ``--repeat`` each, in seconds: the encode with the
     culling in one process and with ``split``'s default of ``jobs`` processes, each level's
     encode alone in one process (``split`` at that rate only), the parse inside each, and
-    the decode of a level (the mean over the levels)."""
+    the decode of a level (the mean over the levels); and ``tovrmlx3d_s``, the reference
+    timed right after them (None without it): the machines here change speed within a
+    minute, so each method is compared with the reference of its own moment."""
 
     encode_s: float
     encode_jobs_s: float
@@ -190,6 +193,7 @@ class Speed:
     level_encode_s: tuple[float, ...]
     parse_s: float
     decode_s: float
+    tovrmlx3d_s: float | None = None
 
 
 def run_method(
@@ -227,7 +231,8 @@ def run_method(
         rows.append(Row(name, rate, max(bits), budget, errors))
     stream = scene.with_suffix(".vas")
     stream.write_bytes(data)
-    return rows, timings(name, scene, stream, rates, repeat)
+    speed = timings(name, scene, stream, rates, repeat)
+    return rows, replace(speed, tovrmlx3d_s=reference_seconds(scene, repeat))
 
 
 def reference_seconds(scene: Path, repeat: int) -> float | None:
@@ -346,15 +351,19 @@ def main(argv: list[str] | None = None) -> int:
         scene.write_text(text, encoding="utf-8")
         methods = args.methods.split(",")
         results = [run_method(m, scene, rates, t, reference, near, args.repeat) for m in methods]
-        tool_s = reference_seconds(scene, args.repeat)
     rows: list[Row] = []
     speeds = {}
-    if tool_s is not None:
-        print(f"reference: tovrmlx3d reads the scene and writes it as X3D in {tool_s:.2f} s")
+    tools = [s.tovrmlx3d_s for _, s in results if s.tovrmlx3d_s is not None]
+    tool_s = min(tools) if tools else None
+    if tools:
+        print(
+            f"reference: tovrmlx3d reads the scene and writes it as X3D in "
+            f"{min(tools):.2f}-{max(tools):.2f} s (timed after each method's own timings)"
+        )
     for method, (mine, speed) in zip(methods, results, strict=True):
         rows += mine
         speeds[method] = speed
-        print(f"\n{method}: {speed_line(speed, args.seconds, len(rates), tool_s)}")
+        print(f"\n{method}: {speed_line(speed, args.seconds, len(rates))}")
         names = sorted(reference)
         print(
             " rate  largest/budget bits  "
@@ -379,9 +388,14 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def speed_line(speed: Speed, seconds: float, levels: int, tool_s: float | None) -> str:
+def speed_line(speed: Speed, seconds: float, levels: int) -> str:
     """How fast a method encodes and decodes, as multiples of real time."""
-    versus = f", {speed.encode_s / tool_s:.2f}x tovrmlx3d's time" if tool_s is not None else ""
+    tool_s = speed.tovrmlx3d_s
+    versus = (
+        f", {speed.encode_s / tool_s:.2f}x tovrmlx3d's time ({tool_s:.2f} s then)"
+        if tool_s is not None
+        else ""
+    )
     jobs = (
         f"; {seconds / speed.encode_jobs_s:.0f}x ({speed.encode_jobs_s:.2f} s) with "
         f"--jobs {speed.jobs}, split's default here"
