@@ -24,6 +24,7 @@ from vrmltools.anim.interpolate import (
 )
 from vrmltools.errors import Diagnostic
 from vrmltools.hanim.discovery import role_of
+from vrmltools.mocap.kinematics import matrix_entries
 from vrmltools.model.scene import Node, Scene
 
 GRID = 1000  # samples per cycle, besides every key time
@@ -294,13 +295,7 @@ def _matrices(rotations: np.ndarray) -> np.ndarray:
     sin = np.sin(half) / np.where(turned, norm, 1.0)
     w = np.cos(half)
     x, y, z = (np.where(turned, sin * a, 0.0) for a in (x, y, z))
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return np.array(matrix_entries(w, x, y, z))
 
 
 def _apply(m: np.ndarray, v: np.ndarray) -> np.ndarray:

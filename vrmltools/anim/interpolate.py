@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 
 from vrmltools.anim.channels import Channel
-from vrmltools.mocap.kinematics import DEFAULT_AXIS, ZERO_ANGLE
+from vrmltools.mocap.kinematics import axis_angle_parts
 
 Side = Literal["left", "right"]
 _SMALL_ANGLE = 1e-9
@@ -32,17 +32,20 @@ def rotations_to_quaternions(rotations: np.ndarray) -> np.ndarray:
 
 def slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
     """Shortest-arc spherical interpolation of unit quaternions (n, 4) by fractions (n,)."""
-    dot = np.einsum("ni,ni->n", q0, q1)
-    q1 = np.where(dot[:, None] < 0, -q1, q1)
-    dot = np.clip(np.abs(dot), -1.0, 1.0)
-    angle = np.arccos(dot)
-    sin = np.sin(angle)
-    small = angle < _SMALL_ANGLE
-    safe = np.where(small, 1.0, sin)
-    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
-    w1 = np.where(small, s, np.sin(s * angle) / safe)
+    w0, w1 = _slerp_weights(np.einsum("ni,ni->n", q0, q1), s)
     out = w0[:, None] * q0 + w1[:, None] * q1
     return out / np.linalg.norm(out, axis=1, keepdims=True)
+
+
+def _slerp_weights(dot: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The weights of the two quaternions in :func:`slerp` by fractions ``s``, given their
+    dot products (the second's sign in its weight: the shorter arc)."""
+    angle = np.arccos(np.minimum(np.abs(dot), 1.0))
+    small = angle < _SMALL_ANGLE
+    safe = np.where(small, 1.0, np.sin(angle))
+    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
+    w1 = np.where(small, s, np.sin(s * angle) / safe)
+    return w0, np.where(dot < 0, -w1, w1)
 
 
 def segments(times: np.ndarray, t: np.ndarray, side: Side) -> tuple[np.ndarray, np.ndarray]:
@@ -137,28 +140,11 @@ def _between(
 
 def _slerped(qa: np.ndarray, qb: np.ndarray, s: np.ndarray) -> np.ndarray:
     """SFRotations (n, 4) of :func:`slerp` between unit quaternions given as components
-    (4, n) each, by fractions ``s`` (n,): :func:`quaternion_to_axis_angle` of it, a
-    component at a time (rows of (n, 4) cost a slow reduction and strided passes)."""
-    dot = qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3]
-    sign = np.where(dot < 0, -1.0, 1.0)
-    angle = np.arccos(np.minimum(np.abs(dot), 1.0))
-    small = angle < _SMALL_ANGLE
-    safe = np.where(small, 1.0, np.sin(angle))
-    w0 = np.where(small, 1.0 - s, np.sin((1.0 - s) * angle) / safe)
-    w1 = np.where(small, s, np.sin(s * angle) / safe) * sign
-    w, x, y, z = w0 * qa + w1 * qb
-    # the sign that makes w > 0 (for w == 0, the first non-zero of x, y, z positive)
-    first = np.where(x != 0, x, np.where(y != 0, y, z))
-    flip = np.where((w < 0) | ((w == 0) & (first < 0)), -1.0, 1.0)
-    sin_half = np.sqrt(x * x + y * y + z * z)
-    still = sin_half < ZERO_ANGLE * np.sqrt(w * w + sin_half * sin_half)
-    divisor = np.where(still, 1.0, sin_half) * flip
-    out = np.empty((len(s), 4))
-    out[:, 0] = np.where(still, DEFAULT_AXIS[0], x / divisor)
-    out[:, 1] = np.where(still, DEFAULT_AXIS[1], y / divisor)
-    out[:, 2] = np.where(still, DEFAULT_AXIS[2], z / divisor)
-    out[:, 3] = np.where(still, 0.0, 2.0 * np.arctan2(sin_half, np.abs(w)))
-    return out
+    (4, n) each, by fractions ``s`` (n,), a component at a time (rows of (n, 4) cost a
+    slow reduction and strided passes); not normalized, which the axis and angle of
+    :func:`axis_angle_parts` do not need."""
+    w0, w1 = _slerp_weights(qa[0] * qb[0] + qa[1] * qb[1] + qa[2] * qb[2] + qa[3] * qb[3], s)
+    return np.stack(axis_angle_parts(*(w0 * qa + w1 * qb)), axis=1)
 
 
 def unrolled_position(interval: float, t: np.ndarray, side: Side = "right") -> np.ndarray:

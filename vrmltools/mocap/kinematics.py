@@ -33,7 +33,8 @@ from vrmltools.mocap.bvh import Bvh
 AXES = {"X": 0, "Y": 1, "Z": 2}
 IDENTITY_QUATERNION = np.array([1.0, 0.0, 0.0, 0.0])
 DEFAULT_AXIS = np.array([0.0, 0.0, 1.0])
-ZERO_ANGLE = 1e-12  # below this sin(angle/2) the axis is DEFAULT_AXIS
+_ZERO_ANGLE = 1e-12  # below this sin(angle/2) the axis is DEFAULT_AXIS
+Components = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]  # w, x, y, z or the like
 
 
 # --- Euler angles ------------------------------------------------------------------------
@@ -109,14 +110,6 @@ def quaternion_normalize(q: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
 
 
-def quaternion_canonical(q: np.ndarray) -> np.ndarray:
-    """The sign of each quaternion chosen so that ``w > 0`` (rotation angle in [0, π]); for a
-    half turn (``w == 0``) so that the first non-zero axis component is positive."""
-    q = np.asarray(q, dtype=np.float64)
-    first = np.argmax(q != 0, axis=-1)[..., None]
-    return np.where(np.take_along_axis(q, first, axis=-1) < 0, -q, q)
-
-
 def quaternion_continuous(q: np.ndarray) -> np.ndarray:
     """Signs flipped along axis 0 (time) so consecutive quaternions have a dot product >= 0."""
     q = np.array(q, dtype=np.float64)
@@ -136,23 +129,46 @@ def quaternion_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    w, x, y, z = np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0)
-    rows = [
+    rows = matrix_entries(*np.moveaxis(np.asarray(q, dtype=np.float64), -1, 0))
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
+
+
+def matrix_entries(
+    w: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray
+) -> list[list[np.ndarray]]:
+    """The rotation matrix entries, row by row, of unit quaternions given a component each
+    (any shape): for callers that keep components first."""
+    return [
         [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
 
 
 def quaternion_to_axis_angle(q: np.ndarray) -> np.ndarray:
     """VRML SFRotation ``(x, y, z, angle)`` (..., 4) of quaternions; see the module notes."""
-    q = quaternion_canonical(quaternion_normalize(q))
-    sin_half = np.linalg.norm(q[..., 1:], axis=-1, keepdims=True)
-    still = sin_half < ZERO_ANGLE
-    axis = np.where(still, DEFAULT_AXIS, q[..., 1:] / np.where(still, 1.0, sin_half))
-    angle = np.where(still, 0.0, 2.0 * np.arctan2(sin_half, q[..., :1]))
-    return np.concatenate([axis, angle], axis=-1)
+    parts = axis_angle_parts(*np.moveaxis(quaternion_normalize(q), -1, 0))
+    return np.stack(parts, axis=-1)
+
+
+def axis_angle_parts(w: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> Components:
+    """:func:`quaternion_to_axis_angle`'s ``x, y, z, angle`` of quaternions given a
+    component each: the sign that makes ``w > 0`` (the angle in [0, π]; for a half turn,
+    ``w == 0``, the first non-zero axis component positive), and below ``_ZERO_ANGLE``
+    of ``sin(angle / 2)`` :data:`DEFAULT_AXIS` and no angle.  The
+    quaternions need not be unit (the axis and angle do not change with the length; the
+    threshold is taken of it)."""
+    first = np.where(x != 0, x, np.where(y != 0, y, z))  # for w == 0
+    flip = np.where((w < 0) | ((w == 0) & (first < 0)), -1.0, 1.0)
+    sin_half = np.sqrt(x * x + y * y + z * z)
+    still = sin_half < _ZERO_ANGLE * np.sqrt(w * w + sin_half * sin_half)
+    divisor = np.where(still, 1.0, sin_half) * flip
+    return (
+        np.where(still, DEFAULT_AXIS[0], x / divisor),
+        np.where(still, DEFAULT_AXIS[1], y / divisor),
+        np.where(still, DEFAULT_AXIS[2], z / divisor),
+        np.where(still, 0.0, 2.0 * np.arctan2(sin_half, np.abs(w))),
+    )
 
 
 def axis_angle_to_quaternion(rotation: np.ndarray) -> np.ndarray:

@@ -317,14 +317,14 @@ class _PacketErrors:
             level = self.levels[new[0].level]
             kept = [[f for f in p.frames if f.channel in mine] for p in new]
             if level.coding == QUANTIZED:
-                kept = self._read_back(kept, new, rows, level)
+                kept = self._read_back_once(kept, new, rows, level)
             # (float64 frames are written as they are: they read back the same)
             for packet, frames in zip(new, kept, strict=True):
                 back = DataPacket(packet.time, packet.duration, frames, packet.level)
                 self.read[id(packet)] = (packet, back)
         return replace(own, packets=[self.read[id(p)][1] for p in packets])
 
-    def _read_back(
+    def _read_back_once(
         self,
         blocks: list[list[Frames]],
         packets: list[DataPacket],
