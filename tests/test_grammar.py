@@ -42,6 +42,23 @@ def test_every_float_form(text, expected):
     assert value == expected and np.signbit(value) == np.signbit(expected)
 
 
+_SEPARATORS = st.sampled_from([" ", "  ", "\n", "\r\n", "\t", ", ", " ,\n", "\f"])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(allow_nan=False, width=64), min_size=1, max_size=40), st.data())
+def test_a_run_of_numbers_reads_as_float_reads_each(values: list[float], data) -> None:
+    # every way a writer spells a double (repr, fixed, exponent), between any separators
+    forms = [repr, lambda v: f"{v:.17g}", lambda v: f"{v:e}", lambda v: f"{v:.3f}"]
+    words = [data.draw(st.sampled_from(forms))(v) for v in values]
+    words = [w if "inf" not in w else ("1e999" if w[0] != "-" else "-1e999") for w in words]
+    text = words[0] + "".join(data.draw(_SEPARATORS) + w for w in words[1:])
+    got = one(f"ScalarInterpolator {{ keyValue [ {text} ] }}")["keyValue"].tolist()
+    want = [float(w) for w in words]
+    assert got == want  # == and, below, the signs of zeros
+    assert [np.signbit(v) for v in got] == [np.signbit(v) for v in want]
+
+
 def test_hex_integers_only_for_ints():
     assert one("Switch { whichChoice 0x1F }")["whichChoice"] == 31
     assert one("Switch { whichChoice -0x1 }")["whichChoice"] == -1  # signed, as 5.7 allows
