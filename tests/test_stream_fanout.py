@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from vrmltools.cli import main
 from vrmltools.mocap.paper_scene import paper_scene
-from vrmltools.stream import fanout
+from vrmltools.stream import fanout, guard
 from vrmltools.stream.cull import RateError, RateOptions, worth_jobs
 from vrmltools.stream.pack import pack
 from vrmltools.stream.packets import DataPacket, Frames
@@ -93,6 +93,39 @@ def test_the_guard_writes_the_same_stream_and_warnings_from_any_number_of_jobs(t
     assert guarded(2) == (one, warned)
     assert guarded(4) == (one, warned)
     assert no_children_left()
+
+
+@needs_mocap
+@needs_fork
+def test_the_guards_warnings_keep_the_rates_order_whichever_process_guards_a_level(
+    text, monkeypatch
+):
+    options = RateOptions((6000.0, 8000.0, 10000.0), max_error=0.02)
+    one = split_scene(parse(text), rates=options).diagnostics
+    assert [d.message.split(" bit/s")[0][-5:] for d in one if d.code == "S105"] == [
+        " 6000",
+        " 8000",
+        "10000",
+    ]
+    # the parent takes the higher rates and the worker 6 kbit/s: the worker's warning,
+    # sent back last, still comes first
+    monkeypatch.setattr(guard, "level_shares", lambda order, jobs: [order[1:], order[:1]])
+    two = split_scene(parse(text), rates=replace(options, jobs=2)).diagnostics
+    assert [str(d) for d in two] == [str(d) for d in one]
+
+
+@pytest.mark.parametrize("jobs", [1, 2, 3, 8])
+def test_the_guards_levels_are_dealt_the_slowest_first_to_the_least_loaded(jobs):
+    rates = (6000.0, 8000.0, 10000.0, 14000.0, 18000.0, 25000.0, 32000.0, 40000.0)
+    order = RateOptions(rates).levels()
+    shares = guard.level_shares(order, jobs)
+    assert len(shares) == min(jobs, len(order))
+    assert sorted(level.level for share in shares for level in share) == list(range(8))
+    assert all(share == sorted(share, key=lambda level: level.parameter) for share in shares)
+    if jobs > 1:  # 6 kbit/s's rounds outweigh the rest of its share's levels
+        slowest = next(share for share in shares if share[0].parameter == 6000.0)
+        assert not {8000.0, 10000.0} & {level.parameter for level in slowest}
+    assert guard.level_shares(order[2:5], 2) == [[order[2]], [order[3], order[4]]]
 
 
 @needs_mocap

@@ -45,6 +45,8 @@ class Outcome(NamedTuple):
     packets: list[DataPacket]
     notes: tuple[Diagnostic, ...] = ()
     places: tuple[int, ...] = ()
+    # each note's place among every run's notes, for runs not taken in that order
+    order: tuple[int, ...] = ()
 
 
 Run = Callable[[int, int], Outcome]  # (first, stop) -> what items first to stop come to
@@ -210,13 +212,13 @@ class _Worker:
 
 def dump_outcome(outcome: Outcome) -> bytes:
     """``outcome`` as bytes for :func:`load_outcome`."""
-    packets, notes, places = outcome
-    return pickle.dumps((dump_packets(packets), notes, places), protocol=PROTOCOL)
+    packets, *rest = outcome
+    return pickle.dumps((dump_packets(packets), *rest), protocol=PROTOCOL)
 
 
 def load_outcome(blob: bytes) -> Outcome:
-    packets, notes, places = pickle.loads(blob)
-    return Outcome(load_packets(packets), notes, places)
+    packets, *rest = pickle.loads(blob)
+    return Outcome(load_packets(packets), *rest)
 
 
 PROTOCOL = pickle.HIGHEST_PROTOCOL

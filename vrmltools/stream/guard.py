@@ -25,15 +25,17 @@ Each level is guarded on its own: its corrections come from its own errors, so a
 within the limit keeps its packets and the other rates asked for change nothing in it.
 Every packet still fits its budget, since this is the same culling with other weights.
 So the levels are guarded side by side, in ``RateOptions.jobs`` processes
-(:mod:`vrmltools.stream.fanout`), lowest rate first (it has the most rounds, and this
-process takes it).  The first cull is :func:`~vrmltools.stream.cull.cull_stream`'s, made
-by the same :class:`~vrmltools.stream.cull.Reculls` as the rounds, so the packets culled
-in this process keep their size models and greedies for them (and forked guards inherit
-them; the time it saves is in ``docs/shcm.md``).
+(:mod:`vrmltools.stream.fanout`), dealt by :func:`level_shares` lowest rate first (it has
+the most rounds, and this process takes it) to the process with the least guessed work.
+The first cull is :func:`~vrmltools.stream.cull.cull_stream`'s, made by the same
+:class:`~vrmltools.stream.cull.Reculls` as the rounds, so the packets culled in this
+process keep their size models and greedies for them (and forked guards inherit them; the
+time it saves is in ``docs/shcm.md``).
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -165,30 +167,54 @@ def guarded_cull(
     def first(start: int, stop: int) -> Outcome:  # cull_stream's cull, its work kept here
         return Outcome(reculls.cull(range(start, stop), ranks.weights, levels))
 
-    runs = fan_out(first, len(packets), worth_jobs(packets, options.jobs))
+    jobs = worth_jobs(packets, options.jobs)
+    runs = fan_out(first, len(packets), jobs)
     culled = [packet for outcome in runs for packet in outcome.packets]
-    # the lowest rate first: it has the most to redo, and this process takes the first run
-    order = sorted(levels, key=lambda level: level.parameter)
+    # the lowest rate first: its warning first, and it has the most to redo
+    shares = level_shares(sorted(levels, key=_by_rate), jobs)
 
     def guard(first: int, stop: int) -> Outcome:  # the packets its rounds changed alone
         out: list[DataPacket] = []
         places: list[int] = []
         missed: list[Diagnostic] = []
-        for level in order[first:stop]:
+        of_levels: list[int] = []  # each warning's level
+        for level in sorted(itertools.chain(*shares[first:stop]), key=_by_rate):
             mine, over = _guard_level(culled, level, errors, reculls, ranks, target)
             for i, packet in enumerate(mine):
                 at = i * len(levels) + level.level  # a time's levels side by side
                 if packet is not culled[at]:
                     out.append(packet)
                     places.append(at)
-            missed.extend(_warning(over, target, options, level.level, packets))
-        return Outcome(out, tuple(missed), tuple(places))
+            notes = _warning(over, target, options, level.level, packets)
+            missed.extend(notes)
+            of_levels.extend([level.level] * len(notes))
+        return Outcome(out, tuple(missed), tuple(places), tuple(of_levels))
 
-    parts = fan_out(guard, len(order), worth_jobs(packets, options.jobs))
+    parts = fan_out(guard, len(shares), len(shares))
     for outcome in parts:
         for at, packet in zip(outcome.places, outcome.packets, strict=True):
             culled[at] = packet
-    return culled, [note for outcome in parts for note in outcome.notes]
+    notes = [(k, n) for o in parts for k, n in zip(o.order, o.notes, strict=True)]
+    return culled, [note for _, note in sorted(notes, key=lambda kn: _by_rate(levels[kn[0]]))]
+
+
+def _by_rate(level: Level) -> tuple[float, int]:
+    return level.parameter, level.level
+
+
+def level_shares(order: list[Level], jobs: int) -> list[list[Level]]:
+    """``order``'s levels dealt to ``jobs`` processes for their rounds, the slowest first
+    to the least loaded (each process's share in ``order``): a level's rounds take longer
+    the lower its rate, as more of its packets are over, so the time of each is guessed as
+    ``1 / rate^2`` (on the paper scene 6, 8 and 10 kbit/s took 0.75, 0.44 and 0.22 s, 14 to
+    40 kbit/s a check of about 0.06 s each)."""
+    loads = [0.0] * max(1, min(jobs, len(order)))
+    shares: list[list[Level]] = [[] for _ in loads]
+    for level in order:  # lowest rate first
+        k = loads.index(min(loads))
+        shares[k].append(level)
+        loads[k] += 1.0 / max(level.parameter, 1.0) ** 2
+    return shares
 
 
 def _guard_level(
