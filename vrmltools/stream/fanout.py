@@ -45,7 +45,8 @@ class Outcome(NamedTuple):
     packets: list[DataPacket]
     notes: tuple[Diagnostic, ...] = ()
     places: tuple[int, ...] = ()
-    # each note's place among every run's notes, for runs not taken in that order
+    # what puts each note in order among every run's (the guard's: its level), for runs
+    # whose notes do not simply follow one another
     order: tuple[int, ...] = ()
 
 
