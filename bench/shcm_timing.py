@@ -14,9 +14,10 @@ Interpolators), ``encode_s`` (parse, split at every rate, pack, the culling in t
 alone), ``encode_jobs_s`` (the same with ``split``'s default ``--jobs``, one per CPU:
 ``jobs``, at most as many processes as the stream pays for), ``level_encode_s`` per level
 (the same in one process at that level's rate alone: what an encoder for one bandwidth
-takes, beside ``decode_s``'s decoder of one level) and ``parse_s`` (the parse alone, a part
-of each), each the best of ``repeat`` runs; the decodes run first, in a process that has
-read nothing else.
+takes, beside ``decode_s``'s decoder of one level), each the best of ``repeat`` runs, and
+``parse_s``, the shortest parse inside those one-process encodes (so a part of each of
+them, whatever the machine does between runs); the decodes run first, in a process that
+has read nothing else.
 """
 
 from __future__ import annotations
@@ -63,13 +64,19 @@ def main(argv: list[str]) -> int:
     decode_s = [best_of(job["repeat"], decode(k)) for k in range(len(options.rates))]
     text = Path(argv[0]).read_text(encoding="utf-8")
 
+    parses: list[float] = []  # the parse inside each one-process encode
+
     def encode(jobs: int, level: int | None = None) -> Callable[[], object]:
         rates = replace(options, jobs=jobs)
         if level is not None:
             rates = replace(rates, rates=(options.rates[level],))
 
         def run() -> bytes:
-            result = split_scene(parse(text), packet=job["packet"], rates=rates, rules=rules)
+            start = time.perf_counter()
+            scene = parse(text)
+            if jobs == 1:
+                parses.append(time.perf_counter() - start)
+            result = split_scene(scene, packet=job["packet"], rates=rates, rules=rules)
             return pack(result.stream)
 
         return run
@@ -77,7 +84,7 @@ def main(argv: list[str]) -> int:
     encode_s = best_of(job["repeat"], encode(1))
     encode_jobs_s = best_of(job["repeat"], encode(jobs)) if jobs > 1 else encode_s
     level_s = [best_of(job["repeat"], encode(1, k)) for k in range(len(options.rates))]
-    parse_s = best_of(job["repeat"], lambda: parse(text))
+    parse_s = min(parses)
     found = {"encode_s": encode_s, "encode_jobs_s": encode_jobs_s, "jobs": jobs}
     each = {"level_encode_s": level_s, "decode_s": decode_s}
     print(json.dumps({**found, **each, "parse_s": parse_s}))

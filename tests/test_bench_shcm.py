@@ -47,12 +47,11 @@ def test_bench_reports_budgets_errors_speeds_and_draws_the_curves(tmp_path, caps
     printed = capsys.readouterr().out
     assert "budgets never exceeded: met" in printed and "encode" in printed
     assert "parsing the VRML text" in printed  # the encode's share the reader takes
-    # every time taken and positive; not ordered, as two timings taken apart can come out
-    # either way on a noisy machine (the parse alone measured above a level's whole encode)
+    # the parse is timed inside the one-process encodes, so it is a part of each of them
     for speed in result["speeds"].values():  # one culling process, and split's default
-        assert speed["parse_s"] > 0 and speed["encode_s"] > 0 and speed["encode_jobs_s"] > 0
-        assert len(speed["level_encode_s"]) == 2  # each level alone
-        assert all(s > 0 for s in speed["level_encode_s"])
+        assert 0 < speed["parse_s"] < speed["encode_s"] and speed["encode_jobs_s"] > 0
+        assert len(speed["level_encode_s"]) == 2  # each level alone, the parse in each
+        assert all(speed["parse_s"] < s for s in speed["level_encode_s"])
         assert speed["jobs"] == usable_cpus()
     assert ("split's default here" in printed) == (usable_cpus() > 1)
     if shutil.which("tovrmlx3d"):  # the same run's reference, beside each method's encode

@@ -155,9 +155,8 @@ def axis_angle_parts(w: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray)
     """:func:`quaternion_to_axis_angle`'s ``x, y, z, angle`` of quaternions given a
     component each: the sign that makes ``w > 0`` (the angle in [0, π]; for a half turn,
     ``w == 0``, the first non-zero axis component positive), and below ``_ZERO_ANGLE``
-    of ``sin(angle / 2)`` :data:`DEFAULT_AXIS` and no angle.  The
-    quaternions need not be unit (the axis and angle do not change with the length; the
-    threshold is taken of it)."""
+    of ``sin(angle / 2)`` :data:`DEFAULT_AXIS` and no angle.  The quaternions need not be
+    unit (the axis and angle do not change with the length; the threshold is taken of it)."""
     first = np.where(x != 0, x, np.where(y != 0, y, z))  # for w == 0
     flip = np.where((w < 0) | ((w == 0) & (first < 0)), -1.0, 1.0)
     sin_half = np.sqrt(x * x + y * y + z * z)
