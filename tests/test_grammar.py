@@ -52,6 +52,8 @@ def test_a_run_of_numbers_reads_as_float_reads_each(values: list[float], data) -
     forms = [repr, lambda v: f"{v:.17g}", lambda v: f"{v:e}", lambda v: f"{v:.3f}"]
     words = [data.draw(st.sampled_from(forms))(v) for v in values]
     words = [w if "inf" not in w else ("1e999" if w[0] != "-" else "-1e999") for w in words]
+    if data.draw(st.booleans()):  # a long run as well as a short one: each has its reader
+        words *= 1 + 1100 // len(" ".join(words))
     text = words[0] + "".join(data.draw(_SEPARATORS) + w for w in words[1:])
     got = one(f"ScalarInterpolator {{ keyValue [ {text} ] }}")["keyValue"].tolist()
     want = [float(w) for w in words]

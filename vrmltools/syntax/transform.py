@@ -136,13 +136,18 @@ def numbers_from_text(text: bytes, line: int = 0, column: int = 0) -> Numbers:
 
 
 _AS_ONE_LINE = bytes.maketrans(b"\n\r\t\f\v", b"     ")
+_LONG_RUN = 1024  # bytes: from about here loadtxt's C parser beats float word by word
 
 
 def _read_numbers(text: bytes) -> np.ndarray:
     """The numbers of a run of them separated by white space, as ``float`` reads each
-    (overflow to inf, which the resolver warns of); ValueError for any other word.
-    numpy's ``loadtxt`` parses in C, 1.6-2.4 times ``fromstring``'s speed on the paper
-    scene's runs, and takes the run as one line (else it counts the fields of each)."""
+    (overflow to inf, which the resolver warns of); ValueError for any other word.  A
+    short run (most fields: ``translation 1 2 3``) is split and converted word by word,
+    about 1 µs against 2 for ``fromstring`` and 5.5 for ``loadtxt``; a long one goes to
+    numpy's ``loadtxt``, 1.6-2.4 times ``fromstring``'s speed on the paper scene's runs,
+    as one line (else it counts the fields of each)."""
+    if len(text) < _LONG_RUN:
+        return np.array(text.split(), dtype=np.float64)
     line = text.translate(_AS_ONE_LINE).decode("latin-1")
     if not line.strip():
         return np.zeros(0)
