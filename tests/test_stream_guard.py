@@ -101,6 +101,38 @@ def test_the_rounds_never_drop_a_channel_the_first_cull_sends(text, rate):
         assert {f.channel for f in before.frames} <= {f.channel for f in after.frames}
 
 
+def test_where_the_rounds_run_out_a_packet_over_goes_as_its_best_cut(text, monkeypatch):
+    """The chains a round raises take bits from the character's other chains, so a packet
+    the budget cannot hold swings between them: each packet still over after the last
+    round is sent as the cut of it, of all the rounds' (the first cull's included), whose
+    worst Joint was least, and the others as their last round left them."""
+    original = guard._PacketErrors.worst
+    checks: list[tuple[np.ndarray, list[DataPacket]]] = []
+
+    def recorded(self, culled, level):
+        found = original(self, culled, level)
+        checks.append((found.max(axis=1), [p for p in culled if p.level == level]))
+        return found
+
+    monkeypatch.setattr(guard._PacketErrors, "worst", recorded)
+    limit = 0.05  # out of reach at 6 kbit/s in some packets, not in others
+    held = split_scene(parse(text), rates=RateOptions((6000.0,), max_error=limit))
+    *rounds, final = checks
+    assert len(rounds) == guard.ROUNDS + 1  # the first cull's check and one per round
+    worst = np.array([w for w, _ in rounds])
+    best = worst.argmin(axis=0)  # the first of the least
+    over = worst[-1] > limit
+    assert over.any() and not over.all()
+    assert (best[over] < guard.ROUNDS).any()  # some packet's last cut is not its best
+    sent = [p for p in held.stream.packets if isinstance(p, DataPacket)]
+    for i, packet in enumerate(sent):
+        expected = rounds[best[i]][1][i] if over[i] else rounds[-1][1][i]
+        assert packet is expected
+    np.testing.assert_array_equal(final[0][over], worst.min(axis=0)[over])
+    assert (final[0][over] < worst[-1][over]).any()
+    assert [d.code for d in held.diagnostics].count("S105") == 1
+
+
 def split_10k(folder: Path, text: str, *options: str) -> bytes:
     """``split --rate 10k`` of ``text`` with ``options``: the stream it writes."""
     source = folder / "scene.wrl"
@@ -264,24 +296,24 @@ def test_each_check_finds_what_a_check_from_scratch_finds(text, monkeypatch):
     where the changed channels of new packets reach (through the packets that lack them:
     at 10 kbit/s some of the Humanoid's channels are dropped in some packets); each must
     find the same errors as one that kept nothing."""
-    original = guard._PacketErrors.over
+    original = guard._PacketErrors.worst
     rounds = []
 
     def compared(self, culled, level):
         found = original(self, culled, level)
         kept, self.read, self.checked = (self.read, self.checked), {}, {}
         error = kept[1][level].error
-        assert original(self, culled, level) == found
+        np.testing.assert_array_equal(original(self, culled, level), found)
         np.testing.assert_array_equal(self.checked[level].error, error)
         self.read, self.checked = kept
-        rounds.append(len(found))
+        rounds.append(len(self.over_limit(found)))
         mine = [p for p in culled if p.level == level]
         present = [{f.channel for f in p.frames} & self.target.channels for p in mine]
         holds.append(min(map(len, present)) < len(set().union(*present)))
         return found
 
     holds: list[bool] = []
-    monkeypatch.setattr(guard._PacketErrors, "over", compared)
+    monkeypatch.setattr(guard._PacketErrors, "worst", compared)
     split_scene(parse(text), rates=RateOptions((10000.0, 14000.0), max_error=0.03))
     assert len(rounds) >= 4 and rounds[0] > 0  # rounds after the first ran from the caches
     assert any(holds)  # some packet lacks some of the Humanoid's channels
@@ -296,7 +328,7 @@ def test_the_guard_reads_the_humanoids_blocks_as_the_file_decodes_them(
     """The guard writes and reads back only the guarded Humanoid's blocks, and only their
     bodies (float64 frames not at all): each must be what the whole stream, written to a
     file and read, decodes them to."""
-    original = guard._PacketErrors.over
+    original = guard._PacketErrors.worst
     checked = []
 
     def compared(self, culled, level):
@@ -317,7 +349,7 @@ def test_the_guard_reads_the_humanoids_blocks_as_the_file_decodes_them(
         checked.append(level)
         return found
 
-    monkeypatch.setattr(guard._PacketErrors, "over", compared)
+    monkeypatch.setattr(guard._PacketErrors, "worst", compared)
     split_scene(parse(text), rates=RateOptions(rates, coding=coding, max_error=0.02))
     assert set(checked) == {0, 1}
 
@@ -374,9 +406,9 @@ def checks_against_fresh(text: str) -> tuple[Callable, list[DataPacket], guard.G
     kept = guard._PacketErrors(scene, channels, stream, target, options)
 
     def check(packets: list[DataPacket]) -> None:
-        found = kept.over(packets, 0)
+        found = kept.worst(packets, 0)
         fresh = guard._PacketErrors(scene, channels, stream, target, options)
-        assert fresh.over(packets, 0) == found
+        np.testing.assert_array_equal(fresh.worst(packets, 0), found)
         np.testing.assert_array_equal(kept.checked[0].error, fresh.checked[0].error)
 
     return check, [p for p in stream.packets if isinstance(p, DataPacket)], target

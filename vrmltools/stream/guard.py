@@ -12,7 +12,9 @@ for each level in turn:
    chains that move them (each such Joint and every Joint above it) by ``e^0.5``, a
    ``+0.5`` hand correction of their Final Priority, and culls that packet again at that
    level alone;
-3. it repeats, at most :data:`ROUNDS` times, and names in a warning the packets still over.
+3. it repeats, at most :data:`ROUNDS` times; a packet still over then goes as the best cut
+   a round made of it (the one whose worst Joint was least), and a warning names the
+   packets still over.
 
 The rounds never drop a channel that the packet's first cull sends: its drop is ordered
 after every other key, and the first cull's channels fit the budget with every removal
@@ -226,17 +228,30 @@ def _guard_level(
     target: Guarded,
 ) -> tuple[list[DataPacket], dict[int, list[str]]]:
     """One level's packets after its rounds (the others' as ``culled`` has them), and the
-    packets still over the limit, with their Joints over."""
+    packets still over the limit, with their Joints over.  Where the rounds run out, a
+    packet still over goes as the best cut a round made of it (its worst Joint least)."""
     mine = [p for p in culled if p.level == level.level]
     guard = _LevelGuard(reculls, level, ranks, mine)
-    over = errors.over(mine, level.level)
+    worst = errors.worst(mine, level.level)
+    best, least = list(mine), worst.max(axis=1)
+    over = errors.over_limit(worst)
     for _ in range(ROUNDS):
         if not over:
             break
         guard.favour(over, target)
         for i, packet in zip(over, guard.cull(list(over)), strict=True):
             mine[i] = packet
-        over = errors.over(mine, level.level)
+        worst = errors.worst(mine, level.level)
+        over = errors.over_limit(worst)
+        for i in np.flatnonzero(worst.max(axis=1) < least).tolist():
+            best[i], least[i] = mine[i], worst[i].max()
+    # the chains a round raises take bits from the character's other chains, so a packet
+    # the budget cannot hold can swing between them: its last cut need not be its best
+    swapped = [i for i in over if best[i] is not mine[i]]
+    if swapped:
+        for i in swapped:
+            mine[i] = best[i]
+        over = errors.over_limit(errors.worst(mine, level.level))
     return mine, over
 
 
@@ -318,16 +333,20 @@ class _PacketErrors:
         """The channels' fields at every sample, or at the samples ``at``."""
         return animated_fields(self.scene, channels, self.t if at is None else self.t[at])
 
-    def over(self, culled: Sequence[DataPacket], level: int) -> dict[int, list[str]]:
-        """Packet index to the names of its Joints over the limit, at ``level``, as a player
-        decodes the level's packets."""
+    def worst(self, culled: Sequence[DataPacket], level: int) -> np.ndarray:
+        """Each packet's largest error of each Joint (packets, joints), at ``level``, as a
+        player decodes the level's packets."""
         mine = self._as_read([p for p in culled if p.level == level])
         read = [p for p in mine.packets if isinstance(p, DataPacket)]
         error = self._errors(level, mine, read)
-        worst = np.maximum.reduceat(error, self.starts, axis=0) > self.limit  # (packets, joints)
+        return np.maximum.reduceat(error, self.starts, axis=0)
+
+    def over_limit(self, worst: np.ndarray) -> dict[int, list[str]]:
+        """Packet index to the names of its Joints whose ``worst`` is over the limit."""
+        over = worst > self.limit
         return {
-            int(i): [self.joints[j] for j in np.flatnonzero(worst[i])]
-            for i in np.flatnonzero(worst.any(axis=1))
+            int(i): [self.joints[j] for j in np.flatnonzero(over[i])]
+            for i in np.flatnonzero(over.any(axis=1))
         }
 
     def _as_read(self, packets: list[DataPacket]) -> Stream:
