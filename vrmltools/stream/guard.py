@@ -243,8 +243,10 @@ def _guard_level(
             mine[i] = packet
         worst = errors.worst(mine, level.level)
         over = errors.over_limit(worst)
-        for i in np.flatnonzero(worst.max(axis=1) < least).tolist():
-            best[i], least[i] = mine[i], worst[i].max()
+        now = worst.max(axis=1)
+        for i in np.flatnonzero(now < least).tolist():
+            best[i] = mine[i]
+        least = np.minimum(least, now)
     # the chains a round raises take bits from the character's other chains, so a packet
     # the budget cannot hold can swing between them: its last cut need not be its best
     swapped = [i for i in over if best[i] is not mine[i]]
